@@ -1,0 +1,345 @@
+"""The data of a linear-quadratic (LQ) problem, validated once at construction.
+
+An :class:`LQProblem` is the appendix's general problem (notes §2.7) over a finite horizon ``T``:
+
+* dynamics, time-varying and affine with Gaussian process noise (2.3.5), (2.5.2)::
+
+      x_{t+1} = A_t x_t + B_t u_t + c_t + ε_t,      ε_t ~ N(0, Σ_t)
+
+* stage cost with cross and linear terms, ``t = 0 .. T-1``, and a terminal cost on ``x_T``.
+
+Cost conventions
+----------------
+Internally every cost is stored in the appendix's **half form** (the ``H, g`` of the Taylor expansion,
+notes §2.7)::
+
+    c_t(x, u) = ½ xᵀQ_t x + xᵀP_t u + ½ uᵀR_t u + g_x,tᵀ x + g_u,tᵀ u + const_t
+    c_T(x)    = ½ xᵀQ_f x + g_fᵀ x + const_f
+
+Users usually write costs in the **standard form** of chapter 2.2 / the homogeneous form (2.3.11)::
+
+    c_t(x, u) = xᵀQ x + 2 xᵀP u + uᵀR u + 2 g_xᵀ x + 2 g_uᵀ u + const
+              = [x; u; 1]ᵀ [[Q, P, g_x], [Pᵀ, R, g_u], [g_xᵀ, g_uᵀ, const]] [x; u; 1]
+
+which is what :meth:`LQProblem.create` takes by default (``cost_form="standard"``). The conversion
+doubles ``Q, P, R, g_x, g_u`` and keeps the constant, so both forms describe the same cost; gains are
+identical and the standard-form value matrix is half of the internal ``V`` (a test checks this).
+
+A non-symmetric ``Q`` (or ``R``, ``Q_f``) is replaced by its symmetric part: ``xᵀQx`` only sees
+``(Q + Qᵀ)/2`` (notes §2.1, exercise), so nothing about the cost changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.validation import (
+    as_finite_array,
+    as_int,
+    check_positive_definite,
+    check_psd,
+    symmetric_part,
+)
+
+__all__ = ["CostForm", "LQProblem"]
+
+FloatArray = NDArray[np.float64]
+CostForm = Literal["standard", "half"]
+
+
+def _stack(name: str, value: Any, T: int | None, shape: tuple[int, ...]) -> tuple[FloatArray, bool]:
+    """Read ``value`` as one array of ``shape`` or a stack ``(T, *shape)``; return ``(stack, was_stack)``."""
+    arr = as_finite_array(name, value)
+    if arr.shape == shape:
+        return arr, False
+    if arr.ndim == len(shape) + 1 and arr.shape[1:] == shape:
+        if T is not None and arr.shape[0] != T:
+            raise InvalidArgumentError(
+                name, f"a time-varying stack must have horizon T={T} entries, got {arr.shape[0]}"
+            )
+        return arr, True
+    want = f"{shape}" if T is None else f"{shape} or ({T}, {', '.join(map(str, shape))})"
+    raise InvalidArgumentError(name, f"expected shape {want}, got {arr.shape}")
+
+
+def _broadcast(arr: FloatArray, was_stack: bool, T: int) -> FloatArray:
+    if was_stack:
+        return arr
+    out = np.broadcast_to(arr, (T, *arr.shape))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class LQProblem:
+    """A validated finite-horizon LQ problem in the internal half-form (see module docstring).
+
+    Arrays are read-only stacks over time. Build one with :meth:`create`, which validates everything;
+    the raw constructor trusts its arguments.
+
+    Attributes
+    ----------
+    A, B, c
+        Dynamics ``(T, n, n)``, ``(T, n, k)``, offsets ``(T, n)`` of (2.3.5).
+    Q, P, R, gx, gu, const
+        Stage-cost Hessian blocks ``(T, n, n)``, ``(T, n, k)``, ``(T, k, k)``, gradients ``(T, n)``,
+        ``(T, k)`` and constants ``(T,)``, half form (notes §2.7).
+    Qf, gf, constf
+        Terminal cost on ``x_T`` (half form).
+    noise_cov
+        Process-noise covariance ``Σ_t`` ``(T, n, n)`` of (2.5.2).
+    x0_mean, x0_cov
+        Initial-state distribution ``N(x0_mean, x0_cov)``.
+    time_invariant
+        True when every stage quantity is the same at every ``t`` (enables infinite-horizon solves).
+    """
+
+    A: FloatArray
+    B: FloatArray
+    c: FloatArray
+    Q: FloatArray
+    P: FloatArray
+    R: FloatArray
+    gx: FloatArray
+    gu: FloatArray
+    const: FloatArray
+    Qf: FloatArray
+    gf: FloatArray
+    constf: float
+    noise_cov: FloatArray
+    x0_mean: FloatArray
+    x0_cov: FloatArray
+    time_invariant: bool = field(default=False)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def horizon(self) -> int:
+        """Number of stage costs ``T``."""
+        return int(self.A.shape[0])
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return int(self.A.shape[1])
+
+    @property
+    def k(self) -> int:
+        """Control dimension."""
+        return int(self.B.shape[2])
+
+    @property
+    def is_affine(self) -> bool:
+        """True when any offset, linear cost term or initial mean makes the problem affine."""
+        return bool(np.any(self.c) or np.any(self.gx) or np.any(self.gu) or np.any(self.gf))
+
+    @property
+    def is_stochastic(self) -> bool:
+        """True when the process noise is non-zero at some ``t``."""
+        return bool(np.any(self.noise_cov))
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def create(
+        cls,
+        A: ArrayLike,
+        B: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        *,
+        horizon: int | None = None,
+        P: ArrayLike | None = None,
+        gx: ArrayLike | None = None,
+        gu: ArrayLike | None = None,
+        const: ArrayLike | None = None,
+        offset: ArrayLike | None = None,
+        noise_cov: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        gf: ArrayLike | None = None,
+        constf: float = 0.0,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        cost_form: CostForm = "standard",
+    ) -> LQProblem:
+        """Validate and build a problem.
+
+        Every matrix may be given once (time-invariant) or as a stack of ``T`` matrices (time-varying).
+
+        Parameters
+        ----------
+        A, B
+            Dynamics ``(n, n)`` / ``(n, k)`` or stacks ``(T, n, n)`` / ``(T, n, k)``.
+        Q, R
+            State and control cost weights; ``Q`` PSD, ``R`` PD (together with ``P``: the stage Hessian
+            ``[[Q, P], [Pᵀ, R]]`` must be PSD).
+        horizon
+            ``T >= 1``; required unless some argument is a stack that fixes it.
+        P
+            Cross term ``(n, k)`` (default 0), as in the appendix.
+        gx, gu, const
+            Linear and constant cost terms (default 0); see the module docstring for their scaling.
+        offset
+            Dynamics offset ``c_t`` of (2.3.5) (default 0).
+        noise_cov
+            Process-noise covariance ``Σ`` (PSD, default 0).
+        Qf, gf, constf
+            Terminal cost on ``x_T`` (default 0: the notes' chapter-2.2 problem has none).
+        x0_mean, x0_cov
+            Initial distribution (default: the origin, exactly).
+        cost_form
+            ``"standard"`` (``xᵀQx + uᵀRu + ...``, chapter 2.2) or ``"half"`` (``½xᵀQx + ...``, appendix).
+
+        Raises
+        ------
+        InvalidArgumentError
+            (a ``ValueError``) naming the argument: wrong shape, mismatched sizes, NaN/inf, ``Q`` not PSD,
+            ``R`` not PD, noise or initial covariance not PSD, horizon < 1.
+        ArgumentTypeError
+            (a ``TypeError``) for non-numeric input.
+        """
+        if cost_form not in ("standard", "half"):
+            raise InvalidArgumentError("cost_form", f"must be 'standard' or 'half', got {cost_form!r}")
+        T = None if horizon is None else as_int("horizon", horizon, minimum=1)
+
+        A_arr = as_finite_array("A", A, ndim=(2, 3))
+        B_arr = as_finite_array("B", B, ndim=(2, 3))
+        if A_arr.shape[-1] != A_arr.shape[-2]:
+            raise InvalidArgumentError("A", f"must be square, got shape {A_arr.shape}")
+        n = A_arr.shape[-1]
+        if n < 1:
+            raise InvalidArgumentError("A", "state dimension must be at least 1")
+        if B_arr.shape[-2] != n:
+            raise InvalidArgumentError("B", f"must have n={n} rows to match A, got shape {B_arr.shape}")
+        k = B_arr.shape[-1]
+        if k < 1:
+            raise InvalidArgumentError("B", "control dimension must be at least 1")
+
+        # Fix T from the first stack we see, then check every other argument against it.
+        stacks: dict[str, tuple[FloatArray, bool]] = {}
+        specs: list[tuple[str, Any, tuple[int, ...], Any]] = [
+            ("A", A_arr, (n, n), None),
+            ("B", B_arr, (n, k), None),
+            ("Q", Q, (n, n), None),
+            ("R", R, (k, k), None),
+            ("P", P, (n, k), np.zeros((n, k))),
+            ("gx", gx, (n,), np.zeros(n)),
+            ("gu", gu, (k,), np.zeros(k)),
+            ("const", const, (), np.zeros(())),
+            ("offset", offset, (n,), np.zeros(n)),
+            ("noise_cov", noise_cov, (n, n), np.zeros((n, n))),
+        ]
+        for name, value, shape, default in specs:
+            if value is None:
+                if default is None:
+                    raise InvalidArgumentError(name, "is required")
+                value = default
+            arr, was_stack = _stack(name, value, T, shape)
+            if was_stack and T is None:
+                T = arr.shape[0]
+            stacks[name] = (arr, was_stack)
+        if T is None:
+            raise InvalidArgumentError(
+                "horizon", "is required when every matrix is time-invariant (give horizon=T >= 1)"
+            )
+        if T < 1:
+            raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
+        # Second pass: stacks found before T was known must match it.
+        for name, (arr, was_stack) in stacks.items():
+            if was_stack and arr.shape[0] != T:
+                raise InvalidArgumentError(
+                    name, f"a time-varying stack must have horizon T={T} entries, got {arr.shape[0]}"
+                )
+        time_invariant = not any(was for _, was in stacks.values())
+        S = {name: _broadcast(arr, was, T) for name, (arr, was) in stacks.items()}
+
+        Qs = symmetric_part(S["Q"])
+        Rs = symmetric_part(S["R"])
+        check_psd("Q", Qs)
+        check_positive_definite("R", Rs)
+        H = np.concatenate(
+            [
+                np.concatenate([Qs, S["P"]], axis=2),
+                np.concatenate([np.swapaxes(S["P"], 1, 2), Rs], axis=2),
+            ],
+            axis=1,
+        )
+        if np.any(S["P"]):
+            check_psd("P", H)  # the joint stage Hessian must be convex
+        check_psd("noise_cov", S["noise_cov"])
+
+        Qf_arr = np.zeros((n, n)) if Qf is None else as_finite_array("Qf", Qf)
+        if Qf_arr.shape != (n, n):
+            raise InvalidArgumentError("Qf", f"expected shape {(n, n)}, got {Qf_arr.shape}")
+        Qf_arr = symmetric_part(Qf_arr)
+        check_psd("Qf", Qf_arr)
+        gf_arr = np.zeros(n) if gf is None else as_finite_array("gf", gf)
+        if gf_arr.shape != (n,):
+            raise InvalidArgumentError("gf", f"expected shape {(n,)}, got {gf_arr.shape}")
+        constf_arr = as_finite_array("constf", constf)
+        if constf_arr.shape != ():
+            raise InvalidArgumentError("constf", f"expected a scalar, got shape {constf_arr.shape}")
+
+        m0 = np.zeros(n) if x0_mean is None else as_finite_array("x0_mean", x0_mean)
+        if m0.shape != (n,):
+            raise InvalidArgumentError("x0_mean", f"expected shape {(n,)}, got {m0.shape}")
+        S0 = np.zeros((n, n)) if x0_cov is None else as_finite_array("x0_cov", x0_cov)
+        if S0.shape != (n, n):
+            raise InvalidArgumentError("x0_cov", f"expected shape {(n, n)}, got {S0.shape}")
+        S0 = symmetric_part(S0)
+        check_psd("x0_cov", S0)
+
+        scale = 2.0 if cost_form == "standard" else 1.0
+
+        def ro(x: FloatArray) -> FloatArray:
+            x = np.ascontiguousarray(x)
+            x.setflags(write=False)
+            return x
+
+        return cls(
+            A=ro(S["A"]),
+            B=ro(S["B"]),
+            c=ro(S["offset"]),
+            Q=ro(scale * Qs),
+            P=ro(scale * S["P"]),
+            R=ro(scale * Rs),
+            gx=ro(scale * S["gx"]),
+            gu=ro(scale * S["gu"]),
+            const=ro(np.array(S["const"], dtype=np.float64)),
+            Qf=ro(scale * Qf_arr),
+            gf=ro(scale * gf_arr),
+            constf=float(constf_arr),
+            noise_cov=ro(symmetric_part(S["noise_cov"])),
+            x0_mean=ro(m0),
+            x0_cov=ro(S0),
+            time_invariant=time_invariant,
+        )
+
+    # ------------------------------------------------------------------ costs
+    def stage_cost(self, t: int, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """Stage cost ``c_t(x, u)`` for one ``(n,)`` / ``(k,)`` pair or batches ``(N, n)`` / ``(N, k)``."""
+        xa = np.asarray(x, dtype=np.float64)
+        ua = np.asarray(u, dtype=np.float64)
+        quad = 0.5 * np.einsum("...i,ij,...j->...", xa, self.Q[t], xa)
+        quad = quad + np.einsum("...i,ij,...j->...", xa, self.P[t], ua)
+        quad = quad + 0.5 * np.einsum("...i,ij,...j->...", ua, self.R[t], ua)
+        return np.asarray(quad + xa @ self.gx[t] + ua @ self.gu[t] + self.const[t])
+
+    def terminal_cost(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Terminal cost ``c_T(x)`` for ``(n,)`` or ``(N, n)``."""
+        xa = np.asarray(x, dtype=np.float64)
+        return np.asarray(0.5 * np.einsum("...i,ij,...j->...", xa, self.Qf, xa) + xa @ self.gf + self.constf)
+
+    def with_horizon(self, horizon: int) -> LQProblem:
+        """The same time-invariant problem over a different horizon."""
+        if not self.time_invariant:
+            raise InvalidArgumentError("horizon", "only a time-invariant problem can change its horizon")
+        T = as_int("horizon", horizon, minimum=1)
+        return LQProblem.create(
+            self.A[0], self.B[0], self.Q[0], self.R[0], horizon=T, P=self.P[0], gx=self.gx[0],
+            gu=self.gu[0], const=self.const[0], offset=self.c[0], noise_cov=self.noise_cov[0],
+            Qf=self.Qf, gf=self.gf, constf=self.constf, x0_mean=self.x0_mean, x0_cov=self.x0_cov,
+            cost_form="half",
+        )

@@ -1,0 +1,115 @@
+"""Argument checking shared by problems, envs and agents.
+
+Each function either returns a clean float array or raises a typed error that names the argument.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+
+__all__ = [
+    "as_finite_array",
+    "as_int",
+    "check_positive_definite",
+    "check_psd",
+    "symmetric_part",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None = None) -> FloatArray:
+    """Convert ``value`` to a float64 array, refusing non-numeric input and NaN/inf.
+
+    Parameters
+    ----------
+    name
+        Argument name used in error messages.
+    value
+        Anything :func:`numpy.asarray` accepts that holds real numbers.
+    ndim
+        Allowed number(s) of dimensions, or ``None`` for any.
+    """
+    if value is None:
+        raise ArgumentTypeError(name, "expected an array of real numbers, got None")
+    if isinstance(value, (str, bytes, dict, set)):
+        raise ArgumentTypeError(name, f"expected an array of real numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged nested lists and the like
+        raise InvalidArgumentError(name, f"could not be read as an array ({exc})") from None
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.bool_)
+    ):
+        raise ArgumentTypeError(name, f"expected real numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        if np.any(np.imag(arr) != 0):
+            raise ArgumentTypeError(name, "expected real numbers, got complex values")
+        arr = np.real(arr)
+    arr = arr.astype(np.float64, copy=True)
+    if ndim is not None:
+        allowed = (ndim,) if isinstance(ndim, int) else ndim
+        if arr.ndim not in allowed:
+            raise InvalidArgumentError(
+                name, f"expected {' or '.join(map(str, allowed))} dimensions, got shape {arr.shape}"
+            )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "contains NaN or inf")
+    return arr
+
+
+def as_int(name: str, value: Any, *, minimum: int | None = None) -> int:
+    """Return ``value`` as an ``int``, refusing bools, floats with a fraction and other types."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)):
+        if isinstance(value, (float, np.floating)) and float(value).is_integer():
+            value = int(value)
+        else:
+            raise ArgumentTypeError(name, f"expected an integer, got {value!r}")
+    out = int(value)
+    if minimum is not None and out < minimum:
+        raise InvalidArgumentError(name, f"must be >= {minimum}, got {out}")
+    return out
+
+
+def symmetric_part(M: FloatArray) -> FloatArray:
+    """``(M + Mᵀ)/2`` over the last two axes: ``xᵀMx`` only sees this part (notes §2.1, exercise)."""
+    return 0.5 * (M + np.swapaxes(M, -1, -2))
+
+
+def _tolerance(M: FloatArray) -> float:
+    scale = float(np.max(np.abs(M))) if M.size else 0.0
+    return 1e-10 * max(scale, 1.0)
+
+
+def check_psd(name: str, M: FloatArray) -> None:
+    """Raise unless every matrix in the stack ``M`` (..., n, n) is positive semi-definite."""
+    if M.shape[-1] == 0:
+        return
+    eig = np.linalg.eigvalsh(symmetric_part(M))
+    lowest = float(np.min(eig))
+    if lowest < -_tolerance(M):
+        where = ""
+        if M.ndim == 3:
+            where = f" (at t={int(np.argmin(eig.min(axis=-1)))})"
+        raise InvalidArgumentError(
+            name, f"must be positive semi-definite; smallest eigenvalue is {lowest:.6g}{where}"
+        )
+
+
+def check_positive_definite(name: str, M: FloatArray) -> None:
+    """Raise unless every matrix in the stack ``M`` (..., n, n) is positive definite."""
+    eig = np.linalg.eigvalsh(symmetric_part(M))
+    lowest = float(np.min(eig))
+    if lowest <= _tolerance(M) * 1e-2:
+        where = ""
+        if M.ndim == 3:
+            where = f" (at t={int(np.argmin(eig.min(axis=-1)))})"
+        raise InvalidArgumentError(
+            name, f"must be positive definite; smallest eigenvalue is {lowest:.6g}{where}"
+        )
