@@ -1,0 +1,126 @@
+"""The notes' point-mass pendulum (2.1.2) with the notes' discretisation (2.1.3), and its derivatives.
+
+State ``x = (θ, θ̇)`` with ``θ = 0`` upright (angle from the upward vertical, positive in the direction
+gravity pushes it), control ``u = (τ,)`` the torque at the pivot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+
+__all__ = ["PendulumModel"]
+
+
+class PendulumModel(DynamicsModel):
+    r"""Point-mass pendulum on a massless rod, torque-actuated at the pivot (notes (2.1.2), Figure 2.1.1).
+
+    Continuous time (2.1.2), plus an optional viscous friction term (an extension of the notes'
+    model; ``friction=0`` by default, which is the notes' model exactly)::
+
+        m l² θ̈ = m g l sin θ + τ − friction·θ̇
+
+    Discrete time, the notes' scheme (2.1.3) with ``θ̈`` evaluated at ``(θ_t, θ̇_t, τ_t)``::
+
+        θ_{t+1} = θ_t + Δt·θ̇_t + ½Δt²·θ̈_t
+        θ̇_{t+1} = θ̇_t + Δt·θ̈_t
+
+    At the upright equilibrium with ``m l² = 1`` (the defaults) and ``α = g/l`` the Jacobians are exactly
+    ``A = [[1 + ½Δt²α, Δt], [αΔt, 1]]`` and ``B = [[½Δt²], [Δt]]`` — the linear pendulum of (2.1.3) with
+    the lower-left entry corrected (the notes print ``c·Δt`` there), i.e. ``LinearPendulum-v0``'s ``A, B``.
+
+    The model does not wrap ``θ`` (it accumulates); the dynamics are 2π-periodic in ``θ``, so callers may
+    wrap it (the envs and :class:`~lqr_gym.costs.QuadraticCost` do).
+
+    Parameters
+    ----------
+    g
+        Gravitational acceleration (m/s²), default 10.
+    l
+        Rod length (m), default 1.
+    m
+        Bob mass (kg), default 1.
+    dt
+        Time step Δt (s), default 0.05.
+    friction
+        Viscous friction coefficient at the pivot (N·m·s/rad), default 0 (extension, not in the notes).
+    """
+
+    n = 2
+    k = 1
+
+    def __init__(
+        self, g: float = 10.0, l: float = 1.0, m: float = 1.0, dt: float = 0.05, friction: float = 0.0
+    ) -> None:
+        self.g = as_positive_float("g", g, allow_zero=True)
+        self.l = as_positive_float("l", l)
+        self.m = as_positive_float("m", m)
+        self.dt = as_positive_float("dt", dt)
+        self.friction = as_positive_float("friction", friction, allow_zero=True)
+
+    # ------------------------------------------------------------------ physics
+    @property
+    def alpha(self) -> float:
+        """``α = g/l`` of (2.1.3)."""
+        return self.g / self.l
+
+    @property
+    def inertia(self) -> float:
+        """``m l²``."""
+        return self.m * self.l**2
+
+    def acceleration(self, theta: ArrayLike, theta_dot: ArrayLike, tau: ArrayLike) -> FloatArray:
+        """``θ̈ = (g/l) sin θ + (τ − friction·θ̇)/(m l²)`` of (2.1.2)."""
+        th = np.asarray(theta, dtype=np.float64)
+        om = np.asarray(theta_dot, dtype=np.float64)
+        ta = np.asarray(tau, dtype=np.float64)
+        out: FloatArray = self.alpha * np.sin(th) + (ta - self.friction * om) / self.inertia
+        return out
+
+    # ------------------------------------------------------------------ DynamicsModel
+    def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """One step of (2.1.3) applied to (2.1.2); shapes ``(..., 2), (..., 1) -> (..., 2)``."""
+        xa, ua = self._xu(x, u)
+        th, om = xa[..., 0], xa[..., 1]
+        acc = self.acceleration(th, om, ua[..., 0])
+        dt = self.dt
+        out = np.empty(xa.shape, dtype=np.float64)
+        out[..., 0] = th + dt * om + 0.5 * dt**2 * acc
+        out[..., 1] = om + dt * acc
+        return out
+
+    def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Analytic ``A = ∂f/∂x`` ``(..., 2, 2)`` and ``B = ∂f/∂u`` ``(..., 2, 1)`` (notes §2.4 step 2a)."""
+        xa, _ = self._xu(x, u)
+        lead = xa.shape[:-1]
+        dt = self.dt
+        h = 0.5 * dt**2
+        a_th = self.alpha * np.cos(xa[..., 0])  # ∂θ̈/∂θ
+        a_om = -self.friction / self.inertia  # ∂θ̈/∂θ̇
+        a_u = 1.0 / self.inertia  # ∂θ̈/∂τ
+        A = np.empty((*lead, 2, 2), dtype=np.float64)
+        A[..., 0, 0] = 1.0 + h * a_th
+        A[..., 0, 1] = dt + h * a_om
+        A[..., 1, 0] = dt * a_th
+        A[..., 1, 1] = 1.0 + dt * a_om
+        B = np.empty((*lead, 2, 1), dtype=np.float64)
+        B[..., 0, 0] = h * a_u
+        B[..., 1, 0] = dt * a_u
+        return A, B
+
+    def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Analytic second derivatives; only ``∂²θ̈/∂θ² = −(g/l) sin θ`` is non-zero."""
+        xa, _ = self._xu(x, u)
+        lead = xa.shape[:-1]
+        a_thth = -self.alpha * np.sin(xa[..., 0])
+        fxx = np.zeros((*lead, 2, 2, 2), dtype=np.float64)
+        fxx[..., 0, 0, 0] = 0.5 * self.dt**2 * a_thth
+        fxx[..., 1, 0, 0] = self.dt * a_thth
+        fxu = np.zeros((*lead, 2, 2, 1), dtype=np.float64)
+        fuu = np.zeros((*lead, 2, 1, 1), dtype=np.float64)
+        return fxx, fxu, fuu
+
+    def __repr__(self) -> str:
+        return f"PendulumModel(g={self.g}, l={self.l}, m={self.m}, dt={self.dt}, friction={self.friction})"
