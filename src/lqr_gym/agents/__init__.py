@@ -1,0 +1,15 @@
+"""Agents behind SB3's ``PolicyPredictor`` (``predict(obs, state, episode_start)``).
+
+* :class:`BaseAgent` — the abstract interface: shape handling, the per-env time index kept in ``state``,
+  safe ``.npz`` save/load (:meth:`BaseAgent.load` dispatches on the stored class name).
+* :class:`LinearFeedbackAgent` — ``u_t = K_t x_t + k_t`` (stationary or time-varying), the base of every
+  agent with a linear-affine closed loop.
+* :class:`LQRAgent` — the exact finite-horizon optimum of an LQ task, or its stationary DARE policy.
+
+Any of them plugs into ``stable_baselines3.common.evaluation.evaluate_policy`` unchanged.
+"""
+
+from lqr_gym.agents.base import AgentState, BaseAgent, EnvInfo, LinearFeedbackAgent, read_env
+from lqr_gym.agents.lqr import LQRAgent
+
+__all__ = ["AgentState", "BaseAgent", "EnvInfo", "LQRAgent", "LinearFeedbackAgent", "read_env"]
