@@ -32,6 +32,13 @@ from lqr_gym.errors import ConvergenceError, InvalidArgumentError, NotStabilisab
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array
 
+_dposv = scipy.linalg.lapack.dposv
+_dgesv = scipy.linalg.lapack.dgesv
+_dgges = scipy.linalg.lapack.dgges
+_dgetrf = scipy.linalg.lapack.dgetrf
+_dgetrs = scipy.linalg.lapack.dgetrs
+_dgecon = scipy.linalg.lapack.dgecon
+
 __all__ = [
     "BackwardPass",
     "ControlSolver",
@@ -257,44 +264,80 @@ def backward_pass(
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
-    M = _homogeneous_dynamics(A, B, c)
-    C = _homogeneous_cost(Q, P, R, gx, gu, const)
+    # Python lists of small contiguous arrays: indexing a list is far cheaper than slicing a stack,
+    # and ``.dot`` has less call overhead than ``@`` on tiny matrices. This loop is the hot path.
+    # A time-invariant problem is packed once and the same matrices are reused at every t.
+    steps = 1 if time_invariant else T
+    M = _homogeneous_dynamics(A[:steps], B[:steps], c[:steps])
+    C = _homogeneous_cost(Q[:steps], P[:steps], R[:steps], gx[:steps], gu[:steps], const[:steps])
     Mt = np.ascontiguousarray(np.swapaxes(M, 1, 2))
-    noisy = noise_cov is not None and bool(np.any(noise_cov))
-    Vt = np.empty((T + 1, m, m))
-    Kt = np.zeros((T, k, m))
-    Quus = np.zeros((T, k, k))
-    Vt[T] = _terminal_value(Qf, gf, constf)
+    reps = T if time_invariant else 1
+    # The loop carries S = Ṽ + Ṽᵀ = 2Ṽ, symmetric by construction: an asymmetric rounding error would
+    # otherwise be propagated by the open-loop dynamics and blow up on unstable systems. The ½ is folded
+    # into the right factor, so H = Mᵀ (S/2) M costs no extra operation.
+    Ml = list(0.5 * M) * reps
+    Mtl = list(Mt) * reps
+    Cl = list(C) * reps
+    noisy = noise_cov is not None and bool(np.any(noise_cov[:steps]))
+    Sl = list(noise_cov[:steps]) * reps if noisy else []  # type: ignore[index]
     regularised = mu > 0.0
+    regl: list[FloatArray] = []
     if regularised:
         N = M[:, :n, :]
-        reg = mu * np.einsum("tia,tib->tab", N, N)
-    plain = gains is None and control_solver is None and hessian_correction is None
-    shortcut = plain and time_invariant and not regularised
-    k_is_one = k == 1
+        regl = list(mu * np.einsum("tia,tib->tab", N, N)) * reps
+    plain = gains is None and control_solver is None and hessian_correction is None and not regularised
+    shortcut = plain and time_invariant
+    scalar_control = k == 1
+    fast_scalar = plain and scalar_control
+    if hessian_correction is not None:
+        idx = np.r_[0:n, m : m + k]
+        ix = np.ix_(idx, idx)
+    Vs: list[FloatArray] = [np.empty(0)] * (T + 1)
+    Ks: list[FloatArray] = [np.empty(0)] * T
+    Quus: list[FloatArray] = [np.empty(0)] * T
+    V = _terminal_value(Qf, gf, constf)
+    S = 2.0 * V
+    Vs[T] = S
     dJ1 = 0.0
     dJ2 = 0.0
-    check_every = 4
     failed_at: int | None = None
-    t = T - 1
-    while t >= 0:
-        Vn = Vt[t + 1]
-        H = Mt[t] @ (Vn @ M[t])
-        H += C[t]
+    converged_at: int | None = None
+    tol2 = fixed_point_rtol * fixed_point_rtol
+    for t in range(T - 1, -1, -1):
+        H = Mtl[t].dot(S.dot(Ml[t]))
+        H += Cl[t]
         if noisy:
-            H[n, n] += float(np.vdot(Vn[:n, :n], noise_cov[t]))  # type: ignore[index]
+            H[n, n] += 0.5 * float(np.vdot(S[:n, :n], Sl[t]))  # ½ tr(V Σ) in W, (2.5.8)
         if hessian_correction is not None:
-            grad_next = Vn[:n, :] @ M[t, :, n]  # ∇J_{t+1} at the predicted next state
-            corr = hessian_correction(t, grad_next)
-            idx = np.r_[0:n, m : m + k]
-            H[np.ix_(idx, idx)] += corr
+            grad_next = S[:n, :].dot(Ml[t][:, n])  # ∇J_{t+1} at the predicted next state
+            H[ix] += hessian_correction(t, grad_next)
+        if fast_scalar:
+            # k = 1 and the plain optimum: row m of H is [Qux̃ | Quu]; store −K̃ = Qux̃/Quu (negated after
+            # the loop, Quu > 0 checked there) and V = Hxx − Qux̃ᵀQux̃/Quu, (2.7.15) with (2.7.23).
+            h = H[m]
+            q = h[m]
+            K = h[:m] / q
+            V = H[:m, :m] - h[:m, None] * K
+            S = V + V.T
+            Vs[t] = S
+            Ks[t] = K
+            Quus[t] = q
+            if shortcut and (t & 7) == 0 and t < T - 1:
+                d = S - Vs[t + 1]
+                d[n, n] = 0.0  # W keeps growing; only V and G must be at their fixed point
+                dv = d.ravel()
+                vv = S.ravel()
+                if dv.dot(dv) <= tol2 * (vv.dot(vv) - S[n, n] * S[n, n]):
+                    converged_at = t
+                    break
+            continue
         Quu = H[m:, m:]
         Qux = H[m:, :m]
         if gains is not None:
             K = gains[t]
         else:
             if regularised:
-                Hr = H + reg[t]
+                Hr = H + regl[t]
                 Quu_g, Qux_g = Hr[m:, m:], Hr[m:, :m]
             else:
                 Quu_g, Qux_g = Quu, Qux
@@ -304,48 +347,82 @@ def backward_pass(
                     failed_at = t
                     break
                 K = K_opt
-            elif k_is_one and plain:
-                K = Qux_g * (-1.0 / Quu_g[0, 0])
-            else:
-                try:
-                    L = np.linalg.cholesky(Quu_g)
-                except np.linalg.LinAlgError:
+            elif scalar_control:
+                q = float(Quu_g[0, 0])
+                if not q > 0.0:
                     failed_at = t
                     break
-                K = -scipy.linalg.cho_solve((L, True), Qux_g)
-        if plain and not regularised:
-            V = H[:m, :m] + Qux.T @ K
+                K = Qux_g * (-1.0 / q)
+            else:
+                _, sol, info = _dposv(Quu_g, Qux_g)
+                if info != 0:
+                    failed_at = t
+                    break
+                K = -sol
+        if plain:
+            V = H[:m, :m] + Qux.T.dot(K)  # optimal K: KᵀQuuK + KᵀQux = 0 in (2.7.15)-(2.7.17)
         else:
-            QuxK = Qux.T @ K
-            V = H[:m, :m] + QuxK + QuxK.T + K.T @ Quu @ K
+            QuxK = Qux.T.dot(K)
+            V = H[:m, :m] + QuxK + QuxK.T + K.T.dot(Quu).dot(K)
             kq = K[:, n]
-            dJ1 += float(kq @ Qux[:, n])
-            dJ2 += float(kq @ Quu @ kq)
-        V = 0.5 * (V + V.T)
-        Vt[t] = V
-        Kt[t] = K
+            dJ1 += float(kq.dot(Qux[:, n]))
+            dJ2 += float(kq.dot(Quu).dot(kq))
+        S = V + V.T
+        Vs[t] = S
+        Ks[t] = K
         Quus[t] = Quu
-        if shortcut and t % check_every == 0 and t < T - 1:
-            prev = Vt[t + 1]
-            dV = np.abs(V[:, :n] - prev[:, :n]).max()
-            if dV <= fixed_point_rtol * max(np.abs(V[:, :n]).max(), 1e-300):
-                # V and G are at their fixed point: K̃ is constant and W grows by a constant per step.
-                t_fill = np.arange(t)
-                Kt[:t] = K
-                Quus[:t] = Quu
-                Vt[:t] = V
-                dW2 = V[n, n] - prev[n, n]
-                Vt[:t, n, n] = V[n, n] + dW2 * (t - t_fill)
+        if shortcut and (t & 7) == 0 and t < T - 1:
+            d = S - Vs[t + 1]
+            d[n, n] = 0.0  # W keeps growing; only V and G must be at their fixed point
+            dv = d.ravel()
+            vv = S.ravel()
+            if dv.dot(dv) <= tol2 * (vv.dot(vv) - S[n, n] * S[n, n]):
+                converged_at = t
                 break
-        t -= 1
-    if plain and not regularised:
+    Vt = np.empty((T + 1, m, m))
+    Kt = np.zeros((T, k, m))
+    Quut = np.zeros((T, k, k))
+    lo = 0 if failed_at is None else failed_at + 1
+    if converged_at is not None:
+        # V and G are at their fixed point: K̃ is constant and W grows by a constant per step.
+        t0 = converged_at
+        lo = t0 + 1
+        Kt[:lo] = Ks[t0]  # broadcasts the (k, m) gain or, on the k = 1 fast path, the (m,) row
+        Quut[:lo] = Quus[t0]
+        Vt[:lo] = Vs[t0]
+        dW2 = Vs[t0][n, n] - Vs[t0 + 1][n, n]
+        Vt[:lo, n, n] = Vs[t0][n, n] + dW2 * (t0 - np.arange(lo))
+    elif failed_at is not None:
+        Vt[: lo] = 0.0
+    if lo < T:
+        if fast_scalar:
+            Kt[lo:, 0] = Ks[lo:]
+            Quut[lo:, 0, 0] = Quus[lo:]
+        else:
+            Kt[lo:] = Ks[lo:]
+            Quut[lo:] = Quus[lo:]
+    Vt[lo:] = Vs[lo:]
+    Vt *= 0.5  # the loop stored S = 2Ṽ
+    if fast_scalar:
+        np.negative(Kt, out=Kt)
+        bad = np.flatnonzero(~(Quut[:, 0, 0] > 0.0))
+        if bad.size:  # pragma: no cover - validated problems always have R > 0
+            failed_at = int(bad.max())
+            Kt[: failed_at + 1] = 0.0
+            Vt[: failed_at + 1] = 0.0
+    if plain and failed_at is None:
         ku = Kt[:, :, n]
-        dJ1 = float(np.einsum("ti,ti->", ku, np.einsum("tij,tj->ti", Quus, ku))) * -1.0
-        dJ2 = -dJ1
-    return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quus, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at)
+        dJ2 = float(np.einsum("ti,tij,tj->", ku, Quut, ku))
+        dJ1 = -dJ2  # k = −Quu⁻¹q_u  ⇒  kᵀq_u = −kᵀQuu k
+    Quus_arr = Quut
+    return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quus_arr, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at)
 
 
-def _problem_arrays(problem: LQProblem) -> tuple[FloatArray, ...]:
+_NineArrays = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                    FloatArray]
+
+
+def _problem_arrays(problem: LQProblem) -> _NineArrays:
     return (
         problem.A, problem.B, problem.c, problem.Q, problem.P, problem.R,
         problem.gx, problem.gu, problem.const,
@@ -436,15 +513,18 @@ def check_stabilisable(A: ArrayLike, B: ArrayLike, *, argument: str = "A, B") ->
     A_arr = np.asarray(A, dtype=np.float64)
     B_arr = np.asarray(B, dtype=np.float64)
     n = A_arr.shape[0]
-    eigvals, left = scipy.linalg.eig(A_arr, left=True, right=False)
+    eigvals = np.linalg.eigvals(A_arr)
     scale = max(1.0, float(np.abs(A_arr).max()), float(np.abs(B_arr).max()))
-    for i, lam in enumerate(eigvals):
+    lam: complex
+    for lam in eigvals:
         if abs(lam) < 1.0 - 1e-12:
             continue
         pencil = np.hstack([A_arr - lam * np.eye(n), B_arr])
-        sv = np.linalg.svd(pencil, compute_uv=False)
+        U, sv, _ = np.linalg.svd(pencil)
         if sv[-1] <= 1e-9 * scale:
-            w = left[:, i]
+            # The left singular vector of the smallest singular value is the certificate:
+            # wᴴ[A − λI, B] ≈ 0, i.e. a left eigenvector of the mode that B cannot reach.
+            w = U[:, -1].conj()
             w = w / w[np.argmax(np.abs(w))]
             lam_c = complex(lam)
             lam_s = f"{lam_c.real:.6g}" if abs(lam_c.imag) < 1e-12 else f"{lam_c:.6g}"
@@ -465,42 +545,118 @@ def dare_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, V:
     Pm = np.zeros_like(B) if P is None else P
     S = A.T @ V @ B + Pm
     rhs = Q + A.T @ V @ A - S @ np.linalg.solve(R + B.T @ V @ B, S.T)
-    return float(np.linalg.norm(V - rhs) / max(np.linalg.norm(V), 1e-300))
+    return float(np.linalg.norm(V - rhs)) / max(float(np.linalg.norm(V)), 1e-300)
+
+
+def _reduce_cross_term(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray,
+                       P: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Remove the cross term: ``u = v − R⁻¹Pᵀx`` turns (A, Q, P) into (A − BR⁻¹Pᵀ, Q − PR⁻¹Pᵀ, 0)."""
+    if not np.any(P):
+        return A, Q, B.dot(_dgesv(R, B.T)[2])
+    RiPt = _dgesv(R, P.T)[2]
+    return A - B.dot(RiPt), Q - P.dot(RiPt), B.dot(_dgesv(R, B.T)[2])
+
+
+def _inside_unit_circle(alphar: float, alphai: float, beta: float) -> bool:
+    return alphar * alphar + alphai * alphai < beta * beta
+
+
+def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
+                tol: float, max_iter: int) -> tuple[FloatArray, int] | None:
+    """Direct solve of (2.2.15) by the generalised Schur method (Laub 1979; Pappas, Laub & Sandell 1980).
+
+    The symplectic pencil ``[[A, 0], [−Q, I]] − λ[[I, G], [0, Aᵀ]]`` (``G = BR⁻¹Bᵀ``) is reduced by QZ with
+    the eigenvalues inside the unit circle ordered first; its stable deflating subspace ``[U₁; U₂]`` gives
+    ``V = U₂U₁⁻¹``. Returns ``None`` when no stabilising solution is found (the caller then runs PBH).
+    """
+    n = A.shape[0]
+    Ar, Qr, G = _reduce_cross_term(A, B, Q, R, P)
+    L = np.zeros((2 * n, 2 * n))
+    Mm = np.zeros((2 * n, 2 * n))
+    L[:n, :n] = Ar
+    L[n:, :n] = -Qr
+    L[n:, n:] = np.eye(n)
+    Mm[:n, :n] = np.eye(n)
+    Mm[:n, n:] = G
+    Mm[n:, n:] = Ar.T
+    out = _dgges(_inside_unit_circle, L, Mm, jobvsl=0, jobvsr=1, sort_t=1, overwrite_a=1, overwrite_b=1)
+    sdim, Z, info = out[2], out[7], out[-1]
+    if info != 0 or sdim != n:
+        return None
+    U1t = Z[:n, :n].T
+    lu, piv, info = _dgetrf(U1t)
+    if info != 0:
+        return None
+    # U₁ must be well conditioned: when a mode is unreachable the stable subspace still has dimension n,
+    # but U₁ is singular (the DARE then has only non-stabilising solutions).
+    rcond, _ = _dgecon(lu, float(np.abs(U1t).sum(axis=0).max()))
+    if not rcond > 1e-12:
+        return None
+    Vt, info = _dgetrs(lu, piv, Z[n:, :n].T)  # Vᵀ = U₁⁻ᵀU₂ᵀ
+    if info != 0 or not np.all(np.isfinite(Vt)):
+        return None
+    return 0.5 * (Vt + Vt.T), 1
+
+
+def _is_schur_stable(M: FloatArray, max_squarings: int = 40) -> bool:
+    """Certificate that every eigenvalue of ``M`` lies inside the unit circle, without an eigensolver.
+
+    ``ρ(M)^(2^j) = ρ(M^(2^j)) <= ‖M^(2^j)‖_F``, so ``‖M^(2^j)‖_F < 1`` for some ``j`` proves ``ρ(M) < 1``;
+    repeated squaring reaches it in ``O(log(1/(1−ρ)))`` products, and diverges when ``ρ(M) >= 1``.
+    """
+    X = M
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(max_squarings):
+            x = X.ravel()
+            nrm2 = x.dot(x)
+            if nrm2 < 0.25:
+                return True
+            if not np.isfinite(nrm2) or nrm2 > 1e200:
+                return False
+            X = X.dot(X)
+    return False
 
 
 def _dare_doubling(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
-                   tol: float, max_iter: int) -> tuple[FloatArray, int]:
+                   tol: float, max_iter: int) -> tuple[FloatArray, int] | None:
     """Structure-preserving doubling (Chu, Fan, Lin & Wang 2004) for (2.2.15).
 
     Each iteration doubles the horizon of the value-iteration recursion (2.2.14): after ``j`` iterations
-    ``H_j`` equals ``V`` after ``2^j`` Riccati steps started from ``Q``, so convergence is quadratic.
+    ``H_j`` is ``V`` after ``2^j`` Riccati steps started from ``Q``, and ``A_j → 0`` quadratically exactly
+    when the stabilising solution exists. Returns ``None`` if ``A_j`` does not vanish in ``max_iter``.
     """
     n = A.shape[0]
-    if np.any(P):
-        RiPt = np.linalg.solve(R, P.T)
-        Ak = A - B @ RiPt
-        Hk = Q - P @ RiPt
-    else:
-        Ak, Hk = A.copy(), Q.copy()
-    Gk = B @ np.linalg.solve(R, B.T)
+    Ak, Hk, Gk = _reduce_cross_term(A, B, Q, R, P)
+    Ak = Ak.copy()
+    Hk = Hk.copy()
     eye = np.eye(n)
-    for it in range(1, max_iter + 1):
-        W = np.linalg.solve(eye + Gk @ Hk, np.hstack([Ak, Gk]))
-        X1, X2 = W[:, :n], W[:, n:]
-        H_next = Hk + Ak.T @ Hk @ X1
-        Gk = Gk + Ak @ X2 @ Ak.T
-        Ak = Ak @ X1
-        delta = np.abs(H_next - Hk).max()
-        Hk = H_next
-        if delta <= tol * max(np.abs(Hk).max(), 1e-300):
-            return 0.5 * (Hk + Hk.T), it
-    raise ConvergenceError(f"DARE doubling did not converge in max_iter={max_iter} iterations")
+    rhs = np.empty((n, 2 * n))
+    a0 = Ak.ravel().dot(Ak.ravel())
+    with np.errstate(over="ignore", invalid="ignore"):
+        for it in range(1, max_iter + 1):
+            rhs[:, :n] = Ak
+            rhs[:, n:] = Gk
+            _, _, X, info = _dgesv(eye + Gk.dot(Hk), rhs)
+            if info != 0:
+                return None
+            X1 = X[:, :n]
+            Hk = Hk + Ak.T.dot(Hk.dot(X1))
+            Gk = Gk + Ak.dot(X[:, n:].dot(Ak.T))
+            Ak = Ak.dot(X1)
+            a = Ak.ravel()
+            aa = a.dot(a)
+            if not np.isfinite(aa):
+                return None
+            if aa <= (tol * tol) * max(a0, 1.0):
+                return 0.5 * (Hk + Hk.T), it
+    return None
 
 
 def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
                           tol: float, max_iter: int) -> tuple[FloatArray, int]:
     """Apply (2.2.14) from ``V = Q`` until the relative change is below ``tol`` (2.2.15)."""
     V = Q.copy()
+    delta = np.inf
     for it in range(1, max_iter + 1):
         S = B.T @ V @ A + P.T
         K = -np.linalg.solve(R + B.T @ V @ B, S)
@@ -508,6 +664,8 @@ def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatA
         V_next = 0.5 * (V_next + V_next.T)
         delta = np.abs(V_next - V).max()
         V = V_next
+        if not np.isfinite(delta):
+            break
         if delta <= tol * max(np.abs(V).max(), 1e-300):
             return V, it
     raise ConvergenceError(
@@ -516,7 +674,7 @@ def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatA
     )
 
 
-DareMethod = Literal["doubling", "value_iteration", "scipy"]
+DareMethod = Literal["auto", "schur", "doubling", "value_iteration", "scipy"]
 
 
 def solve_dare(
@@ -526,47 +684,69 @@ def solve_dare(
     R: ArrayLike,
     P: ArrayLike | None = None,
     *,
-    method: DareMethod = "doubling",
+    method: DareMethod = "auto",
     tol: float = 1e-13,
     max_iter: int | None = None,
-    check: bool = True,
 ) -> tuple[FloatArray, int]:
     """Stabilising solution ``V`` of the DARE (2.2.15) (with cross term ``P``), in the weights' own scale.
 
     Parameters
     ----------
     method
-        ``"doubling"`` (default; quadratic convergence), ``"value_iteration"`` (the notes' fixed-point
-        iteration of (2.2.14)) or ``"scipy"`` (``scipy.linalg.solve_discrete_are``, as a reference).
+        ``"schur"`` (direct: generalised Schur method), ``"doubling"`` (structure-preserving doubling,
+        quadratic convergence), ``"value_iteration"`` (the notes' fixed-point iteration of (2.2.14), with
+        ``tol`` and ``max_iter``), ``"scipy"`` (``scipy.linalg.solve_discrete_are``, as a reference), or
+        ``"auto"`` (default: ``"schur"`` for ``n <= 3``, ``"doubling"`` above — the faster of the two
+        here, see ``scripts/bench_core.py``).
     tol, max_iter
-        Relative-change tolerance and iteration cap (default 100 for doubling, 100000 for value iteration).
-    check
-        Run the PBH stabilisability test first (:func:`check_stabilisable`).
+        Tolerance and iteration cap of the iterative methods (defaults 100 doublings, 100000 VI steps).
 
     Returns
     -------
     (V, iterations)
+
+    Raises
+    ------
+    NotStabilisableError
+        When no stabilising solution exists because a mode ``|λ| >= 1`` cannot be reached by ``B``: the
+        PBH test (:func:`check_stabilisable`) names it. Run only when the fast path fails, so a
+        stabilisable system pays nothing for it.
+    SolverError
+        When the system is stabilisable but no stabilising solution exists (an unobservable mode on the
+        unit circle), or an iteration diverges.
     """
     A_arr = as_finite_array("A", A, ndim=2)
     B_arr = as_finite_array("B", B, ndim=2)
     Q_arr = as_finite_array("Q", Q, ndim=2)
     R_arr = as_finite_array("R", R, ndim=2)
     P_arr = np.zeros_like(B_arr) if P is None else as_finite_array("P", P, ndim=2)
-    if check:
-        check_stabilisable(A_arr, B_arr)
-    if method == "doubling":
-        V, it = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
+    if method == "auto":
+        method = "schur" if A_arr.shape[0] <= 3 else "doubling"
+    result: tuple[FloatArray, int] | None
+    if method == "schur":
+        result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
+    elif method == "doubling":
+        result = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
     elif method == "value_iteration":
-        V, it = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
+        check_stabilisable(A_arr, B_arr)  # otherwise (2.2.14) diverges: say why before iterating
+        result = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
     elif method == "scipy":
-        V = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr)
-        it = 0
+        check_stabilisable(A_arr, B_arr)
+        result = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr), 0
     else:
-        raise InvalidArgumentError("method", f"must be 'doubling', 'value_iteration' or 'scipy', got {method!r}")
-    return V, it
+        raise InvalidArgumentError(
+            "method", f"must be 'auto', 'schur', 'doubling', 'value_iteration' or 'scipy', got {method!r}"
+        )
+    if result is None:
+        check_stabilisable(A_arr, B_arr)
+        raise SolverError(
+            f"no stabilising DARE solution (method={method!r}): (A, B) is stabilisable, so a mode of "
+            "(Q, A) on the unit circle is unobservable or the problem is too ill-conditioned"
+        )
+    return result
 
 
-def stationary_lqr(problem: LQProblem, *, method: DareMethod = "doubling", tol: float = 1e-13,
+def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: float = 1e-13,
                    max_iter: int | None = None) -> StationaryLQR:
     """Infinite-horizon optimal stationary policy of a time-invariant problem (2.2.15).
 
@@ -587,12 +767,13 @@ def stationary_lqr(problem: LQProblem, *, method: DareMethod = "doubling", tol: 
     Q, P, R = problem.Q[0], problem.P[0], problem.R[0]
     gx, gu = problem.gx[0], problem.gu[0]
     V, it = solve_dare(A, B, Q, R, P, method=method, tol=tol, max_iter=max_iter)
-    Quu = R + B.T @ V @ B
-    K = -np.linalg.solve(Quu, P.T + B.T @ V @ A)
-    Acl = A + B @ K
+    VB = V.dot(B)
+    Quu = R + B.T.dot(VB)
+    K = -_dgesv(Quu, P.T + VB.T.dot(A))[2]
+    Acl = A + B.dot(K)
     n = problem.n
-    G = np.linalg.solve(np.eye(n) - Acl.T, gx + K.T @ gu + Acl.T @ V @ c)
-    k = -np.linalg.solve(Quu, gu + B.T @ (V @ c + G))
+    G = _dgesv(np.eye(n) - Acl.T, gx + K.T.dot(gu) + Acl.T.dot(V.dot(c)))[2]
+    k = -_dgesv(Quu, gu + B.T.dot(V.dot(c) + G))[2]
     # Average cost per step: one step of (2.7.17) plus the noise trace, at the fixed point.
     # With x_ss the stationary mean, the per-step cost equals the value increment W_t − W_{t+1}.
     x_next_free = c + B @ k
