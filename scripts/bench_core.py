@@ -1,0 +1,169 @@
+"""Benchmarks of the LQ core and the linear envs, each as a ratio against a baseline measured in the same run.
+
+Run: ``.venv/bin/python scripts/bench_core.py`` (or ``make bench``). Prints a table and writes
+``results/bench_core.json``. Timings are the best of several repeats (the least noisy statistic on a
+shared machine); ratios compare two timings taken back to back in this process.
+
+Targets (issue #2):
+- finite-horizon backward pass, LinearPendulum-v0, T=1000: >= 20x a plain per-step NumPy loop of (2.2.11);
+- infinite-horizon solve: >= 10x ``scipy.linalg.solve_discrete_are`` for n <= 10, never slower than 1.2x scipy
+  up to n=200, relative DARE residual <= 1e-10;
+- one env step through ``gym.make``: >= 2x faster than ``gym.make("Pendulum-v1")``;
+- ``gym.make_vec`` at 1024 envs: >= 500x the env-steps/s of ``SyncVectorEnv`` over Pendulum-v1 at 1024.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import scipy
+import scipy.linalg
+
+import lqr_gym
+from lqr_gym import solvers
+
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "bench_core.json"
+
+
+def best_time(fn: Callable[[], object], *, number: int, repeat: int) -> float:
+    """Best mean time per call (seconds) over ``repeat`` runs of ``number`` calls."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best
+
+
+def plain_riccati_loop(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, T: int) -> list[np.ndarray]:
+    """The baseline: (2.2.11) written as a plain per-step NumPy loop (chapter-2.2 form, V_T = 0)."""
+    V = np.zeros_like(Q)
+    gains = []
+    for _ in range(T):
+        K = -np.linalg.solve(R + B.T @ V @ B, B.T @ V @ A)
+        V = Q + K.T @ R @ K + (A + B @ K).T @ V @ (A + B @ K)
+        gains.append(K)
+    return gains[::-1]
+
+
+def bench_backward(repeat: int) -> dict[str, Any]:
+    env = gym.make("lqr_gym/LinearPendulum-v0", horizon=1000)
+    problem = env.unwrapped.problem  # type: ignore[attr-defined]
+    A, B = problem.A[0], problem.B[0]
+    Q, R = problem.Q[0] / 2, problem.R[0] / 2  # back to the chapter-2.2 (standard) form
+    ours = best_time(lambda: solvers.solve_lqr(problem), number=20, repeat=repeat)
+    base = best_time(lambda: plain_riccati_loop(A, B, Q, R, 1000), number=2, repeat=repeat)
+    K_plain = np.array(plain_riccati_loop(A, B, Q, R, 1000))
+    err = float(np.abs(solvers.solve_lqr(problem).K - K_plain).max() / np.abs(K_plain).max())
+    return {"name": "finite-horizon backward pass, LinearPendulum-v0, T=1000", "ours_s": ours, "baseline_s": base,
+            "baseline": "plain per-step NumPy loop of (2.2.11)", "ratio": base / ours, "target": ">= 20x",
+            "met": base / ours >= 20, "max_rel_gain_difference": err}
+
+
+def random_stabilisable(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    k = max(1, n // 3)
+    A = rng.standard_normal((n, n)) * (1.05 / np.sqrt(n))
+    B = rng.standard_normal((n, k))
+    return A, B, np.eye(n), np.eye(k)
+
+
+def bench_dare(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
+    rng = np.random.default_rng(0)
+    rows = []
+    env = gym.make("lqr_gym/LinearPendulum-v0")
+    p = env.unwrapped.problem  # type: ignore[attr-defined]
+    systems = [("LinearPendulum-v0 (n=2)", (p.A[0], p.B[0], p.Q[0] / 2, p.R[0] / 2))]
+    systems += [(f"random n={n}", random_stabilisable(n, rng)) for n in sizes]
+    for name, (A, B, Q, R) in systems:
+        n = A.shape[0]
+        number = 200 if n <= 10 else (20 if n <= 50 else 2)
+        ours = best_time(lambda A=A, B=B, Q=Q, R=R: solvers.solve_dare(A, B, Q, R), number=number, repeat=repeat)
+        ref = best_time(lambda A=A, B=B, Q=Q, R=R: scipy.linalg.solve_discrete_are(A, B, Q, R), number=number,
+                        repeat=repeat)
+        V, _ = solvers.solve_dare(A, B, Q, R)
+        residual = solvers.dare_residual(A, B, Q, R, V)
+        ratio = ref / ours
+        target = 10.0 if n <= 10 else 1 / 1.2
+        rows.append({"name": f"infinite-horizon DARE, {name}", "n": n, "ours_s": ours, "baseline_s": ref,
+                     "baseline": "scipy.linalg.solve_discrete_are", "ratio": ratio,
+                     "target": ">= 10x" if n <= 10 else ">= 0.83x (never slower than 1.2x scipy)",
+                     "met": bool(ratio >= target and residual <= 1e-10), "relative_residual": residual})
+    return rows
+
+
+def bench_env_step(repeat: int) -> dict[str, Any]:
+    def stepper(env_id: str) -> Callable[[], object]:
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+        step = env.step
+        reset = env.reset
+
+        def run() -> None:
+            for _ in range(100):
+                _, _, term, trunc, _ = step(action)
+                if term or trunc:
+                    reset()
+
+        return run
+
+    ours = best_time(stepper("lqr_gym/LinearPendulum-v0"), number=20, repeat=repeat) / 100
+    base = best_time(stepper("Pendulum-v1"), number=20, repeat=repeat) / 100
+    return {"name": "one env step through gym.make (LinearPendulum-v0)", "ours_s": ours, "baseline_s": base,
+            "baseline": 'gym.make("Pendulum-v1").step', "ratio": base / ours, "target": ">= 2x",
+            "met": base / ours >= 2}
+
+
+def bench_vector(num_envs: int, repeat: int) -> dict[str, Any]:
+    ours_env = gym.make_vec("lqr_gym/LinearPendulum-v0", num_envs=num_envs)
+    base_env = gym.vector.SyncVectorEnv([lambda: gym.make("Pendulum-v1") for _ in range(num_envs)])
+    results = {}
+    for label, venv in (("ours", ours_env), ("base", base_env)):
+        venv.reset(seed=0)
+        actions = np.zeros(venv.action_space.shape, dtype=venv.action_space.dtype)
+        n_steps = 200 if label == "ours" else 3
+        results[label] = best_time(lambda venv=venv, actions=actions: venv.step(actions), number=n_steps,
+                                   repeat=repeat)
+    ours_sps = num_envs / results["ours"]
+    base_sps = num_envs / results["base"]
+    return {"name": f"gym.make_vec at {num_envs} envs (LinearPendulum-v0), env-steps/s", "ours_s": results["ours"],
+            "baseline_s": results["base"], "baseline": f"SyncVectorEnv over {num_envs} Pendulum-v1",
+            "ours_steps_per_s": ours_sps, "baseline_steps_per_s": base_sps, "ratio": ours_sps / base_sps,
+            "target": ">= 500x", "met": ours_sps / base_sps >= 500, "vector_env_class": type(ours_env).__name__}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=5, help="repeats per timing (best is kept)")
+    parser.add_argument("--sizes", default="3,5,10,20,50,100,200", help="random DARE sizes")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",") if s]
+    rows = [bench_backward(args.repeat)]
+    rows += bench_dare(sizes, args.repeat)
+    rows.append(bench_env_step(args.repeat))
+    rows.append(bench_vector(1024, args.repeat))
+    print(f"{'benchmark':<62} {'ours':>11} {'baseline':>11} {'ratio':>8}  target   met")
+    for r in rows:
+        print(f"{r['name']:<62} {r['ours_s'] * 1e6:>9.1f}us {r['baseline_s'] * 1e6:>9.1f}us {r['ratio']:>7.1f}x "
+              f" {r['target']:<8} {'yes' if r['met'] else 'NO'}")
+    meta = {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
+            "gymnasium": gym.__version__, "lqr_gym": lqr_gym.__version__, "machine": platform.machine(),
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "repeat": args.repeat}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"meta": meta, "benchmarks": rows}, indent=2, default=float))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
