@@ -1,0 +1,448 @@
+"""Train, save and load one stable-baselines3 model on an lqr_gym task.
+
+* :func:`train_model` builds the model from a :class:`~lqr_gym.rl.zoo.ZooEntry` (``VecNormalize`` when the
+  entry asks for it, exactly as rl-zoo3 does), seeds everything (``set_random_seed``, the model's ``seed``,
+  the training envs' seeds), runs single-threaded torch so that the same seed gives the same numbers in any
+  process, and scores the policy periodically with :class:`LearningCurveCallback` on the *evaluation
+  protocol* — the same :func:`lqr_gym.evaluation.evaluate` call, seeds and initial states that score the
+  analytic agents — so the learning curve and ``J*`` are directly comparable.
+* A policy trained on normalised observations is only meaningful with its normalisation:
+  :class:`NormalizedPolicy` is the ``PolicyPredictor`` that applies the frozen statistics and then calls the
+  model, so every learned agent is evaluated on the raw task like the analytic ones.
+* :func:`save_model` writes one self-contained SB3 zip (the normalisation statistics and the algorithm name
+  are stored as plain JSON attributes inside it); :func:`load_policy` reads it back as a ``PolicyPredictor``
+  (``lqr-gym evaluate ENV --agent PATH.zip``).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import time
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, model_kwargs
+
+__all__ = [
+    "CurvePoint",
+    "EvalProtocol",
+    "LearningCurveCallback",
+    "NormalizedPolicy",
+    "ProgressReporter",
+    "TrainedModel",
+    "load_policy",
+    "make_training_env",
+    "save_model",
+    "single_threaded_torch",
+    "train_model",
+]
+
+#: ``reporter(phase, done, total)`` — progress of one unit (``phase`` is ``"train"`` or ``"eval"``).
+ProgressReporter = Callable[[str, int, int], None]
+
+_NORM_ATTR = "lqr_gym_obs_normalization"
+_ALGO_ATTR = "lqr_gym_algo"
+
+
+@dataclass(frozen=True)
+class EvalProtocol:
+    """The evaluation protocol every agent of a comparison is scored on (DESIGN.md, "Evaluation protocol").
+
+    Attributes
+    ----------
+    env_id, env_kwargs
+        The task.
+    n_episodes
+        Episodes of the final evaluation.
+    seed
+        Seed of the evaluation episodes: the same for every agent, so every agent sees the same initial
+        states (and, on stochastic tasks, the same noise).
+    """
+
+    env_id: str
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    n_episodes: int = 100
+    seed: int = 1_000_003
+
+    def evaluate(
+        self, agent: Any, n_episodes: int | None = None, reporter: ProgressReporter | None = None
+    ) -> Any:
+        """Score ``agent`` with :func:`lqr_gym.evaluation.evaluate` (SB3's ``evaluate_policy`` underneath).
+
+        One sub-env per episode (``n_envs = n_episodes``, sub-env ``i`` seeded ``seed + i``), so the first
+        ``m`` episodes of any evaluation are the same ``m`` initial states. ``reporter("eval", done, n)``
+        is called as episodes finish.
+        """
+        from lqr_gym.evaluation import evaluate
+
+        n = self.n_episodes if n_episodes is None else n_episodes
+        wrapper = None if reporter is None else (lambda venv: _EpisodeCounter(venv, reporter, n))
+        return evaluate(
+            agent, self.env_id, env_kwargs=dict(self.env_kwargs), n_episodes=n, seed=self.seed, n_envs=n,
+            wrapper=wrapper,
+        )
+
+
+class _EpisodeCounter(VecEnvWrapper):
+    """Pass-through ``VecEnv`` wrapper reporting finished episodes (evaluation progress)."""
+
+    def __init__(self, venv: Any, reporter: ProgressReporter, total: int) -> None:
+        super().__init__(venv)
+        self.reporter = reporter
+        self.total = total
+        self.done = 0
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        n = int(np.count_nonzero(dones))
+        if n:
+            self.done = min(self.done + n, self.total)
+            self.reporter("eval", self.done, self.total)
+        return obs, rewards, dones, infos
+
+
+class NormalizedPolicy:
+    """A trained SB3 model behind SB3's ``PolicyPredictor`` protocol, with frozen observation normalisation.
+
+    ``predict(obs)`` returns ``model.predict(clip((obs − mean)/sqrt(var + eps), −clip_obs, clip_obs))`` —
+    what ``VecNormalize`` feeds the model during training — or ``model.predict(obs)`` without statistics.
+
+    Parameters
+    ----------
+    model
+        The SB3 model.
+    obs_mean, obs_var, clip_obs, epsilon
+        ``VecNormalize``'s ``obs_rms.mean``, ``obs_rms.var``, ``clip_obs`` and ``epsilon`` (``None``: no
+        normalisation).
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        obs_mean: NDArray[np.float64] | None = None,
+        obs_var: NDArray[np.float64] | None = None,
+        clip_obs: float = 10.0,
+        epsilon: float = 1e-8,
+    ) -> None:
+        self.model = model
+        self.obs_mean = None if obs_mean is None else np.asarray(obs_mean, dtype=np.float64).copy()
+        self.obs_var = None if obs_var is None else np.asarray(obs_var, dtype=np.float64).copy()
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+
+    @classmethod
+    def from_model(cls, model: Any) -> NormalizedPolicy:
+        """Snapshot the model's current ``VecNormalize`` statistics (or the ones stored in its zip)."""
+        vn = model.get_vec_normalize_env()
+        if vn is not None and vn.norm_obs:
+            return cls(model, vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon)
+        stored = getattr(model, _NORM_ATTR, None)
+        if stored:
+            return cls(model, np.asarray(stored["mean"]), np.asarray(stored["var"]),
+                       stored["clip_obs"], stored["epsilon"])
+        return cls(model)
+
+    @property
+    def normalization(self) -> dict[str, Any] | None:
+        """The statistics as plain JSON (``None`` without normalisation)."""
+        if self.obs_mean is None or self.obs_var is None:
+            return None
+        return {"mean": self.obs_mean.tolist(), "var": self.obs_var.tolist(),
+                "clip_obs": self.clip_obs, "epsilon": self.epsilon}
+
+    def normalize(self, observation: NDArray[Any]) -> NDArray[Any]:
+        """Apply the frozen statistics to an observation or a batch of observations."""
+        if self.obs_mean is None or self.obs_var is None:
+            return observation
+        scale = np.sqrt(self.obs_var + self.epsilon)
+        obs = (np.asarray(observation, dtype=np.float64) - self.obs_mean) / scale
+        return np.clip(obs, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(
+        self,
+        observation: NDArray[Any],
+        state: tuple[NDArray[Any], ...] | None = None,
+        episode_start: NDArray[Any] | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[Any], tuple[NDArray[Any], ...] | None]:
+        """SB3's ``predict`` on normalised observations (see the class docstring)."""
+        action, new_state = self.model.predict(
+            self.normalize(observation), state=state, episode_start=episode_start, deterministic=deterministic
+        )
+        return action, new_state
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One point of a learning curve: the policy after ``timesteps`` steps, scored on the protocol."""
+
+    timesteps: int
+    mean_cost: float
+    ci_low: float
+    ci_high: float
+
+
+def _result_stats(result: Any) -> tuple[float, float, float]:
+    return float(result.mean_cost), float(result.ci_low), float(result.ci_high)
+
+
+class LearningCurveCallback(BaseCallback):
+    """SB3 callback scoring the current policy every ``eval_freq`` steps on the evaluation protocol.
+
+    Points are taken at ``t = 0`` (the untrained policy) and whenever ``num_timesteps`` crosses the next
+    multiple of ``eval_freq``; the time spent evaluating is tracked so the training wall time can exclude it.
+
+    Parameters
+    ----------
+    protocol
+        The comparison's evaluation protocol (same seeds and initial states as every other agent).
+    eval_freq
+        Steps between points.
+    n_episodes
+        Episodes per point.
+    total
+        Training budget (for progress reports).
+    reporter
+        Progress hook ``reporter("train", done, total)``, called about 200 times per run.
+    """
+
+    def __init__(
+        self,
+        protocol: EvalProtocol,
+        eval_freq: int,
+        n_episodes: int,
+        total: int,
+        reporter: ProgressReporter | None = None,
+    ) -> None:
+        super().__init__(verbose=0)
+        self.protocol = protocol
+        self.eval_freq = max(int(eval_freq), 1)
+        self.n_episodes = int(n_episodes)
+        self.total = int(total)
+        self.reporter = reporter
+        self.points: list[CurvePoint] = []
+        self.eval_time = 0.0
+        self._next = 0
+        self._last_report = 0
+
+    def score(self) -> None:
+        """Evaluate the current policy now and append a point."""
+        start = time.perf_counter()
+        res = self.protocol.evaluate(NormalizedPolicy.from_model(self.model), n_episodes=self.n_episodes)
+        self.points.append(CurvePoint(int(self.num_timesteps), *_result_stats(res)))
+        self.eval_time += time.perf_counter() - start
+        self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+
+    def _on_training_start(self) -> None:
+        self.score()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self.score()
+        if self.reporter is not None and self.num_timesteps - self._last_report >= max(self.total // 200, 1):
+            self._last_report = self.num_timesteps
+            self.reporter("train", min(int(self.num_timesteps), self.total), self.total)
+        return True
+
+
+class single_threaded_torch:
+    """Context manager: ``torch.set_num_threads(1)`` inside, the previous value restored after.
+
+    One thread makes CPU results independent of the process they run in (``--jobs N`` equals ``--jobs 1``)
+    and stops N workers from oversubscribing the cores.
+    """
+
+    def __enter__(self) -> single_threaded_torch:
+        import torch
+
+        self._previous = torch.get_num_threads()
+        torch.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import torch
+
+        torch.set_num_threads(self._previous)
+
+
+def make_training_env(
+    env_id: str,
+    *,
+    env_kwargs: Mapping[str, Any] | None,
+    n_envs: int,
+    seed: int,
+    normalize_kwargs: Mapping[str, Any] | None,
+) -> Any:
+    """The training ``VecEnv``: ``n_envs`` monitored copies (``DummyVecEnv``), seeded, ``VecNormalize``-d."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=dict(env_kwargs or {}))
+    if normalize_kwargs is not None:
+        env = VecNormalize(env, **dict(normalize_kwargs))
+    return env
+
+
+@dataclass
+class TrainedModel:
+    """A trained model and what the comparison records about its training."""
+
+    model: Any
+    policy: NormalizedPolicy
+    curve: list[CurvePoint]
+    timesteps: int
+    train_wall_time: float
+    eval_wall_time: float
+
+
+def train_model(
+    entry: ZooEntry,
+    *,
+    seed: int,
+    protocol: EvalProtocol,
+    curve_points: int = 10,
+    curve_episodes: int = 10,
+    tensorboard_log: str | None = None,
+    reporter: ProgressReporter | None = None,
+    verbose: int = 0,
+) -> TrainedModel:
+    """Train ``entry.algo`` on ``protocol.env_id`` for ``entry.n_timesteps`` steps from ``seed``.
+
+    Parameters
+    ----------
+    entry
+        Zoo hyperparameters (with any overrides).
+    seed
+        Training seed: ``set_random_seed(seed)``, the model's ``seed`` and the training envs' seeds.
+    protocol
+        The evaluation protocol; the learning curve uses it with ``curve_episodes`` episodes.
+    curve_points
+        Number of learning-curve points after ``t = 0`` (``eval_freq = n_timesteps // curve_points``).
+    tensorboard_log
+        Directory for SB3's TensorBoard logs (``None``: none).
+    reporter
+        Progress hook ``reporter("train", done, total)``.
+
+    Returns
+    -------
+    TrainedModel
+        ``train_wall_time`` excludes the time spent on learning-curve evaluations.
+    """
+    from stable_baselines3.common.utils import set_random_seed
+
+    if curve_points < 1:
+        raise InvalidArgumentError("curve_points", f"must be >= 1, got {curve_points}")
+    total = entry.n_timesteps
+    with single_threaded_torch():
+        set_random_seed(seed)
+        env = make_training_env(
+            protocol.env_id, env_kwargs=protocol.env_kwargs, n_envs=entry.n_envs, seed=seed,
+            normalize_kwargs=entry.normalize_kwargs(),
+        )
+        cls = algorithm_class(entry.algo)
+        n_actions = int(np.prod(env.action_space.shape))
+        kwargs = model_kwargs(entry, n_actions)
+        model = cls(entry.policy, env, seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, **kwargs)
+        callback = LearningCurveCallback(
+            protocol, max(total // curve_points, 1), curve_episodes, total, reporter
+        )
+        start = time.perf_counter()
+        model.learn(total_timesteps=total, callback=callback, tb_log_name=f"{entry.algo}_seed{seed}")
+        wall = time.perf_counter() - start
+        if not callback.points or callback.points[-1].timesteps < model.num_timesteps:
+            callback.score()
+        if reporter is not None:
+            reporter("train", total, total)
+        policy = NormalizedPolicy.from_model(model)
+        setattr(model, _NORM_ATTR, policy.normalization)
+        setattr(model, _ALGO_ATTR, entry.algo)
+        env.close()
+    return TrainedModel(
+        model=model,
+        policy=policy,
+        curve=list(callback.points),
+        timesteps=int(model.num_timesteps),
+        train_wall_time=max(wall - callback.eval_time, 0.0),
+        eval_wall_time=callback.eval_time,
+    )
+
+
+def save_model(model: Any, path: str | os.PathLike[str] | Any) -> None:
+    """Write ``model`` as one SB3 zip (``path`` a file name or a binary file object).
+
+    The observation-normalisation statistics and the algorithm name travel inside the zip as plain JSON
+    attributes, so :func:`load_policy` needs nothing else.
+    """
+    if getattr(model, _ALGO_ATTR, None) is None:
+        for name in ALGORITHMS:
+            if type(model) is algorithm_class(name):
+                setattr(model, _ALGO_ATTR, name)
+    if not hasattr(model, _NORM_ATTR):
+        setattr(model, _NORM_ATTR, NormalizedPolicy.from_model(model).normalization)
+    model.save(path, exclude=["env", "_vec_normalize_env"])
+
+
+def _zip_algo(path: Path) -> str | None:
+    """The algorithm name recorded in an SB3 zip (ours), or guessed from its pickled policy class."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data"))
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError):
+        return None
+    algo = data.get(_ALGO_ATTR)
+    if isinstance(algo, str) and algo in ALGORITHMS:
+        return algo
+    serialized = data.get("policy_class", {}).get(":serialized:", "")
+    try:
+        blob = base64.b64decode(serialized)
+    except (ValueError, TypeError):
+        return None
+    for name, spec in ALGORITHMS.items():
+        module = spec.split(":")[0]
+        if f"{module}.{name}".encode() in blob:
+            return name
+    return None
+
+
+def load_policy(path: str | os.PathLike[str], *, algo: str | None = None) -> NormalizedPolicy:
+    """Load an SB3 zip written by :func:`save_model` (or any SB3 zip) as a ``PolicyPredictor``.
+
+    Parameters
+    ----------
+    path
+        The ``.zip`` file.
+    algo
+        The algorithm, if the zip does not record it (SB3 zips from elsewhere).
+
+    Raises
+    ------
+    InvalidArgumentError
+        If the file does not exist, is not an SB3 zip, or its algorithm cannot be told.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InvalidArgumentError("agent", f"no such file: {p}")
+    if not zipfile.is_zipfile(p):
+        raise InvalidArgumentError("agent", f"{p} is not an SB3 model zip")
+    name = algo or _zip_algo(p)
+    if name is None:
+        raise InvalidArgumentError("agent", f"cannot tell which algorithm saved {p}")
+    try:
+        model = algorithm_class(name).load(p, device="cpu")
+    except Exception as exc:  # SB3 raises many types for foreign files
+        raise InvalidArgumentError("agent", f"cannot load {p} as {name}: {exc}") from exc
+    return NormalizedPolicy.from_model(model)

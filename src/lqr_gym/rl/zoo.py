@@ -1,0 +1,315 @@
+"""The agent zoo: per-algorithm, per-task hyperparameters in rl-zoo3's YAML format.
+
+The zoo is the top-level ``agents/`` directory of the repository, one file per algorithm
+(``agents/ppo.yml``, ``agents/ars.yml``, ...), each a mapping from a Gymnasium id to the hyperparameters
+rl-zoo3 understands::
+
+    lqr_gym/LinearPendulum-v0:
+      n_timesteps: !!float 1e5
+      policy: MlpPolicy
+      normalize: "dict(norm_obs=True, norm_reward=True)"
+      n_envs: 8
+      gamma: 0.999
+      policy_kwargs: "dict(net_arch=[64, 64])"
+
+A ``default`` entry, as in rl-zoo3, is used for ids without their own entry. The same files work with
+rl-zoo3 itself::
+
+    python -m rl_zoo3.train --algo ppo --env lqr_gym/LinearPendulum-v0 --gym-packages lqr_gym \\
+        --conf-file agents/ppo.yml
+
+This module reads an entry into a :class:`ZooEntry` whose ``hyperparams`` stay plain YAML/JSON values (so a
+result file records exactly what was used and a hash of them identifies a unit of work), and turns them
+into SB3 constructor keyword arguments with :func:`model_kwargs` the way rl-zoo3's ``ExperimentManager``
+does: ``lin_<x>`` schedules, ``policy_kwargs`` strings, ``noise_type``/``noise_std`` action noise,
+``train_freq`` lists, ``normalize`` (a ``VecNormalize`` on the training env).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import inspect
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lqr_gym.errors import InvalidArgumentError
+
+__all__ = [
+    "ALGORITHMS",
+    "ZOO_ENV_VAR",
+    "ZooEntry",
+    "algorithm_class",
+    "default_zoo_dir",
+    "load_zoo_entry",
+    "model_kwargs",
+    "parse_hyperparam_overrides",
+]
+
+#: Algorithms the comparison knows, by rl-zoo3's names, with their ``module:Class``.
+ALGORITHMS: dict[str, str] = {
+    "ppo": "stable_baselines3:PPO",
+    "a2c": "stable_baselines3:A2C",
+    "sac": "stable_baselines3:SAC",
+    "td3": "stable_baselines3:TD3",
+    "ars": "sb3_contrib:ARS",
+}
+
+#: Environment variable naming the zoo directory (overrides the repository's ``agents/``).
+ZOO_ENV_VAR = "LQR_GYM_ZOO"
+
+# Keys that rl-zoo3 consumes itself (never passed to the model constructor).
+_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std"}
+# rl-zoo3 keys this package does not support: they would change the task or the training loop.
+_UNSUPPORTED = {
+    "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "env_kwargs", "monitor_kwargs",
+    "replay_buffer_class", "replay_buffer_kwargs",
+}
+_SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
+
+
+def algorithm_class(algo: str) -> type[Any]:
+    """The SB3 / sb3-contrib class of ``algo`` (``"ppo"``, ``"a2c"``, ``"sac"``, ``"td3"``, ``"ars"``).
+
+    Raises
+    ------
+    InvalidArgumentError
+        For an unknown name (the message lists the known ones).
+    """
+    if algo not in ALGORITHMS:
+        raise InvalidArgumentError(
+            "algo", f"unknown algorithm {algo!r}; choose from {', '.join(ALGORITHMS)}"
+        )
+    module, name = ALGORITHMS[algo].split(":")
+    cls: type[Any] = getattr(importlib.import_module(module), name)
+    return cls
+
+
+def default_zoo_dir() -> Path:
+    """The zoo directory: ``$LQR_GYM_ZOO`` if set, else the repository's top-level ``agents/``."""
+    env = os.environ.get(ZOO_ENV_VAR)
+    if env:
+        return Path(env)
+    # src/lqr_gym/rl/zoo.py -> repository root
+    return Path(__file__).resolve().parents[3] / "agents"
+
+
+@dataclass(frozen=True)
+class ZooEntry:
+    """One algorithm's hyperparameters for one task, as read from the zoo (plain YAML values).
+
+    Attributes
+    ----------
+    algo, env_id
+        rl-zoo3 algorithm name and Gymnasium id.
+    hyperparams
+        The entry with overrides applied, rl-zoo3 keys included (``n_timesteps``, ``policy``, ``n_envs``,
+        ``normalize``, ...): JSON-serialisable, recorded in every result.
+    source
+        ``"<file>:<key>"`` the entry came from (``<key>`` is the id or ``default``).
+    """
+
+    algo: str
+    env_id: str
+    hyperparams: Mapping[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def n_timesteps(self) -> int:
+        """Training budget in environment steps."""
+        return int(float(self.hyperparams["n_timesteps"]))
+
+    @property
+    def n_envs(self) -> int:
+        """Number of parallel training environments (rl-zoo3 trains ARS on one)."""
+        return int(self.hyperparams.get("n_envs", 1))
+
+    @property
+    def policy(self) -> str:
+        """SB3 policy name (``MlpPolicy``, ``LinearPolicy`` for ARS, ...)."""
+        return str(self.hyperparams.get("policy", "MlpPolicy"))
+
+    def normalize_kwargs(self) -> dict[str, Any] | None:
+        """``VecNormalize`` keyword arguments, or ``None`` without normalisation (rl-zoo3 semantics)."""
+        value = self.hyperparams.get("normalize", False)
+        if value is False or value is None:
+            return None
+        if value is True:
+            kwargs: dict[str, Any] = {}
+        elif isinstance(value, str):
+            kwargs = dict(_safe_eval("normalize", value))
+        elif isinstance(value, Mapping):
+            kwargs = dict(value)
+        else:
+            raise InvalidArgumentError(
+                "normalize", f"expected a bool, dict or 'dict(...)' string, got {value!r}"
+            )
+        if "gamma" in self.hyperparams and "gamma" not in kwargs:
+            kwargs["gamma"] = float(self.hyperparams["gamma"])
+        return kwargs
+
+
+def _safe_eval(key: str, text: str) -> Any:
+    """Evaluate an rl-zoo3 ``"dict(...)"`` string with only ``dict``, ``nn``, ``th`` (torch) in scope."""
+    import torch
+
+    namespace = {"dict": dict, "nn": torch.nn, "th": torch, "True": True, "False": False, "None": None}
+    try:
+        return eval(text, {"__builtins__": {}}, namespace)
+    except Exception as exc:
+        raise InvalidArgumentError(key, f"cannot read {text!r}: {exc}") from exc
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise InvalidArgumentError(
+            "zoo", f"no hyperparameter file {path} (set --zoo DIR or ${ZOO_ENV_VAR})"
+        ) from None
+    except yaml.YAMLError as exc:
+        raise InvalidArgumentError("zoo", f"{path} is not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise InvalidArgumentError("zoo", f"{path} must map env ids to hyperparameters")
+    return data
+
+
+def load_zoo_entry(
+    algo: str,
+    env_id: str,
+    *,
+    zoo_dir: str | os.PathLike[str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> ZooEntry:
+    """Read ``algo``'s hyperparameters for ``env_id`` from ``<zoo_dir>/<algo>.yml``.
+
+    Parameters
+    ----------
+    algo
+        rl-zoo3 algorithm name (see :data:`ALGORITHMS`).
+    env_id
+        Gymnasium id (``lqr_gym/LinearPendulum-v0``); falls back to the file's ``default`` entry.
+    zoo_dir
+        Directory of the YAML files (default :func:`default_zoo_dir`).
+    overrides
+        Values replacing the file's (``n_timesteps`` from ``--timesteps``, ``--hyperparams k=v``).
+
+    Raises
+    ------
+    InvalidArgumentError
+        Unknown algorithm, missing file or entry, an unsupported rl-zoo3 key, or a non-positive
+        ``n_timesteps``.
+    """
+    algorithm_class(algo)  # validates the name
+    directory = Path(zoo_dir) if zoo_dir is not None else default_zoo_dir()
+    path = directory / f"{algo}.yml"
+    data = _read_yaml(path)
+    if env_id in data:
+        key = env_id
+    elif "default" in data:
+        key = "default"
+    else:
+        raise InvalidArgumentError("zoo", f"no {algo} hyperparameters for {env_id} (nor 'default') in {path}")
+    entry = data[key]
+    if not isinstance(entry, dict):
+        raise InvalidArgumentError("zoo", f"{path}:{key} must be a mapping")
+    hyperparams = copy.deepcopy(entry)
+    if overrides:
+        hyperparams.update(overrides)
+    bad = sorted(set(hyperparams) & _UNSUPPORTED)
+    if bad:
+        raise InvalidArgumentError("zoo", f"{path}:{key}: rl-zoo3 key(s) {', '.join(bad)} not supported here")
+    if "n_timesteps" not in hyperparams:
+        raise InvalidArgumentError("zoo", f"{path}:{key} has no n_timesteps")
+    n = float(hyperparams["n_timesteps"])
+    if not n > 0 or n != int(n):
+        raise InvalidArgumentError(
+            "timesteps", f"must be a positive integer, got {hyperparams['n_timesteps']!r}"
+        )
+    hyperparams["n_timesteps"] = int(n)
+    return ZooEntry(algo=algo, env_id=env_id, hyperparams=hyperparams, source=f"{path}:{key}")
+
+
+def _linear_schedule(initial: float) -> Callable[[float], float]:
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * initial
+
+    return schedule
+
+
+def model_kwargs(entry: ZooEntry, n_actions: int) -> dict[str, Any]:
+    """SB3 constructor keyword arguments of ``entry`` (everything but ``policy`` and ``env``).
+
+    Follows rl-zoo3's pre-processing: ``"lin_<x>"`` → linear schedule from ``x``; ``policy_kwargs`` strings
+    evaluated (with only ``dict`` and ``torch.nn`` in scope); ``noise_type`` (``normal`` or
+    ``ornstein-uhlenbeck``) with ``noise_std`` → ``action_noise``; ``train_freq`` lists → tuples.
+
+    Raises
+    ------
+    InvalidArgumentError
+        For a key the algorithm's constructor does not take, or an unreadable value.
+    """
+    import numpy as np
+
+    cls = algorithm_class(entry.algo)
+    hp = {k: copy.deepcopy(v) for k, v in entry.hyperparams.items() if k not in _ZOO_KEYS}
+    for key in _SCHEDULE_KEYS:
+        value = hp.get(key)
+        if isinstance(value, str):
+            kind, _, initial = value.partition("_")
+            if kind != "lin":
+                raise InvalidArgumentError(key, f"only 'lin_<value>' schedules are supported, got {value!r}")
+            hp[key] = _linear_schedule(float(initial))
+    if isinstance(hp.get("policy_kwargs"), str):
+        hp["policy_kwargs"] = _safe_eval("policy_kwargs", hp["policy_kwargs"])
+    if isinstance(hp.get("train_freq"), list):
+        hp["train_freq"] = tuple(hp["train_freq"])
+    noise_type = entry.hyperparams.get("noise_type")
+    if noise_type is not None:
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+        sigma = float(entry.hyperparams.get("noise_std", 0.1)) * np.ones(n_actions)
+        if "normal" in noise_type:
+            hp["action_noise"] = NormalActionNoise(mean=np.zeros(n_actions), sigma=sigma)
+        elif "ornstein-uhlenbeck" in noise_type:
+            hp["action_noise"] = OrnsteinUhlenbeckActionNoise(mean=np.zeros(n_actions), sigma=sigma)
+        else:
+            raise InvalidArgumentError("noise_type", f"unknown action noise {noise_type!r}")
+    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    unknown = sorted(set(hp) - accepted)
+    if unknown:
+        raise InvalidArgumentError(
+            "zoo", f"{entry.source}: {cls.__name__} takes no hyperparameter(s) {', '.join(unknown)}"
+        )
+    return hp
+
+
+def parse_hyperparam_overrides(items: list[str] | None) -> dict[str, Any]:
+    """Parse ``KEY=VALUE`` strings (values read as YAML: numbers, bools, strings, lists).
+
+    Raises
+    ------
+    InvalidArgumentError
+        For an item without ``=``.
+    """
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InvalidArgumentError("hyperparams", f"expected KEY=VALUE, got {item!r}")
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):  # YAML 1.1 reads "3e-4" as a string
+            try:
+                parsed = float(parsed)
+            except ValueError:
+                pass
+        out[key.strip()] = parsed
+    return out
