@@ -1,0 +1,248 @@
+"""Hypothesis property tests of the LQ core on random stabilisable systems.
+
+Hypothesis draws a seed and the sizes (n in 1..5, k in 1..3, and a few structural switches); the matrices
+are built with NumPy from that seed, so every failing example is reproducible from the printed seed.
+Stabilisability is decided independently of the package (PBH rank test written here) and systems that
+fail it are discarded with ``assume``.
+
+By default the examples are derandomised (the same ones on every run, so the suite is stable on CI); set
+``LQR_GYM_HYPOTHESIS=explore`` to draw fresh random examples, and many more of them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+
+from lqr_gym.problems import LQProblem
+from lqr_gym.solvers import (
+    dare_residual,
+    evaluate_linear_policy,
+    expected_cost,
+    solve_dare,
+    solve_lqr,
+    stationary_lqr,
+)
+
+_EXPLORE = os.environ.get("LQR_GYM_HYPOTHESIS", "") == "explore"
+PROPERTY = settings(
+    max_examples=400 if _EXPLORE else 40,
+    deadline=None,
+    derandomize=not _EXPLORE,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+
+
+@dataclass
+class System:
+    seed: int
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    P: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def k(self) -> int:
+        return self.B.shape[1]
+
+
+def pbh_stabilisable(A: np.ndarray, B: np.ndarray, margin: float = 1e-6) -> bool:
+    """Independent Hautus test with a safety margin: every |λ| ≥ 1 mode is clearly reachable by B."""
+    n = A.shape[0]
+    for lam in np.linalg.eigvals(A):
+        if abs(lam) >= 1.0 - 1e-9:
+            sv = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
+            if sv[-1] < margin * max(1.0, np.abs(A).max(), np.abs(B).max()):
+                return False
+    return True
+
+
+@st.composite
+def systems(draw: st.DrawFn) -> System:
+    seed = draw(st.integers(min_value=0, max_value=2**32 - 1), label="seed")
+    n = draw(st.integers(min_value=1, max_value=5), label="n")
+    k = draw(st.integers(min_value=1, max_value=3), label="k")
+    radius = draw(st.floats(min_value=0.3, max_value=1.6), label="spectral radius of A")
+    uncontrollable = draw(st.booleans(), label="with a stable uncontrollable part") and n >= 2
+    cross = draw(st.booleans(), label="with a cross term P")
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    A *= radius / max(abs(np.linalg.eigvals(A)).max(), 1e-12)
+    B = rng.normal(size=(n, k))
+    if uncontrollable:
+        m = int(rng.integers(1, n))  # dimension of the unreachable, stable block
+        Au = rng.normal(size=(m, m))
+        Au *= 0.9 / max(abs(np.linalg.eigvals(Au)).max(), 1e-12)
+        A_blk = np.zeros((n, n))
+        A_blk[: n - m, : n - m] = A[: n - m, : n - m]
+        A_blk[: n - m, n - m :] = rng.normal(size=(n - m, m))
+        A_blk[n - m :, n - m :] = Au
+        B_blk = np.vstack([B[: n - m], np.zeros((m, k))])
+        Tm, _ = np.linalg.qr(rng.normal(size=(n, n)))  # orthogonal change of coordinates
+        A, B = Tm @ A_blk @ Tm.T, Tm @ B_blk
+    # joint stage Hessian [[Q, P], [Pᵀ, R]] positive definite (so Q ≻ 0: (Q, A) detectable)
+    L = rng.normal(size=(n + k, n + k))
+    H = L @ L.T / (n + k) + 0.1 * np.eye(n + k)
+    Q, R = H[:n, :n], H[n:, n:]
+    P = H[:n, n:] if cross else None
+    assume(pbh_stabilisable(A, B))
+    # keep value iteration's linear convergence bounded: closed loop of the optimum not too close to |λ| = 1
+    V = scipy.linalg.solve_discrete_are(A, B, Q, R, s=P)
+    Pm = np.zeros((n, k)) if P is None else P
+    K = -np.linalg.solve(R + B.T @ V @ B, Pm.T + B.T @ V @ A)
+    assume(max(abs(np.linalg.eigvals(A + B @ K))) < 0.995)
+    event(f"n={n}, k={k}")
+    event("stable A" if radius < 1 else "unstable A")
+    event("uncontrollable part" if uncontrollable else "controllable")
+    return System(seed=seed, A=A, B=B, Q=Q, R=R, P=P)
+
+
+def rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+def closed_loop_residual(sys: System, V: np.ndarray) -> float:
+    """Relative residual of (2.2.15) in the closed-loop form V = Q + PK + KᵀPᵀ + KᵀRK + (A+BK)ᵀV(A+BK)."""
+    Pm = np.zeros((sys.n, sys.k)) if sys.P is None else sys.P
+    K = -np.linalg.solve(sys.R + sys.B.T @ V @ sys.B, Pm.T + sys.B.T @ V @ sys.A)
+    Acl = sys.A + sys.B @ K
+    rhs = sys.Q + Pm @ K + K.T @ Pm.T + K.T @ sys.R @ K + Acl.T @ V @ Acl
+    return float(np.linalg.norm(V - rhs) / np.linalg.norm(V))
+
+
+@PROPERTY
+@given(sys=systems())
+def test_dare_methods_agree_and_solve_the_dare(sys: System) -> None:
+    """doubling = value iteration = scipy; tiny residual; V symmetric PSD; the stationary closed loop is stable."""
+    V_ref = scipy.linalg.solve_discrete_are(sys.A, sys.B, sys.Q, sys.R, s=sys.P)
+    Vs = {}
+    for method in ("doubling", "value_iteration", "scipy"):
+        V, _ = solve_dare(sys.A, sys.B, sys.Q, sys.R, sys.P, method=method)
+        Vs[method] = V
+        assert rel(V, V_ref) < 1e-8, (method, rel(V, V_ref))
+        assert dare_residual(sys.A, sys.B, sys.Q, sys.R, V, sys.P) <= 1e-10
+        assert closed_loop_residual(sys, V) <= 1e-10
+        assert np.array_equal(V, V.T) or np.abs(V - V.T).max() <= 1e-12 * np.abs(V).max()
+        assert np.linalg.eigvalsh(0.5 * (V + V.T)).min() >= -1e-10 * np.abs(V).max()
+    assert rel(Vs["doubling"], Vs["value_iteration"]) < 1e-8
+    # the problem-level solve, in the half form (V = 2 × standard), has a stable closed loop
+    problem = LQProblem.create(sys.A, sys.B, sys.Q, sys.R, P=sys.P, horizon=1)
+    for method in ("doubling", "value_iteration"):
+        stat = stationary_lqr(problem, method=method)
+        assert rel(stat.V, 2 * V_ref) < 1e-8
+        assert max(abs(stat.closed_loop(sys.A, sys.B))) < 1.0
+        assert max(abs(np.linalg.eigvals(sys.A + sys.B @ stat.K))) < 1.0
+
+
+@st.composite
+def finite_problems(draw: st.DrawFn) -> tuple[System, LQProblem, int]:
+    sys = draw(systems())
+    T = draw(st.integers(min_value=1, max_value=20), label="horizon")
+    extra_seed = draw(st.integers(min_value=0, max_value=2**32 - 1), label="seed of the affine/noise terms")
+    rng = np.random.default_rng(extra_seed)
+    n, k = sys.n, sys.k
+    Ls = 0.3 * rng.normal(size=(n, n))
+    L0 = 0.5 * rng.normal(size=(n, n))
+    Lf = rng.normal(size=(n, n))
+    problem = LQProblem.create(
+        sys.A, sys.B, sys.Q, sys.R, P=sys.P, horizon=T,
+        gx=rng.normal(size=n), gu=rng.normal(size=k), const=1.0, offset=0.5 * rng.normal(size=n),
+        noise_cov=Ls @ Ls.T, Qf=Lf @ Lf.T, gf=rng.normal(size=n),
+        x0_mean=rng.normal(size=n), x0_cov=L0 @ L0.T,
+    )
+    return sys, problem, extra_seed
+
+
+@PROPERTY
+@given(data=finite_problems(), scale=st.sampled_from([1e-3, 1e-1, 1.0]))
+def test_no_perturbation_of_the_optimal_gains_lowers_the_expected_cost(
+    data: tuple[System, LQProblem, int], scale: float
+) -> None:
+    _, problem, seed = data
+    sol = solve_lqr(problem)
+    J_opt = expected_cost(problem, sol)
+    ev = evaluate_linear_policy(problem, sol.K, sol.k)
+    assert abs(expected_cost(problem, ev) - J_opt) <= 1e-9 * max(1.0, abs(J_opt))
+    rng = np.random.default_rng(seed + 1)
+    tol = 1e-9 * max(1.0, abs(J_opt))
+    for which in ("K", "k", "both", "one step"):
+        dK = scale * rng.normal(size=sol.K.shape) * max(1.0, np.abs(sol.K).max())
+        dk = scale * rng.normal(size=sol.k.shape) * max(1.0, np.abs(sol.k).max())
+        if which == "K":
+            dk[:] = 0.0
+        elif which == "k":
+            dK[:] = 0.0
+        elif which == "one step":
+            t = int(rng.integers(problem.horizon))
+            mask = np.arange(problem.horizon) == t
+            dK[~mask] = 0.0
+            dk[~mask] = 0.0
+        J = expected_cost(problem, evaluate_linear_policy(problem, sol.K + dK, sol.k + dk))
+        assert J >= J_opt - tol, (which, J, J_opt)
+
+
+@PROPERTY
+@given(data=finite_problems())
+def test_finite_horizon_values_are_symmetric_psd(data: tuple[System, LQProblem, int]) -> None:
+    """Every V_t of a problem with a PSD joint stage Hessian and PSD terminal cost is symmetric PSD."""
+    _, problem, _ = data
+    sol = solve_lqr(problem)
+    for t in range(problem.horizon + 1):
+        V = sol.V[t]
+        scale = max(np.abs(V).max(), 1e-300)
+        assert np.abs(V - V.T).max() <= 1e-12 * scale
+        assert np.linalg.eigvalsh(0.5 * (V + V.T)).min() >= -1e-10 * scale
+
+
+@PROPERTY
+@given(
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+    n=st.integers(min_value=2, max_value=5),
+    k=st.integers(min_value=1, max_value=3),
+    radius_u=st.floats(min_value=0.3, max_value=1.6),
+)
+def test_check_stabilisable_agrees_with_an_independent_pbh_test(seed: int, n: int, k: int,
+                                                                radius_u: float) -> None:
+    """Block-triangular systems whose unreachable block is stable or not: refused iff PBH says so."""
+    from lqr_gym.errors import NotStabilisableError
+    from lqr_gym.solvers import check_stabilisable
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(1, n))
+    Au = rng.normal(size=(m, m))
+    eig_u = np.linalg.eigvals(Au)
+    Au *= radius_u / max(abs(eig_u).max(), 1e-12)
+    assume(np.all(np.abs(np.abs(np.linalg.eigvals(Au)) - 1.0) > 1e-3))  # no borderline |λ| ≈ 1
+    A = np.zeros((n, n))
+    A[: n - m, : n - m] = 1.5 * rng.normal(size=(n - m, n - m))
+    A[: n - m, n - m :] = rng.normal(size=(n - m, m))
+    A[n - m :, n - m :] = Au
+    B = np.vstack([rng.normal(size=(n - m, k)), np.zeros((m, k))])
+    Tm, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    A, B = Tm @ A @ Tm.T, Tm @ B
+    unstable_unreachable = bool(np.any(np.abs(np.linalg.eigvals(Au)) > 1.0))
+    assert pbh_stabilisable(A, B) == (not unstable_unreachable)
+    if unstable_unreachable:
+        try:
+            check_stabilisable(A, B)
+        except NotStabilisableError as err:
+            # the named mode is an unstable eigenvalue of the unreachable block, with wᵀB = 0, wᵀA = λwᵀ
+            assert abs(err.eigenvalue) > 1.0
+            assert np.min(np.abs(np.linalg.eigvals(Au) - err.eigenvalue)) < 1e-8
+            w = np.asarray(err.left_eigenvector)
+            assert np.abs(w @ B).max() <= 1e-8 * np.abs(w).max()
+            assert np.abs(w @ A - err.eigenvalue * w).max() <= 1e-8 * np.abs(w).max()
+        else:
+            raise AssertionError("an unstable unreachable mode was not detected")
+    else:
+        check_stabilisable(A, B)
