@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import abc
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -276,19 +277,30 @@ class BaseAgent(abc.ABC):
         return None if self.horizon is None else (np.zeros(n, dtype=np.int64),)
 
     def _read_observation(self, observation: Any) -> tuple[FloatArray, bool]:
-        if isinstance(observation, Mapping):
-            raise ArgumentTypeError("observation", "dict observations are not supported by lqr_gym agents")
-        obs = as_finite_array("observation", observation, ndim=(1, 2))
         w = self.observation_width
-        if obs.shape[-1] != w or obs.shape[0] == 0:
-            hint = ""
-            if obs.shape[-1] == w + 1 and not self.observe_time:
-                hint = " — does the env append t/T (observe_time=True)? Build the agent with from_env(env)"
-            elif obs.shape[-1] == w - 1 and self.observe_time:
-                hint = " — the agent expects the t/T feature (observe_time=True); the env does not append it"
-            raise InvalidArgumentError(
-                "observation", f"expected shape ({w},) or (n_envs, {w}), got {obs.shape}{hint}"
-            )
+        obs: FloatArray
+        if (
+            type(observation) is np.ndarray
+            and observation.dtype.kind == "f"
+            and 1 <= observation.ndim <= 2
+            and observation.shape[-1] == w
+            and observation.size
+            and math.isfinite(float(observation.sum()))  # NaN/inf propagate through the sum
+        ):
+            obs = observation  # fast path: the common case inside evaluate_policy
+        else:
+            if isinstance(observation, Mapping):
+                raise ArgumentTypeError("observation", "dict observations are not supported by lqr_gym agents")
+            obs = as_finite_array("observation", observation, ndim=(1, 2))
+            if obs.shape[-1] != w or obs.shape[0] == 0:
+                hint = ""
+                if obs.shape[-1] == w + 1 and not self.observe_time:
+                    hint = " — does the env append t/T (observe_time=True)? Build the agent with from_env(env)"
+                elif obs.shape[-1] == w - 1 and self.observe_time:
+                    hint = " — the agent expects the t/T feature (observe_time=True); the env does not append it"
+                raise InvalidArgumentError(
+                    "observation", f"expected shape ({w},) or (n_envs, {w}), got {obs.shape}{hint}"
+                )
         batched = obs.ndim == 2
         x = obs.reshape(-1, w)
         if self.observe_time:
@@ -317,9 +329,7 @@ class BaseAgent(abc.ABC):
                 raise InvalidArgumentError(
                     "state", f"expected {n_envs} time indices (one per observation), got shape {arr.shape}"
                 )
-            if np.any(arr < 0):
-                raise InvalidArgumentError("state", f"time indices must be >= 0, got {arr.tolist()}")
-            t = arr.astype(np.int64, copy=True)
+            t = arr.astype(np.int64)  # always a copy: never mutate the caller's array
         if episode_start is not None:
             es = np.asarray(episode_start)
             if es.ndim == 0:
@@ -328,11 +338,17 @@ class BaseAgent(abc.ABC):
                 raise InvalidArgumentError(
                     "episode_start", f"expected shape ({n_envs},) (one flag per observation), got {es.shape}"
                 )
-            t[es.astype(bool)] = 0
-        if t.size and int(t.max()) >= T:
+            if es.dtype != np.bool_:
+                es = es.astype(bool)
+            if es.any():
+                t[es] = 0
+        lo, hi = int(t.min()), int(t.max())
+        if lo < 0:
+            raise InvalidArgumentError("state", f"time indices must be >= 0, got {t.tolist()}")
+        if hi >= T:
             raise InvalidArgumentError(
                 "state",
-                f"time index t={int(t.max())} is past the agent's horizon T={T} (valid: 0..{T - 1}); the "
+                f"time index t={hi} is past the agent's horizon T={T} (valid: 0..{T - 1}); the "
                 "episode is longer than the horizon the agent was built for, or episode_start was not passed "
                 "(pass episode_start=dones, as evaluate_policy does, or build the agent for the env's "
                 "horizon)",
@@ -507,6 +523,7 @@ class LinearFeedbackAgent(BaseAgent):
         k_arr.setflags(write=False)
         self.K: FloatArray = K_arr
         self.k: FloatArray = k_arr
+        self._KT = np.ascontiguousarray(np.swapaxes(K_arr, -1, -2))  # (…, n, k) for x @ Kᵀ
         self.problem: LQProblem | None = problem
 
     @property
@@ -524,9 +541,13 @@ class LinearFeedbackAgent(BaseAgent):
         return self.K[ti], self.k[ti]
 
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
+        KT = self._KT
         if t is None:
-            return np.asarray(x @ self.K.T + self.k)
-        return np.asarray(np.einsum("nij,nj->ni", self.K[t], x) + self.k[t])
+            return np.asarray(x @ KT + self.k)
+        t0 = int(t[0])
+        if t.shape[0] == 1 or not (t != t0).any():  # every env at the same step (the usual lockstep case)
+            return np.asarray(x @ KT[t0] + self.k[t0])
+        return np.asarray(np.matmul(x[:, None, :], KT[t])[:, 0, :] + self.k[t])
 
     # ------------------------------------------------------------------ analytic cost
     def _problem(self, problem: LQProblem | None) -> LQProblem:

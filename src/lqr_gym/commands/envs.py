@@ -1,0 +1,101 @@
+"""``lqr-gym envs``: the task catalogue with each task's sizes, horizon and whether ``J*`` is exact."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+import gymnasium as gym
+
+from lqr_gym.commands import console
+from lqr_gym.problems import LQProblem
+
+__all__ = ["add_parser", "describe", "run"]
+
+
+def describe(env_id: str) -> dict[str, Any]:
+    """``n``, ``k`` and ``horizon`` of a registered task, read from a default instance.
+
+    For LQ tasks from ``env.unwrapped.problem``; otherwise from the spaces and ``env.unwrapped.horizon``.
+    """
+    env = gym.make(env_id)
+    try:
+        base = env.unwrapped
+        problem = getattr(base, "problem", None)
+        if isinstance(problem, LQProblem):
+            return {"n": problem.n, "k": problem.k, "horizon": problem.horizon}
+        obs_shape = getattr(env.observation_space, "shape", None) or (None,)
+        act_shape = getattr(env.action_space, "shape", None) or (None,)
+        n = obs_shape[0]
+        if n is not None and getattr(base, "observe_time", False):
+            n -= 1
+        horizon = getattr(base, "horizon", None)
+        return {"n": n, "k": act_shape[0], "horizon": None if horizon is None else int(horizon)}
+    finally:
+        env.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the catalogue (only tasks whose module is installed)."""
+    import lqr_gym  # noqa: F401  # registers the tasks
+    from lqr_gym.envs.registration import TASKS
+
+    rows: list[dict[str, Any]] = []
+    missing = 0
+    for task in TASKS:
+        if task.id not in gym.registry:
+            missing += 1
+            continue
+        row: dict[str, Any] = {"id": task.id, "exact_optimum": task.exact_optimum, "summary": task.summary}
+        try:
+            row.update(describe(task.id))
+        except Exception as exc:  # one broken task must not hide the others
+            row.update(n=None, k=None, horizon=None, error=f"{type(exc).__name__}: {exc}")
+        rows.append(row)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+
+    from rich import box
+    from rich.table import Table
+
+    table = Table(title="lqr_gym tasks", box=box.SIMPLE_HEAD, title_justify="left")
+    table.add_column("id", no_wrap=True)
+    table.add_column("n", justify="right")
+    table.add_column("k", justify="right")
+    table.add_column("T", justify="right")
+    table.add_column("optimum", no_wrap=True)
+    if args.verbose:
+        table.add_column("what")
+
+    def cell(v: Any) -> str:
+        return "–" if v is None else str(v)
+
+    for row in rows:
+        optimum = "exact J*" if row["exact_optimum"] else "baseline"
+        cells = [row["id"], cell(row["n"]), cell(row["k"]), cell(row["horizon"]), optimum]
+        if "error" in row:
+            cells[4] = f"[red]error[/red] ({row['error'][:40]})"
+        if args.verbose:
+            cells.append(row["summary"])
+        table.add_row(*cells)
+    out = console()
+    out.print(table)
+    notes = "exact J*: the analytic optimum is known (lqr-gym solve ENV); baseline: LQR/iLQR reference only."
+    if missing:
+        notes += f" {missing} catalogued task(s) not installed yet."
+    out.print(notes, style="dim")
+    return 0
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``envs``."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "envs", help="list the tasks", description="List the registered lqr_gym tasks: sizes n, k, horizon T "
+        "and whether the optimum is exact.",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("-v", "--verbose", action="store_true", help="add a one-line description per task")
+    parser.set_defaults(handler=run)
+    return parser

@@ -1,0 +1,234 @@
+"""``lqr-gym evaluate ENV --agent ...``: Monte Carlo cost of an agent with a 95% CI, beside ``J*``, and the gap.
+
+Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (finite-horizon optimum),
+``lqr-inf`` (stationary DARE policy) or a saved agent file (``PATH.npz``, see
+:meth:`lqr_gym.agents.BaseAgent.save`). To add a kind, register a builder in :data:`NAMED_AGENTS` or a
+file loader in :data:`FILE_LOADERS` (e.g. ``FILE_LOADERS[".zip"] = load_sb3_model``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lqr_gym.commands import (
+    CLIError,
+    add_env_arguments,
+    console,
+    fmt,
+    fmt_pct,
+    make_env,
+    parse_env_kwargs,
+)
+from lqr_gym.errors import LQRGymError
+from lqr_gym.problems import LQProblem
+
+__all__ = ["FILE_LOADERS", "NAMED_AGENTS", "ResolvedAgent", "add_parser", "resolve_agent", "run"]
+
+
+@dataclass
+class ResolvedAgent:
+    """An agent ready for :func:`lqr_gym.evaluation.evaluate`.
+
+    Attributes
+    ----------
+    agent
+        Any ``PolicyPredictor``.
+    label
+        Short name for tables (``lqr``, ``lqr-inf``, a file name).
+    description
+        One line saying what the agent is.
+    analytic_cost
+        The agent's own analytic expected cost on this task, if it has one (``None`` otherwise).
+    """
+
+    agent: Any
+    label: str
+    description: str
+    analytic_cost: float | None = None
+
+
+def _lqr(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.lqr import LQRAgent
+
+    agent = LQRAgent.from_env(env)
+    return ResolvedAgent(agent, "lqr", f"finite-horizon LQR (time-varying K_t, T={agent.horizon})",
+                         agent.expected_cost())
+
+
+def _lqr_inf(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.lqr import LQRAgent
+
+    agent = LQRAgent.from_env(env, infinite_horizon=True)
+    return ResolvedAgent(agent, "lqr-inf", "stationary LQR (DARE gain K∞)", agent.expected_cost())
+
+
+def _load_npz(path: Path, env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.base import BaseAgent, LinearFeedbackAgent
+
+    agent = BaseAgent.load(path)
+    analytic = None
+    problem = getattr(env.unwrapped, "problem", None)
+    if isinstance(agent, LinearFeedbackAgent) and isinstance(problem, LQProblem):
+        try:
+            analytic = agent.expected_cost(problem)
+        except LQRGymError:
+            analytic = None
+    return ResolvedAgent(agent, path.name, f"{type(agent).__name__} loaded from {path}", analytic)
+
+
+def _load_sb3_zip(path: Path, env: Any) -> ResolvedAgent:
+    """An SB3 model zip (``lqr-gym train`` / ``compare``, or any SB3 zip) as a ``PolicyPredictor``."""
+    from lqr_gym.rl.training import load_policy
+
+    try:
+        policy = load_policy(path)
+    except LQRGymError as exc:
+        raise CLIError(str(exc)) from None
+    algo = type(policy.model).__name__
+    norm = ", observation normalisation inside" if policy.normalization is not None else ""
+    return ResolvedAgent(policy, path.name, f"{algo} model loaded from {path}{norm}", None)
+
+
+NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {"lqr": _lqr, "lqr-inf": _lqr_inf}
+"""Agent name → builder ``(env) -> ResolvedAgent``."""
+FILE_LOADERS: dict[str, Callable[[Path, Any], ResolvedAgent]] = {".npz": _load_npz, ".zip": _load_sb3_zip}
+"""File suffix → loader ``(path, env) -> ResolvedAgent``."""
+
+
+def resolve_agent(spec: str, env: Any) -> ResolvedAgent:
+    """Turn ``--agent SPEC`` into an agent for ``env`` (a name from :data:`NAMED_AGENTS` or a file path).
+
+    A path without a suffix is tried with each suffix of :data:`FILE_LOADERS`.
+
+    Raises
+    ------
+    CLIError
+        Unknown name, missing file, unsupported suffix.
+    """
+    if spec in NAMED_AGENTS:
+        return NAMED_AGENTS[spec](env)
+    path = Path(spec)
+    loader = FILE_LOADERS.get(path.suffix)
+    if loader is None and not path.suffix:
+        for suffix, candidate in FILE_LOADERS.items():
+            if path.with_name(path.name + suffix).is_file():
+                path, loader = path.with_name(path.name + suffix), candidate
+                break
+    kinds = ", ".join(NAMED_AGENTS) + ", or a saved agent file (" + ", ".join(
+        f"PATH{s}" for s in FILE_LOADERS) + ")"
+    if loader is None:
+        raise CLIError(f"unknown agent {spec!r}: expected {kinds}")
+    if not path.is_file():
+        raise CLIError(f"agent file not found: {str(path)!r}")
+    return loader(path, env)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate and print."""
+    env_kwargs = parse_env_kwargs(args.env_kwargs)
+    if args.episodes < 2:
+        raise CLIError(f"--episodes must be at least 2 for a confidence interval, got {args.episodes}")
+    if args.n_envs < 1:
+        raise CLIError(f"--n-envs must be at least 1, got {args.n_envs}")
+    if args.seed < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    env_id, env = make_env(args.env, env_kwargs)
+    try:
+        resolved = resolve_agent(args.agent, env)
+        problem = getattr(env.unwrapped, "problem", None)
+        j_star = None
+        horizon = None
+        if isinstance(problem, LQProblem):
+            from lqr_gym.agents.lqr import LQRAgent
+
+            j_star = LQRAgent.from_env(env).expected_cost()
+            horizon = problem.horizon
+    finally:
+        env.close()
+
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from lqr_gym.evaluation import evaluate
+
+    progress = args.progress if args.progress is not None else (sys.stderr.isatty() and not args.json)
+    result = evaluate(
+        resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes, seed=args.seed,
+        n_envs=args.n_envs, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv, progress=progress,
+    )
+    gap = result.gap(j_star) if j_star not in (None, 0.0) else None
+    if args.json:
+        payload: dict[str, Any] = {
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "agent": resolved.label,
+            "agent_description": resolved.description,
+            "horizon": horizon,
+            **result.to_dict(include_costs=args.costs),
+            "j_star": j_star,
+            "gap": None if gap is None else gap.to_dict(),
+            "agent_expected_cost": resolved.analytic_cost,
+            "j_star_in_ci": None if j_star is None else result.contains(j_star),
+        }
+        print(json.dumps(payload, indent=2, default=str))
+        return 0
+
+    from rich import box
+    from rich.table import Table
+
+    T = f" · T={horizon}" if horizon is not None else ""
+    pct = round(100 * result.confidence)
+    table = Table(box=box.SIMPLE, show_header=False, pad_edge=False)
+    table.add_column(style="bold", no_wrap=True)
+    table.add_column(justify="right", no_wrap=True)
+    table.add_column(no_wrap=True)
+    table.add_row("mean cost J", fmt(result.mean_cost),
+                  f"{pct}% CI [{fmt(result.ci_low)}, {fmt(result.ci_high)}]   (std {fmt(result.std, 4)})")
+    if j_star is not None:
+        table.add_row("optimum J*", fmt(j_star), "analytic (finite-horizon LQR)")
+    else:
+        table.add_row("optimum J*", "–", "no exact optimum for this task")
+    if gap is not None:
+        gap_ci = f"{pct}% CI [{fmt_pct(gap.ci_low)}, {fmt_pct(gap.ci_high)}]"
+        table.add_row("gap (J − J*)/J*", fmt_pct(gap.value), gap_ci)
+    out = console()
+    out.print(f"[bold]{env_id}[/bold] · agent [bold]{resolved.label}[/bold] · {result.n_episodes} episodes "
+              f"· seed {args.seed}{T}")
+    out.print(table)
+    out.print(f"agent: {resolved.description}", style="dim")
+    if resolved.analytic_cost is not None:
+        inside = result.contains(resolved.analytic_cost)
+        verdict = "inside" if inside else "[red]OUTSIDE[/red]"
+        out.print(f"analytic cost of this agent: {fmt(resolved.analytic_cost)} — {verdict} the {pct}% CI")
+    out.print("J: SB3 evaluate_policy, cost = −return; Student-t CI; same seeds for every agent",
+              style="dim")
+    return 0
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``evaluate``."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "evaluate", help="Monte Carlo cost of an agent beside the optimum J*",
+        description="Evaluate an agent with stable-baselines3's evaluate_policy on a seeded, Monitor-wrapped "
+        "env: mean episode cost with a 95%% Student-t CI, the analytic optimum J* and the gap (J − J*)/J*.",
+    )
+    add_env_arguments(parser)
+    parser.add_argument("--agent", default="lqr", metavar="AGENT",
+                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy) or "
+                             "PATH.npz (a saved lqr_gym agent) or PATH.zip (an SB3 model, e.g. from "
+                             "lqr-gym train)")
+    parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
+    parser.add_argument("--n-envs", type=int, default=1, help="parallel sub-envs (default 1)")
+    parser.add_argument("--subproc", action="store_true", help="use SubprocVecEnv for the sub-envs")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress bar on stderr (default: when stderr is a terminal)")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("--costs", action="store_true", help="with --json: include per-episode costs")
+    parser.set_defaults(handler=run)
+    return parser
