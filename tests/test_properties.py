@@ -123,10 +123,10 @@ def closed_loop_residual(sys: System, V: np.ndarray) -> float:
 @PROPERTY
 @given(sys=systems())
 def test_dare_methods_agree_and_solve_the_dare(sys: System) -> None:
-    """doubling = value iteration = scipy; tiny residual; V symmetric PSD; the stationary closed loop is stable."""
+    """schur = doubling = value iteration = scipy; tiny residual; V symmetric PSD; stable closed loop."""
     V_ref = scipy.linalg.solve_discrete_are(sys.A, sys.B, sys.Q, sys.R, s=sys.P)
     Vs = {}
-    for method in ("doubling", "value_iteration", "scipy"):
+    for method in ("schur", "doubling", "value_iteration", "scipy", "auto"):
         V, _ = solve_dare(sys.A, sys.B, sys.Q, sys.R, sys.P, method=method)
         Vs[method] = V
         assert rel(V, V_ref) < 1e-8, (method, rel(V, V_ref))
@@ -135,9 +135,10 @@ def test_dare_methods_agree_and_solve_the_dare(sys: System) -> None:
         assert np.array_equal(V, V.T) or np.abs(V - V.T).max() <= 1e-12 * np.abs(V).max()
         assert np.linalg.eigvalsh(0.5 * (V + V.T)).min() >= -1e-10 * np.abs(V).max()
     assert rel(Vs["doubling"], Vs["value_iteration"]) < 1e-8
+    assert rel(Vs["schur"], Vs["doubling"]) < 1e-8
     # the problem-level solve, in the half form (V = 2 × standard), has a stable closed loop
     problem = LQProblem.create(sys.A, sys.B, sys.Q, sys.R, P=sys.P, horizon=1)
-    for method in ("doubling", "value_iteration"):
+    for method in ("schur", "doubling", "value_iteration"):
         stat = stationary_lqr(problem, method=method)
         assert rel(stat.V, 2 * V_ref) < 1e-8
         assert max(abs(stat.closed_loop(sys.A, sys.B))) < 1.0

@@ -319,6 +319,9 @@ DARE_CASES = {
 }
 
 
+DARE_METHODS = ["schur", "doubling", "value_iteration", "scipy", "auto"]
+
+
 def independent_dare_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
                               P: np.ndarray | None, V: np.ndarray) -> float:
     """Relative residual of (2.2.15) in its closed-loop ("Joseph") form with the cross term."""
@@ -333,7 +336,7 @@ def independent_dare_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np
 def test_dare_methods_agree_with_scipy(case: str) -> None:
     A, B, Q, R, P = DARE_CASES[case]
     V_ref = scipy.linalg.solve_discrete_are(A, B, Q, R, s=P)
-    for method in ("doubling", "value_iteration", "scipy"):
+    for method in DARE_METHODS:
         V, it = solve_dare(A, B, Q, R, P, method=method)
         assert rel(V, V_ref) < 1e-9, (method, rel(V, V_ref))
         assert np.allclose(V, V.T, rtol=0, atol=1e-12 * np.abs(V).max())
@@ -347,7 +350,7 @@ def test_dare_methods_agree_with_scipy(case: str) -> None:
 
 
 @pytest.mark.parametrize("case", list(DARE_CASES))
-@pytest.mark.parametrize("method", ["doubling", "value_iteration", "scipy"])
+@pytest.mark.parametrize("method", DARE_METHODS)
 def test_stationary_lqr_is_twice_the_standard_form_dare(case: str, method: str) -> None:
     """Internal half form: the solver's V is 2 × scipy's standard-form V; K = −(R + BᵀVB)⁻¹(Pᵀ + BᵀVA)."""
     A, B, Q, R, P = DARE_CASES[case]
@@ -360,7 +363,7 @@ def test_stationary_lqr_is_twice_the_standard_form_dare(case: str, method: str) 
     assert rel(st.K, K_ref) < 1e-8
     assert np.all(np.abs(st.k) < 1e-12) and np.all(np.abs(st.G) < 1e-12)
     assert st.average_cost == pytest.approx(0.0, abs=1e-12)
-    assert st.method == method
+    assert st.method == method or method == "auto"
     assert max(abs(st.closed_loop(A, B))) < 1.0
     # same stationary K from a half-form problem with doubled weights
     half = LQProblem.create(A, B, 2 * Q, 2 * R, P=None if P is None else 2 * P, horizon=1, cost_form="half")
@@ -775,7 +778,7 @@ def test_stationary_affine_average_cost_and_limits() -> None:
     assert rel(stq.k, st.k) < 1e-12 and rel(stq.K, st.K) < 1e-12
 
 
-@pytest.mark.parametrize("method", ["doubling", "value_iteration", "scipy"])
+@pytest.mark.parametrize("method", DARE_METHODS)
 def test_stationary_affine_methods_agree(method: str) -> None:
     rng = np.random.default_rng(16)
     kw = random_affine_kwargs(rng, 3, 2, 1, time_varying=False)
@@ -816,7 +819,7 @@ def test_broken_motor_is_not_stabilisable_and_names_the_mode() -> None:
     assert np.abs(w @ B).max() < 1e-9 * np.abs(w).max(), w
     assert np.abs(w[:2]).max() < 1e-9 * np.abs(w[2:]).max()
     problem = LQProblem.create(A, B, np.eye(4), R_PEND, horizon=50)
-    for method in ("doubling", "value_iteration", "scipy"):
+    for method in DARE_METHODS:
         with pytest.raises(NotStabilisableError) as ei2:
             stationary_lqr(problem, method=method)
         assert any(abs(v - lam) < 1e-4 for v in numbers_in(str(ei2.value)))
