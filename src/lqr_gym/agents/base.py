@@ -523,7 +523,6 @@ class LinearFeedbackAgent(BaseAgent):
         k_arr.setflags(write=False)
         self.K: FloatArray = K_arr
         self.k: FloatArray = k_arr
-        self._KT = np.ascontiguousarray(np.swapaxes(K_arr, -1, -2))  # (…, n, k) for x @ Kᵀ
         self.problem: LQProblem | None = problem
 
     @property
@@ -541,13 +540,13 @@ class LinearFeedbackAgent(BaseAgent):
         return self.K[ti], self.k[ti]
 
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
-        KT = self._KT
+        # einsum (not BLAS matmul) so each row's action is bit-identical whatever the batch size.
         if t is None:
-            return np.asarray(x @ KT + self.k)
+            return np.einsum("ki,ni->nk", self.K, x) + self.k
         t0 = int(t[0])
         if t.shape[0] == 1 or not (t != t0).any():  # every env at the same step (the usual lockstep case)
-            return np.asarray(x @ KT[t0] + self.k[t0])
-        return np.asarray(np.matmul(x[:, None, :], KT[t])[:, 0, :] + self.k[t])
+            return np.einsum("ki,ni->nk", self.K[t0], x) + self.k[t0]
+        return np.einsum("nki,ni->nk", self.K[t], x) + self.k[t]
 
     # ------------------------------------------------------------------ analytic cost
     def _problem(self, problem: LQProblem | None) -> LQProblem:
@@ -615,7 +614,7 @@ class LinearFeedbackAgent(BaseAgent):
     ) -> LinearFeedbackAgent:
         problem = cls._load_problem(arrays, metadata)
         cls._check_keys(arrays, ("K", "k"), problem is not None)
-        return LinearFeedbackAgent(arrays["K"], arrays["k"], problem=problem, **common)
+        return cls(arrays["K"], arrays["k"], problem=problem, **common)
 
     def __repr__(self) -> str:
         kind = "stationary" if self.horizon is None else f"T={self.horizon}"
