@@ -39,14 +39,15 @@ def parse_timesteps(text: str | None) -> int | None:
 
 
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
-    """``--env-kwargs`` as a JSON object (``'{"horizon": 100}'``) or ``KEY=VALUE`` pairs (YAML values).
+    """``--env-kwargs`` as ``KEY=VALUE`` pairs (Python literals, the CLI's shared parser) or one JSON object.
 
     Raises
     ------
     InvalidArgumentError
-        For unreadable JSON or an item without ``=``.
+        For unreadable JSON or a bad pair.
     """
-    from lqr_gym.rl.zoo import parse_hyperparam_overrides
+    from lqr_gym.commands import CLIError
+    from lqr_gym.commands import parse_env_kwargs as parse_pairs
 
     if not items:
         return {}
@@ -59,9 +60,9 @@ def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
             raise InvalidArgumentError("env_kwargs", "must be a JSON object")
         return value
     try:
-        return parse_hyperparam_overrides(items)
-    except InvalidArgumentError:
-        raise InvalidArgumentError("env_kwargs", f"expected KEY=VALUE pairs or a JSON object, got {items}") from None
+        return parse_pairs(items)
+    except CLIError as exc:
+        raise InvalidArgumentError("env_kwargs", str(exc).removeprefix("--env-kwargs: ")) from None
 
 
 def _split(values: list[str] | None) -> list[str]:
@@ -85,8 +86,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--env", action="append", metavar="ID",
                    help="task id(s), repeatable or comma-separated (default: LinearPendulum-v0)")
-    p.add_argument("--env-kwargs", nargs="+", metavar="KW",
-                   help="task keyword arguments: KEY=VALUE ... or one JSON object")
+    p.add_argument("--env-kwargs", nargs="+", metavar="KEY=VALUE",
+                   help="task keyword arguments (Python literals, e.g. horizon=500) or one JSON object")
     p.add_argument("--algos", default="ppo", metavar="A,B",
                    help="RL algorithms: ppo,sac,td3,a2c,ars (comma-separated; 'none' for analytic only)")
     p.add_argument("--timesteps", metavar="N", help="training budget per run (default: the zoo's n_timesteps)")
@@ -111,7 +112,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--curve-episodes", type=int, default=10, metavar="N",
                    help="episodes per learning-curve evaluation (default 10)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.set_defaults(func=main, command_name=NAME)
+    p.set_defaults(handler=main)
     return p
 
 

@@ -419,6 +419,10 @@ class CompareConfig:
         Learning-curve points after ``t = 0`` and episodes per point.
     analytic
         Include the analytic agents (the reference needs them).
+    task_algos
+        Per-task algorithm lists replacing ``algos`` for those tasks (keys as given in ``tasks``).
+    resume
+        Reuse finished units found in ``out`` (``False``: redo and overwrite them).
     """
 
     tasks: Sequence[str] = ("LinearPendulum-v0",)
@@ -437,6 +441,8 @@ class CompareConfig:
     curve_points: int = 10
     curve_episodes: int = 10
     analytic: bool = True
+    task_algos: Mapping[str, Sequence[str]] = field(default_factory=dict)
+    resume: bool = True
 
 
 def _check_out_dir(out: Path) -> None:
@@ -462,7 +468,8 @@ def validate_config(config: CompareConfig) -> tuple[list[str], Path]:
     if not config.tasks:
         raise InvalidArgumentError("env", "no task given")
     tasks = [resolve_task(t) for t in config.tasks]
-    for algo in config.algos:
+    all_algos = list(config.algos) + [a for v in config.task_algos.values() for a in v]
+    for algo in all_algos:
         if algo not in ALGORITHMS:
             raise InvalidArgumentError(
                 "algos", f"unknown algorithm {algo!r}; choose from {', '.join(ALGORITHMS)}"
@@ -473,7 +480,7 @@ def validate_config(config: CompareConfig) -> tuple[list[str], Path]:
         raise InvalidArgumentError("episodes", f"must be >= 1, got {config.episodes}")
     if config.jobs < 1:
         raise InvalidArgumentError("jobs", f"must be >= 1, got {config.jobs}")
-    if config.algos and not config.seeds:
+    if all_algos and not config.seeds:
         raise InvalidArgumentError("seeds", "at least one seed is needed")
     if len(set(config.seeds)) != len(config.seeds):
         raise InvalidArgumentError("seeds", f"seeds must be distinct, got {list(config.seeds)}")
@@ -497,13 +504,14 @@ def plan_units(config: CompareConfig, tasks: Sequence[str], out: Path) -> list[U
     tb_root = None if config.tensorboard is None else Path(config.tensorboard)
     units: list[UnitSpec] = []
     zoo_dir = config.zoo_dir if config.zoo_dir is not None else default_zoo_dir()
-    for task in tasks:
+    for given, task in zip(config.tasks, tasks, strict=True):
+        algos = config.task_algos.get(given, config.task_algos.get(task, config.algos))
         common: dict[str, Any] = {
             "env_kwargs": dict(config.env_kwargs), "episodes": config.episodes, "eval_seed": config.eval_seed,
         }
         if config.analytic:
             units.extend(UnitSpec(task, name, None, **common) for name in analytic_agents_for(task))
-        for algo in config.algos:
+        for algo in algos:
             entry = load_zoo_entry(algo, task, zoo_dir=zoo_dir, overrides=overrides)
             for seed in config.seeds:
                 tb = None if tb_root is None else str(tb_root / task_slug(task))
@@ -709,7 +717,7 @@ def run_compare(
     store = ResultStore(out)
     results: dict[str, dict[str, Any]] = {}
     skipped: list[str] = []
-    for spec in units:
+    for spec in units if config.resume else []:
         prev = store.load(spec)
         if prev is not None:
             results[spec.key] = prev

@@ -334,6 +334,7 @@ def write_outputs(
     cfg = {
         "tasks": [t.task for t in summary.tasks],
         "algos": list(config.algos),
+        "task_algos": {k: list(v) for k, v in config.task_algos.items()},
         "seeds": list(config.seeds),
         "timesteps": config.timesteps,
         "episodes": config.episodes,

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import os
 import time
@@ -279,6 +280,15 @@ class single_threaded_torch:
         torch.set_num_threads(self._previous)
 
 
+def _make_env(env_id: str, **kwargs: Any) -> Any:
+    """Module-level (picklable) factory registering lqr_gym's tasks first (fresh worker processes)."""
+    import gymnasium as gym
+
+    import lqr_gym  # noqa: F401
+
+    return gym.make(env_id, **kwargs)
+
+
 def make_training_env(
     env_id: str,
     *,
@@ -291,7 +301,9 @@ def make_training_env(
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=dict(env_kwargs or {}))
+    # A factory, not the id: SB3 would add render_mode="rgb_array", which lqr_gym's envs refuse.
+    factory = functools.partial(_make_env, env_id)
+    env = make_vec_env(factory, n_envs=n_envs, seed=seed, env_kwargs=dict(env_kwargs or {}))
     if normalize_kwargs is not None:
         env = VecNormalize(env, **dict(normalize_kwargs))
     return env
