@@ -1,0 +1,850 @@
+r"""Gymnasium environments for linear-quadratic problems, and their native vector versions.
+
+:class:`LinearQuadraticEnv` turns any :class:`~lqr_gym.problems.LQProblem` into an episodic Gymnasium env
+whose return is exactly minus the problem's cost, so the analytic optimum of :mod:`lqr_gym.solvers` is the
+optimum of the env. Every linear task of the catalogue (``LinearPendulum-v0``, ``Laplacian-v0``, ...)
+is a subclass that builds its problem from documented physical defaults.
+:class:`LinearQuadraticVectorEnv` steps ``N`` copies of a task in one NumPy operation and reproduces,
+sub-env by sub-env, what ``SyncVectorEnv`` over the single env would do.
+
+Conventions shared by every linear env
+--------------------------------------
+* Dynamics (2.3.5), (2.5.2): ``x_{t+1} = A_t x_t + B_t u_t + c_t + ε_t``, ``ε_t ~ N(0, Σ_t)``, with
+  ``ε_t`` drawn from the env's ``np_random`` as ``L_t·N(0, I)`` where ``L_t L_tᵀ = Σ_t`` (a factor from
+  ``eigh``, so singular PSD covariances are fine).
+* Reward ``r_t = −c_t(x_t, u_t)`` of the problem (appendix half form, i.e. exactly the cost the solvers
+  optimise); the terminal cost ``c_T(x_T)`` is added to the last step's reward. Horizon ``T`` means ``T``
+  stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps (``terminated`` is
+  always ``False``), so the undiscounted return is minus the cost :func:`lqr_gym.solvers.expected_cost`
+  predicts for the policy.
+* Observation = the true state, ``float64`` (both env checkers accept it without a warning and no
+  precision is lost, so agents reading observations see ``env.unwrapped.state`` exactly); with
+  ``observe_time=True`` the normalised time ``t/T`` is appended. The observation Box is finite (±``float32``
+  max, the checkers warn on infinite bounds).
+* Action = the control ``u`` in physical units (a torque for the pendulums). The Box is ``float32``,
+  symmetric, ``[−b, b]``; the env clips to it and counts clips in ``info``. The default ``b`` of every
+  task is 1 — the only bound that both Gymnasium's and Stable-Baselines3's checkers accept without a
+  "normalise your action space" warning — and each task's initial distribution is chosen so the optimal
+  policy never comes close to it. Other bounds work, with that checker warning. The bound is stored rounded
+  to ``float32`` so the Box and the clipping agree exactly.
+* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``cost`` (``= −reward``), ``t`` (index of the
+  stage just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped``
+  (clipped actions so far this episode). ``reset`` returns an empty ``info``.
+
+Subclassing
+-----------
+A task builds its :class:`LQProblem` in ``__init__`` and calls ``super().__init__(problem,
+action_bound=..., observe_time=..., render_mode=...)``. Its vector version is one line::
+
+    class MyTaskVectorEnv(LinearQuadraticVectorEnv):
+        env_class = MyTaskEnv
+
+and registering ``vector_entry_point="...:MyTaskVectorEnv"`` makes ``gym.make_vec(id, num_envs=N, **kw)``
+build ``N`` copies of ``MyTaskEnv(**kw)``. The vector env reproduces the base class's step; a subclass that
+changes what ``step`` does (not just the problem) must also provide its own vector step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.problems import LQProblem
+from lqr_gym.solvers import _homogeneous_cost, _homogeneous_dynamics, _terminal_value
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = [
+    "DEFAULT_HORIZON",
+    "OBSERVATION_BOUND",
+    "LinearQuadraticEnv",
+    "LinearQuadraticVectorEnv",
+    "as_bool",
+    "as_scalar",
+    "psd_factor",
+]
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_HORIZON = 200
+"""Horizon used when ``LinearQuadratic-v0`` gets only time-invariant matrices and no ``horizon``."""
+
+OBSERVATION_BOUND = float(np.finfo(np.float32).max)
+"""Finite bound of every state coordinate of the observation Box (Gymnasium warns on infinite bounds)."""
+
+
+# --------------------------------------------------------------------------- small validated helpers
+def as_bool(name: str, value: Any) -> bool:
+    """Return ``value`` if it is a ``bool`` (or ``numpy.bool_``), else raise :class:`ArgumentTypeError`."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ArgumentTypeError(name, f"expected True or False, got {value!r}")
+
+
+def as_scalar(name: str, value: Any, *, minimum: float | None = None, strict: bool = False) -> float:
+    """A finite real scalar, optionally ``>= minimum`` (``> minimum`` with ``strict=True``)."""
+    arr = as_finite_array(name, value)
+    if arr.shape != ():
+        raise InvalidArgumentError(name, f"expected a scalar, got shape {arr.shape}")
+    out = float(arr)
+    if minimum is not None and (out <= minimum if strict else out < minimum):
+        raise InvalidArgumentError(name, f"must be {'>' if strict else '>='} {minimum:g}, got {out:g}")
+    return out
+
+
+def psd_factor(S: FloatArray) -> FloatArray:
+    """``L`` with ``L Lᵀ = S`` for a symmetric PSD ``S`` (..., n, n), from ``eigh`` (valid when singular).
+
+    Returns zeros for a zero matrix; tiny negative round-off eigenvalues are set to zero.
+    """
+    w, U = np.linalg.eigh(S)
+    w = np.maximum(w, 0.0)
+    return np.ascontiguousarray(U * np.sqrt(w)[..., None, :])
+
+
+def _action_bound(value: Any, k: int) -> FloatArray:
+    """Validate ``action_bound`` (scalar or ``(k,)``, finite, > 0) and round it to ``float32``."""
+    b = as_finite_array("action_bound", value, ndim=(0, 1))
+    if b.ndim == 0:
+        b = np.full(k, float(b))
+    if b.shape != (k,):
+        raise InvalidArgumentError("action_bound", f"expected a scalar or shape ({k},), got {b.shape}")
+    if np.any(b <= 0.0):
+        raise InvalidArgumentError("action_bound", f"must be positive, got {b}")
+    if np.any(b > np.finfo(np.float32).max):
+        raise InvalidArgumentError("action_bound", "must be finite in float32 (<= 3.4e38)")
+    return b.astype(np.float32).astype(np.float64)
+
+
+# --------------------------------------------------------------------------- the precomputed kernel
+_NOISE_BLOCK_VALUES = 4096
+"""Process noise is pre-drawn in blocks of ``max(1, min(T, 4096 // n))`` steps (same in single and vector envs)."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Kernel:
+    """Everything ``step`` needs, precomputed once from a problem (shared by single and vector envs).
+
+    The step works on the packed vector ``z = [x; 1; u; e]`` of length ``p`` (the homogeneous packing of
+    :mod:`lqr_gym.solvers`, (2.3.7), extended by the standard-normal noise draw ``e`` when the problem is
+    stochastic)::
+
+        x_{t+1} = [A_t, c_t, B_t, L_t] z,      c_t(x, u) = zᵀ C_t z,      c_T(x) = x̃ᵀ F x̃,  x̃ = [x; 1]
+
+    with ``L_t L_tᵀ = Σ_t`` and ``C_t`` half the homogeneous cost Hessian, zero on the noise block.
+    ``G1[s] = [[A c B L], [C]]`` (``(n+p, p)``) gives both in one product for the single env;
+    ``G2[s] = [M̃ᵀ | C]`` (``(p, 2p)``) maps a batch ``Z`` to ``[Z_next | Z C]`` for the vector env, where
+    ``M̃`` also carries the homogeneous 1 forward. Stacks have ``S = 1`` entry when the problem is
+    time-invariant, else ``T``.
+    """
+
+    T: int
+    n: int
+    k: int
+    p: int
+    G1: FloatArray  # (S, n+p, p)
+    G2: FloatArray  # (S, p, 2p)
+    F: FloatArray  # (n+1, n+1)
+    has_terminal: bool
+    noisy: bool
+    block: int  # noise block length (steps)
+    x0_mean: FloatArray
+    L0: FloatArray | None  # (n, n) factor of x0_cov, None when x0 is deterministic
+    time_invariant: bool
+
+    @classmethod
+    def build(cls, problem: LQProblem) -> _Kernel:
+        T, n, k = problem.horizon, problem.n, problem.k
+        S = 1 if problem.time_invariant else T
+        noisy = problem.is_stochastic
+        m = n + 1 + k
+        p = m + (n if noisy else 0)
+        Mh = _homogeneous_dynamics(problem.A[:S], problem.B[:S], problem.c[:S])  # (S, n+1, m), [x,1,u]
+        Ch = _homogeneous_cost(
+            problem.Q[:S], problem.P[:S], problem.R[:S], problem.gx[:S], problem.gu[:S], problem.const[:S]
+        )
+        Mfull = np.zeros((S, p, p))
+        Mfull[:, : n + 1, :m] = Mh
+        if noisy:
+            Mfull[:, :n, m:] = psd_factor(problem.noise_cov[:S])
+        C = np.zeros((S, p, p))
+        C[:, :m, :m] = 0.5 * Ch
+        G1 = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C], axis=1))
+        G2 = np.ascontiguousarray(np.concatenate([np.swapaxes(Mfull, 1, 2), C], axis=2))
+        F = 0.5 * _terminal_value(problem.Qf, problem.gf, problem.constf)
+        L0 = psd_factor(problem.x0_cov) if np.any(problem.x0_cov) else None
+        return cls(
+            T=T, n=n, k=k, p=p, G1=G1, G2=G2, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
+            noisy=noisy, block=max(1, min(T, _NOISE_BLOCK_VALUES // n)), x0_mean=np.array(problem.x0_mean),
+            L0=L0, time_invariant=problem.time_invariant,
+        )
+
+    def sample_x0(self, rng: np.random.Generator) -> FloatArray:
+        """``x_0 ~ N(x0_mean, x0_cov)`` drawn from ``rng`` (no draw when the covariance is zero)."""
+        if self.L0 is None:
+            return self.x0_mean.copy()
+        out: FloatArray = self.x0_mean + self.L0.dot(rng.standard_normal(self.n))
+        return out
+
+    def noise_block(self, rng: np.random.Generator, t: int) -> FloatArray:
+        """Standard-normal draws for steps ``t .. t+block-1`` (fewer at the end of the episode)."""
+        return rng.standard_normal((min(self.block, self.T - t), self.n))
+
+    def check_x0(self, value: Any, name: str = "x0") -> FloatArray:
+        x0 = as_finite_array(name, value)
+        if x0.shape != (self.n,):
+            raise InvalidArgumentError(name, f"expected shape ({self.n},), got {x0.shape}")
+        return x0
+
+
+def _is_stack(value: Any, base_ndim: int) -> bool:
+    return value is not None and np.ndim(value) == base_ndim + 1
+
+
+# --------------------------------------------------------------------------- the single env
+class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
+    r"""Any linear-quadratic problem as a Gymnasium environment (``lqr_gym/LinearQuadratic-v0``).
+
+    ## Description
+
+    A linear (possibly time-varying, affine, stochastic) system with a quadratic cost, the general problem
+    of the notes' appendix (2.7): ``x_{t+1} = A_t x_t + B_t u_t + c_t + ε_t`` (2.3.5), (2.5.2), stage cost
+    ``c_t = xᵀQ_t x + 2xᵀP_t u + uᵀR_t u + ...`` in the chapter-2.2 (standard) form (2.1.1), over a
+    finite horizon ``T``. Its optimal policy ``u = K_t x + k_t`` and optimal expected cost are known
+    exactly (:func:`lqr_gym.solvers.solve_lqr`, :func:`lqr_gym.solvers.expected_cost`).
+
+    ## Action Space
+
+    ``Box(-b, b, (k,), float32)``: the control ``u`` in the system's own units, clipped to the bound
+    ``b = action_bound`` (default 1). Clipped actions are counted in ``info``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``); with
+    ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
+
+    ## Rewards
+
+    ``r_t = −c_t(x_t, u_t)`` for the clipped ``u_t``, with the terminal cost ``c_T(x_T)`` (``Qf``, default 0)
+    added in the last step. The undiscounted return is minus the episode cost.
+
+    ## Starting State
+
+    ``x_0 ~ N(x0_mean, x0_cov)`` from ``self.np_random`` (default ``N(0, I)`` when the system is given by
+    kwargs). ``reset(options={"x0": x})`` starts from ``x`` exactly.
+
+    ## Episode End
+
+    Truncation after exactly ``T`` steps (``truncated=True``); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/LinearQuadratic-v0", A=..., B=..., Q=..., R=..., ...)``.
+
+    * ``problem``: an :class:`~lqr_gym.problems.LQProblem` (then no matrix kwargs); ``horizon`` may still be
+      given for a time-invariant problem.
+    * ``A, B, Q, R`` (required together), ``P``, ``gx``, ``gu``, ``const``, ``offset``, ``noise_cov``,
+      ``Qf``, ``gf``, ``constf``: matrices, or stacks of ``T`` matrices for time-varying ones, in the
+      standard form of :meth:`LQProblem.create`. A non-symmetric ``Q``/``R``/``Qf`` is replaced by its
+      symmetric part (``xᵀQx`` only sees it). With no matrices at all the env is ``LinearPendulum-v0``'s
+      problem, so the id works out of the box.
+    * ``horizon``: ``T >= 1``; default the stacks' length, or 200 when everything is time-invariant.
+    * ``x0_mean`` (default 0), ``x0_cov`` (default ``I``): the initial distribution.
+    * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
+    * ``observe_time``: append ``t/T`` to the observation (default ``False``).
+
+    Bad values raise :class:`~lqr_gym.errors.InvalidArgumentError` (a ``ValueError``) naming the argument.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": []}  # noqa: RUF012
+
+    def __init__(
+        self,
+        problem: LQProblem | None = None,
+        *,
+        A: ArrayLike | None = None,
+        B: ArrayLike | None = None,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        P: ArrayLike | None = None,
+        gx: ArrayLike | None = None,
+        gu: ArrayLike | None = None,
+        const: ArrayLike | None = None,
+        offset: ArrayLike | None = None,
+        noise_cov: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        gf: ArrayLike | None = None,
+        constf: float = 0.0,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        horizon: int | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        matrices = {
+            "A": A, "B": B, "Q": Q, "R": R, "P": P, "gx": gx, "gu": gu, "const": const, "offset": offset,
+            "noise_cov": noise_cov, "Qf": Qf, "gf": gf, "x0_mean": x0_mean, "x0_cov": x0_cov,
+        }
+        given = [name for name, v in matrices.items() if v is not None]
+        if constf != 0.0:
+            given.append("constf")
+        if problem is not None:
+            if not isinstance(problem, LQProblem):
+                raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+            if given:
+                raise InvalidArgumentError(
+                    "problem", f"give either a problem or matrices, not both (also got {', '.join(given)})"
+                )
+            if horizon is not None and as_int("horizon", horizon, minimum=1) != problem.horizon:
+                problem = problem.with_horizon(horizon)
+        elif not given:
+            from lqr_gym.envs.linear_pendulum import linear_pendulum_problem
+
+            problem = linear_pendulum_problem(horizon=DEFAULT_HORIZON if horizon is None else horizon)
+        else:
+            for name in ("A", "B", "Q", "R"):
+                if matrices[name] is None:
+                    raise InvalidArgumentError(name, "is required when the system is given by matrices")
+            if horizon is None:
+                stacked = any(
+                    _is_stack(v, d) for v, d in ((A, 2), (B, 2), (Q, 2), (R, 2), (P, 2), (gx, 1), (gu, 1),
+                                                 (const, 0), (offset, 1), (noise_cov, 2))
+                )
+                horizon = None if stacked else DEFAULT_HORIZON
+            n = as_finite_array("A", A, ndim=(2, 3)).shape[-1]
+            problem = LQProblem.create(
+                A, B, Q, R, horizon=horizon, P=P, gx=gx, gu=gu, const=const, offset=offset,  # type: ignore[arg-type]
+                noise_cov=noise_cov, Qf=Qf, gf=gf, constf=constf, x0_mean=x0_mean,
+                x0_cov=np.eye(n) if x0_cov is None else x0_cov,
+            )
+        self._setup(problem, action_bound, observe_time, render_mode)
+
+    # ------------------------------------------------------------------ construction
+    def _setup(self, problem: LQProblem, action_bound: ArrayLike, observe_time: bool,
+               render_mode: str | None) -> None:
+        if render_mode is not None:
+            raise InvalidArgumentError("render_mode", f"this env has no render modes, got {render_mode!r}")
+        self.render_mode = None
+        self.problem: LQProblem = problem
+        """The :class:`LQProblem` the env simulates (agents build from it)."""
+        self.observe_time: bool = as_bool("observe_time", observe_time)
+        kern = _Kernel.build(problem)
+        self._kernel = kern
+        self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
+        """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
+        self.action_space = spaces.Box(
+            low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
+            dtype=np.float32,
+        )
+        n_obs = kern.n + (1 if self.observe_time else 0)
+        high = np.full(n_obs, OBSERVATION_BOUND)
+        low = -high
+        if self.observe_time:
+            low[-1], high[-1] = 0.0, 1.0
+        self.observation_space = spaces.Box(low=low, high=high, dtype=np.float64)
+        T = kern.T
+        # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
+        self._G: list[FloatArray] = list(kern.G1) * (T if kern.time_invariant else 1)
+        self._T = T
+        self._n = kern.n
+        self._n1 = kern.n + 1
+        self._m = kern.n + 1 + kern.k
+        self._k1 = kern.k == 1
+        self._bounds: list[float] = self.action_bound.tolist()
+        self._b0 = self._bounds[0]
+        self._action_shape = (kern.k,)
+        self._noisy = kern.noisy
+        self._block = kern.block
+        self._eps = np.zeros((0, kern.n))
+        self._z = np.zeros(kern.p)  # [x; 1; u; e], the state lives in z[:n]
+        self._z[kern.n] = 1.0
+        self._t = T  # "episode over" until the first reset
+        self._n_clipped = 0
+
+    # ------------------------------------------------------------------ public state
+    @property
+    def state(self) -> FloatArray:
+        """The true state ``x_t`` (float64 copy); assigning validates the shape and finiteness."""
+        return self._z[: self._n].copy()
+
+    @state.setter
+    def state(self, value: ArrayLike) -> None:
+        self._z[: self._n] = self._kernel.check_x0(value, "state")
+
+    @property
+    def t(self) -> int:
+        """Time index: ``0`` after ``reset``, ``T`` when the episode is over."""
+        return self._t
+
+    @property
+    def horizon(self) -> int:
+        """Episode length ``T`` (number of stage costs)."""
+        return self._T
+
+    def _observation(self, x: FloatArray, t: int) -> FloatArray:
+        if not self.observe_time:
+            return x
+        obs = np.empty(self._n1)
+        obs[: self._n] = x
+        obs[self._n] = t / self._T
+        return obs
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Start an episode: ``x_0 ~ N(x0_mean, x0_cov)`` from ``np_random``, or ``options["x0"]`` exactly.
+
+        The process noise of the first steps is drawn here too, right after ``x_0`` (see the module notes).
+        """
+        super().reset(seed=seed)
+        x0 = None
+        if options:
+            unknown = set(options) - {"x0"}
+            if unknown:
+                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
+            if options.get("x0") is not None:
+                x0 = self._kernel.check_x0(options["x0"])
+        rng = self.np_random
+        if x0 is None:
+            x0 = self._kernel.sample_x0(rng)
+        if self._noisy:
+            self._eps = self._kernel.noise_block(rng, 0)
+        self._z[: self._n] = x0
+        self._t = 0
+        self._n_clipped = 0
+        return self._observation(x0.copy(), 0), {}
+
+    def _read_action(self, action: Any) -> list[float]:
+        """Slow path of :meth:`step`: validate any array-like action and return it as a list."""
+        arr = as_finite_array("action", action)
+        if arr.shape != self._action_shape and not (arr.shape == () and self._action_shape == (1,)):
+            raise InvalidArgumentError("action", f"expected shape {self._action_shape}, got {arr.shape}")
+        return arr.reshape(-1).tolist()
+
+    def step(self, action: Any) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Apply ``u_t`` (clipped to the bound), pay ``c_t(x_t, u_t)``, move to ``x_{t+1}``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming ``action``: wrong shape, NaN or inf.
+        gymnasium.error.ResetNeeded
+            When the episode is over (or was never started).
+        """
+        t = self._t
+        if t >= self._T:
+            raise ResetNeeded("the episode is over (or has not started): call reset() before step()")
+        if type(action) is np.ndarray and action.shape == self._action_shape and action.dtype.kind == "f":
+            u = action.tolist()
+        else:
+            u = self._read_action(action)
+        z = self._z
+        clipped = False
+        if self._k1:
+            u0 = u[0]
+            if not -math.inf < u0 < math.inf:  # False for NaN too
+                raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
+            b = self._b0
+            if u0 > b:
+                u0, clipped = b, True
+            elif u0 < -b:
+                u0, clipped = -b, True
+            z[self._n1] = u0
+        else:
+            for i, ui in enumerate(u):
+                if not -math.inf < ui < math.inf:
+                    raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
+                b = self._bounds[i]
+                if ui > b:
+                    u[i], clipped = b, True
+                elif ui < -b:
+                    u[i], clipped = -b, True
+            z[self._n1 : self._m] = u
+        if self._noisy:
+            j = t % self._block
+            if j == 0 and t > 0:
+                self._eps = self._kernel.noise_block(self.np_random, t)
+            z[self._m :] = self._eps[j]
+        n = self._n
+        w = self._G[t].dot(z)
+        x = w[:n]
+        stage = float(z.dot(w[n:]))
+        z[:n] = x
+        t += 1
+        self._t = t
+        terminal = 0.0
+        truncated = t == self._T
+        if truncated and self._kernel.has_terminal:
+            zx = z[: self._n1]
+            terminal = float(zx.dot(self._kernel.F.dot(zx)))
+        if clipped:
+            self._n_clipped += 1
+        cost = stage + terminal
+        info = {
+            "stage_cost": stage, "terminal_cost": terminal, "cost": cost, "t": t - 1,
+            "clipped": clipped, "n_clipped": self._n_clipped,
+        }
+        return self._observation(x, t), -cost, False, truncated, info
+
+    def __repr__(self) -> str:
+        p = self.problem
+        return f"{type(self).__name__}(n={p.n}, k={p.k}, horizon={p.horizon})"
+
+
+# --------------------------------------------------------------------------- the vector env
+class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
+    r"""``num_envs`` copies of a linear task stepped in one NumPy operation.
+
+    Built from the same kwargs as the single env (``env_class(**kwargs)``, default
+    :class:`LinearQuadraticEnv`; each task registers a subclass that sets ``env_class``, so
+    ``gym.make_vec(id, num_envs=N, **kwargs)`` builds the right task). Sub-env ``i`` behaves exactly as env
+    ``i`` of ``SyncVectorEnv([lambda: env_class(**kwargs)] * N)``:
+
+    * ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (its own ``numpy.random.Generator``, made as
+      ``Env.reset`` makes it); ``seed=None`` keeps existing generators (random ones the first time); a list
+      gives one seed per sub-env. ``options={"x0": x}`` with ``x`` of shape ``(n,)`` or ``(N, n)``, and
+      ``options={"reset_mask": mask}`` resets only the masked sub-envs.
+    * Autoreset :attr:`AutoresetMode.NEXT_STEP` (Gymnasium's default): the step after a sub-env's episode
+      ends resets it and returns its reset observation with reward 0, ``terminated = truncated = False``,
+      and no info entries (``_key`` masks ``False``), as ``SyncVectorEnv`` does with an empty reset info.
+    * Infos are Gymnasium's vector dict: each single-env key holds an ``(N,)`` array, with a ``_key`` mask.
+
+    ``step`` is one matrix product for all sub-envs (the state is stored feature-major, ``(p, N)``). It
+    never loops over sub-envs except to reset them and, for stochastic tasks, to draw each one's next block
+    of noise from its own generator (once per block of steps, as the single env does). Trajectories agree
+    with the single envs up to floating-point summation order (~1e-16 relative).
+
+    Attributes
+    ----------
+    problem
+        The shared :class:`LQProblem`.
+    state
+        ``(N, n)`` copy of the true states.
+    t
+        ``(N,)`` copy of the time indices.
+    """
+
+    env_class: ClassVar[type[LinearQuadraticEnv]] = LinearQuadraticEnv
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
+
+    def __init__(self, num_envs: int = 1, *, env_class: type[LinearQuadraticEnv] | None = None,
+                 **kwargs: Any) -> None:
+        N = as_int("num_envs", num_envs, minimum=1)
+        cls = type(self).env_class if env_class is None else env_class
+        if not (isinstance(cls, type) and issubclass(cls, LinearQuadraticEnv)):
+            raise ArgumentTypeError("env_class", f"expected a LinearQuadraticEnv subclass, got {cls!r}")
+        template = cls(**kwargs)
+        self.template_env_class = cls
+        self.num_envs = N
+        self.problem: LQProblem = template.problem
+        self.observe_time: bool = template.observe_time
+        self.action_bound: FloatArray = template.action_bound
+        self.render_mode = None
+        self.metadata = dict(type(self).metadata)
+        self.single_observation_space = template.observation_space
+        self.single_action_space = template.action_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, N)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, N)
+        kern = template._kernel
+        self._kernel = kern
+        self._T = kern.T
+        self._n = kern.n
+        self._k = kern.k
+        self._m = kern.n + 1 + kern.k
+        self._lo = -self.action_bound
+        self._hi = self.action_bound
+        self._lo0 = float(-self.action_bound.max())
+        self._hi0 = float(self.action_bound.min())
+        self._GT = np.ascontiguousarray(np.swapaxes(kern.G2, 1, 2))  # (S, 2p, p): W = GT @ Zt
+        p = kern.p
+        # Feature-major buffers [Zt_next; C Zt] (2p, N), used alternately: Zt = buffer[:p] is the packed
+        # [x; 1; u; e] of every sub-env, and the product writes the other buffer, so nothing is copied.
+        self._buffers = [np.zeros((2 * p, N)), np.zeros((2 * p, N))]
+        for buf in self._buffers:
+            buf[kern.n] = 1.0
+        self._cur = 0
+        self._tmp = np.empty((p, N))
+        self._ones = np.ones(p)
+        self._true = np.ones(N, dtype=np.bool_)
+        self._eps = np.zeros((kern.block if kern.noisy else 0, kern.n, N))  # noise blocks, (B, n, N)
+        self._rngs: list[np.random.Generator | None] = [None] * N
+        self._seeds: list[int | None] = [None] * N
+        self._ts = np.full(N, kern.T, dtype=np.int64)
+        self._t_sync = kern.T  # common time index of all sub-envs, or -1 when they differ
+        self._n_clipped = np.zeros(N, dtype=np.int64)
+        self._autoreset = np.zeros(N, dtype=np.bool_)
+        self._any_autoreset = False
+        self._started = False
+
+    # ------------------------------------------------------------------ attributes
+    @property
+    def _Zt(self) -> FloatArray:
+        return self._buffers[self._cur][: self._kernel.p]
+
+    @property
+    def state(self) -> FloatArray:
+        """``(N, n)`` copy of the true states."""
+        return np.ascontiguousarray(self._Zt[: self._n].T)
+
+    @property
+    def t(self) -> NDArray[np.int64]:
+        """``(N,)`` copy of the time indices."""
+        return self._ts.copy()
+
+    @property
+    def horizon(self) -> int:
+        """Episode length ``T``."""
+        return self._T
+
+    @property  # type: ignore[misc]
+    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
+        """The sub-envs' generators (created with random seeds if never seeded), like ``SyncVectorEnv``."""
+        return tuple(self._rng(i) for i in range(self.num_envs))
+
+    @property
+    def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]
+        """The sub-envs' seeds (``SeedSequence`` entropy for randomly seeded ones)."""
+        for i in range(self.num_envs):
+            self._rng(i)
+        return tuple(self._seeds)
+
+    def _rng(self, i: int) -> np.random.Generator:
+        rng = self._rngs[i]
+        if rng is None:
+            rng, self._seeds[i] = seeding.np_random()
+            self._rngs[i] = rng
+        return rng
+
+    # ------------------------------------------------------------------ helpers
+    def _observations(self, Xt: FloatArray) -> FloatArray:
+        """``(N, n[+1])`` C-ordered observations from the feature-major states ``Xt`` (n, N)."""
+        n = self._n
+        obs = np.empty((self.num_envs, n + 1 if self.observe_time else n))
+        if n <= 16:
+            for i in range(n):  # n strided 1-D copies beat one transposing 2-D copy for small n
+                obs[:, i] = Xt[i]
+        else:
+            obs[:, :n] = Xt.T
+        if self.observe_time:
+            if self._t_sync >= 0:
+                obs[:, n] = self._t_sync / self._T
+            else:
+                np.divide(self._ts, self._T, out=obs[:, n])
+        return obs
+
+    def _reset_rows(self, rows: NDArray[np.intp], x0: FloatArray | None) -> None:
+        """Reset the given sub-envs: draw (or set) ``x_0``, draw the first noise block, zero the counters."""
+        kern = self._kernel
+        Zt = self._Zt
+        n = self._n
+        for j, i in enumerate(rows.tolist()):
+            rng = self._rng(i)
+            Zt[:n, i] = kern.sample_x0(rng) if x0 is None else x0[j]
+            if kern.noisy:
+                block = kern.noise_block(rng, 0)
+                self._eps[: len(block), :, i] = block
+        self._ts[rows] = 0
+        self._n_clipped[rows] = 0
+        self._autoreset[rows] = False
+        self._any_autoreset = bool(self._autoreset.any())
+
+    def _refill_noise(self, rows: NDArray[np.intp] | range) -> None:
+        """Draw the next noise block of each sub-env in ``rows`` (their ``t`` is a multiple of the block)."""
+        kern = self._kernel
+        for i in rows:
+            block = kern.noise_block(self._rng(int(i)), int(self._ts[i]))
+            self._eps[: len(block), :, i] = block
+
+    def _update_sync(self) -> None:
+        ts = self._ts
+        t0 = int(ts[0])
+        self._t_sync = t0 if bool(np.all(ts == t0)) else -1
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Reset all sub-envs (or those in ``options["reset_mask"]``); see the class docstring for seeding."""
+        N = self.num_envs
+        if isinstance(seed, bool):
+            raise ArgumentTypeError("seed", f"expected an int, a list of ints or None, got {seed!r}")
+        if seed is None:
+            seeds: list[int | None] = [None] * N
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(N)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != N:
+                raise InvalidArgumentError("seed", f"a list of seeds must have num_envs={N} entries, got {len(seeds)}")
+        opts = dict(options) if options else {}
+        mask = opts.pop("reset_mask", None)
+        unknown = set(opts) - {"x0"}
+        if unknown:
+            raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' and 'reset_mask'")
+        if mask is None:
+            rows = np.arange(N)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (N,) or mask.dtype != np.bool_:
+                raise InvalidArgumentError("reset_mask", f"expected a bool array of shape ({N},)")
+            if not mask.any():
+                raise InvalidArgumentError("reset_mask", "must select at least one sub-env")
+            if not self._started and not mask.all():
+                raise InvalidArgumentError("reset_mask", "the first reset must reset every sub-env")
+            rows = np.flatnonzero(mask)
+        x0 = None
+        if opts.get("x0") is not None:
+            x0v = as_finite_array("x0", opts["x0"])
+            if x0v.shape == (self._n,):
+                x0 = np.broadcast_to(x0v, (len(rows), self._n))
+            elif x0v.shape == (N, self._n):
+                x0 = x0v[rows]
+            else:
+                raise InvalidArgumentError("x0", f"expected shape ({self._n},) or ({N}, {self._n}), got {x0v.shape}")
+        for i in rows.tolist():
+            s = seeds[i]
+            if s is not None:
+                self._rngs[i], self._seeds[i] = seeding.np_random(s)
+        self._reset_rows(rows, x0)
+        self._started = True
+        self._update_sync()
+        return self._observations(self._Zt[: self._n]), {}
+
+    def _read_actions(self, actions: Any) -> tuple[FloatArray, NDArray[np.bool_] | None]:
+        """Validated ``(N, k)`` float64 actions, clipped; and the per-env clip flags (``None``: no clip)."""
+        N, k = self.num_envs, self._k
+        if type(actions) is np.ndarray and actions.shape == (N, k) and actions.dtype.kind == "f":
+            U = np.asarray(actions, dtype=np.float64)
+            # Fast path: within the bounds (False for NaN, so NaN/inf fall through to the full check).
+            if k == 1:
+                if U.max() <= self._hi0 and U.min() >= self._lo0:
+                    return U, None
+            elif (U.max(axis=0) <= self._hi).all() and (U.min(axis=0) >= self._lo).all():
+                return U, None
+        else:
+            U = as_finite_array("actions", actions)
+            if U.shape == (N,) and k == 1:
+                U = U.reshape(N, 1)
+            if U.shape != (N, k):
+                raise InvalidArgumentError("actions", f"expected shape ({N}, {k}), got {U.shape}")
+        if not np.isfinite(U).all():
+            raise InvalidArgumentError("actions", "contains NaN or inf")
+        Uc = np.minimum(np.maximum(U, self._lo), self._hi)
+        return Uc, (Uc != U).any(axis=1)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[FloatArray, NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
+        """Step every sub-env (autoresetting those whose episode ended at the previous step)."""
+        if not self._started:
+            raise ResetNeeded("call reset() before step()")
+        U, clip_flags = self._read_actions(actions)
+        kern = self._kernel
+        N, n, m, p, T = self.num_envs, self._n, self._m, kern.p, self._T
+        Zt = self._Zt
+        ts = self._ts
+        resetting = self._any_autoreset
+        autoreset = self._autoreset
+        stepping = not (resetting and autoreset.all())
+        synced = self._t_sync >= 0 and not resetting
+        terminal = None
+        if stepping:
+            for i in range(self._k):
+                Zt[n + 1 + i] = U[:, i]
+            if kern.noisy:
+                B = kern.block
+                if synced:
+                    j = self._t_sync % B
+                    if j == 0 and self._t_sync > 0:
+                        self._refill_noise(range(N))
+                    Zt[m:] = self._eps[j]
+                else:
+                    live = ts < T
+                    due = np.flatnonzero(live & (ts % B == 0) & (ts > 0))
+                    if due.size:
+                        self._refill_noise(due)
+                    Zt[m:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
+            nxt = 1 - self._cur
+            W = self._buffers[nxt]
+            if kern.time_invariant or synced:
+                np.dot(self._GT[0 if kern.time_invariant else self._t_sync], Zt, out=W)
+            else:
+                # Sub-envs at different times (after a partial reset, or while some reset): own matrices.
+                GT = self._GT[np.minimum(ts, T - 1)]  # (N, 2p, p)
+                W[:] = np.matmul(GT, Zt.T[:, :, None])[:, :, 0].T
+            np.multiply(W[p:], Zt, out=self._tmp)
+            stage = self._ones.dot(self._tmp)
+            self._cur = nxt
+            Zt = W[:p]  # rows of resetting sub-envs hold garbage until _reset_rows overwrites them
+        else:
+            stage = np.zeros(N)
+        ts += 1
+        if synced:
+            any_truncated = self._t_sync + 1 == T
+            truncated = self._true.copy() if any_truncated else np.zeros(N, dtype=np.bool_)
+        else:
+            truncated = ts == T
+            any_truncated = bool(truncated.any())
+        if stepping and kern.has_terminal and any_truncated:
+            Xt = Zt[: n + 1]
+            terminal = np.where(truncated, self._ones[: n + 1].dot(kern.F.dot(Xt) * Xt), 0.0)
+            cost = stage + terminal
+        else:
+            cost = stage.copy()
+        clipped = np.zeros(N, dtype=np.bool_) if clip_flags is None else clip_flags
+        if resetting:
+            rows = np.flatnonzero(autoreset)
+            clipped[rows] = False
+            stage[rows] = 0.0
+            cost[rows] = 0.0
+            if terminal is not None:
+                terminal[rows] = 0.0
+            truncated[rows] = False
+            self._n_clipped += clipped
+            self._reset_rows(rows, None)
+            self._update_sync()
+        else:
+            if clip_flags is not None:
+                self._n_clipped += clipped
+            if self._t_sync >= 0:
+                self._t_sync += 1
+        self._autoreset = truncated
+        self._any_autoreset = any_truncated
+        infos: dict[str, Any] = {}
+        if stepping:
+            mask = self._true.copy() if not resetting else ~autoreset
+            t_info = ts - 1
+            if resetting:
+                t_info[autoreset] = 0
+            infos = {
+                "stage_cost": stage, "_stage_cost": mask,
+                "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask.copy(),
+                "cost": cost, "_cost": mask.copy(), "t": t_info, "_t": mask.copy(),
+                "clipped": clipped, "_clipped": mask.copy(),
+                "n_clipped": self._n_clipped.copy(), "_n_clipped": mask.copy(),
+            }
+        obs = self._observations(Zt[:n])
+        return obs, -cost, np.zeros(N, dtype=np.bool_), truncated.copy(), infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Nothing to release."""
+
+    def __repr__(self) -> str:
+        name = self.spec.id if self.spec is not None else self.template_env_class.__name__
+        return f"{type(self).__name__}({name}, num_envs={self.num_envs})"
