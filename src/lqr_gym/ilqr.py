@@ -1,0 +1,947 @@
+"""Iterative LQR (notes §2.4) and differential dynamic programming (notes §2.5) on the one backward pass.
+
+Each iteration linearises the dynamics and quadratises the cost about the nominal trajectory
+``(x̄_t, ū_t)`` (notes §2.4 steps 2–3), solves the resulting LQ problem in the deviation coordinates of
+the appendix, ``z_t = x_t − x̄_t``, ``v_t = u_t − ū_t`` (``z_{t+1} = A_t z_t + B_t v_t``, so the offset
+``c_t = 0``, with the cost's gradients and Hessians at the nominal — the general recursion
+(2.7.15)–(2.7.24)), and simulates the true model under the new closed-loop policy (step 5)::
+
+    u_t = ū_t + α k_t + K_t (x_t − x̄_t).
+
+Every backward pass is :func:`lqr_gym.solvers.backward_pass`, used through its hooks:
+
+* ``control_solver`` — control limits by a box-constrained QP at every step (Tassa, Mansard & Todorov
+  2014; :mod:`lqr_gym.boxqp`), with the clamped dimensions' feedback rows zeroed; also the control
+  variant of the regularisation (``Q_uu + μI``);
+* ``mu`` — the Levenberg–Marquardt state regularisation ``V_{t+1} + μI`` of Tassa, Erez & Todorov (2012),
+  with their schedule for ``μ`` (:func:`increase_mu`, :func:`decrease_mu`);
+* ``hessian_correction`` — DDP's second-order dynamics terms ``Σ_i (V'_x)_i ∇²f_i`` (notes §2.5).
+
+The step size ``α`` comes from a backtracking line search accepted on the ratio ``z`` of actual to
+expected improvement (Tassa, Erez & Todorov 2012), the expected one being
+``−(α ΔJ₁ + ½ α² ΔJ₂)`` from the backward pass. The candidate steps ``α ∈ {1, 0.5, ...}`` are
+simulated *together* in one batched rollout (the sequential loop over time costs the same for one or
+eleven candidates) and the largest acceptable ``α`` is taken — the result of a sequential backtracking
+search. A rollout that produces NaN/inf costs ``+∞`` and is rejected; when no step is acceptable ``μ`` is
+raised and the backward pass repeated.
+
+Also here: the notes' fixes for indefinite cost Hessians (PSD projection or diagonal regularisation) and
+their trust-region *state and control damping* (penalising deviation from the previous trajectory),
+stopping rules (relative cost change, gradient norm, iteration cap), a per-iteration log, and the
+initial-guess strategy (:func:`initial_control_sequences`, :func:`solve_multistart`) that the swing-up
+benchmark needs to reach the reference optimum instead of a stall.
+
+References
+----------
+Y. Tassa, T. Erez, E. Todorov, "Synthesis and stabilization of complex behaviors through online trajectory
+optimization", IROS 2012 (notes [1]). Y. Tassa, N. Mansard, E. Todorov, "Control-limited differential
+dynamic programming", ICRA 2014. D. H. Jacobson, D. Q. Mayne, *Differential Dynamic Programming*, 1970.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.boxqp import control_solver as make_control_solver
+from lqr_gym.costs import Cost, QuadraticCost
+from lqr_gym.dynamics.base import DynamicsModel
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
+from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = [
+    "HessianFix",
+    "ILQROptions",
+    "ILQRResult",
+    "IterationLog",
+    "Regularization",
+    "closed_loop_rollout",
+    "control_bounds",
+    "ddp",
+    "decrease_mu",
+    "diagonal_regularization",
+    "expected_improvement",
+    "gradient_norm",
+    "ilqr",
+    "increase_mu",
+    "initial_control_sequences",
+    "linearize_dynamics",
+    "psd_projection",
+    "quadratize_cost",
+    "second_order_dynamics",
+    "solve_multistart",
+    "trajectory_cost",
+]
+
+FloatArray = NDArray[np.float64]
+Regularization = Literal["state", "control"]
+HessianFix = Literal["project", "diagonal", "none"]
+_DEFAULT_ALPHAS: tuple[float, ...] = tuple(float(a) for a in 10.0 ** np.linspace(0.0, -3.0, 11))
+
+
+# --------------------------------------------------------------------------- options and results
+@dataclass(frozen=True)
+class ILQROptions:
+    """Settings of :func:`ilqr` / :func:`ddp` (defaults follow Tassa, Erez & Todorov 2012).
+
+    Attributes
+    ----------
+    max_iter
+        Iteration cap (line searches).
+    tol_rel
+        Stop when an accepted step changes the cost by less than ``tol_rel · |J|``.
+    tol_grad
+        Stop when :func:`gradient_norm` (Tassa's ``mean_t max_i |k_t,i| / (|ū_t,i| + 1)``) is below it.
+    mu_init, mu_min, mu_max, delta0
+        Levenberg–Marquardt schedule: ``μ`` starts at ``mu_init``; on failure
+        ``Δ ← max(Δ₀, Δ·Δ₀)``, ``μ ← max(μ_min, μ·Δ)``; on success ``Δ ← min(1/Δ₀, Δ/Δ₀)``,
+        ``μ ← μ·Δ`` (0 once below ``μ_min``). Above ``mu_max`` the solver gives up.
+    regularization
+        ``"state"`` (``V_{t+1} + μI`` inside the backward pass — the paper's recommendation, gains stay
+        meaningful as ``μ`` grows) or ``"control"`` (``Q_uu + μI``, the classic Levenberg–Marquardt).
+    hessian_fix
+        What to do with indefinite stage-cost Hessians ``[[l_xx, l_xu], [l_ux, l_uu]]`` (notes §2.4,
+        "Issues with iLQR"): ``"project"`` onto the PSD cone (negative eigenvalues set to 0),
+        ``"diagonal"`` (add ``λI`` until the smallest eigenvalue is ``hessian_eps``) or ``"none"``.
+        :class:`~lqr_gym.costs.QuadraticCost` Hessians are constant and PSD, so they are left alone.
+    hessian_eps
+        Target smallest eigenvalue of ``"diagonal"``.
+    alphas
+        Candidate step sizes, largest first (default ``10^linspace(0, −3, 11)``).
+    c1, c2
+        Accept a step when ``c1 ≤ z ≤ c2`` with ``z`` = actual / expected improvement.
+    state_damping, control_damping
+        The notes' trust region: ``ρ_x/2 ‖x − x̄‖² + ρ_u/2 ‖u − ū‖²`` added to the LQ model each
+        iteration (penalising deviation from the previous trajectory).
+    second_order
+        Use DDP's second-order dynamics terms (:func:`ddp` sets this).
+    verbose
+        Print one line per iteration.
+    """
+
+    max_iter: int = 200
+    tol_rel: float = 1e-9
+    tol_grad: float = 1e-7
+    mu_init: float = 0.0
+    mu_min: float = 1e-6
+    mu_max: float = 1e10
+    delta0: float = 2.0
+    regularization: Regularization = "state"
+    hessian_fix: HessianFix = "project"
+    hessian_eps: float = 1e-8
+    alphas: tuple[float, ...] = _DEFAULT_ALPHAS
+    c1: float = 1e-4
+    c2: float = math.inf
+    state_damping: float = 0.0
+    control_damping: float = 0.0
+    second_order: bool = False
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        as_int("max_iter", self.max_iter, minimum=0)
+        for name in ("tol_rel", "tol_grad", "mu_init", "mu_min", "hessian_eps", "state_damping",
+                     "control_damping"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool):
+                raise ArgumentTypeError(name, f"expected a real number, got {value!r}")
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidArgumentError(name, f"must be finite and >= 0, got {value}")
+        if not (self.mu_max > self.mu_min):
+            raise InvalidArgumentError("mu_max", f"must exceed mu_min={self.mu_min}, got {self.mu_max}")
+        if not (self.delta0 > 1.0 and math.isfinite(self.delta0)):
+            raise InvalidArgumentError("delta0", f"must be a finite factor > 1, got {self.delta0}")
+        if self.regularization not in ("state", "control"):
+            raise InvalidArgumentError(
+                "regularization", f"must be 'state' or 'control', got {self.regularization!r}"
+            )
+        if self.hessian_fix not in ("project", "diagonal", "none"):
+            raise InvalidArgumentError(
+                "hessian_fix", f"must be 'project', 'diagonal' or 'none', got {self.hessian_fix!r}"
+            )
+        alphas = tuple(float(a) for a in self.alphas)
+        if not alphas or any(not (0.0 < a <= 1.0) for a in alphas):
+            raise InvalidArgumentError("alphas", f"need step sizes in (0, 1], got {self.alphas!r}")
+        object.__setattr__(self, "alphas", tuple(sorted(alphas, reverse=True)))
+        if not (self.c1 < self.c2):
+            raise InvalidArgumentError("c1, c2", f"need c1 < c2, got {self.c1}, {self.c2}")
+
+
+@dataclass(frozen=True)
+class IterationLog:
+    """One iteration of :func:`ilqr`.
+
+    Attributes
+    ----------
+    iteration
+        0-based index.
+    cost
+        Cost of the nominal *after* the iteration.
+    expected, actual
+        Predicted ``−(αΔJ₁ + ½α²ΔJ₂)`` and realised ``J_old − J_new`` improvement of the chosen step
+        (``nan`` when no step was accepted).
+    ratio
+        ``actual / expected``.
+    mu
+        Regularisation used by the accepted backward pass.
+    alpha
+        Accepted step size (``0`` if none).
+    accepted
+        Whether the nominal moved.
+    backward_failures
+        Backward passes that failed (non-PD ``Q_uu``) before one succeeded in this iteration.
+    grad_norm
+        :func:`gradient_norm` of the backward pass.
+    time
+        Seconds since the solve started, at the end of the iteration.
+    """
+
+    iteration: int
+    cost: float
+    expected: float
+    actual: float
+    ratio: float
+    mu: float
+    alpha: float
+    accepted: bool
+    backward_failures: int
+    grad_norm: float
+    time: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-JSON-friendly dict."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ILQRResult:
+    """Locally optimal trajectory and its time-varying affine feedback law.
+
+    The policy around the nominal is ``u_t = U_t + k_t + K_t (x_t − X_t)`` (``k_t ≈ 0`` at convergence;
+    ``K_t`` rows of controls saturated at a bound are zero). The cost is a *local* optimum: iLQR/DDP are
+    Newton-type descent methods on a non-convex problem.
+
+    Attributes
+    ----------
+    X, U
+        ``(T+1, n)`` states and ``(T, k)`` controls of the nominal trajectory (a true model rollout).
+    K, k
+        ``(T, k, n)`` feedback and ``(T, k)`` feedforward of the final backward pass about ``(X, U)``.
+    cost
+        Total cost of ``(X, U)``.
+    converged
+        Whether a stopping tolerance (not the cap or ``mu_max``) ended the solve.
+    reason
+        ``"tol_rel"``, ``"tol_grad"``, ``"max_iter"`` or ``"mu_max"``.
+    iterations
+        Number of iterations (line searches) performed.
+    log
+        One :class:`IterationLog` per iteration.
+    initial_cost
+        Cost of the initial guess.
+    solve_time
+        Wall-clock seconds.
+    start
+        Label of the initial guess this result came from (see :func:`solve_multistart`).
+    """
+
+    X: FloatArray
+    U: FloatArray
+    K: FloatArray
+    k: FloatArray
+    cost: float
+    converged: bool
+    reason: str
+    iterations: int
+    log: tuple[IterationLog, ...]
+    initial_cost: float
+    solve_time: float
+    start: str = "given"
+    costs: tuple[float, ...] = field(default=())
+
+    @property
+    def horizon(self) -> int:
+        """Number of stages ``T``."""
+        return int(self.U.shape[0])
+
+    def policy(self, t: int, x: ArrayLike) -> FloatArray:
+        """``U_t + k_t + K_t (x − X_t)`` (no clipping)."""
+        dx = np.asarray(x, dtype=np.float64) - self.X[t]
+        return np.asarray(self.U[t] + self.k[t] + dx @ self.K[t].T)
+
+
+# --------------------------------------------------------------------------- pieces named after the math
+def linearize_dynamics(model: DynamicsModel, X: FloatArray, U: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``A_t = ∂f/∂x``, ``B_t = ∂f/∂u`` at ``(x̄_t, ū_t)`` for all ``t`` at once (notes §2.4, step 2).
+
+    Raises :class:`InvalidArgumentError` (naming ``model``) if the model returns NaN/inf Jacobians.
+    """
+    A, B = model.jacobians(X, U)
+    A = np.asarray(A, dtype=np.float64)
+    B = np.asarray(B, dtype=np.float64)
+    if not (np.isfinite(A).all() and np.isfinite(B).all()):
+        t = int(np.argmin(np.isfinite(A).all(axis=(1, 2)) & np.isfinite(B).all(axis=(1, 2))))
+        raise InvalidArgumentError("model", f"{model!r}.jacobians returned NaN or inf at t={t}")
+    return A, B
+
+
+def second_order_dynamics(model: DynamicsModel, X: FloatArray, U: FloatArray) -> FloatArray:
+    """Stacked second derivatives ``F[t, i] = ∇²_{(x,u)} f_i (x̄_t, ū_t)`` of shape ``(T, n, n+k, n+k)``.
+
+    DDP's extra Q-function term (notes §2.5) is ``Σ_i (V'_x)_i F[t, i]``.
+    """
+    fxx, fxu, fuu = model.hessians(X, U)
+    T, n = X.shape
+    k = U.shape[1]
+    F = np.empty((T, n, n + k, n + k))
+    F[:, :, :n, :n] = fxx
+    F[:, :, :n, n:] = fxu
+    F[:, :, n:, :n] = np.swapaxes(np.asarray(fxu), 2, 3)
+    F[:, :, n:, n:] = fuu
+    if not np.isfinite(F).all():
+        raise InvalidArgumentError("model", f"{model!r}.hessians returned NaN or inf")
+    return F
+
+
+def psd_projection(H: FloatArray) -> FloatArray:
+    """Nearest (Frobenius) PSD matrices ``U max(Λ, 0) Uᵀ`` of a stack of symmetric ``H`` (notes §2.4)."""
+    w, V = np.linalg.eigh(0.5 * (H + np.swapaxes(H, -1, -2)))
+    if np.all(w >= 0.0):
+        return H
+    return np.asarray(np.einsum("...ij,...j,...kj->...ik", V, np.maximum(w, 0.0), V))
+
+
+def diagonal_regularization(H: FloatArray, eps: float = 1e-8) -> FloatArray:
+    """``H + λI`` with the smallest ``λ ≥ 0`` making ``λ_min(H + λI) ≥ eps`` (notes §2.4, "Regularize")."""
+    w = np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))
+    lam = np.maximum(eps - w[..., 0], 0.0)
+    if not np.any(lam):
+        return H
+    return np.asarray(H + lam[..., None, None] * np.eye(H.shape[-1]))
+
+
+def quadratize_cost(
+    cost: Cost, X: FloatArray, U: FloatArray, hessian_fix: HessianFix = "project", hessian_eps: float = 1e-8
+) -> tuple[FloatArray, ...]:
+    """Second-order expansion of the cost about the nominal (notes §2.4 step 3; appendix §2.7).
+
+    ``c_t(x̄+z, ū+v) ≈ c_t + l_xᵀz + l_uᵀv + ½zᵀl_xx z + zᵀl_xu v + ½vᵀl_uu v`` — already the half form the
+    backward pass takes (``Q = l_xx``, ``P = l_xu = l_uxᵀ``, ``R = l_uu``, ``g_x = l_x``, ``g_u = l_u``),
+    with the cross term. Indefinite stage Hessians are fixed per ``hessian_fix`` (see
+    :class:`ILQROptions`).
+
+    Returns
+    -------
+    lx, lu, lxx, lxu, luu, lfx, lfxx
+        ``(T, n)``, ``(T, k)``, ``(T, n, n)``, ``(T, n, k)``, ``(T, k, k)``, terminal ``(n,)``, ``(n, n)``.
+    """
+    T, n = U.shape[0], X.shape[1]
+    lx, lu, lxx, lux, luu = cost.stage_derivatives(X[:-1], U)
+    lfx, lfxx = cost.terminal_derivatives(X[-1])
+    lxu = np.swapaxes(np.asarray(lux), 1, 2)
+    if hessian_fix != "none" and not isinstance(cost, QuadraticCost):
+        k = U.shape[1]
+        H = np.empty((T, n + k, n + k))
+        H[:, :n, :n] = lxx
+        H[:, :n, n:] = lxu
+        H[:, n:, :n] = lux
+        H[:, n:, n:] = luu
+        fix: Callable[[FloatArray], FloatArray] = (
+            psd_projection if hessian_fix == "project" else (lambda M: diagonal_regularization(M, hessian_eps))
+        )
+        H = fix(H)
+        lxx, lxu, luu = H[:, :n, :n], H[:, :n, n:], H[:, n:, n:]
+        lfxx = fix(np.asarray(lfxx)[None])[0]
+    out = tuple(np.asarray(a, dtype=np.float64) for a in (lx, lu, lxx, lxu, luu, lfx, lfxx))
+    for name, a in zip(("lx", "lu", "lxx", "lxu", "luu", "lfx", "lfxx"), out, strict=True):
+        if not np.isfinite(a).all():
+            raise InvalidArgumentError("cost", f"{cost!r} derivatives ({name}) contain NaN or inf")
+    return out
+
+
+def trajectory_cost(cost: Cost, X: FloatArray, U: FloatArray, t0: int = 0) -> FloatArray:
+    """Total costs of a batch of trajectories ``X (T+1, ..., n)``, ``U (T, ..., k)`` → ``(...)``.
+
+    ``Σ_{t<T} c_{t0+t}(x_t, u_t) + c_T(x_T)``; a non-finite total (a diverged rollout) is ``+∞``.
+    """
+    T = U.shape[0]
+    tt = (np.arange(T) + t0).reshape((T,) + (1,) * (U.ndim - 2))
+    total = np.sum(cost.stage(X[:-1], U, tt), axis=0) + cost.terminal(X[-1])
+    total = np.asarray(total, dtype=np.float64)
+    return np.where(np.isfinite(total), total, np.inf)
+
+
+def expected_improvement(dJ1: float, dJ2: float, alpha: float) -> float:
+    """Predicted cost decrease ``−(α ΔJ₁ + ½ α² ΔJ₂)`` of a step ``α`` (Tassa, Erez & Todorov 2012)."""
+    return -(alpha * dJ1 + 0.5 * alpha * alpha * dJ2)
+
+
+def gradient_norm(kff: FloatArray, U: FloatArray) -> float:
+    """Tassa's stopping measure ``mean_t max_i |k_t,i| / (|ū_t,i| + 1)`` of the feedforward update."""
+    return float(np.mean(np.max(np.abs(kff) / (np.abs(U) + 1.0), axis=1)))
+
+
+def increase_mu(mu: float, delta: float, options: ILQROptions) -> tuple[float, float]:
+    """Tassa, Erez & Todorov (2012), §F: ``Δ ← max(Δ₀, Δ·Δ₀)``, ``μ ← max(μ_min, μ·Δ)``."""
+    delta = max(options.delta0, delta * options.delta0)
+    return max(options.mu_min, mu * delta), delta
+
+
+def decrease_mu(mu: float, delta: float, options: ILQROptions) -> tuple[float, float]:
+    """Tassa, Erez & Todorov (2012), §F: ``Δ ← min(1/Δ₀, Δ/Δ₀)``, ``μ ← μ·Δ`` (0 once below ``μ_min``)."""
+    delta = min(1.0 / options.delta0, delta / options.delta0)
+    mu = mu * delta
+    return (mu if mu >= options.mu_min else 0.0), delta
+
+
+def control_bounds(
+    lower: ArrayLike | None, upper: ArrayLike | None, k: int
+) -> tuple[FloatArray | None, FloatArray | None]:
+    """Validate control limits: scalars or ``(k,)``, NaN refused, ±inf allowed, ``lower ≤ upper``.
+
+    Returns ``(None, None)`` when there are no finite limits at all.
+    """
+    out: list[FloatArray] = []
+    for name, value, default in (("lower", lower, -np.inf), ("upper", upper, np.inf)):
+        if value is None:
+            out.append(np.full(k, default))
+            continue
+        if isinstance(value, (str, bytes)):
+            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}")
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}") from None
+        if arr.ndim == 0:
+            arr = np.full(k, float(arr))
+        if arr.shape != (k,):
+            raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {arr.shape}")
+        if np.isnan(arr).any():
+            raise InvalidArgumentError(name, "contains NaN")
+        out.append(arr)
+    lo, hi = out
+    if np.any(lo > hi):
+        i = int(np.argmax(lo > hi))
+        raise InvalidArgumentError(
+            "lower, upper", f"inverted control limits in dimension {i}: lower={lo[i]} > upper={hi[i]}"
+        )
+    if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
+        return None, None
+    return lo, hi
+
+
+def closed_loop_rollout(
+    model: DynamicsModel,
+    x0: FloatArray,
+    X: FloatArray,
+    U: FloatArray,
+    K: FloatArray,
+    kff: FloatArray,
+    alphas: Sequence[float],
+    lower: FloatArray | None = None,
+    upper: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Simulate the true model under ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for every ``α`` at once.
+
+    Notes §2.4 step 5. The policy is rewritten ``K_t x_t + b_t(α)`` with ``b_t(α) = ū_t + α k_t − K_t x̄_t``
+    precomputed for all ``t`` and ``α``, so each time step costs two small products, the clip and one
+    batched ``model.step``.
+
+    Returns
+    -------
+    Xs, Us
+        ``(T+1, A, n)`` and ``(T, A, k)`` for the ``A = len(alphas)`` step sizes. A model that raises
+        :class:`InvalidArgumentError` (e.g. a :class:`~lqr_gym.dynamics.FunctionDynamics` refusing a
+        NaN) is re-run one ``α`` at a time; the failing rollouts are filled with NaN.
+    """
+    T, k = U.shape
+    n = X.shape[1]
+    a = np.asarray(alphas, dtype=np.float64)
+    na = a.shape[0]
+    # b[t, α] = ū_t − K_t x̄_t + α k_t
+    base = U - np.einsum("tij,tj->ti", K, X[:-1])
+    b = base[:, None, :] + a[None, :, None] * kff[:, None, :]
+    KT = np.ascontiguousarray(np.swapaxes(K, 1, 2))
+    try:
+        return _rollout(model, x0, KT, b, lower, upper, n)
+    except InvalidArgumentError:
+        if na == 1:
+            nan_x = np.full((T + 1, 1, n), np.nan)
+            nan_x[0] = x0
+            return nan_x, np.full((T, 1, k), np.nan)
+    Xs = np.full((T + 1, na, n), np.nan)
+    Us = np.full((T, na, k), np.nan)
+    for j in range(na):
+        try:
+            Xj, Uj = _rollout(model, x0, KT, b[:, j : j + 1], lower, upper, n)
+        except InvalidArgumentError:
+            continue
+        Xs[:, j] = Xj[:, 0]
+        Us[:, j] = Uj[:, 0]
+    return Xs, Us
+
+
+def _rollout(
+    model: DynamicsModel,
+    x0: FloatArray,
+    KT: FloatArray,
+    b: FloatArray,
+    lower: FloatArray | None,
+    upper: FloatArray | None,
+    n: int,
+) -> tuple[FloatArray, FloatArray]:
+    T, na, k = b.shape
+    x = np.broadcast_to(x0, (na, n)).copy()
+    Xs = np.empty((T + 1, na, n))
+    Us = np.empty((T, na, k))
+    Xs[0] = x
+    KTl = list(KT)
+    bl = list(b)
+    step = model.step
+    bounded = lower is not None and upper is not None
+    for t in range(T):
+        u = x.dot(KTl[t])
+        u += bl[t]
+        if bounded:
+            np.minimum(u, upper, out=u)
+            np.maximum(u, lower, out=u)
+        Us[t] = u
+        x = step(x, u)
+        Xs[t + 1] = x
+    return Xs, Us
+
+
+# --------------------------------------------------------------------------- the driver
+def _check_inputs(
+    model: DynamicsModel, cost: Cost, x0: ArrayLike, U0: ArrayLike | None, horizon: int | None
+) -> tuple[FloatArray, FloatArray]:
+    if not isinstance(model, DynamicsModel):
+        raise ArgumentTypeError("model", f"expected a lqr_gym DynamicsModel, got {type(model).__name__}")
+    if not isinstance(cost, Cost):
+        raise ArgumentTypeError("cost", f"expected a lqr_gym Cost, got {type(cost).__name__}")
+    n, k = model.n, model.k
+    if (cost.n, cost.k) != (n, k):
+        raise InvalidArgumentError(
+            "cost", f"has (n, k)=({cost.n}, {cost.k}) but the model has ({n}, {k})"
+        )
+    x = as_finite_array("x0", x0, ndim=1)
+    if x.shape != (n,):
+        raise InvalidArgumentError("x0", f"expected shape ({n},), got {x.shape}")
+    if U0 is None:
+        if horizon is None:
+            raise InvalidArgumentError("horizon", "give an initial control sequence U0 or a horizon")
+        T = as_int("horizon", horizon, minimum=1)
+        U = np.zeros((T, k))
+    else:
+        U = as_finite_array("U0", U0, ndim=(1, 2))
+        if U.ndim == 1 and k == 1:
+            U = U[:, None]
+        if U.ndim != 2 or U.shape[1] != k:
+            raise InvalidArgumentError("U0", f"expected shape (T, {k}), got {U.shape}")
+        if U.shape[0] < 1:
+            raise InvalidArgumentError("U0", "needs at least one time step")
+        if horizon is not None and as_int("horizon", horizon, minimum=1) != U.shape[0]:
+            raise InvalidArgumentError("horizon", f"is {horizon} but U0 has {U.shape[0]} steps")
+    return x, U
+
+
+def _nominal_rollout(model: DynamicsModel, x0: FloatArray, U: FloatArray) -> FloatArray:
+    """Open-loop rollout of the initial guess; a non-finite state is the user's dynamics' fault."""
+    X = np.empty((U.shape[0] + 1, x0.shape[0]))
+    X[0] = x0
+    x = x0[None]
+    for t in range(U.shape[0]):
+        x = model.step(x, U[t][None])
+        X[t + 1] = x[0]
+        if not np.isfinite(x).all():
+            raise InvalidArgumentError(
+                "model",
+                f"the dynamics returned a non-finite state at t={t} from finite x={X[t].tolist()}, "
+                f"u={U[t].tolist()}",
+            )
+    return X
+
+
+def _ddp_correction(F: FloatArray) -> HessianCorrection:
+    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
+    T, n, m, _ = F.shape
+    Fl = list(F.reshape(T, n, m * m))
+
+    def correction(t: int, grad_next: FloatArray) -> FloatArray:
+        out: FloatArray = grad_next.dot(Fl[t]).reshape(m, m)
+        return out
+
+    return correction
+
+
+def ilqr(
+    model: DynamicsModel,
+    cost: Cost,
+    x0: ArrayLike,
+    U0: ArrayLike | None = None,
+    *,
+    horizon: int | None = None,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    options: ILQROptions | None = None,
+    t0: int = 0,
+    **overrides: Any,
+) -> ILQRResult:
+    """Iterative LQR (notes §2.4 and appendix §2.7) with box control limits, LM regularisation and line search.
+
+    Parameters
+    ----------
+    model
+        The dynamics ``x' = f(x, u)`` with Jacobians (and Hessians for DDP).
+    cost
+        Stage and terminal cost with derivatives.
+    x0
+        Initial state ``(n,)``.
+    U0
+        Initial control sequence ``(T, k)`` (clipped into the limits); default zeros over ``horizon``.
+    horizon
+        ``T`` when ``U0`` is not given.
+    lower, upper
+        Control limits (scalar or ``(k,)``; ``None`` for none) — enforced by the box QP in the backward
+        pass (Tassa, Mansard & Todorov 2014) and by clipping in the rollout.
+    options
+        :class:`ILQROptions`; keyword ``overrides`` replace single fields (``ilqr(..., max_iter=50)``).
+    t0
+        Time index of ``x0`` for time-varying stage costs (receding-horizon use).
+
+    Returns
+    -------
+    ILQRResult
+        A local optimum (never a trajectory containing NaN: diverged rollouts are rejected).
+
+    Raises
+    ------
+    InvalidArgumentError
+        Non-finite ``x0``/``U0``, inverted limits, mismatched sizes, or dynamics/cost returning NaN/inf at
+        the initial guess (named ``model``/``cost``).
+    ArgumentTypeError
+        Wrong argument types.
+    """
+    opts = options if options is not None else ILQROptions()
+    if overrides:
+        unknown = set(overrides) - set(ILQROptions.__dataclass_fields__)
+        if unknown:
+            raise InvalidArgumentError("options", f"unknown iLQR option(s): {sorted(unknown)}")
+        opts = replace(opts, **overrides)
+    x, U = _check_inputs(model, cost, x0, U0, horizon)
+    lo, hi = control_bounds(lower, upper, model.k)
+    if lo is not None and hi is not None:
+        U = np.clip(U, lo, hi)
+    t_start = time.perf_counter()
+    X = _nominal_rollout(model, x, U)
+    J = float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
+    if not math.isfinite(J):
+        raise InvalidArgumentError("cost", f"the initial guess has a non-finite cost ({J})")
+    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start)
+
+
+def ddp(
+    model: DynamicsModel,
+    cost: Cost,
+    x0: ArrayLike,
+    U0: ArrayLike | None = None,
+    **kwargs: Any,
+) -> ILQRResult:
+    """Differential dynamic programming (notes §2.5): :func:`ilqr` with the dynamics' second-order terms.
+
+    The Q-function Hessian gains ``Σ_i (V'_x)_i ∇²_{(x,u)} f_i`` (passed to the backward pass as its
+    ``hessian_correction``; ``V'_x`` is the value gradient at the nominal next state), so the expansion
+    of the value function is correct to second order. On linear dynamics it coincides with iLQR.
+    """
+    kwargs["second_order"] = True
+    return ilqr(model, cost, x0, U0, **kwargs)
+
+
+def _backward(
+    expansion: tuple[FloatArray, ...],
+    A: FloatArray,
+    B: FloatArray,
+    U: FloatArray,
+    lo: FloatArray | None,
+    hi: FloatArray | None,
+    mu: float,
+    opts: ILQROptions,
+    correction: HessianCorrection | None,
+    warm: FloatArray | None,
+) -> BackwardPass:
+    lx, lu, lxx, lxu, luu, lfx, lfxx = expansion
+    T, n = lx.shape
+    if lo is not None and hi is not None:
+        solver = make_control_solver(lo - U, hi - U, reg=mu if opts.regularization == "control" else 0.0,
+                                     warm_start=warm)
+    else:
+        solver = make_control_solver(None, None, reg=mu if opts.regularization == "control" else 0.0)
+    zeros_n = np.zeros((T, n))
+    return backward_pass(
+        A, B, zeros_n, lxx, lxu, luu, lx, lu, np.zeros(T), None, lfxx, lfx, 0.0,
+        mu=mu if opts.regularization == "state" else 0.0,
+        control_solver=solver,
+        hessian_correction=correction,
+    )
+
+
+def _optimise(
+    model: DynamicsModel,
+    cost: Cost,
+    x0: FloatArray,
+    X: FloatArray,
+    U: FloatArray,
+    J: float,
+    lo: FloatArray | None,
+    hi: FloatArray | None,
+    opts: ILQROptions,
+    t0: int,
+    t_start: float,
+) -> ILQRResult:
+    T, k = U.shape
+    n = X.shape[1]
+    J_initial = J
+    mu, delta = opts.mu_init, 1.0
+    alphas = opts.alphas
+    log: list[IterationLog] = []
+    costs = [J]
+    reason = "max_iter"
+    converged = False
+    finishing = False
+    bp: BackwardPass | None = None
+    warm: FloatArray | None = None
+    eye_n = np.eye(n)
+    eye_k = np.eye(k)
+    iteration = 0
+    while True:
+        # -- expansion about the nominal (steps 2–3)
+        A, B = linearize_dynamics(model, X[:-1], U)
+        expansion = list(quadratize_cost(cost, X, U, opts.hessian_fix, opts.hessian_eps))
+        if opts.state_damping:
+            expansion[2] = expansion[2] + opts.state_damping * eye_n
+        if opts.control_damping:
+            expansion[4] = expansion[4] + opts.control_damping * eye_k
+        correction = _ddp_correction(second_order_dynamics(model, X[:-1], U)) if opts.second_order else None
+        # -- backward pass (step 4), raising μ until every Q_uu solve succeeds
+        failures = 0
+        while True:
+            bp = _backward(tuple(expansion), A, B, U, lo, hi, mu, opts, correction, warm)
+            if bp.ok:
+                break
+            failures += 1
+            mu, delta = increase_mu(mu, delta, opts)
+            if mu > opts.mu_max:
+                break
+        if not bp.ok:
+            reason, converged = "mu_max", False
+            bp = None
+            break
+        kff = bp.Kt[:, :, n]
+        warm = kff
+        gnorm = gradient_norm(kff, U)
+        if finishing:
+            break
+        if gnorm < opts.tol_grad:
+            reason, converged = "tol_grad", True
+            break
+        if iteration >= opts.max_iter:
+            reason, converged = "max_iter", False
+            break
+        # -- forward pass / line search (step 5)
+        K = bp.Kt[:, :, :n]
+        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lo, hi)
+        Js = trajectory_cost(cost, Xs, Us, t0)
+        chosen = -1
+        expected = actual = ratio = math.nan
+        for j, alpha in enumerate(alphas):
+            exp_j = expected_improvement(bp.dJ1, bp.dJ2, alpha)
+            act_j = J - float(Js[j])
+            if not math.isfinite(act_j):
+                continue
+            z = act_j / exp_j if exp_j > 0.0 else (1.0 if act_j > 0.0 else -1.0)
+            if opts.c1 <= z <= opts.c2:
+                chosen = j
+                expected, actual, ratio = exp_j, act_j, z
+                break
+        accepted = chosen >= 0
+        if accepted:
+            X = np.ascontiguousarray(Xs[:, chosen])
+            U = np.ascontiguousarray(Us[:, chosen])
+            J_old, J = J, float(Js[chosen])
+            mu_used = mu
+            mu, delta = decrease_mu(mu, delta, opts)
+            if J_old - J < opts.tol_rel * max(abs(J_old), 1e-300):
+                reason, converged = "tol_rel", True
+                finishing = True  # one more backward pass about the final nominal, then stop
+        else:
+            mu_used = mu
+            mu, delta = increase_mu(mu, delta, opts)
+        costs.append(J)
+        entry = IterationLog(
+            iteration=iteration, cost=J, expected=expected, actual=actual, ratio=ratio, mu=mu_used,
+            alpha=alphas[chosen] if accepted else 0.0, accepted=accepted, backward_failures=failures,
+            grad_norm=gnorm, time=time.perf_counter() - t_start,
+        )
+        log.append(entry)
+        if opts.verbose:
+            print(
+                f"iter {iteration:3d}  cost {J:12.6g}  expected {expected:10.4g}  actual {actual:10.4g}  "
+                f"z {ratio:7.3g}  mu {mu_used:8.2g}  alpha {entry.alpha:6.3g}  "
+                f"t {1e3 * entry.time:8.2f} ms"
+            )
+        iteration += 1
+        if not accepted and mu > opts.mu_max:
+            reason, converged = "mu_max", False
+            break
+        if not accepted:
+            continue
+    if bp is None:
+        Kfb = np.zeros((T, k, n))
+        kff = np.zeros((T, k))
+    else:
+        Kfb = np.ascontiguousarray(bp.Kt[:, :, :n])
+        kff = np.ascontiguousarray(bp.Kt[:, :, n])
+    return ILQRResult(
+        X=X, U=U, K=Kfb, k=kff, cost=J, converged=converged, reason=reason, iterations=len(log),
+        log=tuple(log), initial_cost=J_initial, solve_time=time.perf_counter() - t_start,
+        costs=tuple(costs),
+    )
+
+
+# --------------------------------------------------------------------------- initial guesses
+def initial_control_sequences(
+    horizon: int,
+    k: int,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    *,
+    dt: float = 0.05,
+    n_random: int = 2,
+    seed: int = 0,
+    scale: float | None = None,
+) -> dict[str, FloatArray]:
+    """A small, model-agnostic portfolio of initial control sequences for :func:`solve_multistart`.
+
+    iLQR is a local method: from a poor initial guess on a non-convex problem (the swing-up) it can stall
+    in a poor local optimum. The portfolio covers the qualitatively different strategies a swing-up can
+    use: doing nothing (``"zeros"``), pushing one way (``"const+"``/``"const-"``), pumping energy with
+    square waves of a few periods (``"bang_<period>"``, both phases; the period that resonates with the
+    system is among them for natural periods of ≈0.5–4 s) and smooth seeded random sequences
+    (``"random<i>"``, low-pass filtered noise at half the limit).
+
+    Parameters
+    ----------
+    horizon, k
+        Sequence shape ``(T, k)``.
+    lower, upper
+        Control limits; the amplitude is ``min(|lower|, |upper|)`` per dimension (or ``scale``).
+    dt
+        Time step, to express the square-wave periods in seconds.
+    n_random, seed
+        Number of random sequences and their seed.
+    scale
+        Amplitude when there are no finite limits (default 1).
+    """
+    T = as_int("horizon", horizon, minimum=1)
+    kk = as_int("k", k, minimum=1)
+    lo, hi = control_bounds(lower, upper, kk)
+    if lo is not None and hi is not None:
+        amp = np.minimum(np.abs(lo), np.abs(hi))
+        amp = np.where(np.isfinite(amp), amp, 1.0 if scale is None else scale)
+    else:
+        amp = np.full(kk, 1.0 if scale is None else float(scale))
+    t = np.arange(T) * dt
+    out: dict[str, FloatArray] = {"zeros": np.zeros((T, kk))}
+    out["const+"] = np.broadcast_to(amp, (T, kk)).copy()
+    out["const-"] = -out["const+"]
+    for period in (1.0, 2.0, 3.0):
+        wave = np.sign(np.sin(2.0 * np.pi * t / period) + 1e-12)[:, None] * amp
+        out[f"bang_{period:g}s+"] = wave
+        out[f"bang_{period:g}s-"] = -wave
+    rng = np.random.default_rng(seed)
+    width = max(1, T // 10)
+    kernel = np.ones(width) / width
+    for i in range(n_random):
+        noise = rng.normal(size=(T + width - 1, kk))
+        smooth = np.stack([np.convolve(noise[:, j], kernel, mode="valid") for j in range(kk)], axis=1)
+        smooth /= max(float(np.abs(smooth).max()), 1e-12)
+        out[f"random{i}"] = 0.5 * smooth * amp
+    if lo is not None and hi is not None:
+        out = {key: np.clip(v, lo, hi) for key, v in out.items()}
+    return out
+
+
+def solve_multistart(
+    model: DynamicsModel,
+    cost: Cost,
+    x0: ArrayLike,
+    starts: dict[str, FloatArray] | Sequence[FloatArray] | None = None,
+    *,
+    horizon: int | None = None,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    options: ILQROptions | None = None,
+    screen_iter: int = 15,
+    keep: int = 2,
+    t0: int = 0,
+    **overrides: Any,
+) -> ILQRResult:
+    """Run :func:`ilqr` (or DDP) from several initial control sequences and keep the best local optimum.
+
+    Strategy (successive halving): every start gets ``screen_iter`` iterations, the ``keep`` best (lowest
+    cost) are run to convergence, and the lowest final cost wins. Starts whose first rollout is invalid
+    (NaN) are skipped. Default starts: :func:`initial_control_sequences`.
+
+    Returns
+    -------
+    ILQRResult
+        The best solve, with ``start`` naming its initial guess.
+    """
+    opts = options if options is not None else ILQROptions()
+    if overrides:
+        opts = replace(opts, **overrides)
+    n_k = model.k
+    if starts is None:
+        if horizon is None:
+            raise InvalidArgumentError("horizon", "needed when no starts are given")
+        starts = initial_control_sequences(horizon, n_k, lower, upper, dt=float(getattr(model, "dt", 0.05)))
+    named = dict(starts) if isinstance(starts, dict) else {f"start{i}": s for i, s in enumerate(starts)}
+    if not named:
+        raise InvalidArgumentError("starts", "need at least one initial control sequence")
+    t_start = time.perf_counter()
+    screened: list[tuple[float, str, ILQRResult]] = []
+    screen_opts = replace(opts, max_iter=min(screen_iter, opts.max_iter))
+    last_error: LQRGymError | None = None
+    for name, U0 in named.items():
+        try:
+            res = ilqr(model, cost, x0, U0, lower=lower, upper=upper, options=screen_opts, t0=t0)
+        except InvalidArgumentError as exc:
+            if exc.argument in ("model", "cost", "step"):
+                last_error = exc
+                continue
+            raise
+        screened.append((res.cost, name, replace(res, start=name)))
+    if not screened:
+        assert last_error is not None
+        raise last_error
+    screened.sort(key=lambda item: item[0])
+    best: ILQRResult | None = None
+    for _, name, res in screened[: max(1, keep)]:
+        if res.converged:
+            final = res
+        else:
+            more = ilqr(model, cost, x0, res.U, lower=lower, upper=upper, options=opts, t0=t0)
+            final = replace(
+                more, start=name, iterations=res.iterations + more.iterations, log=res.log + more.log,
+                initial_cost=res.initial_cost, costs=res.costs + more.costs[1:],
+            )
+        if best is None or final.cost < best.cost:
+            best = final
+    assert best is not None
+    return replace(best, solve_time=time.perf_counter() - t_start)
