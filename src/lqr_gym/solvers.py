@@ -295,6 +295,10 @@ def backward_pass(
     Vs: list[FloatArray] = [np.empty(0)] * (T + 1)
     Ks: list[FloatArray] = [np.empty(0)] * T
     Quus: list[FloatArray] = [np.empty(0)] * T
+    Hs: list[FloatArray] = [np.empty(0)] * T  # the Q-function Hessians of the general (non-plain) path
+    Z = np.zeros((m + k, m))
+    Z[:m] = np.eye(m)
+    Zt = Z.T
     V = _terminal_value(Qf, gf, constf)
     S = 2.0 * V
     Vs[T] = S
@@ -362,11 +366,12 @@ def backward_pass(
         if plain:
             V = H[:m, :m] + Qux.T.dot(K)  # optimal K: KᵀQuuK + KᵀQux = 0 in (2.7.15)-(2.7.17)
         else:
-            QuxK = Qux.T.dot(K)
-            V = H[:m, :m] + QuxK + QuxK.T + K.T.dot(Quu).dot(K)
-            kq = K[:, n]
-            dJ1 += float(kq.dot(Qux[:, n]))
-            dJ2 += float(kq.dot(Quu).dot(kq))
+            # Any K̃ (clamped box-QP rows, regularised or fixed gains): (2.7.15)-(2.7.17) are
+            # V = Hxx + QuxᵀK + KᵀQux + KᵀQuuK = ZᵀHZ with Z = [I; K̃] — two products on the hot path.
+            # ΔJ₁, ΔJ₂ are summed after the loop from the stored H.
+            Z[m:] = K
+            V = Zt.dot(H.dot(Z))
+            Hs[t] = H
         S = V + V.T
         Vs[t] = S
         Ks[t] = K
@@ -410,6 +415,12 @@ def backward_pass(
             failed_at = int(bad.max())
             Kt[: failed_at + 1] = 0.0
             Vt[: failed_at + 1] = 0.0
+    if not plain and failed_at is None and converged_at is None:
+        # ΔJ₁ = Σ k_tᵀ q_u,t and ΔJ₂ = Σ k_tᵀ Q_uu,t k_t with the unregularised Q (Tassa et al. 2012).
+        Hst = np.array(Hs)
+        ku = Kt[:, :, n]
+        dJ1 = float(np.einsum("ti,ti->", ku, Hst[:, m:, n]))
+        dJ2 = float(np.einsum("ti,tij,tj->", ku, Hst[:, m:, m:], ku))
     if plain and failed_at is None:
         ku = Kt[:, :, n]
         dJ2 = float(np.einsum("ti,tij,tj->", ku, Quut, ku))
