@@ -270,6 +270,7 @@ def evaluate(
     wrapper: Callable[[VecEnv], VecEnv] | None = None,
     progress: bool = False,
     confidence: float = 0.95,
+    callback: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
 ) -> EvaluationResult:
     """Mean episode cost of ``agent`` with a confidence interval, measured by SB3's ``evaluate_policy``.
 
@@ -293,6 +294,9 @@ def evaluate(
         Show a tqdm progress bar over episodes (on stderr).
     confidence
         Level of the Student-t interval.
+    callback
+        Passed on to ``evaluate_policy``: called with ``(locals(), globals())`` after every sub-env step
+        (``locals()["info"]`` is that step's info, ``locals()["done"]`` its done flag).
 
     Raises
     ------
@@ -312,15 +316,18 @@ def evaluate(
         if wrapper is not None:
             venv = wrapper(venv)
         _check_agent_fits(agent, venv)
-        callback = None
+        step_callback = callback
         bar = None
         if progress:
             from tqdm.auto import tqdm
 
             name = env_id_or_factory if isinstance(env_id_or_factory, str) else "env"
             bar = tqdm(total=N, desc=f"evaluating on {name}", unit="ep", leave=False, dynamic_ncols=True)
+            user_callback = callback
 
-            def callback(local_vars: dict[str, Any], global_vars: dict[str, Any]) -> None:
+            def step_callback(local_vars: dict[str, Any], global_vars: dict[str, Any]) -> None:
+                if user_callback is not None:
+                    user_callback(local_vars, global_vars)
                 if local_vars.get("done"):
                     assert bar is not None
                     bar.update(1)
@@ -329,7 +336,7 @@ def evaluate(
         try:
             rewards, lengths = evaluate_policy(
                 agent, venv, n_eval_episodes=N, deterministic=True, return_episode_rewards=True,
-                callback=callback, warn=False,
+                callback=step_callback, warn=False,
             )
         finally:
             if bar is not None:

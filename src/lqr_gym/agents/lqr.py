@@ -14,7 +14,7 @@ them to the agent interface of :mod:`lqr_gym.agents.base`.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 from numpy.typing import DTypeLike, NDArray
@@ -35,7 +35,7 @@ from lqr_gym.solvers import (
 __all__ = ["LQRAgent"]
 
 FloatArray = NDArray[np.float64]
-_METHODS = ("doubling", "value_iteration", "scipy")
+_METHODS: tuple[str, ...] = get_args(DareMethod)
 
 
 class LQRAgent(LinearFeedbackAgent):
@@ -57,8 +57,8 @@ class LQRAgent(LinearFeedbackAgent):
     infinite_horizon
         Use the stationary DARE policy instead of the finite-horizon optimum.
     method
-        DARE solver for ``infinite_horizon=True``: ``"doubling"`` (default), ``"value_iteration"`` or
-        ``"scipy"``.
+        DARE solver for ``infinite_horizon=True`` (any :data:`lqr_gym.solvers.DareMethod`; default: the
+        solver's default). ``method`` records the one used.
     observe_time, action_dtype
         See :class:`~lqr_gym.agents.base.BaseAgent`; :meth:`from_env` reads them from the env.
 
@@ -92,11 +92,11 @@ class LQRAgent(LinearFeedbackAgent):
             raise InvalidArgumentError(
                 "method", "selects the DARE solver; it only applies with infinite_horizon=True"
             )
-        self.method: DareMethod | None = (method or "doubling") if self.infinite_horizon else None
         self.solution: LQSolution | StationaryLQR
+        self.method: str | None = None
         if self.infinite_horizon:
-            assert self.method is not None
-            self.solution = stationary_lqr(problem, method=self.method)
+            self.solution = stationary_lqr(problem) if method is None else stationary_lqr(problem, method=method)
+            self.method = self.solution.method
         else:
             self.solution = solve_lqr(problem)
         super().__init__(self.solution.K, self.solution.k, problem=problem, observe_time=observe_time,

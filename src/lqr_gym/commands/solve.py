@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from lqr_gym.commands import (
     make_env,
     parse_env_kwargs,
 )
+from lqr_gym.solvers import DareMethod
 
 __all__ = ["add_parser", "run", "solve_summary"]
 
@@ -28,7 +29,7 @@ def _eig_list(eig: np.ndarray) -> list[Any]:
     return [complex(v) if abs(np.imag(v)) > 1e-12 else float(np.real(v)) for v in eig]
 
 
-def solve_summary(env: Any, *, infinite_horizon: bool = False, method: str | None = None) -> dict[str, Any]:
+def solve_summary(env: Any, *, infinite_horizon: bool = False, method: DareMethod | None = None) -> dict[str, Any]:
     """Everything ``solve`` prints, as plain Python values.
 
     Keys: ``horizon, n, k, infinite_horizon, K, k_ff, V0, G0, W0, eigenvalues, spectral_radius, J`` (the
@@ -36,8 +37,7 @@ def solve_summary(env: Any, *, infinite_horizon: bool = False, method: str | Non
     stationary solves add ``average_cost`` and ``dare_iterations``.
     """
     optimum = LQRAgent.from_env(env)
-    agent = optimum if not infinite_horizon else LQRAgent.from_env(env, infinite_horizon=True,
-                                                                    method=method)  # type: ignore[arg-type]
+    agent = optimum if not infinite_horizon else LQRAgent.from_env(env, infinite_horizon=True, method=method)
     problem = agent.problem
     K, k = agent.gain(0)
     eig = agent.closed_loop_eigenvalues(0)
@@ -125,8 +125,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add_env_arguments(parser)
     parser.add_argument("--infinite-horizon", action="store_true",
                         help="the stationary DARE policy (2.2.15) instead of the finite-horizon optimum")
-    parser.add_argument("--method", choices=("doubling", "value_iteration", "scipy"), default=None,
-                        help="DARE solver for --infinite-horizon (default: doubling)")
+    parser.add_argument("--method", choices=get_args(DareMethod), default=None,
+                        help="DARE solver for --infinite-horizon (default: the solver's default)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.set_defaults(handler=run)
     return parser
