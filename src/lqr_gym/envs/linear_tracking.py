@@ -1,0 +1,226 @@
+r"""``LinearTracking-v0``: the linear pendulum following a time-varying reference (notes (2.3.6)–(2.3.11)).
+
+The reference ``(x*_t, u*_t)`` enters the :class:`~lqr_gym.problems.LQProblem` as linear and constant cost
+terms — the notes' homogeneous ``Q̃_t = [[Q, −q_t], [−q_tᵀ, d_t]]`` (``q_t = Qx*_t``, ``d_t = x*_tᵀQx*_t``)
+and, for (2.3.8), the same expansion of ``(u − u*_t)ᵀR(u − u*_t)`` (see
+:func:`lqr_gym.reference.tracking_cost_terms`) — so the task is an ordinary time-varying LQ problem whose
+exact optimum any LQ solver finds: the generic :class:`~lqr_gym.agents.LQRAgent` solves it, and so does
+:class:`~lqr_gym.agents.tracking.TrackingLQRAgent`, which builds the notes' transformed problem (2.3.10)
+instead (a test checks they agree).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.problems import LQProblem
+from lqr_gym.reference import (
+    ProfileKind,
+    Reference,
+    TrackingCostForm,
+    linear_pendulum_reference,
+    normalise_cost_form,
+    tracking_cost_terms,
+)
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = ["LinearTrackingEnv", "LinearTrackingVectorEnv", "linear_tracking_problem"]
+
+
+def linear_tracking_problem(
+    reference: Reference,
+    *,
+    g: float = 10.0,
+    l: float = 1.0,
+    m: float = 1.0,
+    dt: float = 0.05,
+    Q: ArrayLike | None = None,
+    R: ArrayLike | None = None,
+    Qf: ArrayLike | None = None,
+    cost: str = "2.3.8",
+    x0_mean: ArrayLike | None = None,
+    x0_cov: ArrayLike | None = None,
+    noise_cov: ArrayLike | None = None,
+) -> LQProblem:
+    """The :class:`LQProblem` of ``LinearTracking-v0``: the linear pendulum (2.1.3), tracking cost (2.3.8)/(2.3.9).
+
+    Weights default to ``LinearPendulum-v0``'s (``Q = diag(1, 0.1)/σ₀²``, ``R = 0.01/σ₀²``, no ``Qf``); the
+    initial state defaults to ``N(x*_0, σ₀² I)`` (``σ₀ = 0.002``).
+    """
+    if not isinstance(reference, Reference):
+        raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
+    if (reference.n, reference.k) != (2, 1):
+        raise InvalidArgumentError("reference", f"expected a (θ, θ̇) / τ reference, got n={reference.n}, "
+                                   f"k={reference.k}")
+    A, B = pendulum_matrices(g, l, m, dt)
+    d = pendulum_defaults(2, Q, R, reference.x[0] if x0_mean is None else x0_mean, x0_cov)
+    terms = tracking_cost_terms(d["Q"], d["R"], reference.x, reference.u, Qf=Qf, cost=cost)
+    return LQProblem.create(
+        A, B, d["Q"], d["R"], horizon=reference.horizon, gx=terms["gx"], gu=terms["gu"], const=terms["const"],
+        Qf=Qf, gf=terms["gf"], constf=float(terms["constf"]), noise_cov=noise_cov, x0_mean=d["x0_mean"],
+        x0_cov=d["x0_cov"],
+    )
+
+
+class LinearTrackingEnv(LinearQuadraticEnv):
+    r"""Make the linearised inverted pendulum follow a time-varying reference ``(x*_t, u*_t)``.
+
+    ## Description
+
+    The ``LinearPendulum-v0`` system (2.1.3) — ``x = (θ, θ̇)``, ``A = [[1 + ½Δt²α, Δt], [αΔt, 1]]``,
+    ``B = [[½Δt²], [Δt]]/(ml²)``, ``α = g/l``, ``g = 10``, ``l = 1``, ``ml² = 1``, ``Δt = 0.05`` — must follow a
+    reference trajectory, the setting of the notes' "Tracking" section (2.3.8)–(2.3.11). The default reference
+    is a smooth angle profile (:func:`~lqr_gym.reference.angle_profile`): ``θ*(t) = ½a(1 − cos 2πt/P)``,
+    ``a = 0.06`` rad, ``P = 4`` s (the pendulum starts at rest upright and sways to 3.4° and back every 4 s),
+    with ``θ̇*`` its derivative and ``u*_t`` the torque of the continuous-time inverse dynamics
+    ``u* = ml²(θ̈* − αθ*)`` (consistent with the discrete model up to ``O(Δt²)``: a realistic, imperfect
+    "expert" reference). Any reference can be given instead.
+
+    The optimum is exact: the reference appears in :attr:`problem` as the linear and constant cost terms of
+    the notes' homogeneous ``Q̃_t`` (and of ``(u − u*)ᵀR(u − u*)`` for (2.3.8)), so ``J*`` is analytic
+    (``LQRAgent.from_env(env).expected_cost()`` or ``TrackingLQRAgent.from_env(env).expected_cost()``).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound`` (default 1; the default
+    reference needs at most ≈ 0.67 N·m and the optimal feedback adds ≈ 0.01, so the optimum never clips).
+
+    ## Observation Space
+
+    ``(θ, θ̇)`` float64 (plus ``t/T`` with ``observe_time=True``, which a learned policy needs to know where on
+    the reference it is). The reference itself is ``env.unwrapped.reference`` (``x_ref, u_ref = ...``).
+
+    ## Rewards
+
+    ``r_t = −c_t(x_t, u_t)``, the tracking cost in the standard form of chapter 2.2:
+
+    * ``cost="2.3.8"`` (alias ``"deviation"``, default): ``(x − x*_t)ᵀQ(x − x*_t) + (u − u*_t)ᵀR(u − u*_t)``;
+    * ``cost="2.3.9"`` (alias ``"control"``): ``(x − x*_t)ᵀQ(x − x*_t) + uᵀRu``.
+
+    ``Q = diag(1, 0.1)/σ₀²``, ``R = 0.01/σ₀²`` with ``σ₀ = 0.002`` (``LinearPendulum-v0``'s weights). The two
+    costs have different optima: with (2.3.8) the optimum follows the reference closely (the default episode
+    costs ≈ 25, the regulator's cost plus the reference's small inconsistency); with (2.3.9) every N·m the
+    reference needs is penalised, so the optimum lets gravity do part of the work — it uses less than half the
+    reference's peak torque (≈ 0.32 vs 0.67 N·m) and pays a visible tracking error (J* ≈ 3.5·10⁴). The feedback
+    gains ``K_t`` of the two are identical (same ``Q``, ``R``); the feedforward ``k_t`` differs. Optional
+    terminal cost ``(x_T − x*_T)ᵀQ_f(x_T − x*_T)``.
+
+    ## Starting State
+
+    ``x_0 ~ N(x*_0, σ₀² I)`` from ``np_random`` (``x0_mean``/``x0_cov`` override it;
+    ``reset(options={"x0": x})`` sets it exactly).
+
+    ## Episode End
+
+    Truncated after ``T`` steps, the reference's horizon (default 200 = 10 s).
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/LinearTracking-v0", cost="2.3.8", reference=None, profile="raised_cosine",
+    amplitude=0.06, period=4.0, horizon=200, g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None, Qf=None,
+    x0_mean=None, x0_cov=None, noise_cov=None, action_bound=1.0, observe_time=False)``
+
+    * ``reference``: a :class:`~lqr_gym.reference.Reference` or a pair ``(x_ref (T+1, 2), u_ref (T, 1))``;
+      then ``profile``/``amplitude``/``period``/``horizon`` must be left at their defaults.
+    * ``profile``: ``"raised_cosine"``, ``"sine"`` or ``"smooth_step"`` (:func:`~lqr_gym.reference.angle_profile`);
+      ``amplitude=0`` gives the zero reference, i.e. ``LinearPendulum-v0`` (same ``Q, R, T``).
+    * ``noise_cov``: optional process noise ``Σ`` (2.5.2); the optimum stays exact (trace term (2.5.8)).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        cost: str = "2.3.8",
+        reference: Reference | tuple[ArrayLike, ArrayLike] | None = None,
+        profile: ProfileKind = "raised_cosine",
+        amplitude: float = 0.06,
+        period: float = 4.0,
+        horizon: int | None = None,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        noise_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        form: TrackingCostForm = normalise_cost_form(cost)
+        if reference is None:
+            T = 200 if horizon is None else as_int("horizon", horizon, minimum=1)
+            ref = linear_pendulum_reference(profile, horizon=T, dt=dt, amplitude=amplitude, period=period,
+                                            g=g, l=l, m=m)
+        else:
+            if (profile, amplitude, period) != ("raised_cosine", 0.06, 4.0):
+                raise InvalidArgumentError("reference", "give either a reference or profile/amplitude/period")
+            if isinstance(reference, Reference):
+                ref = reference
+            elif isinstance(reference, (tuple, list)) and len(reference) == 2:
+                ref = Reference(as_finite_array("x_ref", reference[0], ndim=2),
+                                as_finite_array("u_ref", reference[1], ndim=2), dt=dt, name="user reference")
+            else:
+                raise ArgumentTypeError("reference", "expected a Reference or a pair (x_ref, u_ref)")
+            if horizon is not None and as_int("horizon", horizon, minimum=1) != ref.horizon:
+                raise InvalidArgumentError("horizon", f"is fixed by the reference (T={ref.horizon}), got {horizon}")
+        problem = linear_tracking_problem(ref, g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, cost=form,
+                                          x0_mean=x0_mean, x0_cov=x0_cov, noise_cov=noise_cov)
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        self.reference: Reference = ref
+        """The reference ``(x*, u*)``: ``x_ref (T+1, 2)``, ``u_ref (T, 1)`` (unpacks as a pair)."""
+        self.tracking_cost_form: TrackingCostForm = form
+        """``"2.3.8"`` or ``"2.3.9"``: the cost the rewards pay."""
+        d = pendulum_defaults(2, Q, R, None, None)
+        self.tracking_Q = np.array(as_finite_array("Q", d["Q"]))
+        """State weight ``Q`` of (2.3.8)/(2.3.9) (standard form)."""
+        self.tracking_R = np.array(as_finite_array("R", d["R"])).reshape(1, 1)
+        """Control weight ``R`` (standard form)."""
+        self.tracking_Qf = None if Qf is None else np.array(as_finite_array("Qf", Qf))
+        """Terminal weight on ``x_T − x*_T`` or ``None``."""
+
+    @property
+    def x_ref(self) -> np.ndarray:
+        """Reference states ``(T+1, 2)``."""
+        return self.reference.x
+
+    @property
+    def u_ref(self) -> np.ndarray:
+        """Reference controls ``(T, 1)``."""
+        return self.reference.u
+
+    def __repr__(self) -> str:
+        return f"LinearTrackingEnv(cost={self.tracking_cost_form}, horizon={self.horizon})"
+
+
+class LinearTrackingVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`LinearTrackingEnv` (``gym.make_vec("lqr_gym/LinearTracking-v0")``).
+
+    The tracking cost lives entirely in the problem (time-varying linear and constant terms), so the base
+    class's batched step is exactly the single env's.
+    """
+
+    env_class = LinearTrackingEnv
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, **kwargs)
+        template = LinearTrackingEnv(**kwargs)  # cheap; the base class does not keep its template
+        self.reference: Reference = template.reference
+        """The shared reference ``(x*, u*)``."""
+        self.tracking_cost_form: TrackingCostForm = template.tracking_cost_form
+        self.tracking_Q = template.tracking_Q
+        self.tracking_R = template.tracking_R
+        self.tracking_Qf = template.tracking_Qf

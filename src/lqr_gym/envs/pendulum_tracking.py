@@ -1,0 +1,397 @@
+r"""``PendulumTracking-v0``: track a demonstrated swing-up on a pendulum that is not the one it was planned on.
+
+The scenario of the notes' Figure 2.3.1 ("Tracking Trajectories with LQR", §2.3): an expert trajectory
+``(x*_t, u*_t)`` swings the pendulum from hanging to upright, but replaying its controls "doesn't work in
+practice due to modeling error — moreover, the same sequence of controls is unlikely to produce exactly the
+same behavior when played twice on a real system". LQR *tracking* of the same reference does work.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.costs import Cost, swingup_cost
+from lqr_gym.dynamics.pendulum import PendulumModel
+from lqr_gym.envs.linear_quadratic import OBSERVATION_BOUND, as_bool, as_scalar
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = ["PendulumTrackingEnv"]
+
+FloatArray = NDArray[np.float64]
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+TRACKING_Q = np.diag([1.0, 0.1])
+"""Default state weight on ``x − x*`` (the swing-up benchmark's ``θ² + 0.1θ̇²``)."""
+TRACKING_R = np.array([[0.01]])
+"""Default control weight (the swing-up benchmark's ``0.01u²``)."""
+TRACKING_QF = np.diag([100.0, 10.0])
+"""Default terminal weight on ``x_T − x*_T`` (the swing-up benchmark's ``100θ² + 10θ̇²``)."""
+
+
+def _std2(name: str, value: Any) -> FloatArray:
+    arr = as_finite_array(name, value, ndim=(0, 1))
+    if arr.ndim == 0:
+        arr = np.array([0.0, float(arr)]) if name == "noise_std" else np.full(2, float(arr))
+    if arr.shape != (2,):
+        raise InvalidArgumentError(name, f"expected a scalar or shape (2,), got {arr.shape}")
+    if np.any(arr < 0):
+        raise InvalidArgumentError(name, f"must be >= 0, got {arr}")
+    return arr
+
+
+class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
+    r"""Follow an iLQR swing-up demonstration on a mismatched, noisy pendulum (notes Figure 2.3.1).
+
+    ## Description
+
+    The reference ``(x*_t, u*_t)`` is the swing-up benchmark (``DESIGN.md``) solved by iLQR on the
+    **nominal** pendulum — the notes' point mass (2.1.2) with ``g = 10``, ``l = 1``, ``m = 1``, no friction,
+    discretised with (2.1.3), ``Δt = 0.05`` — from hanging (``θ = π``) to upright (``θ = 0``) in 100 steps
+    with ``|u*| ≤ 3`` N·m (:func:`lqr_gym.reference.load_swingup_demo`: computed once, shipped with the
+    package, cached in-process), followed by ``hold_steps`` (default 60) steps holding upright with
+    ``u* = 0``. The episode lasts ``T = 100 + hold_steps`` steps (8 s by default).
+
+    The simulated ("true") pendulum is **not** the nominal one:
+
+    * ``mass_scale`` (default 1.2): the bob is 20 % heavier, ``m = 1.2 kg``;
+    * ``length_scale`` (default 1.1): the rod is 10 % longer, ``l = 1.1 m`` (so ``g/l`` and ``ml²`` change);
+    * ``friction`` (default 0.1 N·m·s/rad): unmodelled viscous friction at the pivot,
+      ``ml²θ̈ = mgl sin θ + τ − friction·θ̇``;
+    * process noise (default ``noise_std = 0.02``): ``x_{t+1} = f_true(x_t, u_t) + ε_t``,
+      ``ε_t ~ N(0, diag(σ_θ², σ_θ̇²))`` drawn from ``np_random``; a scalar ``noise_std`` is ``σ_θ̇``
+      (``σ_θ = 0``: a random angular-velocity kick), a pair gives both.
+
+    ``mass_scale = length_scale = 1``, ``friction = 0``, ``noise_std = 0``, ``x0_std = 0`` is the nominal
+    model exactly, on which replaying the demonstration reproduces it. The nominal model and the reference
+    are on ``env.unwrapped`` (``nominal_model``, ``reference``, ``x_ref``, ``u_ref``) for agents to plan
+    with; the true model is ``env.unwrapped.true_model`` (agents should not use it).
+
+    ## Action Space
+
+    ``Box(-6, 6, (1,), float32)``: the torque ``τ`` (N·m) at the pivot, clipped to ``±action_bound``
+    (default 6, twice the demo's limit: the heavier, longer pendulum needs headroom to be corrected;
+    clipped actions are counted in ``info``).
+
+    ## Observation Space
+
+    ``(θ, θ̇)`` float64 with ``θ`` wrapped to ``(−π, π]`` (``θ = 0`` upright), plus ``t/T`` with
+    ``observe_time=True`` (a learned policy needs it: the reference is time-varying).
+
+    ## Rewards
+
+    ``r_t = −c_t(x_t, u_t)``, with ``cost=``
+
+    * ``"2.3.8"`` (alias ``"deviation"``, default): the tracking cost (2.3.8) on deviations from the
+      demonstration, ``dᵀQd + (u − u*_t)ᵀR(u − u*_t)``, ``d = x − x*_t`` with the angle error wrapped to
+      ``(−π, π]``; terminal ``d_Tᵀ Q_f d_T`` added to the last reward. ``Q = diag(1, 0.1)``, ``R = 0.01``,
+      ``Q_f = diag(100, 10)`` — the swing-up benchmark's weights, applied to deviations;
+    * ``"2.3.9"`` (alias ``"control"``): (2.3.9), ``dᵀQd + uᵀRu`` (same terminal cost);
+    * ``"swingup"``: the swing-up benchmark's own cost ``θ² + 0.1θ̇² + 0.01u²`` (``θ`` wrapped), terminal
+      ``100θ² + 10θ̇²`` — how well the task is done, whatever the reference.
+
+    ``Q``, ``R``, ``Qf`` override the tracking weights (standard form). ``env.unwrapped.cost`` is the cost as a
+    :class:`~lqr_gym.costs.Cost`.
+
+    ## Starting State
+
+    ``x_0 = x*_0 + N(0, diag(x0_std²))`` (``x*_0 = (π, 0)``, ``x0_std = 0.01``) from ``np_random``;
+    ``reset(options={"x0": x})`` sets it exactly.
+
+    ## Episode End
+
+    Truncated after ``T`` steps; never terminated.
+
+    ## Baselines
+
+    :class:`~lqr_gym.agents.tracking.TrackingLQRAgent` (time-varying LQR about the reference, linearising
+    the nominal model) reaches and holds upright; :class:`~lqr_gym.agents.tracking.ReplayAgent` (open-loop
+    ``u*_t``) does not. There is no exact optimum (nonlinear, mismatched, noisy).
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/PendulumTracking-v0", mass_scale=1.2, length_scale=1.1, friction=0.1,
+    noise_std=0.02, x0_std=0.01, hold_steps=60, cost="2.3.8", Q=None, R=None, Qf=None, action_bound=6.0,
+    observe_time=False, render_mode=None)``
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
+
+    def __init__(
+        self,
+        *,
+        mass_scale: float = 1.2,
+        length_scale: float = 1.1,
+        friction: float = 0.1,
+        noise_std: ArrayLike = 0.02,
+        x0_std: ArrayLike = 0.01,
+        hold_steps: int = 60,
+        cost: str = "2.3.8",
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        action_bound: float = 6.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidArgumentError("render_mode", f"must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.mass_scale = as_scalar("mass_scale", mass_scale, minimum=0.0, strict=True)
+        self.length_scale = as_scalar("length_scale", length_scale, minimum=0.0, strict=True)
+        self.friction = as_scalar("friction", friction, minimum=0.0)
+        self.noise_std: FloatArray = _std2("noise_std", noise_std)
+        """``(σ_θ, σ_θ̇)`` of the process noise."""
+        self.x0_std: FloatArray = _std2("x0_std", x0_std)
+        """``(σ_θ, σ_θ̇)`` of the initial perturbation."""
+        s = DEMO_SPEC
+        self.nominal_model = PendulumModel(g=s["g"], l=s["l"], m=s["m"], dt=s["dt"], friction=s["friction"])
+        """The demo's (and the agents') model: ``g = 10``, ``l = 1``, ``m = 1``, no friction."""
+        self.model = self.nominal_model
+        """Alias of :attr:`nominal_model`: the model agents plan with."""
+        self.true_model = PendulumModel(g=s["g"], l=s["l"] * self.length_scale, m=s["m"] * self.mass_scale,
+                                        dt=s["dt"], friction=self.friction)
+        """The simulated pendulum (mismatched)."""
+        self.reference: Reference = swingup_reference(as_int("hold_steps", hold_steps, minimum=0))
+        """The demonstration plus the hold: ``x_ref (T+1, 2)``, ``u_ref (T, 1)``, ``wrap = (0,)``."""
+        if not isinstance(cost, str):
+            raise ArgumentTypeError("cost", f"expected a string, got {cost!r}")
+        self.tracking_cost_form: str = "swingup" if cost == "swingup" else normalise_cost_form(cost)
+        """``"2.3.8"``, ``"2.3.9"`` or ``"swingup"``: the cost the rewards pay."""
+        self.tracking_Q = np.array(TRACKING_Q if Q is None else as_finite_array("Q", Q))
+        self.tracking_R = np.array(TRACKING_R if R is None else as_finite_array("R", R)).reshape(1, 1)
+        self.tracking_Qf = np.array(TRACKING_QF if Qf is None else as_finite_array("Qf", Qf))
+        self.cost: Cost
+        if self.tracking_cost_form == "swingup":
+            if Q is not None or R is not None or Qf is not None:
+                raise InvalidArgumentError("Q", "the 'swingup' cost has fixed weights; Q/R/Qf apply to tracking")
+            self.cost = swingup_cost()
+        else:
+            self.cost = TrackingCost(self.reference, self.tracking_Q, self.tracking_R, self.tracking_Qf,
+                                     cost=self.tracking_cost_form)
+        b = as_scalar("action_bound", action_bound, minimum=0.0, strict=True)
+        self.action_bound: FloatArray = np.array([float(np.float32(b))])
+        """Torque limit ``(1,)`` (float32-representable)."""
+        self.observe_time = as_bool("observe_time", observe_time)
+        self.action_space = spaces.Box(-np.float32(b), np.float32(b), shape=(1,), dtype=np.float32)
+        high = np.array([np.pi, OBSERVATION_BOUND] + ([1.0] if self.observe_time else []))
+        low = -high
+        if self.observe_time:
+            low[-1] = 0.0
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self._T = self.reference.horizon
+        self._setup_fast_path()
+        self._th, self._om = float(self.reference.x[0, 0]), float(self.reference.x[0, 1])
+        self._t = self._T  # "episode over" until reset
+        self._n_clipped = 0
+        self._last_u = 0.0
+        self._screen: Any = None
+        self._clock: Any = None
+
+    def _setup_fast_path(self) -> None:
+        """Plain-float copies of the model, cost and reference for :meth:`step`."""
+        m = self.true_model
+        self._alpha, self._fr, self._inertia, self._dt = m.alpha, m.friction, m.inertia, m.dt
+        self._b = float(self.action_bound[0])
+        self._noisy = bool(np.any(self.noise_std))
+        T = self._T
+        if self.tracking_cost_form == "swingup":
+            Qc, Rc, Qfc = swingup_cost().Q, swingup_cost().R, swingup_cost().Qf
+            xr, ur = np.zeros((T + 1, 2)), np.zeros(T)
+        else:
+            assert isinstance(self.cost, TrackingCost)
+            Qc, Rc, Qfc = self.cost.Q, self.cost.R, self.cost.Qf
+            xr = self.reference.x
+            ur = self.reference.u[:, 0] if self.tracking_cost_form == "2.3.8" else np.zeros(T)
+        self._w = (float(Qc[0, 0]), float(Qc[0, 1]), float(Qc[1, 1]), float(Rc[0, 0]))
+        self._wf = (float(Qfc[0, 0]), float(Qfc[0, 1]), float(Qfc[1, 1]))
+        self._xr0: list[float] = xr[:, 0].tolist()
+        self._xr1: list[float] = xr[:, 1].tolist()
+        self._ur: list[float] = np.asarray(ur, dtype=np.float64).tolist()
+
+    # ------------------------------------------------------------------ public state
+    @property
+    def horizon(self) -> int:
+        """Episode length ``T`` (demo + hold)."""
+        return self._T
+
+    @property
+    def x_ref(self) -> FloatArray:
+        """Reference states ``(T+1, 2)`` (unwrapped: ``θ*`` runs continuously from π to 0)."""
+        return self.reference.x
+
+    @property
+    def u_ref(self) -> FloatArray:
+        """Reference controls ``(T, 1)``."""
+        return self.reference.u
+
+    @property
+    def state(self) -> FloatArray:
+        """True state ``(θ, θ̇)`` (``θ`` not wrapped, a new array)."""
+        return np.array([self._th, self._om])
+
+    @property
+    def t(self) -> int:
+        """Time index (``T`` when the episode is over)."""
+        return self._t
+
+    def _obs(self) -> FloatArray:
+        th = _PI - ((_PI - self._th) % _TWO_PI)
+        if self.observe_time:
+            return np.array([th, self._om, self._t / self._T])
+        return np.array([th, self._om])
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """``x_0 = x*_0 + N(0, diag(x0_std²))`` from ``np_random``, or ``options["x0"]`` exactly."""
+        super().reset(seed=seed)
+        x0 = None
+        if options:
+            unknown = set(options) - {"x0"}
+            if unknown:
+                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
+            if options.get("x0") is not None:
+                x0 = as_finite_array("x0", options["x0"])
+                if x0.shape != (2,):
+                    raise InvalidArgumentError("x0", f"expected shape (2,), got {x0.shape}")
+        if x0 is None:
+            x0 = self.reference.x[0] + self.x0_std * self.np_random.standard_normal(2)
+        self._th, self._om = float(x0[0]), float(x0[1])
+        self._t = 0
+        self._n_clipped = 0
+        self._last_u = 0.0
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Pay ``c_t(x_t, u_t)`` for the clipped torque, then move the *true* pendulum (plus noise)."""
+        t = self._t
+        if t >= self._T:
+            raise ResetNeeded("the episode is over (or has not started): call reset() before step()")
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+            u = float(action[0])
+        else:
+            a = as_finite_array("action", action)
+            if a.shape not in ((1,), ()):
+                raise InvalidArgumentError("action", f"expected shape (1,), got {a.shape}")
+            u = float(a.reshape(-1)[0])
+        if not -math.inf < u < math.inf:
+            raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
+        b = self._b
+        clipped = not -b <= u <= b
+        if clipped:
+            u = b if u > b else -b
+            self._n_clipped += 1
+        # Scalar fast path of self.cost.stage and self.true_model.step (tests check both agree with them).
+        th, om = self._th, self._om
+        q00, q01, q11, r = self._w
+        d0 = th - self._xr0[t]
+        d0 = _PI - ((_PI - d0) % _TWO_PI)
+        d1 = om - self._xr1[t]
+        e = u - self._ur[t]
+        stage = q00 * d0 * d0 + 2.0 * q01 * d0 * d1 + q11 * d1 * d1 + r * e * e
+        acc = self._alpha * math.sin(th) + (u - self._fr * om) / self._inertia
+        dt = self._dt
+        nth = th + dt * om + 0.5 * dt**2 * acc
+        nom = om + dt * acc
+        if self._noisy:
+            w = self.np_random.standard_normal(2)
+            nth += float(self.noise_std[0] * w[0])
+            nom += float(self.noise_std[1] * w[1])
+        self._th, self._om = nth, nom
+        t += 1
+        self._t = t
+        truncated = t == self._T
+        terminal = 0.0
+        if truncated:
+            f00, f01, f11 = self._wf
+            d0 = nth - self._xr0[t]
+            d0 = _PI - ((_PI - d0) % _TWO_PI)
+            d1 = nom - self._xr1[t]
+            terminal = f00 * d0 * d0 + 2.0 * f01 * d0 * d1 + f11 * d1 * d1
+        self._last_u = u
+        cost = stage + terminal
+        err = nth - self._xr0[t]
+        info = {
+            "stage_cost": stage, "terminal_cost": terminal, "cost": cost, "t": t - 1, "clipped": clipped,
+            "n_clipped": self._n_clipped, "theta_error": _PI - ((_PI - err) % _TWO_PI),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), -cost, False, truncated, info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> NDArray[np.uint8] | None:
+        """Draw the true pendulum (red) over the reference's (grey ghost); ``rgb_array`` or a window."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode (use render_mode='rgb_array' or 'human')")
+            return None
+        try:
+            import pygame
+        except ImportError as exc:  # pragma: no cover - optional dependency
+            raise gym.error.DependencyNotInstalled('pygame is needed to render: pip install "lqr_gym[render]"') from exc
+        size = 500
+        if self._screen is None:
+            pygame.init()
+            if self.render_mode == "human":
+                pygame.display.init()
+                self._screen = pygame.display.set_mode((size, size))
+            else:
+                self._screen = pygame.Surface((size, size))
+        if self._clock is None:
+            self._clock = pygame.time.Clock()
+        surf = pygame.Surface((size, size))
+        surf.fill((255, 255, 255))
+        scale = size / 2.6 / max(1.0, self.length_scale)
+        cx = cy = size // 2
+
+        def tip(theta: float, length: float) -> tuple[int, int]:
+            return (int(cx + scale * length * math.sin(theta)), int(cy - scale * length * math.cos(theta)))
+
+        t_ref = min(self._t, self._T)
+        ghost = tip(float(self.reference.x[t_ref, 0]), 1.0)
+        pygame.draw.line(surf, (190, 190, 190), (cx, cy), ghost, 6)
+        pygame.draw.circle(surf, (190, 190, 190), ghost, 14)
+        end = tip(self._th, self.length_scale)
+        pygame.draw.line(surf, (204, 77, 77), (cx, cy), end, 10)
+        pygame.draw.circle(surf, (204, 77, 77), end, int(14 * math.sqrt(self.mass_scale)))
+        pygame.draw.circle(surf, (0, 0, 0), (cx, cy), 5)
+        bar = int(0.4 * size * self._last_u / float(self.action_bound[0]))
+        pygame.draw.rect(surf, (60, 110, 200), pygame.Rect(min(cx, cx + bar), size - 30, abs(bar), 12))
+        self._screen.blit(surf, (0, 0))
+        if self.render_mode == "human":
+            pygame.event.pump()
+            self._clock.tick(self.metadata["render_fps"])
+            pygame.display.flip()
+            return None
+        return np.transpose(np.array(pygame.surfarray.pixels3d(self._screen)), axes=(1, 0, 2))
+
+    def close(self) -> None:
+        """Close the window, if any."""
+        if self._screen is not None:
+            import pygame
+
+            if self.render_mode == "human":
+                pygame.display.quit()
+            pygame.quit()
+            self._screen = None
+
+    def __repr__(self) -> str:
+        return (f"PendulumTrackingEnv(mass_scale={self.mass_scale}, length_scale={self.length_scale}, "
+                f"friction={self.friction}, noise_std={self.noise_std.tolist()}, cost={self.tracking_cost_form})")
