@@ -1,0 +1,93 @@
+"""``AffinePendulum-v0``: the linear pendulum pushed by a constant disturbance torque, affine dynamics (2.3.5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+
+__all__ = ["AffinePendulumEnv", "AffinePendulumVectorEnv"]
+
+
+class AffinePendulumEnv(LinearQuadraticEnv):
+    r"""Balance the linear pendulum against a constant disturbance torque: affine dynamics (2.3.5).
+
+    ## Description
+
+    ``LinearPendulum-v0`` (2.1.3) with a constant torque ``d`` acting on the pendulum besides the motor's
+    (a steady wind, or a miscalibrated motor offset), so ``θ̈ = αθ + (τ + d)/(m l²)`` and::
+
+        x_{t+1} = A x_t + B u_t + c,      c = B d      (the offset x^off of (2.3.5))
+
+    The optimal policy is affine, ``u_t = K_t x_t + k_t`` (2.3.7), solved in homogeneous coordinates (2.3.6):
+    it settles at a small tilt where gravity and the motor share the work of cancelling ``d`` (with the
+    default weights, the motor supplies half of it).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the motor torque ``τ`` (N·m), clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (``Q = diag(1, 0.1)/σ₀²``,
+    ``R = 0.01/σ₀²``, ``σ₀ = 0.002``). Holding off the disturbance costs about 0.5 per step, so the optimal
+    episode cost (≈ 127) is mostly the price of the disturbance; a policy that ignores it pays far more.
+
+    ## Starting State
+
+    ``θ₀, θ̇₀ ~ N(0, σ₀²)``, ``σ₀ = 0.002``. With ``d = 0.02`` N·m the optimal torque from any 5σ start stays
+    below ≈ 0.26 N·m: the unit bound is > 3.8× what the optimum needs.
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/AffinePendulum-v0", disturbance=0.02, g=10.0, l=1.0, m=1.0, dt=0.05, Q=None,
+    R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        disturbance: float = 0.02,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        d = as_scalar("disturbance", disturbance)
+        _, B = pendulum_matrices(g, l, m, dt)
+        self.disturbance = d
+        """The constant disturbance torque ``d`` (N·m)."""
+        problem = linear_pendulum_problem(
+            g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
+            offset=np.asarray(B[:, 0] * d),
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class AffinePendulumVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`AffinePendulumEnv`."""
+
+    env_class = AffinePendulumEnv

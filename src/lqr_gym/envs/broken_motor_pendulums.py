@@ -1,0 +1,121 @@
+"""``BrokenMotorPendulums-v0``: two pendulums, two motors, one broken — not stabilisable (notes §2.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import PENDULUM_Q, PENDULUM_R, PENDULUM_X0_STD, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.problems import LQProblem
+from lqr_gym.validation import as_int
+
+__all__ = ["BrokenMotorPendulumsEnv", "BrokenMotorPendulumsVectorEnv", "broken_motor_matrices"]
+
+
+def broken_motor_matrices(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two copies of a pendulum ``(A, B)``; motor 1 drives pendulum 1, motor 2 is broken.
+
+    ``A₂ = blockdiag(A, A)``, ``B₂ = [[B, 0], [0, 0]]``: pendulum 2's rows of ``B₂`` are zero, so its
+    unstable mode cannot be reached (PBH test fails) and no infinite-horizon solution exists.
+    """
+    n, k = B.shape
+    A2 = np.zeros((2 * n, 2 * n))
+    A2[:n, :n] = A
+    A2[n:, n:] = A
+    B2 = np.zeros((2 * n, 2 * k))
+    B2[:n, :k] = B
+    return A2, B2
+
+
+class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
+    r"""Two inverted pendulums, each with its own motor, one of the motors broken (notes §2.2).
+
+    ## Description
+
+    The notes' example of a system that is *not stabilisable*: two copies of the linear pendulum (2.1.3),
+    state ``x = (θ₁, θ̇₁, θ₂, θ̇₂)``, two torque commands, and motor 2 broken::
+
+        A = blockdiag(A₁, A₁),      B = [[B₁, 0], [0, 0]]
+
+    Pendulum 2's unstable mode (eigenvalue 1.164) cannot be influenced, so value iteration does not converge
+    and the infinite-horizon problem has no solution (:func:`lqr_gym.solvers.stationary_lqr` raises
+    :class:`~lqr_gym.errors.NotStabilisableError`, naming that mode). The finite-horizon problem is
+    perfectly well posed and solved exactly by :func:`lqr_gym.solvers.solve_lqr`: the optimum balances
+    pendulum 1 with the good motor and sends nothing to the broken one. Pendulum 2's block of ``V_t`` grows
+    like ``1.164^{2(T−t)}`` — the divergence the notes describe.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the torques of motor 1 and motor 2 (N·m; motor 2's has no effect but is
+    still paid for), clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (4,), float64)``: ``(θ₁, θ̇₁, θ₂, θ̇₂)`` (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``Q = blockdiag(Q₁, Q₁)``, ``R = R₁·I₂`` and
+    ``LinearPendulum-v0``'s ``Q₁, R₁``. Optimal episode cost ≈ 24 with the default start.
+
+    ## Starting State
+
+    Pendulum 1: ``θ₁, θ̇₁ ~ N(0, σ₀²)``, ``σ₀ = 0.002``. Pendulum 2 starts exactly upright and at rest by
+    default (``broken_x0_std=0``) — it then stays there, since nothing moves it; any deviation instead grows
+    by 16% per step (×10¹³ over 200 steps) and its cost, the same for every policy, swamps everything else.
+    The optimal torque from any 5σ start stays below ≈ 0.23 N·m: the unit bound is > 4× what it needs.
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated. There is no infinite-horizon
+    version of this task.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/BrokenMotorPendulums-v0", broken_x0_std=0.0, g=10.0, l=1.0, m=1.0, dt=0.05,
+    Q=None, R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0,
+    observe_time=False)``; ``Q``, ``Qf`` ``(4, 4)``, ``R`` ``(2, 2)``, ``x0_*`` on the 4-dimensional state.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        broken_x0_std: float = 0.0,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        s2 = as_scalar("broken_x0_std", broken_x0_std, minimum=0.0)
+        A1, B1 = pendulum_matrices(g, l, m, dt)
+        A, B = broken_motor_matrices(A1, B1)
+        Qd = np.zeros((4, 4))
+        Qd[:2, :2] = PENDULUM_Q
+        Qd[2:, 2:] = PENDULUM_Q
+        cov = np.diag([PENDULUM_X0_STD**2] * 2 + [s2 * s2] * 2)
+        problem = LQProblem.create(
+            A, B, Qd if Q is None else Q, PENDULUM_R[0, 0] * np.eye(2) if R is None else R,
+            horizon=as_int("horizon", horizon, minimum=1), Qf=Qf,
+            x0_mean=np.zeros(4) if x0_mean is None else x0_mean, x0_cov=cov if x0_cov is None else x0_cov,
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class BrokenMotorPendulumsVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`BrokenMotorPendulumsEnv`."""
+
+    env_class = BrokenMotorPendulumsEnv

@@ -1,0 +1,117 @@
+"""``DelayedPendulum-v0``: one step of actuation latency, the last command kept in the state (2.4.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.problems import LQProblem
+from lqr_gym.validation import as_int
+
+__all__ = ["DelayedPendulumEnv", "DelayedPendulumVectorEnv", "delayed_matrices"]
+
+
+def delayed_matrices(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The latency model (2.4.1): state ``[x_t; u_{t−1}]``, ``Ã = [[A, B], [0, 0]]``, ``B̃ = [[0], [I]]``."""
+    n, k = B.shape
+    Ad = np.zeros((n + k, n + k))
+    Ad[:n, :n] = A
+    Ad[:n, n:] = B
+    Bd = np.zeros((n + k, k))
+    Bd[n:, :] = np.eye(k)
+    return Ad, Bd
+
+
+class DelayedPendulumEnv(LinearQuadraticEnv):
+    r"""Balance the linear pendulum when each command takes effect one step late (notes (2.4.1)).
+
+    ## Description
+
+    ``LinearPendulum-v0`` (2.1.3) with one step of actuation latency: the torque commanded at step ``t``
+    is applied during step ``t+1``. The notes' trick (2.4.1) keeps the pending command in the state::
+
+        x̃_t = (θ_t, θ̇_t, u_{t−1}),   x̃_{t+1} = [[A, B], [0, 0]] x̃_t + [[0], [1]] u_t
+
+    so the delayed system is again an LQ problem (solved exactly by the same backward pass). The policy
+    must anticipate: the command it sends now only acts after the pendulum has moved once more.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the torque command ``u_t`` (N·m), clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` — the pending (clipped) command is part of
+    the state (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` on the pendulum state ``x = (θ, θ̇)`` and the command, with
+    ``LinearPendulum-v0``'s weights (``Q`` is padded with a zero row/column for ``u_{t−1}``; a ``(3, 3)``
+    ``Q`` may be given instead). Optimal episode cost ≈ 32 (≈ 24 without the delay).
+
+    ## Starting State
+
+    ``θ₀, θ̇₀ ~ N(0, σ₀²)``, ``σ₀ = 0.002``, and no pending command (``u_{−1} = 0``). The optimal torque from
+    any 5σ start stays below ≈ 0.27 N·m: the unit bound is > 3.7× what the optimum needs.
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/DelayedPendulum-v0", g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None, Qf=None,
+    horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``; ``Q``, ``Qf``,
+    ``x0_mean``, ``x0_cov`` are on the 3-dimensional augmented state (a ``(2, 2)`` ``Q``/``Qf`` is padded).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        A, B = pendulum_matrices(g, l, m, dt)
+        Ad, Bd = delayed_matrices(A, B)
+        d = pendulum_defaults(3, _pad(Q), R, x0_mean, x0_cov)
+        problem = LQProblem.create(
+            Ad, Bd, d["Q"], d["R"], horizon=as_int("horizon", horizon, minimum=1), Qf=_pad(Qf),
+            x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+def _pad(M: ArrayLike | None) -> ArrayLike | None:
+    """Pad a ``(2, 2)`` pendulum weight with a zero row and column for the stored command."""
+    try:
+        if M is None or np.shape(M) != (2, 2):
+            return M
+    except ValueError:  # ragged input: let LQProblem.create report it, naming the argument
+        return M
+    out = np.zeros((3, 3))
+    out[:2, :2] = np.asarray(M, dtype=np.float64)
+    return out
+
+
+class DelayedPendulumVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`DelayedPendulumEnv`."""
+
+    env_class = DelayedPendulumEnv

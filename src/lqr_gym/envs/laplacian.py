@@ -1,0 +1,89 @@
+"""``Laplacian-v0``: the graph-Laplacian benchmark of Dean et al. (2017) and Recht (2018)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.problems import LQProblem
+from lqr_gym.validation import as_int
+
+__all__ = ["LAPLACIAN_A", "LaplacianEnv", "LaplacianVectorEnv"]
+
+LAPLACIAN_A = np.array([[1.01, 0.01, 0.0], [0.01, 1.01, 0.01], [0.0, 0.01, 1.01]])
+"""The benchmark's dynamics: three weakly coupled, slightly unstable nodes (spectral radius ≈ 1.024)."""
+
+
+class LaplacianEnv(LinearQuadraticEnv):
+    r"""The graph-Laplacian LQR benchmark (Dean, Mania, Matni, Recht & Tu 2017; Recht 2018).
+
+    ## Description
+
+    Three nodes (e.g. data centres) whose loads ``x`` heat each other up along a line graph, each slightly
+    unstable on its own, driven by i.i.d. Gaussian disturbances and controlled directly::
+
+        x_{t+1} = A x_t + u_t + ε_t,   A = [[1.01, .01, 0], [.01, 1.01, .01], [0, .01, 1.01]],
+        ε_t ~ N(0, I)   (2.5.2)
+
+    The cost weights control heavily (``Q = 10⁻³ I``, ``R = I``), so the optimal policy barely stabilises
+    the system (closed-loop spectral radius ≈ 0.969): learned controllers that are slightly off become
+    unstable, which is what makes the benchmark hard for model-free RL.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: the control of each node, clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (3,), float64)``: the node states (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(10⁻³ x_tᵀx_t + u_tᵀu_t)``. Optimal expected episode cost ≈ 24 (mostly the noise's trace terms).
+
+    ## Starting State
+
+    ``x₀ ~ N(0, I)``. The optimal controls are small (gains ≈ 0.04): the largest optimal ``|u_i|`` over an
+    episode is ≈ 0.45 on average and exceeded 1 in one of 2·10⁵ simulated episodes. The noise is unbounded,
+    so the unit bound is not a hard guarantee here (``info["n_clipped"]`` counts any clip); a wider
+    ``action_bound`` removes the question (at the price of an action-space warning from the checkers).
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/Laplacian-v0", horizon=200, noise_cov=None, x0_mean=None, x0_cov=None,
+    action_bound=1.0, observe_time=False)``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        horizon: int = 200,
+        noise_cov: ArrayLike | None = None,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        problem = LQProblem.create(
+            LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_int("horizon", horizon, minimum=1),
+            noise_cov=np.eye(3) if noise_cov is None else noise_cov,
+            x0_mean=np.zeros(3) if x0_mean is None else x0_mean,
+            x0_cov=np.eye(3) if x0_cov is None else x0_cov,
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class LaplacianVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`LaplacianEnv`."""
+
+    env_class = LaplacianEnv

@@ -1,0 +1,140 @@
+"""``RandomLQR-v0``: a seeded random stabilisable LQ system of any size ``(n, k)``."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.errors import InvalidArgumentError, NotStabilisableError
+from lqr_gym.problems import LQProblem
+from lqr_gym.solvers import check_stabilisable, solve_lqr
+from lqr_gym.validation import as_int
+
+__all__ = ["RandomLQREnv", "RandomLQRVectorEnv", "random_stabilisable_system", "unit_start_action_gain"]
+
+_MAX_DRAWS = 100
+
+
+def random_stabilisable_system(
+    n: int, k: int, system_seed: int, spectral_radius: float = 1.05
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Draw ``A`` (Gaussian, rescaled to ``spectral_radius``) and ``B`` (Gaussian, ``/√n``) from ``system_seed``.
+
+    Redraws from the same generator until :func:`lqr_gym.solvers.check_stabilisable` passes (almost surely
+    the first draw), so the system is a deterministic function of ``(n, k, system_seed, spectral_radius)``.
+    """
+    rng = np.random.default_rng(system_seed)
+    for _ in range(_MAX_DRAWS):
+        A = rng.standard_normal((n, n))
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+        B = rng.standard_normal((n, k)) / np.sqrt(n)
+        if rho < 1e-8:
+            continue
+        A *= spectral_radius / rho
+        try:
+            check_stabilisable(A, B)
+        except NotStabilisableError:
+            continue
+        return A, B
+    raise InvalidArgumentError(  # pragma: no cover - needs ~100 consecutive measure-zero draws
+        "system_seed", f"no stabilisable system found in {_MAX_DRAWS} draws"
+    )
+
+
+def unit_start_action_gain(problem: LQProblem) -> float:
+    """``max_{t,i} ‖(K_t Φ_t)_i‖₂``: the largest optimal ``|u_{t,i}|`` per unit of ``‖x_0‖`` (``Φ_t`` the
+    closed-loop transition of the finite-horizon optimum, (2.3.4)); linear problems only."""
+    sol = solve_lqr(problem)
+    Phi = np.eye(problem.n)
+    worst = 0.0
+    for t in range(problem.horizon):
+        G = sol.K[t] @ Phi
+        worst = max(worst, float(np.max(np.linalg.norm(G, axis=1))))
+        Phi = (problem.A[t] + problem.B[t] @ sol.K[t]) @ Phi
+    return worst
+
+
+class RandomLQREnv(LinearQuadraticEnv):
+    r"""A random stabilisable linear system of any size, fixed by ``system_seed``.
+
+    ## Description
+
+    ``x_{t+1} = A x_t + B u_t`` with ``A`` a Gaussian ``n × n`` matrix rescaled to spectral radius
+    ``spectral_radius`` (default 1.05: open-loop unstable) and ``B`` Gaussian ``n × k`` (scaled ``1/√n``),
+    both drawn from ``numpy.random.default_rng(system_seed)`` at construction — the system does not depend
+    on ``reset``'s seed, which only draws initial states. Draws are repeated (deterministically, from the same
+    generator) until the PBH test of :func:`lqr_gym.solvers.check_stabilisable` passes, so the infinite-horizon
+    optimum exists too. Cost ``xᵀx + uᵀu`` scaled by ``1/s²`` (see Starting State), i.e. measured in units of
+    the initial spread, so returns are O(n) whatever the system.
+
+    ## Action Space
+
+    ``Box(-1, 1, (k,), float32)``, clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (n,), float64)`` (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀx_t + u_tᵀu_t)/s²``.
+
+    ## Starting State
+
+    ``x₀ ~ N(0, s² I)`` with ``s = 0.05 / G`` where ``G = max_{t,i} ‖(K_tΦ_t)_i‖`` is the largest optimal
+    control per unit initial state (:func:`unit_start_action_gain`): from any 5σ start the optimal policy
+    needs at most 0.25 of the unit bound, exactly (the system is deterministic).
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/RandomLQR-v0", n=4, k=2, system_seed=0, spectral_radius=1.05, horizon=200,
+    x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        n: int = 4,
+        k: int = 2,
+        system_seed: int = 0,
+        spectral_radius: float = 1.05,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        n = as_int("n", n, minimum=1)
+        k = as_int("k", k, minimum=1)
+        seed = as_int("system_seed", system_seed, minimum=0)
+        rho = as_scalar("spectral_radius", spectral_radius, minimum=0.0, strict=True)
+        T = as_int("horizon", horizon, minimum=1)
+        A, B = random_stabilisable_system(n, k, seed, rho)
+        unit = LQProblem.create(A, B, np.eye(n), np.eye(k), horizon=T)
+        scale = 0.05 / unit_start_action_gain(unit)
+        self.system_seed = seed
+        """Seed that fixed ``A`` and ``B``."""
+        self.start_scale = scale
+        """The initial spread ``s``."""
+        problem = LQProblem.create(
+            A, B, np.eye(n) / scale**2, np.eye(k) / scale**2, horizon=T,
+            x0_mean=np.zeros(n) if x0_mean is None else x0_mean,
+            x0_cov=scale**2 * np.eye(n) if x0_cov is None else x0_cov,
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class RandomLQRVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`RandomLQREnv`."""
+
+    env_class = RandomLQREnv

@@ -1,0 +1,135 @@
+"""``SmoothPendulum-v0``: a cost on control changes, the previous control in the state (cross term ``P``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import PENDULUM_R, pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.problems import LQProblem
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = ["SMOOTHNESS", "SmoothPendulumEnv", "SmoothPendulumVectorEnv", "smooth_problem_matrices"]
+
+SMOOTHNESS = 10.0 * float(PENDULUM_R[0, 0])
+"""Default weight ``S`` of the control-change penalty ``S (u_t − u_{t−1})²`` (ten times ``R``)."""
+
+
+def smooth_problem_matrices(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, S: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """Augmented ``Ã, B̃, Q̃, R̃, P̃`` (standard form) for the cost ``xᵀQx + uᵀRu + (u − u_prev)ᵀS(u − u_prev)``.
+
+    State ``x̃ = [x; u_prev]``; expanding the change penalty gives ``u_prevᵀS u_prev`` in ``Q̃``, ``S`` added
+    to ``R̃`` and the cross term ``2 x̃ᵀP̃u`` with ``P̃ = [0; −S]`` (notes §2.4: penalise changes in control,
+    the previous control stored in the state).
+    """
+    n, k = B.shape
+    At = np.zeros((n + k, n + k))
+    At[:n, :n] = A
+    Bt = np.zeros((n + k, k))
+    Bt[:n] = B
+    Bt[n:] = np.eye(k)
+    Qt = np.zeros((n + k, n + k))
+    Qt[:n, :n] = Q
+    Qt[n:, n:] = S
+    Pt = np.zeros((n + k, k))
+    Pt[n:] = -S
+    return At, Bt, Qt, R + S, Pt
+
+
+class SmoothPendulumEnv(LinearQuadraticEnv):
+    r"""Balance the linear pendulum with a penalty on changes of torque (notes §2.4, cross term ``P``).
+
+    ## Description
+
+    ``LinearPendulum-v0`` (2.1.3) with the stage cost extended by ``S (u_t − u_{t−1})²``, which damps the
+    high-frequency, "stiff" control LQR otherwise produces (notes §2.4). To keep the problem LQ the previous
+    torque is stored in the state, ``x̃ = (θ, θ̇, u_{t−1})``::
+
+        x̃_{t+1} = [[A, 0], [0, 0]] x̃_t + [[B], [1]] u_t
+        c_t = xᵀQx + uᵀRu + S(u − u_{t−1})² = x̃ᵀQ̃x̃ + 2x̃ᵀP̃u + uᵀ(R + S)u,   P̃ = (0, 0, −S)ᵀ
+
+    — the cross term ``P`` of the appendix's general cost is what makes this expressible.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), applied immediately, clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −c_t`` above, with ``LinearPendulum-v0``'s ``Q, R`` and ``S = 10 R = 0.1/σ₀²``. Optimal
+    episode cost ≈ 42 (≈ 24 without the smoothness term).
+
+    ## Starting State
+
+    ``θ₀, θ̇₀ ~ N(0, σ₀²)``, ``σ₀ = 0.002``, ``u_{−1} = 0``. The optimal torque from any 5σ start stays
+    below ≈ 0.16 N·m: the unit bound is > 6× what the optimum needs.
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/SmoothPendulum-v0", smoothness=S, g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None,
+    Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``: ``Q`` is
+    the ``(2, 2)`` pendulum weight, ``R`` and ``smoothness`` scalars or ``(1, 1)``; ``Qf``, ``x0_mean``,
+    ``x0_cov`` are on the augmented state (``Qf`` may be ``(2, 2)``, then padded).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        smoothness: float = SMOOTHNESS,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        S = as_scalar("smoothness", smoothness, minimum=0.0)
+        A, B = pendulum_matrices(g, l, m, dt)
+        d = pendulum_defaults(3, None, R, x0_mean, x0_cov)
+        Qx = d["Q"][:2, :2] if Q is None else as_finite_array("Q", Q)
+        if Qx.shape != (2, 2):
+            raise InvalidArgumentError("Q", f"expected the (2, 2) pendulum weight, got shape {Qx.shape}")
+        Rx = as_finite_array("R", d["R"])
+        if Rx.size != 1:
+            raise InvalidArgumentError("R", f"expected a scalar or shape (1, 1), got shape {Rx.shape}")
+        self.smoothness = S
+        """Weight ``S`` of ``S (u_t − u_{t−1})²``."""
+        At, Bt, Qt, Rt, Pt = smooth_problem_matrices(A, B, Qx, Rx.reshape(1, 1), np.array([[S]]))
+        Qf_arr = Qf
+        if Qf is not None and as_finite_array("Qf", Qf).shape == (2, 2):
+            Qf_arr = np.zeros((3, 3))
+            Qf_arr[:2, :2] = as_finite_array("Qf", Qf)
+        problem = LQProblem.create(
+            At, Bt, Qt, Rt, P=Pt, horizon=as_int("horizon", horizon, minimum=1), Qf=Qf_arr,
+            x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class SmoothPendulumVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`SmoothPendulumEnv`."""
+
+    env_class = SmoothPendulumEnv

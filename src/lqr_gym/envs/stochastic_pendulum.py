@@ -1,0 +1,94 @@
+"""``StochasticPendulum-v0``: the linear pendulum kicked by random torques, Gaussian process noise (2.5.2)."""
+
+from __future__ import annotations
+
+from numpy.typing import ArrayLike
+
+from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+
+__all__ = ["StochasticPendulumEnv", "StochasticPendulumVectorEnv"]
+
+
+class StochasticPendulumEnv(LinearQuadraticEnv):
+    r"""Balance the linear pendulum under random torque kicks: Gaussian process noise (2.5.2).
+
+    ## Description
+
+    ``LinearPendulum-v0`` (2.1.3) with a random disturbance torque ``w_t ~ N(0, s²)`` acting during each
+    step, so ``x_{t+1} = A x_t + B (u_t + w_t)``, i.e. (2.5.2) with::
+
+        ε_t ~ N(0, Σ),      Σ = s² B Bᵀ      (rank one: the kicks act through the actuator's channel)
+
+    unless ``noise_cov`` is given directly. The optimal policy is the deterministic LQR policy — noise
+    does not change it — and the optimal expected cost gains the trace terms ``Σ_t tr(V_{t+1} Σ)`` (2.5.8).
+    ``ε_t`` is drawn from the env's ``np_random`` (in blocks, right after ``x_0`` at reset).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the motor torque ``τ`` (N·m), clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights. With the default ``s = 0.01``
+    N·m the noise roughly doubles the optimal expected cost (≈ 46 against ≈ 24 without noise).
+
+    ## Starting State
+
+    ``θ₀, θ̇₀ ~ N(0, σ₀²)``, ``σ₀ = 0.002``. The optimal torque stays far inside the unit bound: its largest
+    magnitude over an episode is set mostly by ``x_0`` (≈ 0.04 N·m on average) and stayed below 0.25 N·m in
+    each of 2·10⁴ simulated episodes (the noise is unbounded, so here "never saturates" is statistical).
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/StochasticPendulum-v0", torque_noise_std=0.01, noise_cov=None, g=10.0, l=1.0,
+    m=1.0, dt=0.05, Q=None, R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0,
+    observe_time=False)``. ``noise_cov`` (any PSD ``(2, 2)`` matrix) replaces ``s² B Bᵀ``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        torque_noise_std: float = 0.01,
+        noise_cov: ArrayLike | None = None,
+        g: float = 10.0,
+        l: float = 1.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        s = as_scalar("torque_noise_std", torque_noise_std, minimum=0.0)
+        if noise_cov is None:
+            _, B = pendulum_matrices(g, l, m, dt)
+            noise_cov = s * s * (B @ B.T)
+        problem = linear_pendulum_problem(
+            g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
+            noise_cov=noise_cov,
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class StochasticPendulumVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`StochasticPendulumEnv`."""
+
+    env_class = StochasticPendulumEnv

@@ -1,0 +1,106 @@
+"""``TimeVaryingPendulum-v0``: a pendulum whose rod is reeled in during the episode, LTV dynamics (2.3.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.problems import LQProblem
+from lqr_gym.validation import as_int
+
+__all__ = ["TimeVaryingPendulumEnv", "TimeVaryingPendulumVectorEnv", "reeled_lengths"]
+
+
+def reeled_lengths(l_start: float, l_end: float, horizon: int) -> NDArray[np.float64]:
+    """Rod length at the start of each step, ``l_t = l_start + (l_end − l_start)·t/T``, ``t = 0..T−1``."""
+    l0 = as_scalar("l", l_start, minimum=0.0, strict=True)
+    l1 = as_scalar("l_end", l_end, minimum=0.0, strict=True)
+    T = as_int("horizon", horizon, minimum=1)
+    return np.asarray(l0 + (l1 - l0) * np.arange(T) / T)
+
+
+class TimeVaryingPendulumEnv(LinearQuadraticEnv):
+    r"""Balance a pendulum whose rod is reeled in: linear time-varying dynamics (2.3.1).
+
+    ## Description
+
+    The linear pendulum (2.1.3) with a rod length that shrinks linearly over the episode,
+    ``l_t = l + (l_end − l)·t/T`` (1 m → 0.5 m by default), at fixed bob mass ``m``. At each step the
+    notes' discretisation is applied with the current length, ``α_t = g/l_t`` and inertia ``m l_t²``::
+
+        A_t = [[1 + ½Δt²α_t, Δt], [α_tΔt, 1]],      B_t = [[½Δt²], [Δt]] / (m l_t²)
+
+    (the effect of the changing inertia on θ̇ itself, ``d(m l² θ̇)/dt``, is not modelled: the rod is reeled
+    in slowly and each step uses the instantaneous parameters). The shorter rod is more unstable (α grows
+    from 10 to 20) but easier to turn (``B`` grows 4×), so the optimal gains ``K_t`` of (2.3.4) change
+    throughout the episode: a policy that does not know the time (``observe_time=False``) cannot be exactly
+    optimal.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound``.
+
+    ## Observation Space
+
+    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``, recommended).
+
+    ## Rewards
+
+    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (optimal episode cost ≈ 24).
+
+    ## Starting State
+
+    ``θ₀, θ̇₀ ~ N(0, σ₀²)``, ``σ₀ = 0.002``. The optimal torque from any 5σ start stays below ≈ 0.23 N·m:
+    the unit bound is > 4× what the optimum needs.
+
+    ## Episode End
+
+    Truncated after ``horizon`` steps (default 200); never terminated.
+
+    ## Arguments
+
+    ``gym.make("lqr_gym/TimeVaryingPendulum-v0", l=1.0, l_end=0.5, g=10.0, m=1.0, dt=0.05, Q=None,
+    R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(
+        self,
+        *,
+        l: float = 1.0,
+        l_end: float = 0.5,
+        g: float = 10.0,
+        m: float = 1.0,
+        dt: float = 0.05,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        horizon: int = 200,
+        x0_mean: ArrayLike | None = None,
+        x0_cov: ArrayLike | None = None,
+        action_bound: ArrayLike = 1.0,
+        observe_time: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        lengths = reeled_lengths(l, l_end, horizon)
+        self.lengths = lengths
+        """Rod length ``l_t`` at the start of each step (m)."""
+        mats = [pendulum_matrices(g, lt, m, dt) for lt in lengths]
+        A = np.stack([a for a, _ in mats])
+        B = np.stack([b for _, b in mats])
+        d = pendulum_defaults(2, Q, R, x0_mean, x0_cov)
+        problem = LQProblem.create(
+            A, B, d["Q"], d["R"], horizon=len(lengths), Qf=Qf, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"]
+        )
+        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+
+
+class TimeVaryingPendulumVectorEnv(LinearQuadraticVectorEnv):
+    """Native vector version of :class:`TimeVaryingPendulumEnv`."""
+
+    env_class = TimeVaryingPendulumEnv
