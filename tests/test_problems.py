@@ -202,6 +202,28 @@ def test_non_symmetric_weights_are_symmetrised_with_the_same_cost() -> None:
     np.testing.assert_allclose(create(x0_cov=S_ns).x0_cov, 0.5 * (S_ns + S_ns.T))
 
 
+def test_non_symmetric_weights_give_the_solution_of_their_symmetric_part() -> None:
+    """Multi-input: a non-symmetric R (and Q, Qf) must be solved as its symmetric part, not half-read."""
+    from lqr_gym.solvers import expected_cost, solve_lqr
+
+    rng = np.random.default_rng(5)
+    n, k = 3, 2
+    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, k))
+    Q_ns = np.diag([1.0, 2.0, 0.5]) + np.triu(rng.normal(size=(n, n)), 1)
+    R_ns = np.array([[1.0, 0.9], [-0.5, 1.0]])
+    Qf_ns = np.eye(n) + np.tril(rng.normal(size=(n, n)), -1)
+    sym = lambda M: 0.5 * (M + M.T)  # noqa: E731
+    kw = {"horizon": 12, "x0_mean": np.ones(n), "x0_cov": np.eye(n)}
+    assert np.linalg.eigvalsh(sym(Q_ns)).min() > 0 and np.linalg.eigvalsh(sym(Qf_ns)).min() > 0
+    p_ns = LQProblem.create(A, B, Q_ns, R_ns, Qf=Qf_ns, **kw)
+    p_s = LQProblem.create(A, B, sym(Q_ns), sym(R_ns), Qf=sym(Qf_ns), **kw)
+    np.testing.assert_array_equal(p_ns.R, np.swapaxes(p_ns.R, 1, 2))
+    s_ns, s_s = solve_lqr(p_ns), solve_lqr(p_s)
+    np.testing.assert_allclose(s_ns.K, s_s.K, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(s_ns.V, s_s.V, rtol=1e-12, atol=1e-12)
+    assert expected_cost(p_ns, s_ns) == pytest.approx(expected_cost(p_s, s_s), rel=1e-12)
+
+
 def test_psd_but_singular_weights_and_a_convex_cross_term_are_accepted() -> None:
     p = create(Q=np.diag([1.0, 0.0]), Qf=np.zeros((N, N)), noise_cov=np.diag([0.0, 1e-3]),
                x0_cov=np.zeros((N, N)))

@@ -452,7 +452,8 @@ def test_solve_lqr_equals_plain_loop_time_varying() -> None:
 
 @pytest.mark.parametrize(
     ("label", "T"),
-    [("pendulum", 3000), ("affine-noisy-P", 2000), ("laplacian-noisy", 5000), ("short", 3)],
+    [("pendulum", 3000), ("affine-noisy-P", 2000), ("affine-noisy-k1", 1500), ("laplacian-noisy", 5000),
+     ("short", 3)],
 )
 def test_time_invariant_shortcut_is_exact(label: str, T: int) -> None:
     """backward_pass(time_invariant=True) — the fixed-point shortcut — equals the full loop (K, k, V, G, W)."""
@@ -463,7 +464,7 @@ def test_time_invariant_shortcut_is_exact(label: str, T: int) -> None:
         problem = LQProblem.create(A_LAP, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=T,
                                    noise_cov=np.eye(3))
     else:
-        kw = random_affine_kwargs(rng, 3, 2, T, time_varying=False)
+        kw = random_affine_kwargs(rng, 3, 1 if label.endswith("k1") else 2, T, time_varying=False)
         problem = make(kw)
     assert problem.time_invariant
     fast = bp_of(problem, time_invariant=True)
@@ -473,9 +474,24 @@ def test_time_invariant_shortcut_is_exact(label: str, T: int) -> None:
                                                                                getattr(full, name)))
     # solve_lqr uses the problem's own flag, and gives the same answer
     assert_solution_matches(solve_lqr(problem), {n: getattr(full, n) for n in "KkVGW"}, tol=1e-12)
-    if label == "affine-noisy-P":  # and both equal the independent direct recursion
+    if label.startswith("affine"):  # and both equal the independent direct recursion
         d = direct_recursion(half_of(kw))
         assert_solution_matches(full, d, tol=1e-10)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_time_invariant_shortcut_at_every_horizon_near_convergence(k: int) -> None:
+    """Off-by-one guard: horizons around the step where the fixed point is reached give the full loop's answer."""
+    rng = np.random.default_rng(61)
+    kw = random_affine_kwargs(rng, 2, k, 1, time_varying=False)
+    kw["A"] = 0.3 * kw["A"]  # fast convergence: the shortcut triggers after a few dozen steps
+    base = make(kw)
+    for T in range(20, 61):
+        problem = base.with_horizon(T)
+        fast = bp_of(problem, time_invariant=True)
+        full = bp_of(problem, time_invariant=False)
+        for name in ("K", "k", "V", "G", "W"):
+            assert rel(getattr(fast, name), getattr(full, name)) < 1e-12, (T, name)
 
 
 def test_cost_conventions_give_the_same_gains_and_costs() -> None:
@@ -523,14 +539,15 @@ def test_noise_keeps_gains_and_shifts_value_by_the_trace_terms(time_varying: boo
 
 
 # ======================================================================================= affine
+@pytest.mark.parametrize("k", [1, 2])
 @pytest.mark.parametrize("time_varying", [False, True], ids=["time-invariant", "time-varying"])
-def test_affine_equals_homogeneous_augmented_problem(time_varying: bool) -> None:
+def test_affine_equals_homogeneous_augmented_problem(time_varying: bool, k: int) -> None:
     """(2.3.7): x̃ = [x; 1], Ã = [[A, c], [0, 1]], B̃ = [B; 0]; cost with the linear terms in the corner.
 
     The affine problem's ``[K, k]`` must equal the augmented problem's ``K̃``, and its ``V, G, W`` the blocks
     of ``Ṽ`` (``W`` = ½Ṽ_nn plus the augmented problem's own noise constant).
     """
-    T, n, k = 20, 3, 2
+    T, n = 20, 3
     rng = np.random.default_rng(9)
     kw = random_affine_kwargs(rng, n, k, T, time_varying=time_varying)
     h = half_of(kw)
