@@ -118,6 +118,19 @@ def test_stationary_agent_ignores_state_and_matches_dare() -> None:
     assert agent.spectral_radius < 1
 
 
+def test_default_stationary_solve_is_accurate_on_badly_scaled_weights() -> None:
+    """LinearPendulum-v0's weights are scaled by 1/σ₀² = 2.5e5; the default DARE solve must still be exact."""
+    s = 0.002**-2
+    problem = LQProblem.create(A_PEND, B_PEND, np.diag([1.0, 0.1]) * s, [[0.01 * s]], horizon=10,
+                               x0_cov=0.002**2 * np.eye(2))
+    agent = LQRAgent.from_problem(problem, infinite_horizon=True)
+    assert agent.method == "doubling"
+    V = scipy.linalg.solve_discrete_are(A_PEND, B_PEND, problem.Q[0], problem.R[0])
+    np.testing.assert_allclose(agent.V0, V, rtol=1e-9)
+    K_ref = -np.linalg.solve(problem.R[0] + B_PEND.T @ V @ B_PEND, B_PEND.T @ V @ A_PEND)
+    np.testing.assert_allclose(agent.K, K_ref, rtol=1e-9)
+
+
 def test_observe_time_feature_is_dropped() -> None:
     problem = pendulum(horizon=10)
     agent = LQRAgent.from_problem(problem, observe_time=True)

@@ -32,10 +32,12 @@ from lqr_gym.solvers import (
     stationary_lqr,
 )
 
-__all__ = ["LQRAgent"]
+__all__ = ["DEFAULT_DARE_METHOD", "LQRAgent"]
 
 FloatArray = NDArray[np.float64]
 _METHODS: tuple[str, ...] = get_args(DareMethod)
+DEFAULT_DARE_METHOD = "doubling"
+"""DARE solver used by ``LQRAgent(..., infinite_horizon=True)`` unless ``method`` is given."""
 
 
 class LQRAgent(LinearFeedbackAgent):
@@ -57,8 +59,9 @@ class LQRAgent(LinearFeedbackAgent):
     infinite_horizon
         Use the stationary DARE policy instead of the finite-horizon optimum.
     method
-        DARE solver for ``infinite_horizon=True`` (any :data:`lqr_gym.solvers.DareMethod`; default: the
-        solver's default). ``method`` records the one used.
+        DARE solver for ``infinite_horizon=True``: any :data:`lqr_gym.solvers.DareMethod`, default
+        ``"doubling"`` (:data:`DEFAULT_DARE_METHOD`: quadratically convergent and accurate on the badly scaled
+        pendulum weights, where the unbalanced Schur solve loses digits). ``method`` records the one used.
     observe_time, action_dtype
         See :class:`~lqr_gym.agents.base.BaseAgent`; :meth:`from_env` reads them from the env.
 
@@ -95,8 +98,8 @@ class LQRAgent(LinearFeedbackAgent):
         self.solution: LQSolution | StationaryLQR
         self.method: str | None = None
         if self.infinite_horizon:
-            self.solution = stationary_lqr(problem) if method is None else stationary_lqr(problem, method=method)
-            self.method = self.solution.method
+            self.method = DEFAULT_DARE_METHOD if method is None else method
+            self.solution = stationary_lqr(problem, method=self.method)  # type: ignore[arg-type]
         else:
             self.solution = solve_lqr(problem)
         super().__init__(self.solution.K, self.solution.k, problem=problem, observe_time=observe_time,

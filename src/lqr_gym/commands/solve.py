@@ -10,6 +10,7 @@ import numpy as np
 
 from lqr_gym.agents.lqr import LQRAgent
 from lqr_gym.commands import (
+    CLIError,
     add_env_arguments,
     console,
     fmt,
@@ -71,6 +72,8 @@ def solve_summary(env: Any, *, infinite_horizon: bool = False, method: DareMetho
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print."""
+    if args.method is not None and not args.infinite_horizon:
+        raise CLIError("--method selects the DARE solver; it only applies with --infinite-horizon")
     env_id, env = make_env(args.env, parse_env_kwargs(args.env_kwargs))
     try:
         lq_problem(env, env_id)
@@ -126,7 +129,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--infinite-horizon", action="store_true",
                         help="the stationary DARE policy (2.2.15) instead of the finite-horizon optimum")
     parser.add_argument("--method", choices=get_args(DareMethod), default=None,
-                        help="DARE solver for --infinite-horizon (default: the solver's default)")
+                        help="DARE solver for --infinite-horizon (default: doubling)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.set_defaults(handler=run)
     return parser
