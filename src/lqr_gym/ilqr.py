@@ -41,6 +41,7 @@ dynamic programming", ICRA 2014. D. H. Jacobson, D. Q. Mayne, *Differential Dyna
 from __future__ import annotations
 
 import math
+import operator
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -52,6 +53,8 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym.boxqp import control_solver as make_control_solver
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel
+from lqr_gym.dynamics.cartpole import CartPoleModel
+from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
 from lqr_gym.validation import as_finite_array, as_int
@@ -61,6 +64,7 @@ __all__ = [
     "ILQROptions",
     "ILQRResult",
     "IterationLog",
+    "LQApproximation",
     "Regularization",
     "closed_loop_rollout",
     "control_bounds",
@@ -68,11 +72,15 @@ __all__ = [
     "decrease_mu",
     "diagonal_regularization",
     "expected_improvement",
+    "float_step",
     "gradient_norm",
     "ilqr",
     "increase_mu",
     "initial_control_sequences",
+    "line_search",
     "linearize_dynamics",
+    "lq_approximation",
+    "lq_backward_pass",
     "psd_projection",
     "quadratize_cost",
     "second_order_dynamics",
@@ -504,17 +512,201 @@ def _rollout(
     KTl = list(KT)
     bl = list(b)
     step = model.step
-    bounded = lower is not None and upper is not None
     for t in range(T):
         u = x.dot(KTl[t])
         u += bl[t]
-        if bounded:
+        if lower is not None and upper is not None:
             np.minimum(u, upper, out=u)
             np.maximum(u, lower, out=u)
         Us[t] = u
         x = step(x, u)
         Xs[t + 1] = x
     return Xs, Us
+
+
+# --------------------------------------------------------------------------- pure-float rollouts
+FloatStep = Callable[[list[float], list[float]], list[float]]
+"""``(x, u) -> x'`` on Python lists of floats: one state, no validation (the rollout's inner loop)."""
+
+
+def _pendulum_float_step(model: PendulumModel) -> FloatStep:
+    # The arithmetic of PendulumModel.step / .acceleration, operation for operation, on floats.
+    alpha, inertia, fr, dt = model.alpha, model.inertia, model.friction, model.dt
+    h = 0.5 * dt**2
+    sin = math.sin
+
+    def step(x: list[float], u: list[float]) -> list[float]:
+        th, om = x
+        acc = alpha * sin(th) + (u[0] - fr * om) / inertia
+        return [th + dt * om + h * acc, om + dt * acc]
+
+    return step
+
+
+def _cartpole_float_step(model: CartPoleModel) -> FloatStep:
+    # The arithmetic of CartPoleModel.step / .accelerations (2×2 mass-matrix solve), on floats.
+    M, mp, l, g, dt = model.total_mass, model.m_pole, model.half_length, model.g, model.dt
+    mpl = mp * l
+    m11 = 4.0 / 3.0 * mp * l**2
+    h = 0.5 * dt**2
+    sin, cos = math.sin, math.cos
+
+    def step(x: list[float], u: list[float]) -> list[float]:
+        xc, vc, th, om = x
+        s, c = sin(th), cos(th)
+        m01 = mpl * c
+        b0 = u[0] + mpl * om**2 * s
+        b1 = mpl * g * s
+        det = M * m11 - m01 * m01
+        ax = (m11 * b0 - m01 * b1) / det
+        ath = (M * b1 - m01 * b0) / det
+        return [xc + dt * vc + h * ax, vc + dt * ax, th + dt * om + h * ath, om + dt * ath]
+
+    return step
+
+
+_FLOAT_STEPS: dict[type, Callable[[Any], FloatStep]] = {
+    PendulumModel: _pendulum_float_step,
+    CartPoleModel: _cartpole_float_step,
+}
+
+
+def float_step(model: DynamicsModel) -> FloatStep | None:
+    """A pure-Python-float version of ``model.step`` for one state, or ``None`` (use the batched NumPy path).
+
+    At ``T = 100`` a rollout is 100 *sequential* steps, and for small ``n`` a NumPy call costs more in
+    overhead than the arithmetic: on floats a pendulum step takes ≈0.5 µs against ≈40 µs through
+    ``model.step``'s validated, broadcasting path. A model may provide its own ``step_float(x, u)`` (lists
+    of floats in and out); for :class:`~lqr_gym.dynamics.PendulumModel` and
+    :class:`~lqr_gym.dynamics.CartPoleModel` (exact types only — a subclass may change the physics) the
+    same arithmetic is built here from the model's parameters. Either way the float step is checked
+    against ``model.step`` at a few random points (relative error ≤ 1e-9) and rejected otherwise, so it can
+    never silently disagree with the model.
+    """
+    own = getattr(model, "step_float", None)
+    if callable(own):
+        fn: FloatStep = own
+    else:
+        maker = _FLOAT_STEPS.get(type(model))
+        if maker is None:
+            return None
+        fn = maker(model)
+    rng = np.random.default_rng(12345)
+    xs = rng.uniform(-4.0, 4.0, size=(3, model.n))
+    us = rng.uniform(-3.0, 3.0, size=(3, model.k))
+    try:
+        ref = np.asarray(model.step(xs, us), dtype=np.float64)
+        got = np.array([fn(xs[i].tolist(), us[i].tolist()) for i in range(3)], dtype=np.float64)
+    except Exception:  # a float step that cannot even run is simply not used
+        return None
+    if got.shape != ref.shape or not np.allclose(got, ref, rtol=1e-9, atol=1e-12):
+        return None
+    return fn
+
+
+def _float_rollout(
+    fstep: FloatStep,
+    x0: list[float],
+    Kl: list[list[list[float]]],
+    bl: list[list[float]],
+    lo: list[float] | None,
+    hi: list[float] | None,
+) -> tuple[list[list[float]], list[list[float]]] | None:
+    """``u_t = clip(K_t x_t + b_t)``, ``x_{t+1} = f(x_t, u_t)`` on floats; ``None`` if the rollout breaks."""
+    mul = operator.mul
+    xs = [x0]
+    us: list[list[float]] = []
+    x = x0
+    try:
+        for Kt, bt in zip(Kl, bl, strict=True):
+            u = [bi + sum(map(mul, Ki, x)) for Ki, bi in zip(Kt, bt, strict=True)]
+            if lo is not None and hi is not None:
+                u = [l if ui < l else (h if ui > h else ui) for ui, l, h in zip(u, lo, hi, strict=True)]
+            us.append(u)
+            x = fstep(x, u)
+            xs.append(x)
+    except (ValueError, OverflowError, ZeroDivisionError):  # math.sin(inf) etc.: a diverged rollout
+        return None
+    return xs, us
+
+
+@dataclass(frozen=True)
+class _Step:
+    alpha: float
+    X: FloatArray
+    U: FloatArray
+    cost: float
+    expected: float
+    actual: float
+    ratio: float
+
+
+def line_search(
+    model: DynamicsModel,
+    cost: Cost,
+    x0: FloatArray,
+    X: FloatArray,
+    U: FloatArray,
+    J: float,
+    K: FloatArray,
+    kff: FloatArray,
+    dJ1: float,
+    dJ2: float,
+    options: ILQROptions,
+    lower: FloatArray | None = None,
+    upper: FloatArray | None = None,
+    t0: int = 0,
+    fstep: FloatStep | None = None,
+) -> tuple[_Step | None, int]:
+    """Backtracking line search on the ratio of actual to expected improvement (Tassa et al. 2012).
+
+    For ``α = α₀ > α₁ > ...`` (``options.alphas``) the closed loop ``u_t = ū_t + α k_t + K_t(x_t − x̄_t)`` is
+    simulated on the true model; the first ``α`` with ``c1 ≤ z ≤ c2``,
+    ``z = (J − J(α)) / (−(α ΔJ₁ + ½ α² ΔJ₂))``, is accepted. A non-finite rollout has ``J(α) = +∞`` and is
+    rejected, so a NaN trajectory is never returned. With a float step (:func:`float_step`) candidates are
+    simulated one at a time and the search stops at the first acceptable one; otherwise all candidates
+    go through ONE batched rollout (:func:`closed_loop_rollout`) — the same answer either way.
+
+    Returns
+    -------
+    (step, rollouts)
+        The accepted step (``None`` if none) and the number of candidate rollouts simulated.
+    """
+    alphas = options.alphas
+
+    def judge(alpha: float, Jn: float) -> tuple[bool, float, float, float]:
+        exp = expected_improvement(dJ1, dJ2, alpha)
+        act = J - Jn
+        if not math.isfinite(act):
+            return False, exp, act, math.nan
+        z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
+        return options.c1 <= z <= options.c2, exp, act, z
+
+    if fstep is None:
+        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lower, upper)
+        Js = trajectory_cost(cost, Xs, Us, t0)
+        for j, alpha in enumerate(alphas):
+            ok, exp, act, z = judge(alpha, float(Js[j]))
+            if ok:
+                return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
+                             float(Js[j]), exp, act, z), len(alphas)
+        return None, len(alphas)
+    base = U - np.einsum("tij,tj->ti", K, X[:-1])  # b_t(α) = ū_t − K_t x̄_t + α k_t
+    Kl = K.tolist()
+    lo_l = None if lower is None else lower.tolist()
+    hi_l = None if upper is None else upper.tolist()
+    x0_l = x0.tolist()
+    for j, alpha in enumerate(alphas):
+        out = _float_rollout(fstep, x0_l, Kl, (base + alpha * kff).tolist(), lo_l, hi_l)
+        if out is None:
+            continue
+        Xa = np.array(out[0], dtype=np.float64)
+        Ua = np.array(out[1], dtype=np.float64)
+        Jn = float(trajectory_cost(cost, Xa[:, None], Ua[:, None], t0)[0])
+        ok, exp, act, z = judge(alpha, Jn)
+        if ok:
+            return _Step(alpha, Xa, Ua, Jn, exp, act, z), j + 1
+    return None, len(alphas)
 
 
 # --------------------------------------------------------------------------- the driver
@@ -551,12 +743,21 @@ def _check_inputs(
     return x, U
 
 
-def _nominal_rollout(model: DynamicsModel, x0: FloatArray, U: FloatArray) -> FloatArray:
+def _nominal_rollout(
+    model: DynamicsModel, x0: FloatArray, U: FloatArray, fstep: FloatStep | None = None
+) -> FloatArray:
     """Open-loop rollout of the initial guess; a non-finite state is the user's dynamics' fault."""
-    X = np.empty((U.shape[0] + 1, x0.shape[0]))
+    T, n = U.shape[0], x0.shape[0]
+    if fstep is not None:
+        out = _float_rollout(fstep, x0.tolist(), np.zeros((T, U.shape[1], n)).tolist(), U.tolist(), None, None)
+        if out is not None:
+            X = np.array(out[0], dtype=np.float64)
+            if np.isfinite(X).all():
+                return X
+    X = np.empty((T + 1, n))
     X[0] = x0
     x = x0[None]
-    for t in range(U.shape[0]):
+    for t in range(T):
         x = model.step(x, U[t][None])
         X[t + 1] = x[0]
         if not np.isfinite(x).all():
@@ -566,18 +767,6 @@ def _nominal_rollout(model: DynamicsModel, x0: FloatArray, U: FloatArray) -> Flo
                 f"u={U[t].tolist()}",
             )
     return X
-
-
-def _ddp_correction(F: FloatArray) -> HessianCorrection:
-    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
-    T, n, m, _ = F.shape
-    Fl = list(F.reshape(T, n, m * m))
-
-    def correction(t: int, grad_next: FloatArray) -> FloatArray:
-        out: FloatArray = grad_next.dot(Fl[t]).reshape(m, m)
-        return out
-
-    return correction
 
 
 def ilqr(
@@ -639,11 +828,12 @@ def ilqr(
     if lo is not None and hi is not None:
         U = np.clip(U, lo, hi)
     t_start = time.perf_counter()
-    X = _nominal_rollout(model, x, U)
+    fstep = float_step(model)
+    X = _nominal_rollout(model, x, U, fstep)
     J = float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
     if not math.isfinite(J):
         raise InvalidArgumentError("cost", f"the initial guess has a non-finite cost ({J})")
-    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start)
+    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start, fstep)
 
 
 def ddp(
@@ -663,28 +853,86 @@ def ddp(
     return ilqr(model, cost, x0, U0, **kwargs)
 
 
-def _backward(
-    expansion: tuple[FloatArray, ...],
-    A: FloatArray,
-    B: FloatArray,
+@dataclass(frozen=True)
+class LQApproximation:
+    """The LQ subproblem of one iLQR/DDP iteration in deviation coordinates (notes §2.4, appendix §2.7).
+
+    ``z_{t+1} = A_t z_t + B_t v_t`` (no offset: the nominal is a rollout of the model) and the half-form
+    cost expansion of :func:`quadratize_cost`, plus, for DDP, the dynamics' second derivatives ``F``.
+    """
+
+    A: FloatArray
+    B: FloatArray
+    lx: FloatArray
+    lu: FloatArray
+    lxx: FloatArray
+    lxu: FloatArray
+    luu: FloatArray
+    lfx: FloatArray
+    lfxx: FloatArray
+    F: FloatArray | None = None
+
+
+def lq_approximation(
+    model: DynamicsModel, cost: Cost, X: FloatArray, U: FloatArray, options: ILQROptions | None = None
+) -> LQApproximation:
+    """Linearise the dynamics and quadratise the cost about ``(X, U)`` for all ``t`` at once.
+
+    Steps 2–3 of notes §2.4, with the options' Hessian fix and trust-region damping
+    (``l_xx + ρ_x I``, ``l_uu + ρ_u I``: the notes' state and control damping penalise
+    ``½ρ‖x − x̄‖²``, ``½ρ‖u − ū‖²``, the deviation from the previous trajectory), and DDP's ``F``.
+    """
+    opts = options if options is not None else ILQROptions()
+    A, B = linearize_dynamics(model, X[:-1], U)
+    lx, lu, lxx, lxu, luu, lfx, lfxx = quadratize_cost(cost, X, U, opts.hessian_fix, opts.hessian_eps)
+    if opts.state_damping:
+        lxx = lxx + opts.state_damping * np.eye(X.shape[1])
+    if opts.control_damping:
+        luu = luu + opts.control_damping * np.eye(U.shape[1])
+    F = second_order_dynamics(model, X[:-1], U) if opts.second_order else None
+    return LQApproximation(A, B, lx, lu, lxx, lxu, luu, lfx, lfxx, F)
+
+
+def _ddp_correction(F: FloatArray) -> HessianCorrection:
+    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
+    T, n, m, _ = F.shape
+    Fl = list(F.reshape(T, n, m * m))
+
+    def correction(t: int, grad_next: FloatArray) -> FloatArray:
+        out: FloatArray = grad_next.dot(Fl[t]).reshape(m, m)
+        return out
+
+    return correction
+
+
+def lq_backward_pass(
+    approx: LQApproximation,
     U: FloatArray,
-    lo: FloatArray | None,
-    hi: FloatArray | None,
+    lower: FloatArray | None,
+    upper: FloatArray | None,
     mu: float,
-    opts: ILQROptions,
-    correction: HessianCorrection | None,
-    warm: FloatArray | None,
+    options: ILQROptions | None = None,
+    warm_start: FloatArray | None = None,
 ) -> BackwardPass:
-    lx, lu, lxx, lxu, luu, lfx, lfxx = expansion
-    T, n = lx.shape
-    if lo is not None and hi is not None:
-        solver = make_control_solver(lo - U, hi - U, reg=mu if opts.regularization == "control" else 0.0,
-                                     warm_start=warm)
+    """Solve the LQ subproblem with :func:`lqr_gym.solvers.backward_pass` (2.7.15)–(2.7.24).
+
+    The hooks carry everything iLQR/DDP add: the box-QP ``control_solver`` on ``v_t ∈ [lower − ū_t,
+    upper − ū_t]`` (:func:`lqr_gym.boxqp.control_solver`, also the ``Q_uu + μI`` variant of the
+    regularisation), ``mu`` for the ``V + μI`` variant, and DDP's ``hessian_correction``
+    ``Σ_i (V'_x)_i F[t, i]`` when ``approx.F`` is set. ``ΔJ₁, ΔJ₂`` of the result give the expected
+    improvement (:func:`expected_improvement`).
+    """
+    opts = options if options is not None else ILQROptions()
+    T, n = approx.lx.shape
+    reg_u = mu if opts.regularization == "control" else 0.0
+    if lower is not None and upper is not None:
+        solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)
     else:
-        solver = make_control_solver(None, None, reg=mu if opts.regularization == "control" else 0.0)
-    zeros_n = np.zeros((T, n))
+        solver = make_control_solver(None, None, reg=reg_u)
+    correction = None if approx.F is None else _ddp_correction(approx.F)
     return backward_pass(
-        A, B, zeros_n, lxx, lxu, luu, lx, lu, np.zeros(T), None, lfxx, lfx, 0.0,
+        approx.A, approx.B, np.zeros((T, n)), approx.lxx, approx.lxu, approx.luu, approx.lx, approx.lu,
+        np.zeros(T), None, approx.lfxx, approx.lfx, 0.0,
         mu=mu if opts.regularization == "state" else 0.0,
         control_solver=solver,
         hessian_correction=correction,
@@ -703,12 +951,12 @@ def _optimise(
     opts: ILQROptions,
     t0: int,
     t_start: float,
+    fstep: FloatStep | None,
 ) -> ILQRResult:
     T, k = U.shape
     n = X.shape[1]
     J_initial = J
     mu, delta = opts.mu_init, 1.0
-    alphas = opts.alphas
     log: list[IterationLog] = []
     costs = [J]
     reason = "max_iter"
@@ -716,31 +964,20 @@ def _optimise(
     finishing = False
     bp: BackwardPass | None = None
     warm: FloatArray | None = None
-    eye_n = np.eye(n)
-    eye_k = np.eye(k)
     iteration = 0
     while True:
-        # -- expansion about the nominal (steps 2–3)
-        A, B = linearize_dynamics(model, X[:-1], U)
-        expansion = list(quadratize_cost(cost, X, U, opts.hessian_fix, opts.hessian_eps))
-        if opts.state_damping:
-            expansion[2] = expansion[2] + opts.state_damping * eye_n
-        if opts.control_damping:
-            expansion[4] = expansion[4] + opts.control_damping * eye_k
-        correction = _ddp_correction(second_order_dynamics(model, X[:-1], U)) if opts.second_order else None
-        # -- backward pass (step 4), raising μ until every Q_uu solve succeeds
+        approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
+        # step 4: the backward pass, raising μ until every control QP has a positive-definite Hessian
         failures = 0
-        while True:
-            bp = _backward(tuple(expansion), A, B, U, lo, hi, mu, opts, correction, warm)
-            if bp.ok:
-                break
+        bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+        while not bp.ok:
             failures += 1
             mu, delta = increase_mu(mu, delta, opts)
             if mu > opts.mu_max:
                 break
+            bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
         if not bp.ok:
-            reason, converged = "mu_max", False
-            bp = None
+            reason, converged, bp = "mu_max", False, None
             break
         kff = bp.Kt[:, :, n]
         warm = kff
@@ -753,54 +990,38 @@ def _optimise(
         if iteration >= opts.max_iter:
             reason, converged = "max_iter", False
             break
-        # -- forward pass / line search (step 5)
-        K = bp.Kt[:, :, :n]
-        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lo, hi)
-        Js = trajectory_cost(cost, Xs, Us, t0)
-        chosen = -1
+        # step 5: forward pass / line search
+        step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
+                              lo, hi, t0, fstep)
+        mu_used = mu
         expected = actual = ratio = math.nan
-        for j, alpha in enumerate(alphas):
-            exp_j = expected_improvement(bp.dJ1, bp.dJ2, alpha)
-            act_j = J - float(Js[j])
-            if not math.isfinite(act_j):
-                continue
-            z = act_j / exp_j if exp_j > 0.0 else (1.0 if act_j > 0.0 else -1.0)
-            if opts.c1 <= z <= opts.c2:
-                chosen = j
-                expected, actual, ratio = exp_j, act_j, z
-                break
-        accepted = chosen >= 0
-        if accepted:
-            X = np.ascontiguousarray(Xs[:, chosen])
-            U = np.ascontiguousarray(Us[:, chosen])
-            J_old, J = J, float(Js[chosen])
-            mu_used = mu
+        alpha = 0.0
+        if step is not None:
+            X, U = step.X, step.U
+            J_old, J = J, step.cost
+            expected, actual, ratio, alpha = step.expected, step.actual, step.ratio, step.alpha
             mu, delta = decrease_mu(mu, delta, opts)
             if J_old - J < opts.tol_rel * max(abs(J_old), 1e-300):
                 reason, converged = "tol_rel", True
                 finishing = True  # one more backward pass about the final nominal, then stop
         else:
-            mu_used = mu
             mu, delta = increase_mu(mu, delta, opts)
         costs.append(J)
         entry = IterationLog(
             iteration=iteration, cost=J, expected=expected, actual=actual, ratio=ratio, mu=mu_used,
-            alpha=alphas[chosen] if accepted else 0.0, accepted=accepted, backward_failures=failures,
-            grad_norm=gnorm, time=time.perf_counter() - t_start,
+            alpha=alpha, accepted=step is not None, backward_failures=failures, grad_norm=gnorm,
+            time=time.perf_counter() - t_start,
         )
         log.append(entry)
         if opts.verbose:
             print(
                 f"iter {iteration:3d}  cost {J:12.6g}  expected {expected:10.4g}  actual {actual:10.4g}  "
-                f"z {ratio:7.3g}  mu {mu_used:8.2g}  alpha {entry.alpha:6.3g}  "
-                f"t {1e3 * entry.time:8.2f} ms"
+                f"z {ratio:7.3g}  mu {mu_used:8.2g}  alpha {alpha:6.3g}  t {1e3 * entry.time:8.2f} ms"
             )
         iteration += 1
-        if not accepted and mu > opts.mu_max:
+        if step is None and mu > opts.mu_max:
             reason, converged = "mu_max", False
             break
-        if not accepted:
-            continue
     if bp is None:
         Kfb = np.zeros((T, k, n))
         kff = np.zeros((T, k))
