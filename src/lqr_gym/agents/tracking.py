@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from lqr_gym.agents.base import IntArray, LinearFeedbackAgent, _meta, read_env
+from lqr_gym.agents.base import EnvInfo, IntArray, LinearFeedbackAgent, _meta, read_env
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
@@ -164,6 +164,24 @@ def _env_attr(env: Any, base: Any, name: str) -> Any:
         return getter(name)[0]  # Gymnasium VectorEnv
     except (AttributeError, TypeError, IndexError):
         return None
+
+
+def _read_env(env: Any) -> EnvInfo:
+    """:func:`~lqr_gym.agents.base.read_env`, also for Gymnasium vector envs of envs without an LQ problem.
+
+    ``read_env`` asks those through SB3's ``get_attr(name, indices=...)`` signature, which Gymnasium's
+    ``SyncVectorEnv.get_attr(name)`` does not take; read ``observe_time`` from the first sub-env instead.
+    """
+    try:
+        return read_env(env)
+    except TypeError:
+        space = getattr(env, "single_action_space", None)
+        dtype = np.dtype(getattr(space, "dtype", np.float64))
+        if dtype.name not in ("float32", "float64"):
+            dtype = np.dtype(np.float64)
+        return EnvInfo(problem=_env_attr(env, None, "problem"),
+                       observe_time=bool(_env_attr(env, None, "observe_time")), action_dtype=dtype,
+                       action_bound=_env_attr(env, None, "action_bound"), unwrapped=None)
 
 
 def _env_reference(env: Any, base: Any) -> Reference:
@@ -330,7 +348,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         InvalidArgumentError
             If the env has no reference.
         """
-        info = read_env(env)
+        info = _read_env(env)
         base = info.unwrapped
         ref = _env_reference(env, base)
         form = cost if cost is not None else (_env_attr(env, base, "tracking_cost_form") or "2.3.8")
@@ -433,7 +451,7 @@ class ReplayAgent(LinearFeedbackAgent):
     @classmethod
     def from_env(cls, env: Any) -> ReplayAgent:
         """Replay the controls of ``env.unwrapped.reference`` (wrapped or vector env)."""
-        info = read_env(env)
+        info = _read_env(env)
         ref = _env_reference(env, info.unwrapped)
         problem = info.problem if isinstance(info.problem, LQProblem) else None
         return cls(ref.u, observation_dim=ref.n, problem=problem, observe_time=info.observe_time,
