@@ -5,11 +5,23 @@
 * :class:`LinearFeedbackAgent` — ``u_t = K_t x_t + k_t`` (stationary or time-varying), the base of every
   agent with a linear-affine closed loop.
 * :class:`LQRAgent` — the exact finite-horizon optimum of an LQ task, or its stationary DARE policy.
+* :class:`TrackingLQRAgent`, :class:`ReplayAgent` — LQR tracking of a reference (2.3.6)–(2.3.11) and
+  open-loop replay of its controls (:mod:`lqr_gym.agents.tracking`).
 
 Any of them plugs into ``stable_baselines3.common.evaluation.evaluate_policy`` unchanged.
 """
 
 from lqr_gym.agents.base import AgentState, BaseAgent, EnvInfo, LinearFeedbackAgent, read_env
 from lqr_gym.agents.lqr import LQRAgent
+from lqr_gym.agents.tracking import ReplayAgent, TrackingLQRAgent
 
-__all__ = ["AgentState", "BaseAgent", "EnvInfo", "LQRAgent", "LinearFeedbackAgent", "read_env"]
+__all__ = [
+    "AgentState",
+    "BaseAgent",
+    "EnvInfo",
+    "LQRAgent",
+    "LinearFeedbackAgent",
+    "ReplayAgent",
+    "TrackingLQRAgent",
+    "read_env",
+]
