@@ -1,10 +1,11 @@
 """Evaluation: Monte Carlo through SB3's evaluate_policy agrees with the analytic costs — the parity tests.
 
-For every task with an exact optimum whose module exists, the mean episode cost that
-``stable_baselines3.common.evaluation.evaluate_policy`` measures for ``LQRAgent`` lies in its 95% Student-t
-interval around ``expected_cost()`` (and likewise for the stationary DARE agent where one exists). On
-deterministic tasks each episode's cost must moreover equal ``J_0(x_0)`` for that episode's ``x_0``
-exactly. A test that must fail checks the interval rejects a wrong ``J*``.
+For every task with an exact optimum whose module exists, the analytic ``expected_cost()`` of ``LQRAgent``
+lies in the 95% Student-t interval of the mean episode cost that
+``stable_baselines3.common.evaluation.evaluate_policy`` measures (and likewise for the stationary DARE agent
+where one exists). Moreover, on deterministic tasks each episode's cost must equal ``J_0(x_0)`` for that
+episode's ``x_0`` exactly, and on stochastic tasks ``cost − J_0(x_0)`` must have mean 0 within its own
+(much tighter) interval. A test that must fail checks the interval rejects a wrong ``J*``.
 """
 
 from __future__ import annotations
@@ -110,12 +111,20 @@ def _check_parity(agent: LQRAgent, env_id: str, kwargs: dict[str, Any]) -> None:
         f"{env_id}: Monte Carlo {result.mean_cost:.6g} [{result.ci_low:.6g}, {result.ci_high:.6g}] "
         f"does not contain the analytic cost {J:.6g}"
     )
+    assert len(rec.starts) == N_EPISODES
+    x0 = np.array(rec.starts)[:, : problem.n]
+    value = agent.policy_solution.value(0, x0)  # E[episode cost | x0] = J_0(x0), noise trace terms included
     if not problem.is_stochastic:
         # deterministic dynamics: every episode's cost is exactly the policy's value at its x0
-        assert len(rec.starts) == N_EPISODES
-        x0 = np.array(rec.starts)[:, : problem.n]
-        exact = agent.policy_solution.value(0, x0)
-        np.testing.assert_allclose(result.costs, exact, rtol=1e-9, atol=2e-6)
+        np.testing.assert_allclose(result.costs, value, rtol=1e-9, atol=2e-6)
+    else:
+        # control variate: cost − J_0(x0) has mean 0 and only the process noise's spread, so this interval
+        # is far tighter than the plain one (it rejects, e.g., a J* missing the trace term of (2.5.8))
+        residual = EvaluationResult.from_costs(result.costs - value)
+        assert residual.contains(0.0), (
+            f"{env_id}: cost − J_0(x0) has mean {residual.mean_cost:.4g} [{residual.ci_low:.4g}, "
+            f"{residual.ci_high:.4g}], expected 0"
+        )
 
 
 @pytest.mark.parametrize(("env_id", "kwargs"), _cases())
