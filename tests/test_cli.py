@@ -169,11 +169,12 @@ def test_evaluate_a_saved_agent_file(tmp_path: Path, capsys: pytest.CaptureFixtu
         (["evaluate", PEND, "--env-kwargs", "horizon"], ("expected key=value",)),
         (["evaluate", PEND, "--episodes", "1"], ("--episodes",)),
         (["evaluate", PEND, "--episodes", "abc"], ("invalid int value",)),
+        (["evaluate", "CartPole-v1", "--agent", "lqr"], ("needs a linear-quadratic task", "CartPole-v1")),
         (["solve"], ("ENV",)),
         (["frobnicate"], ("invalid choice",)),
     ],
     ids=["unknown-id", "typo", "unknown-agent", "missing-file", "bad-literal", "unknown-kwarg", "bad-value",
-         "no-equals", "one-episode", "not-an-int", "missing-env", "unknown-command"],
+         "no-equals", "one-episode", "not-an-int", "nonlinear-task", "missing-env", "unknown-command"],
 )
 def test_bad_input_exits_2_with_one_line(argv: list[str], needles: tuple[str, ...],
                                          capsys: pytest.CaptureFixture[str]) -> None:

@@ -82,10 +82,9 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(*cells)
     out = console()
     out.print(table)
-    notes = "exact J*: the analytic optimum is known (lqr-gym solve ENV); baseline: LQR/iLQR reference only."
+    out.print("exact J*: analytic optimum known (lqr-gym solve ENV); baseline: reference only", style="dim")
     if missing:
-        notes += f" {missing} catalogued task(s) not installed yet."
-    out.print(notes, style="dim")
+        out.print(f"{missing} catalogued task(s) not installed yet", style="dim")
     return 0
 
 

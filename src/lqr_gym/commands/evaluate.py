@@ -112,7 +112,14 @@ def resolve_agent(spec: str, env: Any) -> ResolvedAgent:
         Unknown name, missing file, unsupported suffix.
     """
     if spec in NAMED_AGENTS:
-        return NAMED_AGENTS[spec](env)
+        try:
+            return NAMED_AGENTS[spec](env)
+        except LQRGymError as exc:
+            if getattr(exc, "argument", None) != "env":
+                raise
+            env_id = env.spec.id if getattr(env, "spec", None) is not None else "this env"
+            raise CLIError(f"--agent {spec} needs a linear-quadratic task, and {env_id} has no LQ problem "
+                           "(env.unwrapped.problem); evaluate a saved agent file instead") from None
     path = Path(spec)
     loader = FILE_LOADERS.get(path.suffix)
     if loader is None and not path.suffix:
