@@ -61,9 +61,7 @@ def _trajectory(x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, boo
     return X, U, single
 
 
-def _evaluate(
-    step: StepFn, X: FloatArray, U: FloatArray, *, vectorized: bool, n: int | None = None
-) -> FloatArray:
+def _evaluate(step: StepFn, X: FloatArray, U: FloatArray, *, vectorized: bool, n: int | None = None) -> FloatArray:
     """Evaluate ``step`` at every point of ``X (T, S, n)``, ``U (T, S, k)``; returns ``(T, S, n_out)``.
 
     Raises :class:`InvalidArgumentError` naming ``step`` and the (first) time step ``t`` where the output is
@@ -206,9 +204,7 @@ def linearize_statistical(
     sc = as_finite_array("scale", scale, ndim=(0, 1))
     sc = np.broadcast_to(sc, (m,)) if sc.ndim == 0 or sc.shape == (m,) else None  # type: ignore[assignment]
     if sc is None or np.any(sc <= 0):
-        raise InvalidArgumentError(
-            "scale", f"expected a positive scalar or {m} positive values, got {scale!r}"
-        )
+        raise InvalidArgumentError("scale", f"expected a positive scalar or {m} positive values, got {scale!r}")
     if not isinstance(rng, np.random.Generator):
         if rng is not None:
             rng = as_int("rng", rng, minimum=0)
@@ -228,9 +224,7 @@ def _torch() -> Any:
     try:
         import torch
     except ImportError as exc:  # pragma: no cover - torch is in the [rl] extra
-        raise ImportError(
-            "linearize_autodiff needs PyTorch: pip install 'lqr_gym[rl]' (or torch itself)"
-        ) from exc
+        raise ImportError("linearize_autodiff needs PyTorch: pip install 'lqr_gym[rl]' (or torch itself)") from exc
     return torch
 
 
@@ -272,9 +266,7 @@ def linearize_autodiff(step_torch: StepFn, x: ArrayLike, u: ArrayLike) -> tuple[
     n = X.shape[1]
     Y = _torch_eval(step_torch, X, U)
     if Y.shape != X.shape:
-        raise InvalidArgumentError(
-            "step_torch", f"{_name(step_torch)} returned shape {Y.shape[1:]}, expected ({n},)"
-        )
+        raise InvalidArgumentError("step_torch", f"{_name(step_torch)} returned shape {Y.shape[1:]}, expected ({n},)")
     _check_finite(step_torch, Y, X, U)
     Xt = torch.tensor(np.array(X, dtype=np.float64))
     Ut = torch.tensor(np.array(U, dtype=np.float64))
@@ -287,10 +279,7 @@ def linearize_autodiff(step_torch: StepFn, x: ArrayLike, u: ArrayLike) -> tuple[
         Bt = torch.stack([p[1] for p in pairs])
     A = At.detach().cpu().numpy().astype(np.float64)
     B = Bt.detach().cpu().numpy().astype(np.float64)
-    bad = ~(
-        np.isfinite(A).reshape(A.shape[0], -1).all(axis=1)
-        & np.isfinite(B).reshape(B.shape[0], -1).all(axis=1)
-    )
+    bad = ~(np.isfinite(A).reshape(A.shape[0], -1).all(axis=1) & np.isfinite(B).reshape(B.shape[0], -1).all(axis=1))
     if np.any(bad):
         t = int(np.argmax(bad))
         raise InvalidArgumentError(
@@ -323,8 +312,9 @@ class FunctionDynamics(DynamicsModel):
         Finite-difference step for ``"finite_differences"`` Jacobians.
     hessian_eps
         Step of the central differences of the Jacobians that give :meth:`hessians` (the Jacobians there
-        are the autodiff ones for ``"autodiff"``, finite differences otherwise). Accuracy is about
-        ``1e-6`` with finite-difference Jacobians, ``1e-8`` with autodiff ones.
+        are the autodiff ones for ``"autodiff"``; otherwise central differences with the same step, i.e.
+        a plain second difference of ``f``). Accuracy is about ``1e-7`` (relative to ``|f|``) with
+        finite differences, ``1e-9`` with autodiff Jacobians.
     n_samples, scale, seed
         Settings of ``"statistical"`` (see :func:`linearize_statistical`); ``seed`` seeds the model's own
         generator so repeated calls are reproducible.
@@ -399,24 +389,19 @@ class FunctionDynamics(DynamicsModel):
         x = as_finite_array("x0", x0, ndim=1)
         Ua = as_finite_array("U", U, ndim=2)
         if x.shape != (self.n,) or Ua.shape[1] != self.k:
-            raise InvalidArgumentError(
-                "x0, U", f"expected ({self.n},) and (T, {self.k}), got {x.shape}, {Ua.shape}"
-            )
+            raise InvalidArgumentError("x0, U", f"expected ({self.n},) and (T, {self.k}), got {x.shape}, {Ua.shape}")
         X = np.empty((Ua.shape[0] + 1, self.n))
         X[0] = x
         for t in range(Ua.shape[0]):
             try:
                 X[t + 1] = self._eval_flat(X[t][None], Ua[t][None])[0]
             except InvalidArgumentError as exc:
-                raise InvalidArgumentError(
-                    "step", f"rollout failed at time step t={t}: {exc}".replace("at time step t=0 ", "")
-                ) from None
+                detail = str(exc).removeprefix(f"{exc.argument}: ").replace(" at time step t=0", "")
+                raise InvalidArgumentError("step", f"rollout failed at time step t={t}: {detail}") from None
         return X
 
     # ------------------------------------------------------------------ derivatives
-    def _jac_flat(
-        self, X: FloatArray, U: FloatArray, method: LinearizeMethod
-    ) -> tuple[FloatArray, FloatArray]:
+    def _jac_flat(self, X: FloatArray, U: FloatArray, method: LinearizeMethod) -> tuple[FloatArray, FloatArray]:
         if method == "autodiff":
             return linearize_autodiff(self.step_fn, X, U)
         if method == "statistical":
@@ -439,6 +424,10 @@ class FunctionDynamics(DynamicsModel):
     def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Second derivatives by central differences (step ``hessian_eps``) of the Jacobians.
 
+        The Jacobians differenced are the autodiff ones for ``method="autodiff"`` and central differences
+        with step ``hessian_eps`` otherwise (also for ``"statistical"``, whose sampled Jacobians are too
+        noisy to difference).
+
         ``fxx[t, i, a, b] = ∂A[i, a]/∂x_b``, ``fxu[t, i, a, b]`` = the average of ``∂A[i, a]/∂u_b`` and
         ``∂B[i, b]/∂x_a``, ``fuu[t, i, a, b] = ∂B[i, a]/∂u_b``; ``fxx`` and ``fuu`` are symmetrised.
         """
@@ -453,8 +442,10 @@ class FunctionDynamics(DynamicsModel):
         E = np.concatenate([np.eye(m), -np.eye(m)]) * h  # (2m, m)
         Xp = (X[:, None, :] + E[None, :, :n]).reshape(-1, n)
         Up = (U[:, None, :] + E[None, :, n:]).reshape(-1, k)
-        method: LinearizeMethod = "autodiff" if self.method == "autodiff" else "finite_differences"
-        A, B = self._jac_flat(Xp, Up, method)
+        if self.method == "autodiff":
+            A, B = linearize_autodiff(self.step_fn, Xp, Up)
+        else:  # central differences with the same step: a plain second difference of f
+            A, B = linearize_finite_differences(self.step_fn, Xp, Up, h, vectorized=self.vectorized)
         A = A.reshape(N, 2 * m, n, n)
         B = B.reshape(N, 2 * m, n, k)
         dA = (A[:, :m] - A[:, m:]) / (2 * h)  # (N, m, n, n): dA[t, c, i, a] = ∂A[i, a]/∂z_c
@@ -469,7 +460,4 @@ class FunctionDynamics(DynamicsModel):
         return fxx.reshape(*lead, n, n, n), fxu.reshape(*lead, n, n, k), fuu.reshape(*lead, n, k, k)
 
     def __repr__(self) -> str:
-        return (
-            f"FunctionDynamics({_name(self.step_fn)}, n={self.n}, k={self.k}, dt={self.dt}, "
-            f"method={self.method!r})"
-        )
+        return f"FunctionDynamics({_name(self.step_fn)}, n={self.n}, k={self.k}, dt={self.dt}, method={self.method!r})"
