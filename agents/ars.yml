@@ -10,3 +10,15 @@ default: &ars-default
   delta_std: 0.05
   learning_rate: 0.02
   zero_policy: True
+
+# LinearPendulum-v0: a linear policy u = Wx on raw observations (the optimum is linear, W* ≈ [-21.8, -6.7]);
+# no normalisation (the running statistics of the unstable early episodes are useless); parameter noise and
+# step size of a few units, both decayed linearly so the last iterations refine.
+lqr_gym/LinearPendulum-v0: &ars-pendulum
+  <<: *ars-default
+  n_timesteps: !!float 1e5
+  normalize: False
+  n_delta: 4
+  n_top: 2
+  delta_std: lin_2.0
+  learning_rate: lin_2.0

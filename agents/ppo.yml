@@ -16,3 +16,17 @@ default: &ppo-default
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+
+# LinearPendulum-v0: x0 ~ N(0, 0.002²), optimal torques ~0.005 N·m. Exploration noise must be on that scale
+# (log_std_init -5 → σ ≈ 0.007); observations normalised (their scale is 1e-3); reward normalised.
+lqr_gym/LinearPendulum-v0: &ppo-pendulum
+  <<: *ppo-default
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  n_steps: 200
+  batch_size: 400
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-5.0)"

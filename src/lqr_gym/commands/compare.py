@@ -109,8 +109,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="seed of the evaluation episodes shared by all agents")
     p.add_argument("--curve-points", type=int, default=10, metavar="N",
                    help="learning-curve evaluations per run (default 10)")
-    p.add_argument("--curve-episodes", type=int, default=10, metavar="N",
-                   help="episodes per learning-curve evaluation (default 10)")
+    p.add_argument("--curve-episodes", type=int, default=20, metavar="N",
+                   help="episodes per learning-curve evaluation (default 20)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(handler=main)
     return p

@@ -193,7 +193,7 @@ class UnitSpec:
     hyperparams: Mapping[str, Any] | None = None
     zoo_source: str = ""
     curve_points: int = 10
-    curve_episodes: int = 10
+    curve_episodes: int = 20
     tensorboard: str | None = None
 
     @property
@@ -228,7 +228,6 @@ class UnitSpec:
         d["hyperparams"] = None if self.hyperparams is None else dict(self.hyperparams)
         if self.kind == "analytic":
             d.pop("curve_points")
-            d.pop("curve_episodes")
         return d
 
     @property
@@ -326,6 +325,7 @@ def _execute_analytic(
     report("eval", 0, spec.episodes)
     start = time.perf_counter()
     res = protocol.evaluate(agent, reporter=report)
+    curve_ref = protocol.evaluate(agent, n_episodes=spec.curve_episodes)
     eval_time = time.perf_counter() - start
     return UnitOutcome({
         **base,
@@ -333,6 +333,7 @@ def _execute_analytic(
         "label": label,
         "expected_cost": expected,
         **_eval_stats(res),
+        "curve_episodes_cost": float(curve_ref.mean_cost),
         "timesteps": 0,
         "train_wall_time_s": build_time,
         "eval_wall_time_s": eval_time,
@@ -343,7 +344,12 @@ def _execute_analytic(
 def _execute_rl(
     spec: UnitSpec, protocol: Any, base: dict[str, Any], report: Callable[[str, int, int], None]
 ) -> UnitOutcome:
-    from lqr_gym.rl.training import save_model, single_threaded_torch, train_model
+    from lqr_gym.rl.training import (
+        exact_linear_policy_cost,
+        save_model,
+        single_threaded_torch,
+        train_model,
+    )
 
     assert spec.hyperparams is not None and spec.seed is not None
     entry = ZooEntry(spec.agent, spec.task, dict(spec.hyperparams), spec.zoo_source)
@@ -361,6 +367,15 @@ def _execute_rl(
     with single_threaded_torch():
         res = protocol.evaluate(trained.policy, reporter=report)
     eval_time = time.perf_counter() - start
+    exact = None
+    try:
+        import gymnasium as gym
+
+        env = gym.make(spec.task, **dict(spec.env_kwargs))
+        exact = exact_linear_policy_cost(trained.policy, env)
+        env.close()
+    except Exception:  # pragma: no cover - the exact cost is a bonus, never a failure
+        exact = None
     buf = io.BytesIO()
     save_model(trained.model, buf)
     assert spec.model_path is not None
@@ -369,7 +384,7 @@ def _execute_rl(
             **base,
             "status": "ok",
             "label": spec.agent.upper(),
-            "expected_cost": None,
+            "expected_cost": exact,
             **_eval_stats(res),
             "timesteps": trained.timesteps,
             "train_wall_time_s": trained.train_wall_time,
@@ -439,7 +454,7 @@ class CompareConfig:
     zoo_dir: str | os.PathLike[str] | None = None
     eval_seed: int = DEFAULT_EVAL_SEED
     curve_points: int = 10
-    curve_episodes: int = 10
+    curve_episodes: int = 20
     analytic: bool = True
     task_algos: Mapping[str, Sequence[str]] = field(default_factory=dict)
     resume: bool = True
@@ -486,8 +501,12 @@ def validate_config(config: CompareConfig) -> tuple[list[str], Path]:
         raise InvalidArgumentError("seeds", f"seeds must be distinct, got {list(config.seeds)}")
     if any(s < 0 for s in config.seeds):
         raise InvalidArgumentError("seeds", f"seeds must be >= 0, got {list(config.seeds)}")
-    if config.curve_points < 1 or config.curve_episodes < 1:
-        raise InvalidArgumentError("curve_points", "curve points and episodes must be >= 1")
+    if config.curve_points < 1:
+        raise InvalidArgumentError("curve_points", f"must be >= 1, got {config.curve_points}")
+    if config.curve_episodes < 2:
+        raise InvalidArgumentError("curve_episodes", f"must be >= 2, got {config.curve_episodes}")
+    if config.episodes < 2:
+        raise InvalidArgumentError("episodes", f"must be >= 2 for a confidence interval, got {config.episodes}")
     out = Path(config.out)
     _check_out_dir(out)
     return tasks, out
@@ -510,7 +529,8 @@ def plan_units(config: CompareConfig, tasks: Sequence[str], out: Path) -> list[U
             "env_kwargs": dict(config.env_kwargs), "episodes": config.episodes, "eval_seed": config.eval_seed,
         }
         if config.analytic:
-            units.extend(UnitSpec(task, name, None, **common) for name in analytic_agents_for(task))
+            units.extend(UnitSpec(task, name, None, **common, curve_episodes=config.curve_episodes)
+                         for name in analytic_agents_for(task))
         for algo in algos:
             entry = load_zoo_entry(algo, task, zoo_dir=zoo_dir, overrides=overrides)
             for seed in config.seeds:

@@ -61,6 +61,9 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
             kind = "exact optimum" if ts.reference_exact else f"best analytic: {ts.reference_label}"
             ax.axhline(ts.J_star, color="black", linestyle="--", linewidth=1.2, label=f"J* ({kind})")
             ax.axhline(1.1 * ts.J_star, color="grey", linestyle=":", linewidth=1.0, label="1.1 J*")
+        if ts.reference_curve_cost is not None:
+            ax.axhline(ts.reference_curve_cost, color="black", linestyle=":", linewidth=1.0,
+                       label=f"{ts.reference_label} on the curve's episodes")
         for r in ts.rows:
             if r.kind == "analytic" and r.agent != ts.reference_agent and r.mean_cost is not None:
                 ax.axhline(r.mean_cost, linestyle="-.", linewidth=1.0, alpha=0.7, label=r.label)

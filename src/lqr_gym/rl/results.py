@@ -10,6 +10,15 @@ says so. Every agent's row has::
 where ``J`` is the mean evaluation cost. For an RL algorithm trained with several seeds, ``J`` is the mean
 over seeds of each seed's mean cost and the 95% interval is Student's t over those seed means (the spread
 that matters: training luck); with one seed it is that seed's episode interval.
+
+Two less noisy companions (episode costs of LQR tasks are roughly chi-square: 100 episodes leave a ±25%
+Monte Carlo error on ``J`` itself):
+
+* ``paired_gap = (J − J_ref,MC)/J*`` — against the reference agent's Monte Carlo cost *on the same
+  episodes* (common random numbers: same initial states, same noise), its interval from the per-episode
+  differences (one seed) or over seeds;
+* ``exact_gap = (J_exact − J*)/J*`` — for agents whose policy is linear (LQR agents, ARS's
+  ``LinearPolicy``), ``J_exact`` is the policy's analytic expected cost (``expected_cost``), no simulation.
 """
 
 from __future__ import annotations
@@ -58,7 +67,11 @@ class AgentRow:
     gap_ci_low: float | None = None
     gap_ci_high: float | None = None
     best_seed_gap: float | None = None
+    paired_gap: float | None = None
+    paired_gap_ci_low: float | None = None
+    paired_gap_ci_high: float | None = None
     expected_cost: float | None = None
+    exact_gap: float | None = None
     n_seeds: int = 0
     seeds: str = ""
     n_episodes: int = 0
@@ -82,6 +95,7 @@ class TaskSummary:
     rows: list[AgentRow] = field(default_factory=list)
     curves: dict[str, list[dict[str, Any]]] = field(default_factory=dict)  # algo -> [{seed, points}]
     notes: list[str] = field(default_factory=list)
+    reference_curve_cost: float | None = None  # the reference agent's cost on the curve's episodes
 
     @property
     def reference_note(self) -> str:
@@ -122,6 +136,20 @@ def _t_interval(values: Sequence[float]) -> tuple[float, float]:
     return m - half, m + half
 
 
+def _paired(
+    r: Mapping[str, Any], ref_costs: np.ndarray | None, J_star: float | None
+) -> tuple[float, float, float] | None:
+    """``(J − J_ref)/J*`` on the same episodes, with the t-interval of the per-episode differences."""
+    if ref_costs is None or J_star is None or not J_star > 0:
+        return None
+    c = np.asarray(r["costs"], dtype=float)
+    if c.shape != ref_costs.shape:
+        return None
+    d = (c - ref_costs) / J_star
+    lo, hi = _t_interval(d)
+    return float(d.mean()), lo, hi
+
+
 def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) -> Summary:
     """Aggregate the unit results of ``units`` (a list of :class:`~lqr_gym.rl.compare.UnitSpec`)."""
     from lqr_gym.rl.compare import _task_info
@@ -153,6 +181,14 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
             J_star = float(best_r["mean_cost"])
             ref, ref_label = best_u.agent, best_r["label"]
         ts = TaskSummary(task, J_star, ref, ref_label, ref_exact, notes=notes)
+        ref_costs: np.ndarray | None = None
+        ref_curve_cost: float | None = None
+        if ref is not None:
+            ref_result = next(r for u, r in ok_analytic if u.agent == ref)
+            ref_costs = np.asarray(ref_result["costs"], dtype=float)
+            ref_curve_cost = ref_result.get("curve_episodes_cost")
+        ts.reference_curve_cost = ref_curve_cost
+
         # Analytic rows
         for u in analytic:
             r = results.get(u.key)
@@ -161,11 +197,16 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
             if r.get("status") != "ok":
                 notes.append(f"{r.get('label', u.agent)} unavailable: {r.get('reason', '')}")
                 continue
+            pg = _paired(r, ref_costs, J_star)
+            exp_cost = r.get("expected_cost")
             ts.rows.append(AgentRow(
                 task=task, agent=u.agent, label=r["label"], kind="analytic", status="ok", J_star=J_star,
                 reference_agent=ref, reference_exact=ref_exact, mean_cost=r["mean_cost"], ci_low=r["ci_low"],
                 ci_high=r["ci_high"], gap=_gap(r["mean_cost"], J_star), gap_ci_low=_gap(r["ci_low"], J_star),
-                gap_ci_high=_gap(r["ci_high"], J_star), expected_cost=r.get("expected_cost"),
+                gap_ci_high=_gap(r["ci_high"], J_star),
+                paired_gap=None if pg is None else pg[0], paired_gap_ci_low=None if pg is None else pg[1],
+                paired_gap_ci_high=None if pg is None else pg[2],
+                expected_cost=exp_cost, exact_gap=_gap(exp_cost, J_star) if ref_exact else None,
                 n_episodes=r["n_episodes"], timesteps=0, train_wall_time_s=r.get("train_wall_time_s"),
                 note="reference" if u.agent == ref else "",
             ))
@@ -190,11 +231,24 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
                 lo, hi = float(done[0][1]["ci_low"]), float(done[0][1]["ci_high"])
             mean = float(np.mean(means))
             status = "ok" if len(done) == len(specs) else "partial"
+            pgs = [_paired(r, ref_costs, J_star) for _, r in done]
+            pg_row: tuple[float | None, float | None, float | None] = (None, None, None)
+            if all(p is not None for p in pgs):
+                vals = [p[0] for p in pgs if p is not None]
+                if len(vals) >= 2:
+                    pg_row = (float(np.mean(vals)), *_t_interval(vals))
+                elif pgs[0] is not None:
+                    pg_row = pgs[0]
+            exacts = [r.get("expected_cost") for _, r in done]
+            exact_mean = (float(np.mean([float(e) for e in exacts if e is not None]))
+                          if exacts and all(e is not None for e in exacts) else None)
             ts.rows.append(AgentRow(
                 task=task, agent=algo, label=algo.upper(), kind="rl", status=status, J_star=J_star,
                 reference_agent=ref, reference_exact=ref_exact, mean_cost=mean, ci_low=lo, ci_high=hi,
                 gap=_gap(mean, J_star), gap_ci_low=_gap(lo, J_star), gap_ci_high=_gap(hi, J_star),
                 best_seed_gap=_gap(min(means), J_star), n_seeds=len(done),
+                paired_gap=pg_row[0], paired_gap_ci_low=pg_row[1], paired_gap_ci_high=pg_row[2],
+                expected_cost=exact_mean, exact_gap=_gap(exact_mean, J_star) if ref_exact else None,
                 seeds=" ".join(str(u.seed) for u, _ in done), n_episodes=int(done[0][1]["n_episodes"]),
                 timesteps=int(np.mean([r["timesteps"] for _, r in done])),
                 train_wall_time_s=float(np.mean([r["train_wall_time_s"] for _, r in done])),
@@ -229,10 +283,16 @@ def _cells(r: AgentRow) -> list[str]:
     label = r.label + (f" ×{r.n_seeds} seeds" if r.kind == "rl" and r.n_seeds > 1 else "")
     steps = "—" if r.kind == "analytic" else f"{r.timesteps:,}"
     wall = _fmt_time(r.train_wall_time_s) if r.kind == "rl" else "—"
-    return [label, _fmt_cost(r.mean_cost), ci, _fmt_cost(r.J_star), _fmt_gap(r.gap), steps, wall]
+    paired = "—" if r.paired_gap is None else (
+        f"{_fmt_gap(r.paired_gap)} [{_fmt_gap(r.paired_gap_ci_low)}, {_fmt_gap(r.paired_gap_ci_high)}]")
+    return [label, _fmt_cost(r.mean_cost), ci, _fmt_cost(r.J_star), _fmt_gap(r.gap), paired,
+            _fmt_gap(r.exact_gap), steps, wall]
 
 
-HEADERS = ["agent", "mean cost", "95% CI", "J*", "gap %", "timesteps", "train wall time"]
+HEADERS = ["agent", "mean cost", "95% CI", "J*", "gap %", "paired gap % [95% CI]", "exact gap %", "timesteps",
+           "train wall time"]
+EXPLAIN = ("gap = (J − J*)/J*; paired gap = (J − J_ref)/J* with J_ref the reference agent's cost on the same "
+           "episodes; exact gap = analytic cost of a linear policy vs J* (no simulation)")
 
 
 def render_tables(summary: Summary, console: Any) -> None:
@@ -246,10 +306,11 @@ def render_tables(summary: Summary, console: Any) -> None:
         for r in ts.rows:
             style = "bold" if r.note == "reference" else None
             if r.status == "missing":
-                table.add_row(r.label, "not run", "", "", "", "", "", style="dim")
+                table.add_row(r.label, "not run", *[""] * (len(HEADERS) - 2), style="dim")
                 continue
             table.add_row(*_cells(r), style=style)
         console.print(table)
+        console.print(f"  {EXPLAIN}", style="dim")
         for note in ts.notes:
             console.print(f"  note: {note}")
 
@@ -273,6 +334,8 @@ def markdown_tables(summary: Summary) -> str:
             lines.append("")
             lines.append(f"_note: {note}_")
         lines.append("")
+    lines.append(f"_{EXPLAIN}._")
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -362,6 +425,7 @@ def write_outputs(
                 "notes": ts.notes,
                 "rows": [asdict(r) for r in ts.rows],
                 "curves": ts.curves,
+                "reference_curve_cost": ts.reference_curve_cost,
             }
             for ts in summary.tasks
         ],

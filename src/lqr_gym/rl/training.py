@@ -42,6 +42,8 @@ __all__ = [
     "NormalizedPolicy",
     "ProgressReporter",
     "TrainedModel",
+    "exact_linear_policy_cost",
+    "linear_policy_gains",
     "load_policy",
     "make_training_env",
     "save_model",
@@ -375,8 +377,11 @@ def train_model(
         start = time.perf_counter()
         model.learn(total_timesteps=total, callback=callback, tb_log_name=f"{entry.algo}_seed{seed}")
         wall = time.perf_counter() - start
-        if not callback.points or callback.points[-1].timesteps < model.num_timesteps:
-            callback.score()
+        # The final policy: a point taken at the same step count during the last rollout predates the last
+        # gradient update (PPO/A2C update after collecting), so it is replaced.
+        if callback.points and callback.points[-1].timesteps >= model.num_timesteps:
+            callback.points.pop()
+        callback.score()
         if reporter is not None:
             reporter("train", total, total)
         policy = NormalizedPolicy.from_model(model)
@@ -391,6 +396,51 @@ def train_model(
         train_wall_time=max(wall - callback.eval_time, 0.0),
         eval_wall_time=callback.eval_time,
     )
+
+
+def linear_policy_gains(policy: NormalizedPolicy) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """``(K, k)`` with ``u = K obs + k`` if the model is an ARS ``LinearPolicy`` (else ``None``).
+
+    The frozen normalisation folds in: ``u = W (obs − μ)/√(σ² + ε) + b`` ⇒ ``K = W/√(σ² + ε)``,
+    ``k = b − Kμ``. Exact as long as neither the observation clip (±``clip_obs`` standard deviations) nor the
+    action bound is reached.
+    """
+    import torch
+
+    net = getattr(policy.model.policy, "action_net", None)
+    if type(policy.model.policy).__name__ != "ARSLinearPolicy" or net is None:
+        return None
+    layers = [m for m in net if isinstance(m, torch.nn.Linear)]
+    if len(layers) != 1 or len(net) != 1:
+        return None
+    W = layers[0].weight.detach().cpu().numpy().astype(np.float64)
+    b = (np.zeros(W.shape[0]) if layers[0].bias is None
+         else layers[0].bias.detach().cpu().numpy().astype(np.float64))
+    if policy.obs_mean is None or policy.obs_var is None:
+        return W, b
+    K = W / np.sqrt(policy.obs_var + policy.epsilon)
+    return K, b - K @ policy.obs_mean
+
+
+def exact_linear_policy_cost(policy: NormalizedPolicy, env: Any) -> float | None:
+    """Analytic expected cost of an ARS linear policy on an LQ task (``None`` if either is not linear).
+
+    :func:`lqr_gym.solvers.evaluate_linear_policy` gives the exact value of ``u = Kx + k`` (2.7.15)–(2.7.17)
+    and :func:`lqr_gym.solvers.expected_cost` its expectation over the task's initial distribution (2.5.7) —
+    no Monte Carlo noise. Ignores action clipping (reported costs assume the bound is not reached).
+    """
+    from lqr_gym.problems import LQProblem
+    from lqr_gym.solvers import evaluate_linear_policy, expected_cost
+
+    gains = linear_policy_gains(policy)
+    problem = getattr(getattr(env, "unwrapped", env), "problem", None)
+    if gains is None or not isinstance(problem, LQProblem):
+        return None
+    K, k = gains
+    if K.shape != (problem.k, problem.n):  # e.g. observe_time appends t/T: not a function of x alone
+        return None
+    value = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+    return float(value) if np.isfinite(value) else None
 
 
 def save_model(model: Any, path: str | os.PathLike[str] | Any) -> None:
