@@ -748,12 +748,26 @@ def solve_dare(
         raise InvalidArgumentError(
             "method", f"must be 'auto', 'schur', 'doubling', 'value_iteration' or 'scipy', got {method!r}"
         )
+    if result is None and method == "doubling":
+        # Doubling needs (Q, A) detectable; the direct method does not (it only excludes unobservable
+        # modes on the unit circle), so let it decide before giving up.
+        result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
     if result is None:
         check_stabilisable(A_arr, B_arr)
         raise SolverError(
-            f"no stabilising DARE solution (method={method!r}): (A, B) is stabilisable, so a mode of "
-            "(Q, A) on the unit circle is unobservable or the problem is too ill-conditioned"
+            f"no stabilising DARE solution (method={method!r}) although (A, B) is stabilisable: a mode of "
+            "(Q, A) on the unit circle is unobservable, or the problem is too ill-conditioned"
         )
+    if method == "value_iteration":
+        V = result[0]
+        VB = V.dot(B_arr)
+        K = -_dgesv(R_arr + B_arr.T.dot(VB), P_arr.T + VB.T.dot(A_arr))[2]
+        if not _is_schur_stable(A_arr + B_arr.dot(K)):
+            raise SolverError(
+                "value iteration (2.2.14) converged to a fixed point of (2.2.15) whose policy does not "
+                "stabilise the system: Q does not see an unstable mode ((Q, A) is not detectable), so the "
+                "iteration from V = Q never leaves it; use method='schur' for the stabilising solution"
+            )
     return result
 
 
