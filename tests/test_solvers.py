@@ -897,3 +897,19 @@ def test_marginal_and_complex_unreachable_modes_are_refused() -> None:
     with pytest.raises(NotStabilisableError) as ei:
         check_stabilisable(A, np.array([[1.0], [0.0], [0.0]]))
     assert abs(abs(ei.value.eigenvalue) - 1.1) < 1e-9
+
+
+def test_non_detectable_cost_gets_the_stabilising_solution_or_a_clear_error() -> None:
+    """Q = 0 on an unstable mode: only the stabilising DARE solution is acceptable (never V = 0)."""
+    from lqr_gym.errors import SolverError
+
+    A = np.array([[1.2, 0.0], [0.0, 0.5]])
+    B = np.array([[1.0], [1.0]])
+    Q = np.zeros((2, 2))
+    R = np.eye(1)
+    reference = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    for method in ("auto", "schur", "doubling"):
+        V, _ = solve_dare(A, B, Q, R, method=method)
+        np.testing.assert_allclose(V, reference, atol=1e-10)
+    with pytest.raises(SolverError, match="detectable"):
+        solve_dare(A, B, Q, R, method="value_iteration")
