@@ -19,6 +19,8 @@ __all__ = ["CARTPOLE_Q", "CARTPOLE_QF", "CARTPOLE_R", "CartPoleBalanceEnv"]
 CARTPOLE_Q = np.diag([0.0, 0.01, 1.0, 0.1])
 CARTPOLE_R = np.array([[0.01]])
 CARTPOLE_QF = np.diag([0.0, 10.0, 100.0, 10.0])
+for _w in (CARTPOLE_Q, CARTPOLE_R, CARTPOLE_QF):
+    _w.flags.writeable = False
 
 
 class CartPoleBalanceEnv(NonlinearControlEnv):

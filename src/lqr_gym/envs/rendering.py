@@ -186,16 +186,16 @@ def draw_cartpole(
     """Draw a cart at position ``x`` (m) with its pole at ``theta`` from upright (positive leaning to +x).
 
     The view is ``2·view_half_width`` metres wide and follows the cart once it leaves the central
-    region; tick marks every 0.5 m on the track show the motion. ``force_fraction`` in ``[−1, 1]``
-    draws the applied force as an arrow.
+    half of the view; tick marks every 0.5 m on the track (a long one at ``x = 0``) show the motion.
+    ``force_fraction`` in ``[−1, 1]`` draws the applied force as an arrow.
     """
     from pygame import gfxdraw
 
     w, h = surf.get_size()
     scale = w / (2.0 * view_half_width)
-    margin = view_half_width - 0.6
+    margin = 0.5 * view_half_width
     centre = 0.0 if abs(x) <= margin else math.copysign(abs(x) - margin, x)
-    track_y = 0.3 * h
+    track_y = 0.4 * h
 
     def sx(xm: float) -> float:
         return w / 2.0 + (xm - centre) * scale
@@ -204,7 +204,7 @@ def draw_cartpole(
     first = math.floor((centre - view_half_width) / 0.5)
     for i in range(first, first + int(4 * view_half_width) + 3):
         px = round(sx(0.5 * i))
-        size = 7 if i % 2 == 0 else 4
+        size = 12 if i == 0 else (7 if i % 2 == 0 else 4)
         pg.draw.line(surf, TRACK, (px, round(track_y)), (px, round(track_y) - size), 1)
     cart_w, cart_h = 0.5 * scale, 0.3 * scale
     cxp = sx(x)
