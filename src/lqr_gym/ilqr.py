@@ -56,6 +56,7 @@ from lqr_gym.dynamics.base import DynamicsModel
 from lqr_gym.dynamics.cartpole import CartPoleModel
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
+from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
 from lqr_gym.validation import as_finite_array, as_int
 
@@ -79,8 +80,10 @@ __all__ = [
     "initial_control_sequences",
     "line_search",
     "linearize_dynamics",
+    "linearized_problem",
     "lq_approximation",
     "lq_backward_pass",
+    "policy_rollout",
     "psd_projection",
     "quadratize_cost",
     "second_order_dynamics",
@@ -630,6 +633,35 @@ def _float_rollout(
     return xs, us
 
 
+def policy_rollout(
+    model: DynamicsModel,
+    x0: ArrayLike,
+    X: FloatArray,
+    U: FloatArray,
+    K: FloatArray,
+    kff: FloatArray | None = None,
+    lower: FloatArray | None = None,
+    upper: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Simulate the closed loop ``u_t = clip(ū_t + k_t + K_t (x_t − x̄_t))`` of a plan from a new ``x0``.
+
+    The usual warm start when the initial state changes (a new episode, a receding-horizon replan):
+    the *closed-loop* controls of the old plan stay near its trajectory where its open-loop controls
+    would drift off. Uses the pure-float step when the model has one. Returns ``X (T+1, n)``, ``U (T, k)``.
+    """
+    x = as_finite_array("x0", x0, ndim=1)
+    kf = np.zeros_like(U) if kff is None else kff
+    fstep = float_step(model)
+    if fstep is not None:
+        base = U + kf - np.einsum("tij,tj->ti", K, X[:-1])
+        out = _float_rollout(fstep, x.tolist(), K.tolist(), base.tolist(),
+                             None if lower is None else lower.tolist(), None if upper is None else upper.tolist())
+        if out is not None:
+            return np.array(out[0], dtype=np.float64), np.array(out[1], dtype=np.float64)
+    Xs, Us = closed_loop_rollout(model, x, X, U, K, kf, (1.0,), lower, upper)
+    return Xs[:, 0], Us[:, 0]
+
+
 @dataclass(frozen=True)
 class _Step:
     alpha: float
@@ -1032,6 +1064,62 @@ def _optimise(
         X=X, U=U, K=Kfb, k=kff, cost=J, converged=converged, reason=reason, iterations=len(log),
         log=tuple(log), initial_cost=J_initial, solve_time=time.perf_counter() - t_start,
         costs=tuple(costs),
+    )
+
+
+# --------------------------------------------------------------------------- LQ approximation at a point
+def linearized_problem(
+    model: DynamicsModel,
+    cost: Cost,
+    horizon: int,
+    x_eq: ArrayLike | None = None,
+    u_eq: ArrayLike | None = None,
+    *,
+    x0_mean: ArrayLike | None = None,
+    x0_cov: ArrayLike | None = None,
+) -> LQProblem:
+    """The LQ problem of ``(model, cost)`` expanded about one point (e.g. the upright equilibrium).
+
+    Dynamics to first order (notes §2.4 step 2, affine form (2.3.5)) and cost to second order (appendix),
+    written in the *absolute* coordinates the env observes::
+
+        x' ≈ A x + B u + c,          c = f(x̄, ū) − A x̄ − B ū
+        c_t ≈ ½xᵀl_xx x + xᵀl_xu u + ½uᵀl_uu u + (l_x − l_xx x̄ − l_xu ū)ᵀx + (l_u − l_ux x̄ − l_uu ū)ᵀu + const
+
+    (``c = 0`` at an equilibrium). The result is an ordinary :class:`~lqr_gym.problems.LQProblem`, so
+    :func:`lqr_gym.solvers.solve_lqr` gives the LQR baseline of the balance tasks (valid near ``x̄``).
+
+    Parameters
+    ----------
+    x_eq, u_eq
+        Expansion point; default the cost's goal (``QuadraticCost.x_goal``, else the origin) and ``u = 0``.
+    x0_mean, x0_cov
+        Initial distribution stored in the problem.
+    """
+    n, k = model.n, model.k
+    T = as_int("horizon", horizon, minimum=1)
+    goal = getattr(cost, "x_goal", None)
+    xb = (np.zeros(n) if goal is None else np.asarray(goal, dtype=np.float64)) if x_eq is None else \
+        as_finite_array("x_eq", x_eq, ndim=1)
+    ub = np.zeros(k) if u_eq is None else as_finite_array("u_eq", u_eq, ndim=1)
+    if xb.shape != (n,) or ub.shape != (k,):
+        raise InvalidArgumentError("x_eq, u_eq", f"expected ({n},) and ({k},), got {xb.shape}, {ub.shape}")
+    A, B = linearize_dynamics(model, xb[None], ub[None])
+    A0, B0 = A[0], B[0]
+    offset = np.asarray(model.step(xb, ub), dtype=np.float64) - A0 @ xb - B0 @ ub
+    lx, lu, lxx, lux, luu = (np.asarray(a, dtype=np.float64)[0] for a in cost.stage_derivatives(xb[None], ub[None]))
+    lxu = lux.T
+    l0 = float(np.asarray(cost.stage(xb, ub, 0)))
+    lfx, lfxx = (np.asarray(a, dtype=np.float64) for a in cost.terminal_derivatives(xb))
+    lf0 = float(np.asarray(cost.terminal(xb)))
+    gx = lx - lxx @ xb - lxu @ ub
+    gu = lu - lux @ xb - luu @ ub
+    const = l0 - lx @ xb - lu @ ub + 0.5 * xb @ lxx @ xb + xb @ lxu @ ub + 0.5 * ub @ luu @ ub
+    gf = lfx - lfxx @ xb
+    constf = lf0 - lfx @ xb + 0.5 * xb @ lfxx @ xb
+    return LQProblem.create(
+        A0, B0, lxx, luu, horizon=T, P=lxu, gx=gx, gu=gu, const=const, offset=offset, Qf=lfxx, gf=gf,
+        constf=float(constf), x0_mean=x0_mean, x0_cov=x0_cov, cost_form="half",
     )
 
 

@@ -1,0 +1,445 @@
+r"""iLQR and DDP agents for the nonlinear tasks (notes §2.4, §2.5), behind SB3's ``predict`` interface.
+
+>>> import gymnasium as gym, lqr_gym
+>>> from lqr_gym.agents.ilqr import ILQRAgent
+>>> env = gym.make("lqr_gym/PendulumSwingUp-v0")          # doctest: +SKIP
+>>> agent = ILQRAgent.from_env(env)                        # plans from env.unwrapped.x0_mean   # doctest: +SKIP
+>>> agent.expected_cost()                                  # the planned (locally optimal) cost  # doctest: +SKIP
+>>> from stable_baselines3.common.evaluation import evaluate_policy
+>>> evaluate_policy(agent, env, n_eval_episodes=10)         # doctest: +SKIP
+
+Policy
+------
+At each episode start (``t = 0``, i.e. where ``episode_start`` is true or ``state`` is ``None``) the agent
+plans from the *observed* state with :func:`lqr_gym.ilqr.ilqr` (warm-started from the nominal plan it
+computed at construction from the env's ``x0_mean``; that one uses the multi-start strategy of
+:func:`lqr_gym.ilqr.solve_multistart`) and then acts in closed loop::
+
+    u_t = clip(ū_t + k_t + K_t (x_t − x̄_t), −bound, bound)
+
+with the angle coordinates of ``x_t − x̄_t`` wrapped to ``(−π, π]`` (the env wraps ``θ``, the plan does
+not). Each env of a batch has its own plan, keyed by its index in the batch and replaced when that env
+starts a new episode. With ``mpc=True`` the agent replans in a receding (shrinking) horizon every
+``replan_every`` steps from the observed state over the rest of the episode, warm-started from the shifted
+previous plan — the closed loop then corrects for disturbances and model error that the fixed feedback
+law ``K_t`` only treats to first order.
+
+``expected_cost()`` is the cost of the nominal plan from ``x0_mean``: a *local* optimum of a non-convex
+problem (not an exact optimum like LQR's), and for a random initial state only an approximation of the
+expected cost of the protocol.
+
+``LQRAgent.from_env`` on the balance tasks uses :func:`lqr_gym.ilqr.linearized_problem` (the LQ
+approximation at the upright equilibrium); this module's agents work on any task with a model and a cost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
+
+from lqr_gym.agents.base import BaseAgent, IntArray, _meta
+from lqr_gym.agents.tracking import _env_attr, _read_env
+from lqr_gym.costs import Cost, QuadraticCost
+from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
+from lqr_gym.dynamics.cartpole import CartPoleModel
+from lqr_gym.dynamics.pendulum import PendulumModel
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.ilqr import ILQROptions, ILQRResult, control_bounds, ilqr, policy_rollout, solve_multistart
+from lqr_gym.validation import as_finite_array, as_int
+
+__all__ = ["DDPAgent", "ILQRAgent", "Plan"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One env's current plan: nominal ``X (H+1, n)``, ``U (H, k)`` and gains for global times ``t0 .. t0+H-1``."""
+
+    t0: int
+    X: FloatArray
+    U: FloatArray
+    K: FloatArray
+    k: FloatArray
+    cost: float
+
+    @classmethod
+    def from_result(cls, result: ILQRResult, t0: int) -> Plan:
+        """The plan of an :func:`~lqr_gym.ilqr.ilqr` solve started at time ``t0``."""
+        return cls(t0, result.X, result.U, result.K, result.k, result.cost)
+
+
+# --------------------------------------------------------------------------- (de)serialising known models/costs
+_MODEL_PARAMS: dict[str, tuple[type, tuple[str, ...]]] = {
+    "PendulumModel": (PendulumModel, ("g", "l", "m", "dt", "friction")),
+    "CartPoleModel": (CartPoleModel, ("m_cart", "m_pole", "half_length", "g", "dt")),
+}
+
+
+def _model_to_json(model: DynamicsModel | None) -> dict[str, Any] | None:
+    if model is None:
+        return None
+    entry = _MODEL_PARAMS.get(type(model).__name__)
+    if entry is None or type(model) is not entry[0]:
+        return None
+    return {"class": type(model).__name__, "params": {p: float(getattr(model, p)) for p in entry[1]}}
+
+
+def _model_from_json(spec: Any) -> DynamicsModel | None:
+    if spec is None:
+        return None
+    if not isinstance(spec, dict) or spec.get("class") not in _MODEL_PARAMS or not isinstance(
+        spec.get("params"), dict
+    ):
+        raise InvalidArgumentError("metadata", f"unknown model specification {spec!r}")
+    cls, names = _MODEL_PARAMS[spec["class"]]
+    params = spec["params"]
+    if set(params) != set(names) or not all(isinstance(v, (int, float)) for v in params.values()):
+        raise InvalidArgumentError("metadata", f"bad parameters for {spec['class']}: {params!r}")
+    model: DynamicsModel = cls(**params)
+    return model
+
+
+def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
+    if type(cost) is not QuadraticCost:
+        return {}
+    assert isinstance(cost, QuadraticCost)
+    return {"cost.Q": np.array(cost.Q), "cost.R": np.array(cost.R), "cost.Qf": np.array(cost.Qf),
+            "cost.x_goal": np.array(cost.x_goal)}
+
+
+# --------------------------------------------------------------------------- the agent
+class ILQRAgent(BaseAgent):
+    """Closed-loop iLQR policy (or receding-horizon iLQR with ``mpc=True``); see the module docstring.
+
+    Parameters
+    ----------
+    model, cost
+        The task's dynamics and cost (``env.unwrapped.model``, ``.cost``). ``None`` for a plan-only agent
+        (e.g. loaded from a file with an unknown model): it then always follows the stored nominal plan.
+    horizon
+        Episode length ``T``.
+    x0_mean
+        Start of the nominal plan (default: ``plan``'s, else required).
+    action_bound
+        Symmetric control limit (scalar or ``(k,)``); ``None`` for none.
+    angle_indices
+        State coordinates that are angles (deviations from the plan are wrapped). Default: the cost's
+        ``wrap``.
+    mpc, replan_every, mpc_max_iter
+        Receding-horizon replanning every ``replan_every`` steps with at most ``mpc_max_iter`` iterations
+        per replan (warm-started from the shifted plan).
+    replan_at_start
+        Plan from the observed initial state at every episode start (default). ``False``: always use the
+        nominal plan from ``x0_mean`` (its feedback ``K_t`` absorbs small initial offsets).
+    plan
+        A precomputed nominal plan (:class:`~lqr_gym.ilqr.ILQRResult`); default: solve with
+        :func:`~lqr_gym.ilqr.solve_multistart` from ``x0_mean``.
+    options
+        :class:`~lqr_gym.ilqr.ILQROptions` for every solve; ``solver_options`` override single fields.
+    observe_time, action_dtype
+        See :class:`~lqr_gym.agents.base.BaseAgent`.
+    """
+
+    second_order: ClassVar[bool] = False
+
+    def __init__(
+        self,
+        model: DynamicsModel | None,
+        cost: Cost | None,
+        horizon: int,
+        *,
+        x0_mean: ArrayLike | None = None,
+        action_bound: ArrayLike | None = None,
+        angle_indices: tuple[int, ...] | None = None,
+        mpc: bool = False,
+        replan_every: int = 1,
+        mpc_max_iter: int = 20,
+        replan_at_start: bool = True,
+        plan: ILQRResult | None = None,
+        options: ILQROptions | None = None,
+        observe_time: bool = False,
+        action_dtype: DTypeLike = np.float64,
+        **solver_options: Any,
+    ) -> None:
+        if (model is None) != (cost is None):
+            raise InvalidArgumentError("model, cost", "give both the model and the cost, or neither")
+        if model is not None and not isinstance(model, DynamicsModel):
+            raise ArgumentTypeError("model", f"expected a DynamicsModel, got {type(model).__name__}")
+        if cost is not None and not isinstance(cost, Cost):
+            raise ArgumentTypeError("cost", f"expected a Cost, got {type(cost).__name__}")
+        T = as_int("horizon", horizon, minimum=1)
+        if model is None and plan is None:
+            raise InvalidArgumentError("plan", "a plan-only agent (no model) needs a plan")
+        n = model.n if model is not None else plan.X.shape[1]  # type: ignore[union-attr]
+        k = model.k if model is not None else plan.U.shape[1]  # type: ignore[union-attr]
+        if not isinstance(mpc, (bool, np.bool_)):
+            raise ArgumentTypeError("mpc", f"expected a bool, got {mpc!r}")
+        self.mpc = bool(mpc)
+        self.replan_every = as_int("replan_every", replan_every, minimum=1)
+        self.mpc_max_iter = as_int("mpc_max_iter", mpc_max_iter, minimum=1)
+        self.replan_at_start = bool(replan_at_start)
+        if model is None and self.mpc:
+            raise InvalidArgumentError("mpc", "receding-horizon replanning needs the model and the cost")
+        opts = options if options is not None else ILQROptions()
+        if solver_options:
+            unknown = set(solver_options) - {f.name for f in fields(ILQROptions)}
+            if unknown:
+                raise InvalidArgumentError("solver_options", f"unknown iLQR option(s): {sorted(unknown)}")
+            opts = replace(opts, **solver_options)
+        if self.second_order != opts.second_order:
+            opts = replace(opts, second_order=self.second_order)
+        self.options = opts
+        if action_bound is None:
+            self.lower, self.upper = None, None
+        else:
+            bound = as_finite_array("action_bound", action_bound, ndim=(0, 1))
+            if np.any(bound < 0):
+                raise InvalidArgumentError("action_bound", f"must be >= 0, got {bound}")
+            self.lower, self.upper = control_bounds(-bound, bound, k)
+        if angle_indices is None:
+            angle_indices = tuple(getattr(cost, "wrap", ()))
+        self.angle_indices = tuple(as_int("angle_indices", i, minimum=0) for i in angle_indices)
+        if any(i >= n for i in self.angle_indices):
+            raise InvalidArgumentError("angle_indices", f"must be < n={n}, got {self.angle_indices}")
+        super().__init__(observation_dim=n, action_dim=k, horizon=T, observe_time=observe_time,
+                         action_dtype=action_dtype)
+        self.model = model
+        self.cost = cost
+        if plan is None:
+            if x0_mean is None:
+                raise InvalidArgumentError("x0_mean", "needed to compute the nominal plan")
+            x0 = as_finite_array("x0_mean", x0_mean, ndim=1)
+            assert model is not None and cost is not None
+            plan = solve_multistart(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper,
+                                    options=opts)
+        if plan.U.shape != (T, k) or plan.X.shape != (T + 1, n):
+            raise InvalidArgumentError(
+                "plan", f"expected X ({T + 1}, {n}) and U ({T}, {k}), got {plan.X.shape} and {plan.U.shape}"
+            )
+        self.nominal: Plan = Plan.from_result(plan, 0)
+        self.x0_mean = np.array(plan.X[0]) if x0_mean is None else as_finite_array("x0_mean", x0_mean, ndim=1)
+        self._plans: dict[int, Plan] = {}
+
+    # ------------------------------------------------------------------ construction from an env
+    @classmethod
+    def from_env(
+        cls,
+        env: Any,
+        *,
+        mpc: bool = False,
+        replan_every: int = 1,
+        mpc_max_iter: int = 20,
+        replan_at_start: bool = True,
+        **solver_options: Any,
+    ) -> ILQRAgent:
+        """Build from ``env.unwrapped``'s ``model``, ``cost``, ``horizon``, ``x0_mean``, ``action_bound``.
+
+        Works through wrappers, Gymnasium vector envs and stable-baselines3 ``VecEnv`` (also
+        ``SubprocVecEnv``: the attributes are fetched with ``get_attr``). ``solver_options`` are
+        :class:`~lqr_gym.ilqr.ILQROptions` fields (``max_iter=...``, ``regularization="control"``, ...).
+
+        Raises
+        ------
+        InvalidArgumentError
+            If the env has no model/cost (e.g. a linear task: use :class:`~lqr_gym.agents.LQRAgent`).
+        """
+        info = _read_env(env)
+        base = info.unwrapped
+
+        def attr(name: str) -> Any:
+            return _env_attr(env, base, name)
+
+        model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
+        if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
+            raise InvalidArgumentError(
+                "env", "has no dynamics model and cost (env.unwrapped.model, .cost, .horizon); iLQR needs a "
+                "nonlinear task such as lqr_gym/PendulumSwingUp-v0 (use LQRAgent on linear tasks)"
+            )
+        angles = attr("angle_indices")
+        return cls(
+            model, cost, int(horizon), x0_mean=attr("x0_mean"), action_bound=info.action_bound,
+            angle_indices=None if angles is None else tuple(angles), mpc=mpc, replan_every=replan_every,
+            mpc_max_iter=mpc_max_iter, replan_at_start=replan_at_start, observe_time=info.observe_time,
+            action_dtype=info.action_dtype, **solver_options,
+        )
+
+    # ------------------------------------------------------------------ planning
+    @property
+    def can_plan(self) -> bool:
+        """Whether the agent has a model and cost to (re)plan with."""
+        return self.model is not None
+
+    def plan_from(self, x0: ArrayLike, t: int = 0, warm_start: ArrayLike | None = None,
+                  max_iter: int | None = None) -> Plan:
+        """Plan from state ``x0`` at time ``t`` over the rest of the horizon (``T − t`` steps).
+
+        Warm start: ``warm_start`` controls, else the nominal plan's from ``t`` on. The nominal plan itself
+        is returned for ``t = 0`` and ``x0 = x0_mean``.
+        """
+        x = as_finite_array("x0", x0, ndim=1)
+        assert self.horizon is not None
+        T = self.horizon
+        ti = as_int("t", t, minimum=0)
+        if ti >= T:
+            raise InvalidArgumentError("t", f"must be < horizon T={T}, got {ti}")
+        if ti == 0 and warm_start is None and np.array_equal(x, self.nominal.X[0]):
+            return self.nominal
+        if self.model is None or self.cost is None:
+            raise InvalidArgumentError("model", "this agent has no model to plan with (a plan-only agent)")
+        if warm_start is None:  # the nominal's closed loop from x: stays near the nominal trajectory
+            _, U0 = self._closed_loop_warm_start(self.nominal, x, ti)
+        else:
+            U0 = np.asarray(warm_start, dtype=np.float64)
+        opts = self.options if max_iter is None else replace(self.options, max_iter=max_iter)
+        res = ilqr(self.model, self.cost, x, U0, lower=self.lower, upper=self.upper, options=opts, t0=ti)
+        return Plan.from_result(res, ti)
+
+    def _closed_loop_warm_start(self, plan: Plan, x: FloatArray, t: int) -> tuple[FloatArray, FloatArray]:
+        assert self.model is not None
+        j = t - plan.t0
+        xs = self._unwrap_like(x, plan.X[j])
+        return policy_rollout(self.model, xs, plan.X[j:], plan.U[j:], plan.K[j:], plan.k[j:],
+                              self.lower, self.upper)
+
+    def reset_plans(self) -> None:
+        """Forget every env's current plan (they are rebuilt at the next episode start)."""
+        self._plans.clear()
+
+    def _replan(self, i: int, x: FloatArray, t: int) -> Plan:
+        if t == 0:
+            if not self.replan_at_start or not self.can_plan:
+                plan = self.nominal
+            else:
+                plan = self.plan_from(self._unwrap_like(x, self.nominal.X[0]))
+        else:
+            prev = self._plans.get(i, self.nominal)  # no plan yet (joined mid-episode): the nominal's
+            _, warm = self._closed_loop_warm_start(prev, x, t)  # the shifted plan's closed loop from x
+            plan = self.plan_from(x, t, warm_start=warm, max_iter=self.mpc_max_iter)
+        self._plans[i] = plan
+        return plan
+
+    def _unwrap_like(self, x: FloatArray, ref: FloatArray) -> FloatArray:
+        """``x`` with its angles moved to the branch nearest ``ref`` (same physical state)."""
+        if not self.angle_indices:
+            return x
+        out = np.array(x, dtype=np.float64)
+        idx = list(self.angle_indices)
+        out[idx] = ref[idx] + wrap_angle(out[idx] - ref[idx])
+        return out
+
+    # ------------------------------------------------------------------ the policy
+    def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
+        assert t is not None
+        N = x.shape[0]
+        out = np.empty((N, self.action_dim))
+        for i in range(N):
+            ti = int(t[i])
+            xi = x[i]
+            plan = self._plans.get(i)
+            if ti == 0 or plan is None or ti >= plan.t0 + plan.U.shape[0]:
+                plan = self._replan(i, xi, ti) if (ti == 0 or self.can_plan) else self.nominal
+            elif self.mpc and (ti - plan.t0) >= self.replan_every:
+                plan = self._replan(i, xi, ti)
+            j = ti - plan.t0
+            dx = xi - plan.X[j]
+            if self.angle_indices:
+                idx = list(self.angle_indices)
+                dx[idx] = wrap_angle(dx[idx])
+            out[i] = plan.U[j] + plan.k[j] + plan.K[j].dot(dx)
+        if self.lower is not None and self.upper is not None:
+            np.clip(out, self.lower, self.upper, out=out)
+        return out
+
+    # ------------------------------------------------------------------ analytic-ish quantities
+    def expected_cost(self) -> float:
+        """Planned cost of the nominal plan from ``x0_mean`` — a LOCAL optimum, not an exact ``J*``.
+
+        For an env with a random initial state it approximates the expected cost of the evaluation
+        protocol (the closed loop from nearby starts costs about the same); nothing is simulated.
+        """
+        return float(self.nominal.cost)
+
+    @property
+    def plan(self) -> Plan:
+        """The nominal plan from ``x0_mean``."""
+        return self.nominal
+
+    # ------------------------------------------------------------------ save / load
+    def _state_arrays(self) -> dict[str, NDArray[Any]]:
+        arrays: dict[str, NDArray[Any]] = {
+            "X": np.array(self.nominal.X), "U": np.array(self.nominal.U), "K": np.array(self.nominal.K),
+            "k": np.array(self.nominal.k), "x0_mean": np.array(self.x0_mean),
+        }
+        if self.upper is not None:
+            arrays["action_bound"] = np.array(self.upper)
+        arrays.update(_cost_arrays(self.cost))
+        return arrays
+
+    def _state_metadata(self) -> dict[str, Any]:
+        opts = {f.name: getattr(self.options, f.name) for f in fields(ILQROptions)}
+        opts["alphas"] = list(self.options.alphas)
+        opts["c2"] = None if not np.isfinite(opts["c2"]) else opts["c2"]
+        return {
+            "horizon": self.horizon, "cost": float(self.nominal.cost), "mpc": self.mpc,
+            "replan_every": self.replan_every, "mpc_max_iter": self.mpc_max_iter,
+            "replan_at_start": self.replan_at_start, "angle_indices": list(self.angle_indices),
+            "model": _model_to_json(self.model), "cost_wrap": list(getattr(self.cost, "wrap", ())),
+            "options": opts,
+        }
+
+    @classmethod
+    def _from_state(
+        cls, arrays: dict[str, NDArray[Any]], metadata: dict[str, Any], **common: Any
+    ) -> ILQRAgent:
+        horizon = _meta(metadata, "horizon", int)
+        model = _model_from_json(metadata.get("model"))
+        cost: Cost | None = None
+        cost_keys = {"cost.Q", "cost.R", "cost.Qf", "cost.x_goal"}
+        if cost_keys <= set(arrays):
+            cost = QuadraticCost(arrays["cost.Q"], arrays["cost.R"], arrays["cost.Qf"], arrays["cost.x_goal"],
+                                 wrap=tuple(_meta(metadata, "cost_wrap", list)))
+        if model is None or cost is None:
+            model, cost = None, None
+        allowed = {"X", "U", "K", "k", "x0_mean", "action_bound"} | cost_keys
+        extra = sorted(set(arrays) - allowed)
+        missing = sorted({"X", "U", "K", "k", "x0_mean"} - set(arrays))
+        if extra or missing:
+            raise InvalidArgumentError("arrays", f"missing arrays {missing}, unexpected arrays {extra}")
+        opts_meta = dict(_meta(metadata, "options", dict))
+        if opts_meta.get("c2") is None:
+            opts_meta["c2"] = float("inf")
+        opts_meta["alphas"] = tuple(opts_meta.get("alphas", ()))
+        options = ILQROptions(**opts_meta)
+        X, U, K, k = arrays["X"], arrays["U"], arrays["K"], arrays["k"]
+        plan = ILQRResult(X=X, U=U, K=K, k=k, cost=float(_meta(metadata, "cost", (int, float))), converged=True,
+                          reason="loaded", iterations=0, log=(), initial_cost=float("nan"), solve_time=0.0)
+        if K.shape != (U.shape[0], U.shape[1], X.shape[1]) or k.shape != U.shape:
+            raise InvalidArgumentError("K", f"shapes do not match the plan: K {K.shape}, k {k.shape}")
+        mpc = _meta(metadata, "mpc", bool) and model is not None
+        return cls(
+            model, cost, horizon, x0_mean=arrays["x0_mean"],
+            action_bound=arrays.get("action_bound"), angle_indices=tuple(_meta(metadata, "angle_indices", list)),
+            mpc=mpc, replan_every=_meta(metadata, "replan_every", int),
+            mpc_max_iter=_meta(metadata, "mpc_max_iter", int),
+            replan_at_start=_meta(metadata, "replan_at_start", bool), plan=plan, options=options, **common,
+        )
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_plans"] = {}  # per-env plans are episode state, not part of the agent
+        return state
+
+    def __repr__(self) -> str:
+        mode = f", mpc every {self.replan_every}" if self.mpc else ""
+        return (f"{type(self).__name__}(n={self.observation_dim}, k={self.action_dim}, T={self.horizon}, "
+                f"planned cost={self.nominal.cost:.6g}{mode})")
+
+
+class DDPAgent(ILQRAgent):
+    """:class:`ILQRAgent` whose solves use DDP (notes §2.5): the dynamics' second-order terms in the backward pass."""
+
+    second_order: ClassVar[bool] = True
