@@ -760,8 +760,14 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         Zt = self._Zt
         ts = self._ts
         resetting = self._any_autoreset
-        autoreset = self._autoreset
-        stepping = not (resetting and autoreset.all())
+        rows: NDArray[np.intp] | None = None
+        stepped: NDArray[np.bool_] | None = None
+        if resetting:
+            rows = np.flatnonzero(self._autoreset)  # sub-envs that reset instead of stepping
+            stepped = ~self._autoreset
+            stepping = len(rows) < N
+        else:
+            stepping = True
         synced = self._t_sync >= 0 and not resetting
         terminal = None
         if stepping:
@@ -808,8 +814,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         else:
             cost = stage.copy()
         clipped = np.zeros(N, dtype=np.bool_) if clip_flags is None else clip_flags
-        if resetting:
-            rows = np.flatnonzero(autoreset)
+        if rows is not None:
             clipped[rows] = False
             stage[rows] = 0.0
             cost[rows] = 0.0
@@ -828,10 +833,10 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._any_autoreset = any_truncated
         infos: dict[str, Any] = {}
         if stepping:
-            mask = self._true.copy() if not resetting else ~autoreset
+            mask = self._true.copy() if stepped is None else stepped
             t_info = ts - 1
-            if resetting:
-                t_info[autoreset] = 0
+            if rows is not None:
+                t_info[rows] = 0
             infos = {
                 "stage_cost": stage, "_stage_cost": mask,
                 "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask.copy(),
