@@ -154,11 +154,27 @@ def lq_problem(env: gym.Env[Any, Any], env_id: str) -> LQProblem:
 
 
 # --------------------------------------------------------------------------- output
-def console(*, stderr: bool = False) -> Any:
-    """A rich ``Console`` on the *current* stdout/stderr (so captured output works in tests)."""
-    from rich.console import Console
+class _Out:
+    """A rich console on the current stdout whose piped output has no trailing spaces (README-friendly)."""
 
-    return Console(file=sys.stderr if stderr else sys.stdout, highlight=False, soft_wrap=False)
+    def __init__(self) -> None:
+        from rich.console import Console
+
+        self._console = Console(file=sys.stdout, highlight=False, soft_wrap=False)
+
+    def print(self, *objects: Any, **kwargs: Any) -> None:
+        c = self._console
+        if c.is_terminal:
+            c.print(*objects, **kwargs)
+            return
+        with c.capture() as cap:
+            c.print(*objects, **kwargs)
+        sys.stdout.write("".join(line.rstrip() + "\n" for line in cap.get().splitlines()))
+
+
+def console() -> Any:
+    """The output console for tables and notes (``.print`` like rich's), on the *current* stdout."""
+    return _Out()
 
 
 def fmt(x: float, digits: int = 5) -> str:
