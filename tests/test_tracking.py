@@ -282,6 +282,7 @@ def test_pendulum_tracking_env_dynamics_costs_and_noise() -> None:
         assert info["stage_cost"] == pytest.approx(by_hand, rel=1e-12)
         assert info["stage_cost"] == pytest.approx(float(base.cost.stage(x, uc, t)), rel=1e-12)
         assert info["clipped"] == bool(abs(u[0]) > 6) and -np.pi < obs[0] <= np.pi and not term
+        assert -float(r) == pytest.approx(info["cost"], rel=1e-15)
     assert trunc and info["terminal_cost"] == pytest.approx(float(base.cost.terminal(base.state)), rel=1e-12)
     # Noise: seeded, reproducible, different across seeds.
     noisy = gym.make(PT)
@@ -384,7 +385,7 @@ def test_agents_predict_batches_keep_time_and_wrap_angles() -> None:
         assert float(ui[0]) == pytest.approx(float((trk.K[0] @ xhat + trk.k[0])[0]), abs=1e-5)
     _, state = trk.predict(obs, state)
     u2, state = trk.predict(obs, state, episode_start=np.array([True, False, False]))
-    assert state[0].tolist() == [1, 3, 3]
+    assert state[0].tolist() == [1, 3, 3] and u2[0] == pytest.approx(u[0])
     rep = ReplayAgent.from_env(env)
     ur, _ = rep.predict(obs, (np.array([0, 5, 70]),))
     np.testing.assert_allclose(ur[:, 0], env.unwrapped.u_ref[[0, 5, 70], 0], rtol=1e-6)
