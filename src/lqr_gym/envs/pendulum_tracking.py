@@ -115,7 +115,11 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
 
     :class:`~lqr_gym.agents.tracking.TrackingLQRAgent` (time-varying LQR about the reference, linearising
     the nominal model) reaches and holds upright; :class:`~lqr_gym.agents.tracking.ReplayAgent` (open-loop
-    ``u*_t``) does not. There is no exact optimum (nonlinear, mismatched, noisy).
+    ``u*_t``) does not. Measured with the defaults (``scripts/plot_tracking.py``, 40 episodes): tracking costs
+    ≈ 2.6 and ends within 0.02 rad of upright in every episode; replay costs ≈ 830 (≈ 320×) and ends hanging
+    or swinging (mean final ``|θ|`` ≈ 1.6 rad). Even without mismatch replay fails here (≈ 920): the noise
+    alone topples the open-loop pendulum from the unstable upright. There is no exact optimum (nonlinear,
+    mismatched, noisy).
 
     ## Arguments
 
