@@ -368,6 +368,8 @@ def test_wrap_angle_range():
     assert_allclose(np.cos(w), np.cos(th), atol=1e-12)
     assert_allclose(np.sin(w), np.sin(th), atol=1e-12)
     assert w[4] == np.pi and w[1] == np.pi and w[3] == 0.0
+    inside = RNG.uniform(-np.pi, np.pi, 100)
+    assert_array_equal(wrap_angle(inside), inside)
 
 
 def test_swingup_cost_hand_computed():

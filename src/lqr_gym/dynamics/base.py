@@ -21,9 +21,13 @@ FloatArray = NDArray[np.float64]
 
 
 def wrap_angle(theta: ArrayLike) -> FloatArray:
-    """Wrap angles to the half-open interval ``(−π, π]`` (so ``π ↦ π`` and ``−π ↦ π``)."""
+    """Wrap angles to the half-open interval ``(−π, π]`` (so ``π ↦ π`` and ``−π ↦ π``).
+
+    Angles already in the interval are returned unchanged (bit for bit).
+    """
     th = np.asarray(theta, dtype=np.float64)
-    return np.pi - np.mod(np.pi - th, 2.0 * np.pi)
+    inside = (th > -np.pi) & (th <= np.pi)
+    return np.where(inside, th, np.pi - np.mod(np.pi - th, 2.0 * np.pi))
 
 
 def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
