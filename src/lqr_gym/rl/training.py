@@ -333,6 +333,7 @@ def train_model(
     tensorboard_log: str | None = None,
     reporter: ProgressReporter | None = None,
     verbose: int = 0,
+    train_env_kwargs: Mapping[str, Any] | None = None,
 ) -> TrainedModel:
     """Train ``entry.algo`` on ``protocol.env_id`` for ``entry.n_timesteps`` steps from ``seed``.
 
@@ -350,6 +351,9 @@ def train_model(
         Directory for SB3's TensorBoard logs (``None``: none).
     reporter
         Progress hook ``reporter("train", done, total)``.
+    train_env_kwargs
+        Keyword arguments of the *training* env, merged over ``protocol.env_kwargs`` (e.g. a shorter
+        ``horizon`` to train on); the learning curve and every score use the protocol's task unchanged.
 
     Returns
     -------
@@ -364,7 +368,8 @@ def train_model(
     with single_threaded_torch():
         set_random_seed(seed)
         env = make_training_env(
-            protocol.env_id, env_kwargs=protocol.env_kwargs, n_envs=entry.n_envs, seed=seed,
+            protocol.env_id, env_kwargs={**protocol.env_kwargs, **(train_env_kwargs or {})},
+            n_envs=entry.n_envs, seed=seed,
             normalize_kwargs=entry.normalize_kwargs(),
         )
         cls = algorithm_class(entry.algo)

@@ -1,0 +1,259 @@
+"""``lqr-gym compare``: J*, JSON/CSV agreement, resume, atomic writes, --jobs 2 == --jobs 1, Ray, errors."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lqr_gym  # noqa: F401
+from lqr_gym.agents import LQRAgent
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.rl import compare as compare_mod
+from lqr_gym.rl.compare import CompareConfig, atomic_write_text, plan_units, run_compare, validate_config
+from lqr_gym.rl.results import CSV_FIELDS, read_csv_rows
+
+TASK = "lqr_gym/LinearPendulum-v0"
+
+# Tiny budgets: ARS iterations of 2 candidates x 200 steps, PPO one rollout of 2 x 128 steps per update.
+TINY_HP = {"n_delta": 1, "n_top": 1, "n_steps": 128, "n_envs": 2, "batch_size": 64, "n_epochs": 1}
+
+
+def _config(out: Path, **kw: Any) -> CompareConfig:
+    base: dict[str, Any] = dict(tasks=["LinearPendulum-v0"], algos=["ars", "ppo"], seeds=[0, 1], timesteps=800,
+                                episodes=8, out=out, curve_points=2, curve_episodes=2)
+    base.update(kw)
+    cfg = CompareConfig(**base)
+    return cfg
+
+
+def _tiny_zoo(tmp: Path) -> Path:
+    """A zoo with tiny models (a PPO update on 256 steps, ARS with one direction)."""
+    zoo = tmp / "zoo"
+    zoo.mkdir()
+    (zoo / "ppo.yml").write_text(
+        "default:\n  n_envs: 2\n  n_timesteps: 256\n  policy: MlpPolicy\n  n_steps: 128\n  batch_size: 64\n"
+        "  n_epochs: 1\n  normalize: \"dict(norm_obs=True, norm_reward=True)\"\n"
+        "  policy_kwargs: \"dict(net_arch=[16], log_std_init=-5.0)\"\n")
+    (zoo / "ars.yml").write_text(
+        "default:\n  n_timesteps: 400\n  policy: LinearPolicy\n  n_delta: 1\n  n_top: 1\n  delta_std: 2.0\n"
+        "  learning_rate: 1.0\n")
+    return zoo
+
+
+@pytest.fixture(scope="module")
+def zoo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _tiny_zoo(tmp_path_factory.mktemp("zoo"))
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory: pytest.TempPathFactory, zoo: Path) -> compare_mod.CompareRun:
+    out = tmp_path_factory.mktemp("serial")
+    return run_compare(_config(out, zoo_dir=zoo, timesteps=None), progress=False, print_table=False)
+
+
+def test_j_star_is_the_analytic_optimum(serial: compare_mod.CompareRun) -> None:
+    doc = json.loads((serial.out / "results.json").read_text())
+    (task,) = doc["tasks"]
+    j_star = LQRAgent.from_env(gym.make(TASK)).expected_cost()
+    assert task["J_star"] == pytest.approx(j_star, rel=1e-12)
+    assert task["reference_exact"] is True and task["reference_agent"] == "lqr"
+    rows = {r["agent"]: r for r in task["rows"]}
+    assert set(rows) == {"lqr", "lqr_stationary", "ars", "ppo"}
+    # every row's gap is (J - J*)/J* of its own mean cost
+    for r in rows.values():
+        assert r["gap"] == pytest.approx((r["mean_cost"] - j_star) / j_star, rel=1e-12)
+    # the exact agent's Monte Carlo cost agrees with J* (the check that makes the table trustworthy)
+    assert rows["lqr"]["ci_low"] <= j_star <= rows["lqr"]["ci_high"]
+    # RL rows aggregate both seeds: the mean of the per-seed means
+    units = doc["units"]
+    for algo in ("ars", "ppo"):
+        per_seed = [units[f"LinearPendulum-v0/{algo}/seed{s}"]["mean_cost"] for s in (0, 1)]
+        assert rows[algo]["mean_cost"] == pytest.approx(np.mean(per_seed), rel=1e-12)
+        assert rows[algo]["n_seeds"] == 2
+
+
+def test_json_and_csv_agree(serial: compare_mod.CompareRun) -> None:
+    doc = json.loads((serial.out / "results.json").read_text())
+    json_rows = [r for t in doc["tasks"] for r in t["rows"]]
+    csv_rows = read_csv_rows(serial.out / "results.csv")
+    assert len(csv_rows) == len(json_rows) == 4
+    for jr, cr in zip(json_rows, csv_rows, strict=True):
+        assert set(cr) == set(CSV_FIELDS)
+        for key in CSV_FIELDS:
+            assert cr[key] == jr[key], key
+
+
+def test_outputs_written(serial: compare_mod.CompareRun) -> None:
+    out = serial.out
+    assert (out / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "results.md").read_text()
+    assert "| agent | mean cost | 95% CI | J* | gap % |" in md and "exact optimum" in md
+    assert (out / "models/LinearPendulum-v0/ppo_seed1.zip").is_file()
+    assert not list(out.rglob("*.tmp")), "temporary files left behind"
+    doc = json.loads((out / "results.json").read_text())
+    curves = doc["tasks"][0]["curves"]
+    assert {c["seed"] for c in curves["ppo"]} == {0, 1}
+    assert curves["ppo"][0]["points"][0]["timesteps"] == 0
+
+
+def test_resume_skips_finished_units(serial: compare_mod.CompareRun, zoo: Path,
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    out = serial.out
+    before = json.loads((out / "results.json").read_text())
+    victim = out / "units/LinearPendulum-v0/ppo/seed1.json"
+    victim.unlink()  # as if the run had been interrupted before this unit finished
+    ran: list[str] = []
+    real = compare_mod.execute_unit
+
+    def spy(spec: compare_mod.UnitSpec, reporter: Any = None) -> compare_mod.UnitOutcome:
+        ran.append(spec.key)
+        return real(spec, reporter)
+
+    monkeypatch.setattr(compare_mod, "execute_unit", spy)
+    run = run_compare(_config(out, zoo_dir=zoo, timesteps=None), progress=False, print_table=False)
+    assert ran == ["LinearPendulum-v0/ppo/seed1"]
+    assert len(run.skipped) == len(run.units) - 1
+    after = json.loads((out / "results.json").read_text())
+
+    def numbers(doc: dict[str, Any]) -> list[dict[str, Any]]:  # everything but the wall time
+        return [{k: v for k, v in r.items() if k != "train_wall_time_s"} for r in doc["tasks"][0]["rows"]]
+
+    assert numbers(after) == numbers(before)  # deterministic: the redone unit gives the same numbers
+    # a changed configuration is not "finished": the hash differs and the unit is redone
+    ran.clear()
+    run_compare(_config(out, zoo_dir=zoo, timesteps=None, algos=["ars"], seeds=[0], hyperparams={"delta_std": 1.5}),
+                progress=False, print_table=False)
+    assert ran == ["LinearPendulum-v0/ars/seed0"]
+
+
+def test_interrupted_run_keeps_finished_units(tmp_path: Path, zoo: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    real = compare_mod.execute_unit
+    calls = {"n": 0}
+
+    def interrupt_second(spec: compare_mod.UnitSpec, reporter: Any = None) -> compare_mod.UnitOutcome:
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(spec, reporter)
+
+    monkeypatch.setattr(compare_mod, "execute_unit", interrupt_second)
+    cfg = _config(tmp_path, zoo_dir=zoo, timesteps=None, algos=[], analytic=True)
+    with pytest.raises(KeyboardInterrupt):
+        run_compare(cfg, progress=False, print_table=False)
+    done = list((tmp_path / "units").rglob("*.json"))
+    assert len(done) == 1
+    monkeypatch.setattr(compare_mod, "execute_unit", real)
+    run = run_compare(cfg, progress=False, print_table=False)
+    assert len(run.skipped) == 1 and len(run.results) == 2
+
+
+def test_atomic_write_leaves_old_file_on_failure(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    target = tmp_path / "r.json"
+    atomic_write_text(target, "old")
+
+    def boom(src: str, dst: str) -> None:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write_text(target, "new")
+    assert target.read_text() == "old"
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_jobs_2_equals_jobs_1(serial: compare_mod.CompareRun, tmp_path: Path, zoo: Path) -> None:
+    """Two spawn workers (torch single-threaded) reproduce the in-process numbers exactly."""
+    run = run_compare(_config(tmp_path, zoo_dir=zoo, timesteps=None, jobs=2), progress=False, print_table=False)
+    assert not run.failed
+    for key, res in run.results.items():
+        ref = serial.results[key]
+        assert res["mean_cost"] == ref["mean_cost"], key
+        assert res["costs"] == ref["costs"], key
+        assert res["curve"] == ref["curve"], key
+
+
+def test_ray_backend_runs_a_unit(serial: compare_mod.CompareRun, tmp_path: Path, zoo: Path) -> None:
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        cfg = _config(tmp_path, zoo_dir=zoo, timesteps=None, algos=["ars"], seeds=[0], analytic=False,
+                      ray_address="local")
+        run = run_compare(cfg, progress=False, print_table=False)
+    finally:
+        ray.shutdown()
+    assert not run.failed, run.failed
+    key = "LinearPendulum-v0/ars/seed0"
+    assert run.results[key]["mean_cost"] == serial.results[key]["mean_cost"]
+    assert (tmp_path / "units/LinearPendulum-v0/ars/seed0.json").is_file()
+    assert (tmp_path / "models/LinearPendulum-v0/ars_seed0.zip").is_file()
+
+
+def test_default_plan_is_lqr_stationary_and_ppo(tmp_path: Path) -> None:
+    cfg = CompareConfig(out=tmp_path)
+    tasks, out = validate_config(cfg)
+    units = plan_units(cfg, tasks, out)
+    assert [(u.task, u.agent, u.seed) for u in units] == [
+        (TASK, "lqr", None), (TASK, "lqr_stationary", None), (TASK, "ppo", 0)]
+    # the zoo's default PPO budget is what the <= 5 minute default run trains
+    assert units[2].hyperparams is not None and units[2].hyperparams["n_timesteps"] <= 150_000
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"tasks": ["NoSuchTask-v0"]}, "unknown task"),
+    ({"algos": ["dqn"]}, "unknown algorithm"),
+    ({"timesteps": 0}, "positive integer"),
+    ({"timesteps": -10}, "positive integer"),
+    ({"episodes": 0}, "episodes"),
+    ({"seeds": [1, 1]}, "distinct"),
+])
+def test_config_errors(tmp_path: Path, kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=match):
+        validate_config(CompareConfig(out=tmp_path, **kwargs))
+
+
+@pytest.mark.parametrize(("extra", "flag"), [
+    (["--env", "NoSuchTask-v0"], "--env"),
+    (["--algos", "ppo,dqn"], "--algos"),
+    (["--timesteps", "0"], "--timesteps"),
+    (["--timesteps", "-5"], "--timesteps"),
+    (["--timesteps", "lots"], "--timesteps"),
+    (["--seeds", "0"], "--seeds"),
+])
+def test_cli_errors_are_one_line_exit_2(extra: list[str], flag: str, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from lqr_gym.cli import main
+
+    code = main(["compare", "--out", str(tmp_path), "--no-progress", *extra])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("lqr-gym compare: error:") and flag in err, err
+
+
+def test_cli_unwritable_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from lqr_gym.cli import main
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")  # a directory cannot be made under a file, even as root
+    code = main(["compare", "--out", str(blocker / "results"), "--algos", "none", "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "--out" in err and "cannot write" in err, err
+
+
+def test_cli_compare_analytic_only_prints_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from lqr_gym.cli import main
+
+    code = main(["compare", "--out", str(tmp_path), "--algos", "none", "--episodes", "4", "--no-progress",
+                 "--env-kwargs", "horizon=50"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "LQR (exact optimum)" in out and "J*" in out and "gap %" in out
+    j_star = LQRAgent.from_env(gym.make(TASK, horizon=50)).expected_cost()
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert doc["tasks"][0]["J_star"] == pytest.approx(j_star, rel=1e-12)
