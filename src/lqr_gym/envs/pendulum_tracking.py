@@ -189,6 +189,11 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         b = as_scalar("action_bound", action_bound, minimum=0.0, strict=True)
         self.action_bound: FloatArray = np.array([float(np.float32(b))])
         """Torque limit ``(1,)`` (float32-representable)."""
+        self.x0_mean: FloatArray = np.array(self.reference.x[0])
+        """Mean initial state ``x*_0 = (π, 0)`` (read by planners such as ``ILQRAgent.from_env``)."""
+        self.x0_cov: FloatArray = np.diag(self.x0_std**2)
+        self.angle_indices: tuple[int, ...] = (0,)
+        """``θ`` is an angle (wrapped in the observation)."""
         self.observe_time = as_bool("observe_time", observe_time)
         self.action_space = spaces.Box(-np.float32(b), np.float32(b), shape=(1,), dtype=np.float32)
         high = np.array([np.pi, OBSERVATION_BOUND] + ([1.0] if self.observe_time else []))
