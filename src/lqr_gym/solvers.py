@@ -752,6 +752,14 @@ def solve_dare(
         # Doubling needs (Q, A) detectable; the direct method does not (it only excludes unobservable
         # modes on the unit circle), so let it decide before giving up.
         result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
+        method = "schur"
+    if result is not None and method == "schur":
+        # The U₁ conditioning test of _dare_schur is scale-dependent: with large weights an unreachable
+        # unstable mode can pass it and give a non-stabilising V. Certify the closed loop (cheap).
+        VB = result[0].dot(B_arr)
+        K = -_dgesv(R_arr + B_arr.T.dot(VB), P_arr.T + VB.T.dot(A_arr))[2]
+        if not _is_schur_stable(A_arr + B_arr.dot(K)):
+            result = None
     if result is None:
         check_stabilisable(A_arr, B_arr)
         raise SolverError(
