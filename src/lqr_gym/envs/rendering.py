@@ -91,6 +91,9 @@ class Renderer:
         draw(pg, surf)
         surf = pg.transform.flip(surf, False, True)  # draw with y up, show with y down
         if caption_text and self._font is not None:
+            if not pg.font.get_init():  # another renderer's close() shut pygame's font module down
+                pg.font.init()
+                self._font = pg.font.Font(None, 20)
             surf.blit(self._font.render(caption_text, True, TEXT), (8, 8))
         self._screen.blit(surf, (0, 0))
         if self.mode == "human":
