@@ -138,17 +138,24 @@ def test_pendulum_jacobian_at_upright_is_the_corrected_notes_formula():
     assert_array_equal(B[0], np.array([[0.5 * dt**2], [dt]]))
 
 
-def test_pendulum_jacobian_at_upright_equals_linear_pendulum_env():
+@pytest.mark.parametrize(
+    "params", [{}, {"g": 9.81, "l": 0.7, "m": 1.3, "dt": 0.02}, {"g": 3.0, "l": 2.0, "m": 0.25, "dt": 0.1}]
+)
+def test_pendulum_jacobian_at_upright_equals_linear_pendulum_env(params):
+    """DESIGN.md: nonlinear and linear pendulums are the same physics (exactly, at the defaults)."""
     import gymnasium as gym
 
     import lqr_gym  # noqa: F401 - registers the envs
 
     assert importlib.util.find_spec("lqr_gym.envs.linear_pendulum") is not None
-    env = gym.make("lqr_gym/LinearPendulum-v0")
+    env = gym.make("lqr_gym/LinearPendulum-v0", **params)
     problem = env.unwrapped.problem
-    A, B = PendulumModel().jacobians(np.zeros(2), np.zeros(1))
-    assert_allclose(A, problem.A[0], rtol=0, atol=1e-15)
-    assert_allclose(B, problem.B[0], rtol=0, atol=1e-15)
+    A, B = PendulumModel(**params).jacobians(np.zeros(2), np.zeros(1))
+    if not params:
+        assert_array_equal(A, problem.A[0])
+        assert_array_equal(B, problem.B[0])
+    assert_allclose(A, problem.A[0], rtol=1e-15, atol=1e-15)
+    assert_allclose(B, problem.B[0], rtol=1e-15, atol=1e-15)
     env.close()
 
 

@@ -336,3 +336,13 @@ def test_pickle_round_trip(name):
     a = np.array([0.3], dtype=np.float32)
     assert_array_equal(clone.step(a)[0], env.step(a)[0])
     assert isinstance(clone.model, (PendulumModel, CartPoleModel))
+
+
+def test_missing_pygame_gives_a_clear_error(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pygame", None)  # makes `import pygame` fail
+    env = make("PendulumBalance-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    with pytest.raises(gym.error.DependencyNotInstalled, match=r"lqr_gym\[render\]"):
+        env.render()
