@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import typing
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,7 @@ from lqr_gym import LQProblem
 from lqr_gym.agents import BaseAgent, LinearFeedbackAgent, LQRAgent, read_env
 from lqr_gym.agents import io as agent_io
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, NotStabilisableError
-from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr
+from lqr_gym.solvers import DareMethod, evaluate_linear_policy, expected_cost, solve_lqr
 
 DT, ALPHA = 0.05, 10.0
 A_PEND = np.array([[1 + 0.5 * DT**2 * ALPHA, DT], [ALPHA * DT, 1.0]])
@@ -231,8 +232,9 @@ def test_broken_motor_is_finite_horizon_only() -> None:
     problem = LQProblem.create(A, B, np.eye(4), [[0.1]], horizon=20, x0_cov=0.01 * np.eye(4))
     agent = LQRAgent.from_problem(problem)
     assert np.isfinite(agent.expected_cost())
-    with pytest.raises(NotStabilisableError):
-        LQRAgent.from_problem(problem, infinite_horizon=True)
+    for method in typing.get_args(DareMethod):  # whatever the DARE solver returns, no unstable K gets out
+        with pytest.raises(NotStabilisableError, match=r"λ=1\.16"):
+            LQRAgent.from_problem(problem, infinite_horizon=True, method=method)
 
 
 def test_constructor_arguments_are_checked() -> None:

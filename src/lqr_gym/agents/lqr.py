@@ -20,12 +20,13 @@ import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
 from lqr_gym.agents.base import LinearFeedbackAgent, _meta, read_env
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, SolverError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import (
     DareMethod,
     LQSolution,
     StationaryLQR,
+    check_stabilisable,
     evaluate_linear_policy,
     expected_cost,
     solve_lqr,
@@ -38,6 +39,23 @@ FloatArray = NDArray[np.float64]
 _METHODS: tuple[str, ...] = get_args(DareMethod)
 DEFAULT_DARE_METHOD = "doubling"
 """DARE solver used by ``LQRAgent(..., infinite_horizon=True)`` unless ``method`` is given."""
+
+
+def _require_stabilising(problem: LQProblem, solution: StationaryLQR) -> None:
+    """The stationary policy must make ``A + BK`` Schur stable; otherwise say why (PBH names the mode).
+
+    A guard on the agent's contract whatever the DARE method returns: an unstabilisable system raises
+    :class:`~lqr_gym.errors.NotStabilisableError` from :func:`lqr_gym.solvers.check_stabilisable`.
+    """
+    A, B = problem.A[0], problem.B[0]
+    rho = float(np.max(np.abs(np.linalg.eigvals(A + B @ solution.K))))
+    if rho < 1.0:
+        return
+    check_stabilisable(A, B)
+    raise SolverError(
+        f"the DARE solver (method={solution.method!r}) returned a gain with spectral radius ρ(A+BK)={rho:.6g} >= 1 "
+        "although (A, B) is stabilisable; try another method"
+    )
 
 
 class LQRAgent(LinearFeedbackAgent):
@@ -100,6 +118,7 @@ class LQRAgent(LinearFeedbackAgent):
         if self.infinite_horizon:
             self.method = DEFAULT_DARE_METHOD if method is None else method
             self.solution = stationary_lqr(problem, method=self.method)  # type: ignore[arg-type]
+            _require_stabilising(problem, self.solution)
         else:
             self.solution = solve_lqr(problem)
         super().__init__(self.solution.K, self.solution.k, problem=problem, observe_time=observe_time,
