@@ -412,7 +412,7 @@ def test_bad_kwargs_are_refused_naming_the_argument(changes: dict, argument: str
     ("lqr_gym/SmoothPendulum-v0", {"smoothness": -1.0}, "smoothness"),
     ("lqr_gym/RandomLQR-v0", {"n": 0}, "n"),
     ("lqr_gym/Laplacian-v0", {"horizon": -3}, "horizon"),
-    ("lqr_gym/LinearPendulum-v0", {"render_mode": "human"}, "render_mode"),
+    ("lqr_gym/LinearPendulum-v0", {"render_mode": "ansi"}, "render_mode"),
 ])
 def test_bad_task_kwargs_are_refused(env_id: str, kwargs: dict, argument: str) -> None:
     with warnings.catch_warnings():
@@ -671,3 +671,27 @@ def test_env_class_argument_of_the_generic_vector_env() -> None:
     with pytest.raises(TypeError):
         LinearQuadraticVectorEnv(2, env_class=dict)  # type: ignore[arg-type]
     assert isinstance(LinearQuadraticVectorEnv(2).template_env_class(), LinearQuadraticEnv)
+
+
+@pytest.mark.parametrize("env_id", ["lqr_gym/LinearPendulum-v0", "lqr_gym/BrokenMotorPendulums-v0",
+                                    "lqr_gym/RandomLQR-v0"])
+def test_rgb_array_rendering(env_id: str) -> None:
+    pytest.importorskip("pygame")
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0, options={"x0": np.full(env.unwrapped.problem.n, 0.3)})
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert not np.array_equal(env.render(), np.full_like(frame, 255))
+    clone = pickle.loads(pickle.dumps(env))
+    np.testing.assert_array_equal(clone.render(), env.render())
+    env.close()
+    env.close()
+    venv = gym.make_vec(env_id, num_envs=2, render_mode="rgb_array")
+    venv.reset(seed=0)
+    frames = venv.render()
+    assert len(frames) == 2 and frames[0].shape == frame.shape
+    venv.close()
+    from stable_baselines3.common.env_util import make_vec_env
+
+    assert make_vec_env(env_id, n_envs=2).reset().shape[0] == 2  # SB3 asks for rgb_array by default

@@ -58,6 +58,8 @@ class AffinePendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0,)
+
     def __init__(
         self,
         *,

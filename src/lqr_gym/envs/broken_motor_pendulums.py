@@ -82,6 +82,8 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0, 2)
+
     def __init__(
         self,
         *,

@@ -72,6 +72,8 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0,)
+
     def __init__(
         self,
         *,

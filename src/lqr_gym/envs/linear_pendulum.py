@@ -157,6 +157,8 @@ class LinearPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0,)
+
     def __init__(
         self,
         *,

@@ -27,6 +27,8 @@ Conventions shared by every linear env
   "normalise your action space" warning — and each task's initial distribution is chosen so the optimal
   policy never comes close to it. Other bounds work, with that checker warning. The bound is stored rounded
   to ``float32`` so the Box and the clipping agree exactly.
+* ``render_mode="rgb_array"`` (needs pygame): pendulum tasks draw their pendulum(s), others the state as
+  bars. It is accepted so tools that ask for it by default (SB3's ``make_vec_env``) work unchanged.
 * ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``cost`` (``= −reward``), ``t`` (index of the
   stage just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped``
   (clipped actions so far this episode). ``reset`` returns an empty ``info``.
@@ -262,6 +264,7 @@ class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     * ``x0_mean`` (default 0), ``x0_cov`` (default ``I``): the initial distribution.
     * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
+    * ``render_mode``: ``None`` or ``"rgb_array"``.
 
     Bad values raise :class:`~lqr_gym.errors.InvalidArgumentError` (a ``ValueError``) naming the argument.
 
@@ -270,7 +273,10 @@ class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": []}  # noqa: RUF012
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012
+
+    pendulum_angles: ClassVar[tuple[int, ...]] = ()
+    """State indices of pendulum angles to draw as pendulums; empty: draw the state as bars."""
 
     def __init__(
         self,
@@ -337,9 +343,10 @@ class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     # ------------------------------------------------------------------ construction
     def _setup(self, problem: LQProblem, action_bound: ArrayLike, observe_time: bool,
                render_mode: str | None) -> None:
-        if render_mode is not None:
-            raise InvalidArgumentError("render_mode", f"this env has no render modes, got {render_mode!r}")
-        self.render_mode = None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidArgumentError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._renderer: Any = None
         self.problem: LQProblem = problem
         """The :class:`LQProblem` the env simulates (agents build from it)."""
         self.observe_time: bool = as_bool("observe_time", observe_time)
@@ -502,6 +509,59 @@ class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
         }
         return self._observation(x, t), -cost, False, truncated, info
 
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> NDArray[np.uint8] | None:
+        """An ``(H, W, 3)`` uint8 frame (``render_mode="rgb_array"``; needs pygame, ``lqr_gym[render]``).
+
+        Pendulum tasks draw their pendulum(s) with the applied torque as an arrow (the default initial
+        spread is a few milliradians, so they look upright); other systems draw the state as bars scaled
+        to five initial standard deviations.
+        """
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
+            return None
+        from lqr_gym.envs.rendering import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer("rgb_array", 500, 500, self.metadata["render_fps"], type(self).__name__)
+        text = f"t = {min(self._t, self._T)}/{self._T}"
+        frame: NDArray[np.uint8] | None = self._renderer.frame(self._draw, text)
+        return frame
+
+    def _draw(self, pg: Any, surf: Any) -> None:
+        x = self._z[: self._n]
+        u = self._z[self._n1 : self._m] / self.action_bound if self._t > 0 else np.zeros(self._kernel.k)
+        if self.pendulum_angles:
+            from lqr_gym.envs.rendering import draw_pendulum
+
+            w, h = surf.get_size()
+            cols = len(self.pendulum_angles)
+            for j, i in enumerate(self.pendulum_angles):
+                sub = surf.subsurface((j * w // cols, 0, w // cols, h))
+                draw_pendulum(pg, sub, float(x[i]), float(u[j]) if j < len(u) else 0.0)
+            return
+        w, h = surf.get_size()
+        scale = 5.0 * np.sqrt(np.maximum(np.diag(self.problem.x0_cov), 0.0))
+        scale[scale == 0.0] = 1.0
+        values = np.clip(x / scale, -1.0, 1.0)
+        width = w / (2 * len(values) + 1)
+        pg.draw.line(surf, (90, 90, 90), (0, h / 2), (w, h / 2), 1)
+        for i, v in enumerate(values):
+            top = h / 2 + max(v, 0.0) * 0.45 * h
+            height = abs(v) * 0.45 * h
+            pg.draw.rect(surf, (204, 77, 77), pg.Rect(width * (2 * i + 1), top - height, width, max(height, 1)))
+
+    def close(self) -> None:
+        """Release the renderer (if any); safe to call twice."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle; a copy makes its own
+        return state
+
     def __repr__(self) -> str:
         p = self.problem
         return f"{type(self).__name__}(n={p.n}, k={p.k}, horizon={p.horizon})"
@@ -541,7 +601,9 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
     """
 
     env_class: ClassVar[type[LinearQuadraticEnv]] = LinearQuadraticEnv
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
+    metadata = {  # noqa: RUF012
+        "render_modes": ["rgb_array"], "render_fps": 20, "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
     def __init__(self, num_envs: int = 1, *, env_class: type[LinearQuadraticEnv] | None = None,
                  **kwargs: Any) -> None:
@@ -555,7 +617,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.problem: LQProblem = template.problem
         self.observe_time: bool = template.observe_time
         self.action_bound: FloatArray = template.action_bound
-        self.render_mode = None
+        self.render_mode = template.render_mode
+        self._template = template
         self.metadata = dict(type(self).metadata)
         self.single_observation_space = template.observation_space
         self.single_action_space = template.action_space
@@ -847,8 +910,25 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         obs = self._observations(Zt[:n])
         return obs, -cost, np.zeros(N, dtype=np.bool_), truncated.copy(), infos
 
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One frame per sub-env (``render_mode="rgb_array"``), drawn like the single env draws."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; use render_mode='rgb_array'")
+            return None
+        tmpl = self._template
+        Zt = self._Zt
+        frames = []
+        for i in range(self.num_envs):
+            tmpl._z[:] = Zt[:, i]
+            tmpl._t = int(self._ts[i])
+            frame = tmpl.render()
+            assert frame is not None
+            frames.append(frame)
+        return tuple(frames)
+
     def close_extras(self, **kwargs: Any) -> None:
-        """Nothing to release."""
+        """Release the renderer (if any)."""
+        self._template.close()
 
     def __repr__(self) -> str:
         name = self.spec.id if self.spec is not None else self.template_env_class.__name__

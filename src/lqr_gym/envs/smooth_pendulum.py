@@ -88,6 +88,8 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0,)
+
     def __init__(
         self,
         *,

@@ -69,6 +69,8 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    pendulum_angles = (0,)
+
     def __init__(
         self,
         *,
