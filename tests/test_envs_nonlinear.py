@@ -346,3 +346,19 @@ def test_missing_pygame_gives_a_clear_error(monkeypatch):
     env.reset(seed=0)
     with pytest.raises(gym.error.DependencyNotInstalled, match=r"lqr_gym\[render\]"):
         env.render()
+
+
+def test_closing_one_renderer_leaves_the_others_working():
+    pytest.importorskip("pygame")
+    a = make("PendulumSwingUp-v0", render_mode="rgb_array")
+    b = make("CartPoleBalance-v0", render_mode="rgb_array")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    a.render()
+    b.render()
+    a.close()
+    assert b.render().shape == (400, 600, 3)
+    a.reset(seed=0)
+    assert a.render().shape == (500, 500, 3)  # and a closed env renders again after reset
+    a.close()
+    b.close()

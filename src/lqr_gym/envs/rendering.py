@@ -104,11 +104,11 @@ class Renderer:
         return np.ascontiguousarray(np.transpose(pg.surfarray.pixels3d(self._screen), (1, 0, 2)), dtype=np.uint8)
 
     def close(self) -> None:
-        """Close the window (if any) and release pygame; safe to call twice."""
+        """Close the window (if any); safe to call twice. Other renderers keep working."""
         if self._screen is not None and self._pg is not None:
             if self.mode == "human":
                 self._pg.display.quit()
-            self._pg.font.quit()
+            # pygame's font module is shared by every renderer in the process: leave it initialised
         self._screen = None
 
 
