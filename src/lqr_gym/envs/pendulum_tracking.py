@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym.costs import Cost, swingup_cost
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.envs.linear_quadratic import OBSERVATION_BOUND, as_bool, as_scalar
+from lqr_gym.envs.rendering import Renderer, draw_pendulum
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
 from lqr_gym.validation import as_finite_array, as_int
@@ -29,6 +30,7 @@ __all__ = ["PendulumTrackingEnv"]
 FloatArray = NDArray[np.float64]
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
+GHOST = (200, 200, 200)
 
 TRACKING_Q = np.diag([1.0, 0.1])
 """Default state weight on ``x − x*`` (the swing-up benchmark's ``θ² + 0.1θ̇²``)."""
@@ -207,8 +209,7 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         self._t = self._T  # "episode over" until reset
         self._n_clipped = 0
         self._last_u = 0.0
-        self._screen: Any = None
-        self._clock: Any = None
+        self._renderer: Renderer | None = None
 
     def _setup_fast_path(self) -> None:
         """Plain-float copies of the model, cost and reference for :meth:`step`."""
@@ -346,60 +347,37 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         return self._obs(), -cost, False, truncated, info
 
     # ------------------------------------------------------------------ rendering
+    def _draw(self, pg: Any, surface: Any) -> None:
+        """The reference's pendulum as a grey ghost, the true one over it (shared look of the nonlinear envs)."""
+        w, h = surface.get_size()
+        cx, cy, r = w / 2.0, h / 2.0, min(w, h) / 2.0 / 1.25
+        th_ref = float(self.reference.x[min(self._t, self._T), 0])
+        tip = (round(cx + r * math.sin(th_ref)), round(cy + r * math.cos(th_ref)))
+        pg.draw.line(surface, GHOST, (round(cx), round(cy)), tip, 7)
+        pg.draw.circle(surface, GHOST, tip, 9)
+        draw_pendulum(pg, surface, self._th, self._last_u / self._b)
+
     def render(self) -> NDArray[np.uint8] | None:
-        """Draw the true pendulum (red) over the reference's (grey ghost); ``rgb_array`` or a window."""
+        """Draw the true pendulum over the reference's (grey): an ``(H, W, 3)`` frame or a window."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode (use render_mode='rgb_array' or 'human')")
+            gym.logger.warn("render() called without a render mode; make the env with render_mode='rgb_array' "
+                            "or render_mode='human'")
             return None
-        try:
-            import pygame
-        except ImportError as exc:  # pragma: no cover - optional dependency
-            raise gym.error.DependencyNotInstalled('pygame is needed to render: pip install "lqr_gym[render]"') from exc
-        size = 500
-        if self._screen is None:
-            pygame.init()
-            if self.render_mode == "human":
-                pygame.display.init()
-                self._screen = pygame.display.set_mode((size, size))
-            else:
-                self._screen = pygame.Surface((size, size))
-        if self._clock is None:
-            self._clock = pygame.time.Clock()
-        surf = pygame.Surface((size, size))
-        surf.fill((255, 255, 255))
-        scale = size / 2.6 / max(1.0, self.length_scale)
-        cx = cy = size // 2
-
-        def tip(theta: float, length: float) -> tuple[int, int]:
-            return (int(cx + scale * length * math.sin(theta)), int(cy - scale * length * math.cos(theta)))
-
-        t_ref = min(self._t, self._T)
-        ghost = tip(float(self.reference.x[t_ref, 0]), 1.0)
-        pygame.draw.line(surf, (190, 190, 190), (cx, cy), ghost, 6)
-        pygame.draw.circle(surf, (190, 190, 190), ghost, 14)
-        end = tip(self._th, self.length_scale)
-        pygame.draw.line(surf, (204, 77, 77), (cx, cy), end, 10)
-        pygame.draw.circle(surf, (204, 77, 77), end, int(14 * math.sqrt(self.mass_scale)))
-        pygame.draw.circle(surf, (0, 0, 0), (cx, cy), 5)
-        bar = int(0.4 * size * self._last_u / float(self.action_bound[0]))
-        pygame.draw.rect(surf, (60, 110, 200), pygame.Rect(min(cx, cx + bar), size - 30, abs(bar), 12))
-        self._screen.blit(surf, (0, 0))
-        if self.render_mode == "human":
-            pygame.event.pump()
-            self._clock.tick(self.metadata["render_fps"])
-            pygame.display.flip()
-            return None
-        return np.transpose(np.array(pygame.surfarray.pixels3d(self._screen)), axes=(1, 0, 2))
+        if self._renderer is None:
+            name = type(self).__name__ if self.spec is None else self.spec.id
+            self._renderer = Renderer(self.render_mode, 500, 500, int(self.metadata["render_fps"]), name)
+        return self._renderer.frame(self._draw, f"t = {self._t}/{self._T}  (grey: reference)")
 
     def close(self) -> None:
-        """Close the window, if any."""
-        if self._screen is not None:
-            import pygame
+        """Close the render window, if any (safe to call more than once)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
-            if self.render_mode == "human":
-                pygame.display.quit()
-            pygame.quit()
-            self._screen = None
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle
+        return state
 
     def __repr__(self) -> str:
         return (f"PendulumTrackingEnv(mass_scale={self.mass_scale}, length_scale={self.length_scale}, "
