@@ -304,6 +304,10 @@ def test_pendulum_tracking_other_costs(cost: str) -> None:
     d = x - (0.0 if cost == "swingup" else base.x_ref[0])
     d[0] = wrap_angle(d[0])
     assert -float(r) == pytest.approx(d @ np.diag([1.0, 0.1]) @ d + 0.01 * 1.5**2, rel=1e-12)
+    agent = TrackingLQRAgent.from_env(gym.make(PT, cost=cost))  # "swingup" pays another cost: tracks (2.3.8)
+    assert agent.cost_form == ("2.3.9" if cost == "2.3.9" else "2.3.8")
+    x, _, _, _ = rollout(gym.make(PT, cost=cost), agent, seed=0)
+    assert abs(wrap_angle(x[-1, 0])) < 0.02
     with pytest.raises(InvalidArgumentError, match="cost"):
         gym.make(PT, cost="other")
 

@@ -213,8 +213,16 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
 
     def _setup_fast_path(self) -> None:
         """Plain-float copies of the model, cost and reference for :meth:`step`."""
-        m = self.true_model
-        self._alpha, self._fr, self._inertia, self._dt = m.alpha, m.friction, m.inertia, m.dt
+        from lqr_gym.ilqr import float_step
+
+        fstep = float_step(self.true_model)  # the model's step on floats, checked against model.step
+        if fstep is None:  # pragma: no cover - PendulumModel always has one
+            model = self.true_model
+
+            def fstep(x: list[float], u: list[float]) -> list[float]:
+                return [float(v) for v in model.step(np.array(x), np.array(u))]
+
+        self._fstep = fstep
         self._b = float(self.action_bound[0])
         self._noisy = bool(np.any(self.noise_std))
         T = self._T
@@ -308,7 +316,7 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         if clipped:
             u = b if u > b else -b
             self._n_clipped += 1
-        # Scalar fast path of self.cost.stage and self.true_model.step (tests check both agree with them).
+        # Scalar fast path of self.cost.stage (a test checks it against it) and of self.true_model.step.
         th, om = self._th, self._om
         q00, q01, q11, r = self._w
         d0 = th - self._xr0[t]
@@ -316,10 +324,7 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
         d1 = om - self._xr1[t]
         e = u - self._ur[t]
         stage = q00 * d0 * d0 + 2.0 * q01 * d0 * d1 + q11 * d1 * d1 + r * e * e
-        acc = self._alpha * math.sin(th) + (u - self._fr * om) / self._inertia
-        dt = self._dt
-        nth = th + dt * om + 0.5 * dt**2 * acc
-        nom = om + dt * acc
+        nth, nom = self._fstep([th, om], [u])
         if self._noisy:
             w = self.np_random.standard_normal(2)
             nth += float(self.noise_std[0] * w[0])
