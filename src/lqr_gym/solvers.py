@@ -581,7 +581,10 @@ def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: F
     ``V = U₂U₁⁻¹``. Returns ``None`` when no stabilising solution is found (the caller then runs PBH).
     """
     n = A.shape[0]
-    Ar, Qr, G = _reduce_cross_term(A, B, Q, R, P)
+    # (2.2.15) is homogeneous in (Q, R, P): solve with weights of unit scale, rescale V at the end. Without
+    # this the pencil mixes entries of very different size and QZ loses digits (e.g. Q ~ 1e5).
+    scale = max(float(np.abs(Q).max()), float(np.abs(R).max()), float(np.abs(P).max()), 1e-300)
+    Ar, Qr, G = _reduce_cross_term(A, B, Q / scale, R / scale, P / scale)
     L = np.zeros((2 * n, 2 * n))
     Mm = np.zeros((2 * n, 2 * n))
     L[:n, :n] = Ar
@@ -606,7 +609,19 @@ def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: F
     Vt, info = _dgetrs(lu, piv, Z[n:, :n].T)  # Vᵀ = U₁⁻ᵀU₂ᵀ
     if info != 0 or not np.all(np.isfinite(Vt)):
         return None
-    return 0.5 * (Vt + Vt.T), 1
+    V = (0.5 * scale) * (Vt + Vt.T)
+    # Accept only THE stabilising solution, accurately: the DARE also has non-stabilising solutions
+    # (e.g. when a mode is unreachable), and QZ can lose digits on badly scaled problems.
+    VB = V.dot(B)
+    Quu = R + B.T.dot(VB)
+    S = VB.T.dot(A) + P.T
+    K = -_dgesv(Quu, S)[2]
+    residual = V - Q - A.T.dot(V.dot(A)) - S.T.dot(K)
+    r = residual.ravel()
+    v = V.ravel()
+    if not r.dot(r) <= 1e-22 * v.dot(v) or not _is_schur_stable(A + B.dot(K)):
+        return None
+    return V, 1
 
 
 def _is_schur_stable(M: FloatArray, max_squarings: int = 40) -> bool:
@@ -707,8 +722,8 @@ def solve_dare(
         ``"schur"`` (direct: generalised Schur method), ``"doubling"`` (structure-preserving doubling,
         quadratic convergence), ``"value_iteration"`` (the notes' fixed-point iteration of (2.2.14), with
         ``tol`` and ``max_iter``), ``"scipy"`` (``scipy.linalg.solve_discrete_are``, as a reference), or
-        ``"auto"`` (default: ``"schur"`` for ``n <= 3``, ``"doubling"`` above — the faster of the two
-        here, see ``scripts/bench_core.py``).
+        ``"auto"`` (default: ``"doubling"``, the fastest here at every size — ``scripts/bench_core.py`` —
+        falling back to ``"schur"`` when ``(Q, A)`` is not detectable).
     tol, max_iter
         Tolerance and iteration cap of the iterative methods (defaults 100 doublings, 100000 VI steps).
 
@@ -732,7 +747,7 @@ def solve_dare(
     R_arr = as_finite_array("R", R, ndim=2)
     P_arr = np.zeros_like(B_arr) if P is None else as_finite_array("P", P, ndim=2)
     if method == "auto":
-        method = "schur" if A_arr.shape[0] <= 3 else "doubling"
+        method = "doubling"
     result: tuple[FloatArray, int] | None
     if method == "schur":
         result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
@@ -752,6 +767,9 @@ def solve_dare(
         # Doubling needs (Q, A) detectable; the direct method does not (it only excludes unobservable
         # modes on the unit circle), so let it decide before giving up.
         result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
+    elif result is None and method == "schur":
+        # QZ may be too inaccurate on an ill-conditioned pencil; doubling is the second opinion.
+        result = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
         method = "schur"
     if result is not None and method == "schur":
         # The U₁ conditioning test of _dare_schur is scale-dependent: with large weights an unreachable
