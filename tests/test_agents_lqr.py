@@ -479,3 +479,17 @@ def test_pickle_module_is_never_needed(tmp_path: Path, monkeypatch: pytest.Monke
     monkeypatch.setattr(pickle, "load", refuse)
     monkeypatch.setattr(pickle, "loads", refuse)
     assert BaseAgent.load(path).horizon == 30
+
+
+def test_read_env_reads_gymnasium_and_sb3_vector_envs() -> None:
+    """One reader for every env flavour: Gymnasium's get_attr takes no indices, SB3's does."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    gym_vec = gym.vector.SyncVectorEnv([lambda: gym.make("lqr_gym/LinearPendulum-v0") for _ in range(2)])
+    sb3_vec = DummyVecEnv([lambda: gym.make("lqr_gym/LinearPendulum-v0")])
+    single = gym.make("lqr_gym/LinearPendulum-v0").unwrapped.problem
+    for env in (gym_vec, sb3_vec):
+        info = read_env(env)
+        assert info.problem is not None
+        np.testing.assert_array_equal(info.problem.A, single.A)
+        assert info.observe_time is False

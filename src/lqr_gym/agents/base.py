@@ -131,21 +131,39 @@ def read_env(env: Any) -> EnvInfo:
             action_bound=getattr(base, "action_bound", None),
             unwrapped=base,
         )
-    if hasattr(env, "get_attr"):  # stable-baselines3 VecEnv
-        def first(name: str) -> Any:
-            try:
-                return env.get_attr(name, indices=[0])[0]
-            except AttributeError:
-                return None
-
+    if hasattr(env, "get_attr"):  # a vector env: ask its first sub-env
         return EnvInfo(
-            problem=first("problem"),
-            observe_time=bool(first("observe_time")),
+            problem=env_attribute(env, "problem"),
+            observe_time=bool(env_attribute(env, "observe_time")),
             action_dtype=dtype,
-            action_bound=first("action_bound"),
+            action_bound=env_attribute(env, "action_bound"),
             unwrapped=None,
         )
     return EnvInfo(problem=None, observe_time=False, action_dtype=dtype, action_bound=None, unwrapped=base)
+
+
+def env_attribute(env: Any, name: str, base: Any = None) -> Any:
+    """``name`` from ``base`` (an unwrapped env), else from the first sub-env of a vector env; ``None`` if absent.
+
+    Handles both vector APIs: stable-baselines3's ``VecEnv`` (``has_attr`` first — a ``get_attr`` of a missing
+    attribute kills a ``SubprocVecEnv`` worker — then ``get_attr(name, indices=[0])``) and Gymnasium's
+    ``VectorEnv`` (``get_attr(name)``, which takes no indices).
+    """
+    if base is not None and hasattr(base, name):
+        return getattr(base, name)
+    has = getattr(env, "has_attr", None)
+    if has is not None:  # stable-baselines3 VecEnv
+        try:
+            return env.get_attr(name, indices=[0])[0] if has(name) else None
+        except AttributeError:
+            return None
+    getter = getattr(env, "get_attr", None)
+    if getter is None:
+        return None
+    try:
+        return getter(name)[0]  # Gymnasium VectorEnv
+    except (AttributeError, TypeError, IndexError):
+        return None
 
 
 # --------------------------------------------------------------------------- the interface

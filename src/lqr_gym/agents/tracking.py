@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from lqr_gym.agents.base import EnvInfo, IntArray, LinearFeedbackAgent, _meta, read_env
+from lqr_gym.agents.base import IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
@@ -147,45 +147,8 @@ def tracking_problem(
     return problem, shift
 
 
-def _env_attr(env: Any, base: Any, name: str) -> Any:
-    """``name`` from the base env, else from the first sub-env of a vector env (SB3 ``VecEnv`` or Gymnasium)."""
-    if base is not None and hasattr(base, name):
-        return getattr(base, name)
-    getter = getattr(env, "get_attr", None)
-    if getter is None:
-        return None
-    try:
-        return getter(name, indices=[0])[0]  # stable-baselines3 VecEnv
-    except TypeError:
-        pass
-    except AttributeError:
-        return None
-    try:
-        return getter(name)[0]  # Gymnasium VectorEnv
-    except (AttributeError, TypeError, IndexError):
-        return None
-
-
-def _read_env(env: Any) -> EnvInfo:
-    """:func:`~lqr_gym.agents.base.read_env`, also for Gymnasium vector envs of envs without an LQ problem.
-
-    ``read_env`` asks those through SB3's ``get_attr(name, indices=...)`` signature, which Gymnasium's
-    ``SyncVectorEnv.get_attr(name)`` does not take; read ``observe_time`` from the first sub-env instead.
-    """
-    try:
-        return read_env(env)
-    except TypeError:
-        space = getattr(env, "single_action_space", None)
-        dtype = np.dtype(getattr(space, "dtype", np.float64))
-        if dtype.name not in ("float32", "float64"):
-            dtype = np.dtype(np.float64)
-        return EnvInfo(problem=_env_attr(env, None, "problem"),
-                       observe_time=bool(_env_attr(env, None, "observe_time")), action_dtype=dtype,
-                       action_bound=_env_attr(env, None, "action_bound"), unwrapped=None)
-
-
 def _env_reference(env: Any, base: Any) -> Reference:
-    ref = _env_attr(env, base, "reference")
+    ref = env_attribute(env, "reference", base)
     if not isinstance(ref, Reference):
         raise InvalidArgumentError(
             "env", "has no tracking reference (env.unwrapped.reference); use a tracking task such as "
@@ -348,22 +311,22 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         InvalidArgumentError
             If the env has no reference.
         """
-        info = _read_env(env)
+        info = read_env(env)
         base = info.unwrapped
         ref = _env_reference(env, base)
-        form = cost if cost is not None else (_env_attr(env, base, "tracking_cost_form") or "2.3.8")
+        form = cost if cost is not None else (env_attribute(env, "tracking_cost_form", base) or "2.3.8")
         if form not in ("2.3.8", "deviation", "2.3.9", "control"):
             form = "2.3.8"
-        Qw = _env_attr(env, base, "tracking_Q") if Q is None else Q
-        Rw = _env_attr(env, base, "tracking_R") if R is None else R
-        Qfw = _env_attr(env, base, "tracking_Qf") if Qf is None else Qf
+        Qw = env_attribute(env, "tracking_Q", base) if Q is None else Q
+        Rw = env_attribute(env, "tracking_R", base) if R is None else R
+        Qfw = env_attribute(env, "tracking_Qf", base) if Qf is None else Qf
         if Qw is None or Rw is None:
             raise InvalidArgumentError("env", "has no tracking weights (tracking_Q, tracking_R); pass Q and R")
         problem = info.problem
         if isinstance(problem, LQProblem):
             return cls.from_linear(problem.A, problem.B, problem.c, ref, Qw, Rw, Qfw, cost=form, problem=problem,
                                    observe_time=info.observe_time, action_dtype=info.action_dtype)
-        model = _env_attr(env, base, "nominal_model")
+        model = env_attribute(env, "nominal_model", base)
         if not isinstance(model, DynamicsModel):
             raise InvalidArgumentError("env", "has neither an LQ problem nor a nominal_model to linearise")
         return cls.from_model(model, ref, Qw, Rw, Qfw, cost=form, observe_time=info.observe_time,
@@ -451,7 +414,7 @@ class ReplayAgent(LinearFeedbackAgent):
     @classmethod
     def from_env(cls, env: Any) -> ReplayAgent:
         """Replay the controls of ``env.unwrapped.reference`` (wrapped or vector env)."""
-        info = _read_env(env)
+        info = read_env(env)
         ref = _env_reference(env, info.unwrapped)
         problem = info.problem if isinstance(info.problem, LQProblem) else None
         return cls(ref.u, observation_dim=ref.n, problem=problem, observe_time=info.observe_time,
