@@ -40,8 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from lqr_gym.agents.base import BaseAgent, IntArray, _meta
-from lqr_gym.agents.tracking import _env_attr, _read_env
+from lqr_gym.agents.base import BaseAgent, EnvInfo, IntArray, _meta, read_env
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.dynamics.cartpole import CartPoleModel
@@ -111,6 +110,26 @@ def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
             "cost.x_goal": np.array(cost.x_goal)}
 
 
+def _env_attribute(env: Any, base: Any, name: str) -> Any:
+    """``name`` from the base env, else from the first sub-env of a vector env (``None`` if absent).
+
+    SB3 ``VecEnv``: ``has_attr`` first — a ``get_attr`` of a missing attribute kills a ``SubprocVecEnv``
+    worker. Gymnasium vector envs: ``get_attr(name)``.
+    """
+    if base is not None and hasattr(base, name):
+        return getattr(base, name)
+    has = getattr(env, "has_attr", None)
+    if has is not None:
+        return env.get_attr(name, indices=[0])[0] if has(name) else None
+    getter = getattr(env, "get_attr", None)
+    if getter is None:
+        return None
+    try:
+        return getter(name)[0]
+    except (AttributeError, TypeError, IndexError):
+        return None
+
+
 # --------------------------------------------------------------------------- the agent
 class ILQRAgent(BaseAgent):
     """Closed-loop iLQR policy (or receding-horizon iLQR with ``mpc=True``); see the module docstring.
@@ -137,7 +156,9 @@ class ILQRAgent(BaseAgent):
         nominal plan from ``x0_mean`` (its feedback ``K_t`` absorbs small initial offsets).
     plan
         A precomputed nominal plan (:class:`~lqr_gym.ilqr.ILQRResult`); default: solve with
-        :func:`~lqr_gym.ilqr.solve_multistart` from ``x0_mean``.
+        :func:`~lqr_gym.ilqr.solve_multistart` from ``x0_mean`` (for DDP: the portfolio is screened with
+        iLQR, then DDP polishes the winner — from the portfolio's starts DDP's own path ends in a worse
+        basin on the swing-up, 510.7 vs 406.0).
     options
         :class:`~lqr_gym.ilqr.ILQROptions` for every solve; ``solver_options`` override single fields.
     observe_time, action_dtype
@@ -214,8 +235,14 @@ class ILQRAgent(BaseAgent):
                 raise InvalidArgumentError("x0_mean", "needed to compute the nominal plan")
             x0 = as_finite_array("x0_mean", x0_mean, ndim=1)
             assert model is not None and cost is not None
+            # The initial-guess portfolio is screened with iLQR (cheaper per iteration, and from the
+            # portfolio it finds the better basin on the swing-up); DDP then polishes the winner.
             plan = solve_multistart(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper,
-                                    options=opts)
+                                    options=replace(opts, second_order=False))
+            if opts.second_order:
+                start = plan.start
+                plan = replace(ilqr(model, cost, x0, plan.U, lower=self.lower, upper=self.upper, options=opts),
+                               start=start)
         if plan.U.shape != (T, k) or plan.X.shape != (T + 1, n):
             raise InvalidArgumentError(
                 "plan", f"expected X ({T + 1}, {n}) and U ({T}, {k}), got {plan.X.shape} and {plan.U.shape}"
@@ -247,11 +274,18 @@ class ILQRAgent(BaseAgent):
         InvalidArgumentError
             If the env has no model/cost (e.g. a linear task: use :class:`~lqr_gym.agents.LQRAgent`).
         """
-        info = _read_env(env)
+        try:
+            info = read_env(env)
+        except TypeError:  # a Gymnasium vector env (its get_attr takes no indices)
+            space = getattr(env, "single_action_space", None)
+            dtype = np.dtype(getattr(space, "dtype", np.float64))
+            info = EnvInfo(problem=None, observe_time=bool(_env_attribute(env, None, "observe_time")),
+                           action_dtype=dtype if dtype.name in ("float32", "float64") else np.dtype(np.float64),
+                           action_bound=_env_attribute(env, None, "action_bound"), unwrapped=None)
         base = info.unwrapped
 
         def attr(name: str) -> Any:
-            return _env_attr(env, base, name)
+            return _env_attribute(env, base, name)
 
         model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
         if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
