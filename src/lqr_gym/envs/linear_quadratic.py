@@ -145,9 +145,9 @@ class _Kernel:
 
     with ``L_t L_tᵀ = Σ_t`` and ``C_t`` half the homogeneous cost Hessian, zero on the noise block.
     ``G1[s] = [[A c B L], [C]]`` (``(n+p, p)``) gives both in one product for the single env;
-    ``G2[s] = [M̃ᵀ | C]`` (``(p, 2p)``) maps a batch ``Z`` to ``[Z_next | Z C]`` for the vector env, where
-    ``M̃`` also carries the homogeneous 1 forward. Stacks have ``S = 1`` entry when the problem is
-    time-invariant, else ``T``.
+    ``GV[s] = [[A c B L], [C₁ 0]]`` (``(n+m, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the
+    same for a feature-major batch ``Zt`` (p, N) in the vector env. Stacks have ``S = 1`` entry when the
+    problem is time-invariant, else ``T``.
     """
 
     T: int
@@ -155,7 +155,7 @@ class _Kernel:
     k: int
     p: int
     G1: FloatArray  # (S, n+p, p)
-    G2: FloatArray  # (S, p, 2p)
+    GV: FloatArray  # (S, n+m, p)
     F: FloatArray  # (n+1, n+1)
     has_terminal: bool
     noisy: bool
@@ -182,11 +182,11 @@ class _Kernel:
         C = np.zeros((S, p, p))
         C[:, :m, :m] = 0.5 * Ch
         G1 = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C], axis=1))
-        G2 = np.ascontiguousarray(np.concatenate([np.swapaxes(Mfull, 1, 2), C], axis=2))
+        GV = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C[:, :m, :]], axis=1))
         F = 0.5 * _terminal_value(problem.Qf, problem.gf, problem.constf)
         L0 = psd_factor(problem.x0_cov) if np.any(problem.x0_cov) else None
         return cls(
-            T=T, n=n, k=k, p=p, G1=G1, G2=G2, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
+            T=T, n=n, k=k, p=p, G1=G1, GV=GV, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
             noisy=noisy, block=max(1, min(T, _NOISE_BLOCK_VALUES // n)), x0_mean=np.array(problem.x0_mean),
             L0=L0, time_invariant=problem.time_invariant,
         )
@@ -583,7 +583,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
     * Autoreset :attr:`AutoresetMode.NEXT_STEP` (Gymnasium's default): the step after a sub-env's episode
       ends resets it and returns its reset observation with reward 0, ``terminated = truncated = False``,
       and no info entries (``_key`` masks ``False``), as ``SyncVectorEnv`` does with an empty reset info.
-    * Infos are Gymnasium's vector dict: each single-env key holds an ``(N,)`` array, with a ``_key`` mask.
+    * Infos are Gymnasium's vector dict: each single-env key holds an ``(N,)`` array, with a ``_key`` mask
+      (fresh every step; within a step all keys share one mask array, since they are present together).
 
     ``step`` is one matrix product for all sub-envs (the state is stored feature-major, ``(p, N)``). It
     never loops over sub-envs except to reset them and, for stochastic tasks, to draw each one's next block
@@ -632,18 +633,15 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._m = kern.n + 1 + kern.k
         self._lo = -self.action_bound
         self._hi = self.action_bound
-        self._lo0 = float(-self.action_bound.max())
         self._hi0 = float(self.action_bound.min())
-        self._GT = np.ascontiguousarray(np.swapaxes(kern.G2, 1, 2))  # (S, 2p, p): W = GT @ Zt
         p = kern.p
-        # Feature-major buffers [Zt_next; C Zt] (2p, N), used alternately: Zt = buffer[:p] is the packed
-        # [x; 1; u; e] of every sub-env, and the product writes the other buffer, so nothing is copied.
-        self._buffers = [np.zeros((2 * p, N)), np.zeros((2 * p, N))]
-        for buf in self._buffers:
-            buf[kern.n] = 1.0
-        self._cur = 0
-        self._tmp = np.empty((p, N))
-        self._ones = np.ones(p)
+        # Feature-major state: Zt (p, N) is the packed [x; 1; u; e] of every sub-env; one product with
+        # GV gives [x_next; C z] for all of them in W (n+m, N).
+        self._Zt = np.zeros((p, N))
+        self._Zt[kern.n] = 1.0
+        self._W = np.empty((kern.n + self._m, N))
+        self._tmp = np.empty((self._m, N))
+        self._ones = np.ones(self._m)
         self._true = np.ones(N, dtype=np.bool_)
         self._eps = np.zeros((kern.block if kern.noisy else 0, kern.n, N))  # noise blocks, (B, n, N)
         self._rngs: list[np.random.Generator | None] = [None] * N
@@ -651,15 +649,12 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._ts = np.full(N, kern.T, dtype=np.int64)
         self._t_sync = kern.T  # common time index of all sub-envs, or -1 when they differ
         self._n_clipped = np.zeros(N, dtype=np.int64)
-        self._autoreset = np.zeros(N, dtype=np.bool_)
+        self._false = np.zeros(N, dtype=np.bool_)  # read-only by convention: the "nobody resets" flags
+        self._autoreset = self._false
         self._any_autoreset = False
         self._started = False
 
     # ------------------------------------------------------------------ attributes
-    @property
-    def _Zt(self) -> FloatArray:
-        return self._buffers[self._cur][: self._kernel.p]
-
     @property
     def state(self) -> FloatArray:
         """``(N, n)`` copy of the true states."""
@@ -789,17 +784,24 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._update_sync()
         return self._observations(self._Zt[: self._n]), {}
 
-    def _read_actions(self, actions: Any) -> tuple[FloatArray, NDArray[np.bool_] | None]:
-        """Validated ``(N, k)`` float64 actions, clipped; and the per-env clip flags (``None``: no clip)."""
-        N, k = self.num_envs, self._k
+    def _load_actions(self, actions: Any) -> NDArray[np.bool_] | None:
+        """Validate the ``(N, k)`` actions, clip them and write them into the packed state's ``u`` rows.
+
+        Returns the per-env clip flags, or ``None`` when nothing was clipped (the fast path).
+        """
+        N, k, n = self.num_envs, self._k, self._n
+        rows = self._Zt[n + 1 : n + 1 + k]
         if type(actions) is np.ndarray and actions.shape == (N, k) and actions.dtype.kind == "f":
+            if k <= 8:
+                for i in range(k):
+                    rows[i] = actions[:, i]
+            else:
+                rows[:] = actions.T
+            # Every entry within the smallest bound? (False for NaN, so NaN/inf and anything that may need
+            # clipping fall through to the exact check below.)
+            if rows.max() <= self._hi0 and rows.min() >= -self._hi0:
+                return None
             U = np.asarray(actions, dtype=np.float64)
-            # Fast path: within the bounds (False for NaN, so NaN/inf fall through to the full check).
-            if k == 1:
-                if U.max() <= self._hi0 and U.min() >= self._lo0:
-                    return U, None
-            elif (U.max(axis=0) <= self._hi).all() and (U.min(axis=0) >= self._lo).all():
-                return U, None
         else:
             U = as_finite_array("actions", actions)
             if U.shape == (N,) and k == 1:
@@ -809,7 +811,9 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         if not np.isfinite(U).all():
             raise InvalidArgumentError("actions", "contains NaN or inf")
         Uc = np.minimum(np.maximum(U, self._lo), self._hi)
-        return Uc, (Uc != U).any(axis=1)
+        rows[:] = Uc.T
+        flags: NDArray[np.bool_] = (Uc != U).any(axis=1)
+        return flags
 
     def step(
         self, actions: Any
@@ -817,9 +821,9 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         """Step every sub-env (autoresetting those whose episode ended at the previous step)."""
         if not self._started:
             raise ResetNeeded("call reset() before step()")
-        U, clip_flags = self._read_actions(actions)
+        clip_flags = self._load_actions(actions)
         kern = self._kernel
-        N, n, m, p, T = self.num_envs, self._n, self._m, kern.p, self._T
+        N, n, m, T = self.num_envs, self._n, self._m, self._T
         Zt = self._Zt
         ts = self._ts
         resetting = self._any_autoreset
@@ -834,8 +838,6 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         synced = self._t_sync >= 0 and not resetting
         terminal = None
         if stepping:
-            for i in range(self._k):
-                Zt[n + 1 + i] = U[:, i]
             if kern.noisy:
                 B = kern.block
                 if synced:
@@ -849,18 +851,16 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                     if due.size:
                         self._refill_noise(due)
                     Zt[m:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
-            nxt = 1 - self._cur
-            W = self._buffers[nxt]
+            W = self._W
             if kern.time_invariant or synced:
-                np.dot(self._GT[0 if kern.time_invariant else self._t_sync], Zt, out=W)
+                np.dot(kern.GV[0 if kern.time_invariant else self._t_sync], Zt, out=W)
             else:
                 # Sub-envs at different times (after a partial reset, or while some reset): own matrices.
-                GT = self._GT[np.minimum(ts, T - 1)]  # (N, 2p, p)
-                W[:] = np.matmul(GT, Zt.T[:, :, None])[:, :, 0].T
-            np.multiply(W[p:], Zt, out=self._tmp)
+                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m, p)
+                W[:] = np.matmul(GV, Zt.T[:, :, None])[:, :, 0].T
+            np.multiply(W[n:], Zt[:m], out=self._tmp)
             stage = self._ones.dot(self._tmp)
-            self._cur = nxt
-            Zt = W[:p]  # rows of resetting sub-envs hold garbage until _reset_rows overwrites them
+            Zt[:n] = W[:n]  # rows of resetting sub-envs hold garbage until _reset_rows rewrites them
         else:
             stage = np.zeros(N)
         ts += 1
@@ -892,7 +892,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                 self._n_clipped += clipped
             if self._t_sync >= 0:
                 self._t_sync += 1
-        self._autoreset = truncated
+        self._autoreset = truncated.copy() if any_truncated else self._false
         self._any_autoreset = any_truncated
         infos: dict[str, Any] = {}
         if stepping:
@@ -900,15 +900,15 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             t_info = ts - 1
             if rows is not None:
                 t_info[rows] = 0
+            # One fresh mask per step, shared by every key (all keys are present for the same sub-envs).
             infos = {
                 "stage_cost": stage, "_stage_cost": mask,
-                "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask.copy(),
-                "cost": cost, "_cost": mask.copy(), "t": t_info, "_t": mask.copy(),
-                "clipped": clipped, "_clipped": mask.copy(),
-                "n_clipped": self._n_clipped.copy(), "_n_clipped": mask.copy(),
+                "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask,
+                "cost": cost, "_cost": mask, "t": t_info, "_t": mask, "clipped": clipped, "_clipped": mask,
+                "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
             }
         obs = self._observations(Zt[:n])
-        return obs, -cost, np.zeros(N, dtype=np.bool_), truncated.copy(), infos
+        return obs, -cost, np.zeros(N, dtype=np.bool_), truncated, infos
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """One frame per sub-env (``render_mode="rgb_array"``), drawn like the single env draws."""
