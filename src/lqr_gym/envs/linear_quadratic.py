@@ -10,8 +10,10 @@ sub-env by sub-env, what ``SyncVectorEnv`` over the single env would do.
 Conventions shared by every linear env
 --------------------------------------
 * Dynamics (2.3.5), (2.5.2): ``x_{t+1} = A_t x_t + B_t u_t + c_t + ε_t``, ``ε_t ~ N(0, Σ_t)``, with
-  ``ε_t`` drawn from the env's ``np_random`` as ``L_t·N(0, I)`` where ``L_t L_tᵀ = Σ_t`` (a factor from
-  ``eigh``, so singular PSD covariances are fine).
+  ``ε_t = L_t e_t``, ``L_t L_tᵀ = Σ_t`` (a factor from ``eigh``, so singular PSD covariances are fine) and
+  ``e_t ~ N(0, I)`` from the env's ``np_random`` only. The ``e_t`` are drawn in blocks of
+  ``min(T, 4096 // n)`` steps — the first right after ``x_0`` in ``reset``, the next when a block is used
+  up — so the vector env, drawing the same blocks from each sub-env's generator, needs no per-step loop.
 * Reward ``r_t = −c_t(x_t, u_t)`` of the problem (appendix half form, i.e. exactly the cost the solvers
   optimise); the terminal cost ``c_T(x_T)`` is added to the last step's reward. Horizon ``T`` means ``T``
   stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps (``terminated`` is
