@@ -536,7 +536,7 @@ def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent:
     for _ in range(agent.horizon):
         action, state = agent.predict(obs, state, episode_start=np.array([start]))
         start = False
-        obs, reward, terminated, truncated, _ = env.step(action)
+        obs, reward, _terminated, truncated, _ = env.step(action)
         total -= float(reward)
     assert truncated and total == pytest.approx(agent.expected_cost(), rel=1e-5)
 
@@ -596,7 +596,7 @@ def test_ddp_agent_and_observe_time() -> None:
     assert agent.options.second_order and agent.observe_time
     obs, _ = env.reset(seed=0)
     assert obs.shape == (3,)
-    action, state = agent.predict(obs, None, episode_start=np.array([True]))
+    action, _ = agent.predict(obs, None, episode_start=np.array([True]))
     assert action.shape == (1,) and action.dtype == np.float32 and abs(float(action[0])) <= 3.0
     with pytest.raises(InvalidArgumentError, match="env"):
         ILQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0"))
@@ -626,3 +626,27 @@ def test_mpc_beats_replaying_the_first_plan_under_noise(swingup_solution: ilqr_m
     receding = np.mean([_simulate(mpc, model, cost, s, sigma) for s in seeds])
     assert receding < replay
     assert receding < 1.5 * swingup_solution.cost  # and it still swings up
+
+
+@pytest.mark.parametrize("task", ["PendulumBalance-v0", "CartPoleBalance-v0"])
+def test_lqr_agent_on_the_balance_tasks_through_linearisation(task: str) -> None:
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from lqr_gym.agents import LQRAgent
+
+    env = gym.make(f"lqr_gym/{task}")
+    base = env.unwrapped
+    agent = LQRAgent.from_env(env)
+    direct = linearized_problem(base.model, base.cost, base.horizon, x0_mean=base.x0_mean, x0_cov=base.x0_cov)
+    np.testing.assert_allclose(agent.K, solve_lqr(direct).K)
+    env.reset(seed=1)
+    returns, _ = evaluate_policy(agent, env, n_eval_episodes=40, return_episode_rewards=True, warn=False)
+    costs = -np.array(returns)
+    half_width = 3.0 * costs.std(ddof=1) / np.sqrt(len(costs))
+    # near upright the nonlinear closed loop costs what the linearisation's analytic E[J] predicts
+    assert abs(costs.mean() - agent.expected_cost()) < half_width + 0.02 * agent.expected_cost()
+    # and iLQR (planning on the true model from each observed start) is at least as good
+    ilqr_agent = ILQRAgent.from_env(env)
+    env.reset(seed=1)
+    ilqr_returns, _ = evaluate_policy(ilqr_agent, env, n_eval_episodes=15, return_episode_rewards=True, warn=False)
+    assert -np.mean(ilqr_returns) <= costs[:15].mean() * (1 + 1e-6)  # the same 15 start states

@@ -40,7 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from lqr_gym.agents.base import BaseAgent, EnvInfo, IntArray, _meta, read_env
+from lqr_gym.agents.base import BaseAgent, IntArray, _meta, env_attribute, read_env
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.dynamics.cartpole import CartPoleModel
@@ -108,26 +108,6 @@ def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
     assert isinstance(cost, QuadraticCost)
     return {"cost.Q": np.array(cost.Q), "cost.R": np.array(cost.R), "cost.Qf": np.array(cost.Qf),
             "cost.x_goal": np.array(cost.x_goal)}
-
-
-def _env_attribute(env: Any, base: Any, name: str) -> Any:
-    """``name`` from the base env, else from the first sub-env of a vector env (``None`` if absent).
-
-    SB3 ``VecEnv``: ``has_attr`` first — a ``get_attr`` of a missing attribute kills a ``SubprocVecEnv``
-    worker. Gymnasium vector envs: ``get_attr(name)``.
-    """
-    if base is not None and hasattr(base, name):
-        return getattr(base, name)
-    has = getattr(env, "has_attr", None)
-    if has is not None:
-        return env.get_attr(name, indices=[0])[0] if has(name) else None
-    getter = getattr(env, "get_attr", None)
-    if getter is None:
-        return None
-    try:
-        return getter(name)[0]
-    except (AttributeError, TypeError, IndexError):
-        return None
 
 
 # --------------------------------------------------------------------------- the agent
@@ -238,7 +218,8 @@ class ILQRAgent(BaseAgent):
             # The initial-guess portfolio is screened with iLQR (cheaper per iteration, and from the
             # portfolio it finds the better basin on the swing-up); DDP then polishes the winner.
             plan = solve_multistart(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper,
-                                    options=replace(opts, second_order=False))
+                                    options=replace(opts, second_order=False),
+                                    lower_bound=0.0 if isinstance(cost, QuadraticCost) else None)
             if opts.second_order:
                 start = plan.start
                 plan = replace(ilqr(model, cost, x0, plan.U, lower=self.lower, upper=self.upper, options=opts),
@@ -274,18 +255,11 @@ class ILQRAgent(BaseAgent):
         InvalidArgumentError
             If the env has no model/cost (e.g. a linear task: use :class:`~lqr_gym.agents.LQRAgent`).
         """
-        try:
-            info = read_env(env)
-        except TypeError:  # a Gymnasium vector env (its get_attr takes no indices)
-            space = getattr(env, "single_action_space", None)
-            dtype = np.dtype(getattr(space, "dtype", np.float64))
-            info = EnvInfo(problem=None, observe_time=bool(_env_attribute(env, None, "observe_time")),
-                           action_dtype=dtype if dtype.name in ("float32", "float64") else np.dtype(np.float64),
-                           action_bound=_env_attribute(env, None, "action_bound"), unwrapped=None)
+        info = read_env(env)
         base = info.unwrapped
 
         def attr(name: str) -> Any:
-            return _env_attribute(env, base, name)
+            return env_attribute(env, name, base)
 
         model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
         if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
