@@ -5,6 +5,8 @@
 * :class:`LinearFeedbackAgent` — ``u_t = K_t x_t + k_t`` (stationary or time-varying), the base of every
   agent with a linear-affine closed loop.
 * :class:`LQRAgent` — the exact finite-horizon optimum of an LQ task, or its stationary DARE policy.
+* :class:`ILQRAgent`, :class:`DDPAgent` — iLQR / DDP (notes §2.4, §2.5) on the nonlinear tasks: closed-loop
+  plans from the observed start state, optionally receding-horizon (:mod:`lqr_gym.agents.ilqr`).
 * :class:`TrackingLQRAgent`, :class:`ReplayAgent` — LQR tracking of a reference (2.3.6)–(2.3.11) and
   open-loop replay of its controls (:mod:`lqr_gym.agents.tracking`).
 
@@ -12,13 +14,16 @@ Any of them plugs into ``stable_baselines3.common.evaluation.evaluate_policy`` u
 """
 
 from lqr_gym.agents.base import AgentState, BaseAgent, EnvInfo, LinearFeedbackAgent, read_env
+from lqr_gym.agents.ilqr import DDPAgent, ILQRAgent
 from lqr_gym.agents.lqr import LQRAgent
 from lqr_gym.agents.tracking import ReplayAgent, TrackingLQRAgent
 
 __all__ = [
     "AgentState",
     "BaseAgent",
+    "DDPAgent",
     "EnvInfo",
+    "ILQRAgent",
     "LQRAgent",
     "LinearFeedbackAgent",
     "ReplayAgent",

@@ -58,6 +58,21 @@ def _require_stabilising(problem: LQProblem, solution: StationaryLQR) -> None:
     )
 
 
+def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
+    """The LQ expansion of a nonlinear env's ``(model, cost)`` at the cost's goal, or ``None``."""
+    from lqr_gym.agents.base import env_attribute
+    from lqr_gym.costs import Cost
+    from lqr_gym.dynamics.base import DynamicsModel
+    from lqr_gym.ilqr import linearized_problem
+
+    model, cost = env_attribute(env, "model", base), env_attribute(env, "cost", base)
+    horizon = env_attribute(env, "horizon", base)
+    if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
+        return None
+    return linearized_problem(model, cost, int(horizon), x0_mean=env_attribute(env, "x0_mean", base),
+                              x0_cov=env_attribute(env, "x0_cov", base))
+
+
 class LQRAgent(LinearFeedbackAgent):
     """Optimal linear(-affine) feedback for an :class:`~lqr_gym.problems.LQProblem`.
 
@@ -159,11 +174,15 @@ class LQRAgent(LinearFeedbackAgent):
             With ``infinite_horizon=True`` on a system that is not stabilisable.
         """
         info = read_env(env)
-        if not isinstance(info.problem, LQProblem):
+        problem = info.problem
+        if not isinstance(problem, LQProblem):
+            problem = _linearised_env_problem(env, info.unwrapped)
+        if not isinstance(problem, LQProblem):
             raise InvalidArgumentError(
-                "env", "has no LQ problem (env.unwrapped.problem); LQRAgent needs a linear-quadratic task"
+                "env", "has no LQ problem (env.unwrapped.problem) and no model/cost to linearise; LQRAgent "
+                "needs a linear-quadratic task or a nonlinear one near its goal (e.g. PendulumBalance-v0)"
             )
-        return cls(info.problem, infinite_horizon=infinite_horizon, method=method,
+        return cls(problem, infinite_horizon=infinite_horizon, method=method,
                    observe_time=info.observe_time, action_dtype=info.action_dtype)
 
     # ------------------------------------------------------------------ analytic quantities
