@@ -140,9 +140,10 @@ def test_monte_carlo_parity_stationary(env_id: str, kwargs: dict[str, Any] | Non
     env = gym.make(env_id, **kw)
     problem = env.unwrapped.problem  # type: ignore[attr-defined]
     if not problem.time_invariant:
+        # a time-varying task has no stationary policy: asking for one is refused, which is the check here
         with pytest.raises(InvalidArgumentError):
             LQRAgent.from_env(env, infinite_horizon=True)
-        pytest.skip("time-varying task: no stationary policy")
+        return
     if "BrokenMotor" in env_id:
         with pytest.raises(NotStabilisableError):
             LQRAgent.from_env(env, infinite_horizon=True)
