@@ -17,16 +17,21 @@ default: &ppo-default
   clip_range: 0.2
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
 
-# LinearPendulum-v0: x0 ~ N(0, 0.002²), optimal torques ~0.005 N·m. Exploration noise must be on that scale
-# (log_std_init -5 → σ ≈ 0.007); observations normalised (their scale is 1e-3); reward normalised.
+# LinearPendulum-v0: upright is unstable (eigenvalue 1.164 per step), so the long episodes of an untrained
+# policy diverge by ~1e10 and teach nothing: PPO trains on 20-step episodes (env_kwargs, training env only;
+# every score is on the 200-step task) where the state stays in the linear, unclipped regime. The optimal
+# policy is linear: a linear actor (net_arch pi=[]) on normalised observations with a large step size;
+# exploration noise on the scale of the optimal torques (log_std_init -5 → σ ≈ 0.007 N·m).
 lqr_gym/LinearPendulum-v0: &ppo-pendulum
   <<: *ppo-default
   n_envs: 8
   n_timesteps: !!float 1e5
-  n_steps: 200
-  batch_size: 400
+  env_kwargs: {horizon: 20}
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 100
+  batch_size: 200
   gamma: 0.99
   gae_lambda: 0.95
   n_epochs: 10
-  learning_rate: !!float 3e-4
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-5.0)"
+  learning_rate: lin_5e-3
+  policy_kwargs: "dict(net_arch=dict(pi=[], vf=[64, 64]), log_std_init=-5.0)"

@@ -87,6 +87,7 @@ def test_rl_zoo3_reads_every_entry(tmp_path: Path) -> None:
         assert em.n_envs == ours.get("n_envs", 1)
         assert hp["policy"] == ours["policy"]
         assert em.normalize == (ours.get("normalize", False) is not False)
+        assert em.env_kwargs == ours.get("env_kwargs", {})
 
 
 @pytest.mark.slow
@@ -114,6 +115,8 @@ def test_zoo_errors(tmp_path: Path) -> None:
         load_zoo_entry("ppo", "Pendulum-v1", zoo_dir=tmp_path, overrides={"n_timesteps": 0})
     with pytest.raises(InvalidArgumentError, match="frame_stack"):
         load_zoo_entry("ppo", "Pendulum-v1", zoo_dir=tmp_path, overrides={"frame_stack": 4})
+    entry = load_zoo_entry("ppo", "Pendulum-v1", zoo_dir=tmp_path, overrides={"env_kwargs": {"g": 9.0}})
+    assert entry.train_env_kwargs == {"g": 9.0} and "env_kwargs" not in model_kwargs(entry, 1)
     entry = load_zoo_entry("ppo", "Pendulum-v1", zoo_dir=tmp_path, overrides={"not_a_ppo_arg": 1})
     with pytest.raises(InvalidArgumentError, match="not_a_ppo_arg"):
         model_kwargs(entry, 1)

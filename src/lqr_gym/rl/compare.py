@@ -436,6 +436,9 @@ class CompareConfig:
         Include the analytic agents (the reference needs them).
     task_algos
         Per-task algorithm lists replacing ``algos`` for those tasks (keys as given in ``tasks``).
+    task_env_kwargs
+        Per-task keyword arguments merged over ``env_kwargs`` (e.g. ``observe_time=True`` on a tracking
+        task, so that a stationary learned policy can represent the time-varying optimum).
     resume
         Reuse finished units found in ``out`` (``False``: redo and overwrite them).
     """
@@ -457,6 +460,7 @@ class CompareConfig:
     curve_episodes: int = 20
     analytic: bool = True
     task_algos: Mapping[str, Sequence[str]] = field(default_factory=dict)
+    task_env_kwargs: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     resume: bool = True
 
 
@@ -525,8 +529,10 @@ def plan_units(config: CompareConfig, tasks: Sequence[str], out: Path) -> list[U
     zoo_dir = config.zoo_dir if config.zoo_dir is not None else default_zoo_dir()
     for given, task in zip(config.tasks, tasks, strict=True):
         algos = config.task_algos.get(given, config.task_algos.get(task, config.algos))
+        env_kwargs = {**config.env_kwargs,
+                      **config.task_env_kwargs.get(given, config.task_env_kwargs.get(task, {}))}
         common: dict[str, Any] = {
-            "env_kwargs": dict(config.env_kwargs), "episodes": config.episodes, "eval_seed": config.eval_seed,
+            "env_kwargs": env_kwargs, "episodes": config.episodes, "eval_seed": config.eval_seed,
         }
         if config.analytic:
             units.extend(UnitSpec(task, name, None, **common, curve_episodes=config.curve_episodes)
@@ -747,7 +753,11 @@ def run_compare(
     todo.sort(key=lambda u: -_cost_estimate(u))
     failed: dict[str, str] = {}
     err_console = Console(stderr=True) if console is None else console
-    out_console = Console() if console is None else console
+    out_console = console
+    if out_console is None:
+        out_console = Console()
+        if not out_console.is_terminal or out_console.width < 150:
+            out_console = Console(width=max(out_console.width, 150))  # the table has 9 columns
 
     with _Progress(err_console, enabled=progress, n_units=len(units), n_done=len(skipped)) as bars:
 

@@ -67,7 +67,7 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
         for r in ts.rows:
             if r.kind == "analytic" and r.agent != ts.reference_agent and r.mean_cost is not None:
                 ax.axhline(r.mean_cost, linestyle="-.", linewidth=1.0, alpha=0.7, label=r.label)
-        ax.set_title(ts.task.split("/")[-1])
+        ax.set_title(ts.title.split("/", 1)[-1], fontsize=9)
         ax.set_xlabel("training timesteps")
         ax.set_ylabel("evaluation cost (mean episode cost)")
         positive = ts.J_star is None or ts.J_star > 0

@@ -96,6 +96,14 @@ class TaskSummary:
     curves: dict[str, list[dict[str, Any]]] = field(default_factory=dict)  # algo -> [{seed, points}]
     notes: list[str] = field(default_factory=list)
     reference_curve_cost: float | None = None  # the reference agent's cost on the curve's episodes
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def title(self) -> str:
+        """The task id with its keyword arguments, if any."""
+        if not self.env_kwargs:
+            return self.task
+        return f"{self.task} ({', '.join(f'{k}={v!r}' for k, v in self.env_kwargs.items())})"
 
     @property
     def reference_note(self) -> str:
@@ -188,6 +196,7 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
             ref_costs = np.asarray(ref_result["costs"], dtype=float)
             ref_curve_cost = ref_result.get("curve_episodes_cost")
         ts.reference_curve_cost = ref_curve_cost
+        ts.env_kwargs = dict(mine[0].env_kwargs) if mine else {}
 
         # Analytic rows
         for u in analytic:
@@ -300,7 +309,7 @@ def render_tables(summary: Summary, console: Any) -> None:
     from rich.table import Table
 
     for ts in summary.tasks:
-        table = Table(title=ts.task, caption=ts.reference_note, caption_justify="left")
+        table = Table(title=ts.title, caption=ts.reference_note, caption_justify="left")
         for i, h in enumerate(HEADERS):
             table.add_column(h, justify="left" if i == 0 else "right")
         for r in ts.rows:
@@ -319,7 +328,7 @@ def markdown_tables(summary: Summary) -> str:
     """The gap table(s) as GitHub markdown (for the README)."""
     lines: list[str] = []
     for ts in summary.tasks:
-        lines.append(f"**{ts.task}** — {ts.reference_note}")
+        lines.append(f"**{ts.title}** — {ts.reference_note}")
         lines.append("")
         lines.append("| " + " | ".join(HEADERS) + " |")
         lines.append("|" + "|".join(["---"] + ["---:"] * (len(HEADERS) - 1)) + "|")
@@ -403,6 +412,7 @@ def write_outputs(
         "episodes": config.episodes,
         "eval_seed": config.eval_seed,
         "env_kwargs": dict(config.env_kwargs),
+        "task_env_kwargs": {k: dict(v) for k, v in config.task_env_kwargs.items()},
         "hyperparams": dict(config.hyperparams),
         "curve_points": config.curve_points,
         "curve_episodes": config.curve_episodes,
@@ -418,6 +428,7 @@ def write_outputs(
         "tasks": [
             {
                 "task": ts.task,
+                "env_kwargs": ts.env_kwargs,
                 "J_star": ts.J_star,
                 "reference_agent": ts.reference_agent,
                 "reference_exact": ts.reference_exact,

@@ -352,8 +352,9 @@ def train_model(
     reporter
         Progress hook ``reporter("train", done, total)``.
     train_env_kwargs
-        Keyword arguments of the *training* env, merged over ``protocol.env_kwargs`` (e.g. a shorter
-        ``horizon`` to train on); the learning curve and every score use the protocol's task unchanged.
+        Keyword arguments of the *training* env, merged over ``protocol.env_kwargs`` and the zoo entry's
+        ``env_kwargs`` (e.g. a shorter ``horizon`` to train on); the learning curve and every score use the
+        protocol's task unchanged.
 
     Returns
     -------
@@ -368,7 +369,8 @@ def train_model(
     with single_threaded_torch():
         set_random_seed(seed)
         env = make_training_env(
-            protocol.env_id, env_kwargs={**protocol.env_kwargs, **(train_env_kwargs or {})},
+            protocol.env_id,
+            env_kwargs={**protocol.env_kwargs, **entry.train_env_kwargs, **(train_env_kwargs or {})},
             n_envs=entry.n_envs, seed=seed,
             normalize_kwargs=entry.normalize_kwargs(),
         )

@@ -62,10 +62,10 @@ ALGORITHMS: dict[str, str] = {
 ZOO_ENV_VAR = "LQR_GYM_ZOO"
 
 # Keys that rl-zoo3 consumes itself (never passed to the model constructor).
-_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std"}
-# rl-zoo3 keys this package does not support: they would change the task or the training loop.
+_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std", "env_kwargs"}
+# rl-zoo3 keys this package does not support: they would change the observations or the training loop.
 _UNSUPPORTED = {
-    "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "env_kwargs", "monitor_kwargs",
+    "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs",
     "replay_buffer_class", "replay_buffer_kwargs",
 }
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
@@ -131,6 +131,19 @@ class ZooEntry:
     def policy(self) -> str:
         """SB3 policy name (``MlpPolicy``, ``LinearPolicy`` for ARS, ...)."""
         return str(self.hyperparams.get("policy", "MlpPolicy"))
+
+    @property
+    def train_env_kwargs(self) -> dict[str, Any]:
+        """``env_kwargs`` of the entry: keyword arguments of the *training* env only.
+
+        rl-zoo3 passes them to its training (and evaluation) envs; here they shape training only (e.g. a
+        shorter ``horizon``: an unstable system diverges over long episodes and early, random policies
+        learn nothing from them), while every score is taken on the comparison's task as it is.
+        """
+        value = self.hyperparams.get("env_kwargs") or {}
+        if not isinstance(value, Mapping):
+            raise InvalidArgumentError("env_kwargs", f"{self.source}: must be a mapping, got {value!r}")
+        return dict(value)
 
     def normalize_kwargs(self) -> dict[str, Any] | None:
         """``VecNormalize`` keyword arguments, or ``None`` without normalisation (rl-zoo3 semantics)."""
