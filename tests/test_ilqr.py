@@ -295,6 +295,11 @@ def swingup_solution() -> ilqr_module.ILQRResult:
 def test_swingup_reaches_the_reference_optimum_and_holds_upright(
     swingup_solution: ilqr_module.ILQRResult,
 ) -> None:
+    """DESIGN.md's reference (632.19, L-BFGS-B from 33 starts) is an upper bound here, not the optimum: with
+    θ wrapped as specified, iLQR from the start portfolio reaches 406.04 and L-BFGS-B from random starts
+    ≈436–465 (scripts/bench_ilqr.py); ≈605–640 is what L-BFGS-B finds when θ is *not* wrapped, which is
+    likely how 632.19 was obtained. So the checks are: at least as good as the reference (+1%) and as
+    the best of several independent L-BFGS-B runs (+1%)."""
     res = swingup_solution
     assert res.converged
     assert np.abs(res.U).max() <= 3.0 + 1e-12

@@ -621,6 +621,16 @@ def _float_rollout(
     us: list[list[float]] = []
     x = x0
     try:
+        if len(bl[0]) == 1:  # k = 1: the common case, without the inner loops over control dimensions
+            lo1 = -math.inf if lo is None else lo[0]
+            hi1 = math.inf if hi is None else hi[0]
+            for (Kt,), (bt,) in zip(Kl, bl, strict=True):
+                v = bt + sum(map(mul, Kt, x))
+                ul = [lo1 if v < lo1 else (hi1 if v > hi1 else v)]
+                us.append(ul)
+                x = fstep(x, ul)
+                xs.append(x)
+            return xs, us
         for Kt, bt in zip(Kl, bl, strict=True):
             u = [bi + sum(map(mul, Ki, x)) for Ki, bi in zip(Kt, bt, strict=True)]
             if lo is not None and hi is not None:
