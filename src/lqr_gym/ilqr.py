@@ -624,8 +624,8 @@ def _float_rollout(
         if len(bl[0]) == 1:  # k = 1: the common case, without the inner loops over control dimensions
             lo1 = -math.inf if lo is None else lo[0]
             hi1 = math.inf if hi is None else hi[0]
-            for (Kt,), (bt,) in zip(Kl, bl, strict=True):
-                v = bt + sum(map(mul, Kt, x))
+            for (K1,), (b1,) in zip(Kl, bl, strict=True):
+                v = b1 + sum(map(mul, K1, x))
                 ul = [lo1 if v < lo1 else (hi1 if v > hi1 else v)]
                 us.append(ul)
                 x = fstep(x, ul)
@@ -1007,8 +1007,10 @@ def _optimise(
     bp: BackwardPass | None = None
     warm: FloatArray | None = None
     iteration = 0
+    approx: LQApproximation | None = None
     while True:
-        approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
+        if approx is None:  # the nominal moved (after a rejected step only μ changes)
+            approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
         # step 4: the backward pass, raising μ until every control QP has a positive-definite Hessian
         failures = 0
         bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
@@ -1040,6 +1042,7 @@ def _optimise(
         alpha = 0.0
         if step is not None:
             X, U = step.X, step.U
+            approx = None
             J_old, J = J, step.cost
             expected, actual, ratio, alpha = step.expected, step.actual, step.ratio, step.alpha
             mu, delta = decrease_mu(mu, delta, opts)
