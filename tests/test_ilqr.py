@@ -655,3 +655,17 @@ def test_lqr_agent_on_the_balance_tasks_through_linearisation(task: str) -> None
     env.reset(seed=1)
     ilqr_returns, _ = evaluate_policy(ilqr_agent, env, n_eval_episodes=15, return_episode_rewards=True, warn=False)
     assert -np.mean(ilqr_returns) <= costs[:15].mean() * (1 + 1e-6)  # the same 15 start states
+
+
+def test_ilqr_agent_on_a_linear_problem_is_the_lqr_agent(linear_pendulum: LQProblem) -> None:
+    """On an LQ task the iLQR agent's affine law is the exact finite-horizon LQR policy (same J*)."""
+    from lqr_gym.agents import LQRAgent
+
+    p = linear_pendulum.with_horizon(50)
+    Q, R, Qf = _std(p)
+    agent = ILQRAgent(LinearModel(p.A[0], p.B[0]), QuadraticCost(Q, R, Qf), p.horizon, x0_mean=[0.01, -0.02])
+    lqr = LQRAgent(p)
+    law = agent.as_linear_feedback()
+    np.testing.assert_allclose(law.K, lqr.K, rtol=1e-7, atol=1e-9 * np.abs(lqr.K).max())
+    assert law.expected_cost(p) == pytest.approx(lqr.expected_cost(), rel=1e-7)
+    assert agent.expected_cost() == pytest.approx(float(lqr.solution.value(0, [0.01, -0.02])), rel=1e-9)

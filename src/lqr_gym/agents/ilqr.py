@@ -40,7 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-from lqr_gym.agents.base import BaseAgent, IntArray, _meta, env_attribute, read_env
+from lqr_gym.agents.base import BaseAgent, IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.dynamics.cartpole import CartPoleModel
@@ -375,6 +375,16 @@ class ILQRAgent(BaseAgent):
     def plan(self) -> Plan:
         """The nominal plan from ``x0_mean``."""
         return self.nominal
+
+    def as_linear_feedback(self) -> LinearFeedbackAgent:
+        """The nominal plan's closed loop as a plain affine policy ``u_t = K_t x_t + (ū_t + k_t − K_t x̄_t)``.
+
+        No clipping, no angle wrapping, no replanning: the form the LQ tools understand — e.g.
+        ``agent.as_linear_feedback().expected_cost(problem)`` is the exact cost of this law on an LQ problem.
+        """
+        p = self.nominal
+        feedforward = p.U + p.k - np.einsum("tij,tj->ti", p.K, p.X[:-1])
+        return LinearFeedbackAgent(p.K, feedforward, observe_time=self.observe_time, action_dtype=self.action_dtype)
 
     # ------------------------------------------------------------------ save / load
     def _state_arrays(self) -> dict[str, NDArray[Any]]:
