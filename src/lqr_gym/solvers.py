@@ -202,6 +202,15 @@ def _terminal_value(Qf: FloatArray, gf: FloatArray, constf: float) -> FloatArray
 
 
 # --------------------------------------------------------------------------- the backward pass
+def _at_fixed_point(S: FloatArray, S_next: FloatArray, tol2: float) -> bool:
+    """``‖S − S_next‖² <= tol2·‖S‖²`` over the ``V`` and ``G`` entries of ``S = 2Ṽ`` (``W`` keeps growing)."""
+    d = S - S_next
+    d[-1, -1] = 0.0
+    dv = d.ravel()
+    vv = S.ravel()
+    return bool(dv.dot(dv) <= tol2 * (vv.dot(vv) - S[-1, -1] * S[-1, -1]))
+
+
 def backward_pass(
     A: FloatArray,
     B: FloatArray,
@@ -326,14 +335,9 @@ def backward_pass(
             Vs[t] = S
             Ks[t] = K
             Quus[t] = q
-            if shortcut and (t & 7) == 0 and t < T - 1:
-                d = S - Vs[t + 1]
-                d[n, n] = 0.0  # W keeps growing; only V and G must be at their fixed point
-                dv = d.ravel()
-                vv = S.ravel()
-                if dv.dot(dv) <= tol2 * (vv.dot(vv) - S[n, n] * S[n, n]):
-                    converged_at = t
-                    break
+            if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Vs[t + 1], tol2):
+                converged_at = t
+                break
             continue
         Quu = H[m:, m:]
         Qux = H[m:, :m]
@@ -376,14 +380,9 @@ def backward_pass(
         Vs[t] = S
         Ks[t] = K
         Quus[t] = Quu
-        if shortcut and (t & 7) == 0 and t < T - 1:
-            d = S - Vs[t + 1]
-            d[n, n] = 0.0  # W keeps growing; only V and G must be at their fixed point
-            dv = d.ravel()
-            vv = S.ravel()
-            if dv.dot(dv) <= tol2 * (vv.dot(vv) - S[n, n] * S[n, n]):
-                converged_at = t
-                break
+        if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Vs[t + 1], tol2):
+            converged_at = t
+            break
     Vt = np.empty((T + 1, m, m))
     Kt = np.zeros((T, k, m))
     Quut = np.zeros((T, k, k))

@@ -65,6 +65,12 @@ def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
     from lqr_gym.dynamics.base import DynamicsModel
     from lqr_gym.ilqr import linearized_problem
 
+    if env_attribute(env, "reference", base) is not None:
+        # a tracking task's cost follows a reference in time: one expansion at the goal would be wrong
+        raise InvalidArgumentError(
+            "env", "is a tracking task (env.unwrapped.reference): its cost follows the reference in time, so "
+            "an LQR at one point is not its baseline; use lqr_gym.agents.TrackingLQRAgent.from_env(env)"
+        )
     model, cost = env_attribute(env, "model", base), env_attribute(env, "cost", base)
     horizon = env_attribute(env, "horizon", base)
     if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:

@@ -63,6 +63,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym.envs.rendering import RendererOwner
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import _homogeneous_cost, _homogeneous_dynamics, _terminal_value
@@ -216,7 +217,7 @@ def _is_stack(value: Any, base_ndim: int) -> bool:
 
 
 # --------------------------------------------------------------------------- the single env
-class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
+class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     r"""Any linear-quadratic problem as a Gymnasium environment (``lqr_gym/LinearQuadratic-v0``).
 
     ## Description
@@ -553,16 +554,6 @@ class LinearQuadraticEnv(gym.Env[FloatArray, NDArray[np.floating[Any]]]):
             height = abs(v) * 0.45 * h
             pg.draw.rect(surf, (204, 77, 77), pg.Rect(width * (2 * i + 1), top - height, width, max(height, 1)))
 
-    def close(self) -> None:
-        """Release the renderer (if any); safe to call twice."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # pygame surfaces do not pickle; a copy makes its own
-        return state
 
     def __repr__(self) -> str:
         p = self.problem

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.costs import Cost
 from lqr_gym.dynamics.base import DynamicsModel, as_positive_float, wrap_angle
-from lqr_gym.envs.rendering import Renderer
+from lqr_gym.envs.rendering import Renderer, RendererOwner
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.validation import as_finite_array, as_int, check_psd
 
@@ -29,7 +29,7 @@ FloatArray = NDArray[np.float64]
 UNBOUNDED = float(np.finfo(np.float32).max)
 
 
-class NonlinearControlEnv(gym.Env[FloatArray, NDArray[np.float32]]):
+class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]]):
     """A finite-horizon control task ``x_{t+1} = f(x_t, u_t)`` with reward ``−c_t(x_t, u_t)``.
 
     Parameters
@@ -216,13 +216,3 @@ class NonlinearControlEnv(gym.Env[FloatArray, NDArray[np.float32]]):
             self._renderer = Renderer(self.render_mode, w, h, int(self.metadata["render_fps"]), name)
         return self._renderer.frame(self._draw, f"t = {self.t}/{self.horizon}")
 
-    def close(self) -> None:
-        """Close the render window, if any (safe to call more than once)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # pygame surfaces do not pickle; a new one is made on the next render()
-        return state

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym.costs import Cost, swingup_cost
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.envs.linear_quadratic import OBSERVATION_BOUND, as_bool, as_scalar
-from lqr_gym.envs.rendering import Renderer, draw_pendulum
+from lqr_gym.envs.rendering import Renderer, RendererOwner, draw_pendulum
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
 from lqr_gym.validation import as_finite_array, as_int
@@ -51,7 +51,7 @@ def _std2(name: str, value: Any) -> FloatArray:
     return arr
 
 
-class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
+class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]]):
     r"""Follow an iLQR swing-up demonstration on a mismatched, noisy pendulum (notes Figure 2.3.1).
 
     ## Description
@@ -373,16 +373,6 @@ class PendulumTrackingEnv(gym.Env[FloatArray, NDArray[np.float32]]):
             self._renderer = Renderer(self.render_mode, 500, 500, int(self.metadata["render_fps"]), name)
         return self._renderer.frame(self._draw, f"t = {self._t}/{self._T}  (grey: reference)")
 
-    def close(self) -> None:
-        """Close the render window, if any (safe to call more than once)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # pygame surfaces do not pickle
-        return state
 
     def __repr__(self) -> str:
         return (f"PendulumTrackingEnv(mass_scale={self.mass_scale}, length_scale={self.length_scale}, "

@@ -38,6 +38,27 @@ def _pygame() -> Any:
     return pygame
 
 
+class RendererOwner:
+    """Mixin for envs that draw through a lazily created :class:`Renderer` held in ``self._renderer``.
+
+    Gives them ``close()`` (safe to call twice) and pickling without the pygame surface (a copy makes its own
+    on its next ``render()``), so each env file keeps only its drawing code.
+    """
+
+    _renderer: Renderer | None = None
+
+    def close(self) -> None:
+        """Close the render window or surface, if any (safe to call more than once)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle
+        return state
+
+
 class Renderer:
     """Owns the pygame surface (and window and clock in ``"human"`` mode) of one env.
 
