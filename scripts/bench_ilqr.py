@@ -76,6 +76,7 @@ def cartpole_plain() -> tuple[Callable[..., np.ndarray], Callable[..., tuple[np.
                          x[2] + dt * x[3] + h * acc[1], x[3] + dt * acc[1]])
 
     def jac(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # central differences (faster here than calling the model's analytic Jacobians one step at a time)
         eps = 1e-6
         A = np.empty((4, 4))
         for i in range(4):
@@ -370,6 +371,7 @@ def main() -> None:
     cart = task_bench("CartPoleSwingUp-v0", max(1, args.runs // 2), cartpole_plain())
     lb_wrapped = lbfgsb_swingup(args.starts, wrap_angle=True)
     lb_unwrapped = lbfgsb_swingup(args.starts, wrap_angle=False)
+    lb_unwrapped_seed1 = lbfgsb_swingup(args.starts, wrap_angle=False, seed=1)
     # the unwrapped-θ problem (where the 632.19 reference appears to come from), solved by iLQR too
     from lqr_gym.costs import QuadraticCost
 
@@ -385,12 +387,13 @@ def main() -> None:
         ("swing-up cost (iLQR, multi-start)", f"{swing['ilqr_cost']:.3f}", f"reference {REFERENCE} (≤ +1%)"),
         ("  vs reference", f"{100 * (swing['ilqr_cost'] / REFERENCE - 1):+.1f}%", "target within 1% (or below)"),
         ("  L-BFGS-B 33 starts, θ wrapped", f"{lb_wrapped['best']:.3f}", "independent, cost as specified"),
-        ("  L-BFGS-B 33 starts, θ unwrapped", f"{lb_unwrapped['best']:.3f}", "same ballpark as 632.19"),
+        ("  L-BFGS-B 33 starts, θ unwrapped", f"{lb_unwrapped['best']:.3f}, {lb_unwrapped_seed1['best']:.3f}",
+         "two start seeds; same ballpark as 632.19"),
         ("  iLQR on the unwrapped cost", f"{ilqr_unwrapped.cost:.3f}", ""),
         ("  final |θ|, |θ̇|", f"{abs(swing['final_theta']):.1e}, {abs(swing['final_theta_dot']):.1e}", "< 0.03"),
-        ("  iterations (winning start / all)", f"{swing['single_iterations']} / {swing['multistart_iterations']}",
-         f"start {swing['winning_start']}"),
-        ("  ms to convergence (single / multi)", f"{swing['single_ms_median']:.1f} / "
+        ("  iterations (winning start: alone / in multi-start)",
+         f"{swing['single_iterations']} / {swing['multistart_iterations']}", f"start {swing['winning_start']}"),
+        ("  ms to convergence (winning start / whole multi-start)", f"{swing['single_ms_median']:.1f} / "
          f"{swing['multistart_ms_median']:.1f}", "median"),
         ("  ms per iteration", f"{swing['ms_per_iter']:.2f}", "target ≤ 1 (trajax ≈1.2)"),
         ("  plain NumPy iLQR (tanh)", f"{swing['plain_cost']:.1f} in {swing['plain_iterations']} it, "
@@ -400,9 +403,10 @@ def main() -> None:
          f"{swing['ddp_ms_per_iter']:.2f} ms/it"),
         ("cart-pole swing-up cost", f"{cart['ilqr_cost']:.3f}", f"start {cart['winning_start']}, "
          f"final θ {cart['final_theta']:.1e}"),
-        ("  iterations (winning start / all)", f"{cart['single_iterations']} / {cart['multistart_iterations']}", ""),
-        ("  ms to convergence (single / multi)", f"{cart['single_ms_median']:.1f} / {cart['multistart_ms_median']:.1f}",
-         f"T={cart['horizon']}"),
+        ("  iterations (winning start: alone / in multi-start)",
+         f"{cart['single_iterations']} / {cart['multistart_iterations']}", ""),
+        ("  ms to convergence (winning start / whole multi-start)",
+         f"{cart['single_ms_median']:.1f} / {cart['multistart_ms_median']:.1f}", f"T={cart['horizon']}"),
         ("  ms per iteration", f"{cart['ms_per_iter']:.2f}", ""),
         ("  plain NumPy iLQR (tanh)", f"{cart['plain_cost']:.1f} in {cart['plain_iterations']} it, "
          f"{cart['plain_ms_per_iter']:.2f} ms/it", ""),
@@ -432,6 +436,7 @@ def main() -> None:
         "cartpole": clean(cart),
         "lbfgsb_wrapped": lb_wrapped,
         "lbfgsb_unwrapped": lb_unwrapped,
+        "lbfgsb_unwrapped_seed1": lb_unwrapped_seed1,
         "ilqr_unwrapped_cost": ilqr_unwrapped.cost,
         "lbfgsb_polish_of_ilqr": float(polish.fun),
         "mpc": mpc,

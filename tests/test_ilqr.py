@@ -669,3 +669,34 @@ def test_ilqr_agent_on_a_linear_problem_is_the_lqr_agent(linear_pendulum: LQProb
     np.testing.assert_allclose(law.K, lqr.K, rtol=1e-7, atol=1e-9 * np.abs(lqr.K).max())
     assert law.expected_cost(p) == pytest.approx(lqr.expected_cost(), rel=1e-7)
     assert agent.expected_cost() == pytest.approx(float(lqr.solution.value(0, [0.01, -0.02])), rel=1e-9)
+
+
+def test_ddp_second_order_terms_give_the_exact_hessian() -> None:
+    """T = 2 pendulum, nominal ``ū_1`` optimal for ``ū_0``: DDP's ``Q_uu`` at t = 0 is the exact second
+    derivative of ``min_{u_1} J(u_0, u_1)`` (Schur complement of the finite-difference Hessian of ``J``),
+    iLQR's (no ``Σ V'_x ∇²f`` term) is not."""
+    from scipy.optimize import minimize_scalar
+
+    model, cost = PendulumModel(dt=0.3), swingup_cost()  # a long step: the curvature of f matters
+    x0 = np.array([2.0, 0.5])
+
+    def J(u0: float, u1: float) -> float:
+        U = np.array([[u0], [u1]])
+        return float(cost.total(model.rollout(x0, U), U))
+
+    u0 = 0.7
+    u1 = float(minimize_scalar(lambda v: J(u0, v), bracket=(-5, 5), tol=1e-12).x)
+    h = 1e-3
+    H00 = (J(u0 + h, u1) - 2 * J(u0, u1) + J(u0 - h, u1)) / h**2
+    H11 = (J(u0, u1 + h) - 2 * J(u0, u1) + J(u0, u1 - h)) / h**2
+    H01 = (J(u0 + h, u1 + h) - J(u0 + h, u1 - h) - J(u0 - h, u1 + h) + J(u0 - h, u1 - h)) / (4 * h**2)
+    exact = H00 - H01**2 / H11
+    U = np.array([[u0], [u1]])
+    X = model.rollout(x0, U)
+    quu = {}
+    for second_order in (True, False):
+        approx = lq_approximation(model, cost, X, U, ILQROptions(second_order=second_order))
+        bp = lq_backward_pass(approx, U, None, None, mu=0.0)
+        quu[second_order] = float(bp.Quu[0, 0, 0])
+    assert quu[True] == pytest.approx(exact, rel=1e-5)
+    assert abs(quu[False] - exact) > 100 * abs(quu[True] - exact)
