@@ -700,3 +700,51 @@ def test_ddp_second_order_terms_give_the_exact_hessian() -> None:
         quu[second_order] = float(bp.Quu[0, 0, 0])
     assert quu[True] == pytest.approx(exact, rel=1e-5)
     assert abs(quu[False] - exact) > 100 * abs(quu[True] - exact)
+
+
+class CosineCost(Cost):
+    """``w(1 − cos θ) + 0.1θ̇² + 0.01u²``, terminal ``10w(1 − cos θ) + 10θ̇²``: ``l_θθ = w cos θ < 0`` near hanging."""
+
+    n, k = 2, 1
+
+    def __init__(self, w: float = 5.0) -> None:
+        self.w = w
+
+    def stage(self, x, u, t=0):  # type: ignore[no-untyped-def]
+        x, u = np.asarray(x), np.asarray(u)
+        return self.w * (1 - np.cos(x[..., 0])) + 0.1 * x[..., 1] ** 2 + 0.01 * u[..., 0] ** 2 + np.zeros(np.shape(t))
+
+    def terminal(self, x):  # type: ignore[no-untyped-def]
+        x = np.asarray(x)
+        return 10 * self.w * (1 - np.cos(x[..., 0])) + 10 * x[..., 1] ** 2
+
+    def stage_derivatives(self, X, U):  # type: ignore[no-untyped-def]
+        T = X.shape[0]
+        lx = np.stack([self.w * np.sin(X[:, 0]), 0.2 * X[:, 1]], axis=1)
+        lxx = np.zeros((T, 2, 2))
+        lxx[:, 0, 0] = self.w * np.cos(X[:, 0])
+        lxx[:, 1, 1] = 0.2
+        return lx, 0.02 * U, lxx, np.zeros((T, 1, 2)), np.full((T, 1, 1), 0.02)
+
+    def terminal_derivatives(self, x):  # type: ignore[no-untyped-def]
+        return (np.array([10 * self.w * np.sin(x[0]), 20 * x[1]]),
+                np.diag([10 * self.w * np.cos(x[0]), 20.0]))
+
+
+@pytest.mark.parametrize("fix", ["project", "diagonal", "none"])
+def test_indefinite_cost_hessians(fix: str) -> None:
+    """Non-convex cost (notes §2.4, "Issues with iLQR"): every fix yields a finite, monotone descent."""
+    model, cost = PendulumModel(), CosineCost()
+    U0 = 3.0 * np.sign(np.sin(2 * np.pi * np.arange(100) * 0.05 / 2.0) + 1e-12)[:, None]
+    x0 = np.array([np.pi - 0.1, 0.0])
+    X0 = model.rollout(x0, U0)
+    approx = lq_approximation(model, cost, X0, U0, ILQROptions(hessian_fix=fix))  # type: ignore[arg-type]
+    eig = np.linalg.eigvalsh(approx.lxx)
+    if fix == "none":
+        assert eig.min() < 0  # the raw expansion is indefinite
+    else:
+        assert eig.min() >= -1e-12
+    res = ilqr(model, cost, x0, U0, lower=-3, upper=3, hessian_fix=fix, max_iter=100)
+    assert np.isfinite(res.X).all() and res.cost < res.initial_cost
+    assert np.all(np.diff(res.costs) <= 1e-12 * np.abs(res.costs[:-1]))
+    assert abs(math.cos(res.X[-1, 0]) - 1.0) < 1e-2  # (nearly) upright at the end
