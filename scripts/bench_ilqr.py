@@ -255,7 +255,11 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
         lambda: solve_multistart(model, cost, x0, horizon=T, lower=-bound, upper=bound), runs)
     start = initial_control_sequences(T, model.k, -bound, bound, dt=model.dt)[multi.start]
     ms_single, single = median_ms(lambda: ilqr(model, cost, x0, start, lower=-bound, upper=bound), runs)
-    ms_ddp, ddp_res = median_ms(lambda: ddp(model, cost, x0, multi.U, lower=-bound, upper=bound), runs)
+    # DDP from a small perturbation of the iLQR optimum (from the portfolio it ends in a worse basin):
+    # how fast DDP's second-order steps converge, and that it returns to the same optimum
+    U_near = np.clip(multi.U + 1e-3 * np.random.default_rng(0).normal(size=multi.U.shape), -bound, bound)
+    ms_ddp, ddp_res = median_ms(lambda: ddp(model, cost, x0, U_near, lower=-bound, upper=bound), runs)
+    _, ilqr_near = median_ms(lambda: ilqr(model, cost, x0, U_near, lower=-bound, upper=bound), 1)
     per_iter = [ms_single / single.iterations]
     # ms per iteration from the iteration log of repeated single solves (less noisy)
     for _ in range(runs):
@@ -273,8 +277,8 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
         "reason": multi.reason, "final_theta": theta_T, "final_theta_dot": float(multi.X[-1, angle + 1]),
         "multistart_iterations": multi.iterations, "multistart_ms_median": ms_multi,
         "single_iterations": single.iterations, "single_ms_median": ms_single, "ms_per_iter": ms_it,
-        "ddp_cost_from_ilqr_optimum": ddp_res.cost, "ddp_iterations": ddp_res.iterations,
-        "ddp_ms_per_iter": ms_ddp / max(ddp_res.iterations, 1),
+        "ddp_cost_near_optimum": ddp_res.cost, "ddp_iterations": ddp_res.iterations,
+        "ddp_ms_per_iter": ms_ddp / max(ddp_res.iterations, 1), "ilqr_iterations_near_optimum": ilqr_near.iterations,
         "plain_cost": baseline["cost"], "plain_iterations": baseline["iterations"],
         "plain_ms_per_iter": baseline["ms_per_iter"],
         "speedup_per_iter": baseline["ms_per_iter"] / ms_it,
@@ -399,8 +403,9 @@ def main() -> None:
         ("  plain NumPy iLQR (tanh)", f"{swing['plain_cost']:.1f} in {swing['plain_iterations']} it, "
          f"{swing['plain_ms_per_iter']:.2f} ms/it", "DESIGN: 971 / 29 it / 5.7 ms"),
         ("  speed-up per iteration", f"{swing['speedup_per_iter']:.1f}x", "target ≥ 5x"),
-        ("  DDP from the iLQR optimum", f"{swing['ddp_cost_from_ilqr_optimum']:.3f}",
-         f"{swing['ddp_ms_per_iter']:.2f} ms/it"),
+        ("  DDP from the optimum + 1e-3 noise", f"{swing['ddp_cost_near_optimum']:.3f} in "
+         f"{swing['ddp_iterations']} it", f"{swing['ddp_ms_per_iter']:.2f} ms/it "
+         f"(iLQR: {swing['ilqr_iterations_near_optimum']} it)"),
         ("cart-pole swing-up cost", f"{cart['ilqr_cost']:.3f}", f"start {cart['winning_start']}, "
          f"final θ {cart['final_theta']:.1e}"),
         ("  iterations (winning start: alone / in multi-start)",
