@@ -450,3 +450,14 @@ def test_quadratic_cost_refuses_bad_weights():
         QuadraticCost(np.array([[1.0, np.nan], [0.0, 1.0]]), [[1.0]])
     with pytest.raises(InvalidArgumentError, match="X, U"):
         swingup_cost().stage_derivatives(np.zeros((3, 2)), np.zeros((2, 1)))
+
+
+@pytest.mark.parametrize("model", [PendulumModel(friction=0.3), CartPoleModel()], ids=["pendulum", "cartpole"])
+def test_step_float_is_step_on_floats(model: PendulumModel | CartPoleModel) -> None:
+    """The scalar fast path of the rollouts is the same arithmetic as the batched ``step``."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.uniform(-4, 4, model.n)
+        u = rng.uniform(-5, 5, model.k)
+        np.testing.assert_allclose(model.step_float(x.tolist(), u.tolist()), model.step(x, u), rtol=1e-13,
+                                   atol=1e-14)

@@ -53,8 +53,6 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym.boxqp import control_solver as make_control_solver
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel
-from lqr_gym.dynamics.cartpole import CartPoleModel
-from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
@@ -532,68 +530,21 @@ FloatStep = Callable[[list[float], list[float]], list[float]]
 """``(x, u) -> x'`` on Python lists of floats: one state, no validation (the rollout's inner loop)."""
 
 
-def _pendulum_float_step(model: PendulumModel) -> FloatStep:
-    # The arithmetic of PendulumModel.step / .acceleration, operation for operation, on floats.
-    alpha, inertia, fr, dt = model.alpha, model.inertia, model.friction, model.dt
-    h = 0.5 * dt**2
-    sin = math.sin
-
-    def step(x: list[float], u: list[float]) -> list[float]:
-        th, om = x
-        acc = alpha * sin(th) + (u[0] - fr * om) / inertia
-        return [th + dt * om + h * acc, om + dt * acc]
-
-    return step
-
-
-def _cartpole_float_step(model: CartPoleModel) -> FloatStep:
-    # The arithmetic of CartPoleModel.step / .accelerations (2×2 mass-matrix solve), on floats.
-    M, mp, l, g, dt = model.total_mass, model.m_pole, model.half_length, model.g, model.dt
-    mpl = mp * l
-    m11 = 4.0 / 3.0 * mp * l**2
-    h = 0.5 * dt**2
-    sin, cos = math.sin, math.cos
-
-    def step(x: list[float], u: list[float]) -> list[float]:
-        xc, vc, th, om = x
-        s, c = sin(th), cos(th)
-        m01 = mpl * c
-        b0 = u[0] + mpl * om**2 * s
-        b1 = mpl * g * s
-        det = M * m11 - m01 * m01
-        ax = (m11 * b0 - m01 * b1) / det
-        ath = (M * b1 - m01 * b0) / det
-        return [xc + dt * vc + h * ax, vc + dt * ax, th + dt * om + h * ath, om + dt * ath]
-
-    return step
-
-
-_FLOAT_STEPS: dict[type, Callable[[Any], FloatStep]] = {
-    PendulumModel: _pendulum_float_step,
-    CartPoleModel: _cartpole_float_step,
-}
-
-
 def float_step(model: DynamicsModel) -> FloatStep | None:
     """A pure-Python-float version of ``model.step`` for one state, or ``None`` (use the batched NumPy path).
 
     At ``T = 100`` a rollout is 100 *sequential* steps, and for small ``n`` a NumPy call costs more in
     overhead than the arithmetic: on floats a pendulum step takes ≈0.5 µs against ≈40 µs through
-    ``model.step``'s validated, broadcasting path. A model may provide its own ``step_float(x, u)`` (lists
-    of floats in and out); for :class:`~lqr_gym.dynamics.PendulumModel` and
-    :class:`~lqr_gym.dynamics.CartPoleModel` (exact types only — a subclass may change the physics) the
-    same arithmetic is built here from the model's parameters. Either way the float step is checked
-    against ``model.step`` at a few random points (relative error ≤ 1e-9) and rejected otherwise, so it can
-    never silently disagree with the model.
+    ``model.step``'s validated, broadcasting path. A model opts in by providing ``step_float(x, u)`` (lists
+    of floats in and out), as :class:`~lqr_gym.dynamics.PendulumModel` and
+    :class:`~lqr_gym.dynamics.CartPoleModel` do. The float step is checked against ``model.step`` at a
+    few random points (relative error ≤ 1e-9) and rejected otherwise, so a subclass that changes the
+    physics but not ``step_float`` can never silently disagree with its model.
     """
     own = getattr(model, "step_float", None)
-    if callable(own):
-        fn: FloatStep = own
-    else:
-        maker = _FLOAT_STEPS.get(type(model))
-        if maker is None:
-            return None
-        fn = maker(model)
+    if not callable(own):
+        return None
+    fn: FloatStep = own
     rng = np.random.default_rng(12345)
     xs = rng.uniform(-4.0, 4.0, size=(3, model.n))
     us = rng.uniform(-3.0, 3.0, size=(3, model.k))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -178,6 +180,26 @@ class CartPoleModel(DynamicsModel):
         out[..., 2] = xa[..., 2] + dt * xa[..., 3] + h * acc[..., 1]
         out[..., 3] = xa[..., 3] + dt * acc[..., 1]
         return out
+
+    def step_float(self, x: list[float], u: list[float]) -> list[float]:
+        """:meth:`step` for one state on Python floats (the same 2×2 mass-matrix solve; no validation).
+
+        See :meth:`lqr_gym.dynamics.PendulumModel.step_float`; checked against :meth:`step` before use.
+        """
+        xc, vc, th, om = x
+        s, c = math.sin(th), math.cos(th)
+        mpl = self.m_pole * self.half_length
+        M = self.total_mass
+        m11 = 4.0 / 3.0 * self.m_pole * self.half_length**2
+        m01 = mpl * c
+        b0 = u[0] + mpl * om**2 * s
+        b1 = mpl * self.g * s
+        det = M * m11 - m01 * m01
+        ax = (m11 * b0 - m01 * b1) / det
+        ath = (M * b1 - m01 * b0) / det
+        dt = self.dt
+        h = 0.5 * dt**2
+        return [xc + dt * vc + h * ax, vc + dt * ax, th + dt * om + h * ath, om + dt * ath]
 
     # z = (θ, θ̇, F) ↦ indices into (x, u): θ is x[2], θ̇ is x[3], F is u[0]
     def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:

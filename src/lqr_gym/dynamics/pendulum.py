@@ -6,6 +6,8 @@ gravity pushes it), control ``u = (τ,)`` the torque at the pivot.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -90,6 +92,17 @@ class PendulumModel(DynamicsModel):
         out[..., 0] = th + dt * om + 0.5 * dt**2 * acc
         out[..., 1] = om + dt * acc
         return out
+
+    def step_float(self, x: list[float], u: list[float]) -> list[float]:
+        """:meth:`step` for one state on Python floats, operation for operation (no validation).
+
+        A sequential rollout of a 2-state model is dominated by NumPy call overhead; this costs ≈0.5 µs
+        instead of ≈40 µs. :func:`lqr_gym.ilqr.float_step` checks it against :meth:`step` before use.
+        """
+        th, om = x
+        acc = self.alpha * math.sin(th) + (u[0] - self.friction * om) / self.inertia
+        dt = self.dt
+        return [th + dt * om + 0.5 * dt**2 * acc, om + dt * acc]
 
     def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Analytic ``A = ∂f/∂x`` ``(..., 2, 2)`` and ``B = ∂f/∂u`` ``(..., 2, 1)`` (notes §2.4 step 2a)."""
