@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/lqr-gym compare
+	$(BIN)/lqr-gym compare --out runs/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests scripts
