@@ -35,3 +35,43 @@ lqr_gym/LinearPendulum-v0: &ppo-pendulum
   n_epochs: 10
   learning_rate: lin_5e-3
   policy_kwargs: "dict(net_arch=dict(pi=[], vf=[64, 64]), log_std_init=-5.0)"
+
+# StochasticPendulum-v0 and SmoothPendulum-v0: the same unstable pendulum (process noise; cost on control
+# changes with the last command in the state): the LinearPendulum recipe.
+lqr_gym/StochasticPendulum-v0:
+  <<: *ppo-pendulum
+
+lqr_gym/SmoothPendulum-v0:
+  <<: *ppo-pendulum
+
+# Laplacian-v0: noise-driven, mildly unstable (|λ| ≈ 1.024); states and optimal torques are O(0.1–1).
+lqr_gym/Laplacian-v0:
+  <<: *ppo-default
+  n_timesteps: !!float 5e4
+  n_steps: 200
+  batch_size: 400
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
+
+# LinearTracking-v0 (compare it with observe_time=True: the optimum is time-varying): an MLP actor.
+lqr_gym/LinearTracking-v0:
+  <<: *ppo-default
+  n_timesteps: !!float 6e4
+  n_steps: 200
+  batch_size: 400
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.0)"
+
+# PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100).
+lqr_gym/PendulumSwingUp-v0:
+  n_envs: 4
+  n_timesteps: !!float 6e4
+  policy: 'MlpPolicy'
+  n_steps: 1024
+  gae_lambda: 0.95
+  gamma: 0.9
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 1e-3
+  clip_range: 0.2
+  use_sde: True
+  sde_sample_freq: 4

@@ -30,7 +30,7 @@ import gymnasium as gym
 
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.rl.compare import CompareConfig, atomic_write_text, run_compare
-from lqr_gym.rl.results import Summary, markdown_tables, render_tables
+from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, render_tables
 
 LINEAR_TASKS = ["LinearPendulum-v0", "StochasticPendulum-v0", "Laplacian-v0", "SmoothPendulum-v0"]
 OPTIONAL_TASKS = ["LinearTracking-v0", "PendulumSwingUp-v0"]
@@ -43,40 +43,65 @@ ALGOS = {
     "LinearTracking-v0": ["ars", "ppo"],
     "PendulumSwingUp-v0": ["ppo"],
 }
+TASK_ENV_KWARGS = {
+    # The tracking optimum is time-varying: observing t/T lets a stationary learned policy represent it.
+    "LinearTracking-v0": {"observe_time": True},
+}
 THRESHOLD = 0.10
 
 
+def _verdict_gap(r: AgentRow) -> float | None:
+    """The gap the verdict uses: exact (analytic cost of a linear policy) if known, else the paired one."""
+    if r.exact_gap is not None:
+        return r.exact_gap
+    return r.paired_gap if r.paired_gap is not None else r.gap
+
+
+def _pct(x: float | None) -> str:
+    if x is None:
+        return "—"
+    return f"{100 * x:+.1f}%" if abs(x) < 100 else f"{100 * x:+.1e}%"
+
+
 def gap_table_markdown(summary: Summary, wall_time: float, seeds: int, episodes: int) -> str:
-    """The README's table: per task the best RL baseline's gap, whether it is within 10% of J*."""
+    """The README's table: per task the best RL baseline, its gaps, and whether it is within 10% of J*."""
     lines = [
-        "| task | J* (reference) | best RL baseline | its mean cost [95% CI over seeds] | gap | best seed's gap "
-        "| within 10%? |",
-        "|---|---:|---|---:|---:|---:|:---:|",
+        "| task | J* | best RL baseline | J (mean over seeds) [95% CI] | gap | paired gap [95% CI] "
+        "| exact gap | within 10%? |",
+        "|---|---:|---|---:|---:|---:|---:|:---:|",
     ]
     for ts in summary.tasks:
-        rl = [r for r in ts.rows if r.kind == "rl" and r.gap is not None]
-        name = ts.task.split("/")[-1]
-        ref = "exact" if ts.reference_exact else f"{ts.reference_label}, not exact"
+        rl = [r for r in ts.rows if r.kind == "rl" and _verdict_gap(r) is not None]
+        name = ts.title.split("/", 1)[-1]
         if ts.J_star is None:
-            lines.append(f"| {name} | — | — | — | — | — | no reference |")
+            lines.append(f"| {name} | — | — | — | — | — | — | no reference |")
             continue
+        ref = "" if ts.reference_exact else f" ({ts.reference_label}, not exact)"
         if not rl:
-            lines.append(f"| {name} | {ts.J_star:.4g} ({ref}) | — | — | — | — | not run |")
+            lines.append(f"| {name} | {ts.J_star:.4g}{ref} | — | — | — | — | — | not run |")
             continue
-        best = min(rl, key=lambda r: r.gap if r.gap is not None else float("inf"))
-        assert best.gap is not None and best.mean_cost is not None
-        ok = "yes" if best.gap <= THRESHOLD else f"no (+{100 * (best.gap - THRESHOLD):.1f} points over)"
+        best = min(rl, key=lambda r: _verdict_gap(r) or float("inf"))
+        g = _verdict_gap(best)
+        assert g is not None and best.mean_cost is not None
+        ok = "**yes**" if g <= THRESHOLD else f"no ({_pct(g)})"
         ci = f"[{best.ci_low:.4g}, {best.ci_high:.4g}]"
-        bsg = "—" if best.best_seed_gap is None else f"{100 * best.best_seed_gap:+.2f}%"
+        pci = ("" if best.paired_gap_ci_low is None
+               else f" [{_pct(best.paired_gap_ci_low)}, {_pct(best.paired_gap_ci_high)}]")
         lines.append(
-            f"| {name} | {ts.J_star:.4g} ({ref}) | {best.label} ({best.n_seeds} seeds, {best.timesteps:,} steps) "
-            f"| {best.mean_cost:.4g} {ci} | {100 * best.gap:+.2f}% | {bsg} | {ok} |"
+            f"| {name} | {ts.J_star:.4g}{ref} | {best.label} ({best.n_seeds} seeds, {best.timesteps:,} steps) "
+            f"| {best.mean_cost:.4g} {ci} | {_pct(best.gap)} | {_pct(best.paired_gap)}{pci} "
+            f"| {_pct(best.exact_gap)} | {ok} |"
         )
     lines += [
         "",
-        f"gap = (J − J*)/J*, J = mean over {seeds} training seeds of each seed's mean cost over {episodes} "
-        "evaluation episodes (SB3 `evaluate_policy`, the same seeds and initial states for every agent). "
-        f"Full run: {wall_time / 60:.1f} min wall on a shared 2-core machine "
+        f"J = mean over {seeds} training seeds of each seed's mean cost over {episodes} evaluation episodes "
+        "(SB3 `evaluate_policy`; the same seeds, initial states and noise for every agent). "
+        "gap = (J − J*)/J*. Episode costs are roughly chi-square, so J itself carries a Monte Carlo error of "
+        "about ±10% at this N; the **paired gap** (J − J_ref)/J*, with J_ref the exact optimum's cost on the "
+        "same episodes, removes most of it, and the **exact gap** is the analytic expected cost of a learned "
+        "*linear* policy (ARS) — no simulation. The verdict uses the exact gap where there is one, else the "
+        "paired gap. "
+        f"Run time: {wall_time / 60:.1f} min wall, `--jobs 2` on a shared 2-core machine "
         "(`scripts/reproduce_gap_table.py`).",
         "",
     ]
@@ -88,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="results/gap_table")
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--tasks", nargs="+", help="restrict to these tasks")
     parser.add_argument("--quick", action="store_true", help="smoke test: tiny budgets, 1 seed")
@@ -107,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     episodes = 10 if args.quick else args.episodes
     cfg = CompareConfig(
         tasks=tasks, algos=["ars", "ppo"], task_algos={t: ALGOS[t] for t in tasks if t in ALGOS},
+        task_env_kwargs={t: TASK_ENV_KWARGS[t] for t in tasks if t in TASK_ENV_KWARGS},
         seeds=list(range(seeds)), episodes=episodes, out=args.out, jobs=args.jobs,
         timesteps=2000 if args.quick else None,
     )

@@ -305,6 +305,9 @@ def _execute_analytic(
     import gymnasium as gym
 
     label = ANALYTIC_AGENTS[spec.agent][0]
+    info = _task_info(spec.task)
+    if spec.agent == "lqr" and (info is None or not info.exact_optimum):
+        label = "LQR (of the linearisation)"
     env = gym.make(spec.task, **dict(spec.env_kwargs))
     start = time.perf_counter()
     try:

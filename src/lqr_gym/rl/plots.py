@@ -64,15 +64,20 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
         if ts.reference_curve_cost is not None:
             ax.axhline(ts.reference_curve_cost, color="black", linestyle=":", linewidth=1.0,
                        label=f"{ts.reference_label} on the curve's episodes")
+        greys = iter(["dimgray", "darkgray", "silver", "gainsboro"])
         for r in ts.rows:
             if r.kind == "analytic" and r.agent != ts.reference_agent and r.mean_cost is not None:
-                ax.axhline(r.mean_cost, linestyle="-.", linewidth=1.0, alpha=0.7, label=r.label)
+                ax.axhline(r.mean_cost, linestyle="-.", linewidth=1.0, color=next(greys, "grey"), label=r.label)
         ax.set_title(ts.title.split("/", 1)[-1], fontsize=9)
         ax.set_xlabel("training timesteps")
         ax.set_ylabel("evaluation cost (mean episode cost)")
         positive = ts.J_star is None or ts.J_star > 0
         if drew and positive:
             ax.set_yscale("log")
+            if ts.J_star is not None:
+                # Keep the neighbourhood of J* readable: diverging early policies leave through the top.
+                lo, hi = ax.get_ylim()
+                ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, 50.0 * ts.J_star))
         ax.grid(True, alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()

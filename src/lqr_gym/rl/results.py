@@ -278,7 +278,7 @@ def _fmt_cost(x: float | None) -> str:
 def _fmt_gap(x: float | None) -> str:
     if x is None:
         return "—"
-    return f"{100 * x:+.2f}%"
+    return f"{100 * x:+.2f}%" if abs(x) < 100 else f"{100 * x:+.2e}%"
 
 
 def _fmt_time(x: float | None) -> str:
