@@ -13,13 +13,19 @@ default: &ars-default
 
 # LinearPendulum-v0: a linear policy u = Wx on raw observations (the optimum is linear, W* ≈ [-21.8, -6.7]);
 # no normalisation (the running statistics of the unstable early episodes are useless); parameter noise and
-# step size of a few units, both decayed linearly so the last iterations refine.
+# step size of a few units, both decayed linearly so the last iterations refine. Candidates are scored on
+# 4 episodes of 40 steps (env_kwargs: training env only; every score is on the 200-step task): one random
+# initial state per candidate drowns the difference between candidates (episode costs are ~chi-square), and
+# short episodes buy both the averaging and more iterations. (200-step single episodes: exact gaps of
+# 3%, 20%, 6% over three seeds at 1e5 steps.)
 lqr_gym/LinearPendulum-v0: &ars-pendulum
   <<: *ars-default
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 1.5e5
+  env_kwargs: {horizon: 40}
   normalize: False
-  n_delta: 4
-  n_top: 2
+  n_delta: 8
+  n_top: 4
+  n_eval_episodes: 4
   delta_std: lin_2.0
   learning_rate: lin_2.0
 
@@ -32,6 +38,7 @@ lqr_gym/StochasticPendulum-v0:
 lqr_gym/LinearTracking-v0:
   <<: *ars-pendulum
   n_timesteps: !!float 5e4
+  env_kwargs: {}
 
 # Laplacian-v0 (Dean et al. 2017): optimal gains are small (|K| ≈ 0.08) and returns are dominated by the
 # process noise, so parameter noise and steps are small and many directions are averaged. A stationary
@@ -54,8 +61,8 @@ lqr_gym/SmoothPendulum-v0:
   n_timesteps: !!float 3e5
   env_kwargs: {horizon: 40}
   normalize: False
-  n_delta: 16
-  n_top: 8
+  n_delta: 8
+  n_top: 4
   n_eval_episodes: 8
   delta_std: lin_1.0
   learning_rate: lin_1.0
