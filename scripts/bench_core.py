@@ -141,6 +141,10 @@ def bench_vector(num_envs: int, repeat: int) -> dict[str, Any]:
             "target": ">= 500x", "met": ours_sps / base_sps >= 500, "vector_env_class": type(ours_env).__name__}
 
 
+def _fmt(seconds: float) -> str:
+    return f"{seconds * 1e6:.1f} µs" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5, help="repeats per timing (best is kept)")
@@ -161,7 +165,13 @@ def main(argv: list[str] | None = None) -> int:
             "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "repeat": args.repeat}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"meta": meta, "benchmarks": rows}, indent=2, default=float))
-    print(f"wrote {args.out}")
+    md = args.out.with_suffix(".md")
+    lines = ["| benchmark | lqr_gym | baseline | ratio | target | met |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {_fmt(r['ours_s'])} | {_fmt(r['baseline_s'])} ({r['baseline']}) | "
+                     f"{r['ratio']:.1f}× | {r['target']} | {'yes' if r['met'] else '**no**'} |")
+    md.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out} and {md}")
     return 0
 
 
