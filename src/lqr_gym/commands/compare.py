@@ -93,8 +93,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--timesteps", metavar="N", help="training budget per run (default: the zoo's n_timesteps)")
     p.add_argument("--seeds", default="1", metavar="N|S1,S2",
                    help="number of training seeds (0..N-1) or a comma-separated list (default 1)")
-    p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="evaluation episodes per agent (default 100)")
+    p.add_argument("--episodes", type=int, default=500, metavar="N",
+                   help="evaluation episodes per agent (default 500: episode costs are ~chi-square, so 100 "
+                        "episodes leave ~±25%% Monte Carlo error on J; the paired gap removes most of it)")
     p.add_argument("--out", default="results/compare", metavar="DIR",
                    help="results directory (default results/compare); reused to resume")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")

@@ -460,7 +460,7 @@ class CompareConfig:
     algos: Sequence[str] = ("ppo",)
     seeds: Sequence[int] = (0,)
     timesteps: int | None = None
-    episodes: int = 100
+    episodes: int = 500
     out: str | os.PathLike[str] = "results/compare"
     jobs: int = 1
     ray_address: str | None = None
