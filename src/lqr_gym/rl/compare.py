@@ -524,6 +524,11 @@ def validate_config(config: CompareConfig) -> tuple[list[str], Path]:
         raise InvalidArgumentError("curve_episodes", f"must be >= 2, got {config.curve_episodes}")
     if config.episodes < 2:
         raise InvalidArgumentError("episodes", f"must be >= 2 for a confidence interval, got {config.episodes}")
+    if config.tensorboard is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("tensorboard") is None:
+            raise InvalidArgumentError("tensorboard", "TensorBoard logs need `pip install tensorboard`")
     out = Path(config.out)
     _check_out_dir(out)
     return tasks, out
