@@ -656,7 +656,8 @@ def _dare_doubling(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
     Hk = Hk.copy()
     eye = np.eye(n)
     rhs = np.empty((n, 2 * n))
-    a0 = Ak.ravel().dot(Ak.ravel())
+    a0 = float(Ak.ravel().dot(Ak.ravel()))
+    threshold = (tol * tol) * max(a0, 1.0)
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(1, max_iter + 1):
             rhs[:, :n] = Ak
@@ -669,11 +670,11 @@ def _dare_doubling(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
             Gk = Gk + Ak.dot(X[:, n:].dot(Ak.T))
             Ak = Ak.dot(X1)
             a = Ak.ravel()
-            aa = a.dot(a)
-            if not np.isfinite(aa):
-                return None
-            if aa <= (tol * tol) * max(a0, 1.0):
+            aa = float(a.dot(a))
+            if aa <= threshold:
                 return 0.5 * (Hk + Hk.T), it
+            if not aa < 1e300:  # diverging, or NaN
+                return None
     return None
 
 

@@ -36,6 +36,12 @@ def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None
     ndim
         Allowed number(s) of dimensions, or ``None`` for any.
     """
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        # fast path (the common case inside solvers): one copy, one finiteness check
+        if ndim is not None and value.ndim not in ((ndim,) if isinstance(ndim, int) else ndim):
+            pass  # fall through to the general path for the error message
+        elif np.isfinite(value).all():
+            return value.copy()
     if value is None:
         raise ArgumentTypeError(name, "expected an array of real numbers, got None")
     if isinstance(value, (str, bytes, dict, set)):
