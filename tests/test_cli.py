@@ -222,3 +222,22 @@ def test_installed_command_runs(tmp_path: Path) -> None:
     bad = subprocess.run([str(LQR_GYM), "solve", "NoSuchEnv-v0"], capture_output=True, text=True, timeout=120,
                          check=False)
     assert_one_line_error(bad.returncode, bad.stderr, "unknown env id")
+
+
+@pytest.mark.parametrize(("env_id", "agent", "exact"), [
+    ("lqr_gym/LinearTracking-v0", "tracking", True),
+    ("lqr_gym/LinearTracking-v0", "lqr", True),
+    ("lqr_gym/PendulumSwingUp-v0", "ilqr", False),
+])
+def test_evaluate_named_analytic_agents(env_id: str, agent: str, exact: bool,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """Every analytic agent is reachable from the command line; on exact tasks it is the optimum."""
+    code, out, _ = run(["evaluate", env_id, "--agent", agent, "--episodes", "4", "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["agent"] == agent and data["n_episodes"] == 4
+    if exact:
+        assert data["agent_expected_cost"] == pytest.approx(data["j_star"], rel=1e-9)
+    else:
+        assert data["j_star"] is None
+        assert data["mean_cost"] == pytest.approx(data["agent_expected_cost"], rel=0.05)

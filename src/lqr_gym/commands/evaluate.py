@@ -1,7 +1,8 @@
 """``lqr-gym evaluate ENV --agent ...``: Monte Carlo cost of an agent with a 95% CI, beside ``J*``, and the gap.
 
 Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (finite-horizon optimum),
-``lqr-inf`` (stationary DARE policy) or a saved agent file (``PATH.npz``, see
+``lqr-inf`` (stationary DARE policy), ``ilqr`` / ``ddp`` (nonlinear tasks), ``tracking`` / ``replay`` (tracking
+tasks) or a saved agent file (``PATH.npz``, see
 :meth:`lqr_gym.agents.BaseAgent.save`). To add a kind, register a builder in :data:`NAMED_AGENTS` or a
 file loader in :data:`FILE_LOADERS` (e.g. ``FILE_LOADERS[".zip"] = load_sb3_model``).
 """
@@ -68,6 +69,39 @@ def _lqr_inf(env: Any) -> ResolvedAgent:
     return ResolvedAgent(agent, "lqr-inf", "stationary LQR (DARE gain K∞)", agent.expected_cost())
 
 
+def _ilqr(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.ilqr import ILQRAgent
+
+    agent = ILQRAgent.from_env(env)
+    return ResolvedAgent(agent, "ilqr", "iLQR plan from the observed start, closed loop u = ū + k + K(x − x̄) "
+                         "(expected cost below: the plan from x0_mean, a local optimum)", agent.expected_cost())
+
+
+def _ddp(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.ilqr import DDPAgent
+
+    agent = DDPAgent.from_env(env)
+    return ResolvedAgent(agent, "ddp", "DDP plan (iLQR screening, DDP polish), closed loop", agent.expected_cost())
+
+
+def _tracking(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.tracking import TrackingLQRAgent
+
+    agent = TrackingLQRAgent.from_env(env)
+    problem = getattr(env.unwrapped, "problem", None)
+    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
+    return ResolvedAgent(agent, "tracking", "time-varying LQR around the reference (2.3.10)", analytic)
+
+
+def _replay(env: Any) -> ResolvedAgent:
+    from lqr_gym.agents.tracking import ReplayAgent
+
+    agent = ReplayAgent.from_env(env)
+    problem = getattr(env.unwrapped, "problem", None)
+    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
+    return ResolvedAgent(agent, "replay", "open-loop replay of the reference controls u*_t", analytic)
+
+
 def _load_npz(path: Path, env: Any) -> ResolvedAgent:
     from lqr_gym.agents.base import BaseAgent, LinearFeedbackAgent
 
@@ -95,7 +129,9 @@ def _load_sb3_zip(path: Path, env: Any) -> ResolvedAgent:
     return ResolvedAgent(policy, path.name, f"{algo} model loaded from {path}{norm}", None)
 
 
-NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {"lqr": _lqr, "lqr-inf": _lqr_inf}
+NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {
+    "lqr": _lqr, "lqr-inf": _lqr_inf, "ilqr": _ilqr, "ddp": _ddp, "tracking": _tracking, "replay": _replay,
+}
 """Agent name → builder ``(env) -> ResolvedAgent``."""
 FILE_LOADERS: dict[str, Callable[[Path, Any], ResolvedAgent]] = {".npz": _load_npz, ".zip": _load_sb3_zip}
 """File suffix → loader ``(path, env) -> ResolvedAgent``."""
@@ -226,9 +262,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
-                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy) or "
-                             "PATH.npz (a saved lqr_gym agent) or PATH.zip (an SB3 model, e.g. from "
-                             "lqr-gym train)")
+                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy), ilqr or "
+                             "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
+                             "lqr_gym agent) or PATH.zip (an SB3 model, e.g. from lqr-gym train)")
     parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
     parser.add_argument("--n-envs", type=int, default=1, help="parallel sub-envs (default 1)")
