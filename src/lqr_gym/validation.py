@@ -36,12 +36,10 @@ def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None
     ndim
         Allowed number(s) of dimensions, or ``None`` for any.
     """
-    if type(value) is np.ndarray and value.dtype == np.float64:
-        # fast path (the common case inside solvers): one copy, one finiteness check
-        if ndim is not None and value.ndim not in ((ndim,) if isinstance(ndim, int) else ndim):
-            pass  # fall through to the general path for the error message
-        elif np.isfinite(value).all():
-            return value.copy()
+    allowed = None if ndim is None else ((ndim,) if isinstance(ndim, int) else ndim)
+    if (type(value) is np.ndarray and value.dtype == np.float64 and (allowed is None or value.ndim in allowed)
+            and np.isfinite(value).all()):
+        return value.copy()  # fast path (the common case inside solvers); errors take the general path
     if value is None:
         raise ArgumentTypeError(name, "expected an array of real numbers, got None")
     if isinstance(value, (str, bytes, dict, set)):
@@ -59,8 +57,7 @@ def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None
             raise ArgumentTypeError(name, "expected real numbers, got complex values")
         arr = np.real(arr)
     arr = arr.astype(np.float64, copy=True)
-    if ndim is not None:
-        allowed = (ndim,) if isinstance(ndim, int) else ndim
+    if allowed is not None:
         if arr.ndim not in allowed:
             raise InvalidArgumentError(
                 name, f"expected {' or '.join(map(str, allowed))} dimensions, got shape {arr.shape}"
