@@ -7,6 +7,9 @@
 * :class:`LQRAgent` — the exact finite-horizon optimum of an LQ task, or its stationary DARE policy.
 * :class:`ILQRAgent`, :class:`DDPAgent` — iLQR / DDP (notes §2.4, §2.5) on the nonlinear tasks: closed-loop
   plans from the observed start state, optionally receding-horizon (:mod:`lqr_gym.agents.ilqr`).
+* :class:`CertaintyEquivalentAgent` — certainty-equivalent ("nominal") control: least-squares ``(A, B[, c])``
+  from Gaussian excitation, then the LQR of the estimate with the task's known cost
+  (:mod:`lqr_gym.agents.certainty_equivalent`); ``learn``/``predict``/``save``/``load`` like an SB3 model.
 * :class:`TrackingLQRAgent`, :class:`ReplayAgent` — LQR tracking of a reference (2.3.6)–(2.3.11) and
   open-loop replay of its controls (:mod:`lqr_gym.agents.tracking`).
 
@@ -14,6 +17,7 @@ Any of them plugs into ``stable_baselines3.common.evaluation.evaluate_policy`` u
 """
 
 from lqr_gym.agents.base import AgentState, BaseAgent, EnvInfo, LinearFeedbackAgent, read_env
+from lqr_gym.agents.certainty_equivalent import CertaintyEquivalentAgent, CertaintyEquivalentModel
 from lqr_gym.agents.ilqr import DDPAgent, ILQRAgent
 from lqr_gym.agents.lqr import LQRAgent
 from lqr_gym.agents.tracking import ReplayAgent, TrackingLQRAgent
@@ -21,6 +25,8 @@ from lqr_gym.agents.tracking import ReplayAgent, TrackingLQRAgent
 __all__ = [
     "AgentState",
     "BaseAgent",
+    "CertaintyEquivalentAgent",
+    "CertaintyEquivalentModel",
     "DDPAgent",
     "EnvInfo",
     "ILQRAgent",

@@ -436,11 +436,15 @@ def exact_linear_policy_cost(policy: NormalizedPolicy, env: Any) -> float | None
     and :func:`lqr_gym.solvers.expected_cost` its expectation over the task's initial distribution (2.5.7) —
     no Monte Carlo noise. Ignores action clipping (reported costs assume the bound is not reached).
     """
+    from lqr_gym.agents.base import LinearFeedbackAgent
     from lqr_gym.problems import LQProblem
     from lqr_gym.solvers import evaluate_linear_policy, expected_cost
 
-    gains = linear_policy_gains(policy)
     problem = getattr(getattr(env, "unwrapped", env), "problem", None)
+    if isinstance(policy.model, LinearFeedbackAgent) and isinstance(problem, LQProblem):  # e.g. "ce"
+        value = policy.model.expected_cost(problem)
+        return float(value) if np.isfinite(value) else None
+    gains = linear_policy_gains(policy)
     if gains is None or not isinstance(problem, LQProblem):
         return None
     K, k = gains

@@ -56,6 +56,7 @@ ALGORITHMS: dict[str, str] = {
     "sac": "stable_baselines3:SAC",
     "td3": "stable_baselines3:TD3",
     "ars": "sb3_contrib:ARS",
+    "ce": "lqr_gym.agents.certainty_equivalent:CertaintyEquivalentModel",  # model-based baseline, SB3 surface
 }
 
 #: Environment variable naming the zoo directory (overrides the repository's ``agents/``).
