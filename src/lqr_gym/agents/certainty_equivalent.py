@@ -416,8 +416,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         if self.infinite_horizon:
             if not self.stabilisable:
                 check_stabilisable(est.A[0], est.B[0], argument="A_hat, B_hat")  # raises, naming the mode
-                raise NotStabilisableError(
-                    "A_hat, B_hat", f"the estimate is not identifiable from {self.samples_used} transitions; "
+                raise InvalidArgumentError(
+                    "total_timesteps", f"the estimate is not identifiable from {self.samples_used} transitions; "
                     "an infinite-horizon solve needs a stabilisable estimate (give learn() a larger budget)")
             sol = stationary_lqr(est, method="doubling")
             K, k = np.asarray(sol.K), np.asarray(sol.k)
@@ -498,7 +498,9 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         return self
 
     # ------------------------------------------------------------------ save / load
-    def save(self, path: io.PathLike | Any, exclude: Any = None, include: Any = None) -> Path | None:
+    def save(  # type: ignore[override]  # SB3's save also takes file objects (returns None then)
+        self, path: io.PathLike | Any, exclude: Any = None, include: Any = None
+    ) -> Path | None:
         """Write ONE ``.npz`` (arrays + JSON header, no pickle; see :meth:`BaseAgent.save`).
 
         ``path`` may also be a binary file object (as SB3's ``save`` allows; then ``None`` is returned).
@@ -622,5 +624,5 @@ def _init_callback(callback: Any, model: CertaintyEquivalentAgent) -> Any:
         callback = CallbackList(callback)
     if not isinstance(callback, BaseCallback):
         raise ArgumentTypeError("callback", f"expected an SB3 BaseCallback or a list, got {type(callback).__name__}")
-    callback.init_callback(model)
+    callback.init_callback(model)  # type: ignore[arg-type]  # the SB3 model surface callbacks use
     return callback
