@@ -10,6 +10,7 @@ default: &ce-default
   policy: 'LinearPolicy'
   exploration_std: 0.5      # sigma_u as a fraction of the action Box's half-width, draws clipped to the Box
   rollout_length: 50        # excitation rollouts restart every 50 steps (an unstable open loop grows without bound)
+# No env_kwargs here: the CE policy is solved for the training env's horizon and cost, which must be the task's.
 
 # Noise-free tasks: least squares recovers (A, B[, c]) to machine precision from n + k (+1) transitions; the budget
 # only has to cover a few rollouts.
@@ -28,8 +29,10 @@ lqr_gym/TimeVaryingPendulum-v0:
   n_timesteps: 2000
   rollout_length: 10
 
-# Noisy, marginally unstable (Dean et al. / Recht): long rollouts excite the state more than the inputs do.
+# Noisy, marginally unstable (Dean et al. / Recht): long rollouts excite the state more than the inputs do
+# (measured at 2000 samples, 5 seeds: median exact gap 1.1% with 50-step rollouts, 0.37% with 200-step ones).
+# 5000 samples: exact gap 0.13% ± 0.04% (mean ± std, 5 seeds).
 lqr_gym/Laplacian-v0:
   <<: *ce-default
-  n_timesteps: 10000
+  n_timesteps: 5000
   rollout_length: 200
