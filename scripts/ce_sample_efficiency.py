@@ -14,7 +14,7 @@ The tasks are in the env's current units (whatever ``env.unwrapped.problem`` is)
 
 Usage::
 
-    PYTHONPATH=src .venv/bin/python scripts/ce_sample_efficiency.py [--seeds 5] [--out results/ce_sample_efficiency.json]
+    PYTHONPATH=src .venv/bin/python scripts/ce_sample_efficiency.py [--seeds 5] [--out results/ce_eff.json]
 """
 
 from __future__ import annotations

@@ -125,7 +125,7 @@ def test_unstabilisable_estimate_warns_and_doubles_the_data_up_to_the_budget() -
     assert agent.num_timesteps == 800 and agent.stabilisable is False
     # the finite-horizon solve is still valid: it is the exact optimum here (the estimate is exact)
     assert abs(_gap(env, agent)) < 1e-8
-    with pytest.warns(NotStabilisableEstimateWarning), pytest.raises(NotStabilisableError, match="λ=1.1"):
+    with pytest.warns(NotStabilisableEstimateWarning), pytest.raises(NotStabilisableError, match=r"λ=1\.1"):
         CertaintyEquivalentAgent(env, seed=0, infinite_horizon=True).learn(200)
 
 

@@ -90,12 +90,23 @@ def algorithm_class(algo: str) -> type[Any]:
 
 
 def default_zoo_dir() -> Path:
-    """The zoo directory: ``$LQR_GYM_ZOO`` if set, else the repository's top-level ``agents/``."""
+    """The zoo directory: ``$LQR_GYM_ZOO`` if set, else the checkout's ``agents/``, else the packaged copy.
+
+    * In a source checkout (``src/lqr_gym/rl/zoo.py`` with ``agents/`` beside ``src/``): the top-level
+      ``agents/``, the one place people read and edit the zoo.
+    * In an installed wheel (``pip install lqr_gym[rl]``): ``lqr_gym/zoo/``, the copy of ``agents/*.yml`` that
+      setup.py's ``build_py`` hook puts in every wheel, found with :mod:`importlib.resources`.
+    """
     env = os.environ.get(ZOO_ENV_VAR)
     if env:
         return Path(env)
-    # src/lqr_gym/rl/zoo.py -> repository root
-    return Path(__file__).resolve().parents[3] / "agents"
+    here = Path(__file__).resolve()
+    root = here.parents[3]  # src/lqr_gym/rl/zoo.py -> repository root
+    if here.parents[2].name == "src" and (root / "agents").is_dir():
+        return root / "agents"
+    from importlib.resources import files
+
+    return Path(str(files("lqr_gym") / "zoo"))
 
 
 @dataclass(frozen=True)
