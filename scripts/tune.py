@@ -1,0 +1,357 @@
+"""Tune an RL baseline's zoo entry with Optuna on the low-variance exact-gap objective (issue #9 §1, skeleton).
+
+One study per (algorithm, task), stored in SQLite under ``--out-dir`` so it resumes across sessions (rerun the
+same command: finished trials are kept and only the missing ones run) and so several processes — or machines
+sharing the file system — can work on the same study at once (Optuna's shared-storage parallelism; run the
+command once per process). Each trial:
+
+1. takes the task's current zoo entry (``agents/<algo>.yml``) and replaces the sampled hyperparameters (search
+   spaces below, in the spirit of rl-zoo3's ``hyperparams_opt.py``: log-uniform rates, ``1 − γ`` on a log
+   scale, powers of two for batch sizes; tailored to these tasks: small networks, an initial log-std for
+   PPO/A2C because the optimum is deterministic, a linear policy for ARS);
+2. trains with the same env/model construction as ``lqr-gym compare`` (:mod:`lqr_gym.rl.training`:
+   ``make_training_env``, ``model_kwargs``, single-threaded torch, seeded);
+3. every ``budget / n_evaluations`` steps scores the policy on ``--eval-episodes`` fixed-seed episodes and
+   reports the **exact-gap estimate** — the mean episode sum of ``info["excess_cost"]`` (the optimal advantage
+   of every action taken, ≥ 0, added by the RL-ready tasks) divided by ``J*`` (``env.unwrapped.optimal_cost``)
+   — to Optuna; a :class:`optuna.pruners.MedianPruner` stops trials that are worse than the median of earlier
+   trials at the same step. Tasks without ``excess_cost`` fall back to the Monte Carlo gap
+   ``(mean episode cost − J*)/J*`` (recorded as ``objective: monte_carlo``).
+
+The best trial is written as a zoo entry in rl-zoo3's YAML format (``<out-dir>/<algo>_<task>.yml``), with its
+provenance — budget, number of trials (complete/pruned), the best trial's gap, study and storage — in YAML
+comments (rl-zoo3 passes unknown keys to the model constructor, so provenance cannot be a key), plus the same
+record as JSON. Copy the entry into ``agents/<algo>.yml`` by hand after review.
+
+Usage (smoke test; the long runs are scheduled by the lead)::
+
+    PYTHONPATH=src .venv/bin/python scripts/tune.py --algo ppo --env LinearPendulum-v0 --n-trials 2 \\
+        --timesteps 500 --n-evaluations 2 --eval-episodes 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+import lqr_gym  # noqa: F401  (registers the tasks)
+from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
+from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs
+
+ALGOS = ("ppo", "sac", "td3", "a2c", "ars")
+EVAL_SEED = 2_000_003  # distinct from the comparison's evaluation seed: tuning must not fit the test episodes
+
+
+# --------------------------------------------------------------------------- search spaces
+def _gamma(trial: optuna.Trial) -> float:
+    return 1.0 - trial.suggest_float("one_minus_gamma", 1e-4, 3e-2, log=True)
+
+
+def _net(trial: optuna.Trial, choices: tuple[str, ...] = ("tiny", "small", "medium")) -> list[int]:
+    return {"tiny": [32], "small": [64, 64], "medium": [128, 128]}[trial.suggest_categorical("net_arch", choices)]
+
+
+def sample_ppo(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
+    """PPO: rollout/batch sizes as powers of two (batch ≤ rollout), rates log-uniform, initial log-std."""
+    n_steps = 2 ** trial.suggest_int("n_steps_pow", 6, 11)
+    batch = min(2 ** trial.suggest_int("batch_size_pow", 5, 9), n_steps * n_envs)
+    return {
+        "n_steps": n_steps, "batch_size": batch, "gamma": _gamma(trial),
+        "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
+        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
+        "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
+        "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
+        "policy_kwargs": f"dict(net_arch={_net(trial)}, "
+                         f"log_std_init={trial.suggest_float('log_std_init', -3.0, 0.0)})",
+    }
+
+
+def sample_a2c(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
+    """A2C: short rollouts, rates log-uniform, initial log-std."""
+    del n_envs
+    return {
+        "n_steps": trial.suggest_categorical("n_steps", [8, 16, 32, 64, 128, 256]),
+        "gamma": _gamma(trial),
+        "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
+        "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
+        "normalize_advantage": trial.suggest_categorical("normalize_advantage", [False, True]),
+        "policy_kwargs": f"dict(net_arch={_net(trial)}, "
+                         f"log_std_init={trial.suggest_float('log_std_init', -3.0, 0.0)})",
+    }
+
+
+def _off_policy_common(trial: optuna.Trial) -> dict[str, Any]:
+    # affordable on 2 cores: small networks, gradient steps tied to train_freq (one update per env step)
+    train_freq = trial.suggest_categorical("train_freq", [1, 4, 8, 16])
+    return {
+        "gamma": _gamma(trial),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "batch_size": 2 ** trial.suggest_int("batch_size_pow", 6, 9),
+        "buffer_size": int(trial.suggest_categorical("buffer_size", [int(1e5), int(1e6)])),
+        "learning_starts": trial.suggest_categorical("learning_starts", [100, 1000, 5000]),
+        "train_freq": train_freq,
+        "gradient_steps": train_freq,
+        "tau": trial.suggest_float("tau", 1e-3, 0.08, log=True),
+    }
+
+
+def sample_sac(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
+    """SAC: the off-policy common space, automatic entropy with a tuned initial value."""
+    del n_envs
+    hp = _off_policy_common(trial)
+    hp["ent_coef"] = f"auto_{trial.suggest_float('ent_coef_init', 1e-3, 1.0, log=True):.4g}"
+    hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
+    return hp
+
+
+def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
+    """TD3: the off-policy common space, Gaussian exploration noise."""
+    del n_envs
+    hp = _off_policy_common(trial)
+    hp["noise_type"] = "normal"
+    hp["noise_std"] = trial.suggest_float("noise_std", 0.02, 0.5, log=True)
+    hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
+    return hp
+
+
+def sample_ars(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
+    """ARS with a linear policy (the optimum is linear): directions, top fraction, step size and noise."""
+    del n_envs
+    n_delta = trial.suggest_categorical("n_delta", [4, 8, 16, 32])
+    return {
+        "n_delta": n_delta,
+        "n_top": max(1, int(round(n_delta * trial.suggest_float("top_frac", 0.1, 1.0)))),
+        "delta_std": trial.suggest_float("delta_std", 1e-2, 3.0, log=True),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-3, 3.0, log=True),
+        "n_eval_episodes": trial.suggest_categorical("n_eval_episodes", [1, 2, 4]),
+        "zero_policy": True,
+    }
+
+
+SAMPLERS: dict[str, Callable[[optuna.Trial, int], dict[str, Any]]] = {
+    "ppo": sample_ppo, "a2c": sample_a2c, "sac": sample_sac, "td3": sample_td3, "ars": sample_ars,
+}
+
+
+# --------------------------------------------------------------------------- objective
+def optimal_cost(env: Any) -> float:
+    """``J*`` of the task: ``env.unwrapped.optimal_cost`` (RL-ready tasks), else the one solver's optimum."""
+    base = env.unwrapped
+    value = getattr(base, "optimal_cost", None)
+    if value is not None:
+        return float(value() if callable(value) else value)
+    from lqr_gym.solvers import expected_cost, solve_lqr
+
+    return float(expected_cost(base.problem, solve_lqr(base.problem)))
+
+
+def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int,
+                 j_star: float) -> tuple[float, str]:
+    """``(gap, kind)``: mean episode ``Σ info["excess_cost"]`` / J* (``"exact"``), else the Monte Carlo gap.
+
+    ``n_episodes`` lockstep episodes, sub-env ``i`` seeded ``EVAL_SEED + i`` (the same episodes for every trial).
+    A diverging policy gives ``inf`` (Optuna records it; the median pruner treats it as worst).
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: gym.make(env_id, **env_kwargs) for _ in range(n_episodes)])
+    venv.seed(EVAL_SEED)
+    obs = venv.reset()
+    excess, cost = np.zeros(n_episodes), np.zeros(n_episodes)
+    running = np.ones(n_episodes, dtype=bool)
+    exact = True
+    state, starts = None, np.ones(n_episodes, dtype=bool)
+    with np.errstate(all="ignore"):
+        while running.any():
+            action, state = policy.predict(obs, state=state, episode_start=starts, deterministic=True)
+            obs, rewards, dones, infos = venv.step(action)
+            for i in np.flatnonzero(running):
+                cost[i] -= rewards[i]
+                if "excess_cost" in infos[i]:
+                    excess[i] += infos[i]["excess_cost"]
+                else:
+                    exact = False
+            running &= ~dones
+            starts = dones
+    venv.close()
+    gap = float(excess.mean() / j_star) if exact else float((cost.mean() - j_star) / j_star)
+    return (gap if math.isfinite(gap) else math.inf), ("exact" if exact else "monte_carlo")
+
+
+class TrialReporter(BaseCallback):
+    """Score the policy every ``eval_freq`` steps, report the gap to the trial, stop if it should be pruned."""
+
+    def __init__(self, trial: optuna.Trial, score: Callable[[Any], tuple[float, str]], eval_freq: int) -> None:
+        super().__init__(verbose=0)
+        self.trial, self.score, self.eval_freq = trial, score, max(int(eval_freq), 1)
+        self.next, self.step, self.last_gap, self.kind, self.pruned = self.eval_freq, 0, math.inf, "exact", False
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps < self.next:
+            return True
+        self.next += self.eval_freq
+        self.last_gap, self.kind = self.score(self.model)
+        self.trial.report(self.last_gap, self.step)
+        self.step += 1
+        if self.trial.should_prune():
+            self.pruned = True
+            return False
+        return True
+
+
+def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
+                   seed: int) -> Callable[[optuna.Trial], float]:
+    """The Optuna objective: final exact-gap estimate after ``budget`` steps (intermediate reports prune)."""
+    import gymnasium as gym
+
+    probe = gym.make(env_id)
+    j_star = optimal_cost(probe)
+    probe.close()
+
+    def objective(trial: optuna.Trial) -> float:
+        sampled = SAMPLERS[algo](trial, base.n_envs)
+        hp = {**dict(base.hyperparams), **sampled, "n_timesteps": budget}
+        entry = ZooEntry(algo, env_id, hp, f"{base.source} + trial {trial.number}")
+        trial.set_user_attr("hyperparams", hp)
+
+        def score(model: Any) -> tuple[float, str]:
+            return gap_estimate(NormalizedPolicy.from_model(model), env_id, {}, eval_episodes, j_star)
+
+        with single_threaded_torch():
+            from stable_baselines3.common.utils import set_random_seed
+
+            set_random_seed(seed)
+            env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
+                                    normalize_kwargs=entry.normalize_kwargs())
+            cls = algorithm_class(algo)
+            model = cls(entry.policy, env, seed=seed, verbose=0,
+                        **model_kwargs(entry, int(np.prod(env.action_space.shape))))
+            reporter = TrialReporter(trial, score, budget // max(n_evaluations, 1))
+            start = time.perf_counter()
+            try:
+                model.learn(total_timesteps=budget, callback=reporter)
+            except (AssertionError, ValueError) as exc:  # NaN losses etc.: a bad region of the space
+                trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
+                return math.inf
+            finally:
+                env.close()
+            trial.set_user_attr("steps_per_s", model.num_timesteps / max(time.perf_counter() - start, 1e-9))
+            if reporter.pruned:
+                raise optuna.TrialPruned()
+            gap, kind = score(model)
+        trial.set_user_attr("objective", kind)
+        trial.set_user_attr("timesteps", int(model.num_timesteps))
+        return gap
+
+    return objective
+
+
+# --------------------------------------------------------------------------- output
+def _git_commit() -> str | None:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage: str, out: Path) -> dict[str, Any]:
+    """The best trial as an rl-zoo3 YAML entry (provenance in comments) and a JSON record beside it."""
+    states = [t.state for t in study.trials]
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE and t.value is not None]
+    record: dict[str, Any] = {
+        "algo": algo, "env_id": env_id, "study": study.study_name, "storage": storage,
+        "budget_timesteps_per_trial": budget, "n_trials": len(study.trials),
+        "n_complete": states.count(optuna.trial.TrialState.COMPLETE),
+        "n_pruned": states.count(optuna.trial.TrialState.PRUNED),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "git_commit": _git_commit(),
+    }
+    if not complete:
+        record["best"] = None
+        out.with_suffix(".json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+        return record
+    best = min(complete, key=lambda t: t.value if t.value is not None else math.inf)
+    hp = dict(best.user_attrs["hyperparams"])
+    record["best"] = {"number": best.number, "gap": best.value, "objective": best.user_attrs.get("objective"),
+                      "params": best.params, "hyperparams": hp,
+                      "steps_per_s": best.user_attrs.get("steps_per_s")}
+    header = [
+        f"# {algo} on {env_id}, tuned by scripts/tune.py ({record['date']}, commit {record['git_commit']})",
+        f"# study {study.study_name!r} in {storage}: {record['n_trials']} trials ({record['n_complete']} complete, "
+        f"{record['n_pruned']} pruned), {budget} steps per trial, MedianPruner",
+        f"# best trial #{best.number}: {best.user_attrs.get('objective')} gap {best.value:.4g} ("
+        + ("mean episode sum of excess_cost / J*" if best.user_attrs.get("objective") == "exact"
+           else "(mean episode cost - J*) / J*: the task reports no excess_cost")
+        + " over the tuning episodes)",
+    ]
+    body = yaml.safe_dump({env_id: hp}, sort_keys=False, default_flow_style=False)
+    out.write_text("\n".join(header) + "\n" + body, encoding="utf-8")
+    out.with_suffix(".json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    return record
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--algo", required=True, choices=ALGOS)
+    ap.add_argument("--env", required=True, help="task id, e.g. LinearPendulum-v0")
+    ap.add_argument("--n-trials", type=int, default=50, help="total trials of the study (finished ones count)")
+    ap.add_argument("--timesteps", type=int, default=None, help="budget per trial (default: the zoo's)")
+    ap.add_argument("--n-evaluations", type=int, default=5, help="intermediate reports per trial (pruning)")
+    ap.add_argument("--eval-episodes", type=int, default=10, help="episodes per gap estimate")
+    ap.add_argument("--n-startup-trials", type=int, default=5, help="trials before the pruner/TPE kick in")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out-dir", default="results/tune")
+    ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args()
+
+    env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
+    base = load_zoo_entry(args.algo, env_id)
+    budget = int(args.timesteps or base.n_timesteps)
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    slug = f"{args.algo}_{env_id.split('/')[-1]}"
+    storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
+    study = optuna.create_study(
+        study_name=f"{slug}_{budget}", storage=storage, load_if_exists=True, direction="minimize",
+        sampler=optuna.samplers.TPESampler(seed=args.seed, n_startup_trials=args.n_startup_trials),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=args.n_startup_trials,
+                                           n_warmup_steps=max(args.n_evaluations // 3, 0)),
+    )
+    done = sum(t.state.is_finished() for t in study.trials)
+    remaining = max(args.n_trials - done, 0)
+    print(f"study {study.study_name} ({storage}): {done} finished trials, running {remaining} more")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if remaining:
+        study.optimize(
+            make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes, args.seed),
+            n_trials=remaining, show_progress_bar=not args.no_progress, catch=(RuntimeError,),
+        )
+    record = write_best(study, args.algo, env_id, budget, storage, out_dir / f"{slug}.yml")
+    best = record.get("best")
+    if best is None:
+        print("no complete trial yet")
+    else:
+        print(f"best trial #{best['number']}: {best['objective']} gap {best['gap']:.4g} -> {out_dir / (slug + '.yml')}")
+
+
+if __name__ == "__main__":
+    main()
