@@ -136,7 +136,7 @@ def sample_ars(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     n_delta = trial.suggest_categorical("n_delta", [4, 8, 16, 32])
     return {
         "n_delta": n_delta,
-        "n_top": max(1, int(round(n_delta * trial.suggest_float("top_frac", 0.1, 1.0)))),
+        "n_top": max(1, round(n_delta * trial.suggest_float("top_frac", 0.1, 1.0))),
         "delta_std": trial.suggest_float("delta_std", 1e-2, 3.0, log=True),
         "learning_rate": trial.suggest_float("learning_rate", 1e-3, 3.0, log=True),
         "n_eval_episodes": trial.suggest_categorical("n_eval_episodes", [1, 2, 4]),
