@@ -57,7 +57,8 @@ def test_zoo_has_a_file_per_algorithm_with_a_default() -> None:
 @pytest.mark.parametrize(("algo", "key"), _zoo_entries())
 def test_every_zoo_entry_builds_its_model(algo: str, key: str) -> None:
     """Each entry's hyperparameters are accepted by the SB3 constructor (on a task of the family)."""
-    task = key if key != "default" else "Pendulum-v1"  # an id without its own entry
+    # an id without its own entry (the model-based "ce" needs an LQ task: env.unwrapped.problem)
+    task = key if key != "default" else ("lqr_gym/StochasticPendulum-v0" if algo == "ce" else "Pendulum-v1")
     entry = load_zoo_entry(algo, task)
     assert entry.source.endswith(f":{key}")
     assert entry.n_timesteps > 0
@@ -66,7 +67,7 @@ def test_every_zoo_entry_builds_its_model(algo: str, key: str) -> None:
     if "buffer_size" in kwargs:
         kwargs["buffer_size"] = 1000
     model = algorithm_class(algo)(entry.policy, env, **kwargs)
-    assert model.policy is not None
+    assert model.policy is not None if algo != "ce" else model.get_env() is env
     env.close()
 
 
