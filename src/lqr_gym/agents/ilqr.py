@@ -18,7 +18,10 @@ computed at construction from the env's ``x0_mean``; that one uses the multi-sta
     u_t = clip(ū_t + k_t + K_t (x_t − x̄_t), −bound, bound)
 
 with the angle coordinates of ``x_t − x̄_t`` wrapped to ``(−π, π]`` (the env wraps ``θ``, the plan does
-not). Each env of a batch has its own plan, keyed by its index in the batch and replaced when that env
+not). ``x_t`` is the state the agent reads off the observation with the task's
+:class:`~lqr_gym.observations.AngleObservation` (``env.unwrapped.observation_map``: the nonlinear tasks
+observe each angle as ``(cos θ, sin θ)``, and ``θ = atan2(sin θ, cos θ)``); the map is saved with the
+agent, so a loaded agent reads the same observations without the env. Each env of a batch has its own plan, keyed by its index in the batch and replaced when that env
 starts a new episode. With ``mpc=True`` the agent replans in a receding (shrinking) horizon every
 ``replan_every`` steps from the observed state over the rest of the episode, warm-started from the shifted
 previous plan — the closed loop then corrects for disturbances and model error that the fixed feedback
@@ -47,6 +50,7 @@ from lqr_gym.dynamics.cartpole import CartPoleModel
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.ilqr import ILQROptions, ILQRResult, control_bounds, ilqr, policy_rollout, solve_multistart
+from lqr_gym.observations import AngleObservation
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = ["DDPAgent", "ILQRAgent", "Plan"]
@@ -141,6 +145,9 @@ class ILQRAgent(BaseAgent):
         basin on the swing-up, 510.7 vs 406.0).
     options
         :class:`~lqr_gym.ilqr.ILQROptions` for every solve; ``solver_options`` override single fields.
+    observation_map
+        How observations encode the state (:class:`~lqr_gym.observations.AngleObservation`,
+        ``env.unwrapped.observation_map``); default: the observation is the state.
     observe_time, action_dtype
         See :class:`~lqr_gym.agents.base.BaseAgent`.
     """
@@ -162,6 +169,7 @@ class ILQRAgent(BaseAgent):
         replan_at_start: bool = True,
         plan: ILQRResult | None = None,
         options: ILQROptions | None = None,
+        observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
         **solver_options: Any,
@@ -206,7 +214,13 @@ class ILQRAgent(BaseAgent):
         self.angle_indices = tuple(as_int("angle_indices", i, minimum=0) for i in angle_indices)
         if any(i >= n for i in self.angle_indices):
             raise InvalidArgumentError("angle_indices", f"must be < n={n}, got {self.angle_indices}")
-        super().__init__(observation_dim=n, action_dim=k, horizon=T, observe_time=observe_time,
+        obs_map = AngleObservation.identity(n) if observation_map is None else observation_map
+        if not isinstance(obs_map, AngleObservation):
+            raise ArgumentTypeError("observation_map", f"expected an AngleObservation, got {type(obs_map).__name__}")
+        if obs_map.n != n:
+            raise InvalidArgumentError("observation_map", f"is for n={obs_map.n} states, the model has n={n}")
+        self.observation_map = obs_map
+        super().__init__(observation_dim=obs_map.obs_dim, action_dim=k, horizon=T, observe_time=observe_time,
                          action_dtype=action_dtype)
         self.model = model
         self.cost = cost
@@ -271,8 +285,8 @@ class ILQRAgent(BaseAgent):
         return cls(
             model, cost, int(horizon), x0_mean=attr("x0_mean"), action_bound=info.action_bound,
             angle_indices=None if angles is None else tuple(angles), mpc=mpc, replan_every=replan_every,
-            mpc_max_iter=mpc_max_iter, replan_at_start=replan_at_start, observe_time=info.observe_time,
-            action_dtype=info.action_dtype, **solver_options,
+            mpc_max_iter=mpc_max_iter, replan_at_start=replan_at_start, observation_map=attr("observation_map"),
+            observe_time=info.observe_time, action_dtype=info.action_dtype, **solver_options,
         )
 
     # ------------------------------------------------------------------ planning
@@ -342,6 +356,8 @@ class ILQRAgent(BaseAgent):
     # ------------------------------------------------------------------ the policy
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
         assert t is not None
+        if not self.observation_map.is_identity:
+            x = self.observation_map.state_from_observation(x)
         N = x.shape[0]
         out = np.empty((N, self.action_dim))
         for i in range(N):
@@ -406,7 +422,7 @@ class ILQRAgent(BaseAgent):
             "replan_every": self.replan_every, "mpc_max_iter": self.mpc_max_iter,
             "replan_at_start": self.replan_at_start, "angle_indices": list(self.angle_indices),
             "model": _model_to_json(self.model), "cost_wrap": list(getattr(self.cost, "wrap", ())),
-            "options": opts,
+            "options": opts, "observation": self.observation_map.to_json(),
         }
 
     @classmethod
@@ -438,12 +454,16 @@ class ILQRAgent(BaseAgent):
         if K.shape != (U.shape[0], U.shape[1], X.shape[1]) or k.shape != U.shape:
             raise InvalidArgumentError("K", f"shapes do not match the plan: K {K.shape}, k {k.shape}")
         mpc = _meta(metadata, "mpc", bool) and model is not None
+        # files written before observations encoded angles as (cos, sin) have no map: they observe the state
+        obs = metadata.get("observation")
+        obs_map = None if obs is None else AngleObservation.from_json(obs)
         return cls(
             model, cost, horizon, x0_mean=arrays["x0_mean"],
             action_bound=arrays.get("action_bound"), angle_indices=tuple(_meta(metadata, "angle_indices", list)),
             mpc=mpc, replan_every=_meta(metadata, "replan_every", int),
             mpc_max_iter=_meta(metadata, "mpc_max_iter", int),
-            replan_at_start=_meta(metadata, "replan_at_start", bool), plan=plan, options=options, **common,
+            replan_at_start=_meta(metadata, "replan_at_start", bool), plan=plan, options=options,
+            observation_map=obs_map, **common,
         )
 
     def __getstate__(self) -> dict[str, Any]:
@@ -453,7 +473,7 @@ class ILQRAgent(BaseAgent):
 
     def __repr__(self) -> str:
         mode = f", mpc every {self.replan_every}" if self.mpc else ""
-        return (f"{type(self).__name__}(n={self.observation_dim}, k={self.action_dim}, T={self.horizon}, "
+        return (f"{type(self).__name__}(n={self.observation_map.n}, k={self.action_dim}, T={self.horizon}, "
                 f"planned cost={self.nominal.cost:.6g}{mode})")
 
 

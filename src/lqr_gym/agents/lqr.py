@@ -59,11 +59,20 @@ def _require_stabilising(problem: LQProblem, solution: StationaryLQR) -> None:
 
 
 def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
-    """The LQ expansion of a nonlinear env's ``(model, cost)`` at the cost's goal, or ``None``."""
+    """The LQ expansion of a nonlinear env's ``(model, cost)`` at the cost's goal, in the env's observations.
+
+    :func:`lqr_gym.ilqr.linearized_problem` gives the expansion in states ``x``; when the env observes
+    ``z = φ(x)`` (``env.unwrapped.observation_map``, e.g. ``[cos θ, sin θ, θ̇]``) it is lifted to ``z`` with
+    :meth:`lqr_gym.observations.AngleObservation.lift_problem` (first order in ``φ`` at the goal), so the
+    agent's linear law reads the observations as they are. The lifted problem has the same optimal cost and,
+    on the balance tasks (goal upright), the gains ``K_z = K E``: ``u = K_θ sin θ + K_θ̇ θ̇ (+ cart terms)``.
+    Returns ``None`` if the env has no model/cost.
+    """
     from lqr_gym.agents.base import env_attribute
     from lqr_gym.costs import Cost
     from lqr_gym.dynamics.base import DynamicsModel
     from lqr_gym.ilqr import linearized_problem
+    from lqr_gym.observations import AngleObservation
 
     if env_attribute(env, "reference", base) is not None:
         # a tracking task's cost follows a reference in time: one expansion at the goal would be wrong
@@ -75,8 +84,16 @@ def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
     horizon = env_attribute(env, "horizon", base)
     if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
         return None
-    return linearized_problem(model, cost, int(horizon), x0_mean=env_attribute(env, "x0_mean", base),
-                              x0_cov=env_attribute(env, "x0_cov", base))
+    problem = linearized_problem(model, cost, int(horizon), x0_mean=env_attribute(env, "x0_mean", base),
+                                 x0_cov=env_attribute(env, "x0_cov", base))
+    obs_map = env_attribute(env, "observation_map", base)
+    if obs_map is None:
+        return problem
+    if not isinstance(obs_map, AngleObservation) or obs_map.n != model.n:
+        raise InvalidArgumentError("env", f"has an observation_map {obs_map!r} that is not for its n={model.n} states")
+    goal = getattr(cost, "x_goal", None)
+    x_bar = np.zeros(model.n) if goal is None else np.asarray(goal, dtype=np.float64)
+    return obs_map.lift_problem(problem, x_bar)
 
 
 class LQRAgent(LinearFeedbackAgent):

@@ -26,7 +26,10 @@ r"""Trajectory tracking (notes §2.3, "Tracking Trajectories with LQR", Figure 2
 
   Angle coordinates (the reference's ``wrap``) are compared modulo 2π: before the affine law the
   observed angle is moved to the branch nearest ``θ*_t`` (``x ← x*_t + wrap(x − x*_t)``), so a wrapped
-  observation ``θ ∈ (−π, π]`` and the continuous reference (which crosses ``π``) agree.
+  angle ``θ ∈ (−π, π]`` and the continuous reference (which crosses ``π``) agree. The state is read off the
+  observation with the task's :class:`~lqr_gym.observations.AngleObservation`
+  (``env.unwrapped.observation_map``; ``PendulumTracking-v0`` observes ``[cos θ, sin θ, θ̇]`` and
+  ``θ = atan2(sin θ, cos θ)``), which the agent saves with its gains.
 * :class:`ReplayAgent` — open-loop replay of the demonstration's controls, ``u_t = u*_t`` (``K = 0``): the
   baseline the notes say fails under model error and noise.
 
@@ -46,6 +49,7 @@ from numpy.typing import ArrayLike, DTypeLike, NDArray
 from lqr_gym.agents.base import IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.observations import AngleObservation
 from lqr_gym.problems import LQProblem
 from lqr_gym.reference import Reference, TrackingCostForm, normalise_cost_form, tracking_cost_terms
 from lqr_gym.solvers import LQSolution, solve_lqr
@@ -157,6 +161,32 @@ def _env_reference(env: Any, base: Any) -> Reference:
     return ref
 
 
+def _env_observation_map(env: Any, base: Any, n: int) -> AngleObservation | None:
+    """``env.unwrapped.observation_map`` (``None`` if the env observes its state as it is)."""
+    obs_map = env_attribute(env, "observation_map", base)
+    if obs_map is None:
+        return None
+    if not isinstance(obs_map, AngleObservation) or obs_map.n != n:
+        raise InvalidArgumentError("env", f"has an observation_map {obs_map!r} that is not for its n={n} states")
+    return obs_map
+
+
+def _checked_map(obs_map: AngleObservation | None, n: int) -> AngleObservation:
+    if obs_map is None:
+        return AngleObservation.identity(n)
+    if not isinstance(obs_map, AngleObservation):
+        raise ArgumentTypeError("observation_map", f"expected an AngleObservation, got {type(obs_map).__name__}")
+    if obs_map.n != n:
+        raise InvalidArgumentError("observation_map", f"is for n={obs_map.n} states, the gains are for n={n}")
+    return obs_map
+
+
+def _map_from_metadata(metadata: dict[str, Any]) -> AngleObservation | None:
+    # files written before observations encoded angles as (cos, sin) have no map: they observe the state
+    spec = metadata.get("observation")
+    return None if spec is None else AngleObservation.from_json(spec)
+
+
 def _wrap_tuple(wrap: Sequence[int], n: int) -> tuple[int, ...]:
     if isinstance(wrap, (str, bytes)):
         raise ArgumentTypeError("wrap", f"expected a sequence of state indices, got {wrap!r}")
@@ -189,6 +219,8 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         The tracking cost form the gains optimise (``"2.3.8"`` or ``"2.3.9"``), informational.
     problem
         The env's LQ problem on a linear task (enables the analytic :meth:`expected_cost`), else ``None``.
+    observation_map
+        How observations encode the state (``env.unwrapped.observation_map``); default: they are the state.
     observe_time, action_dtype
         See :class:`~lqr_gym.agents.base.BaseAgent`.
 
@@ -209,6 +241,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         wrap: Sequence[int] = (),
         cost: str = "2.3.8",
         problem: LQProblem | None = None,
+        observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
     ) -> None:
@@ -216,15 +249,16 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         super().__init__(K_arr, k, problem=problem, observe_time=observe_time, action_dtype=action_dtype)
         T = self.horizon
         assert T is not None
+        n = self.observation_dim  # the state dimension of the gains
+        self.observation_map = _checked_map(observation_map, n)
+        self.observation_dim = self.observation_map.obs_dim  # what predict() reads
         xr = as_finite_array("x_ref", x_ref, ndim=2)
-        if xr.shape not in ((T + 1, self.observation_dim), (T, self.observation_dim)):
-            raise InvalidArgumentError(
-                "x_ref", f"expected shape ({T + 1}, {self.observation_dim}) to match the gains, got {xr.shape}"
-            )
+        if xr.shape not in ((T + 1, n), (T, n)):
+            raise InvalidArgumentError("x_ref", f"expected shape ({T + 1}, {n}) to match the gains, got {xr.shape}")
         xr = np.array(xr)
         xr.setflags(write=False)
         self.x_ref: FloatArray = xr
-        self.wrap: tuple[int, ...] = _wrap_tuple(wrap, self.observation_dim)
+        self.wrap: tuple[int, ...] = _wrap_tuple(wrap, n)
         self.cost_form: TrackingCostForm = normalise_cost_form(cost)
         self.tracking_lq: LQProblem | None = None
         self.solution: LQSolution | None = None
@@ -243,6 +277,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         *,
         cost: str = "2.3.8",
         problem: LQProblem | None = None,
+        observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
     ) -> TrackingLQRAgent:
@@ -255,7 +290,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         lq, shift = tracking_problem(A, B, c, reference, Q, R, Qf, cost=cost)
         sol = solve_lqr(lq)
         agent = cls(sol.K, sol.k + shift, reference.x, wrap=reference.wrap, cost=cost, problem=problem,
-                    observe_time=observe_time, action_dtype=action_dtype)
+                    observation_map=observation_map, observe_time=observe_time, action_dtype=action_dtype)
         agent.tracking_lq = lq
         agent.solution = sol
         return agent
@@ -270,6 +305,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         Qf: ArrayLike | None = None,
         *,
         cost: str = "2.3.8",
+        observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
     ) -> TrackingLQRAgent:
@@ -277,8 +313,8 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         if not isinstance(reference, Reference):
             raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
         A, B, c = linearize_along(model, reference)
-        return cls.from_linear(A, B, c, reference, Q, R, Qf, cost=cost, observe_time=observe_time,
-                               action_dtype=action_dtype)
+        return cls.from_linear(A, B, c, reference, Q, R, Qf, cost=cost, observation_map=observation_map,
+                               observe_time=observe_time, action_dtype=action_dtype)
 
     @classmethod
     def from_env(
@@ -323,17 +359,21 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         if Qw is None or Rw is None:
             raise InvalidArgumentError("env", "has no tracking weights (tracking_Q, tracking_R); pass Q and R")
         problem = info.problem
+        obs_map = _env_observation_map(env, base, ref.n)
         if isinstance(problem, LQProblem):
             return cls.from_linear(problem.A, problem.B, problem.c, ref, Qw, Rw, Qfw, cost=form, problem=problem,
-                                   observe_time=info.observe_time, action_dtype=info.action_dtype)
+                                   observation_map=obs_map, observe_time=info.observe_time,
+                                   action_dtype=info.action_dtype)
         model = env_attribute(env, "nominal_model", base)
         if not isinstance(model, DynamicsModel):
             raise InvalidArgumentError("env", "has neither an LQ problem nor a nominal_model to linearise")
-        return cls.from_model(model, ref, Qw, Rw, Qfw, cost=form, observe_time=info.observe_time,
-                              action_dtype=info.action_dtype)
+        return cls.from_model(model, ref, Qw, Rw, Qfw, cost=form, observation_map=obs_map,
+                              observe_time=info.observe_time, action_dtype=info.action_dtype)
 
     # ------------------------------------------------------------------ the policy
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
+        if not self.observation_map.is_identity:
+            x = self.observation_map.state_from_observation(x)
         if self.wrap and t is not None:
             idx = list(self.wrap)
             xr = self.x_ref[t][:, idx]
@@ -349,7 +389,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
 
     def _state_metadata(self) -> dict[str, Any]:
         meta = super()._state_metadata()
-        meta.update(wrap=list(self.wrap), cost=self.cost_form)
+        meta.update(wrap=list(self.wrap), cost=self.cost_form, observation=self.observation_map.to_json())
         return meta
 
     @classmethod
@@ -360,10 +400,11 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         cls._check_keys(arrays, ("K", "k", "x_ref"), problem is not None)
         wrap = _meta(metadata, "wrap", list)
         cost = _meta(metadata, "cost", str)
-        return cls(arrays["K"], arrays["k"], arrays["x_ref"], wrap=wrap, cost=cost, problem=problem, **common)
+        return cls(arrays["K"], arrays["k"], arrays["x_ref"], wrap=wrap, cost=cost, problem=problem,
+                   observation_map=_map_from_metadata(metadata), **common)
 
     def __repr__(self) -> str:
-        return (f"TrackingLQRAgent(n={self.observation_dim}, k={self.action_dim}, T={self.horizon}, "
+        return (f"TrackingLQRAgent(n={self.observation_map.n}, k={self.action_dim}, T={self.horizon}, "
                 f"cost={self.cost_form}, wrap={self.wrap})")
 
 
@@ -376,7 +417,8 @@ class ReplayAgent(LinearFeedbackAgent):
     u_ref
         ``(T, k)`` controls to replay.
     observation_dim
-        ``n`` (the observations are read, for shape checks, and ignored).
+        Width of an observation without ``t/T`` (they are read, for shape checks, and ignored): ``n`` on a
+        linear task, ``observation_map.obs_dim`` on a nonlinear one (``3`` on ``PendulumTracking-v0``).
     problem
         The env's LQ problem on a linear task (then :meth:`expected_cost` is exact), else ``None``.
     observe_time, action_dtype
@@ -413,11 +455,16 @@ class ReplayAgent(LinearFeedbackAgent):
 
     @classmethod
     def from_env(cls, env: Any) -> ReplayAgent:
-        """Replay the controls of ``env.unwrapped.reference`` (wrapped or vector env)."""
+        """Replay the controls of ``env.unwrapped.reference`` (wrapped or vector env).
+
+        The observation width is the env's (``env.unwrapped.observation_map.obs_dim`` when it has a map).
+        """
         info = read_env(env)
         ref = _env_reference(env, info.unwrapped)
         problem = info.problem if isinstance(info.problem, LQProblem) else None
-        return cls(ref.u, observation_dim=ref.n, problem=problem, observe_time=info.observe_time,
+        obs_map = _env_observation_map(env, info.unwrapped, ref.n)
+        width = ref.n if obs_map is None else obs_map.obs_dim
+        return cls(ref.u, observation_dim=width, problem=problem, observe_time=info.observe_time,
                    action_dtype=info.action_dtype)
 
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:

@@ -2,7 +2,24 @@
 
 Each task file (``pendulum_balance.py``, ``pendulum_swingup.py``, ``cartpole_balance.py``,
 ``cartpole_swingup.py``) is a thin subclass that fixes the model, the cost, the horizon, the initial
-distribution and the action bound, and documents them.
+distribution, the action bound and the state region, and documents them.
+
+The step contract is the linear envs' (:class:`~lqr_gym.envs.linear_quadratic.LinearQuadraticEnv`):
+
+* ``step`` before the first ``reset`` or after the episode ended raises
+  :class:`gymnasium.error.ResetNeeded`;
+* an action must hold ``k`` finite real numbers (shape ``(k,)``, or a scalar when ``k = 1``): NaN, inf,
+  complex, string, object or wrongly shaped actions raise :class:`~lqr_gym.errors.InvalidArgumentError` /
+  :class:`~lqr_gym.errors.ArgumentTypeError` naming ``action``, and nothing happens; finite actions outside
+  the box are clipped and counted;
+* ``reset`` accepts ``options=None`` or a dict whose only key is ``"x0"``; reset ``info`` is ``{}``;
+* step ``info``: ``t`` (index of the stage just paid), ``stage_cost``, ``terminal_cost``, ``cost``,
+  ``clipped``, ``n_clipped``.
+
+Observations are :class:`~lqr_gym.observations.AngleObservation` of the state (each angle as
+``(cos θ, sin θ)``, ``env.unwrapped.observation_map``), every coordinate finitely bounded: the non-angle
+state coordinates live in a documented box ``|x_i| ≤ state_bound_i``, kept either by clamping (``"clip"``,
+as Pendulum-v1 clamps θ̇) or by ending the episode (``"terminate"``, as CartPole does).
 """
 
 from __future__ import annotations
@@ -18,15 +35,16 @@ from lqr_gym.costs import Cost
 from lqr_gym.dynamics.base import DynamicsModel, as_positive_float, wrap_angle
 from lqr_gym.envs.rendering import Renderer, RendererOwner
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.observations import AngleObservation
 from lqr_gym.validation import as_finite_array, as_int, check_psd
 
-__all__ = ["NonlinearControlEnv"]
+__all__ = ["BOUND_MODES", "NonlinearControlEnv"]
 
 FloatArray = NDArray[np.float64]
+_F32_MAX = float(np.finfo(np.float32).max)
 
-#: Observation bound of coordinates that are unbounded in principle (finite so that the env checkers,
-#: which warn about infinite bounds, stay quiet; a state this large means the simulation blew up).
-UNBOUNDED = float(np.finfo(np.float32).max)
+BOUND_MODES = ("clip", "terminate")
+"""How an env keeps its state in the box ``|x_i| ≤ state_bound_i``: clamp it, or end the episode."""
 
 
 class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]]):
@@ -47,7 +65,17 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
     action_bound
         Actions are clipped to ``[−action_bound, action_bound]`` (physical units); clips are counted.
     angle_indices
-        State coordinates that are angles: kept wrapped to ``(−π, π]`` in the state and observation.
+        State coordinates that are angles: kept wrapped to ``(−π, π]`` in the state, observed as
+        ``(cos θ, sin θ)``.
+    state_bound
+        ``(n,)`` positive bounds of the non-angle coordinates (the angles' entries are ignored: use
+        ``np.inf``); the observation Box is ``±state_bound`` there and ``[−1, 1]`` for cos and sin.
+    bound_mode
+        ``"clip"``: after each step the non-angle coordinates are clamped to ``±state_bound`` (part of the
+        env's dynamics, so ``env.unwrapped.state`` is clamped too; a planner's model does not know it).
+        ``"terminate"``: a step that leaves the box ends the episode with ``terminated=True`` and the
+        penalty :attr:`exit_penalty` added to its cost (the observation returned is clamped into the Box;
+        ``env.unwrapped.state`` is the true state).
     observe_time
         Append ``t/T`` to the observation.
     render_mode
@@ -68,6 +96,8 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         x0_cov: ArrayLike,
         action_bound: float,
         angle_indices: tuple[int, ...],
+        state_bound: ArrayLike,
+        bound_mode: str = "clip",
         observe_time: bool = False,
         render_mode: str | None = None,
     ) -> None:
@@ -103,22 +133,40 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         w, V = np.linalg.eigh(cov)
         self._x0_sqrt = V * np.sqrt(np.clip(w, 0.0, None))
         self.action_bound = as_positive_float("action_bound", action_bound)
+        if self.action_bound > _F32_MAX:
+            raise InvalidArgumentError("action_bound", "must be finite in float32 (<= 3.4e38)")
         self.angle_indices = tuple(angle_indices)
+        self.observation_map = AngleObservation(n, self.angle_indices)
+        """The observation ↔ state map (:class:`~lqr_gym.observations.AngleObservation`)."""
+        if bound_mode not in BOUND_MODES:
+            raise InvalidArgumentError("bound_mode", f"expected one of {BOUND_MODES}, got {bound_mode!r}")
+        self.bound_mode = bound_mode
+        sb = np.array(np.broadcast_to(np.asarray(state_bound, dtype=np.float64), (n,)))
+        self._plain = [i for i in range(n) if i not in self.angle_indices]
+        if not np.all((sb[self._plain] > 0) & (sb[self._plain] <= _F32_MAX)):
+            raise InvalidArgumentError("state_bound", f"must be > 0 and finite in float32, got {sb.tolist()}")
+        sb[list(self.angle_indices)] = np.inf
+        sb.flags.writeable = False
+        self.state_bound: FloatArray = sb
+        """Bounds ``(n,)`` of the non-angle state coordinates (``inf`` at the angles)."""
+        self._lo, self._hi = -sb[self._plain], sb[self._plain]
         self.observe_time = bool(observe_time)
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / model.dt))}
 
         bound = np.float32(self.action_bound)
         self.action_space = spaces.Box(-bound, bound, shape=(k,), dtype=np.float32)
-        high = np.full(n + int(self.observe_time), UNBOUNDED)
-        high[list(self.angle_indices)] = np.pi
+        high = self.observation_map.observation_bounds(sb)
         low = -high
         if self.observe_time:
-            low[-1], high[-1] = 0.0, 1.0
+            low, high = np.append(low, 0.0), np.append(high, 1.0)
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
+        self.exit_penalty_rate, self.exit_penalty_terminal = self._max_costs()
 
         self.state: FloatArray = self._wrap(self.x0_mean.copy())
         self.t = 0
+        self._done = True  # "episode over" until the first reset (step() raises ResetNeeded)
         self.n_clipped = 0
         self.last_u: FloatArray = np.zeros(k)
         self._renderer: Renderer | None = None
@@ -130,64 +178,145 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
             x[idx] = wrap_angle(x[idx])
         return x
 
+    def _max_costs(self) -> tuple[float, float]:
+        """Upper bounds ``(c̄, c̄_f)`` of the stage and terminal costs over the state box and the action box.
+
+        For a :class:`~lqr_gym.costs.QuadraticCost` with goal ``g`` and wrapped angles, ``|d_i| ≤ h_i`` with
+        ``h_i = π`` at an angle and ``state_bound_i + |g_i|`` elsewhere, so ``dᵀQd ≤ hᵀ|Q|h`` (entrywise
+        absolute value; equality for the diagonal weights of these tasks) and ``uᵀRu ≤ bᵀ|R|b``. Only used
+        by ``bound_mode="terminate"``; ``(0, 0)`` for other costs in ``"clip"`` mode.
+        """
+        from lqr_gym.costs import QuadraticCost
+
+        cost = self.cost
+        if not isinstance(cost, QuadraticCost):
+            if self.bound_mode == "terminate":
+                raise InvalidArgumentError("cost", "bound_mode='terminate' needs a QuadraticCost (for the penalty)")
+            return 0.0, 0.0
+        goal = np.asarray(cost.x_goal, dtype=np.float64)
+        h = np.where(np.isinf(self.state_bound), np.pi, self.state_bound + np.abs(goal))
+        b = np.full(self.model.k, self.action_bound)
+        stage = float(h @ np.abs(cost.Q) @ h + b @ np.abs(cost.R) @ b)
+        terminal = float(h @ np.abs(cost.Qf) @ h)
+        return stage, terminal
+
+    def exit_penalty(self, t: int) -> float:
+        """Penalty of leaving the state box on the step that paid stage ``t``: ``(T − 1 − t)·c̄ + c̄_f``.
+
+        ``c̄, c̄_f`` (:meth:`_max_costs`) bound every stage and terminal cost inside the box, so the penalty is
+        at least the cost any policy staying inside would still have paid: ending the episode never pays.
+        """
+        return (self.horizon - 1 - t) * self.exit_penalty_rate + self.exit_penalty_terminal
+
+    def observation_from_state(self, x: ArrayLike) -> FloatArray:
+        """``φ(x)``: states ``(..., n)`` to observations (without ``t/T``); see :attr:`observation_map`."""
+        return self.observation_map.observation_from_state(x)
+
+    def state_from_observation(self, obs: ArrayLike) -> FloatArray:
+        """``ψ(obs)``: observations ``(..., n_obs)`` (a trailing ``t/T`` is dropped when ``observe_time``) to states."""
+        z = np.asarray(obs, dtype=np.float64)
+        if self.observe_time:
+            z = z[..., :-1]
+        return self.observation_map.state_from_observation(z)
+
+    def _in_box(self, x: FloatArray) -> bool:
+        xp = x[self._plain]
+        return bool(np.all((xp >= self._lo) & (xp <= self._hi)))
+
+    def _clamp(self, x: FloatArray) -> FloatArray:
+        x[self._plain] = np.clip(x[self._plain], self._lo, self._hi)
+        return x
+
     def _obs(self) -> FloatArray:
-        obs = self.state.copy()
+        obs = self.observation_map.observation_from_state(self.state)
         if self.observe_time:
             obs = np.append(obs, self.t / self.horizon)
-        return obs
+        # the clamp only bites on a "terminate" exit step (NaN, from a simulation that blew up, reads as 0)
+        return np.clip(np.nan_to_num(obs, nan=0.0), self._obs_low, self._obs_high)
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """Start an episode at ``x0 ~ N(x0_mean, x0_cov)`` (drawn from ``self.np_random``) or ``options["x0"]``."""
+        """Start an episode at ``x0 ~ N(x0_mean, x0_cov)`` (drawn from ``self.np_random``) or ``options["x0"]``.
+
+        A drawn ``x0`` is clamped into the state box; an ``options["x0"]`` outside it is refused. The info
+        dict is empty (the linear envs' contract).
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming ``options`` for keys other than ``"x0"``, ``options['x0']`` for a wrong shape, NaN/inf or a
+            state outside the box.
+        """
         super().reset(seed=seed)
         n = self.model.n
+        x0 = None
         if options is not None and not isinstance(options, dict):
             raise ArgumentTypeError("options", f"expected a dict or None, got {type(options).__name__}")
-        if options and options.get("x0") is not None:
-            x0 = as_finite_array("options['x0']", options["x0"], ndim=1)
-            if x0.shape != (n,):
-                raise InvalidArgumentError("options['x0']", f"expected shape ({n},), got {x0.shape}")
-        else:
-            x0 = self.x0_mean + self._x0_sqrt @ self.np_random.standard_normal(n)
+        if options:
+            unknown = set(options) - {"x0"}
+            if unknown:
+                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
+            if options.get("x0") is not None:
+                x0 = as_finite_array("options['x0']", options["x0"], ndim=1)
+                if x0.shape != (n,):
+                    raise InvalidArgumentError("options['x0']", f"expected shape ({n},), got {x0.shape}")
+                if not self._in_box(x0):
+                    raise InvalidArgumentError(
+                        "options['x0']", f"{x0.tolist()} is outside the state box |x_i| <= {self.state_bound.tolist()}"
+                    )
+        if x0 is None:
+            x0 = self._clamp(self.x0_mean + self._x0_sqrt @ self.np_random.standard_normal(n))
         self.state = self._wrap(np.array(x0, dtype=np.float64))
         self.t = 0
+        self._done = False
         self.n_clipped = 0
         self.last_u = np.zeros(self.model.k)
         if self.render_mode == "human":
             self.render()
-        return self._obs(), {"t": 0}
+        return self._obs(), {}
 
     def step(self, action: ArrayLike) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Apply the (clipped) action for one ``dt``; reward ``−(stage cost [+ terminal cost on step T])``."""
-        if self.t >= self.horizon:
-            raise gym.error.ResetNeeded(
-                f"the episode ended after horizon={self.horizon} steps; call reset() before step()"
-            )
+        """Apply the (clipped) action for one ``dt``; reward ``−(stage cost [+ terminal cost on step T])``.
+
+        Raises
+        ------
+        InvalidArgumentError, ArgumentTypeError
+            Naming ``action``: wrong shape, NaN or inf, complex, strings or other non-real values.
+        gymnasium.error.ResetNeeded
+            When the episode is over (or was never started).
+        """
+        if self._done:
+            raise gym.error.ResetNeeded("the episode is over (or has not started): call reset() before step()")
         k = self.model.k
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ArgumentTypeError("action", f"expected {k} real number(s), got {action!r}") from None
-        if a.shape not in ((k,), ()) or (a.shape == () and k != 1):
+        a = as_finite_array("action", action)  # refuses NaN/inf, complex, strings, objects
+        if a.shape != (k,) and not (a.shape == () and k == 1):
             raise InvalidArgumentError("action", f"expected shape ({k},), got {a.shape}")
         a = a.reshape(k)
-        if np.any(np.isnan(a)):
-            raise InvalidArgumentError("action", f"contains NaN: {a.tolist()}")
         u = np.clip(a, -self.action_bound, self.action_bound)
         clipped = bool(np.any(u != a))
         self.n_clipped += int(clipped)
-        stage = float(self.cost.stage(self.state, u, self.t))
-        x_next = self.model.step(self.state, u)
-        self.t += 1
-        truncated = self.t >= self.horizon
-        terminal = float(self.cost.terminal(x_next)) if truncated else 0.0
-        self.state = self._wrap(np.array(x_next, dtype=np.float64))
+        t = self.t
+        stage = float(self.cost.stage(self.state, u, t))
+        x_next = self._wrap(np.array(self.model.step(self.state, u), dtype=np.float64))
+        terminated = False
+        penalty = 0.0
+        if self.bound_mode == "clip":
+            x_next = self._clamp(x_next)
+        elif not self._in_box(x_next):
+            # NaN (a blown-up simulation) is outside too; the penalty keeps the reward finite
+            terminated = True
+            penalty = self.exit_penalty(t)
+        self.t = t + 1
+        truncated = self.t >= self.horizon and not terminated
+        terminal = float(self.cost.terminal(x_next)) if truncated else penalty
+        self._done = terminated or truncated  # then the next step() raises ResetNeeded
+        self.state = x_next
         self.last_u = u
         cost = stage + terminal
         info = {
-            "t": self.t,
+            "t": t,
             "stage_cost": stage,
             "terminal_cost": terminal,
             "cost": cost,
@@ -196,7 +325,7 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         }
         if self.render_mode == "human":
             self.render()
-        return self._obs(), -cost, False, truncated, info
+        return self._obs(), -cost, terminated, truncated, info
 
     # ------------------------------------------------------------------ rendering
     def _draw(self, pg: Any, surface: Any) -> None:  # pragma: no cover - subclasses implement

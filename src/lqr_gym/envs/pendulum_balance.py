@@ -10,6 +10,7 @@ from lqr_gym.costs import QuadraticCost
 from lqr_gym.dynamics.base import as_positive_float
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.envs.nonlinear import NonlinearControlEnv
+from lqr_gym.envs.pendulum_swingup import MAX_SPEED
 from lqr_gym.envs.rendering import draw_pendulum
 
 __all__ = ["PendulumBalanceEnv"]
@@ -35,34 +36,46 @@ class PendulumBalanceEnv(NonlinearControlEnv):
 
     ``Box(-10, 10, (1,), float32)``: torque in N·m (``10 = m g l``, the peak gravity torque). Under the
     documented start distribution the LQR policy (``|u| ≈ |21.8 θ + 6.7 θ̇|``, std ≈ 1.1 at ``t = 0``)
-    stays far inside the bound. Clipped actions are counted in ``info``; NaN actions raise
-    :class:`~lqr_gym.errors.InvalidArgumentError`.
+    stays far inside the bound. Clipped actions are counted in ``info``; NaN, inf, complex or non-numeric
+    actions raise :class:`~lqr_gym.errors.InvalidArgumentError` / ``ArgumentTypeError`` naming ``action``.
 
     ## Observation Space
 
-    ``Box((-π, -M), (π, M), (2,), float64)`` (``M`` the float32 maximum): the true state ``(θ, θ̇)`` with
-    ``θ`` wrapped to ``(−π, π]`` (as is ``env.unwrapped.state``); ``observe_time=True`` appends ``t/T``.
+    ``Box([-1, -1, -8], [1, 1, 8], (3,), float64)``: ``[cos θ, sin θ, θ̇]`` as in Gymnasium's
+    ``Pendulum-v1`` (``θ = 0`` upright; ``8 = max_speed`` rad/s). ``observe_time=True`` appends ``t/T``
+    (bounds ``[0, 1]``). ``env.unwrapped.state`` is the true state ``(θ, θ̇)`` with ``θ`` wrapped to
+    ``(−π, π]``; ``env.unwrapped.observation_map`` (an :class:`~lqr_gym.observations.AngleObservation`)
+    and ``env.unwrapped.state_from_observation(obs)`` map between the two (``θ = atan2(sin θ, cos θ)``).
+
+    **Speed limit.** As ``Pendulum-v1`` does, the env clamps ``θ̇`` to ``±max_speed`` (default 8 rad/s)
+    after every step: part of the env's dynamics, unknown to the model (``env.unwrapped.model``) that the
+    planners use. The LQR closed loop from the documented start never comes near it (``|θ̇| ≪ 1``); the
+    falling pendulum reaches ``√(4g/l) ≈ 6.3`` rad/s at the bottom.
 
     ## Rewards
 
     ``r_t = −(θ_t² + 0.1 θ̇_t² + 0.01 u_t²)``, plus ``−(100 θ_T² + 10 θ̇_T²)`` on the last step: the return is
-    exactly minus the cost of ``env.unwrapped.cost``. ``info`` carries ``stage_cost``, ``terminal_cost``,
-    ``cost``, ``clipped``, ``n_clipped``, ``t``.
+    exactly minus the cost of ``env.unwrapped.cost`` on the env's (clamped) trajectory. Since ``|θ| ≤ π``,
+    ``|θ̇| ≤ 8`` and ``|u| ≤ 10``, every reward lies in ``[−(100π² + 640 + π² + 6.4 + 1), 0]`` ≈ ``[−1644.2, 0]``
+    whatever the policy does. ``info`` carries ``t`` (the index of the stage just paid), ``stage_cost``,
+    ``terminal_cost``, ``cost``, ``clipped``, ``n_clipped``.
 
     ## Starting State
 
-    ``x_0 ~ N(0, diag(0.05², 0.05²))`` from ``self.np_random`` (``x0_std`` sets the standard deviation);
-    ``reset(options={"x0": x0})`` starts exactly at ``x0``.
+    ``x_0 ~ N(0, diag(0.05², 0.05²))`` from ``self.np_random`` (``x0_std`` sets the standard deviation;
+    ``θ̇_0`` is clamped to ``±max_speed``); ``reset(options={"x0": x0})`` starts exactly at the state ``x0``
+    (``(θ, θ̇)``, not an observation; ``|θ̇_0| > max_speed`` is refused). Reset ``info`` is ``{}``.
 
     ## Episode End
 
     ``truncated=True`` after ``horizon`` steps (no registry ``TimeLimit``); never ``terminated``.
+    ``step`` before ``reset`` or after the end raises :class:`gymnasium.error.ResetNeeded`.
 
     ## Arguments
 
     ```python
     gym.make("lqr_gym/PendulumBalance-v0", horizon=200, action_bound=10.0, x0_std=0.05,
-             g=10.0, l=1.0, m=1.0, dt=0.05, friction=0.0, observe_time=False, render_mode=None)
+             g=10.0, l=1.0, m=1.0, dt=0.05, friction=0.0, max_speed=8.0, observe_time=False, render_mode=None)
     ```
 
     ## References
@@ -82,6 +95,7 @@ class PendulumBalanceEnv(NonlinearControlEnv):
         m: float = 1.0,
         dt: float = 0.05,
         friction: float = 0.0,
+        max_speed: float = MAX_SPEED,
         observe_time: bool = False,
         render_mode: str | None = None,
     ) -> None:
@@ -94,6 +108,8 @@ class PendulumBalanceEnv(NonlinearControlEnv):
             x0_cov=std**2 * np.eye(2),
             action_bound=action_bound,
             angle_indices=(0,),
+            state_bound=[np.inf, as_positive_float("max_speed", max_speed)],
+            bound_mode="clip",
             observe_time=observe_time,
             render_mode=render_mode,
         )

@@ -12,7 +12,10 @@ from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.envs.nonlinear import NonlinearControlEnv
 from lqr_gym.envs.rendering import draw_pendulum
 
-__all__ = ["PendulumSwingUpEnv"]
+__all__ = ["MAX_SPEED", "PendulumSwingUpEnv"]
+
+MAX_SPEED = 8.0
+"""Default clamp of the pendulum tasks' angular velocity in rad/s: Gymnasium Pendulum-v1's ``max_speed``."""
 
 
 class PendulumSwingUpEnv(NonlinearControlEnv):
@@ -37,40 +40,51 @@ class PendulumSwingUpEnv(NonlinearControlEnv):
     ## Action Space
 
     ``Box(-3, 3, (1,), float32)``: the torque ``τ`` at the pivot in N·m. Actions outside the box are
-    clipped (``info["clipped"]``, ``info["n_clipped"]``); NaN actions raise
-    :class:`~lqr_gym.errors.InvalidArgumentError`.
+    clipped (``info["clipped"]``, ``info["n_clipped"]``); NaN, inf, complex or non-numeric actions raise
+    :class:`~lqr_gym.errors.InvalidArgumentError` / ``ArgumentTypeError`` naming ``action``.
 
     ## Observation Space
 
-    ``Box((-π, -M), (π, M), (2,), float64)`` with ``M`` the float32 maximum: the true state ``(θ, θ̇)``
-    in rad and rad/s with ``θ`` wrapped to ``(−π, π]`` (also in ``env.unwrapped.state``: the dynamics
-    are 2π-periodic in ``θ``, so wrapping changes nothing but the representation — a planner comparing
-    states with a nominal trajectory should wrap the angle difference). With ``observe_time=True`` the
-    time fraction ``t/T`` ∈ [0, 1] is appended.
+    ``Box([-1, -1, -8], [1, 1, 8], (3,), float64)``: ``[cos θ, sin θ, θ̇]`` as in Gymnasium's
+    ``Pendulum-v1`` (``θ = 0`` upright, so hanging is ``[−1, 0, 0]``; ``8 = max_speed`` rad/s). With
+    ``observe_time=True`` the time fraction ``t/T`` ∈ [0, 1] is appended. ``env.unwrapped.state`` is the
+    true state ``(θ, θ̇)`` in rad and rad/s with ``θ`` wrapped to ``(−π, π]`` (the dynamics are 2π-periodic
+    in ``θ``, so wrapping changes nothing but the representation — a planner comparing states with a
+    nominal trajectory should wrap the angle difference). ``env.unwrapped.observation_map`` (an
+    :class:`~lqr_gym.observations.AngleObservation`) and ``env.unwrapped.state_from_observation(obs)`` map
+    observations back to states (``θ = atan2(sin θ, cos θ)``); the analytic agents use them.
+
+    **Speed limit.** As ``Pendulum-v1`` does, the env clamps ``θ̇`` to ``±max_speed`` (default 8 rad/s)
+    after every step: part of the env's dynamics, unknown to the model (``env.unwrapped.model``) the
+    planners use. The benchmark's best known trajectory peaks at ``|θ̇| ≈ 4.8`` rad/s, far inside it.
 
     ## Rewards
 
     ``r_t = −(θ_t² + 0.1 θ̇_t² + 0.01 u_t²)`` with ``u_t`` the clipped torque, and on the last step also
     ``−(100 θ_T² + 10 θ̇_T²)``; so the undiscounted return is exactly minus the benchmark cost
-    (``env.unwrapped.cost``, a :class:`~lqr_gym.costs.QuadraticCost`). ``info`` carries
-    ``stage_cost``, ``terminal_cost``, ``cost`` (their sum), ``clipped``, ``n_clipped`` and ``t``.
+    (``env.unwrapped.cost``, a :class:`~lqr_gym.costs.QuadraticCost`) of the env's trajectory. Since
+    ``|θ| ≤ π``, ``|θ̇| ≤ 8``, ``|u| ≤ 3``, every reward lies in ``[−(101π² + 646.49), 0]`` ≈ ``[−1643.3, 0]``
+    whatever the policy does. ``info`` carries ``t`` (the index of the stage just paid), ``stage_cost``,
+    ``terminal_cost``, ``cost`` (their sum), ``clipped`` and ``n_clipped``.
 
     ## Starting State
 
     ``x_0 = (π, 0) + ε`` with ``ε ~ N(0, 0.01² I)`` drawn from ``self.np_random`` (``x0_std=0`` removes
-    it); ``reset(options={"x0": x0})`` starts exactly at ``x0`` (so ``options={"x0": [np.pi, 0]}`` is the
-    benchmark's start).
+    it); ``reset(options={"x0": x0})`` starts exactly at the *state* ``x0 = (θ, θ̇)`` (so
+    ``options={"x0": [np.pi, 0]}`` is the benchmark's start; ``|θ̇_0| > max_speed`` is refused). Reset
+    ``info`` is ``{}``.
 
     ## Episode End
 
     ``truncated=True`` after ``horizon`` steps (the env's own limit: no registry ``TimeLimit``);
-    never ``terminated``.
+    never ``terminated``. ``step`` before ``reset`` or after the end raises
+    :class:`gymnasium.error.ResetNeeded`.
 
     ## Arguments
 
     ```python
     gym.make("lqr_gym/PendulumSwingUp-v0", horizon=100, action_bound=3.0, x0_std=0.01,
-             g=10.0, l=1.0, m=1.0, dt=0.05, friction=0.0, observe_time=False, render_mode=None)
+             g=10.0, l=1.0, m=1.0, dt=0.05, friction=0.0, max_speed=8.0, observe_time=False, render_mode=None)
     ```
 
     ``render_mode`` is ``"rgb_array"`` (500×500 frames) or ``"human"`` (needs ``pip install
@@ -93,6 +107,7 @@ class PendulumSwingUpEnv(NonlinearControlEnv):
         m: float = 1.0,
         dt: float = 0.05,
         friction: float = 0.0,
+        max_speed: float = MAX_SPEED,
         observe_time: bool = False,
         render_mode: str | None = None,
     ) -> None:
@@ -105,6 +120,8 @@ class PendulumSwingUpEnv(NonlinearControlEnv):
             x0_cov=std**2 * np.eye(2),
             action_bound=action_bound,
             angle_indices=(0,),
+            state_bound=[np.inf, as_positive_float("max_speed", max_speed)],
+            bound_mode="clip",
             observe_time=observe_time,
             render_mode=render_mode,
         )

@@ -19,9 +19,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.costs import Cost, swingup_cost
 from lqr_gym.dynamics.pendulum import PendulumModel
-from lqr_gym.envs.linear_quadratic import OBSERVATION_BOUND, as_bool, as_scalar
+from lqr_gym.envs.linear_quadratic import as_bool, as_scalar
+from lqr_gym.envs.pendulum_swingup import MAX_SPEED
 from lqr_gym.envs.rendering import Renderer, RendererOwner, draw_pendulum
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.observations import AngleObservation
 from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
 from lqr_gym.validation import as_finite_array, as_int
 
@@ -86,8 +88,16 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
 
     ## Observation Space
 
-    ``(θ, θ̇)`` float64 with ``θ`` wrapped to ``(−π, π]`` (``θ = 0`` upright), plus ``t/T`` with
-    ``observe_time=True`` (a learned policy needs it: the reference is time-varying).
+    ``Box([-1, -1, -8], [1, 1, 8], (3,), float64)``: ``[cos θ, sin θ, θ̇]`` as in Gymnasium's
+    ``Pendulum-v1`` (``θ = 0`` upright), plus ``t/T`` ∈ [0, 1] with ``observe_time=True`` (a learned policy
+    needs it: the reference is time-varying). ``env.unwrapped.state`` is the true state ``(θ, θ̇)`` with
+    ``θ`` *not* wrapped (it runs continuously, like the reference's ``θ*``); ``env.unwrapped.observation_map``
+    (an :class:`~lqr_gym.observations.AngleObservation`) and ``env.unwrapped.state_from_observation(obs)``
+    map observations back (``θ = atan2(sin θ, cos θ) ∈ (−π, π]``, the agents compare it with ``θ*_t``
+    modulo 2π).
+
+    **Speed limit.** As ``Pendulum-v1`` does, the env clamps the true ``θ̇`` to ``±max_speed`` (default
+    8 rad/s) after every step (after the noise). The demonstration peaks at ``|θ̇*| ≈ 4.8`` rad/s.
 
     ## Rewards
 
@@ -102,16 +112,21 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
       ``100θ² + 10θ̇²`` — how well the task is done, whatever the reference.
 
     ``Q``, ``R``, ``Qf`` override the tracking weights (standard form). ``env.unwrapped.cost`` is the cost as a
-    :class:`~lqr_gym.costs.Cost`.
+    :class:`~lqr_gym.costs.Cost`. Since ``|θ − θ*| ≤ π`` (wrapped), ``|θ̇| ≤ max_speed``, ``|u| ≤ action_bound``
+    and the reference is bounded, every reward is finite and bounded whatever the policy does. ``info``
+    carries ``t`` (the index of the stage just paid), ``stage_cost``, ``terminal_cost``, ``cost``,
+    ``clipped``, ``n_clipped`` and ``theta_error`` (``θ_{t+1} − θ*_{t+1}`` wrapped).
 
     ## Starting State
 
-    ``x_0 = x*_0 + N(0, diag(x0_std²))`` (``x*_0 = (π, 0)``, ``x0_std = 0.01``) from ``np_random``;
-    ``reset(options={"x0": x})`` sets it exactly.
+    ``x_0 = x*_0 + N(0, diag(x0_std²))`` (``x*_0 = (π, 0)``, ``x0_std = 0.01``) from ``np_random``, ``θ̇_0``
+    clamped to ``±max_speed``; ``reset(options={"x0": x})`` sets the *state* ``(θ, θ̇)`` exactly
+    (``|θ̇| > max_speed`` is refused). Reset ``info`` is ``{}``.
 
     ## Episode End
 
-    Truncated after ``T`` steps; never terminated.
+    Truncated after ``T`` steps; never terminated. ``step`` before ``reset`` or after the end raises
+    :class:`gymnasium.error.ResetNeeded`.
 
     ## Baselines
 
@@ -127,7 +142,7 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
 
     ``gym.make("lqr_gym/PendulumTracking-v0", mass_scale=1.2, length_scale=1.1, friction=0.1,
     noise_std=0.02, x0_std=0.01, hold_steps=60, cost="2.3.8", Q=None, R=None, Qf=None, action_bound=6.0,
-    observe_time=False, render_mode=None)``
+    max_speed=8.0, observe_time=False, render_mode=None)``
 
     ## Version History
 
@@ -150,6 +165,7 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         R: ArrayLike | None = None,
         Qf: ArrayLike | None = None,
         action_bound: float = 6.0,
+        max_speed: float = MAX_SPEED,
         observe_time: bool = False,
         render_mode: str | None = None,
     ) -> None:
@@ -195,10 +211,17 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         """Mean initial state ``x*_0 = (π, 0)`` (read by planners such as ``ILQRAgent.from_env``)."""
         self.x0_cov: FloatArray = np.diag(self.x0_std**2)
         self.angle_indices: tuple[int, ...] = (0,)
-        """``θ`` is an angle (wrapped in the observation)."""
+        """``θ`` is an angle (observed as ``(cos θ, sin θ)``)."""
+        self.observation_map = AngleObservation(2, self.angle_indices)
+        """The observation ↔ state map (:class:`~lqr_gym.observations.AngleObservation`)."""
+        vmax = as_scalar("max_speed", max_speed, minimum=0.0, strict=True)
+        if vmax > float(np.finfo(np.float32).max):
+            raise InvalidArgumentError("max_speed", "must be finite in float32 (<= 3.4e38)")
+        self.max_speed = float(np.float32(vmax))
+        """Clamp of ``|θ̇|`` (rad/s)."""
         self.observe_time = as_bool("observe_time", observe_time)
         self.action_space = spaces.Box(-np.float32(b), np.float32(b), shape=(1,), dtype=np.float32)
-        high = np.array([np.pi, OBSERVATION_BOUND] + ([1.0] if self.observe_time else []))
+        high = np.array([1.0, 1.0, self.max_speed] + ([1.0] if self.observe_time else []))
         low = -high
         if self.observe_time:
             low[-1] = 0.0
@@ -266,11 +289,23 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         """Time index (``T`` when the episode is over)."""
         return self._t
 
-    def _obs(self) -> FloatArray:
-        th = _PI - ((_PI - self._th) % _TWO_PI)
+    def observation_from_state(self, x: ArrayLike) -> FloatArray:
+        """``φ(x)``: states ``(..., 2)`` to ``[cos θ, sin θ, θ̇]`` (without ``t/T``); see :attr:`observation_map`."""
+        return self.observation_map.observation_from_state(x)
+
+    def state_from_observation(self, obs: ArrayLike) -> FloatArray:
+        """``ψ(obs)``: observations (a trailing ``t/T`` is dropped when ``observe_time``) to ``(θ, θ̇)``, θ wrapped."""
+        z = np.asarray(obs, dtype=np.float64)
         if self.observe_time:
-            return np.array([th, self._om, self._t / self._T])
-        return np.array([th, self._om])
+            z = z[..., :-1]
+        return self.observation_map.state_from_observation(z)
+
+    def _obs(self) -> FloatArray:
+        # the map of self.observation_map, written out on floats (a test checks it against the map)
+        th = self._th
+        if self.observe_time:
+            return np.array([math.cos(th), math.sin(th), self._om, self._t / self._T])
+        return np.array([math.cos(th), math.sin(th), self._om])
 
     # ------------------------------------------------------------------ gym API
     def reset(
@@ -287,9 +322,12 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
                 x0 = as_finite_array("x0", options["x0"])
                 if x0.shape != (2,):
                     raise InvalidArgumentError("x0", f"expected shape (2,), got {x0.shape}")
+                if abs(float(x0[1])) > self.max_speed:
+                    raise InvalidArgumentError("x0", f"|θ̇| = {abs(float(x0[1]))} exceeds max_speed={self.max_speed}")
         if x0 is None:
             x0 = self.reference.x[0] + self.x0_std * self.np_random.standard_normal(2)
-        self._th, self._om = float(x0[0]), float(x0[1])
+        self._th = float(x0[0])
+        self._om = min(max(float(x0[1]), -self.max_speed), self.max_speed)
         self._t = 0
         self._n_clipped = 0
         self._last_u = 0.0
@@ -329,6 +367,9 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
             w = self.np_random.standard_normal(2)
             nth += float(self.noise_std[0] * w[0])
             nom += float(self.noise_std[1] * w[1])
+        vmax = self.max_speed
+        if not -vmax <= nom <= vmax:
+            nom = vmax if nom > vmax else -vmax
         self._th, self._om = nth, nom
         t += 1
         self._t = t
