@@ -1,5 +1,6 @@
-"""The four nonlinear envs: API conformance, seeding, reward = −cost, truncation, the benchmark defaults,
-clipping, refusals, rendering and pickling."""
+"""The nonlinear envs: API conformance, seeding, reward = −cost, truncation, the benchmark defaults,
+clipping, (cos θ, sin θ) observations and their bounds, the step/reset contract of the linear envs,
+refusals, rendering and pickling."""
 
 from __future__ import annotations
 
@@ -20,11 +21,12 @@ from numpy.testing import assert_allclose, assert_array_equal
 import lqr_gym  # noqa: F401 - registers the envs
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics import CartPoleModel, DynamicsModel, PendulumModel, wrap_angle
-from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import solve_lqr
 
 IDS = ["PendulumBalance-v0", "PendulumSwingUp-v0", "CartPoleBalance-v0", "CartPoleSwingUp-v0"]
+ALL_IDS = [*IDS, "PendulumTracking-v0"]  # the tracking pendulum has its own class, with the same contracts
 #: the one warning both checkers give for any action space that is not [-1, 1]: the envs use physical
 #: units on purpose (DESIGN.md), so this recommendation is expected and nothing else is allowed
 NORMALISED_ACTION = ("symmetric and normalized",)
@@ -38,8 +40,16 @@ def only_expected(record: list[warnings.WarningMessage]) -> list[str]:
     return [str(w.message) for w in record if not any(s in str(w.message) for s in NORMALISED_ACTION)]
 
 
+def trig(name: str, x: np.ndarray) -> np.ndarray:
+    """The documented observation of a state, written out by hand (independent of AngleObservation)."""
+    x = np.asarray(x, dtype=float)
+    if name.startswith("Pendulum"):
+        return np.array([math.cos(x[0]), math.sin(x[0]), x[1]])
+    return np.array([x[0], x[1], math.cos(x[2]), math.sin(x[2]), x[3]])
+
+
 # ---------------------------------------------------------------------- conformance
-@pytest.mark.parametrize("name", IDS)
+@pytest.mark.parametrize("name", ALL_IDS)
 def test_gymnasium_env_checker(name):
     from gymnasium.utils.env_checker import check_env
 
@@ -51,7 +61,7 @@ def test_gymnasium_env_checker(name):
     env.close()
 
 
-@pytest.mark.parametrize("name", IDS)
+@pytest.mark.parametrize("name", ALL_IDS)
 @pytest.mark.parametrize("observe_time", [False, True])
 def test_sb3_env_checker(name, observe_time):
     from stable_baselines3.common.env_checker import check_env
@@ -70,7 +80,7 @@ def test_unwrapped_exposes_the_task(name):
     obs, _ = env.reset(seed=1)
     assert isinstance(u.model, DynamicsModel) and isinstance(u.cost, Cost)
     assert u.state.dtype == np.float64 and u.state.shape == (u.model.n,)
-    assert_array_equal(obs, u.state)
+    assert_allclose(obs, trig(name, u.state), rtol=0, atol=1e-15)  # [cos θ, sin θ, ...]: Pendulum-v1's
     assert u.t == 0 and isinstance(u.horizon, int)
     assert u.x0_mean.shape == (u.model.n,) and u.action_bound > 0
     assert env.action_space.dtype == np.float32
@@ -100,7 +110,11 @@ def test_seeding_is_reproducible_and_uses_np_random(name):
     assert not np.array_equal(a, c)
     # the draw is x0_mean + a Gaussian of the documented size
     u = env.unwrapped
-    draws = np.array([env.reset(seed=s)[0] for s in range(400)])
+    draws = []
+    for s in range(400):
+        env.reset(seed=s)
+        draws.append(u.state.copy())
+    draws = np.array(draws)
     dev = draws - u.x0_mean
     for i in range(u.model.n):
         if i in u.angle_indices:
@@ -116,14 +130,14 @@ def test_options_x0_sets_the_state_exactly(name):
     n = env.unwrapped.model.n
     x0 = np.linspace(0.1, 0.4, n)
     obs, _ = env.reset(seed=3, options={"x0": x0})
-    assert_array_equal(obs, x0)
     assert_array_equal(env.unwrapped.state, x0)
-    # angles are wrapped to (−π, π]
+    assert_allclose(obs, trig(name, x0), rtol=0, atol=1e-15)
+    # angles are wrapped to (−π, π] in the state
     big = x0.copy()
     idx = env.unwrapped.angle_indices[0]
     big[idx] = 2 * np.pi + 0.25
-    obs, _ = env.reset(options={"x0": big})
-    assert_allclose(obs[idx], 0.25, atol=1e-12)
+    env.reset(options={"x0": big})
+    assert_allclose(env.unwrapped.state[idx], 0.25, atol=1e-12)
     with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
         env.reset(options={"x0": np.zeros(n + 1)})
     with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
@@ -153,10 +167,10 @@ def test_reward_is_minus_the_documented_cost_and_truncation(name):
     T = 12
     env = make(name, horizon=T)
     u = env.unwrapped
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     rng = np.random.default_rng(0)
-    x = obs.copy()
-    x0 = obs.copy()
+    x = u.state.copy()
+    x0 = u.state.copy()
     actions = []
     total = 0.0
     for t in range(T):
@@ -170,11 +184,13 @@ def test_reward_is_minus_the_documented_cost_and_truncation(name):
         assert_allclose(info["stage_cost"], want, rtol=1e-12, atol=1e-12)
         assert_allclose(info["terminal_cost"], term_cost, rtol=1e-12, atol=1e-12)
         assert info["cost"] == info["stage_cost"] + info["terminal_cost"] == -r
-        assert not term and trunc == (t == T - 1) and info["t"] == t + 1 == u.t
-        # internal state = model step, angles wrapped
+        # info["t"] is the index of the stage just paid (as in the linear envs); u.t the next one
+        assert not term and trunc == (t == T - 1) and info["t"] == t and u.t == t + 1
+        # internal state = model step, angles wrapped; the observation is its (cos, sin) form
         xw = x.copy()
         xw[list(u.angle_indices)] = wrap_angle(xw[list(u.angle_indices)])
-        assert_allclose(obs, xw, rtol=1e-12, atol=1e-12)
+        assert_allclose(u.state, xw, rtol=1e-12, atol=1e-12)
+        assert_allclose(obs, trig(name, xw), rtol=1e-12, atol=1e-12)
         total += r
     U = np.array(actions)
     assert_allclose(total, -u.cost.total(u.model.rollout(x0, U), U), rtol=1e-12)
@@ -225,7 +241,7 @@ def test_actions_are_clipped_and_counted(name):
     assert_allclose(info["stage_cost"], float(u.cost.stage(x, [u.action_bound])), rtol=1e-14)
     _, _, _, _, info = env.step(np.array([0.5 * u.action_bound], dtype=np.float32))
     assert not info["clipped"] and info["n_clipped"] == 1
-    _, _, _, _, info = env.step(np.array([-np.inf]))
+    _, _, _, _, info = env.step(np.array([-1e6]))
     assert info["clipped"] and info["n_clipped"] == 2
     env.reset()
     _, _, _, _, info = env.step(np.zeros(1, dtype=np.float32))
@@ -241,6 +257,249 @@ def test_bad_actions_are_refused(name):
     with pytest.raises(InvalidArgumentError, match=r"^action:"):
         env.step(np.zeros(2))
     assert env.unwrapped.t == 0  # nothing happened
+
+
+# ---------------------------------------------------------------------- the linear envs' step/reset contract
+BAD_ACTIONS = [
+    (np.array([1.0 + 2.0j]), "complex"),
+    ("1.0", "str"),
+    (np.array(["1.0"]), "dtype"),
+    (np.array([np.inf]), "NaN or inf"),
+    (np.array([-np.inf], dtype=np.float32), "NaN or inf"),
+    (np.array([np.nan]), "NaN or inf"),
+    ([None], "dtype object"),
+    (np.zeros(2), "shape"),
+    (np.zeros((1, 1)), "shape"),
+]
+
+
+@pytest.mark.parametrize("name", ALL_IDS)
+@pytest.mark.parametrize(("action", "why"), BAD_ACTIONS, ids=[w for _, w in BAD_ACTIONS])
+def test_invalid_actions_are_refused_like_the_linear_envs(name, action, why):
+    from lqr_gym.envs.linear_pendulum import LinearPendulumEnv
+
+    env = make(name).unwrapped
+    env.reset(seed=0)
+    state, t = env.state.copy(), env.t
+    with pytest.raises((InvalidArgumentError, ArgumentTypeError), match=r"^action:") as got:
+        env.step(action)
+    assert_array_equal(env.state, state)  # nothing happened
+    assert env.t == t
+    # the linear envs refuse exactly the same actions, with the same error class
+    linear = LinearPendulumEnv()
+    linear.reset(seed=0)
+    with pytest.raises(type(got.value), match=r"^action:"):
+        linear.step(action)
+    # and the env still works
+    env.step(np.zeros(1, dtype=np.float32))
+
+
+@pytest.mark.parametrize("name", ALL_IDS)
+def test_step_before_reset_and_after_the_end_needs_reset(name):
+    cls = gym.spec(f"lqr_gym/{name}").entry_point
+    assert isinstance(cls, str)
+    module, attr = cls.split(":")
+    import importlib
+
+    raw = getattr(importlib.import_module(module), attr)(horizon=3) if name != "PendulumTracking-v0" else \
+        getattr(importlib.import_module(module), attr)(hold_steps=0)
+    with pytest.raises(gym.error.ResetNeeded):
+        raw.step(np.zeros(1, dtype=np.float32))
+    obs, info = raw.reset(seed=0)
+    assert info == {}  # the linear envs' reset info
+    assert obs in raw.observation_space
+    for t in range(raw.horizon):
+        _, _, term, trunc, info = raw.step(np.zeros(1, dtype=np.float32))
+        assert info["t"] == t  # the stage just paid
+        assert set(info) >= {"t", "stage_cost", "terminal_cost", "cost", "clipped", "n_clipped"}
+    assert trunc and not term
+    with pytest.raises(gym.error.ResetNeeded):
+        raw.step(np.zeros(1, dtype=np.float32))
+
+
+@pytest.mark.parametrize("name", ALL_IDS)
+def test_unknown_reset_options_are_refused(name):
+    env = make(name)
+    with pytest.raises(InvalidArgumentError, match=r"^options:.*x0_mean"):
+        env.reset(seed=0, options={"x0_mean": [0.0, 0.0]})
+    with pytest.raises(InvalidArgumentError, match=r"^options:"):
+        env.reset(options={"x0": None, "seed": 3})
+    obs, info = env.reset(seed=0, options={})  # empty and None options are fine
+    assert info == {} and obs in env.observation_space
+    assert env.reset(options=None)[1] == {}
+
+
+def test_linear_env_contract_reference():
+    """The contract above is the linear envs' (read from LinearQuadraticEnv, not assumed)."""
+    from lqr_gym.envs.linear_pendulum import LinearPendulumEnv
+
+    lin = LinearPendulumEnv()
+    with pytest.raises(gym.error.ResetNeeded):
+        lin.step(np.zeros(1))
+    with pytest.raises(InvalidArgumentError, match=r"^options:"):
+        lin.reset(options={"bogus": 1})
+    _, info = lin.reset(seed=0)
+    assert info == {}
+    assert lin.step(np.zeros(1))[4]["t"] == 0
+
+
+# ---------------------------------------------------------------------- observation bounds, whatever the policy
+@pytest.mark.parametrize("name", ALL_IDS)
+def test_observations_and_rewards_stay_bounded_under_any_policy(name):
+    """Energy-pumping and random bang-bang torques for whole episodes: every observation in its Box, every reward
+    finite in float32; the pendulums clamp θ̇ (Pendulum-v1), the cart-poles end the episode (CartPole)."""
+    env = make(name).unwrapped
+    f32 = float(np.finfo(np.float32).max)
+    rng = np.random.default_rng(0)
+    seen_limit = False
+    for episode in range(4):
+        obs, _ = env.reset(seed=episode)
+        b = float(np.max(env.action_space.high))
+        done = False
+        t = 0
+        while not done:
+            speed = env.state[-1]  # θ̇ (pendulums) / θ̇ of the pole (cart-poles)
+            # energy pumping (u = b·sign θ̇, defeats the weak swing-up motor) or random bang-bang
+            a = b * (1.0 if speed >= 0 else -1.0) if episode % 2 == 0 else b * rng.choice([-1.0, 1.0])
+            obs, r, term, trunc, info = env.step(np.array([a], dtype=np.float32))
+            assert obs in env.observation_space, (t, obs)
+            assert math.isfinite(r) and abs(r) < f32
+            done = term or trunc
+            t += 1
+            if name.startswith("Pendulum"):
+                seen_limit |= bool(abs(env.state[1]) == env.observation_space.high[2])
+                assert not term
+            elif term:
+                seen_limit = True
+    assert seen_limit  # the bound is reached (and kept) by these policies
+    assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
+
+
+@pytest.mark.parametrize("name", ["PendulumBalance-v0", "PendulumSwingUp-v0", "PendulumTracking-v0"])
+def test_pendulum_speed_is_clamped_like_pendulum_v1(name):
+    env = make(name).unwrapped
+    assert_array_equal(env.observation_space.high[:3], [1.0, 1.0, 8.0])
+    assert_array_equal(env.observation_space.low[:3], [-1.0, -1.0, -8.0])
+    x = np.array([0.5, 7.99])
+    env.reset(options={"x0": x})
+    env.step(np.array([np.max(env.action_space.high)], dtype=np.float32))
+    assert env.state[1] == 8.0  # the model alone would exceed it
+    with pytest.raises(InvalidArgumentError, match="x0"):
+        env.reset(options={"x0": [0.0, 8.5]})
+    custom = make(name, max_speed=20.0).unwrapped
+    assert custom.observation_space.high[2] == 20.0
+
+
+@pytest.mark.parametrize("name", ["CartPoleBalance-v0", "CartPoleSwingUp-v0"])
+def test_cartpole_leaving_the_limits_terminates_with_the_documented_penalty(name):
+    env = make(name).unwrapped
+    T, F = env.horizon, env.action_bound
+    assert_array_equal(env.observation_space.high, [20.0, 10.0, 1.0, 1.0, 25.0])
+    # hand-computed bounds of the documented weights at the limits (v = 10, ω = 25, F = action bound)
+    cbar = 0.01 * 10**2 + np.pi**2 + 0.1 * 25**2 + 0.01 * F**2
+    cbar_f = 10 * 10**2 + 100 * np.pi**2 + 10 * 25**2
+    x0 = np.array([19.99, 9.99, 0.0, 0.0])
+    obs, _ = env.reset(options={"x0": x0})
+    stage = hand_cost(name, x0, F)
+    _, r, term, trunc, info = env.step(np.array([F], dtype=np.float32))
+    assert term and not trunc
+    assert_allclose(info["stage_cost"], stage, rtol=1e-12)
+    assert_allclose(info["terminal_cost"], (T - 1) * cbar + cbar_f, rtol=1e-12)
+    assert_allclose(-r, stage + (T - 1) * cbar + cbar_f, rtol=1e-12)
+    assert env.state[0] > 20.0  # the true state; the observation is clamped into the Box
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(1, dtype=np.float32))
+    # the penalty bounds what any policy staying inside could still pay: leaving never pays
+    for t in (0, T // 2, T - 1):
+        assert env.exit_penalty(t) == pytest.approx((T - 1 - t) * cbar + cbar_f, rel=1e-12)
+    with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
+        env.reset(options={"x0": [25.0, 0.0, 0.0, 0.0]})
+    wide = make(name, x_limit=50.0, v_limit=30.0, omega_limit=40.0).unwrapped
+    assert_array_equal(wide.observation_space.high, [50.0, 30.0, 1.0, 1.0, 40.0])
+    with pytest.raises(InvalidArgumentError, match="v_limit"):
+        make(name, v_limit=0.0)
+
+
+@pytest.mark.parametrize("name", ["CartPoleBalance-v0", "CartPoleSwingUp-v0"])
+def test_the_ilqr_plan_stays_well_inside_the_cartpole_limits(name):
+    from lqr_gym.agents.ilqr import ILQRAgent
+
+    env = make(name)
+    agent = ILQRAgent.from_env(env)
+    X = agent.plan.X
+    high = env.unwrapped.state_bound
+    plain = [0, 1, 3]
+    assert np.all(np.abs(X[:, plain]) < 0.5 * high[plain])
+
+
+# ---------------------------------------------------------------------- the observation map
+def test_angle_observation_round_trip_jacobians_and_json():
+    from lqr_gym.observations import AngleObservation
+
+    rng = np.random.default_rng(0)
+    m = AngleObservation(4, (2,))
+    assert m.obs_dim == 5 and not m.is_identity
+    X = rng.uniform(-10, 10, size=(7, 3, 4))
+    X[..., 2] = wrap_angle(X[..., 2])
+    Z = m.observation_from_state(X)
+    assert Z.shape == (7, 3, 5)
+    assert_allclose(Z[..., [0, 1, 4]], X[..., [0, 1, 3]], rtol=0, atol=0)
+    assert_allclose(Z[..., 2], np.cos(X[..., 2]))
+    assert_allclose(Z[..., 3], np.sin(X[..., 2]))
+    assert_allclose(m.state_from_observation(Z), X, rtol=0, atol=1e-12)
+    # only the direction of (cos, sin) matters; −π maps to π (the house's (−π, π])
+    assert m.state_from_observation(3.0 * Z[0, 0])[2] == pytest.approx(X[0, 0, 2])
+    assert AngleObservation(2, (0,)).state_from_observation([-1.0, -0.0, 0.0])[0] == np.pi
+    # Jacobians against central differences; E D = I
+    x = X[0, 0]
+    h = 1e-6
+    D_fd = np.stack([(m.observation_from_state(x + h * e) - m.observation_from_state(x - h * e)) / (2 * h)
+                     for e in np.eye(4)], axis=1)
+    assert_allclose(m.observation_jacobian(x), D_fd, atol=1e-8)
+    z = m.observation_from_state(x)
+    E_fd = np.stack([(m.state_from_observation(z + h * e) - m.state_from_observation(z - h * e)) / (2 * h)
+                     for e in np.eye(5)], axis=1)
+    assert_allclose(m.state_jacobian(x), E_fd, atol=1e-6)
+    assert_allclose(m.state_jacobian(x) @ m.observation_jacobian(x), np.eye(4), atol=1e-14)
+    assert AngleObservation.from_json(m.to_json()) == m
+    import json
+
+    assert json.loads(json.dumps(m.to_json())) == {"n": 4, "angles": [2]}
+    for bad in ({"n": 4}, {"n": 4, "angles": [4]}, {"n": True, "angles": []}, {"n": 2, "angles": ["0"]},
+                {"n": 2, "angles": [0, 0]}, [2, [0]], None):
+        with pytest.raises(InvalidArgumentError, match="observation"):
+            AngleObservation.from_json(bad)
+    with pytest.raises(InvalidArgumentError, match="angles"):
+        AngleObservation(2, (2,))
+    ident = AngleObservation.identity(3)
+    assert ident.is_identity
+    assert_array_equal(ident.state_from_observation(X[0, :, :3]), X[0, :, :3])
+
+
+def test_lifted_problem_has_the_same_optimum():
+    """The LQ problem written in observations (cos, sin) has the same E[J*] and, on the reachable set, the
+    same optimal controls as the problem in states — checked against the state problem's solve_lqr."""
+    from lqr_gym.ilqr import linearized_problem
+    from lqr_gym.observations import AngleObservation
+    from lqr_gym.solvers import expected_cost
+
+    rng = np.random.default_rng(3)
+    for name in ("PendulumBalance-v0", "CartPoleBalance-v0"):
+        u = make(name).unwrapped
+        p = linearized_problem(u.model, u.cost, 30, x0_mean=u.x0_mean, x0_cov=u.x0_cov)
+        for x_bar in (np.zeros(u.model.n), rng.normal(size=u.model.n)):  # also off the upright point
+            m = AngleObservation(u.model.n, u.angle_indices)
+            lifted = m.lift_problem(p, x_bar)
+            assert lifted.n == m.obs_dim and lifted.time_invariant
+            sx, sz = solve_lqr(p), solve_lqr(lifted)
+            assert expected_cost(lifted, sz) == pytest.approx(expected_cost(p, sx), rel=1e-9, abs=1e-12)
+            D = m.observation_jacobian(x_bar)
+            zb = m.observation_from_state(x_bar)
+            for _ in range(3):
+                x = rng.normal(size=u.model.n)
+                z = zb + D @ (x - x_bar)  # a point of the lifted problem's reachable set
+                for t in (0, 17):
+                    assert_allclose(sz.K[t] @ z + sz.k[t], sx.K[t] @ x + sx.k[t], rtol=1e-7, atol=1e-9)
 
 
 def test_bad_kwargs_are_refused():
@@ -261,11 +520,12 @@ def test_observe_time(name):
     env = make(name, observe_time=True, horizon=5)
     obs, _ = env.reset(seed=0)
     n = env.unwrapped.model.n
-    assert obs.shape == (n + 1,) and obs[-1] == 0.0
+    assert obs.shape == (n + 2,) and obs[-1] == 0.0
     for t in range(5):
         obs, *_ = env.step(np.zeros(1, dtype=np.float32))
         assert obs[-1] == (t + 1) / 5 and obs in env.observation_space
-        assert_array_equal(obs[:n], env.unwrapped.state)
+        assert_allclose(obs[:-1], trig(name, env.unwrapped.state), rtol=0, atol=1e-15)
+        assert_allclose(env.unwrapped.state_from_observation(obs), env.unwrapped.state, rtol=0, atol=1e-12)
 
 
 # ---------------------------------------------------------------------- the balance tasks' bounds
@@ -279,15 +539,15 @@ def test_lqr_of_the_linearisation_balances_without_saturating(name):
     sol = solve_lqr(problem)
     worst = 0.0
     for seed in range(10):
-        obs, _ = env.reset(seed=seed)
+        env.reset(seed=seed)
         for t in range(u.horizon):
-            a = sol.K[t] @ obs + sol.k[t]
+            a = sol.K[t] @ u.state + sol.k[t]
             worst = max(worst, float(np.abs(a).max()))
-            obs, _, _, trunc, info = env.step(a.astype(np.float32))
-            assert not info["clipped"]
+            _, _, term, trunc, info = env.step(a.astype(np.float32))
+            assert not info["clipped"] and not term
         # upright and at rest; the cart position is not penalised (Q[0, 0] = 0) and may drift
         cared = np.diag(c.Q) > 0
-        assert trunc and np.abs(obs[cared]).max() < 0.05
+        assert trunc and np.abs(u.state[cared]).max() < 0.05
     assert worst < 0.5 * u.action_bound
 
 

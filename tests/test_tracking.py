@@ -9,6 +9,7 @@ transformed problem (2.3.10) in ``ũ = u − u*``), LinearPendulum-v0's regulato
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -267,7 +268,7 @@ def test_pendulum_tracking_env_dynamics_costs_and_noise() -> None:
     assert (base.nominal_model.m, base.nominal_model.l, base.nominal_model.friction) == (1.0, 1.0, 0.0)
     assert isinstance(base.cost, TrackingCost)
     obs, _ = env.reset()
-    np.testing.assert_allclose(obs, [np.pi, 0.0])
+    np.testing.assert_allclose(obs, [-1.0, 0.0, 0.0], atol=1e-15)  # [cos θ, sin θ, θ̇] at θ = π
     rng = np.random.default_rng(1)
     for t in range(base.horizon):
         x = base.state
@@ -281,7 +282,14 @@ def test_pendulum_tracking_env_dynamics_costs_and_noise() -> None:
         by_hand = d @ np.diag([1.0, 0.1]) @ d + 0.01 * e @ e
         assert info["stage_cost"] == pytest.approx(by_hand, rel=1e-12)
         assert info["stage_cost"] == pytest.approx(float(base.cost.stage(x, uc, t)), rel=1e-12)
-        assert info["clipped"] == bool(abs(u[0]) > 6) and -np.pi < obs[0] <= np.pi and not term
+        assert info["clipped"] == bool(abs(u[0]) > 6) and not term and info["t"] == t
+        # the observation is the documented [cos θ, sin θ, θ̇] of the (unwrapped) true state, written by hand
+        th, om = base.state
+        np.testing.assert_allclose(obs, [math.cos(th), math.sin(th), om], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(obs, base.observation_map.observation_from_state(base.state), rtol=0, atol=0)
+        back = base.state_from_observation(obs)
+        assert back[0] == pytest.approx(wrap_angle(th), abs=1e-12) and back[1] == om
+        assert obs in env.observation_space
         assert -float(r) == pytest.approx(info["cost"], rel=1e-15)
     assert trunc and info["terminal_cost"] == pytest.approx(float(base.cost.terminal(base.state)), rel=1e-12)
     # Noise: seeded, reproducible, different across seeds.
@@ -377,15 +385,17 @@ def test_agents_predict_batches_keep_time_and_wrap_angles() -> None:
     env = gym.make(PT)
     trk = TrackingLQRAgent.from_env(env)
     x_ref = env.unwrapped.x_ref
-    obs = np.array([[np.pi - 0.01, 0.1], [-np.pi + 0.02, -0.1], [3.0, 0.0]])
+    states = np.array([[np.pi - 0.01, 0.1], [-np.pi + 0.02, -0.1], [3.0, 0.0]])
+    obs = np.array([[math.cos(a), math.sin(a), b] for a, b in states])  # [cos θ, sin θ, θ̇] by hand
     u, state = trk.predict(obs)
     assert u.shape == (3, 1) and u.dtype == np.float32 and state is not None and state[0].tolist() == [1, 1, 1]
     for i in range(3):
         ui, _ = trk.predict(obs[i])
         assert ui == pytest.approx(u[i])
-        # the branch nearest θ*_0: an observation ± 2π gives the same torque
-        assert trk.predict(obs[i] + [2 * np.pi, 0])[0] == pytest.approx(ui, abs=1e-5)
-        xhat = x_ref[0] + np.r_[wrap_angle(obs[i, 0] - x_ref[0, 0]), obs[i, 1] - x_ref[0, 1]]
+        # only the direction of (cos θ, sin θ) matters
+        assert trk.predict(obs[i] * [2.0, 2.0, 1.0])[0] == pytest.approx(ui, abs=1e-5)
+        # the branch nearest θ*_0 is used
+        xhat = x_ref[0] + np.r_[wrap_angle(states[i, 0] - x_ref[0, 0]), states[i, 1] - x_ref[0, 1]]
         assert float(ui[0]) == pytest.approx(float((trk.K[0] @ xhat + trk.k[0])[0]), abs=1e-5)
     _, state = trk.predict(obs, state)
     u2, state = trk.predict(obs, state, episode_start=np.array([True, False, False]))
@@ -407,9 +417,20 @@ def test_agents_run_under_sb3_evaluate_policy_and_vector_envs() -> None:
     sync.close()
     obs_t = gym.make(PT, observe_time=True)
     agent = TrackingLQRAgent.from_env(obs_t)
-    assert agent.observe_time and agent.observation_width == 3
+    assert agent.observe_time and agent.observation_width == 4
     obs, _ = obs_t.reset(seed=0)
     assert agent.predict(obs)[0].shape == (1,)
+    # SubprocVecEnv: the observation map is fetched across processes (get_attr)
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    sub = make_vec_env(PT, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
+    try:
+        far = TrackingLQRAgent.from_env(sub)
+        assert far.observation_map == agent.observation_map and far.observation_width == 3
+        rewards, _ = evaluate_policy(far, sub, n_eval_episodes=2, return_episode_rewards=True)
+        assert all(np.isfinite(rewards))
+    finally:
+        sub.close()
 
 
 def test_from_env_refuses_envs_without_a_reference() -> None:
@@ -425,11 +446,16 @@ def test_from_env_refuses_envs_without_a_reference() -> None:
 def test_save_load_round_trip(env_id: str, tmp_path: Path) -> None:
     env = gym.make(env_id)
     obs = np.array([[0.01, -0.02], [3.1, 0.3]])
+    if env_id == PT:
+        obs = env.unwrapped.observation_map.observation_from_state(obs)  # [cos θ, sin θ, θ̇]
     state = (np.array([0, 17]),)
     for agent in (TrackingLQRAgent.from_env(env), ReplayAgent.from_env(env)):
         path = agent.save(tmp_path / type(agent).__name__)
         loaded = BaseAgent.load(path)
         assert type(loaded) is type(agent)
+        assert loaded.observation_width == agent.observation_width == obs.shape[1]
+        if isinstance(agent, TrackingLQRAgent):  # the map is in the file: no env needed to read observations
+            assert loaded.observation_map == agent.observation_map
         np.testing.assert_array_equal(loaded.predict(obs, state)[0], agent.predict(obs, state)[0])
         if env_id == LT:
             assert loaded.expected_cost() == pytest.approx(agent.expected_cost(), rel=1e-12)
