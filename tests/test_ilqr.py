@@ -46,6 +46,7 @@ from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import solve_lqr
 
 REFERENCE_COST = 632.19  # DESIGN.md: box-constrained L-BFGS-B from 33 starts
+BEST_KNOWN_SWINGUP = 406.045  # DESIGN.md: best known swing-up cost (θ wrapped), independently re-costed
 X0_SWINGUP = np.array([np.pi, 0.0])
 
 
@@ -521,7 +522,13 @@ def swingup_env() -> gym.Env:
 def swingup_agent(swingup_env: gym.Env, swingup_solution: ilqr_module.ILQRResult) -> ILQRAgent:
     base = swingup_env.unwrapped
     return ILQRAgent(base.model, base.cost, base.horizon, x0_mean=base.x0_mean, action_bound=base.action_bound,
-                     angle_indices=base.angle_indices, plan=swingup_solution)
+                     angle_indices=base.angle_indices, plan=swingup_solution, observation_map=base.observation_map)
+
+
+def _trig(x: np.ndarray) -> np.ndarray:
+    """The pendulum's documented observation ``[cos θ, sin θ, θ̇]`` of states ``(..., 2)``, by hand."""
+    x = np.asarray(x, dtype=float)
+    return np.stack([np.cos(x[..., 0]), np.sin(x[..., 0]), x[..., 1]], axis=-1)
 
 
 def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent: ILQRAgent) -> None:
@@ -535,8 +542,10 @@ def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent:
     returns, _ = evaluate_policy(agent, env, n_eval_episodes=4, return_episode_rewards=True)
     # x0 is perturbed by N(0, 0.01²): each episode's plan from the observed x0 costs about the nominal
     assert np.allclose(-np.array(returns), agent.expected_cost(), rtol=0.02)
-    # exactly the nominal start: the closed loop reproduces the planned cost
+    # exactly the nominal start: the closed loop, reading [cos θ, sin θ, θ̇], reproduces the planned cost,
+    # which is DESIGN.md's best known swing-up cost
     obs, _ = env.reset(options={"x0": X0_SWINGUP})
+    assert obs.shape == (3,) and agent.observation_width == 3
     total, state, start = 0.0, None, True
     for _ in range(agent.horizon):
         action, state = agent.predict(obs, state, episode_start=np.array([start]))
@@ -544,6 +553,7 @@ def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent:
         obs, reward, _terminated, truncated, _ = env.step(action)
         total -= float(reward)
     assert truncated and total == pytest.approx(agent.expected_cost(), rel=1e-5)
+    assert total == pytest.approx(BEST_KNOWN_SWINGUP, abs=1e-3)
 
 
 def test_agent_batches_with_per_env_plans(swingup_agent: ILQRAgent) -> None:
@@ -555,7 +565,7 @@ def test_agent_batches_with_per_env_plans(swingup_agent: ILQRAgent) -> None:
     returns, _ = evaluate_policy(swingup_agent, vec, n_eval_episodes=4, return_episode_rewards=True)
     assert np.allclose(-np.array(returns), swingup_agent.expected_cost(), rtol=0.02)
     # two different start states in one batch: each env follows its own plan
-    x_a, x_b = X0_SWINGUP, np.array([-np.pi + 0.02, 0.01])
+    x_a, x_b = _trig(X0_SWINGUP), _trig(np.array([-np.pi + 0.02, 0.01]))
     act, state = swingup_agent.predict(np.stack([x_a, x_b]), None, episode_start=np.array([True, True]))
     single_b, _ = swingup_agent.predict(x_b, None, episode_start=np.array([True]))
     assert act.shape == (2, 1)
@@ -585,10 +595,22 @@ def test_agent_save_load_roundtrip(swingup_agent: ILQRAgent, tmp_path) -> None: 
     loaded = ILQRAgent.load(path)
     assert isinstance(loaded, ILQRAgent) and loaded.can_plan
     assert loaded.expected_cost() == swingup_agent.expected_cost()
-    obs = np.array([[np.pi - 0.01, 0.02]])
+    assert loaded.observation_map == swingup_agent.observation_map  # from the file's JSON header, no env
+    obs = _trig(np.array([[np.pi - 0.01, 0.02]]))
     a, _ = swingup_agent.predict(obs, None, episode_start=np.array([True]))
     b, _ = loaded.predict(obs, None, episode_start=np.array([True]))
     np.testing.assert_allclose(a, b, atol=1e-9)
+    # a file without the map (written before observations encoded angles) reads states, as it did
+    meta = swingup_agent._state_metadata()
+    assert meta["observation"] == {"n": 2, "angles": [0]}
+    del meta["observation"]
+    legacy = ILQRAgent._from_state(swingup_agent._state_arrays(), meta, observe_time=False, action_dtype="float64")
+    assert legacy.observation_width == 2 and legacy.observation_map.is_identity
+    c, _ = legacy.predict(np.array([[np.pi - 0.01, 0.02]]), None, episode_start=np.array([True]))
+    np.testing.assert_allclose(c, a, atol=1e-9)
+    with pytest.raises(InvalidArgumentError, match="observation"):
+        ILQRAgent._from_state(swingup_agent._state_arrays(), {**meta, "observation": {"n": 2, "angles": [5]}},
+                              observe_time=False, action_dtype="float64")
     assert lqr_gym.agents.BaseAgent.load(path).__class__ is ILQRAgent
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(InvalidArgumentError):
@@ -600,7 +622,7 @@ def test_ddp_agent_and_observe_time() -> None:
     agent = DDPAgent.from_env(env, max_iter=60)
     assert agent.options.second_order and agent.observe_time
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (3,)
+    assert obs.shape == (4,)  # [cos θ, sin θ, θ̇, t/T]
     action, _ = agent.predict(obs, None, episode_start=np.array([True]))
     assert action.shape == (1,) and action.dtype == np.float32 and abs(float(action[0])) <= 3.0
     with pytest.raises(InvalidArgumentError, match="env"):
@@ -608,11 +630,11 @@ def test_ddp_agent_and_observe_time() -> None:
 
 
 def _simulate(agent_or_controls, model: PendulumModel, cost: QuadraticCost, seed: int, sigma: float) -> float:  # type: ignore[no-untyped-def]
-    """Closed loop under process noise ``x' = f(x, u) + w``, ``w ~ N(0, σ²I)``; observations wrapped."""
+    """Closed loop under process noise ``x' = f(x, u) + w``, ``w ~ N(0, σ²I)``; observations ``[cos θ, sin θ, θ̇]``."""
     rng = np.random.default_rng(seed)
     x, J, state = X0_SWINGUP.copy(), 0.0, None
     for t in range(100):
-        obs = np.array([_wrap(x[0]), x[1]])
+        obs = _trig(x)
         if isinstance(agent_or_controls, np.ndarray):
             u = agent_or_controls[t]
         else:
@@ -624,8 +646,10 @@ def _simulate(agent_or_controls, model: PendulumModel, cost: QuadraticCost, seed
 
 def test_mpc_beats_replaying_the_first_plan_under_noise(swingup_solution: ilqr_module.ILQRResult) -> None:
     model, cost = PendulumModel(), swingup_cost()
+    from lqr_gym.observations import AngleObservation
+
     mpc = ILQRAgent(model, cost, 100, x0_mean=X0_SWINGUP, action_bound=3.0, plan=swingup_solution,
-                    mpc=True, replan_every=5)
+                    mpc=True, replan_every=5, observation_map=AngleObservation(2, (0,)))
     seeds, sigma = range(4), 0.01
     replay = np.mean([_simulate(swingup_solution.U, model, cost, s, sigma) for s in seeds])
     receding = np.mean([_simulate(mpc, model, cost, s, sigma) for s in seeds])
@@ -643,7 +667,16 @@ def test_lqr_agent_on_the_balance_tasks_through_linearisation(task: str) -> None
     base = env.unwrapped
     agent = LQRAgent.from_env(env)
     direct = linearized_problem(base.model, base.cost, base.horizon, x0_mean=base.x0_mean, x0_cov=base.x0_cov)
-    np.testing.assert_allclose(agent.K, solve_lqr(direct).K)
+    # the agent reads the observations (cos θ, sin θ): its gains are the state LQR's on (sin θ, ...), none on cos θ
+    sx = solve_lqr(direct)
+    cos_col = base.angle_indices[0]  # one angle: its cos is at its own index, its sin next
+    assert agent.K.shape == (base.horizon, 1, base.model.n + 1)
+    np.testing.assert_allclose(agent.K[:, :, cos_col], 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.delete(agent.K, cos_col, axis=2), sx.K, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(agent.k, 0.0, atol=1e-12)
+    from lqr_gym.solvers import expected_cost
+
+    assert agent.expected_cost() == pytest.approx(expected_cost(direct, sx), rel=1e-9)
     env.reset(seed=1)
     returns, _ = evaluate_policy(agent, env, n_eval_episodes=40, return_episode_rewards=True, warn=False)
     costs = -np.array(returns)
