@@ -361,7 +361,7 @@ def test_observations_and_rewards_stay_bounded_under_any_policy(name):
             speed = env.state[-1]  # θ̇ (pendulums) / θ̇ of the pole (cart-poles)
             # energy pumping (u = b·sign θ̇, defeats the weak swing-up motor) or random bang-bang
             a = b * (1.0 if speed >= 0 else -1.0) if episode % 2 == 0 else b * rng.choice([-1.0, 1.0])
-            obs, r, term, trunc, info = env.step(np.array([a], dtype=np.float32))
+            obs, r, term, trunc, _ = env.step(np.array([a], dtype=np.float32))
             assert obs in env.observation_space, (t, obs)
             assert math.isfinite(r) and abs(r) < f32
             done = term or trunc
@@ -399,7 +399,7 @@ def test_cartpole_leaving_the_limits_terminates_with_the_documented_penalty(name
     cbar = 0.01 * 10**2 + np.pi**2 + 0.1 * 25**2 + 0.01 * F**2
     cbar_f = 10 * 10**2 + 100 * np.pi**2 + 10 * 25**2
     x0 = np.array([19.99, 9.99, 0.0, 0.0])
-    obs, _ = env.reset(options={"x0": x0})
+    env.reset(options={"x0": x0})
     stage = hand_cost(name, x0, F)
     _, r, term, trunc, info = env.step(np.array([F], dtype=np.float32))
     assert term and not trunc

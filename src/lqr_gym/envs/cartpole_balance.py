@@ -80,13 +80,15 @@ class CartPoleBalanceEnv(NonlinearControlEnv):
     bound every stage and terminal cost inside the box (``c̄ = 0.01·v² + π² + 0.1·ω² + 0.01·F²``,
     ``c̄_f = 10·v² + 100π² + 10·ω²`` at the limits): ending an episode early never pays. With the defaults
     ``c̄ ≈ 74.4`` and ``c̄_f ≈ 8237``, so every reward lies in ``[−23111, 0]`` whatever the policy does
-    (no float32 overflow). The LQR closed loop from the documented start stays within centimetres of upright and rest, far inside the limits.
+    (no float32 overflow). The LQR closed loop from the documented start stays within centimetres of
+    upright and rest, far inside the limits.
 
     ## Starting State
 
     ``x_0 ~ N(0, 0.05² I)`` from ``self.np_random`` (``x0_std`` sets the standard deviation);
-    ``reset(options={"x0": x0})`` starts exactly at the *state* ``x0`` (``(x_c, ẋ_c, θ, θ̇)``; one outside the limits is
-    refused, a drawn one is clamped into them). Reset ``info`` is ``{}``.
+    ``reset(options={"x0": x0})`` starts exactly at the *state* ``x0``
+    (``(x_c, ẋ_c, θ, θ̇)``; one outside the limits is refused, a drawn one is clamped into them). Reset
+    ``info`` is ``{}``.
 
     ## Episode End
 

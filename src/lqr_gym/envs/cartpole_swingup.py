@@ -65,13 +65,15 @@ class CartPoleSwingUpEnv(NonlinearControlEnv):
     bound every stage and terminal cost inside the box (``c̄ = 0.01·v² + π² + 0.1·ω² + 0.01·F²``,
     ``c̄_f = 10·v² + 100π² + 10·ω²`` at the limits): ending an episode early never pays. With the defaults
     ``c̄ ≈ 73.6`` and ``c̄_f ≈ 8237``, so every reward lies in ``[−19280, 0]`` whatever the policy does
-    (no float32 overflow). The iLQR swing-up peaks at ``|x_c| ≈ 6`` m, ``|ẋ_c| ≈ 2.7`` m/s, ``|θ̇| ≈ 7.5`` rad/s, inside the limits.
+    (no float32 overflow). The iLQR swing-up peaks at ``|x_c| ≈ 6`` m, ``|ẋ_c| ≈ 2.7`` m/s,
+    ``|θ̇| ≈ 7.5`` rad/s, inside the limits.
 
     ## Starting State
 
     ``x_0 = (0, 0, π, 0) + ε``, ``ε ~ N(0, 0.01² I)`` from ``self.np_random`` (``x0_std`` sets the
-    standard deviation, ``0`` removes it); ``reset(options={"x0": x0})`` starts exactly at the *state* ``x0`` (``(x_c, ẋ_c, θ, θ̇)``; one outside the limits is
-    refused, a drawn one is clamped into them). Reset ``info`` is ``{}``.
+    standard deviation, ``0`` removes it); ``reset(options={"x0": x0})`` starts exactly at the *state* ``x0``
+    (``(x_c, ẋ_c, θ, θ̇)``; one outside the limits is refused, a drawn one is clamped into them). Reset
+    ``info`` is ``{}``.
 
     ## Episode End
 
