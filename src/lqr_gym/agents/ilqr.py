@@ -24,8 +24,8 @@ observe each angle as ``(cos θ, sin θ)``, and ``θ = atan2(sin θ, cos θ)``);
 agent, so a loaded agent reads the same observations without the env. Each env of a batch has its own
 plan, keyed by its index in the batch and replaced when that env starts a new episode. With ``mpc=True``
 the agent replans in a receding (shrinking) horizon every ``replan_every`` steps from the observed state
-over the rest of the episode, warm-started from the shifted previous plan — the closed loop then corrects for disturbances and model error that the fixed feedback
-law ``K_t`` only treats to first order.
+over the rest of the episode, warm-started from the shifted previous plan — the closed loop then corrects
+for disturbances and model error that the fixed feedback law ``K_t`` only treats to first order.
 
 ``expected_cost()`` is the cost of the nominal plan from ``x0_mean``: a *local* optimum of a non-convex
 problem (not an exact optimum like LQR's), and for a random initial state only an approximation of the
