@@ -291,14 +291,14 @@ def mpc_bench(solution: ILQRResult, seeds: int, sigma: float) -> dict[str, Any]:
     """Mean cost over seeds of replay / closed-loop plan / MPC under process noise x' = f(x, u) + N(0, σ²I)."""
     env = gym.make("lqr_gym/PendulumSwingUp-v0")
     base = env.unwrapped
-    model, cost = base.model, base.cost
+    model, cost, obs_map = base.model, base.cost, base.observation_map
     x0 = np.array([np.pi, 0.0])
 
     def run(policy: Any, seed: int) -> float:
         rng = np.random.default_rng(seed)
         x, J, state = x0.copy(), 0.0, None
         for t in range(100):
-            obs = np.array([math.pi - (math.pi - x[0]) % (2 * math.pi), x[1]])
+            obs = obs_map.observation_from_state(x)  # the env's [cos θ, sin θ, θ̇]
             if isinstance(policy, np.ndarray):
                 u = policy[t]
             else:
@@ -307,11 +307,11 @@ def mpc_bench(solution: ILQRResult, seeds: int, sigma: float) -> dict[str, Any]:
             x = model.step(x, u) + sigma * rng.normal(size=2)
         return J + float(cost.terminal(x))
 
-    closed = ILQRAgent(model, cost, 100, x0_mean=x0, action_bound=3.0, plan=solution)
+    closed = ILQRAgent(model, cost, 100, x0_mean=x0, action_bound=3.0, plan=solution, observation_map=obs_map)
     out: dict[str, Any] = {"sigma": sigma, "seeds": seeds}
     for name, policy in [("replay", solution.U), ("closed_loop", closed)] + [
         (f"mpc_every_{r}", ILQRAgent(model, cost, 100, x0_mean=x0, action_bound=3.0, plan=solution, mpc=True,
-                                     replan_every=r)) for r in (1, 5)
+                                     replan_every=r, observation_map=obs_map)) for r in (1, 5)
     ]:
         t0 = time.perf_counter()
         costs = [run(policy, s) for s in range(seeds)]
