@@ -571,6 +571,21 @@ def test_agent_batches_with_per_env_plans(swingup_agent: ILQRAgent) -> None:
     assert act.shape == (2, 1)
     np.testing.assert_allclose(act[1], single_b, atol=1e-12)
     assert state is not None and state[0].tolist() == [1, 1]
+    # Gymnasium's own vector env: the map is read with get_attr, the batch is one predict per step
+    gvec = gym.make_vec("lqr_gym/PendulumSwingUp-v0", num_envs=2, vectorization_mode="sync")
+    try:
+        agent = ILQRAgent.from_env(gvec)
+        assert agent.observation_map == swingup_agent.observation_map
+        obs, _ = gvec.reset(seed=2)
+        totals, state, start = np.zeros(2), None, np.ones(2, dtype=bool)
+        for _ in range(agent.horizon):
+            action, state = agent.predict(obs, state, episode_start=start)
+            start[:] = False
+            obs, reward, _terminated, truncated, _ = gvec.step(action)
+            totals -= reward
+        assert truncated.all() and np.allclose(totals, agent.expected_cost(), rtol=0.02)
+    finally:
+        gvec.close()
 
 
 def test_agent_works_with_subproc_vec_env_and_pickles(swingup_agent: ILQRAgent) -> None:
