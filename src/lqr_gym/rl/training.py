@@ -10,18 +10,15 @@
   :class:`NormalizedPolicy` is the ``PolicyPredictor`` that applies the frozen statistics and then calls the
   model, so every learned agent is evaluated on the raw task like the analytic ones.
 * :func:`save_model` writes one self-contained SB3 zip (the normalisation statistics and the algorithm name
-  are stored as plain JSON attributes inside it); :func:`load_policy` reads it back as a ``PolicyPredictor``
-  (``lqr-gym evaluate ENV --agent PATH.zip``).
+  are stored as plain JSON attributes inside it); :func:`load_policy` reads it, or any SB3 / rl-zoo3 zip,
+  back as a ``PolicyPredictor`` without unpickling (``lqr-gym evaluate ENV --agent PATH.zip``).
 """
 
 from __future__ import annotations
 
-import base64
 import functools
-import json
 import os
 import time
-import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.rl.sb3_io import ALGO_ATTR, NORM_ATTR
 from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, model_kwargs
 
 __all__ = [
@@ -54,8 +52,8 @@ __all__ = [
 #: ``reporter(phase, done, total)`` — progress of one unit (``phase`` is ``"train"`` or ``"eval"``).
 ProgressReporter = Callable[[str, int, int], None]
 
-_NORM_ATTR = "lqr_gym_obs_normalization"
-_ALGO_ATTR = "lqr_gym_algo"
+_NORM_ATTR = NORM_ATTR
+_ALGO_ATTR = ALGO_ATTR
 
 
 @dataclass(frozen=True)
@@ -146,6 +144,8 @@ class NormalizedPolicy:
         self.obs_var = None if obs_var is None else np.asarray(obs_var, dtype=np.float64).copy()
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
+        self.normalization_source: str | None = None
+        """Where the statistics came from, when loaded by :func:`load_policy` (a file name)."""
 
     @classmethod
     def from_model(cls, model: Any) -> NormalizedPolicy:
@@ -465,53 +465,78 @@ def save_model(model: Any, path: str | os.PathLike[str] | Any) -> None:
     model.save(path, exclude=["env", "_vec_normalize_env"])
 
 
-def _zip_algo(path: Path) -> str | None:
-    """The algorithm name recorded in an SB3 zip (ours), or guessed from its pickled policy class."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            data = json.loads(zf.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError):
-        return None
-    algo = data.get(_ALGO_ATTR)
-    if isinstance(algo, str) and algo in ALGORITHMS:
-        return algo
-    serialized = data.get("policy_class", {}).get(":serialized:", "")
-    try:
-        blob = base64.b64decode(serialized)
-    except (ValueError, TypeError):
-        return None
-    for name, spec in ALGORITHMS.items():
-        module = spec.split(":")[0]
-        if f"{module}.{name}".encode() in blob:
-            return name
-    return None
+def load_policy(
+    path: str | os.PathLike[str],
+    *,
+    algo: str | None = None,
+    env: Any = None,
+    vecnormalize: str | os.PathLike[str] | None = None,
+    find_vecnormalize: bool = True,
+    fallback_policy_kwargs: Callable[[str], Mapping[str, Any] | None] | Mapping[str, Any] | None = None,
+    trust_pickle: bool = False,
+) -> NormalizedPolicy:
+    """Load any SB3 model zip as a ``PolicyPredictor`` — without unpickling it (:mod:`lqr_gym.rl.sb3_io`).
 
-
-def load_policy(path: str | os.PathLike[str], *, algo: str | None = None) -> NormalizedPolicy:
-    """Load an SB3 zip written by :func:`save_model` (or any SB3 zip) as a ``PolicyPredictor``.
+    Reads zips written by :func:`save_model`, by plain SB3 ``model.save()`` and by rl-zoo3
+    (``logs/<algo>/<env>_<n>/<env>.zip``). The observation statistics, in this order: the ``vecnormalize``
+    file given; the JSON statistics :func:`save_model` stores in the zip; rl-zoo3's
+    ``<env>/vecnormalize.pkl`` beside the zip (when ``find_vecnormalize``). ``vecnormalize.pkl`` files are
+    read by :func:`lqr_gym.rl.sb3_io.read_vecnormalize`'s whitelisting unpickler.
 
     Parameters
     ----------
     path
         The ``.zip`` file.
     algo
-        The algorithm, if the zip does not record it (SB3 zips from elsewhere).
+        The algorithm, if the zip does not tell it (see :func:`lqr_gym.rl.sb3_io.infer_algo`).
+    env
+        The env to act in (its spaces are used and checked against the saved ones); ``None``: rebuilt from
+        the zip's JSON.
+    vecnormalize
+        A ``VecNormalize.save`` file with the observation statistics the model was trained with.
+    find_vecnormalize
+        Look for rl-zoo3's ``vecnormalize.pkl`` beside the zip when no statistics are given or stored.
+    fallback_policy_kwargs
+        ``policy_kwargs`` for what the zip stores only pickled (e.g. the zoo entry's), or ``algo -> them``.
+    trust_pickle
+        Unpickle the files with SB3's loaders instead (runs any code in them), after a warning.
 
     Raises
     ------
     InvalidArgumentError
-        If the file does not exist, is not an SB3 zip, or its algorithm cannot be told.
+        (:class:`~lqr_gym.rl.sb3_io.UnsafeModelError` when the file cannot be read without unpickling.) If
+        the file does not exist, is not an SB3 zip, its algorithm cannot be told, its spaces differ from the
+        env's, or the statistics do not fit the observations.
     """
+    from lqr_gym.rl.sb3_io import (
+        ObsNormalization,
+        load_sb3_model,
+        read_sb3_data,
+        read_vecnormalize,
+        rl_zoo3_vecnormalize_path,
+    )
+
     p = Path(path)
-    if not p.is_file():
-        raise InvalidArgumentError("agent", f"no such file: {p}")
-    if not zipfile.is_zipfile(p):
-        raise InvalidArgumentError("agent", f"{p} is not an SB3 model zip")
-    name = algo or _zip_algo(p)
-    if name is None:
-        raise InvalidArgumentError("agent", f"cannot tell which algorithm saved {p}")
-    try:
-        model = algorithm_class(name).load(p, device="cpu")
-    except Exception as exc:  # SB3 raises many types for foreign files
-        raise InvalidArgumentError("agent", f"cannot load {p} as {name}: {exc}") from exc
-    return NormalizedPolicy.from_model(model)
+    data = read_sb3_data(p)
+    model = load_sb3_model(p, env=env, algo=algo, fallback_policy_kwargs=fallback_policy_kwargs,
+                           trust_pickle=trust_pickle)
+    stats: ObsNormalization | None = None
+    source: str | None = None
+    sidecar = rl_zoo3_vecnormalize_path(p) if find_vecnormalize else None
+    if vecnormalize is not None:
+        stats, source = read_vecnormalize(vecnormalize, trust_pickle=trust_pickle), str(vecnormalize)
+    elif data.get(_NORM_ATTR) is not None:
+        stats, source = ObsNormalization.from_json(data[_NORM_ATTR], str(p)), f"{p} (JSON)"
+    elif sidecar is not None:
+        stats, source = read_vecnormalize(sidecar, trust_pickle=trust_pickle), str(sidecar)
+    if stats is None:
+        policy = NormalizedPolicy(model)
+    else:
+        width = int(np.prod(model.policy.observation_space.shape))
+        if stats.mean.shape != (width,):
+            raise InvalidArgumentError(
+                "vecnormalize", f"{source}: statistics for {stats.mean.shape[0]} observations, the model takes "
+                f"{width}")
+        policy = NormalizedPolicy(model, stats.mean, stats.var, stats.clip_obs, stats.epsilon)
+    policy.normalization_source = source
+    return policy

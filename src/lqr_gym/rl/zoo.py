@@ -27,6 +27,7 @@ does: ``lin_<x>`` schedules, ``policy_kwargs`` strings, ``noise_type``/``noise_s
 
 from __future__ import annotations
 
+import ast
 import copy
 import importlib
 import inspect
@@ -36,17 +37,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 
 __all__ = [
     "ALGORITHMS",
     "ZOO_ENV_VAR",
     "ZooEntry",
     "algorithm_class",
+    "allowed_classes",
     "default_zoo_dir",
     "load_zoo_entry",
     "model_kwargs",
     "parse_hyperparam_overrides",
+    "parse_zoo_value",
 ]
 
 #: Algorithms the comparison knows, by rl-zoo3's names, with their ``module:Class``.
@@ -153,7 +156,7 @@ class ZooEntry:
         if value is True:
             kwargs: dict[str, Any] = {}
         elif isinstance(value, str):
-            kwargs = dict(_safe_eval("normalize", value))
+            kwargs = dict(parse_zoo_value("normalize", value))
         elif isinstance(value, Mapping):
             kwargs = dict(value)
         else:
@@ -165,15 +168,110 @@ class ZooEntry:
         return kwargs
 
 
-def _safe_eval(key: str, text: str) -> Any:
-    """Evaluate an rl-zoo3 ``"dict(...)"`` string with only ``dict``, ``nn``, ``th`` (torch) in scope."""
+#: The classes a zoo string may name, by every spelling rl-zoo3 files use (``nn.X``, ``th.nn.X``,
+#: ``torch.nn.X``; ``th.optim.X``, ``torch.optim.X``, ``optim.X``). Names, not objects: torch is imported
+#: only when a string actually names one.
+_ALLOWED_ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus", "SELU",
+                        "Identity", "Mish", "Hardtanh")
+_ALLOWED_OPTIMIZERS = ("Adam", "AdamW", "RMSprop", "SGD")
+_MAX_VALUE_CHARS = 10_000
+
+
+def allowed_classes() -> dict[str, type[Any]]:
+    """Dotted name → class for every class a zoo value may name (activations and optimizers only)."""
     import torch
 
-    namespace = {"dict": dict, "nn": torch.nn, "th": torch, "True": True, "False": False, "None": None}
+    out: dict[str, type[Any]] = {}
+    for name in _ALLOWED_ACTIVATIONS:
+        cls = getattr(torch.nn, name)
+        for prefix in ("nn.", "th.nn.", "torch.nn."):
+            out[prefix + name] = cls
+    for name in _ALLOWED_OPTIMIZERS:
+        cls = getattr(torch.optim, name)
+        for prefix in ("optim.", "th.optim.", "torch.optim."):
+            out[prefix + name] = cls
+    return out
+
+
+def _dotted(node: ast.AST) -> str | None:
+    """``a.b.c`` for a chain of attribute accesses on a plain name, else ``None``."""
+    parts: list[str] = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    parts.append(node.id)
+    return ".".join(reversed(parts))
+
+
+def _literal(key: str, text: str, node: ast.AST) -> Any:
+    """Value of one whitelisted node (see :func:`parse_zoo_value`); anything else raises."""
+    if isinstance(node, ast.Constant) and (node.value is None or isinstance(node.value, (bool, int, float, str))):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        value = node.operand.value if isinstance(node.operand, ast.Constant) else None
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return -value if isinstance(node.op, ast.USub) else value
+    if isinstance(node, ast.List):
+        return [_literal(key, text, e) for e in node.elts]
+    if isinstance(node, ast.Tuple):
+        return tuple(_literal(key, text, e) for e in node.elts)
+    if isinstance(node, ast.Dict):
+        out: dict[Any, Any] = {}
+        for k, v in zip(node.keys, node.values, strict=True):
+            if k is None:  # {**x}
+                break
+            kk = _literal(key, text, k)
+            if not isinstance(kk, (str, int, float, bool)):
+                break
+            out[kk] = _literal(key, text, v)
+        else:
+            return out
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict"
+            and not node.args and all(kw.arg is not None for kw in node.keywords)):
+        return {kw.arg: _literal(key, text, kw.value) for kw in node.keywords}
+    if isinstance(node, (ast.Attribute, ast.Name)):
+        name = _dotted(node)
+        classes = allowed_classes()
+        if name in classes:
+            return classes[name]
+        raise InvalidArgumentError(
+            key, f"{text!r}: {name or ast.unparse(node)!r} is not an allowed name (allowed: literals, dict(...), "
+            f"lists, tuples and the classes nn.X / th.nn.X for X in {', '.join(_ALLOWED_ACTIVATIONS)}, "
+            f"th.optim.X for X in {', '.join(_ALLOWED_OPTIMIZERS)})"
+        )
+    raise InvalidArgumentError(
+        key, f"{text!r}: {ast.unparse(node)!r} is not allowed in a zoo value (only literals, dict(...), lists, "
+        "tuples and named activation/optimizer classes; nothing is evaluated)"
+    )
+
+
+def parse_zoo_value(key: str, text: str) -> Any:
+    """Read an rl-zoo3 string such as ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"`` — without eval.
+
+    The string is parsed with :mod:`ast` and only these nodes are accepted: literals (numbers, strings,
+    bools, ``None``, negated numbers), lists, tuples, ``{...}`` dicts, ``dict(k=v, ...)`` calls with keyword
+    arguments only, and the dotted names of :func:`allowed_classes` (activation and optimizer classes).
+    Nothing is ever evaluated, so a string like ``"dict(net_arch=[th.os.system('...')])"`` is refused
+    before anything runs.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming ``key``, for a syntax error or any node outside the whitelist.
+    """
+    if not isinstance(text, str):
+        raise ArgumentTypeError(key, f"expected a string, got {type(text).__name__}")
+    if len(text) > _MAX_VALUE_CHARS:
+        raise InvalidArgumentError(key, f"a zoo value of {len(text)} characters (limit {_MAX_VALUE_CHARS})")
     try:
-        return eval(text, {"__builtins__": {}}, namespace)
-    except Exception as exc:
-        raise InvalidArgumentError(key, f"cannot read {text!r}: {exc}") from exc
+        tree = ast.parse(text.strip(), mode="eval")
+        return _literal(key, text, tree.body)
+    except SyntaxError as exc:
+        raise InvalidArgumentError(key, f"cannot read {text!r}: {exc.msg}") from None
+    except RecursionError:
+        raise InvalidArgumentError(key, "too deeply nested") from None
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -260,7 +358,7 @@ def model_kwargs(entry: ZooEntry, n_actions: int) -> dict[str, Any]:
     """SB3 constructor keyword arguments of ``entry`` (everything but ``policy`` and ``env``).
 
     Follows rl-zoo3's pre-processing: ``"lin_<x>"`` → linear schedule from ``x``; ``policy_kwargs`` strings
-    evaluated (with only ``dict`` and ``torch.nn`` in scope); ``noise_type`` (``normal`` or
+    parsed by :func:`parse_zoo_value` (a whitelist; never ``eval``); ``noise_type`` (``normal`` or
     ``ornstein-uhlenbeck``) with ``noise_std`` → ``action_noise``; ``train_freq`` lists → tuples.
 
     Raises
@@ -280,7 +378,7 @@ def model_kwargs(entry: ZooEntry, n_actions: int) -> dict[str, Any]:
                 raise InvalidArgumentError(key, f"only 'lin_<value>' schedules are supported, got {value!r}")
             hp[key] = _linear_schedule(float(initial))
     if isinstance(hp.get("policy_kwargs"), str):
-        hp["policy_kwargs"] = _safe_eval("policy_kwargs", hp["policy_kwargs"])
+        hp["policy_kwargs"] = parse_zoo_value("policy_kwargs", hp["policy_kwargs"])
     if isinstance(hp.get("train_freq"), list):
         hp["train_freq"] = tuple(hp["train_freq"])
     noise_type = entry.hyperparams.get("noise_type")
