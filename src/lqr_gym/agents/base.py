@@ -41,6 +41,7 @@ from __future__ import annotations
 import abc
 import json
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,6 +61,8 @@ __all__ = [
     "BaseAgent",
     "EnvInfo",
     "LinearFeedbackAgent",
+    "TransformedObservationError",
+    "check_untransformed",
     "read_env",
 ]
 
@@ -107,14 +110,126 @@ class EnvInfo:
     unwrapped: Any
 
 
+class TransformedObservationError(InvalidArgumentError):
+    """An analytic agent was built from an env whose observations (or action units) a wrapper changes.
+
+    The analytic agents read the *problem* from ``env.unwrapped`` and act on states in its units; a wrapper
+    that normalises, rescales or transforms observations (``VecNormalize``, ``NormalizeObservation``, any
+    ``ObservationWrapper``) or rescales actions would feed them other numbers, silently. Attribute
+    ``wrapper`` names it.
+    """
+
+    def __init__(self, argument: str, message: str, wrapper: str = "") -> None:
+        self.wrapper = wrapper
+        super().__init__(argument, message)
+
+
+_SB3_OBS_WRAPPERS = ("VecFrameStack", "VecTransposeImage", "VecExtractDictObs")
+
+
+def _gym_wrapper_problem(env: Any) -> str | None:
+    """Name of the first Gymnasium wrapper of a single env that changes observations or action units."""
+    import gymnasium as gym
+    from gymnasium.wrappers import ClipAction
+
+    e = env
+    while isinstance(e, gym.Wrapper):
+        if isinstance(e, gym.ObservationWrapper):
+            return type(e).__name__
+        if isinstance(e, gym.ActionWrapper) and not isinstance(e, ClipAction):
+            return type(e).__name__
+        e = e.env
+    return None
+
+
+def _transforming_wrapper(env: Any) -> str | None:
+    """Name of a wrapper between ``env`` and its base env that changes what an analytic agent sees.
+
+    Walks Gymnasium's single-env and vector wrappers (and the first sub-env of a ``SyncVectorEnv``) and
+    stable-baselines3's ``VecEnvWrapper`` chain (``VecNormalize`` with ``norm_obs``, frame stacking, ...; the
+    first sub-env of a ``DummyVecEnv``, and ``env_is_wrapped`` across processes for other ``VecEnv``).
+    ``ClipAction`` is harmless (the envs clip to the same box) and allowed.
+    """
+    import gymnasium as gym
+
+    name = _gym_wrapper_problem(env)
+    if name is not None:
+        return name
+    e = env
+    vector_wrapper = getattr(gym.vector, "VectorWrapper", None)
+    if vector_wrapper is not None:
+        from gymnasium.vector import VectorActionWrapper, VectorObservationWrapper
+        from gymnasium.wrappers.vector import ClipAction as VectorClipAction
+
+        while isinstance(e, vector_wrapper):
+            if isinstance(e, VectorObservationWrapper):
+                return f"{type(e).__name__} (gymnasium.wrappers.vector)"
+            if isinstance(e, VectorActionWrapper) and not isinstance(e, VectorClipAction):
+                return f"{type(e).__name__} (gymnasium.wrappers.vector)"
+            e = e.env
+    subs = getattr(e, "envs", None)
+    if isinstance(subs, (list, tuple)) and subs and isinstance(e, gym.vector.VectorEnv):
+        name = _gym_wrapper_problem(subs[0])
+        if name is not None:
+            return f"{name} (inside the vector env's sub-envs)"
+    if "stable_baselines3.common.vec_env" in sys.modules:  # else env cannot be an SB3 VecEnv
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
+
+        while isinstance(e, VecEnvWrapper):
+            if isinstance(e, VecNormalize) and e.norm_obs:
+                return "VecNormalize (norm_obs=True)"
+            if type(e).__name__ in _SB3_OBS_WRAPPERS:
+                return type(e).__name__
+            e = e.venv
+        if isinstance(e, DummyVecEnv) and e.envs:
+            name = _gym_wrapper_problem(e.envs[0])
+            if name is not None:
+                return f"{name} (inside the VecEnv's sub-envs)"
+        elif isinstance(e, VecEnv):
+            for cls in (gym.ObservationWrapper, gym.ActionWrapper):
+                try:
+                    wrapped = bool(e.env_is_wrapped(cls, indices=[0])[0])
+                except Exception:  # a custom VecEnv without the method: nothing more to learn
+                    wrapped = False
+                if wrapped:
+                    return f"a gymnasium {cls.__name__} (inside the VecEnv's sub-envs)"
+    return None
+
+
+def check_untransformed(env: Any) -> None:
+    """Raise :class:`TransformedObservationError` if a wrapper changes ``env``'s observations or actions.
+
+    Called by :func:`read_env`, i.e. by every analytic agent's ``from_env``: an LQR agent built from a
+    ``VecNormalize``-d env would otherwise act on normalised observations as if they were states (it scored
+    5e5 against J* = 24).
+    """
+    name = _transforming_wrapper(env)
+    if name is not None:
+        raise TransformedObservationError(
+            "env",
+            f"is wrapped by {name}, which changes the observations (or action units) the agent would act "
+            "on; analytic agents act on the task's own states: pass the unwrapped env (e.g. the env before "
+            "VecNormalize / NormalizeObservation, or gym.make(id)) to from_env, and evaluate the agent on "
+            "that env",
+            wrapper=name,
+        )
+
+
 def read_env(env: Any) -> EnvInfo:
     """Read problem, ``observe_time``, action dtype and bound from a Gymnasium env, vector env or SB3 VecEnv.
 
     Works through wrappers (``env.unwrapped``), Gymnasium vector envs whose ``unwrapped`` carries the
     attributes, and stable-baselines3 ``VecEnv`` (via ``get_attr``, i.e. also across processes).
+
+    Raises
+    ------
+    TransformedObservationError
+        If a wrapper normalises, rescales or transforms the observations or rescales the actions
+        (:func:`check_untransformed`).
     """
     if env is None:
         raise ArgumentTypeError("env", "expected a Gymnasium env or a vector env, got None")
+    check_untransformed(env)
     space = getattr(env, "single_action_space", None) or getattr(env, "action_space", None)
     dtype = np.dtype(np.float64)
     if space is not None and getattr(space, "dtype", None) is not None:
@@ -131,7 +246,7 @@ def read_env(env: Any) -> EnvInfo:
             action_bound=getattr(base, "action_bound", None),
             unwrapped=base,
         )
-    if hasattr(env, "get_attr"):  # a vector env: ask its first sub-env
+    if hasattr(env, "get_attr") or hasattr(base, "get_attr"):  # a vector env: ask its first sub-env
         return EnvInfo(
             problem=env_attribute(env, "problem"),
             observe_time=bool(env_attribute(env, "observe_time")),
@@ -151,6 +266,8 @@ def env_attribute(env: Any, name: str, base: Any = None) -> Any:
     """
     if base is not None and hasattr(base, name):
         return getattr(base, name)
+    if not hasattr(env, "get_attr"):  # a Gymnasium vector wrapper (e.g. ClipAction) without get_attr
+        env = getattr(env, "unwrapped", env)
     has = getattr(env, "has_attr", None)
     if has is not None:  # stable-baselines3 VecEnv
         try:

@@ -2,9 +2,12 @@
 
 Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (finite-horizon optimum),
 ``lqr-inf`` (stationary DARE policy), ``ilqr`` / ``ddp`` (nonlinear tasks), ``tracking`` / ``replay`` (tracking
-tasks) or a saved agent file (``PATH.npz``, see
-:meth:`lqr_gym.agents.BaseAgent.save`). To add a kind, register a builder in :data:`NAMED_AGENTS` or a
-file loader in :data:`FILE_LOADERS` (e.g. ``FILE_LOADERS[".zip"] = load_sb3_model``).
+tasks) or a saved agent file: ``PATH.npz`` (see
+:meth:`lqr_gym.agents.BaseAgent.save`) or ``PATH.zip``, an SB3 model from ``lqr-gym train``, plain SB3 or
+rl-zoo3, read without unpickling (:mod:`lqr_gym.rl.sb3_io`; ``--algo``, ``--vecnormalize``, and the unsafe
+``--trust-pickle``). To add a kind, register a builder in :data:`NAMED_AGENTS` or a file loader in
+:data:`FILE_LOADERS`. Scores are always on the task as registered (plus ``--env-kwargs``): never on the
+``env_kwargs`` a zoo entry trains with.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from lqr_gym.commands import (
 from lqr_gym.errors import LQRGymError
 from lqr_gym.problems import LQProblem
 
-__all__ = ["FILE_LOADERS", "NAMED_AGENTS", "ResolvedAgent", "add_parser", "resolve_agent", "run"]
+__all__ = ["FILE_LOADERS", "NAMED_AGENTS", "LoadOptions", "ResolvedAgent", "add_parser", "resolve_agent", "run"]
 
 
 @dataclass
@@ -102,7 +105,30 @@ def _replay(env: Any) -> ResolvedAgent:
     return ResolvedAgent(agent, "replay", "open-loop replay of the reference controls u*_t", analytic)
 
 
-def _load_npz(path: Path, env: Any) -> ResolvedAgent:
+@dataclass(frozen=True)
+class LoadOptions:
+    """How ``--agent PATH`` files are read (only SB3 zips use these).
+
+    Attributes
+    ----------
+    algo
+        ``--algo``: the algorithm of an SB3 zip that does not record it.
+    vecnormalize
+        ``--vecnormalize PATH``: the ``VecNormalize.save`` statistics the model was trained with
+        (``"none"``: do not look for rl-zoo3's ``vecnormalize.pkl`` beside the zip).
+    trust_pickle
+        ``--trust-pickle``: unpickle the files with SB3's loaders (runs any code in them).
+    env_id
+        The task, for the zoo entry's ``policy_kwargs`` when a zip stores them only pickled.
+    """
+
+    algo: str | None = None
+    vecnormalize: str | None = None
+    trust_pickle: bool = False
+    env_id: str | None = None
+
+
+def _load_npz(path: Path, env: Any, options: LoadOptions) -> ResolvedAgent:
     from lqr_gym.agents.base import BaseAgent, LinearFeedbackAgent
 
     agent = BaseAgent.load(path)
@@ -116,37 +142,67 @@ def _load_npz(path: Path, env: Any) -> ResolvedAgent:
     return ResolvedAgent(agent, path.name, f"{type(agent).__name__} loaded from {path}", analytic)
 
 
-def _load_sb3_zip(path: Path, env: Any) -> ResolvedAgent:
-    """An SB3 model zip (``lqr-gym train`` / ``compare``, or any SB3 zip) as a ``PolicyPredictor``."""
+def _zoo_policy_kwargs(env_id: str | None) -> Callable[[str], dict[str, Any] | None]:
+    """``algo -> policy_kwargs`` of the zoo entry for ``env_id`` (parsed by the whitelist), or ``None``."""
+
+    def lookup(algo: str) -> dict[str, Any] | None:
+        from lqr_gym.rl.zoo import load_zoo_entry, parse_zoo_value
+
+        if env_id is None:
+            return None
+        try:
+            value = load_zoo_entry(algo, env_id).hyperparams.get("policy_kwargs")
+        except LQRGymError:
+            return None
+        parsed = parse_zoo_value("policy_kwargs", value) if isinstance(value, str) else value
+        return dict(parsed) if isinstance(parsed, dict) else None
+
+    return lookup
+
+
+def _load_sb3_zip(path: Path, env: Any, options: LoadOptions) -> ResolvedAgent:
+    """An SB3 model zip (``lqr-gym train``, plain SB3, rl-zoo3) as a ``PolicyPredictor``, never unpickled."""
     from lqr_gym.rl.training import load_policy
 
+    vecnormalize = None if options.vecnormalize in (None, "none") else options.vecnormalize
     try:
-        policy = load_policy(path)
+        policy = load_policy(
+            path, algo=options.algo, env=env, vecnormalize=vecnormalize,
+            find_vecnormalize=options.vecnormalize != "none",
+            fallback_policy_kwargs=_zoo_policy_kwargs(options.env_id), trust_pickle=options.trust_pickle,
+        )
     except LQRGymError as exc:
         raise CLIError(str(exc)) from None
-    algo = type(policy.model).__name__
-    norm = ", observation normalisation inside" if policy.normalization is not None else ""
-    return ResolvedAgent(policy, path.name, f"{algo} model loaded from {path}{norm}", None)
+    model = policy.model
+    algo = str(getattr(model, "algo", None) or type(model).__name__).upper()
+    norm = (f", observation statistics from {policy.normalization_source}"
+            if policy.normalization_source is not None else ", no observation normalisation")
+    trusted = " (unpickled: --trust-pickle)" if options.trust_pickle else ""
+    return ResolvedAgent(policy, path.name, f"{algo} model loaded from {path}{norm}{trusted}", None)
 
 
 NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {
     "lqr": _lqr, "lqr-inf": _lqr_inf, "ilqr": _ilqr, "ddp": _ddp, "tracking": _tracking, "replay": _replay,
 }
 """Agent name → builder ``(env) -> ResolvedAgent``."""
-FILE_LOADERS: dict[str, Callable[[Path, Any], ResolvedAgent]] = {".npz": _load_npz, ".zip": _load_sb3_zip}
-"""File suffix → loader ``(path, env) -> ResolvedAgent``."""
+FILE_LOADERS: dict[str, Callable[[Path, Any, LoadOptions], ResolvedAgent]] = {
+    ".npz": _load_npz, ".zip": _load_sb3_zip,
+}
+"""File suffix → loader ``(path, env, options) -> ResolvedAgent``."""
 
 
-def resolve_agent(spec: str, env: Any) -> ResolvedAgent:
-    """Turn ``--agent SPEC`` into an agent for ``env`` (a name from :data:`NAMED_AGENTS` or a file path).
+def resolve_agent(spec: str, env: Any, options: LoadOptions | None = None) -> ResolvedAgent:
+    """Turn ``--agent SPEC`` into an agent for ``env``: a name from :data:`NAMED_AGENTS` or an existing file.
 
-    A path without a suffix is tried with each suffix of :data:`FILE_LOADERS`.
+    A file is read by the loader of its suffix (:data:`FILE_LOADERS`); there is no suffix guessing, so
+    ``--agent X`` never silently opens ``X.zip``.
 
     Raises
     ------
     CLIError
-        Unknown name, missing file, unsupported suffix.
+        Unknown name, missing file, unsupported suffix, or a file its loader refuses.
     """
+    opts = options if options is not None else LoadOptions()
     if spec in NAMED_AGENTS:
         try:
             return NAMED_AGENTS[spec](env)
@@ -157,19 +213,19 @@ def resolve_agent(spec: str, env: Any) -> ResolvedAgent:
             raise CLIError(f"--agent {spec} needs a linear-quadratic task, and {env_id} has no LQ problem "
                            "(env.unwrapped.problem); evaluate a saved agent file instead") from None
     path = Path(spec)
-    loader = FILE_LOADERS.get(path.suffix)
-    if loader is None and not path.suffix:
-        for suffix, candidate in FILE_LOADERS.items():
-            if path.with_name(path.name + suffix).is_file():
-                path, loader = path.with_name(path.name + suffix), candidate
-                break
-    kinds = ", ".join(NAMED_AGENTS) + ", or a saved agent file (" + ", ".join(
+    kinds = ", ".join(NAMED_AGENTS) + ", or an existing agent file (" + ", ".join(
         f"PATH{s}" for s in FILE_LOADERS) + ")"
-    if loader is None:
-        raise CLIError(f"unknown agent {spec!r}: expected {kinds}")
     if not path.is_file():
-        raise CLIError(f"agent file not found: {str(path)!r}")
-    return loader(path, env)
+        hint = ""
+        for suffix in FILE_LOADERS:
+            if not path.suffix and path.with_name(path.name + suffix).is_file():
+                hint = f"; did you mean {str(path.with_name(path.name + suffix))!r}?"
+        what = "agent file not found" if path.suffix else "unknown agent"
+        raise CLIError(f"{what}: {spec!r} is neither a named agent nor an existing file{hint} (expected {kinds})")
+    loader = FILE_LOADERS.get(path.suffix)
+    if loader is None:
+        raise CLIError(f"unknown agent file type {path.suffix or '(no suffix)'!r} for {spec!r}: expected {kinds}")
+    return loader(path, env, opts)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -183,7 +239,8 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     env_id, env = make_env(args.env, env_kwargs)
     try:
-        resolved = resolve_agent(args.agent, env)
+        resolved = resolve_agent(args.agent, env, LoadOptions(
+            algo=args.algo, vecnormalize=args.vecnormalize, trust_pickle=args.trust_pickle, env_id=env_id))
         problem = getattr(env.unwrapped, "problem", None)
         j_star = None
         horizon = None
@@ -264,7 +321,17 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
                         help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy), ilqr or "
                              "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
-                             "lqr_gym agent) or PATH.zip (an SB3 model, e.g. from lqr-gym train)")
+                             "lqr_gym agent) or PATH.zip (an SB3 model from lqr-gym train, plain SB3 "
+                             "model.save() or rl-zoo3; read without unpickling)")
+    parser.add_argument("--algo", default=None, metavar="ALGO",
+                        help="algorithm of an SB3 zip that does not record it (ppo, a2c, sac, td3, ars)")
+    parser.add_argument("--vecnormalize", default=None, metavar="PATH",
+                        help="VecNormalize statistics the SB3 model was trained with (default: the zip's own, "
+                             "else rl-zoo3's <run>/<env>/vecnormalize.pkl beside the zip; 'none' for neither); "
+                             "read by a whitelisting unpickler that runs none of the file's code")
+    parser.add_argument("--trust-pickle", action="store_true",
+                        help="UNSAFE: unpickle SB3 zips and vecnormalize.pkl with SB3's own loaders, which runs "
+                             "any code a crafted file contains; only for files you trust")
     parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
     parser.add_argument("--n-envs", type=int, default=1, help="parallel sub-envs (default 1)")
