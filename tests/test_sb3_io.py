@@ -240,7 +240,7 @@ def test_malicious_vecnormalize_refused(tmp_path: Path) -> None:
     marker = tmp_path / "pwned"
     bad = tmp_path / "vecnormalize.pkl"
     bad.write_bytes(pickle.dumps(_Payload(marker)))
-    with pytest.raises(UnsafeModelError, match="global io.open is not allowed") as info:
+    with pytest.raises(UnsafeModelError, match=r"global io\.open is not allowed") as info:
         read_vecnormalize(bad)
     assert info.value.argument == "vecnormalize" and not marker.exists()
     # hidden inside a genuine VecNormalize state (the VecNormalize global itself is allowed)
@@ -310,7 +310,7 @@ def test_evaluate_cli_agent_resolution(saved: dict[str, Path], tmp_path: Path,
 
     env = gym.make(TASK)
     stem = saved["ppo"].with_suffix("")
-    with pytest.raises(evaluate_cmd.CLIError, match="neither a named agent nor an existing file.*did you mean"):
+    with pytest.raises(evaluate_cmd.CLIError, match=r"neither a named agent nor an existing file.*did you mean"):
         evaluate_cmd.resolve_agent(str(stem), env)  # no silent fallback to X.zip
     odd = tmp_path / "model.bin"
     odd.write_bytes(b"x")

@@ -30,7 +30,7 @@ def _payloads(marker: Path) -> list[str]:
         f"dict(net_arch=[64], activation_fn=open('{m}', 'w'))",
         f"dict(x=__import__('os').system('touch {m}'))",
         f"dict(x=th.load('{m}'))",
-        f"dict(x=[c for c in ().__class__.__base__.__subclasses__()])",
+        "dict(x=[c for c in ().__class__.__base__.__subclasses__()])",
         f"dict(x=(lambda: open('{m}', 'w'))())",
         "dict(x=nn.Module)",  # an allowed module, a name outside the whitelist
         "dict(**{'a': 1})",
@@ -41,7 +41,7 @@ def _payloads(marker: Path) -> list[str]:
 def test_payload_is_real(tmp_path: Path) -> None:
     """The first payload does run a command under the old evaluator (so the refusal test can fail)."""
     marker = tmp_path / "ran"
-    eval(_payloads(marker)[0], {"__builtins__": {}}, {"dict": dict, "nn": torch.nn, "th": torch})  # noqa: S307
+    eval(_payloads(marker)[0], {"__builtins__": {}}, {"dict": dict, "nn": torch.nn, "th": torch})
     assert marker.exists()
 
 
@@ -125,5 +125,5 @@ def test_every_shipped_entry_parses_as_eval_reads_it() -> None:
     strings = _shipped_strings()
     assert len(strings) >= 5
     for file, key, name, text in strings:
-        want = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": torch.nn, "th": torch})  # noqa: S307
+        want = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": torch.nn, "th": torch})
         assert parse_zoo_value(name, text) == want, (file, key, name)
