@@ -144,13 +144,15 @@ def test_evaluate_json_matches_the_library(capsys: pytest.CaptureFixture[str]) -
 def test_evaluate_a_saved_agent_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     agent = LQRAgent.from_env(gym.make(PEND, horizon=15))
     path = agent.save(tmp_path / "pendulum_lqr")
-    for spec in (str(path), str(tmp_path / "pendulum_lqr")):
-        code, out, _ = run(["evaluate", PEND, "--agent", spec, "--episodes", "6", "--json",
-                            "--env-kwargs", "horizon=15"], capsys)
-        assert code == 0
-        data = json.loads(out)
-        assert data["agent"] == "pendulum_lqr.npz"
-        assert data["agent_expected_cost"] == pytest.approx(agent.expected_cost(), rel=1e-12)
+    code, out, _ = run(["evaluate", PEND, "--agent", str(path), "--episodes", "6", "--json",
+                        "--env-kwargs", "horizon=15"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["agent"] == "pendulum_lqr.npz"
+    assert data["agent_expected_cost"] == pytest.approx(agent.expected_cost(), rel=1e-12)
+    # no suffix guessing (issue 11): the stem is refused, with the file it may have meant
+    code, _, err = run(["evaluate", PEND, "--agent", str(tmp_path / "pendulum_lqr"), "--episodes", "6"], capsys)
+    assert_one_line_error(code, err, "did you mean", "pendulum_lqr.npz")
     # the same file on an env with another horizon is refused with a clear message
     code, _, err = run(["evaluate", PEND, "--agent", str(path), "--episodes", "4"], capsys)
     assert_one_line_error(code, err, "horizon T=15")
