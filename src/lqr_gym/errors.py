@@ -3,6 +3,12 @@
 Every error for a bad *value* subclasses :class:`ValueError`, every error for a wrong *type* subclasses
 :class:`TypeError`, and each names the argument it is about, so callers can both catch them generically and
 read exactly what was wrong.
+
+Every class survives being rebuilt from its message, as ``type(e)(str(e))``, :mod:`copy`, :mod:`pickle`
+(e.g. across a ``SubprocVecEnv`` or a process pool) and Gymnasium's ``make`` (which re-raises a constructor's
+``TypeError`` as ``type(e)(f"{e} was raised from the environment creator ...")``) all do: the one-argument
+form takes a whole message, keeps it unchanged, and recovers :attr:`~InvalidArgumentError.argument` from its
+``"argument: "`` prefix.
 """
 
 from __future__ import annotations
@@ -21,37 +27,66 @@ class LQRGymError(Exception):
     """Base class of every error lqr_gym raises on purpose."""
 
 
+def _compose(argument: str, message: str | None) -> tuple[str, str]:
+    """``(argument, full message)`` from the two-argument form, or from a whole message (``message=None``).
+
+    A whole message written by the two-argument form starts with ``"argument: "``; anything else keeps
+    the message as it is and has ``argument == ""``.
+    """
+    if message is not None:
+        return str(argument), f"{argument}: {message}"
+    text = str(argument)
+    head, sep, _ = text.partition(": ")
+    return (head if sep and head and "\n" not in head else ""), text
+
+
 class InvalidArgumentError(LQRGymError, ValueError):
     """An argument has the right type but a bad value (shape, NaN, not PSD, ...).
 
     Parameters
     ----------
     argument
-        Name of the offending argument, as the caller spelled it.
+        Name of the offending argument, as the caller spelled it. Called with this one argument only, it
+        is taken as a whole message ``"argument: what was wrong"`` (the form ``str(error)`` has).
     message
         What was wrong with it.
+
+    Attributes
+    ----------
+    argument : str
+        The argument's name (``""`` if rebuilt from a message without an ``"argument: "`` prefix).
     """
 
-    def __init__(self, argument: str, message: str) -> None:
-        self.argument = argument
-        super().__init__(f"{argument}: {message}")
+    def __init__(self, argument: str, message: str | None = None) -> None:
+        self.argument, text = _compose(argument, message)
+        super().__init__(text)
 
 
 class ArgumentTypeError(LQRGymError, TypeError):
-    """An argument has the wrong type."""
+    """An argument has the wrong type (same signature and attributes as :class:`InvalidArgumentError`)."""
 
-    def __init__(self, argument: str, message: str) -> None:
-        self.argument = argument
-        super().__init__(f"{argument}: {message}")
+    def __init__(self, argument: str, message: str | None = None) -> None:
+        self.argument, text = _compose(argument, message)
+        super().__init__(text)
 
 
 class NotStabilisableError(InvalidArgumentError):
     """An infinite-horizon solve was asked of a system with an unstable mode that ``B`` cannot reach.
 
     The finite-horizon solve of the same system is valid (notes §2.2, the broken-motor example).
+
+    Attributes
+    ----------
+    eigenvalue
+        The unreachable unstable eigenvalue of ``A`` (``None`` when rebuilt from a message alone).
+    left_eigenvector
+        Its left eigenvector ``w`` (``wᵀA = λwᵀ``, ``wᵀB = 0``), or ``None``.
     """
 
-    def __init__(self, argument: str, message: str, eigenvalue: complex, left_eigenvector: object) -> None:
+    def __init__(
+        self, argument: str, message: str | None = None, eigenvalue: complex | None = None,
+        left_eigenvector: object = None,
+    ) -> None:
         self.eigenvalue = eigenvalue
         self.left_eigenvector = left_eigenvector
         super().__init__(argument, message)

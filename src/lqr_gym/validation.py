@@ -32,7 +32,10 @@ def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None
     name
         Argument name used in error messages.
     value
-        Anything :func:`numpy.asarray` accepts that holds real numbers.
+        Anything :func:`numpy.asarray` accepts that holds real numbers (integer, float, or complex with
+        zero imaginary part). Refused with :class:`~lqr_gym.errors.ArgumentTypeError`: ``None``, strings,
+        bools and bool arrays, datetime/timedelta, object arrays and masked arrays (their masked entries
+        would silently become numbers).
     ndim
         Allowed number(s) of dimensions, or ``None`` for any.
     """
@@ -44,14 +47,12 @@ def as_finite_array(name: str, value: Any, *, ndim: int | tuple[int, ...] | None
         raise ArgumentTypeError(name, "expected an array of real numbers, got None")
     if isinstance(value, (str, bytes, dict, set)):
         raise ArgumentTypeError(name, f"expected an array of real numbers, got {type(value).__name__}")
+    _refuse_container(name, value)
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged nested lists and the like
         raise InvalidArgumentError(name, f"could not be read as an array ({exc})") from None
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.bool_)
-    ):
-        raise ArgumentTypeError(name, f"expected real numbers, got dtype {arr.dtype}")
+    _refuse_dtype(name, arr.dtype)
     if np.iscomplexobj(arr):
         if np.any(np.imag(arr) != 0):
             raise ArgumentTypeError(name, "expected real numbers, got complex values")
@@ -116,3 +117,25 @@ def check_positive_definite(name: str, M: FloatArray) -> None:
         raise InvalidArgumentError(
             name, f"must be positive definite; smallest eigenvalue is {lowest:.6g}{where}"
         )
+
+
+# --------------------------------------------------------------------------- kinds of values refused as numbers
+def _refuse_container(name: str, value: Any) -> None:
+    """Refuse containers that :func:`numpy.asarray` would convert while silently losing information.
+
+    A masked array converts to its raw data, masked entries included. (Bools, timedeltas and the like are
+    caught by their dtype, in :func:`_refuse_dtype`.)
+    """
+    if isinstance(value, np.ma.MaskedArray):
+        raise ArgumentTypeError(
+            name, "masked arrays are not accepted (masked entries have no value); pass value.filled(x) or "
+            "a plain array"
+        )
+
+
+def _refuse_dtype(name: str, dtype: np.dtype[Any]) -> None:
+    """Refuse every dtype except integers, floats and complex numbers (bools and timedeltas included)."""
+    if dtype.kind == "b":
+        raise ArgumentTypeError(name, "expected real numbers, got booleans")
+    if dtype.kind not in "iufc":  # m/M: timedelta/datetime, O: objects, U/S/V: text and records
+        raise ArgumentTypeError(name, f"expected real numbers, got dtype {dtype}")

@@ -69,6 +69,7 @@ AgentState = tuple[NDArray[Any], ...]
 """The recurrent state of a time-varying agent: ``(t,)`` with ``t`` an ``int64`` array ``(n_envs,)``."""
 _A = TypeVar("_A", bound="BaseAgent")
 _ACTION_DTYPES = {"float32": np.dtype(np.float32), "float64": np.dtype(np.float64)}
+_DTYPE_MAX = {"float32": float(np.finfo(np.float32).max), "float64": float(np.finfo(np.float64).max)}
 
 
 def _action_dtype(value: DTypeLike) -> np.dtype[Any]:
@@ -274,8 +275,13 @@ class BaseAgent(abc.ABC):
         Raises
         ------
         InvalidArgumentError
-            Naming ``observation`` (wrong shape, NaN/inf), ``state`` (wrong shape, negative, or a time index
-            ``>= horizon``) or ``episode_start`` (wrong shape).
+            Naming ``observation`` (wrong shape, NaN/inf, or so large that the action is not finite in
+            ``action_dtype`` — e.g. ``[1e300, 1e300]``: an action of ±inf is never returned, nor silently
+            clipped), ``state`` (wrong shape, negative, or a time index ``>= horizon``) or ``episode_start``
+            (wrong shape, or values other than bools / exactly 0 or 1).
+        ArgumentTypeError
+            Naming ``observation`` (dicts, strings, bools, timedeltas, masked arrays) or ``episode_start``
+            (not bools or numbers, e.g. the string ``"False"``).
         """
         del deterministic
         x, batched = self._read_observation(observation)
@@ -284,6 +290,12 @@ class BaseAgent(abc.ABC):
         if u.shape != (x.shape[0], self.action_dim):  # pragma: no cover - a subclass bug
             raise RuntimeError(f"{type(self).__name__}._act returned shape {u.shape}, "
                                f"expected {(x.shape[0], self.action_dim)}")
+        if not float(np.max(np.abs(u))) <= _DTYPE_MAX[self.action_dtype.name]:  # also catches NaN
+            raise InvalidArgumentError(
+                "observation", f"the action for this observation is not finite in {self.action_dtype.name} "
+                f"(|u| overflows): the observation is far outside anything the policy can act on "
+                f"(max |x| = {float(np.max(np.abs(x))):.3g})"
+            )
         action = u.astype(self.action_dtype, copy=False)
         if not batched:
             action = action[0]
@@ -357,7 +369,17 @@ class BaseAgent(abc.ABC):
                     "episode_start", f"expected shape ({n_envs},) (one flag per observation), got {es.shape}"
                 )
             if es.dtype != np.bool_:
-                es = es.astype(bool)
+                # Only bools or numbers that are exactly 0/1 (SB3 passes bool dones; some callers use 0/1
+                # floats). "False", NaN or 0.5 must not silently restart the episode.
+                if es.dtype.kind not in "iuf":
+                    raise ArgumentTypeError(
+                        "episode_start", f"expected bools (or 0/1), got dtype {es.dtype}: {es.tolist()!r}"
+                    )
+                if not np.all((es == 0) | (es == 1)):
+                    raise InvalidArgumentError(
+                        "episode_start", f"expected bools (or 0/1), got {es.tolist()!r}"
+                    )
+                es = es == 1
             if es.any():
                 t[es] = 0
         lo, hi = int(t.min()), int(t.max())
@@ -606,14 +628,29 @@ class LinearFeedbackAgent(BaseAgent):
             meta["problem_time_invariant"] = self.problem.time_invariant
         return meta
 
-    @staticmethod
-    def _load_problem(arrays: Mapping[str, NDArray[Any]], params: Mapping[str, Any]) -> LQProblem | None:
+    _time_axis_arrays: ClassVar[Mapping[str, int]] = {"K": 3, "k": 2}
+    """Saved arrays whose first axis is the time axis when they have this many dimensions."""
+
+    @classmethod
+    def _load_problem(cls, arrays: Mapping[str, NDArray[Any]], params: Mapping[str, Any]) -> LQProblem | None:
+        """The saved problem, or ``None``; its declared horizon is checked against the arrays first.
+
+        A time-varying policy stores one gain per stage, so its stage count must equal ``problem_horizon``
+        (checked here, before a problem of that horizon is built or solved); the problem's own stacks and
+        size limit are checked by :func:`lqr_gym.agents.io.problem_from_arrays`.
+        """
         if not _meta(params, "has_problem", bool):
             if any(key.startswith("problem.") for key in arrays):
                 raise InvalidArgumentError("arrays", "problem arrays present but has_problem is false")
             return None
         horizon = _meta(params, "problem_horizon", int)
         time_invariant = _meta(params, "problem_time_invariant", bool)
+        for name, ndim in cls._time_axis_arrays.items():
+            arr = arrays.get(name)
+            if arr is not None and arr.ndim == ndim and arr.shape[0] != horizon:
+                raise InvalidArgumentError(
+                    "problem_horizon", f"is {horizon} but the saved {name!r} has {arr.shape[0]} stages"
+                )
         return io.problem_from_arrays(arrays, horizon=horizon, time_invariant=time_invariant)
 
     @staticmethod

@@ -21,6 +21,7 @@ can carry the problem it was solved for.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import zipfile
@@ -39,6 +40,7 @@ __all__ = [
     "FORMAT_VERSION",
     "HEADER_KEY",
     "MAX_FILE_BYTES",
+    "check_declared_size",
     "problem_from_arrays",
     "problem_to_arrays",
     "read_agent_file",
@@ -75,6 +77,8 @@ def resolve_read_path(path: PathLike) -> Path:
     if not isinstance(path, (str, os.PathLike)):
         raise InvalidArgumentError("path", f"expected a file path, got {type(path).__name__}")
     p = Path(path)
+    if str(path) == "" or p.name in ("", ".", ".."):
+        raise InvalidArgumentError("path", f"{str(path)!r} is not a file name")
     if p.is_file():
         return p
     if p.suffix != ".npz":
@@ -189,9 +193,11 @@ def read_agent_file(path: PathLike) -> tuple[dict[str, NDArray[Any]], dict[str, 
     if raw.dtype.kind != "U" or raw.ndim != 0 or len(str(raw[()])) > _MAX_HEADER_CHARS:
         raise _refuse(p, "the header is not a JSON string")
     try:
-        header = json.loads(str(raw[()]))
+        header = json.loads(str(raw[()]), parse_constant=_refuse_constant, parse_float=_finite_float)
     except ValueError as exc:
         raise _refuse(p, f"the header is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise _refuse(p, "the header nests too deeply") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise _refuse(p, f"wrong format marker (expected {FORMAT!r})")
     version = header.get("format_version")
@@ -205,6 +211,35 @@ def read_agent_file(path: PathLike) -> tuple[dict[str, NDArray[Any]], dict[str, 
     if not isinstance(listed, list) or sorted(map(str, listed)) != sorted(arrays):
         raise _refuse(p, f"the header lists arrays {listed!r} but the archive holds {sorted(arrays)}")
     return arrays, header, p
+
+
+def check_declared_size(argument: str, value: int, elements_per_unit: int) -> None:
+    """Refuse a header size ``value`` whose allocation (``value * elements_per_unit`` float64 entries) would
+    exceed :data:`MAX_FILE_BYTES` — the limit a file's own arrays obey — before anything is allocated.
+
+    For sizes a file declares without storing arrays of that size (e.g. a replay agent's observation width,
+    whose zero gains are rebuilt on load).
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidArgumentError(argument, f"expected an integer >= 1, got {value!r}")
+    if int(value) * max(1, int(elements_per_unit)) * 8 > MAX_FILE_BYTES:
+        raise InvalidArgumentError(
+            argument, f"{value} would allocate {int(value) * max(1, int(elements_per_unit)) * 8} bytes on load, "
+            f"beyond the {MAX_FILE_BYTES}-byte limit",
+        )
+
+
+def _refuse_constant(text: str) -> Any:
+    """``json.loads`` hook: the non-standard ``NaN``, ``Infinity``, ``-Infinity`` are not valid in a header."""
+    raise ValueError(f"{text} is not a valid number in an agent file (headers hold finite numbers only)")
+
+
+def _finite_float(text: str) -> float:
+    """``json.loads`` hook: a float literal, refused if it overflows to inf (``1e400``)."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is out of the float range")
+    return value
 
 
 # --------------------------------------------------------------------------- problems
@@ -232,13 +267,26 @@ def problem_to_arrays(problem: LQProblem, prefix: str = "problem.") -> tuple[dic
 def problem_from_arrays(
     arrays: Mapping[str, NDArray[Any]], *, horizon: int, time_invariant: bool, prefix: str = "problem."
 ) -> LQProblem:
-    """Rebuild (re-validating, via :meth:`LQProblem.create`) a problem saved by :func:`problem_to_arrays`."""
+    """Rebuild (re-validating, via :meth:`LQProblem.create`) a problem saved by :func:`problem_to_arrays`.
+
+    The declared ``horizon`` is checked against the arrays before anything is allocated: a time-varying
+    problem's stacks must have exactly ``horizon`` stages, and a time-invariant one (one stored stage,
+    repeated ``horizon`` times) may not expand beyond :data:`MAX_FILE_BYTES` — the same limit as the file.
+    """
     missing = [prefix + n for n in PROBLEM_FIELDS if prefix + n not in arrays]
     if missing:
         raise InvalidArgumentError("arrays", f"missing problem arrays {missing}")
     a = {n: arrays[prefix + n] for n in PROBLEM_FIELDS}
     if not time_invariant and a["A"].ndim != 3:
         raise InvalidArgumentError("A", "a time-varying problem stores (T, n, n) stacks")
+    if time_invariant:  # one stored stage, repeated `horizon` times
+        check_declared_size("problem_horizon", horizon, sum(max(1, a[n].size) for n in _PROBLEM_STAGE))
+    else:
+        wrong = {n: a[n].shape for n in _PROBLEM_STAGE if a[n].ndim < 1 or a[n].shape[0] != horizon}
+        if wrong:
+            raise InvalidArgumentError(
+                "problem_horizon", f"declares {horizon} stages but the stored stacks have shapes {wrong}"
+            )
     if a["constf"].shape != ():
         raise InvalidArgumentError("constf", f"expected a scalar, got shape {a['constf'].shape}")
     return LQProblem.create(

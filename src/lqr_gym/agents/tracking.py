@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
+from lqr_gym.agents import io
 from lqr_gym.agents.base import IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
@@ -420,6 +421,8 @@ class ReplayAgent(LinearFeedbackAgent):
         return cls(ref.u, observation_dim=ref.n, problem=problem, observe_time=info.observe_time,
                    action_dtype=info.action_dtype)
 
+    _time_axis_arrays = {"u_ref": 2}  # noqa: RUF012  (a read-only class table, as in the base)
+
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
         assert t is not None
         return np.asarray(self.k[t])
@@ -442,6 +445,7 @@ class ReplayAgent(LinearFeedbackAgent):
         problem = cls._load_problem(arrays, metadata)
         cls._check_keys(arrays, ("u_ref",), problem is not None)
         n = _meta(metadata, "observation_dim", int)
+        io.check_declared_size("observation_dim", n, arrays["u_ref"].size)  # the zero gains (T, k, n)
         return cls(arrays["u_ref"], observation_dim=n, problem=problem, **common)
 
     def __repr__(self) -> str:

@@ -135,10 +135,11 @@ def make_env(name: str, env_kwargs: dict[str, Any]) -> tuple[str, gym.Env[Any, A
     env_id = resolve_env_id(name)
     try:
         env = gym.make(env_id, **env_kwargs)
-    except LQRGymError as exc:
-        raise CLIError(f"bad --env-kwargs for {env_id}: {exc}") from None
-    except TypeError as exc:
-        raise CLIError(f"bad --env-kwargs for {env_id}: {exc}") from None
+    except (LQRGymError, TypeError) as exc:
+        # Gymnasium re-raises a constructor's TypeError with "... was raised from the environment creator
+        # for <id> with kwargs (...)" appended; the original (its __cause__) says it without the noise.
+        cause = exc.__cause__ if isinstance(exc.__cause__, LQRGymError) else exc
+        raise CLIError(f"bad --env-kwargs for {env_id}: {cause}") from None
     except (ValueError, gym.error.Error) as exc:
         raise CLIError(f"cannot make {env_id}: {exc}") from None
     return env_id, env
@@ -192,8 +193,9 @@ def fmt(x: float, digits: int = 5) -> str:
 
 
 def fmt_pct(x: float) -> str:
-    """A signed percentage: ``+1.23%``."""
-    return f"{100.0 * float(x):+.2f}%"
+    """A signed percentage: ``+1.23%`` (``+1.235e+07%`` beyond a million percent, so it stays short)."""
+    pct = 100.0 * float(x)
+    return f"{pct:+.3e}%" if np.isfinite(pct) and abs(pct) >= 1e6 else f"{pct:+.2f}%"
 
 
 def fmt_matrix(M: ArrayLike, digits: int = 5) -> str:

@@ -153,9 +153,12 @@ def resolve_agent(spec: str, env: Any) -> ResolvedAgent:
         except LQRGymError as exc:
             if getattr(exc, "argument", None) != "env":
                 raise
+            # The builder says why this env does not suit it (no model/cost, no reference, a tracking
+            # task for plain LQR, ...): report exactly that, without the "env: " prefix.
             env_id = env.spec.id if getattr(env, "spec", None) is not None else "this env"
-            raise CLIError(f"--agent {spec} needs a linear-quadratic task, and {env_id} has no LQ problem "
-                           "(env.unwrapped.problem); evaluate a saved agent file instead") from None
+            why = str(exc)
+            why = "the env " + why.removeprefix("env: ") if why.startswith("env: ") else why
+            raise CLIError(f"--agent {spec} cannot be built for {env_id}: {why}") from None
     path = Path(spec)
     loader = FILE_LOADERS.get(path.suffix)
     if loader is None and not path.suffix:
@@ -227,9 +230,10 @@ def run(args: argparse.Namespace) -> int:
     T = f" · T={horizon}" if horizon is not None else ""
     pct = round(100 * result.confidence)
     table = Table(box=box.SIMPLE, show_header=False, pad_edge=False)
-    table.add_column(style="bold", no_wrap=True)
+    # Labels and values never shrink (huge costs once squeezed the labels away); the notes column wraps.
+    table.add_column(style="bold", no_wrap=True, min_width=len("gap (J − J*)/J*"))
     table.add_column(justify="right", no_wrap=True)
-    table.add_column(no_wrap=True)
+    table.add_column(overflow="fold")
     table.add_row("mean cost J", fmt(result.mean_cost),
                   f"{pct}% CI [{fmt(result.ci_low)}, {fmt(result.ci_high)}]   (std {fmt(result.std, 4)})")
     if j_star is not None:
@@ -258,7 +262,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "evaluate", help="Monte Carlo cost of an agent beside the optimum J*",
         description="Evaluate an agent with stable-baselines3's evaluate_policy on a seeded, Monitor-wrapped "
-        "env: mean episode cost with a 95%% Student-t CI, the analytic optimum J* and the gap (J − J*)/J*.",
+        "env: mean episode cost with a 95% Student-t CI, the analytic optimum J* and the gap (J − J*)/J*.",
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
