@@ -636,8 +636,9 @@ class LinearFeedbackAgent(BaseAgent):
         """The saved problem, or ``None``; its declared horizon is checked against the arrays first.
 
         A time-varying policy stores one gain per stage, so its stage count must equal ``problem_horizon``
-        (checked here, before a problem of that horizon is built or solved); the problem's own stacks and
-        size limit are checked by :func:`lqr_gym.agents.io.problem_from_arrays`.
+        (checked here, before a problem of that horizon is built or solved). A horizon no stored array
+        confirms (a stationary policy of a time-invariant problem) may expand the one stored stage by at
+        most :data:`lqr_gym.agents.io.MAX_DECLARED_BYTES`; see :func:`lqr_gym.agents.io.problem_from_arrays`.
         """
         if not _meta(params, "has_problem", bool):
             if any(key.startswith("problem.") for key in arrays):
@@ -645,13 +646,18 @@ class LinearFeedbackAgent(BaseAgent):
             return None
         horizon = _meta(params, "problem_horizon", int)
         time_invariant = _meta(params, "problem_time_invariant", bool)
+        backed = False  # is the horizon confirmed by a stored per-stage array?
         for name, ndim in cls._time_axis_arrays.items():
             arr = arrays.get(name)
-            if arr is not None and arr.ndim == ndim and arr.shape[0] != horizon:
-                raise InvalidArgumentError(
-                    "problem_horizon", f"is {horizon} but the saved {name!r} has {arr.shape[0]} stages"
-                )
-        return io.problem_from_arrays(arrays, horizon=horizon, time_invariant=time_invariant)
+            if arr is not None and arr.ndim == ndim:
+                if arr.shape[0] != horizon:
+                    raise InvalidArgumentError(
+                        "problem_horizon", f"is {horizon!r} but the saved {name!r} has {arr.shape[0]} stages"
+                    )
+                backed = True
+        limit = io.MAX_FILE_BYTES if backed else io.MAX_DECLARED_BYTES
+        return io.problem_from_arrays(arrays, horizon=horizon, time_invariant=time_invariant,
+                                      max_expansion_bytes=limit)
 
     @staticmethod
     def _check_keys(arrays: Mapping[str, NDArray[Any]], required: Sequence[str], has_problem: bool) -> None:

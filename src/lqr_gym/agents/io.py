@@ -39,6 +39,7 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "HEADER_KEY",
+    "MAX_DECLARED_BYTES",
     "MAX_FILE_BYTES",
     "check_declared_size",
     "problem_from_arrays",
@@ -57,6 +58,10 @@ HEADER_KEY = "__lqr_gym_header__"
 """Name of the 0-d unicode array holding the JSON header."""
 MAX_FILE_BYTES = 1 << 30
 """Refuse files (and archives whose members would expand) beyond 1 GiB."""
+MAX_DECLARED_BYTES = 1 << 26
+"""Limit (64 MiB) on what a size declared in a header, and backed by no stored array of that size, may make
+:meth:`~lqr_gym.agents.base.BaseAgent.load` allocate (e.g. a stationary policy's time-invariant problem
+repeated over its declared horizon). Sizes backed by stored arrays are checked against them instead."""
 _MAX_HEADER_CHARS = 1 << 20
 
 PathLike = str | os.PathLike[str]
@@ -213,19 +218,22 @@ def read_agent_file(path: PathLike) -> tuple[dict[str, NDArray[Any]], dict[str, 
     return arrays, header, p
 
 
-def check_declared_size(argument: str, value: int, elements_per_unit: int) -> None:
+def check_declared_size(
+    argument: str, value: int, elements_per_unit: int, *, limit: int = MAX_DECLARED_BYTES
+) -> None:
     """Refuse a header size ``value`` whose allocation (``value * elements_per_unit`` float64 entries) would
-    exceed :data:`MAX_FILE_BYTES` — the limit a file's own arrays obey — before anything is allocated.
+    exceed ``limit`` bytes — before anything is allocated.
 
     For sizes a file declares without storing arrays of that size (e.g. a replay agent's observation width,
-    whose zero gains are rebuilt on load).
+    whose zero gains are rebuilt on load); the default limit is :data:`MAX_DECLARED_BYTES`.
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidArgumentError(argument, f"expected an integer >= 1, got {value!r}")
-    if int(value) * max(1, int(elements_per_unit)) * 8 > MAX_FILE_BYTES:
+    need = int(value) * max(1, int(elements_per_unit)) * 8
+    if need > limit:
         raise InvalidArgumentError(
-            argument, f"{value} would allocate {int(value) * max(1, int(elements_per_unit)) * 8} bytes on load, "
-            f"beyond the {MAX_FILE_BYTES}-byte limit",
+            argument, f"{value} would make loading allocate {need} bytes that the file does not store, beyond "
+            f"the {limit}-byte limit",
         )
 
 
@@ -265,13 +273,16 @@ def problem_to_arrays(problem: LQProblem, prefix: str = "problem.") -> tuple[dic
 
 
 def problem_from_arrays(
-    arrays: Mapping[str, NDArray[Any]], *, horizon: int, time_invariant: bool, prefix: str = "problem."
+    arrays: Mapping[str, NDArray[Any]], *, horizon: int, time_invariant: bool, prefix: str = "problem.",
+    max_expansion_bytes: int = MAX_DECLARED_BYTES,
 ) -> LQProblem:
     """Rebuild (re-validating, via :meth:`LQProblem.create`) a problem saved by :func:`problem_to_arrays`.
 
     The declared ``horizon`` is checked against the arrays before anything is allocated: a time-varying
     problem's stacks must have exactly ``horizon`` stages, and a time-invariant one (one stored stage,
-    repeated ``horizon`` times) may not expand beyond :data:`MAX_FILE_BYTES` — the same limit as the file.
+    repeated ``horizon`` times) may not expand beyond ``max_expansion_bytes`` (default
+    :data:`MAX_DECLARED_BYTES`; a caller that has checked ``horizon`` against other stored arrays, such as a
+    time-varying policy's gains, may allow up to :data:`MAX_FILE_BYTES`).
     """
     missing = [prefix + n for n in PROBLEM_FIELDS if prefix + n not in arrays]
     if missing:
@@ -280,7 +291,8 @@ def problem_from_arrays(
     if not time_invariant and a["A"].ndim != 3:
         raise InvalidArgumentError("A", "a time-varying problem stores (T, n, n) stacks")
     if time_invariant:  # one stored stage, repeated `horizon` times
-        check_declared_size("problem_horizon", horizon, sum(max(1, a[n].size) for n in _PROBLEM_STAGE))
+        check_declared_size("problem_horizon", horizon, sum(max(1, a[n].size) for n in _PROBLEM_STAGE),
+                            limit=max_expansion_bytes)
     else:
         wrong = {n: a[n].shape for n in _PROBLEM_STAGE if a[n].ndim < 1 or a[n].shape[0] != horizon}
         if wrong:
