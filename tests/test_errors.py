@@ -155,3 +155,46 @@ def test_installed_command_reports_the_typed_error() -> None:
     assert proc.returncode == 2, proc
     assert proc.stderr.strip() == "lqr-gym: error: bad --env-kwargs for lqr_gym/LinearPendulum-v0: horizon: " \
                                   "expected an integer, got 'abc'"
+
+
+# --------------------------------------------------------------------------- CLI messages
+@pytest.mark.parametrize(("task", "agent", "cause"), [
+    ("LinearPendulum-v0", "ilqr", "no dynamics model and cost"),
+    ("LinearPendulum-v0", "ddp", "no dynamics model and cost"),
+    ("LinearPendulum-v0", "tracking", "no tracking reference"),
+    ("LinearPendulum-v0", "replay", "no tracking reference"),
+    ("PendulumTracking-v0", "lqr", "is a tracking task"),
+])
+def test_cli_says_why_an_agent_does_not_fit_the_task(task: str, agent: str, cause: str,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["evaluate", task, "--agent", agent, "-n", "2"])
+    _, err = capsys.readouterr()
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert cause in err, err
+    # the old message blamed a missing LQ problem (LinearPendulum has one) and asked for a linear task
+    assert "has no LQ problem" not in err and "needs a linear-quadratic task" not in err
+
+
+def test_help_shows_single_percent_signs(capsys: pytest.CaptureFixture[str]) -> None:
+    for command in ("evaluate", "compare", "solve", "train", "envs"):
+        assert main([command, "--help"]) == 0
+        out, _ = capsys.readouterr()
+        assert "%%" not in out, command
+    main(["evaluate", "--help"])
+    assert "95% Student-t CI" in " ".join(capsys.readouterr()[0].split())
+
+
+@pytest.mark.parametrize("columns", ["80", "60"])
+def test_huge_costs_keep_the_table_row_labels(tmp_path: Path, columns: str, capsys: pytest.CaptureFixture[str],
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    from lqr_gym.agents.base import LinearFeedbackAgent
+
+    # u = +K x pushes the inverted pendulum over: costs ~1e29 and a gap of ~1e29 %
+    path = LinearFeedbackAgent(np.array([[30.0, 3.0]]), action_dtype="float32").save(tmp_path / "bad")
+    monkeypatch.setenv("COLUMNS", columns)
+    code = main(["evaluate", "LinearPendulum-v0", "--agent", str(path), "-n", "3"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    for label in ("mean cost J", "optimum J*", "gap (J − J*)/J*"):
+        assert label in out, out
+    assert "…" not in out, out  # nothing truncated with an ellipsis
