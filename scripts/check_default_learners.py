@@ -60,7 +60,7 @@ TD3_LEARNING_STARTS_CAP = 1_000
 
 
 def exact_tasks() -> list[str]:
-    return [f"lqr_gym/{t.id}" for t in TASKS if t.exact_optimum]
+    return [t.id if t.id.startswith("lqr_gym/") else f"lqr_gym/{t.id}" for t in TASKS if t.exact_optimum]
 
 
 def env_kwargs_for(env_id: str) -> dict[str, Any]:
