@@ -343,3 +343,61 @@ class LQProblem:
             Qf=self.Qf, gf=self.gf, constf=self.constf, x0_mean=self.x0_mean, x0_cov=self.x0_cov,
             cost_form="half",
         )
+
+    def rescaled(self, state_scale: ArrayLike, action_scale: ArrayLike, cost_scale: float) -> LQProblem:
+        r"""The same problem in new units: ``x = S x'``, ``u = D u'``, ``cost = c · cost'``.
+
+        ``S = diag(state_scale)``, ``D = diag(action_scale)`` (every entry finite and ``> 0``) and ``c =
+        cost_scale > 0``. A linear change of coordinates keeps the problem exactly LQ; in the new units::
+
+            A' = S⁻¹ A S,   B' = S⁻¹ B D,   c' = S⁻¹ c,   Σ' = S⁻¹ Σ S⁻¹,   x0' ~ N(S⁻¹ μ₀, S⁻¹ Σ₀ S⁻¹)
+            Q' = S Q S / c,   P' = S P D / c,   R' = D R D / c,   g_x' = S g_x / c,   g_u' = D g_u / c,
+            const' = const / c,   Q_f' = S Q_f S / c,   g_f' = S g_f / c,   const_f' = const_f / c
+
+        so every policy's cost in the new units is its cost in the old ones divided by ``c``, the optimal
+        gains map as ``K' = D⁻¹ K S``, ``k' = D⁻¹ k`` and the value as ``V' = S V S / c`` (pure: ``self`` is
+        unchanged). Congruences keep every PSD/PD property, so nothing needs re-validating.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming ``state_scale`` / ``action_scale`` / ``cost_scale``: wrong shape, not finite, not ``> 0``.
+        """
+        s = as_finite_array("state_scale", state_scale, ndim=1)
+        d = as_finite_array("action_scale", action_scale, ndim=1)
+        cs = as_finite_array("cost_scale", cost_scale)
+        if s.shape != (self.n,):
+            raise InvalidArgumentError("state_scale", f"expected shape ({self.n},), got {s.shape}")
+        if d.shape != (self.k,):
+            raise InvalidArgumentError("action_scale", f"expected shape ({self.k},), got {d.shape}")
+        if cs.shape != ():
+            raise InvalidArgumentError("cost_scale", f"expected a scalar, got shape {cs.shape}")
+        for name, v in (("state_scale", s), ("action_scale", d), ("cost_scale", cs)):
+            if np.any(v <= 0.0):
+                raise InvalidArgumentError(name, f"must be > 0, got {v}")
+        c = float(cs)
+        si = 1.0 / s
+
+        def ro(x: Any) -> FloatArray:
+            out = np.ascontiguousarray(x, dtype=np.float64)
+            out.setflags(write=False)
+            return out
+
+        return LQProblem(
+            A=ro(si[:, None] * self.A * s),
+            B=ro(si[:, None] * self.B * d),
+            c=ro(self.c * si),
+            Q=ro(s[:, None] * self.Q * s / c),
+            P=ro(s[:, None] * self.P * d / c),
+            R=ro(d[:, None] * self.R * d / c),
+            gx=ro(self.gx * s / c),
+            gu=ro(self.gu * d / c),
+            const=ro(self.const / c),
+            Qf=ro(s[:, None] * self.Qf * s / c),
+            gf=ro(self.gf * s / c),
+            constf=float(self.constf / c),
+            noise_cov=ro(si[:, None] * self.noise_cov * si),
+            x0_mean=ro(self.x0_mean * si),
+            x0_cov=ro(si[:, None] * self.x0_cov * si),
+            time_invariant=self.time_invariant,
+        )

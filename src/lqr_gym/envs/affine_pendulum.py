@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 
 __all__ = ["AffinePendulumEnv", "AffinePendulumVectorEnv"]
 
@@ -77,6 +78,8 @@ class AffinePendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         d = as_scalar("disturbance", disturbance)
         _, B = pendulum_matrices(g, l, m, dt)
@@ -86,7 +89,10 @@ class AffinePendulumEnv(LinearQuadraticEnv):
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
             offset=np.asarray(B[:, 0] * d),
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class AffinePendulumVectorEnv(LinearQuadraticVectorEnv):

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import PENDULUM_Q, PENDULUM_R, PENDULUM_X0_STD, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -101,6 +102,8 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         s2 = as_scalar("broken_x0_std", broken_x0_std, minimum=0.0)
         A1, B1 = pendulum_matrices(g, l, m, dt)
@@ -114,7 +117,10 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
             horizon=as_int("horizon", horizon, minimum=1), Qf=Qf,
             x0_mean=np.zeros(4) if x0_mean is None else x0_mean, x0_cov=cov if x0_cov is None else x0_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class BrokenMotorPendulumsVectorEnv(LinearQuadraticVectorEnv):

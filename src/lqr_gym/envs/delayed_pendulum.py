@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -90,6 +91,8 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         A, B = pendulum_matrices(g, l, m, dt)
         Ad, Bd = delayed_matrices(A, B)
@@ -98,7 +101,10 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
             Ad, Bd, d["Q"], d["R"], horizon=as_int("horizon", horizon, minimum=1), Qf=_pad(Qf),
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 def _pad(M: ArrayLike | None) -> ArrayLike | None:

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -73,6 +74,8 @@ class LaplacianEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         problem = LQProblem.create(
             LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_int("horizon", horizon, minimum=1),
@@ -80,7 +83,10 @@ class LaplacianEnv(LinearQuadraticEnv):
             x0_mean=np.zeros(3) if x0_mean is None else x0_mean,
             x0_cov=np.eye(3) if x0_cov is None else x0_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class LaplacianVectorEnv(LinearQuadraticVectorEnv):

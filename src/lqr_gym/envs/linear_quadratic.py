@@ -64,14 +64,23 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.rendering import RendererOwner
+from lqr_gym.envs.scaling import Scales, as_scales, divergence_region, rl_scales
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import _homogeneous_cost, _homogeneous_dynamics, _terminal_value
+from lqr_gym.solvers import (
+    LQSolution,
+    _homogeneous_cost,
+    _homogeneous_dynamics,
+    _terminal_value,
+    expected_cost,
+    solve_lqr,
+)
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
     "DEFAULT_HORIZON",
     "OBSERVATION_BOUND",
+    "UNITS",
     "LinearQuadraticEnv",
     "LinearQuadraticVectorEnv",
     "as_bool",
@@ -85,7 +94,19 @@ DEFAULT_HORIZON = 200
 """Horizon used when ``LinearQuadratic-v0`` gets only time-invariant matrices and no ``horizon``."""
 
 OBSERVATION_BOUND = float(np.finfo(np.float32).max)
-"""Finite bound of every state coordinate of the observation Box (Gymnasium warns on infinite bounds)."""
+"""Largest value any observation bound may take (float32-representable)."""
+
+UNITS = ("rl", "physical")
+"""The unit systems of every linear env (see :mod:`lqr_gym.envs.scaling`)."""
+
+
+def as_units(value: Any) -> str:
+    """Validate ``units`` (``"rl"`` or ``"physical"``)."""
+    if not isinstance(value, str):
+        raise ArgumentTypeError("units", f"expected 'rl' or 'physical', got {value!r}")
+    if value not in UNITS:
+        raise InvalidArgumentError("units", f"must be 'rl' or 'physical', got {value!r}")
+    return value
 
 
 # --------------------------------------------------------------------------- small validated helpers
@@ -138,27 +159,28 @@ _NOISE_BLOCK_VALUES = 4096
 
 @dataclass(frozen=True, eq=False)
 class _Kernel:
-    """Everything ``step`` needs, precomputed once from a problem (shared by single and vector envs).
+    """Everything ``step`` needs, precomputed once from a problem and its optimum (single and vector envs).
 
     The step works on the packed vector ``z = [x; 1; u; e]`` of length ``p`` (the homogeneous packing of
     :mod:`lqr_gym.solvers`, (2.3.7), extended by the standard-normal noise draw ``e`` when the problem is
     stochastic)::
 
         x_{t+1} = [A_t, c_t, B_t, L_t] z,      c_t(x, u) = zᵀ C_t z,      c_T(x) = x̃ᵀ F x̃,  x̃ = [x; 1]
+        A*_t(x, u) = |D_t z|²,   D_t = √½ Lₕ,tᵀ [−K_t, −k_t, I, 0],   Lₕ,t Lₕ,tᵀ = R_t + B_tᵀV_{t+1}B_t
 
-    with ``L_t L_tᵀ = Σ_t`` and ``C_t`` half the homogeneous cost Hessian, zero on the noise block.
-    ``G1[s] = [[A c B L], [C]]`` (``(n+p, p)``) gives both in one product for the single env;
-    ``GV[s] = [[A c B L], [C₁ 0]]`` (``(n+m, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the
-    same for a feature-major batch ``Zt`` (p, N) in the vector env. Stacks have ``S = 1`` entry when the
-    problem is time-invariant, else ``T``.
+    with ``L_t L_tᵀ = Σ_t``, ``C_t`` half the homogeneous cost Hessian (zero on the noise block) and ``D_t``
+    the optimal advantage's factor (``u − K_t x − k_t`` is linear in ``z``). ``G1[t] = [[A c B L], [C], [D]]``
+    (``(n+p+k, p)``) gives all three in one product for the single env; ``GV[t] = [[A c B L], [C₁ 0], [D]]``
+    (``(n+m+k, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the same for a feature-major batch
+    ``Zt`` (p, N) in the vector env. Stacks have ``T`` entries (the gains vary with ``t``).
     """
 
     T: int
     n: int
     k: int
     p: int
-    G1: FloatArray  # (S, n+p, p)
-    GV: FloatArray  # (S, n+m, p)
+    G1: FloatArray  # (T, n+p+k, p)
+    GV: FloatArray  # (T, n+m+k, p)
     F: FloatArray  # (n+1, n+1)
     has_terminal: bool
     noisy: bool
@@ -166,9 +188,13 @@ class _Kernel:
     x0_mean: FloatArray
     L0: FloatArray | None  # (n, n) factor of x0_cov, None when x0 is deterministic
     time_invariant: bool
+    V: FloatArray  # (T+1, n, n) half-form optimal value J*_t(x) = ½xᵀV_t x + G_tᵀx + W_t
+    Gv: FloatArray  # (T+1, n)
+    Wv: FloatArray  # (T+1,)
+    region: FloatArray  # (n,) half-widths of the divergence region
 
     @classmethod
-    def build(cls, problem: LQProblem) -> _Kernel:
+    def build(cls, problem: LQProblem, solution: LQSolution, region: FloatArray) -> _Kernel:
         T, n, k = problem.horizon, problem.n, problem.k
         S = 1 if problem.time_invariant else T
         noisy = problem.is_stochastic
@@ -184,15 +210,40 @@ class _Kernel:
             Mfull[:, :n, m:] = psd_factor(problem.noise_cov[:S])
         C = np.zeros((S, p, p))
         C[:, :m, :m] = 0.5 * Ch
-        G1 = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C], axis=1))
-        GV = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C[:, :m, :]], axis=1))
+        # Optimal advantage rows: √½ Lₕᵀ (u − K x − k), Lₕ the Cholesky factor of Quu = R + BᵀV'B.
+        Quu = problem.R + np.swapaxes(problem.B, 1, 2) @ solution.V[1:] @ problem.B  # (T, k, k)
+        Lh = np.linalg.cholesky(0.5 * (Quu + np.swapaxes(Quu, 1, 2)))
+        Dz = np.zeros((T, k, p))
+        Dz[:, :, :n] = -solution.K
+        Dz[:, :, n] = -solution.k
+        Dz[:, :, n + 1 : m] = np.eye(k)
+        D = math.sqrt(0.5) * np.swapaxes(Lh, 1, 2) @ Dz
+        G1 = np.empty((T, n + p + k, p))
+        G1[:, :n] = Mfull[:, :n, :]
+        G1[:, n : n + p] = C
+        G1[:, n + p :] = D
+        GV = np.empty((T, n + m + k, p))
+        GV[:, :n] = Mfull[:, :n, :]
+        GV[:, n : n + m] = C[:, :m, :]
+        GV[:, n + m :] = D
         F = 0.5 * _terminal_value(problem.Qf, problem.gf, problem.constf)
         L0 = psd_factor(problem.x0_cov) if np.any(problem.x0_cov) else None
         return cls(
             T=T, n=n, k=k, p=p, G1=G1, GV=GV, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
             noisy=noisy, block=max(1, min(T, _NOISE_BLOCK_VALUES // n)), x0_mean=np.array(problem.x0_mean),
-            L0=L0, time_invariant=problem.time_invariant,
+            L0=L0, time_invariant=problem.time_invariant, V=np.array(solution.V), Gv=np.array(solution.G),
+            Wv=np.array(solution.W), region=np.array(region, dtype=np.float64),
         )
+
+    def optimal_value(self, t: int, x: FloatArray) -> float:
+        """``J*_t(x) = ½xᵀV_t x + G_tᵀx + W_t`` (half form, ``W`` holds the noise trace terms (2.5.8))."""
+        return float(0.5 * x.dot(self.V[t].dot(x)) + self.Gv[t].dot(x) + self.Wv[t])
+
+    def optimal_values(self, ts: NDArray[np.int64], X: FloatArray) -> FloatArray:
+        """Row-wise ``J*_{t_i}(x_i)`` for ``X`` (N, n)."""
+        V = self.V[ts]
+        out: FloatArray = 0.5 * np.einsum("ni,nij,nj->n", X, V, X) + np.einsum("ni,ni->n", self.Gv[ts], X)
+        return out + self.Wv[ts]
 
     def sample_x0(self, rng: np.random.Generator) -> FloatArray:
         """``x_0 ~ N(x0_mean, x0_cov)`` drawn from ``rng`` (no draw when the covariance is zero)."""
@@ -304,6 +355,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "physical",
+        scales: Scales | None = None,
     ) -> None:
         matrices = {
             "A": A, "B": B, "Q": Q, "R": R, "P": P, "gx": gx, "gu": gu, "const": const, "offset": offset,
@@ -341,19 +394,55 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 noise_cov=noise_cov, Qf=Qf, gf=gf, constf=constf, x0_mean=x0_mean,
                 x0_cov=np.eye(n) if x0_cov is None else x0_cov,
             )
-        self._setup(problem, action_bound, observe_time, render_mode)
+        self._setup(problem, action_bound, observe_time, render_mode, units, scales)
 
     # ------------------------------------------------------------------ construction
     def _setup(self, problem: LQProblem, action_bound: ArrayLike, observe_time: bool,
-               render_mode: str | None) -> None:
+               render_mode: str | None, units: str = "rl", scales: Scales | None = None) -> None:
+        """Build the env from its problem in PHYSICAL units (subclasses call it through ``__init__``)."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
+        self.units: str = as_units(units)
+        """``"rl"`` or ``"physical"``: the unit system of observations, actions and rewards."""
         self.render_mode = render_mode
         self._renderer: Any = None
-        self.problem: LQProblem = problem
-        """The :class:`LQProblem` the env simulates (agents build from it)."""
         self.observe_time: bool = as_bool("observe_time", observe_time)
-        kern = _Kernel.build(problem)
+        self.physical_problem: LQProblem = problem
+        """The task in physical units (``x_phys = scales.state ⊙ x``, ...)."""
+        sol_phys = solve_lqr(problem)
+        self.rl_scales: Scales = rl_scales(problem, sol_phys)
+        """The automatic RL scales of :func:`lqr_gym.envs.scaling.rl_scales` (whatever ``units`` is)."""
+        if scales is not None:
+            if self.units != "rl":
+                raise InvalidArgumentError("scales", "explicit scales replace the RL ones: use units='rl'")
+            env_scales = as_scales(scales, problem.n, problem.k)
+        else:
+            env_scales = self.rl_scales if self.units == "rl" else Scales.ones(problem.n, problem.k)
+        self.scales: Scales = env_scales
+        """Env units in physical ones: ``x_phys = state ⊙ x_env``, ``u_phys = action ⊙ u_env``, ``cost_phys =
+        cost · cost_env`` (all ones in physical units)."""
+        b, bound = divergence_region(problem, sol_phys, self.rl_scales.state)
+        self.region_halfwidth: float = b
+        """Half-width ``b`` of the divergence region in RL coordinates (``|x_phys,i| ≤ b · rl_scales.state_i``)."""
+        self.exit_probability_bound: float = bound
+        """Union bound on ``P(the optimal policy ever leaves the region)`` (≤ 0.5·10⁻⁹)."""
+        region = b * self.rl_scales.state / env_scales.state
+        if np.any(region > OBSERVATION_BOUND):
+            raise InvalidArgumentError("scales", "the divergence region overflows float32 in these units")
+        self.region: FloatArray = region
+        """``(n,)`` half-widths of the divergence region ``|x_i| ≤ region_i`` in env units (the observation Box)."""
+        if env_scales.is_identity:
+            env_problem, sol = problem, sol_phys
+        else:
+            env_problem = env_scales.apply(problem)
+            sol = solve_lqr(env_problem)
+        self.problem: LQProblem = env_problem
+        """The :class:`LQProblem` in the env's own units: what the env steps and the agents solve."""
+        self.optimal_solution: LQSolution = sol
+        """``solve_lqr(problem)``: the optimal gains and value (half form) in env units."""
+        self.optimal_cost: float = expected_cost(env_problem, sol)
+        """``J*``: the analytic optimal expected episode cost of the env's protocol, in env units."""
+        kern = _Kernel.build(env_problem, sol, region)
         self._kernel = kern
         self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
         """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
@@ -362,19 +451,23 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
             dtype=np.float32,
         )
         n_obs = kern.n + (1 if self.observe_time else 0)
-        high = np.full(n_obs, OBSERVATION_BOUND)
+        high = np.ones(n_obs)
+        high[: kern.n] = region
         low = -high
         if self.observe_time:
             low[-1], high[-1] = 0.0, 1.0
         self.observation_space = spaces.Box(low=low, high=high, dtype=np.float64)
         T = kern.T
         # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
-        self._G: list[FloatArray] = list(kern.G1) * (T if kern.time_invariant else 1)
+        self._G: list[FloatArray] = list(kern.G1)
+        self._region_list: list[float] = region.tolist()
+        self._np_region_check = kern.n > 8
         self._T = T
         self._n = kern.n
         self._n1 = kern.n + 1
         self._m = kern.n + 1 + kern.k
         self._k1 = kern.k == 1
+        self._p = kern.n + kern.p
         self._bounds: list[float] = self.action_bound.tolist()
         self._b0 = self._bounds[0]
         self._action_shape = (kern.k,)
@@ -492,25 +585,57 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 self._eps = self._kernel.noise_block(self.np_random, t)
             z[self._m :] = self._eps[j]
         n = self._n
+        p = self._p
         w = self._G[t].dot(z)
         x = w[:n]
-        stage = float(z.dot(w[n:]))
+        stage = float(z.dot(w[n:p]))
+        if self._k1:
+            e = float(w[p])
+            excess = e * e
+        else:
+            e_ = w[p:]
+            excess = float(e_.dot(e_))
         z[:n] = x
         t += 1
         self._t = t
+        if self._np_region_check:
+            exited = bool(np.any(np.abs(x) > self._kernel.region))
+        else:
+            exited = False
+            for xi, bi in zip(x.tolist(), self._region_list, strict=True):
+                if xi > bi or xi < -bi:
+                    exited = True
+                    break
         terminal = 0.0
+        exit_cost = 0.0
         truncated = t == self._T
-        if truncated and self._kernel.has_terminal:
-            zx = z[: self._n1]
-            terminal = float(zx.dot(self._kernel.F.dot(zx)))
+        if truncated:
+            if self._kernel.has_terminal:
+                zx = z[: self._n1]
+                terminal = float(zx.dot(self._kernel.F.dot(zx)))
+        elif exited:
+            # Hand-over to the optimal controller: pay its expected cost-to-go from the exit state.
+            exit_cost = self._exit_penalty(t, x)
+            excess += exit_cost - self._kernel.optimal_value(t, x)
+        if exited:
+            self._t = self._T  # the episode is over
+            x = np.clip(x, -self._kernel.region, self._kernel.region)
         if clipped:
             self._n_clipped += 1
-        cost = stage + terminal
+        cost = stage + terminal + exit_cost
         info = {
-            "stage_cost": stage, "terminal_cost": terminal, "cost": cost, "t": t - 1,
-            "clipped": clipped, "n_clipped": self._n_clipped,
+            "stage_cost": stage, "terminal_cost": terminal, "exit_cost": exit_cost, "cost": cost,
+            "excess_cost": excess, "t": t - 1, "clipped": clipped, "n_clipped": self._n_clipped,
         }
-        return self._observation(x, t), -cost, False, truncated, info
+        return self._observation(x, t), -cost, exited, truncated, info
+
+    def _exit_penalty(self, t: int, x: FloatArray) -> float:
+        """Cost paid when the state leaves the region at time ``t < T``: ``J*_t(x)`` (the optimal cost-to-go).
+
+        ``info["excess_cost"]`` adds ``penalty − J*_t(x)`` (0 here), so it stays the exact per-step gap
+        for a subclass that changes the penalty.
+        """
+        return self._kernel.optimal_value(t, x)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> NDArray[np.uint8] | None:
@@ -609,6 +734,15 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.template_env_class = cls
         self.num_envs = N
         self.problem: LQProblem = template.problem
+        self.physical_problem: LQProblem = template.physical_problem
+        self.units: str = template.units
+        self.scales: Scales = template.scales
+        self.rl_scales: Scales = template.rl_scales
+        self.region: FloatArray = template.region
+        self.region_halfwidth: float = template.region_halfwidth
+        self.exit_probability_bound: float = template.exit_probability_bound
+        self.optimal_solution: LQSolution = template.optimal_solution
+        self.optimal_cost: float = template.optimal_cost
         self.observe_time: bool = template.observe_time
         self.action_bound: FloatArray = template.action_bound
         self.render_mode = template.render_mode
@@ -632,7 +766,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         # GV gives [x_next; C z] for all of them in W (n+m, N).
         self._Zt = np.zeros((p, N))
         self._Zt[kern.n] = 1.0
-        self._W = np.empty((kern.n + self._m, N))
+        self._W = np.empty((kern.n + self._m + kern.k, N))
+        self._region_col = np.ascontiguousarray(kern.region[:, None])
         self._tmp = np.empty((self._m, N))
         self._ones = np.ones(self._m)
         self._true = np.ones(N, dtype=np.bool_)
@@ -845,17 +980,27 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                         self._refill_noise(due)
                     Zt[m:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
             W = self._W
-            if kern.time_invariant or synced:
-                np.dot(kern.GV[0 if kern.time_invariant else self._t_sync], Zt, out=W)
+            if synced:
+                np.dot(kern.GV[self._t_sync], Zt, out=W)
             else:
                 # Sub-envs at different times (after a partial reset, or while some reset): own matrices.
-                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m, p)
+                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m+k, p)
                 W[:] = np.matmul(GV, Zt.T[:, :, None])[:, :, 0].T
-            np.multiply(W[n:], Zt[:m], out=self._tmp)
+            np.multiply(W[n : n + m], Zt[:m], out=self._tmp)
             stage = self._ones.dot(self._tmp)
+            D = W[n + m :]
+            excess = np.einsum("ij,ij->j", D, D) if self._k > 1 else D[0] * D[0]
             Zt[:n] = W[:n]  # rows of resetting sub-envs hold garbage until _reset_rows rewrites them
+            out = np.abs(W[:n]) > self._region_col
+            exited = out.any(axis=0) if n > 1 else out[0]
+            if rows is not None:
+                exited[rows] = False
+            any_exit = bool(exited.any())
         else:
             stage = np.zeros(N)
+            excess = np.zeros(N)
+            exited = np.zeros(N, dtype=np.bool_)
+            any_exit = False
         ts += 1
         if synced:
             any_truncated = self._t_sync + 1 == T
@@ -869,10 +1014,21 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             cost = stage + terminal
         else:
             cost = stage.copy()
+        exit_cost = np.zeros(N)
+        if any_exit:
+            early = np.flatnonzero(exited & ~truncated)
+            if early.size:
+                Xe = np.ascontiguousarray(Zt[:n, early].T)
+                te = ts[early]
+                pen = self._exit_penalties(te, Xe)
+                exit_cost[early] = pen
+                cost[early] += pen
+                excess[early] += pen - kern.optimal_values(te, Xe)
         clipped = np.zeros(N, dtype=np.bool_) if clip_flags is None else clip_flags
         if rows is not None:
             clipped[rows] = False
             stage[rows] = 0.0
+            excess[rows] = 0.0
             cost[rows] = 0.0
             if terminal is not None:
                 terminal[rows] = 0.0
@@ -885,8 +1041,12 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                 self._n_clipped += clipped
             if self._t_sync >= 0:
                 self._t_sync += 1
-        self._autoreset = truncated.copy() if any_truncated else self._false
-        self._any_autoreset = any_truncated
+        if any_exit:
+            self._autoreset = truncated | exited
+            self._any_autoreset = True
+        else:
+            self._autoreset = truncated.copy() if any_truncated else self._false
+            self._any_autoreset = any_truncated
         infos: dict[str, Any] = {}
         if stepping:
             mask = self._true.copy() if stepped is None else stepped
@@ -897,11 +1057,20 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             infos = {
                 "stage_cost": stage, "_stage_cost": mask,
                 "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask,
-                "cost": cost, "_cost": mask, "t": t_info, "_t": mask, "clipped": clipped, "_clipped": mask,
-                "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
+                "exit_cost": exit_cost, "_exit_cost": mask, "cost": cost, "_cost": mask,
+                "excess_cost": excess, "_excess_cost": mask, "t": t_info, "_t": mask,
+                "clipped": clipped, "_clipped": mask, "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
             }
         obs = self._observations(Zt[:n])
-        return obs, -cost, np.zeros(N, dtype=np.bool_), truncated, infos
+        if any_exit:
+            ex = np.flatnonzero(exited)
+            obs[ex, :n] = np.clip(obs[ex, :n], -self.region, self.region)
+        return obs, -cost, exited, truncated, infos
+
+    def _exit_penalties(self, ts: NDArray[np.int64], X: FloatArray) -> FloatArray:
+        """Exit penalty of each exiting sub-env (``X`` (N_exit, n) at times ``ts``), as the single env's."""
+        penalties: FloatArray = self._kernel.optimal_values(ts, X)
+        return penalties
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """One frame per sub-env (``render_mode="rgb_array"``), drawn like the single env draws."""

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.reference import (
@@ -159,6 +160,8 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         form: TrackingCostForm = normalise_cost_form(cost)
         if reference is None:
@@ -179,7 +182,10 @@ class LinearTrackingEnv(LinearQuadraticEnv):
                 raise InvalidArgumentError("horizon", f"is fixed by the reference (T={ref.horizon}), got {horizon}")
         problem = linear_tracking_problem(ref, g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, cost=form,
                                           x0_mean=x0_mean, x0_cov=x0_cov, noise_cov=noise_cov)
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
         self.reference: Reference = ref
         """The reference ``(x*, u*)``: ``x_ref (T+1, 2)``, ``u_ref (T, 1)`` (unpacks as a pair)."""
         self.tracking_cost_form: TrackingCostForm = form

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import InvalidArgumentError, NotStabilisableError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import check_stabilisable, solve_lqr
@@ -113,6 +114,8 @@ class RandomLQREnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         n = as_int("n", n, minimum=1)
         k = as_int("k", k, minimum=1)
@@ -131,7 +134,10 @@ class RandomLQREnv(LinearQuadraticEnv):
             x0_mean=np.zeros(n) if x0_mean is None else x0_mean,
             x0_cov=scale**2 * np.eye(n) if x0_cov is None else x0_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class RandomLQRVectorEnv(LinearQuadraticVectorEnv):

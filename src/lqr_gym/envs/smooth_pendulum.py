@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import PENDULUM_R, pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array, as_int
@@ -107,6 +108,8 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         S = as_scalar("smoothness", smoothness, minimum=0.0)
         A, B = pendulum_matrices(g, l, m, dt)
@@ -128,7 +131,10 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
             At, Bt, Qt, Rt, P=Pt, horizon=as_int("horizon", horizon, minimum=1), Qf=Qf_arr,
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class SmoothPendulumVectorEnv(LinearQuadraticVectorEnv):

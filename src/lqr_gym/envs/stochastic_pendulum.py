@@ -6,6 +6,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 
 __all__ = ["StochasticPendulumEnv", "StochasticPendulumVectorEnv"]
 
@@ -78,6 +79,8 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         s = as_scalar("torque_noise_std", torque_noise_std, minimum=0.0)
         if noise_cov is None:
@@ -87,7 +90,10 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
             noise_cov=noise_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class StochasticPendulumVectorEnv(LinearQuadraticVectorEnv):

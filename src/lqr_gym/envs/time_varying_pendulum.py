@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -88,6 +89,8 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
     ) -> None:
         lengths = reeled_lengths(l, l_end, horizon)
         self.lengths = lengths
@@ -99,7 +102,10 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         problem = LQProblem.create(
             A, B, d["Q"], d["R"], horizon=len(lengths), Qf=Qf, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"]
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales,
+        )
 
 
 class TimeVaryingPendulumVectorEnv(LinearQuadraticVectorEnv):
