@@ -531,6 +531,9 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self._z[: self._n] = x0
         self._t = 0
         self._n_clipped = 0
+        region = self._kernel.region
+        if np.any(np.abs(x0) > region):  # a start outside the region: observe it clipped into the Box
+            return self._observation(np.clip(x0, -region, region), 0), {}
         return self._observation(x0.copy(), 0), {}
 
     def _read_action(self, action: Any) -> list[float]:
@@ -910,7 +913,9 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._reset_rows(rows, x0)
         self._started = True
         self._update_sync()
-        return self._observations(self._Zt[: self._n]), {}
+        obs = self._observations(self._Zt[: self._n])
+        obs[:, : self._n] = np.clip(obs[:, : self._n], -self.region, self.region)
+        return obs, {}
 
     def _load_actions(self, actions: Any) -> NDArray[np.bool_] | None:
         """Validate the ``(N, k)`` actions, clip them and write them into the packed state's ``u`` rows.
@@ -1062,8 +1067,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                 "clipped": clipped, "_clipped": mask, "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
             }
         obs = self._observations(Zt[:n])
-        if any_exit:
-            ex = np.flatnonzero(exited)
+        if any_exit or rows is not None:
+            ex = np.flatnonzero(exited) if rows is None else np.union1d(np.flatnonzero(exited), rows)
             obs[ex, :n] = np.clip(obs[ex, :n], -self.region, self.region)
         return obs, -cost, exited, truncated, infos
 

@@ -22,7 +22,8 @@ those moments:
 * **action scale** ``u_scale_j = max_t (|E u_{t,j}| + z_a · std u_{t,j})`` with ``z_a`` chosen so that the
   union bound ``Σ_t Σ_j P(|u_{t,j}| ≥ u_scale_j) ≤ 2 T k Φ(−z_a) = 0.5·10⁻⁹`` (:func:`action_z`): the
   optimal action never reaches the action Box ``[−1, 1]`` except with probability ``≤ 0.5·10⁻⁹`` (its
-  standard deviation is about ``1/z_a ≈ 0.14`` in env units). An action that is identically 0 gets scale 1;
+  standard deviation is about ``1/z_a ≈ 0.14`` in env units). An action that is identically 0 under the
+  optimum (the broken motor's) gets the median of the other action scales (1 if all are 0);
 * **cost scale** ``c``: the largest expected optimal per-step cost (the last step's includes the terminal
   cost) becomes 1, unless that makes ``J* > 100``, in which case ``J* = 100``. So ``J*`` lies in about
   ``[1, 100]`` and the optimal rewards are O(1).
@@ -313,8 +314,7 @@ def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     s = _positive_fallback(np.sqrt(np.max(mom.x_mean**2 + var_x, axis=0)))
     z = action_z(problem.horizon, problem.k)
     std_u = np.sqrt(np.maximum(np.diagonal(mom.u_cov, axis1=1, axis2=2), 0.0))
-    a = np.max(np.abs(mom.u_mean) + z * std_u, axis=0)
-    a[~(a > 0.0)] = 1.0
+    a = _positive_fallback(np.max(np.abs(mom.u_mean) + z * std_u, axis=0))
     per_step = np.array(mom.stage_cost)
     per_step[-1] += mom.terminal_cost
     top = float(np.max(np.abs(per_step)))
