@@ -771,6 +771,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._Zt[kern.n] = 1.0
         self._W = np.empty((kern.n + self._m + kern.k, N))
         self._region_col = np.ascontiguousarray(kern.region[:, None])
+        self._absbuf = np.empty((kern.n, N))
+        self._gtbuf = np.empty((kern.n, N), dtype=np.bool_)
         self._tmp = np.empty((self._m, N))
         self._ones = np.ones(self._m)
         self._true = np.ones(N, dtype=np.bool_)
@@ -987,20 +989,30 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             W = self._W
             if synced:
                 np.dot(kern.GV[self._t_sync], Zt, out=W)
+            elif kern.time_invariant:
+                # Sub-envs at different times (after an exit, a partial reset, or while some reset): shared
+                # dynamics and cost rows, each sub-env's own optimal-advantage rows D_t.
+                np.dot(kern.GV[0, : n + m], Zt, out=W[: n + m])
+                D_t = kern.GV[np.minimum(ts, T - 1), n + m :]  # (N, k, p)
+                W[n + m :] = np.einsum("nkp,pn->kn", D_t, Zt)
             else:
-                # Sub-envs at different times (after a partial reset, or while some reset): own matrices.
-                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m+k, p)
+                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m+k, p): every matrix is the sub-env's own
                 W[:] = np.matmul(GV, Zt.T[:, :, None])[:, :, 0].T
             np.multiply(W[n : n + m], Zt[:m], out=self._tmp)
             stage = self._ones.dot(self._tmp)
             D = W[n + m :]
             excess = np.einsum("ij,ij->j", D, D) if self._k > 1 else D[0] * D[0]
             Zt[:n] = W[:n]  # rows of resetting sub-envs hold garbage until _reset_rows rewrites them
-            out = np.abs(W[:n]) > self._region_col
-            exited = out.any(axis=0) if n > 1 else out[0]
-            if rows is not None:
-                exited[rows] = False
-            any_exit = bool(exited.any())
+            np.abs(W[:n], out=self._absbuf)
+            np.greater(self._absbuf, self._region_col, out=self._gtbuf)
+            if self._gtbuf.any():
+                exited = self._gtbuf.any(axis=0)
+                if rows is not None:
+                    exited[rows] = False
+                any_exit = bool(exited.any())
+            else:
+                exited = np.zeros(N, dtype=np.bool_)
+                any_exit = False
         else:
             stage = np.zeros(N)
             excess = np.zeros(N)
