@@ -14,8 +14,8 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from scipy import stats
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from scipy import stats
 
 import lqr_gym  # noqa: F401 - registers the ids
 from lqr_gym import solvers

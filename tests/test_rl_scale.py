@@ -133,7 +133,7 @@ def test_rl_scale_makes_the_task_order_one(env_id: str) -> None:
     assert env.action_space.low.tolist() == [-1.0] * un.problem.k
     assert env.action_space.high.tolist() == [1.0] * un.problem.k
     p, sol = un.problem, un.optimal_solution
-    M, C = moments(p, sol.K, sol.k)
+    _M, C = moments(p, sol.K, sol.k)
     u_sd = np.array([np.sqrt(np.maximum(np.diag(sol.K[t] @ C[t] @ sol.K[t].T), 0.0)) for t in range(p.horizon)])
     live = u_sd.max(axis=0) > 0  # the broken motor's command is identically 0 under the optimum
     assert live.any()
@@ -165,7 +165,7 @@ def test_no_overflow_whatever_the_policy(env_id: str, units: str) -> None:
     T = env.unwrapped.horizon
     for policy in ("plus_one", "random"):
         obs, _ = env.reset(seed=0)
-        for t in range(T):
+        for t in range(T):  # noqa: B007 - t is checked after the loop
             hi = env.action_space.high
             a = hi.copy() if policy == "plus_one" else rng.uniform(-1, 1, hi.shape).astype(np.float32) * hi
             obs, r, term, trunc, info = env.step(a)
@@ -233,7 +233,7 @@ def test_exit_probability_bound_is_recomputed_independently(env_id: str) -> None
 @pytest.mark.parametrize("env_id", ["lqr_gym/LinearPendulum-v0", "lqr_gym/StochasticPendulum-v0",
                                     "lqr_gym/Laplacian-v0", "lqr_gym/DelayedPendulum-v0"])
 def test_the_optimal_closed_loop_never_exits(env_id: str) -> None:
-    cost, excess, term, un = run_vec(env_id, lqr_policy(), 2000, seed=17)
+    _cost, excess, term, un = run_vec(env_id, lqr_policy(), 2000, seed=17)
     assert not term.any()
     assert np.all(np.abs(excess) <= 1e-12 * un.optimal_cost * un.horizon)
 
@@ -242,7 +242,7 @@ def test_exit_terminates_with_the_optimal_cost_to_go_and_clipped_observation() -
     env = gym.make("lqr_gym/LinearPendulum-v0")
     un = env.unwrapped
     env.reset(seed=0)
-    for t in range(200):
+    for t in range(200):  # noqa: B007 - t is checked after the loop
         x = un.state
         obs, r, term, trunc, info = env.step(np.ones(1, dtype=np.float32))
         if term:
@@ -333,11 +333,11 @@ def test_terminated_episodes_still_give_the_exact_gap() -> None:
     env = gym.make("lqr_gym/RandomLQR-v0")
     un = env.unwrapped
     for seed in range(3):
-        obs, _ = env.reset(seed=seed)
+        env.reset(seed=seed)
         x0 = un.state
         total, exc = 0.0, 0.0
         while True:
-            obs, r, term, trunc, info = env.step(np.ones(un.problem.k, dtype=np.float32))
+            _obs, r, term, trunc, info = env.step(np.ones(un.problem.k, dtype=np.float32))
             total -= float(r)
             exc += info["excess_cost"]
             if term or trunc:
@@ -366,13 +366,13 @@ def test_excess_cost_on_random_systems(system, gain_scale) -> None:
     env = gym.make("lqr_gym/LinearQuadratic-v0", A=A, B=B, Q=Q, R=R, horizon=30, units="rl")
     un = env.unwrapped
     p, sol = un.problem, un.optimal_solution
-    obs, _ = env.reset(seed=seed)
+    _, _ = env.reset(seed=seed)
     x0 = un.state
     Kp = gain_scale * sol.K
     total, exc, exited, clipped = 0.0, 0.0, False, False
     for t in range(p.horizon):
         u = Kp[t] @ un.state + sol.k[t]
-        obs, r, term, trunc, info = env.step(u)
+        _obs, r, term, _trunc, info = env.step(u)
         total -= float(r)
         exc += info["excess_cost"]
         clipped |= info["clipped"]

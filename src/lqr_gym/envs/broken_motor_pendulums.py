@@ -53,7 +53,8 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (4,), float64)``: ``(θ₁, θ̇₁, θ₂, θ̇₂)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (4,), float64)`` (the divergence region): ``(θ₁, θ̇₁, θ₂, θ̇₂)`` (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
@@ -69,7 +70,9 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated. There is no infinite-horizon
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`). There is no infinite-horizon
     version of this task.
 
     ## Arguments
@@ -77,6 +80,17 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
     ``gym.make("lqr_gym/BrokenMotorPendulums-v0", broken_x0_std=0.0, g=10.0, l=1.0, m=1.0, dt=0.05,
     Q=None, R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0,
     observe_time=False)``; ``Q``, ``Qf`` ``(4, 4)``, ``R`` ``(2, 2)``, ``x0_*`` on the 4-dimensional state.
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ₁, θ̇₁, θ₂, θ̇₂)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020, 0.0030, fallback median for pendulum 2, which stays at
+    0), u_scale ≈ (0.323, 0.323 — the broken motor's optimal command is 0, so it gets the median), c ≈ 6.27, J* ≈
+    3.85 (24.17 physical), b = 6.5 (exit bound 3.1·10⁻¹⁰), optimal action std at t=0 ≈ (0.14, 0).
+    ``units="physical"`` gives the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

@@ -44,7 +44,8 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` — the pending (clipped) command is part of
+    ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})`` — the pending (clipped)
+    command is part of
     the state (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
@@ -60,13 +61,25 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/DelayedPendulum-v0", g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None, Qf=None,
     horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``; ``Q``, ``Qf``,
     ``x0_mean``, ``x0_cov`` are on the 3-dimensional augmented state (a ``(2, 2)`` ``Q``/``Qf`` is padded).
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020, 0.0030, 0.053), u_scale ≈ 0.371 N·m, c ≈ 8.13, J* ≈ 3.90
+    (31.7 physical), b = 6.5 (exit bound 4.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives
+    the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

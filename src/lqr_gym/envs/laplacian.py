@@ -37,7 +37,7 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: the node states (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (3,), float64)`` (the divergence region): the node states (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -52,12 +52,24 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/Laplacian-v0", horizon=200, noise_cov=None, x0_mean=None, x0_cov=None,
     action_bound=1.0, observe_time=False)``.
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(x₁, x₂, x₃)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (6.81, 6.92, 6.81) (the noise builds the state up), u_scale ≈
+    (1.24, 1.28, 1.24), c ≈ 0.242 (J* capped at 100; 24.16 physical), b = 6.5 (exit bound 3.6·10⁻¹⁰), optimal
+    action std ≈ 0.037 at t=0 and ≈ 0.14 at its largest. ``units="physical"`` gives the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

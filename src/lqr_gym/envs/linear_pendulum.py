@@ -128,7 +128,8 @@ class LinearPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` in rad, rad/s (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` in rad, rad/s (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
@@ -145,13 +146,25 @@ class LinearPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200, i.e. 10 s); never terminated.
+    Truncated after ``horizon`` steps (default 200, i.e. 10 s); ``terminated=True`` (reward includes the exit
+    penalty ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/LinearPendulum-v0", g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None, Qf=None,
     horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``; ``Q``, ``R``,
     ``Qf`` in the standard form, ``x0_mean``/``x0_cov`` override the initial distribution.
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020 rad, 0.0030 rad/s), u_scale ≈ 0.319 N·m, c ≈ 6.27, J* ≈
+    3.85 (24.17 physical), b = 6.5 (exit bound 3.1·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"``
+    gives the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

@@ -14,26 +14,52 @@ Conventions shared by every linear env
   ``e_t ~ N(0, I)`` from the env's ``np_random`` only. The ``e_t`` are drawn in blocks of
   ``min(T, 4096 // n)`` steps — the first right after ``x_0`` in ``reset``, the next when a block is used
   up — so the vector env, drawing the same blocks from each sub-env's generator, needs no per-step loop.
+* Units (``units="rl"`` or ``"physical"``, :mod:`lqr_gym.envs.scaling`): env units are a linear change of
+  the physical ones, ``x_phys = S x``, ``u_phys = u_scale ⊙ u``, ``cost_phys = c · cost``
+  (``env.unwrapped.scales``). Registered tasks default to ``"rl"``, where the scales come from the exact
+  optimum (:func:`~lqr_gym.envs.scaling.rl_scales`: optimal state RMS 1, optimal action's 1σ ≈ 0.14 of the
+  Box, largest expected optimal per-step cost 1 with ``J* ≤ 100``); ``LinearQuadratic-v0`` defaults to
+  ``"physical"`` (the user's own units). ``scales=Scales(...)`` overrides the automatic RL scales.
+  ``env.unwrapped.problem`` is ALWAYS the problem in env units — what the env steps, what agents solve and
+  what ``J*`` (``env.unwrapped.optimal_cost``) comes from; ``env.unwrapped.physical_problem`` is the task in
+  physical units. The scales follow the task's kwargs (``Q``, ``horizon``, ``x0_cov``, ... change them).
 * Reward ``r_t = −c_t(x_t, u_t)`` of the problem (appendix half form, i.e. exactly the cost the solvers
   optimise); the terminal cost ``c_T(x_T)`` is added to the last step's reward. Horizon ``T`` means ``T``
-  stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps (``terminated`` is
-  always ``False``), so the undiscounted return is minus the cost :func:`lqr_gym.solvers.expected_cost`
-  predicts for the policy.
-* Observation = the true state, ``float64`` (both env checkers accept it without a warning and no
-  precision is lost, so agents reading observations see ``env.unwrapped.state`` exactly); with
-  ``observe_time=True`` the normalised time ``t/T`` is appended. The observation Box is finite (±``float32``
-  max, the checkers warn on infinite bounds).
-* Action = the control ``u`` in physical units (a torque for the pendulums). The Box is ``float32``,
-  symmetric, ``[−b, b]``; the env clips to it and counts clips in ``info``. The default ``b`` of every
-  task is 1 — the only bound that both Gymnasium's and Stable-Baselines3's checkers accept without a
-  "normalise your action space" warning — and each task's initial distribution is chosen so the optimal
-  policy never comes close to it. Other bounds work, with that checker warning. The bound is stored rounded
-  to ``float32`` so the Box and the clipping agree exactly.
+  stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps.
+* Divergence region: ``|x_i| ≤ region_i`` (``env.unwrapped.region``, the same physical set in both unit
+  systems, :func:`~lqr_gym.envs.scaling.divergence_region`), chosen so that the union bound on the
+  probability that the optimal closed loop ever leaves it is ``≤ 0.5·10⁻⁹``
+  (``env.unwrapped.exit_probability_bound``). When the next state ``x_τ`` (``τ < T``) leaves it, the episode
+  ends with ``terminated=True`` and the reward includes the **exit penalty** ``J*_τ(x_τ) = ½x_τᵀV_τx_τ +
+  G_τᵀx_τ + W_τ``, the optimal expected cost-to-go (noise trace terms included): leaving hands the rest of
+  the episode over to the optimal controller. By optional stopping the optimal policy's expected return is
+  still exactly ``−J*``, every policy's expected cost is ``≥ J*``, and the return is still minus the cost
+  of the (stopped) policy. (At ``τ = T`` the terminal cost is that value already; ``terminated`` is then
+  set beside ``truncated``.) Nothing can overflow ``float32`` whatever the policy does.
+* Observation = the true state, ``float64``: the analytic agents must see the exact state
+  (``env.unwrapped.state``), which float32 would round (both checkers accept float64 without a warning);
+  with ``observe_time=True`` the normalised time ``t/T ∈ [0, 1]`` is appended. The observation Box IS the
+  divergence region. The observation returned at an exit step (or by ``reset`` from a start outside the
+  region, e.g. ``options={"x0": ...}``) is clipped into the Box; ``env.unwrapped.state`` keeps the true state.
+* Action = the control ``u`` in env units. The Box is ``float32``, symmetric, ``[−b, b]`` with ``b =
+  action_bound`` in env units (default 1: in RL units the optimal action reaches it with probability
+  ``≤ 0.5·10⁻⁹``; in physical units 1 is the task's own bound); the env clips to it and counts clips in
+  ``info``. Other bounds work, with a "normalise your action space" checker warning. The bound is stored
+  rounded to ``float32`` so the Box and the clipping agree exactly.
 * ``render_mode="rgb_array"`` (needs pygame): pendulum tasks draw their pendulum(s), others the state as
   bars. It is accepted so tools that ask for it by default (SB3's ``make_vec_env``) work unchanged.
-* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``cost`` (``= −reward``), ``t`` (index of the
-  stage just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped``
-  (clipped actions so far this episode). ``reset`` returns an empty ``info``.
+* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``exit_cost`` (the exit penalty, 0 unless the
+  step left the region), ``cost`` (``= −reward`` = their sum), ``excess_cost``, ``t`` (index of the stage
+  just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped`` (clipped
+  actions so far this episode). ``reset`` returns an empty ``info``.
+* ``info["excess_cost"]`` is the exact optimal advantage of the action applied (after clipping),
+  ``A*_t(x_t, u_t) = ½ δuᵀ(R_t + B_tᵀV_{t+1}B_t)δu``, ``δu = u_t − K_t x_t − k_t`` (half form; equal to the
+  standard form ``(u − Kx − k)ᵀ(R + BᵀVB)(u − Kx − k)``, cross terms included through ``K``), plus, on an
+  exit step, ``penalty − J*_τ(x_τ)`` (0 for the penalty above). By the performance-difference lemma its
+  episode sum is an unbiased estimate of ``J^π − J*`` for ANY policy (neural, stochastic, recurrent, under
+  noise) and exactly 0 for the optimal one; each term is ``≥ 0``, so its variance is far below that of a
+  difference of Monte Carlo costs. The gains come from one ``solve_lqr`` per env
+  (``env.unwrapped.optimal_solution``) and are folded into the step's single matrix product.
 
 Subclassing
 -----------
@@ -286,8 +312,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``); with
-    ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
+    ``Box(-region, region, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``, clipped into
+    the Box only at an exit); with ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
 
     ## Rewards
 
@@ -301,7 +327,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
 
     ## Episode End
 
-    Truncation after exactly ``T`` steps (``truncated=True``); never terminated.
+    Truncation after exactly ``T`` steps (``truncated=True``); ``terminated=True`` (with the exit penalty
+    ``J*_τ(x_τ)`` in the reward) when the state leaves the divergence region (module docstring).
 
     ## Arguments
 
@@ -319,6 +346,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
     * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
     * ``render_mode``: ``None`` or ``"rgb_array"``.
+    * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale).
+    * ``scales``: an explicit :class:`~lqr_gym.envs.scaling.Scales` (with ``units="rl"``).
 
     Bad values raise :class:`~lqr_gym.errors.InvalidArgumentError` (a ``ValueError``) naming the argument.
 
@@ -972,6 +1001,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             stepping = True
         synced = self._t_sync >= 0 and not resetting
         terminal = None
+        exited: NDArray[np.bool_]
         if stepping:
             if kern.noisy:
                 B = kern.block
@@ -1006,7 +1036,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             np.abs(W[:n], out=self._absbuf)
             np.greater(self._absbuf, self._region_col, out=self._gtbuf)
             if self._gtbuf.any():
-                exited = self._gtbuf.any(axis=0)
+                exited = np.asarray(self._gtbuf.any(axis=0), dtype=np.bool_)
                 if rows is not None:
                     exited[rows] = False
                 any_exit = bool(exited.any())

@@ -133,6 +133,18 @@ class LinearTrackingEnv(LinearQuadraticEnv):
       ``amplitude=0`` gives the zero reference, i.e. ``LinearPendulum-v0`` (same ``Q, R, T``).
     * ``noise_cov``: optional process noise ``Σ`` (2.5.2); the optimum stays exact (trace term (2.5.8)).
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.060, 0.047) (the reference's size), u_scale ≈ 0.674 N·m
+    (mostly the reference torque), c ≈ 6.28, J* ≈ 4.00 (25.1 physical), b = 2.0 (the floor; exit bound
+    1.8·10⁻¹⁵⁴), optimal action std at t=0 ≈ 0.067. ``env.unwrapped.reference``,
+    ``tracking_Q``/``tracking_R``/``tracking_Qf`` are in env units (``physical_reference`` keeps the original).
+    ``units="physical"`` gives the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+
     ## Version History
 
     * v0: initial version.
@@ -186,17 +198,23 @@ class LinearTrackingEnv(LinearQuadraticEnv):
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
             units=units, scales=scales,
         )
-        self.reference: Reference = ref
-        """The reference ``(x*, u*)``: ``x_ref (T+1, 2)``, ``u_ref (T, 1)`` (unpacks as a pair)."""
+        sc = self.scales
+        self.physical_reference: Reference = ref
+        """The reference in physical units."""
+        self.reference: Reference = ref if sc.is_identity else Reference(
+            ref.x / sc.state, ref.u / sc.action, dt=ref.dt, wrap=ref.wrap, name=ref.name, meta=dict(ref.meta)
+        )
+        """The reference ``(x*, u*)`` in env units: ``x_ref (T+1, 2)``, ``u_ref (T, 1)`` (unpacks as a pair)."""
         self.tracking_cost_form: TrackingCostForm = form
         """``"2.3.8"`` or ``"2.3.9"``: the cost the rewards pay."""
         d = pendulum_defaults(2, Q, R, None, None)
-        self.tracking_Q = np.array(as_finite_array("Q", d["Q"]))
-        """State weight ``Q`` of (2.3.8)/(2.3.9) (standard form)."""
-        self.tracking_R = np.array(as_finite_array("R", d["R"])).reshape(1, 1)
-        """Control weight ``R`` (standard form)."""
-        self.tracking_Qf = None if Qf is None else np.array(as_finite_array("Qf", Qf))
-        """Terminal weight on ``x_T − x*_T`` or ``None``."""
+        S, D = np.diag(sc.state), np.diag(sc.action)
+        self.tracking_Q = S @ np.array(as_finite_array("Q", d["Q"])) @ S / sc.cost
+        """State weight ``Q`` of (2.3.8)/(2.3.9) (standard form, env units: ``S Q S / c``)."""
+        self.tracking_R = D @ np.array(as_finite_array("R", d["R"])).reshape(1, 1) @ D / sc.cost
+        """Control weight ``R`` (standard form, env units: ``D R D / c``)."""
+        self.tracking_Qf = None if Qf is None else S @ np.array(as_finite_array("Qf", Qf)) @ S / sc.cost
+        """Terminal weight on ``x_T − x*_T`` or ``None`` (env units)."""
 
     @property
     def x_ref(self) -> np.ndarray:

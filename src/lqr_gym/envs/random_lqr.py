@@ -75,7 +75,7 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (n,), float64)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (n,), float64)`` (the divergence region) (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -89,12 +89,24 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/RandomLQR-v0", n=4, k=2, system_seed=0, spectral_radius=1.05, horizon=200,
     x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: for the defaults (n=4, k=2, system_seed=0): s ≈ (0.054, 0.054, 0.054,
+    0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound 3.4·10⁻¹⁰), optimal
+    action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

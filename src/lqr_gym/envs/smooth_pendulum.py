@@ -61,7 +61,8 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
@@ -75,7 +76,9 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
@@ -83,6 +86,16 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
     Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``: ``Q`` is
     the ``(2, 2)`` pendulum weight, ``R`` and ``smoothness`` scalars or ``(1, 1)``; ``Qf``, ``x0_mean``,
     ``x0_cov`` are on the augmented state (``Qf`` may be ``(2, 2)``, then padded).
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020, 0.0024, 0.031), u_scale ≈ 0.218 N·m, c ≈ 8.90, J* ≈ 4.68
+    (41.7 physical), b = 7.0 (exit bound 1.9·10⁻¹¹), optimal action std at t=0 ≈ 0.077. ``units="physical"`` gives
+    the task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 

@@ -45,7 +45,8 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``, recommended).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if
+    ``observe_time``, recommended).
 
     ## Rewards
 
@@ -58,12 +59,24 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/TimeVaryingPendulum-v0", l=1.0, l_end=0.5, g=10.0, m=1.0, dt=0.05, Q=None,
     R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in
+    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
+    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020, 0.0030), u_scale ≈ 0.315 N·m, c ≈ 6.16, J* ≈ 3.90 (24.0
+    physical), b = 6.5 (exit bound 3.2·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the
+    task in the physical
+    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
 
     ## Version History
 
