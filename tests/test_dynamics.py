@@ -148,7 +148,7 @@ def test_pendulum_jacobian_at_upright_equals_linear_pendulum_env(params):
     import lqr_gym  # noqa: F401 - registers the envs
 
     assert importlib.util.find_spec("lqr_gym.envs.linear_pendulum") is not None
-    env = gym.make("lqr_gym/LinearPendulum-v0", **params)
+    env = gym.make("lqr_gym/LinearPendulum-v0", units="physical", **params)
     problem = env.unwrapped.problem
     A, B = PendulumModel(**params).jacobians(np.zeros(2), np.zeros(1))
     if not params:

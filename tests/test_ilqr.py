@@ -111,7 +111,7 @@ class CrossTermCost(Cost):
 
 @pytest.fixture(scope="module")
 def linear_pendulum() -> LQProblem:
-    env = gym.make("lqr_gym/LinearPendulum-v0")
+    env = gym.make("lqr_gym/LinearPendulum-v0", units="physical")  # the pendulum model is physical
     problem = env.unwrapped.problem
     env.close()
     return problem

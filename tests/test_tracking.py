@@ -37,7 +37,7 @@ from lqr_gym.reference import (
 )
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost
 
-LT = "lqr_gym/LinearTracking-v0"
+LT = "lqr_gym/LinearTracking-v0"  # its tests check the physical tracking cost: units="physical"
 PT = "lqr_gym/PendulumTracking-v0"
 NO_NOISE: dict[str, Any] = {"noise_std": 0.0, "x0_std": 0.0}
 
@@ -67,7 +67,7 @@ def rollout(env: gym.Env[Any, Any], agent: Any, seed: int | None = None,
 @pytest.mark.parametrize("cost", ["2.3.8", "2.3.9"])
 def test_problem_and_rewards_are_the_tracking_cost(cost: str) -> None:
     Qf = np.diag([3.0, 1.0]) * 1e5
-    env = gym.make(LT, cost=cost, Qf=Qf, horizon=30)
+    env = gym.make(LT, units="physical", cost=cost, Qf=Qf, horizon=30)
     base = env.unwrapped
     x_ref, u_ref = base.reference
     Q, R = base.tracking_Q, base.tracking_R
@@ -99,7 +99,7 @@ def test_problem_and_rewards_are_the_tracking_cost(cost: str) -> None:
 @pytest.mark.parametrize("cost", ["2.3.8", "2.3.9"])
 def test_tracking_agent_equals_lqr_on_the_env_problem(cost: str) -> None:
     """(2.3.10) in ũ = u − u* (TrackingLQRAgent) and the linear-term form in u (LQRAgent) agree exactly."""
-    env = gym.make(LT, cost=cost, Qf=1e5 * np.eye(2), noise_cov=1e-6 * np.eye(2), profile="smooth_step")
+    env = gym.make(LT, units="physical", cost=cost, Qf=1e5 * np.eye(2), noise_cov=1e-6 * np.eye(2), profile="smooth_step")
     trk, lqr = TrackingLQRAgent.from_env(env), LQRAgent.from_env(env)
     np.testing.assert_allclose(trk.K, lqr.K, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(trk.k, lqr.k, rtol=1e-9, atol=1e-10)
@@ -109,7 +109,7 @@ def test_tracking_agent_equals_lqr_on_the_env_problem(cost: str) -> None:
 
 @pytest.mark.parametrize("cost", ["2.3.8", "2.3.9"])
 def test_monte_carlo_cost_matches_the_analytic_optimum(cost: str) -> None:
-    agent = TrackingLQRAgent.from_env(gym.make(LT, cost=cost))
+    agent = TrackingLQRAgent.from_env(gym.make(LT, units="physical", cost=cost))
     j_star = agent.expected_cost()
     res = evaluate(agent, LT, env_kwargs={"cost": cost}, n_episodes=120, n_envs=4, seed=3)
     assert res.ci_low <= j_star <= res.ci_high, (res.mean_cost, res.ci_low, res.ci_high, j_star)
@@ -118,14 +118,14 @@ def test_monte_carlo_cost_matches_the_analytic_optimum(cost: str) -> None:
 
 def test_monte_carlo_cost_of_replay_matches_its_exact_open_loop_cost() -> None:
     kw = {"horizon": 40}
-    agent = ReplayAgent.from_env(gym.make(LT, **kw))
+    agent = ReplayAgent.from_env(gym.make(LT, units="physical", **kw))
     res = evaluate(agent, LT, env_kwargs=kw, n_episodes=200, n_envs=4, seed=5)
     assert res.ci_low <= agent.expected_cost() <= res.ci_high
 
 
 def test_zero_reference_reproduces_the_regulator() -> None:
     kw = {"horizon": 120, "Q": np.diag([2.0, 0.5]), "R": [[0.3]]}
-    tracking = gym.make(LT, amplitude=0.0, **kw)
+    tracking = gym.make(LT, units="physical", amplitude=0.0, **kw)
     regulator = gym.make("lqr_gym/LinearPendulum-v0", x0_cov=tracking.unwrapped.problem.x0_cov, **kw)
     trk, lqr = TrackingLQRAgent.from_env(tracking), LQRAgent.from_env(regulator)
     np.testing.assert_allclose(trk.K, lqr.K, rtol=1e-12, atol=1e-12)
@@ -135,7 +135,7 @@ def test_zero_reference_reproduces_the_regulator() -> None:
 
 
 def test_the_two_cost_forms_have_different_optima() -> None:
-    e8, e9 = gym.make(LT, cost="2.3.8"), gym.make(LT, cost="control")
+    e8, e9 = gym.make(LT, units="physical", cost="2.3.8"), gym.make(LT, units="physical", cost="control")
     p8, p9 = e8.unwrapped.problem, e9.unwrapped.problem
     a8, a9 = TrackingLQRAgent.from_env(e8), TrackingLQRAgent.from_env(e9)
     # Same Q, R: the same feedback gains; different feedforward (2.3.8 pays for u − u*, 2.3.9 for u).
@@ -163,7 +163,7 @@ def test_the_two_cost_forms_have_different_optima() -> None:
 
 @pytest.mark.parametrize("profile", ["raised_cosine", "sine", "smooth_step"])
 def test_optimum_never_clips_and_follows_the_profile(profile: str) -> None:
-    env = gym.make(LT, profile=profile)
+    env = gym.make(LT, units="physical", profile=profile)
     agent = TrackingLQRAgent.from_env(env)
     for seed in range(3):
         x, u, _, info = rollout(env, agent, seed=seed)
@@ -194,7 +194,7 @@ def test_make_vec_builds_the_tracking_task_and_matches_single_envs() -> None:
         returns += r
     assert trunc.all()
     for i in range(3):
-        env = gym.make(LT, cost="2.3.9", horizon=50)
+        env = gym.make(LT, units="physical", cost="2.3.9", horizon=50)
         _, _, cost, _ = rollout(env, agent, seed=10 + i)
         assert -returns[i] == pytest.approx(cost, rel=1e-10)
     venv.close()
@@ -202,16 +202,16 @@ def test_make_vec_builds_the_tracking_task_and_matches_single_envs() -> None:
 
 def test_env_arguments_are_checked() -> None:
     with pytest.raises(InvalidArgumentError, match="cost"):
-        gym.make(LT, cost="2.3.7")
+        gym.make(LT, units="physical", cost="2.3.7")
     with pytest.raises(InvalidArgumentError, match="reference"):
-        gym.make(LT, reference=(np.zeros((11, 2)), np.zeros((10, 1))), amplitude=0.1)
+        gym.make(LT, units="physical", reference=(np.zeros((11, 2)), np.zeros((10, 1))), amplitude=0.1)
     with pytest.raises(InvalidArgumentError, match="horizon"):
-        gym.make(LT, reference=(np.zeros((11, 2)), np.zeros((10, 1))), horizon=20)
+        gym.make(LT, units="physical", reference=(np.zeros((11, 2)), np.zeros((10, 1))), horizon=20)
     with pytest.raises(InvalidArgumentError, match="x_ref"):
-        gym.make(LT, reference=(np.zeros((10, 2)), np.zeros((10, 1))))
+        gym.make(LT, units="physical", reference=(np.zeros((10, 2)), np.zeros((10, 1))))
     with pytest.raises(InvalidArgumentError, match="profile"):
-        gym.make(LT, profile="square")
-    env = gym.make(LT, reference=(np.full((11, 2), 0.01), np.zeros((10, 1))))
+        gym.make(LT, units="physical", profile="square")
+    env = gym.make(LT, units="physical", reference=(np.full((11, 2), 0.01), np.zeros((10, 1))))
     assert env.unwrapped.horizon == 10 and env.unwrapped.problem.x0_mean.tolist() == [0.01, 0.01]
 
 
