@@ -108,6 +108,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="override zoo hyperparameters for every algorithm")
     p.add_argument("--eval-seed", type=int, default=None, metavar="S",
                    help="seed of the evaluation episodes shared by all agents")
+    p.add_argument("--evaluator", choices=("batched", "sb3"), default="batched",
+                   help="batched: all episodes in one native vector env (default); sb3: stable-baselines3's "
+                        "evaluate_policy, the reference path (same seeds, same per-episode costs)")
     p.add_argument("--curve-points", type=int, default=10, metavar="N",
                    help="learning-curve evaluations per run (default 10)")
     p.add_argument("--curve-episodes", type=int, default=20, metavar="N",
@@ -145,6 +148,7 @@ def build_config(args: argparse.Namespace) -> Any:
         hyperparams=parse_hyperparam_overrides(args.hyperparams),
         zoo_dir=args.zoo,
         eval_seed=DEFAULT_EVAL_SEED if args.eval_seed is None else args.eval_seed,
+        evaluator=args.evaluator,
         curve_points=args.curve_points,
         curve_episodes=args.curve_episodes,
     )

@@ -181,6 +181,9 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--n-envs must be at least 1, got {args.n_envs}")
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    if args.evaluator == "batched" and (args.n_envs != 1 or args.subproc):
+        raise CLIError("--n-envs and --subproc are options of --evaluator sb3 (the batched evaluator runs "
+                       "every episode in one vector env)")
     env_id, env = make_env(args.env, env_kwargs)
     try:
         resolved = resolve_agent(args.agent, env)
@@ -190,21 +193,28 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(problem, LQProblem):
             from lqr_gym.agents.lqr import LQRAgent
 
-            j_star = LQRAgent.from_env(env).expected_cost()
+            optimal = getattr(env.unwrapped, "optimal_cost", None)
+            j_star = float(optimal) if optimal is not None else LQRAgent.from_env(env).expected_cost()
             horizon = problem.horizon
     finally:
         env.close()
 
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
     from lqr_gym.evaluation import evaluate
 
     progress = args.progress if args.progress is not None else (sys.stderr.isatty() and not args.json)
-    result = evaluate(
-        resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes, seed=args.seed,
-        n_envs=args.n_envs, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv, progress=progress,
-    )
+    if args.evaluator == "sb3":
+        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+        result = evaluate(
+            resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes, seed=args.seed,
+            evaluator="sb3", n_envs=args.n_envs, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv,
+            progress=progress,
+        )
+    else:
+        result = evaluate(resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes,
+                          seed=args.seed, progress=progress)
     gap = result.gap(j_star) if j_star not in (None, 0.0) else None
+    exact = result.excess_gap(j_star) if gap is not None and j_star is not None else None
     if args.json:
         payload: dict[str, Any] = {
             "env_id": env_id,
@@ -214,6 +224,7 @@ def run(args: argparse.Namespace) -> int:
             "horizon": horizon,
             **result.to_dict(include_costs=args.costs),
             "j_star": j_star,
+            "exact_gap": None if exact is None else exact.to_dict(),
             "gap": None if gap is None else gap.to_dict(),
             "agent_expected_cost": resolved.analytic_cost,
             "j_star_in_ci": None if j_star is None else result.contains(j_star),
@@ -230,6 +241,11 @@ def run(args: argparse.Namespace) -> int:
     table.add_column(style="bold", no_wrap=True)
     table.add_column(justify="right", no_wrap=True)
     table.add_column(no_wrap=True)
+    if exact is not None:
+        table.add_row("gap (exact)", fmt_pct(exact.value),
+                      f"{pct}% CI [{fmt_pct(exact.ci_low)}, {fmt_pct(exact.ci_high)}]")
+    else:
+        table.add_row("gap (exact)", "—", "no excess_cost on this task")
     table.add_row("mean cost J", fmt(result.mean_cost),
                   f"{pct}% CI [{fmt(result.ci_low)}, {fmt(result.ci_high)}]   (std {fmt(result.std, 4)})")
     if j_star is not None:
@@ -238,7 +254,7 @@ def run(args: argparse.Namespace) -> int:
         table.add_row("optimum J*", "–", "no exact optimum for this task")
     if gap is not None:
         gap_ci = f"{pct}% CI [{fmt_pct(gap.ci_low)}, {fmt_pct(gap.ci_high)}]"
-        table.add_row("gap (J − J*)/J*", fmt_pct(gap.value), gap_ci)
+        table.add_row("MC gap (J − J*)/J*", fmt_pct(gap.value), gap_ci)
     out = console()
     out.print(f"[bold]{env_id}[/bold] · agent [bold]{resolved.label}[/bold] · {result.n_episodes} episodes "
               f"· seed {args.seed}{T}")
@@ -248,8 +264,9 @@ def run(args: argparse.Namespace) -> int:
         inside = result.contains(resolved.analytic_cost)
         verdict = "inside" if inside else "[red]OUTSIDE[/red]"
         out.print(f"analytic cost of this agent: {fmt(resolved.analytic_cost)} — {verdict} the {pct}% CI")
-    out.print("J: SB3 evaluate_policy, cost = −return; Student-t CI; same seeds for every agent",
-              style="dim")
+    how = "SB3 evaluate_policy" if args.evaluator == "sb3" else "batched evaluator (one native vector env)"
+    out.print(f"J: {how}, cost = −return; episode i seeded {args.seed}+i for every agent; Student-t CIs. "
+              "Exact gap: Σ_t info['excess_cost'] = Σ_t A*_t(x_t, u_t), unbiased for J − J*", style="dim")
     return 0
 
 
@@ -257,8 +274,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``evaluate``."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "evaluate", help="Monte Carlo cost of an agent beside the optimum J*",
-        description="Evaluate an agent with stable-baselines3's evaluate_policy on a seeded, Monitor-wrapped "
-        "env: mean episode cost with a 95%% Student-t CI, the analytic optimum J* and the gap (J − J*)/J*.",
+        description="Evaluate an agent on seeded episodes (episode i seeded SEED+i): the exact gap (mean episode "
+        "excess cost / J*, from the env's info['excess_cost']) with its 95%% CI as the headline, the mean episode "
+        "cost with a 95%% Student-t CI, the analytic optimum J* and the Monte Carlo gap (J − J*)/J*.",
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
@@ -266,9 +284,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
                              "lqr_gym agent) or PATH.zip (an SB3 model, e.g. from lqr-gym train)")
     parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
-    parser.add_argument("--n-envs", type=int, default=1, help="parallel sub-envs (default 1)")
-    parser.add_argument("--subproc", action="store_true", help="use SubprocVecEnv for the sub-envs")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of episode 0; episode i is seeded SEED+i (default 0)")
+    parser.add_argument("--evaluator", choices=("batched", "sb3"), default="batched",
+                        help="batched: every episode in one native vector env, one predict per step (default); "
+                             "sb3: stable-baselines3's evaluate_policy, the reference path (same per-episode costs)")
+    parser.add_argument("--n-envs", type=int, default=1, help="with --evaluator sb3: parallel sub-envs (default 1)")
+    parser.add_argument("--subproc", action="store_true", help="with --evaluator sb3: use SubprocVecEnv")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="progress bar on stderr (default: when stderr is a terminal)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -184,8 +184,9 @@ class UnitSpec:
         An RL algorithm of :data:`~lqr_gym.rl.zoo.ALGORITHMS` or an analytic agent of :data:`ANALYTIC_AGENTS`.
     seed
         Training seed (``None`` for analytic agents).
-    env_kwargs, episodes, eval_seed
-        The evaluation protocol (shared by all units of a task).
+    env_kwargs, episodes, eval_seed, evaluator
+        The evaluation protocol (shared by all units of a task); ``evaluator`` is ``"batched"`` or
+        ``"sb3"`` (:data:`lqr_gym.evaluation.EVALUATORS`).
     hyperparams, zoo_source
         The zoo entry (RL only), overrides applied.
     curve_points, curve_episodes
@@ -200,6 +201,7 @@ class UnitSpec:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     episodes: int = 100
     eval_seed: int = DEFAULT_EVAL_SEED
+    evaluator: str = "batched"
     hyperparams: Mapping[str, Any] | None = None
     zoo_source: str = ""
     curve_points: int = 10
@@ -262,12 +264,15 @@ def _eval_stats(res: Any) -> dict[str, Any]:
     import numpy as np
 
     costs = np.asarray(res.costs, dtype=float)
+    excess = getattr(res, "excess_costs", None)
     return {
         "mean_cost": float(res.mean_cost),
         "ci_low": float(res.ci_low),
         "ci_high": float(res.ci_high),
         "n_episodes": int(costs.size),
         "costs": costs.tolist(),
+        # per-episode sums of info["excess_cost"] (exact tasks only): the exact gap's data
+        "excess_costs": None if excess is None else np.asarray(excess, dtype=float).tolist(),
     }
 
 
@@ -288,7 +293,7 @@ def execute_unit(spec: UnitSpec, reporter: UnitReporter | None = None) -> UnitOu
     """
     from lqr_gym.rl.training import EvalProtocol
 
-    protocol = EvalProtocol(spec.task, dict(spec.env_kwargs), spec.episodes, spec.eval_seed)
+    protocol = EvalProtocol(spec.task, dict(spec.env_kwargs), spec.episodes, spec.eval_seed, spec.evaluator)
     base: dict[str, Any] = {
         "format_version": FORMAT_VERSION,
         "key": spec.key,
@@ -443,6 +448,8 @@ class CompareConfig:
         Zoo directory (default: the repository's ``agents/``).
     eval_seed
         Seed of the evaluation episodes.
+    evaluator
+        ``"batched"`` (one native vector env, default) or ``"sb3"`` (SB3's ``evaluate_policy``, the reference).
     curve_points, curve_episodes
         Learning-curve points after ``t = 0`` and episodes per point.
     analytic
@@ -469,6 +476,7 @@ class CompareConfig:
     hyperparams: Mapping[str, Any] = field(default_factory=dict)
     zoo_dir: str | os.PathLike[str] | None = None
     eval_seed: int = DEFAULT_EVAL_SEED
+    evaluator: str = "batched"
     curve_points: int = 10
     curve_episodes: int = 20
     analytic: bool = True
@@ -524,6 +532,12 @@ def validate_config(config: CompareConfig) -> tuple[list[str], Path]:
         raise InvalidArgumentError("curve_episodes", f"must be >= 2, got {config.curve_episodes}")
     if config.episodes < 2:
         raise InvalidArgumentError("episodes", f"must be >= 2 for a confidence interval, got {config.episodes}")
+    from lqr_gym.evaluation import EVALUATORS
+
+    if config.evaluator not in EVALUATORS:
+        raise InvalidArgumentError(
+            "evaluator", f"must be one of {', '.join(EVALUATORS)}, got {config.evaluator!r}"
+        )
     if config.tensorboard is not None:
         import importlib.util
 
@@ -551,6 +565,7 @@ def plan_units(config: CompareConfig, tasks: Sequence[str], out: Path) -> list[U
                       **config.task_env_kwargs.get(given, config.task_env_kwargs.get(task, {}))}
         common: dict[str, Any] = {
             "env_kwargs": env_kwargs, "episodes": config.episodes, "eval_seed": config.eval_seed,
+            "evaluator": config.evaluator,
         }
         if config.analytic:
             units.extend(UnitSpec(task, name, None, **common, curve_episodes=config.curve_episodes)

@@ -11,7 +11,17 @@ where ``J`` is the mean evaluation cost. For an RL algorithm trained with severa
 over seeds of each seed's mean cost and the 95% interval is Student's t over those seed means (the spread
 that matters: training luck); with one seed it is that seed's episode interval.
 
-Two less noisy companions (episode costs of LQR tasks are roughly chi-square: 100 episodes leave a ±25%
+The **headline** is the exact gap, on tasks with an exact optimum::
+
+    excess_gap = mean episode Σ_t info["excess_cost"] / J*
+
+The env reports per step the optimal advantage ``A*_t(x_t, u_t)`` of the applied action. Its episode sum
+is an unbiased estimate of ``J^π − J*`` for any policy (performance-difference lemma, DESIGN.md). Each term is
+``>= 0`` and zero for the optimal policy, so its interval (Student t over episodes, or over seed means for
+several seeds) is far narrower than the Monte Carlo gap's. ``gap`` (the *MC gap*) stays beside it as the
+cross-check. Tasks without the info key (nonlinear ones) show "—".
+
+Two further companions (episode costs of LQR tasks are roughly chi-square: 100 episodes leave a ±25%
 Monte Carlo error on ``J`` itself):
 
 * ``paired_gap = (J − J_ref,MC)/J*`` — against the reference agent's Monte Carlo cost *on the same
@@ -63,6 +73,9 @@ class AgentRow:
     mean_cost: float | None = None
     ci_low: float | None = None
     ci_high: float | None = None
+    excess_gap: float | None = None
+    excess_gap_ci_low: float | None = None
+    excess_gap_ci_high: float | None = None
     gap: float | None = None
     gap_ci_low: float | None = None
     gap_ci_high: float | None = None
@@ -158,6 +171,28 @@ def _paired(
     return float(d.mean()), lo, hi
 
 
+def _excess(r: Mapping[str, Any], J_star: float | None) -> tuple[float, float, float] | None:
+    """Exact gap of one unit: mean episode excess cost ``/ J*`` with the t-interval over episodes."""
+    ex = r.get("excess_costs")
+    if ex is None or J_star is None or not J_star > 0:
+        return None
+    d = np.asarray(ex, dtype=float) / J_star
+    lo, hi = _t_interval(d)
+    return float(d.mean()), lo, hi
+
+
+def _excess_row(per_seed: Sequence[tuple[float, float, float] | None]) -> tuple[float | None, ...]:
+    """Aggregate per-seed exact gaps: one seed keeps its episode interval, several get a t over seeds."""
+    if not per_seed or any(p is None for p in per_seed):
+        return (None, None, None)
+    vals = [p[0] for p in per_seed if p is not None]
+    if len(vals) >= 2:
+        return (float(np.mean(vals)), *_t_interval(vals))
+    first = per_seed[0]
+    assert first is not None
+    return first
+
+
 def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) -> Summary:
     """Aggregate the unit results of ``units`` (a list of :class:`~lqr_gym.rl.compare.UnitSpec`)."""
     from lqr_gym.rl.compare import _task_info
@@ -207,11 +242,13 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
                 notes.append(f"{r.get('label', u.agent)} unavailable: {r.get('reason', '')}")
                 continue
             pg = _paired(r, ref_costs, J_star)
+            xg = _excess_row([_excess(r, J_star if ref_exact else None)])
             exp_cost = r.get("expected_cost")
             ts.rows.append(AgentRow(
                 task=task, agent=u.agent, label=r["label"], kind="analytic", status="ok", J_star=J_star,
                 reference_agent=ref, reference_exact=ref_exact, mean_cost=r["mean_cost"], ci_low=r["ci_low"],
-                ci_high=r["ci_high"], gap=_gap(r["mean_cost"], J_star), gap_ci_low=_gap(r["ci_low"], J_star),
+                ci_high=r["ci_high"], excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
+                gap=_gap(r["mean_cost"], J_star), gap_ci_low=_gap(r["ci_low"], J_star),
                 gap_ci_high=_gap(r["ci_high"], J_star),
                 paired_gap=None if pg is None else pg[0], paired_gap_ci_low=None if pg is None else pg[1],
                 paired_gap_ci_high=None if pg is None else pg[2],
@@ -248,12 +285,14 @@ def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) ->
                     pg_row = (float(np.mean(vals)), *_t_interval(vals))
                 elif pgs[0] is not None:
                     pg_row = pgs[0]
+            xg = _excess_row([_excess(r, J_star if ref_exact else None) for _, r in done])
             exacts = [r.get("expected_cost") for _, r in done]
             exact_mean = (float(np.mean([float(e) for e in exacts if e is not None]))
                           if exacts and all(e is not None for e in exacts) else None)
             ts.rows.append(AgentRow(
                 task=task, agent=algo, label=algo.upper(), kind="rl", status=status, J_star=J_star,
                 reference_agent=ref, reference_exact=ref_exact, mean_cost=mean, ci_low=lo, ci_high=hi,
+                excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
                 gap=_gap(mean, J_star), gap_ci_low=_gap(lo, J_star), gap_ci_high=_gap(hi, J_star),
                 best_seed_gap=_gap(min(means), J_star), n_seeds=len(done),
                 paired_gap=pg_row[0], paired_gap_ci_low=pg_row[1], paired_gap_ci_high=pg_row[2],
@@ -287,21 +326,29 @@ def _fmt_time(x: float | None) -> str:
     return f"{x:.1f} s" if x < 600 else f"{x / 60:.1f} min"
 
 
+def _gap_ci(value: float | None, low: float | None, high: float | None) -> str:
+    if value is None:
+        return "—"
+    return f"{_fmt_gap(value)} [{_fmt_gap(low)}, {_fmt_gap(high)}]"
+
+
 def _cells(r: AgentRow) -> list[str]:
     ci = "—" if r.ci_low is None else f"[{_fmt_cost(r.ci_low)}, {_fmt_cost(r.ci_high)}]"
     label = r.label + (f" ×{r.n_seeds} seeds" if r.kind == "rl" and r.n_seeds > 1 else "")
     steps = "—" if r.kind == "analytic" else f"{r.timesteps:,}"
     wall = _fmt_time(r.train_wall_time_s) if r.kind == "rl" else "—"
-    paired = "—" if r.paired_gap is None else (
-        f"{_fmt_gap(r.paired_gap)} [{_fmt_gap(r.paired_gap_ci_low)}, {_fmt_gap(r.paired_gap_ci_high)}]")
-    return [label, _fmt_cost(r.mean_cost), ci, _fmt_cost(r.J_star), _fmt_gap(r.gap), paired,
-            _fmt_gap(r.exact_gap), steps, wall]
+    paired = _gap_ci(r.paired_gap, r.paired_gap_ci_low, r.paired_gap_ci_high)
+    return [label, _gap_ci(r.excess_gap, r.excess_gap_ci_low, r.excess_gap_ci_high),
+            _gap_ci(r.gap, r.gap_ci_low, r.gap_ci_high), _fmt_cost(r.mean_cost), ci, _fmt_cost(r.J_star),
+            paired, _fmt_gap(r.exact_gap), steps, wall]
 
 
-HEADERS = ["agent", "mean cost", "95% CI", "J*", "gap %", "paired gap % [95% CI]", "exact gap %", "timesteps",
-           "train wall time"]
-EXPLAIN = ("gap = (J − J*)/J*; paired gap = (J − J_ref)/J* with J_ref the reference agent's cost on the same "
-           "episodes; exact gap = analytic cost of a linear policy vs J* (no simulation)")
+HEADERS = ["agent", "gap % [95% CI]", "MC gap % [95% CI]", "mean cost", "95% CI", "J*", "paired gap % [95% CI]",
+           "analytic gap %", "timesteps", "train wall time"]
+EXPLAIN = ("gap = exact gap: mean episode excess cost Σ A*_t(x_t, u_t) (the optimal advantage of each applied "
+           "action, info['excess_cost']) / J*, unbiased for any policy; MC gap = (J − J*)/J*, the Monte Carlo "
+           "cross-check; paired gap = (J − J_ref)/J* with J_ref the reference agent's cost on the same episodes; "
+           "analytic gap = analytic cost of a linear policy vs J* (no simulation)")
 
 
 def render_tables(summary: Summary, console: Any) -> None:
@@ -411,6 +458,7 @@ def write_outputs(
         "timesteps": config.timesteps,
         "episodes": config.episodes,
         "eval_seed": config.eval_seed,
+        "evaluator": getattr(config, "evaluator", "batched"),
         "env_kwargs": dict(config.env_kwargs),
         "task_env_kwargs": {k: dict(v) for k, v in config.task_env_kwargs.items()},
         "hyperparams": dict(config.hyperparams),

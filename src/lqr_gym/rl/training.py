@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, model_kwargs
@@ -77,45 +76,28 @@ class EvalProtocol:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     n_episodes: int = 100
     seed: int = 1_000_003
+    evaluator: str = "batched"
 
     def evaluate(
         self, agent: Any, n_episodes: int | None = None, reporter: ProgressReporter | None = None
     ) -> Any:
-        """Score ``agent`` with :func:`lqr_gym.evaluation.evaluate` (SB3's ``evaluate_policy`` underneath).
+        """Score ``agent`` with :func:`lqr_gym.evaluation.evaluate` (``evaluator``: batched or SB3's).
 
-        One sub-env per episode (``n_envs = n_episodes``, sub-env ``i`` seeded ``seed + i``), so the first
-        ``m`` episodes of any evaluation are the same ``m`` initial states. ``reporter("eval", done, n)``
-        is called as episodes finish.
+        Episode ``i`` is reset with seed ``seed + i`` by both evaluators, so the first ``m`` episodes of any
+        evaluation are the same ``m`` initial states. ``reporter("eval", done, n)`` is called as episodes
+        finish.
         """
         from lqr_gym.evaluation import evaluate
 
         n = self.n_episodes if n_episodes is None else n_episodes
-        wrapper = None if reporter is None else (lambda venv: _EpisodeCounter(venv, reporter, n))
-        return evaluate(
-            agent, self.env_id, env_kwargs=dict(self.env_kwargs), n_episodes=n, seed=self.seed, n_envs=n,
-            wrapper=wrapper,
-        )
-
-
-class _EpisodeCounter(VecEnvWrapper):
-    """Pass-through ``VecEnv`` wrapper reporting finished episodes (evaluation progress)."""
-
-    def __init__(self, venv: Any, reporter: ProgressReporter, total: int) -> None:
-        super().__init__(venv)
-        self.reporter = reporter
-        self.total = total
-        self.done = 0
-
-    def reset(self) -> Any:
-        return self.venv.reset()
-
-    def step_wait(self) -> Any:
-        obs, rewards, dones, infos = self.venv.step_wait()
-        n = int(np.count_nonzero(dones))
-        if n:
-            self.done = min(self.done + n, self.total)
-            self.reporter("eval", self.done, self.total)
-        return obs, rewards, dones, infos
+        on_episodes = None if reporter is None else (lambda done, total: reporter("eval", done, total))
+        if self.evaluator == "sb3":
+            return evaluate(
+                agent, self.env_id, env_kwargs=dict(self.env_kwargs), n_episodes=n, seed=self.seed, n_envs=n,
+                evaluator="sb3", episode_callback=on_episodes,
+            )
+        return evaluate(agent, self.env_id, env_kwargs=dict(self.env_kwargs), n_episodes=n, seed=self.seed,
+                        evaluator=self.evaluator, episode_callback=on_episodes)
 
 
 class NormalizedPolicy:
