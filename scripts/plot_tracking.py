@@ -62,7 +62,7 @@ def measure(n_episodes: int) -> dict[str, Any]:
         agents = {"track": TrackingLQRAgent.from_env(env), "replay": ReplayAgent.from_env(env)}
         row: dict[str, Any] = {"s": s, **kw}
         for name, agent in agents.items():
-            res = evaluate(agent, PT, env_kwargs=kw, n_episodes=n_episodes, n_envs=4, seed=0)
+            res = evaluate(agent, PT, env_kwargs=kw, n_episodes=n_episodes, seed=0)
             finals = [abs(float(wrap_angle(episode(env, agent, seed)["x"][-1, 0]))) for seed in range(n_episodes)]
             row[name] = {"mean_cost": res.mean_cost, "ci_low": res.ci_low, "ci_high": res.ci_high,
                          "final_abs_theta_mean": float(np.mean(finals)),
@@ -80,7 +80,7 @@ def measure(n_episodes: int) -> dict[str, Any]:
         env = gym.make(LT, cost=cost)
         agent = TrackingLQRAgent.from_env(env)
         other = TrackingLQRAgent.from_env(gym.make(LT, cost="2.3.9" if cost == "2.3.8" else "2.3.8"))
-        res = evaluate(agent, LT, env_kwargs={"cost": cost}, n_episodes=200, n_envs=4, seed=0)
+        res = evaluate(agent, LT, env_kwargs={"cost": cost}, n_episodes=200, seed=0)
         out["linear_tracking"][cost] = {
             "J_star": agent.expected_cost(), "mc_mean": res.mean_cost, "mc_ci": [res.ci_low, res.ci_high],
             "lqr_agent_J": LQRAgent.from_env(env).expected_cost(),

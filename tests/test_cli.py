@@ -118,7 +118,7 @@ def test_evaluate_table_shows_j_star_ci_and_gap(capsys: pytest.CaptureFixture[st
                         "--no-progress"], capsys)
     assert code == 0, out
     for needle in ("agent lqr", "20 episodes", "mean cost J", "95% CI", "optimum J*", fmt(j_star(horizon=30)),
-                   "gap (J − J*)/J*", "inside the 95% CI"):
+                   "MC gap (J − J*)/J*", "gap (exact)", "inside the 95% CI"):
         assert needle in out, needle
     assert max(len(line) for line in out.splitlines()) <= 100  # fits a README / terminal
 
@@ -139,6 +139,17 @@ def test_evaluate_json_matches_the_library(capsys: pytest.CaptureFixture[str]) -
     assert data["agent_expected_cost"] == pytest.approx(agent.expected_cost(), rel=1e-12)
     assert data["gap"]["gap"] == pytest.approx(ref.gap(data["j_star"]).value)
     assert data["j_star_in_ci"] is True
+    assert data["evaluator"] == "batched"
+    exact = ref.excess_gap(data["j_star"])
+    assert data["exact_gap"] == (None if exact is None else pytest.approx(exact.to_dict()))
+    # the reference path: SB3's evaluate_policy on the same per-episode seeds
+    code, out, _ = run(["evaluate", PEND, "--agent", "lqr-inf", "--episodes", "12", "--seed", "4", "--json",
+                        "--costs", "--env-kwargs", "horizon=25", "--evaluator", "sb3", "--n-envs", "3"], capsys)
+    assert code == 0
+    sb3 = json.loads(out)
+    assert sb3["evaluator"] == "sb3" and sb3["costs"] == [round(c, 6) for c in data["costs"]]
+    code, _, err = run(["evaluate", PEND, "--episodes", "4", "--n-envs", "2"], capsys)
+    assert code != 0 and "--evaluator sb3" in err
 
 
 def test_evaluate_a_saved_agent_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

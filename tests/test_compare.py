@@ -93,7 +93,7 @@ def test_outputs_written(serial: compare_mod.CompareRun) -> None:
     out = serial.out
     assert (out / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "results.md").read_text()
-    assert "| agent | mean cost | 95% CI | J* | gap % |" in md and "exact optimum" in md
+    assert "| agent | gap % [95% CI] | MC gap % [95% CI] | mean cost | 95% CI | J* |" in md and "exact optimum" in md
     assert (out / "models/LinearPendulum-v0/ppo_seed1.zip").is_file()
     assert not list(out.rglob("*.tmp")), "temporary files left behind"
     doc = json.loads((out / "results.json").read_text())
@@ -256,7 +256,55 @@ def test_cli_compare_analytic_only_prints_table(tmp_path: Path, capsys: pytest.C
                  "--env-kwargs", "horizon=50"])
     out = capsys.readouterr().out
     assert code == 0
-    assert "LQR (exact optimum)" in out and "J*" in out and "gap %" in out
+    assert "LQR (exact optimum)" in out and "J*" in out and "gap %" in out and "MC gap" in out
     j_star = LQRAgent.from_env(gym.make(TASK, horizon=50)).expected_cost()
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["tasks"][0]["J_star"] == pytest.approx(j_star, rel=1e-12)
+
+
+def test_summary_reports_the_exact_gap_with_its_interval_beside_the_mc_gap() -> None:
+    """Units carrying per-episode excess costs: the exact gap is mean/J* with a t-interval (over episodes for
+    one unit, over seed means for several), next to the Monte Carlo gap; a unit without them shows none."""
+    from scipy import stats
+
+    from lqr_gym.rl.results import markdown_tables, summarize
+
+    rng = np.random.default_rng(0)
+    j_star = 20.0
+    lqr = compare_mod.UnitSpec(TASK, "lqr", None, episodes=50)
+    ppo = [compare_mod.UnitSpec(TASK, "ppo", s, episodes=50, hyperparams={}) for s in (0, 1, 2)]
+    ars = compare_mod.UnitSpec(TASK, "ars", 0, episodes=50, hyperparams={})
+
+    def unit(costs: np.ndarray, excess: np.ndarray | None, **extra: Any) -> dict[str, Any]:
+        lo, hi = stats.t.interval(0.95, costs.size - 1, loc=costs.mean(), scale=stats.sem(costs))
+        return {"status": "ok", "label": "x", "mean_cost": float(costs.mean()), "ci_low": float(lo),
+                "ci_high": float(hi), "n_episodes": costs.size, "costs": costs.tolist(),
+                "excess_costs": None if excess is None else excess.tolist(), "timesteps": 10,
+                "train_wall_time_s": 1.0, **extra}
+
+    base = rng.gamma(2.0, 10.0, size=50)
+    results = {lqr.key: unit(base, np.zeros(50), expected_cost=j_star)}
+    excess = {u.key: rng.gamma(2.0, 0.5 + u.seed, size=50) for u in ppo}  # type: ignore[operator]
+    for u in ppo:
+        results[u.key] = unit(base + excess[u.key], excess[u.key])
+    results[ars.key] = unit(base + 1.0, None)
+    summary = summarize([lqr, *ppo, ars], results)
+    rows = {r.agent: r for r in summary.rows()}
+    assert rows["lqr"].excess_gap == 0.0 and rows["lqr"].excess_gap_ci_high == 0.0
+    seed_gaps = [excess[u.key].mean() / j_star for u in ppo]
+    lo, hi = stats.t.interval(0.95, 2, loc=np.mean(seed_gaps), scale=stats.sem(seed_gaps))
+    r = rows["ppo"]
+    assert r.excess_gap == pytest.approx(np.mean(seed_gaps), rel=1e-12)
+    assert (r.excess_gap_ci_low, r.excess_gap_ci_high) == (pytest.approx(lo, rel=1e-9), pytest.approx(hi, rel=1e-9))
+    assert r.gap == pytest.approx((r.mean_cost - j_star) / j_star, rel=1e-12)  # the MC gap stays beside it
+    assert rows["ars"].excess_gap is None and rows["ars"].gap is not None
+    one = summarize([lqr, ppo[0]], results).rows()[1]
+    e = excess[ppo[0].key] / j_star
+    lo1, hi1 = stats.t.interval(0.95, 49, loc=e.mean(), scale=stats.sem(e))
+    assert (one.excess_gap_ci_low, one.excess_gap_ci_high) == (pytest.approx(lo1, rel=1e-9),
+                                                               pytest.approx(hi1, rel=1e-9))
+    md = markdown_tables(summary)
+    ppo_line = next(line for line in md.splitlines() if line.startswith("| PPO"))
+    assert ppo_line.split(" | ")[1] == f"{100 * r.excess_gap:+.2f}% [{100 * lo:+.2f}%, {100 * hi:+.2f}%]"
+    ars_line = next(line for line in md.splitlines() if line.startswith("| ARS"))
+    assert ars_line.split(" | ")[1] == "—"

@@ -97,7 +97,8 @@ class Recorder:
 
 def _run(agent: Any, env_id: str, kwargs: dict[str, Any], **kw: Any) -> tuple[EvaluationResult, Recorder]:
     rec = Recorder(agent)
-    result = evaluate(rec, env_id, env_kwargs=kwargs, n_episodes=N_EPISODES, seed=SEED, callback=rec.callback, **kw)
+    result = evaluate(rec, env_id, env_kwargs=kwargs, n_episodes=N_EPISODES, seed=SEED, callback=rec.callback,
+                      evaluator="sb3", **kw)
     return result, rec
 
 
@@ -185,14 +186,17 @@ def test_deterministic_task_with_fixed_x0_has_a_zero_width_interval() -> None:
 def test_dummy_and_subproc_vec_envs_give_the_same_episodes() -> None:
     kw = {"horizon": HORIZON}
     agent = LQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0", **kw))
-    single = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs=kw, n_episodes=5, seed=3, n_envs=1)
-    dummy = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs=kw, n_episodes=5, seed=3, n_envs=2)
+    sb3 = {"evaluator": "sb3"}
+    single = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs=kw, n_episodes=5, seed=3, n_envs=1, **sb3)
+    dummy = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs=kw, n_episodes=5, seed=3, n_envs=2, **sb3)
     subproc = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs=kw, n_episodes=5, seed=3, n_envs=2,
-                       vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
+                       vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"}, **sb3)
     # an odd episode count over 2 envs: one sub-env runs an extra, discarded episode without overrunning T
     np.testing.assert_array_equal(np.sort(dummy.costs), np.sort(subproc.costs))
     assert np.all(dummy.lengths == HORIZON)
-    assert single.costs[0] == dummy.costs[0]  # sub-env 0 sees seed 3 in both
+    # every episode is reseeded (episode i: seed 3 + i) and put back in seed order, whatever n_envs
+    np.testing.assert_array_equal(single.costs, dummy.costs)
+    np.testing.assert_array_equal(dummy.costs, subproc.costs)
     assert dummy.contains(agent.expected_cost())
 
 
@@ -239,11 +243,15 @@ def test_progress_bar_and_factory(capfd: pytest.CaptureFixture[str]) -> None:
 
     agent = LQRAgent.from_env(factory(horizon=10))
     by_factory = evaluate(agent, factory, env_kwargs={"horizon": 10}, n_episodes=4, seed=2, vec_env_cls=DummyVecEnv,
-                          progress=True)
+                          progress=True, evaluator="sb3")
     err = capfd.readouterr().err
     assert "evaluating on env" in err and "/4 [" in err  # tqdm throttles redraws, so not always "4/4"
-    by_id = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs={"horizon": 10}, n_episodes=4, seed=2)
+    by_id = evaluate(agent, "lqr_gym/LinearPendulum-v0", env_kwargs={"horizon": 10}, n_episodes=4, seed=2,
+                     evaluator="sb3")
     np.testing.assert_array_equal(by_factory.costs, by_id.costs)
+    batched = evaluate(agent, factory, env_kwargs={"horizon": 10}, n_episodes=4, seed=2, progress=True)
+    assert "evaluating on env" in capfd.readouterr().err
+    assert [round(c, 6) for c in batched.costs] == by_id.costs.tolist()
 
 
 def test_evaluate_refuses_bad_arguments() -> None:

@@ -111,7 +111,7 @@ def test_tracking_agent_equals_lqr_on_the_env_problem(cost: str) -> None:
 def test_monte_carlo_cost_matches_the_analytic_optimum(cost: str) -> None:
     agent = TrackingLQRAgent.from_env(gym.make(LT, cost=cost))
     j_star = agent.expected_cost()
-    res = evaluate(agent, LT, env_kwargs={"cost": cost}, n_episodes=120, n_envs=4, seed=3)
+    res = evaluate(agent, LT, env_kwargs={"cost": cost}, n_episodes=120, n_envs=4, evaluator="sb3", seed=3)
     assert res.ci_low <= j_star <= res.ci_high, (res.mean_cost, res.ci_low, res.ci_high, j_star)
     assert np.all(res.lengths == 200)
 
@@ -119,7 +119,7 @@ def test_monte_carlo_cost_matches_the_analytic_optimum(cost: str) -> None:
 def test_monte_carlo_cost_of_replay_matches_its_exact_open_loop_cost() -> None:
     kw = {"horizon": 40}
     agent = ReplayAgent.from_env(gym.make(LT, **kw))
-    res = evaluate(agent, LT, env_kwargs=kw, n_episodes=200, n_envs=4, seed=5)
+    res = evaluate(agent, LT, env_kwargs=kw, n_episodes=200, n_envs=4, evaluator="sb3", seed=5)
     assert res.ci_low <= agent.expected_cost() <= res.ci_high
 
 
@@ -352,8 +352,8 @@ def test_tracking_reaches_and_holds_upright_where_replay_does_not() -> None:
         assert abs(wrap_angle(x_r[-1, 0])) > 0.5 and np.max(np.abs(wrap_angle(x_r[demo_T:, 0]))) > 1.0
         assert info["n_clipped"] <= 5
     # Costs through SB3's evaluate_policy on the same seeded episodes.
-    j_trk = evaluate(trk, PT, n_episodes=16, n_envs=4, seed=0)
-    j_rep = evaluate(rep, PT, n_episodes=16, n_envs=4, seed=0)
+    j_trk = evaluate(trk, PT, n_episodes=16, n_envs=4, evaluator="sb3", seed=0)
+    j_rep = evaluate(rep, PT, n_episodes=16, n_envs=4, evaluator="sb3", seed=0)
     assert j_rep.mean_cost > 3 * j_trk.mean_cost
     assert j_rep.mean_cost > 100 * j_trk.mean_cost  # in fact far more than "several times"
 
