@@ -636,7 +636,9 @@ def _evaluate_sb3(
     # evaluate_policy gives sub-env j the first (N + j) // n of its episodes: number them contiguously.
     targets = [(N + j) // n for j in range(n)]
     firsts = np.concatenate([[0], np.cumsum(targets)[:-1]]).astype(int).tolist()
-    thunks = [functools.partial(_sb3_episode_env, factory, kwargs, firsts[j], seed) for j in range(n)]
+    thunks: list[Callable[[], gym.Env[Any, Any]]] = [
+        functools.partial(_sb3_episode_env, factory, kwargs, firsts[j], seed) for j in range(n)
+    ]
     venv = (vec_env_cls or DummyVecEnv)(thunks, **(vec_env_kwargs or {}))
     records: list[dict[str, Any]] = []
     try:

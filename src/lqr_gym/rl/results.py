@@ -177,7 +177,7 @@ def _excess(r: Mapping[str, Any], J_star: float | None) -> tuple[float, float, f
     if ex is None or J_star is None or not J_star > 0:
         return None
     d = np.asarray(ex, dtype=float) / J_star
-    lo, hi = _t_interval(d)
+    lo, hi = _t_interval(d.tolist())
     return float(d.mean()), lo, hi
 
 
