@@ -81,11 +81,19 @@ def _ppo(env_id: str, kw: dict[str, Any]) -> Any:
 def _plain_sb3_costs(agent: Any, env_id: str, kw: dict[str, Any], n: int, seed: int) -> np.ndarray:
     """SB3 alone: one Monitor-wrapped sub-env per episode, sub-env i seeded seed + i."""
     venv = make_vec_env(env_id, n_envs=n, seed=seed, env_kwargs=kw)
-    rewards, lengths = evaluate_policy(agent, venv, n_eval_episodes=n, deterministic=True,
-                                       return_episode_rewards=True, warn=False)
+    finished: list[int] = []  # sub-env of each recorded episode, in SB3's completion order
+
+    def record(local_vars: dict[str, Any], _: dict[str, Any]) -> None:
+        if local_vars["done"] and "episode" in local_vars["info"]:
+            finished.append(int(local_vars["i"]))
+
+    rewards, _lengths = evaluate_policy(agent, venv, n_eval_episodes=n, deterministic=True,
+                                        return_episode_rewards=True, warn=False, callback=record)
     venv.close()
-    assert len(set(lengths)) == 1  # equal lengths: SB3's completion order is the sub-env order
-    return -np.asarray(rewards, dtype=np.float64)
+    assert sorted(finished) == list(range(n))  # each sub-env ran exactly one recorded episode
+    costs = np.empty(n)
+    costs[finished] = -np.asarray(rewards, dtype=np.float64)
+    return costs
 
 
 def _monitor_rounded(costs: np.ndarray) -> list[float]:
@@ -133,7 +141,8 @@ def test_batched_gives_evaluate_policys_costs_episode_by_episode(env_id: str, kw
         assert sb3.lengths.tolist() == batched.lengths.tolist()
         assert sb3.evaluator == "sb3"
     assert batched.evaluator == "batched" and batched.seed == seed
-    assert batched.excess_costs is None  # these envs do not report info["excess_cost"] (no exact gap here)
+    if batched.excess_costs is not None and which == "lqr":  # tasks reporting info["excess_cost"]
+        np.testing.assert_allclose(batched.excess_costs, 0.0, atol=1e-9)
 
 
 def test_batches_and_chunks_do_not_change_the_episodes() -> None:
