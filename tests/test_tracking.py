@@ -127,7 +127,9 @@ def test_monte_carlo_cost_of_replay_matches_its_exact_open_loop_cost() -> None:
 def test_zero_reference_reproduces_the_regulator() -> None:
     kw = {"horizon": 120, "Q": np.diag([2.0, 0.5]), "R": [[0.3]]}
     tracking = gym.make(LT, units="physical", amplitude=0.0, **kw)
-    regulator = gym.make("lqr_gym/LinearPendulum-v0", x0_cov=tracking.unwrapped.problem.x0_cov, **kw)
+    regulator = gym.make(
+        "lqr_gym/LinearPendulum-v0", units="physical", x0_cov=tracking.unwrapped.problem.x0_cov, **kw
+    )
     trk, lqr = TrackingLQRAgent.from_env(tracking), LQRAgent.from_env(regulator)
     np.testing.assert_allclose(trk.K, lqr.K, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(trk.k, 0.0, atol=1e-14)
