@@ -8,8 +8,9 @@ default: &ce-default
   n_envs: 1
   n_timesteps: 5000
   policy: 'LinearPolicy'
-  exploration_std: 0.5      # sigma_u as a fraction of the action Box's half-width, draws clipped to the Box
+  exploration_std: 0.3      # sigma_u as a fraction of the action Box's half-width (RL units: ~2x the optimal action's std)
   rollout_length: 50        # excitation rollouts restart every 50 steps (an unstable open loop grows without bound)
+  restart_fraction: 0.5     # ... and once the state is beyond half the observation Box, before it can exit the region
 # No env_kwargs here: the CE policy is solved for the training env's horizon and cost, which must be the task's.
 
 # Noise-free tasks: least squares recovers (A, B[, c]) to machine precision from n + k (+1) transitions; the budget
@@ -29,10 +30,11 @@ lqr_gym/TimeVaryingPendulum-v0:
   n_timesteps: 2000
   rollout_length: 10
 
-# Noisy, marginally unstable (Dean et al. / Recht): long rollouts excite the state more than the inputs do
-# (measured at 2000 samples, 5 seeds: median exact gap 1.1% with 50-step rollouts, 0.37% with 200-step ones).
-# 5000 samples: exact gap 0.13% ± 0.04% (mean ± std, 5 seeds).
+# Noisy, marginally unstable (Dean et al. / Recht), weak actuator (B ~ 0.18 I in RL units): no excitation setting
+# leaves the region, so strong inputs and long rollouts excite the state best (RL units, 2000 samples, 4 seeds,
+# median exact gap: 0.54% at sigma_u = 0.5 / 200-step rollouts, 1.0% at 0.3, 2.4% at 0.5 / 20-step rollouts).
 lqr_gym/Laplacian-v0:
   <<: *ce-default
   n_timesteps: 5000
+  exploration_std: 0.5
   rollout_length: 200

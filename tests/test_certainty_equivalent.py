@@ -21,8 +21,32 @@ from lqr_gym.agents.certainty_equivalent import NotStabilisableEstimateWarning, 
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, NotStabilisableError
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr
 
-# DESIGN.md, task catalogue: Dean et al. 2017 / Recht 2018 Laplacian system (B = I).
+# DESIGN.md, task catalogue: Dean et al. 2017 / Recht 2018 Laplacian system (B = I), in PHYSICAL units.
 LAPLACIAN_A = np.array([[1.01, 0.01, 0.0], [0.01, 1.01, 0.01], [0.0, 0.01, 1.01]])
+# Entry-wise tolerance of an OLS estimate in standard errors: with ~20 entries per test, the union bound on a
+# |N(0, 1)| > 5 false alarm is 20 · 2Φ(−5) ≈ 1e-5.
+Z_TOL = 5.0
+
+
+class _CountTerminations(gym.Wrapper):
+    """Counts the steps that end with ``terminated=True`` / only ``truncated=True`` (independent of the agent)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.terminations = self.truncations_only = 0
+
+    def step(self, action):  # type: ignore[no-untyped-def]
+        out = self.env.step(action)
+        self.terminations += int(bool(out[2]))
+        self.truncations_only += int(bool(out[3]) and not bool(out[2]))
+        return out
+
+
+def _ols_standard_errors(agent: CertaintyEquivalentAgent, noise_cov: np.ndarray) -> np.ndarray:
+    """Standard errors of ``[Â B̂ (ĉ)]`` from the agent's data: ``Cov(row i) = Σ_ii (ZᵀZ)⁻¹`` (OLS, true noise)."""
+    x, u, _ = agent.transitions()
+    Z = np.hstack([x, u] + ([np.ones((len(x), 1))] if agent.fit_offset else []))
+    return np.sqrt(np.outer(np.diag(noise_cov), np.diag(np.linalg.inv(Z.T @ Z))))
 
 
 def _make(env_id: str, **kwargs: object) -> gym.Env:
@@ -43,10 +67,11 @@ def _quiet_learn(agent: CertaintyEquivalentAgent, n: int) -> CertaintyEquivalent
 
 # --------------------------------------------------------------------------- accuracy
 def test_linear_pendulum_noise_free_is_identified_exactly_and_reaches_j_star() -> None:
-    env = _make("LinearPendulum-v0")
+    env = _CountTerminations(_make("LinearPendulum-v0"))
     p = env.unwrapped.problem
     agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0), 3000)
-    assert agent.num_timesteps == 3000 and agent.samples_used == 3000
+    # every step counts; exactly the exits (terminated, clipped observation) are dropped
+    assert agent.num_timesteps == 3000 and agent.samples_used == 3000 - env.terminations
     np.testing.assert_allclose(agent.A_hat, p.A[0], atol=1e-9)
     np.testing.assert_allclose(agent.B_hat, p.B[0], atol=1e-9)
     assert abs(_gap(env, agent)) < 1e-6
@@ -54,15 +79,47 @@ def test_linear_pendulum_noise_free_is_identified_exactly_and_reaches_j_star() -
 
 
 def test_laplacian_estimate_is_accurate_and_its_policy_within_a_few_percent() -> None:
+    """In env units; the truth is ``env.unwrapped.problem``, itself checked against DESIGN.md's physical matrix."""
     env = _make("Laplacian-v0")
-    agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=1, rollout_length=200), 3000)
-    assert np.max(np.abs(agent.A_hat - LAPLACIAN_A)) < 0.05
-    assert np.max(np.abs(agent.B_hat - np.eye(3))) < 0.3
-    gap = _gap(env, agent)
-    assert 0.0 <= gap < 0.03
-    # the agent's own analytic cost is the exact cost of its policy on the TRUE task
     p = env.unwrapped.problem
-    assert agent.expected_cost() == pytest.approx(expected_cost(p, evaluate_linear_policy(p, agent.K, agent.k)))
+    sc = env.unwrapped.scales
+    S, U = np.diag(sc.state), np.diag(sc.action)
+    # the env-units truth is the documented system: A_phys = S A S⁻¹, B_phys = S B diag(u_scale)⁻¹ = I
+    np.testing.assert_allclose(S @ p.A[0] @ np.linalg.inv(S), LAPLACIAN_A, atol=1e-12)
+    np.testing.assert_allclose(S @ p.B[0] @ np.linalg.inv(U), np.eye(3), atol=1e-12)
+    for seed in range(3):
+        agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=seed, exploration_std=0.5, rollout_length=200),
+                             3000)
+        assert agent.samples_used == agent.num_timesteps == 3000  # no exits on this task
+        se = _ols_standard_errors(agent, p.noise_cov[0])
+        err = np.hstack([agent.A_hat, agent.B_hat]) - np.hstack([p.A[0], p.B[0]])
+        assert np.all(np.abs(err) < Z_TOL * se), np.max(np.abs(err) / se)
+        gap = _gap(env, agent)
+        assert 0.0 <= gap < 0.03  # Recht 2019: nominal control within a few percent from a few thousand samples
+        # the agent's own analytic cost is the exact cost of its policy on the TRUE task
+        assert agent.expected_cost() == pytest.approx(
+            expected_cost(p, evaluate_linear_policy(p, agent.K, agent.k)))
+
+
+def test_stochastic_pendulum_estimate_is_unbiased_at_the_default_excitation() -> None:
+    """Exits select on the noise; the default restart box must keep the estimate within its standard errors.
+
+    The mean error over 8 seeds of each entry is compared with ``Z_TOL`` times its standard error (the mean
+    of 8 independent errors whose own standard errors ``se_s`` are known: ``sqrt(Σ se_s²) / 8``).
+    """
+    env = _make("StochasticPendulum-v0")
+    p = env.unwrapped.problem
+    truth = np.hstack([p.A[0], p.B[0]])
+    errs, ses, used = [], [], []
+    for seed in range(8):
+        agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=seed), 10000)
+        errs.append(np.hstack([agent.A_hat, agent.B_hat]) - truth)
+        ses.append(_ols_standard_errors(agent, p.noise_cov[0]))
+        used.append(agent.samples_used / agent.num_timesteps)
+    mean_err = np.mean(errs, axis=0)
+    se_mean = np.sqrt(np.sum(np.square(ses), axis=0)) / len(errs)
+    assert np.all(np.abs(mean_err) < Z_TOL * se_mean), np.abs(mean_err) / se_mean
+    assert min(used) > 0.95  # budget not wasted on exits
 
 
 def test_affine_offset_is_fitted() -> None:
@@ -169,16 +226,21 @@ class _TerminateEvery(gym.Wrapper):
 
 
 def test_terminated_transitions_are_dropped_but_counted() -> None:
-    env = _TerminateEvery(_make("LinearPendulum-v0"), every=7)
-    agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0, rollout_length=None), 700)
-    assert agent.num_timesteps == 700 and agent.samples_used == 600
+    env = _CountTerminations(_TerminateEvery(_make("LinearPendulum-v0"), every=7))
+    agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0, rollout_length=None, restart_fraction=None), 700)
+    # the wrapper's 1e6 observations never enter the fit (the estimate below is exact); every episode lasts
+    # at most 7 steps and ends terminated (the wrapper's or the task's own exit), so >= 700 / 7 terminations
+    assert env.terminations >= 100
+    assert agent.num_timesteps == 700 and agent.samples_used == 700 - env.terminations
     np.testing.assert_allclose(agent.A_hat, env.unwrapped.problem.A[0], atol=1e-9)
 
 
 def test_truncated_transitions_are_kept() -> None:
-    env = _make("LinearPendulum-v0", horizon=10)
-    agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0, rollout_length=None), 95)
-    assert agent.samples_used == 95
+    env = _CountTerminations(_make("LinearPendulum-v0", horizon=10))
+    agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0, rollout_length=None, restart_fraction=None), 95)
+    assert env.truncations_only >= 1  # some episodes ran to their truncation, and those last steps are kept
+    assert agent.samples_used == 95 - env.terminations
+    np.testing.assert_allclose(agent.A_hat, env.unwrapped.problem.A[0], atol=1e-9)
 
 
 # --------------------------------------------------------------------------- SB3 surface
@@ -198,7 +260,8 @@ def test_stationary_variant() -> None:
     env = _make("Laplacian-v0")
     agent = _quiet_learn(CertaintyEquivalentAgent(env, seed=0, infinite_horizon=True, rollout_length=200), 3000)
     assert agent.horizon is None and agent.K.shape == (3, 3)
-    assert np.max(np.abs(np.linalg.eigvals(LAPLACIAN_A + agent.K))) < 1.0
+    p = env.unwrapped.problem  # env units
+    assert np.max(np.abs(np.linalg.eigvals(p.A[0] + p.B[0] @ agent.K))) < 1.0
     action, state = agent.predict(np.zeros((4, 3)))
     assert action.shape == (4, 3) and state is None
 
@@ -212,7 +275,9 @@ def test_save_load_roundtrip(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert isinstance(loaded, CertaintyEquivalentAgent)
     for name in ("K", "k", "A_hat", "B_hat", "c_hat", "noise_cov_hat"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(agent, name))
-    assert (loaded.num_timesteps, loaded.samples_used, loaded.stabilisable) == (300, 300, True)
+    assert (loaded.num_timesteps, loaded.stabilisable) == (300, True)
+    assert loaded.samples_used == agent.samples_used and 0 < loaded.samples_used <= 300
+    assert loaded.restart_fraction == agent.restart_fraction == 0.5
     assert loaded.fit_history == agent.fit_history
     obs = np.random.default_rng(0).normal(size=(5, 2))
     state = (np.array([0, 3, 7, 10, 199]),)
@@ -244,7 +309,9 @@ def test_train_model_and_zoo_entry_through_a_vec_env() -> None:
     assert trained.timesteps == model.num_timesteps == 2000
     assert [p.timesteps for p in trained.curve] == [0, 2000]
     env = _make("Laplacian-v0")
-    assert np.max(np.abs(model.A_hat - LAPLACIAN_A)) < 0.05
+    p = env.unwrapped.problem
+    err = np.hstack([model.A_hat, model.B_hat]) - np.hstack([p.A[0], p.B[0]])
+    assert np.all(np.abs(err) < Z_TOL * _ols_standard_errors(model, p.noise_cov[0]))
     exact = exact_linear_policy_cost(trained.policy, env)
     assert exact == pytest.approx(model.expected_cost())
     assert _gap(env, model) < 0.05
@@ -259,6 +326,9 @@ def test_bad_inputs_are_refused() -> None:
         CertaintyEquivalentAgent(env, exploration_std=0.0)
     with pytest.raises(InvalidArgumentError, match="rollout_length"):
         CertaintyEquivalentAgent(env, rollout_length=0)
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(InvalidArgumentError, match="restart_fraction"):
+            CertaintyEquivalentAgent(env, restart_fraction=bad)
     with pytest.raises(ArgumentTypeError, match="fit_offset"):
         CertaintyEquivalentAgent(env, fit_offset="yes")  # type: ignore[arg-type]
     with pytest.raises(InvalidArgumentError, match="total_timesteps"):

@@ -7,12 +7,29 @@ reinforcement learning: the view from continuous control", §"Model-based RL"):
 1. **Excite.** Drive the env with i.i.d. Gaussian inputs ``u_t ~ N(0, σ_u² I)``, clipped to the action
    Box, ``σ_u = exploration_std ×`` the Box's half-width, and record every transition
    ``(x_t, u_t, x_{t+1})`` through the env's public ``reset``/``step`` API (a Gymnasium env or a
-   stable-baselines3 ``VecEnv``). Rollouts are restarted every ``rollout_length`` steps (Dean et al.'s
-   independent rollouts: an unstable open loop would otherwise grow the state without bound) and at every
-   episode end, ``terminated`` or ``truncated``. A transition that ends with ``truncated`` is kept (its
-   next observation is the true next state); one that ends with ``terminated`` is dropped (the env may stop
-   a diverging episode with a penalty, and its last observation is not guaranteed to be a plain dynamics
-   step) but still counts as a sample taken.
+   stable-baselines3 ``VecEnv``). Rollouts are restarted (Dean et al.'s independent rollouts: an unstable
+   open loop would otherwise grow the state without bound) every ``rollout_length`` steps, at every
+   episode end, ``terminated`` or ``truncated``, and as soon as the observed state is beyond
+   ``restart_fraction`` of the observation Box (the task's divergence region) in any coordinate. A
+   transition that ends with ``truncated`` is kept (its next observation is the true next state); one that
+   ends with ``terminated`` is dropped (the env stops a diverging episode with a penalty and clips its last
+   observation into the Box, so it is not a dynamics step) but still counts as a sample taken.
+
+   *Why the defaults, in RL units* (``σ_u = 0.3``, restart at half the region). The linear tasks' RL units
+   put the optimal action's standard deviation at about 0.14 of the Box and the optimal state's RMS at 1
+   inside a region of about ±6.5 (:mod:`lqr_gym.envs.scaling`). Inputs of 0.5 × the bound then move an
+   unstable pendulum by about 3 state units per step, and open-loop rollouts leave the region within
+   ~10 steps: 11–16% of the samples ended in exits on the pendulum tasks (measured, 2000 steps, 2 seeds).
+   Dropping them is not only a waste: an exit is decided by ``x_{t+1}``, so keeping only the transitions
+   that stayed inside selects on the noise and biases the least-squares fit (``B̂`` of
+   ``StochasticPendulum-v0`` came out ~0.007 low at 20 000 steps, several standard errors). The restart
+   box stops a rollout on the *current* state — a stopping time, which leaves the regression unbiased —
+   before an exit is likely, and ``σ_u = 0.3`` (about twice the optimal action's spread, ~0.1% of the draws
+   clipped) keeps a single step from jumping from inside half the region to outside it: ≥ 99.4% of the
+   samples are kept on every pendulum task and the bias is gone (``scripts/ce_sample_efficiency.py``
+   records the fraction). Restarts cost no samples (``reset`` is not a step). Tasks with a weak actuator
+   and a nearly stable open loop (``Laplacian-v0``, no exits at all) gain from stronger inputs and long
+   rollouts: the zoo (``agents/ce.yml``) sets those per task.
 2. **Fit.** Ordinary least squares (:func:`numpy.linalg.lstsq`) of ``x_{t+1}`` on ``[x_t, u_t, 1]``:
    ``x_{t+1} = Â x_t + B̂ u_t + ĉ + w_t``, the offset ``ĉ`` of (2.3.5) only where the task is affine
    (``fit_offset=None`` reads ``env.unwrapped.problem.is_affine``: any offset or linear cost term; fitting a
@@ -79,10 +96,12 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 logger = logging.getLogger(__name__)
 
-DEFAULT_EXPLORATION_STD = 0.5
-"""Default ``σ_u`` as a fraction of the action Box's half-width (≈5% of the draws are clipped)."""
+DEFAULT_EXPLORATION_STD = 0.3
+"""Default ``σ_u`` as a fraction of the action Box's half-width (≈0.1% of the draws are clipped)."""
 DEFAULT_ROLLOUT_LENGTH = 50
 """Default rollout length: steps before the env is reset during excitation."""
+DEFAULT_RESTART_FRACTION = 0.5
+"""Default restart box: a rollout restarts once its state is beyond half the observation Box."""
 
 
 class NotStabilisableEstimateWarning(UserWarning):
@@ -130,9 +149,13 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     problem
         The task's problem, if no env is given (its dynamics are never used for the policy).
     exploration_std
-        ``σ_u`` as a fraction of the action Box's half-width (default 0.5); draws are clipped to the Box.
+        ``σ_u`` as a fraction of the action Box's half-width (default 0.3); draws are clipped to the Box.
     rollout_length
         Steps per excitation rollout before the env is reset (default 50; ``None``: only at episode ends).
+    restart_fraction
+        In ``(0, 1]``: a rollout also restarts once its observed state is beyond this fraction of the
+        observation Box's half-width (from its centre) in any coordinate (default 0.5); ``None``: never.
+        Coordinates with an infinite bound never trigger it.
     initial_timesteps
         Samples for the first fit (default: the whole ``learn`` budget). With fewer, the agent stops as
         soon as the estimate is stabilisable, doubling its data otherwise.
@@ -152,7 +175,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     num_timesteps
         Env steps taken by :meth:`learn` (all of them count, including dropped terminal transitions).
     samples_used
-        Transitions in the final fit.
+        Transitions in the final fit (``num_timesteps − samples_used`` were dropped: exits, non-finite).
     A_hat, B_hat, c_hat, noise_cov_hat
         The estimate (``None`` before :meth:`learn`).
     estimated_problem
@@ -172,6 +195,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         problem: LQProblem | None = None,
         exploration_std: float = DEFAULT_EXPLORATION_STD,
         rollout_length: int | None = DEFAULT_ROLLOUT_LENGTH,
+        restart_fraction: float | None = DEFAULT_RESTART_FRACTION,
         initial_timesteps: int | None = None,
         fit_offset: bool | None = None,
         infinite_horizon: bool = False,
@@ -197,6 +221,14 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         self.exploration_std = std
         self.rollout_length = None if rollout_length is None else as_int(
             "rollout_length", rollout_length, minimum=1)
+        if restart_fraction is None:
+            self.restart_fraction: float | None = None
+        else:
+            frac = float(restart_fraction)
+            if not (np.isfinite(frac) and 0.0 < frac <= 1.0):
+                raise InvalidArgumentError("restart_fraction",
+                                           f"must be in (0, 1] or None, got {restart_fraction!r}")
+            self.restart_fraction = frac
         self.initial_timesteps = None if initial_timesteps is None else as_int(
             "initial_timesteps", initial_timesteps, minimum=1)
         if fit_offset is not None and not isinstance(fit_offset, (bool, np.bool_)):
@@ -285,6 +317,12 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             raise InvalidArgumentError("env", f"needs a bounded action Box of shape ({self.action_dim},)")
         return low, high
 
+    def transitions(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The kept transitions ``(x, u, x_next)``, ``(N, n)``, ``(N, k)``, ``(N, n)``: the data of the fit."""
+        n, k = self.observation_dim, self.action_dim
+        D = np.asarray(self._data, dtype=np.float64).reshape(-1, 2 * n + k)
+        return D[:, :n].copy(), D[:, n:n + k].copy(), D[:, n + k:].copy()
+
     def _state(self, obs: Any) -> FloatArray:
         return np.asarray(obs, dtype=np.float64)[..., : self.observation_dim]
 
@@ -300,9 +338,32 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         else:
             self._collect_gym(n_steps, centre, sigma, low, high)
 
+    def _restart_box(self) -> tuple[FloatArray, FloatArray] | None:
+        """``(lo, hi)``: a rollout restarts once its observed state leaves this box (``None``: never).
+
+        The observation Box's state part (the task's divergence region), shrunk towards its centre by
+        ``restart_fraction``; coordinates with an infinite bound never trigger a restart.
+        """
+        if self.restart_fraction is None:
+            return None
+        space = getattr(self.env, "observation_space", None)
+        low, high = getattr(space, "low", None), getattr(space, "high", None)
+        if low is None or high is None:
+            return None
+        n = self.observation_dim
+        low = np.asarray(low, dtype=np.float64).reshape(-1)[:n]
+        high = np.asarray(high, dtype=np.float64).reshape(-1)[:n]
+        if low.shape != (n,) or high.shape != (n,):
+            return None
+        finite = np.isfinite(low) & np.isfinite(high)
+        mid = np.where(finite, 0.5 * (low + high), 0.0)
+        half = np.where(finite, 0.5 * (high - low), np.inf)
+        return mid - self.restart_fraction * half, mid + self.restart_fraction * half
+
     def _collect_gym(self, n_steps: int, centre: FloatArray, sigma: FloatArray, low: FloatArray,
                      high: FloatArray) -> None:
         env = self.env
+        box = self._restart_box()
         ro = self._rollout
         taken = 0
         while taken < n_steps:
@@ -320,7 +381,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             if not terminated and np.all(np.isfinite(x_next)):
                 self._data.append(np.concatenate([ro["x"], u, x_next]))
             ro["x"], ro["len"] = x_next, ro["len"] + 1
-            if terminated or truncated or (self.rollout_length is not None and ro["len"] >= self.rollout_length):
+            if (terminated or truncated or (self.rollout_length is not None and ro["len"] >= self.rollout_length)
+                    or (box is not None and _outside(x_next, box))):
                 ro = None
         self._rollout = ro
 
@@ -328,6 +390,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
                      high: FloatArray) -> None:
         venv = self.env
         m = int(venv.num_envs)
+        box = self._restart_box()
         ro = self._rollout
         if ro is None:
             if self.seed is not None and not self.num_timesteps:
@@ -354,7 +417,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
                     self._data.append(np.concatenate([ro["x"][i], u[i], x_next]))
                 if dones[i]:
                     ro["len"][i] = 0
-                elif self.rollout_length is not None and ro["len"][i] >= self.rollout_length:
+                elif ((self.rollout_length is not None and ro["len"][i] >= self.rollout_length)
+                      or (box is not None and _outside(obs[i], box))):
                     reset = venv.env_method("reset", indices=[i])[0]
                     obs[i] = self._state(reset[0] if isinstance(reset, tuple) else reset)
                     ro["len"][i] = 0
@@ -525,7 +589,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         meta = super()._state_metadata()
         meta.update(
             fitted=self.A_hat is not None, exploration_std=self.exploration_std,
-            rollout_length=self.rollout_length, initial_timesteps=self.initial_timesteps,
+            rollout_length=self.rollout_length, restart_fraction=self.restart_fraction,
+            initial_timesteps=self.initial_timesteps,
             fit_offset=self.fit_offset, infinite_horizon=self.infinite_horizon, seed=self.seed,
             num_timesteps=int(self.num_timesteps), samples_used=int(self.samples_used),
             stabilisable=self.stabilisable, fit_history=self.fit_history,
@@ -546,6 +611,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             problem=problem,
             exploration_std=_meta(metadata, "exploration_std", (float, int)),
             rollout_length=_meta(metadata, "rollout_length", (int, type(None))),
+            restart_fraction=(_meta(metadata, "restart_fraction", (float, int, type(None)))
+                              if "restart_fraction" in metadata else None),
             initial_timesteps=_meta(metadata, "initial_timesteps", (int, type(None))),
             fit_offset=_meta(metadata, "fit_offset", bool),
             infinite_horizon=_meta(metadata, "infinite_horizon", bool),
@@ -594,6 +661,7 @@ class CertaintyEquivalentModel(CertaintyEquivalentAgent):
         *,
         exploration_std: float = DEFAULT_EXPLORATION_STD,
         rollout_length: int | None = DEFAULT_ROLLOUT_LENGTH,
+        restart_fraction: float | None = DEFAULT_RESTART_FRACTION,
         initial_timesteps: int | None = None,
         fit_offset: bool | None = None,
         infinite_horizon: bool = False,
@@ -606,8 +674,14 @@ class CertaintyEquivalentModel(CertaintyEquivalentAgent):
             raise InvalidArgumentError("policy", f"the certainty-equivalent agent's policy is 'LinearPolicy' "
                                                  f"(linear-affine feedback), got {policy!r}")
         super().__init__(env, exploration_std=exploration_std, rollout_length=rollout_length,
+                         restart_fraction=restart_fraction,
                          initial_timesteps=initial_timesteps, fit_offset=fit_offset,
                          infinite_horizon=infinite_horizon, seed=seed, verbose=verbose)
+
+
+def _outside(x: FloatArray, box: tuple[FloatArray, FloatArray]) -> bool:
+    """Whether the state ``x`` is outside ``box = (lo, hi)`` (the restart box)."""
+    return bool(np.any(x < box[0]) or np.any(x > box[1]))
 
 
 def _cost_time_invariant(p: LQProblem) -> bool:
