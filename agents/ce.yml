@@ -23,8 +23,9 @@ lqr_gym/AffinePendulum-v0:
   n_timesteps: 500
 
 # Time-varying dynamics: CE fits ONE stationary model (see the agent's docstring). Short rollouts fit the dynamics
-# of the first steps, which here gives a much better policy than the long-rollout average (measured: median exact
-# gap 2e-4 with 10-step rollouts vs 79x J* with 50-step rollouts at 2000 samples, 5 seeds).
+# of the first steps (in physical units this was 2e-4 vs 79x J* for 50-step rollouts). In RL units the restart box
+# already keeps rollouts short and the difference is small (2000 samples, 4 seeds, median exact gap: 2.5e-5 with
+# 10-step rollouts at sigma_u = 0.2, 2.9e-5 at 50); results/ce_sample_efficiency.json: 4.6e-5 +- 0.5e-5 at 2000.
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *ce-default
   n_timesteps: 2000
@@ -33,6 +34,7 @@ lqr_gym/TimeVaryingPendulum-v0:
 # Noisy, marginally unstable (Dean et al. / Recht), weak actuator (B ~ 0.18 I in RL units): no excitation setting
 # leaves the region, so strong inputs and long rollouts excite the state best (RL units, 2000 samples, 4 seeds,
 # median exact gap: 0.54% at sigma_u = 0.5 / 200-step rollouts, 1.0% at 0.3, 2.4% at 0.5 / 20-step rollouts).
+# results/ce_sample_efficiency.json, 5 seeds: 0.38% +- 0.31% (mean +- std) at 5000 samples, 0.11% +- 0.04% at 10000.
 lqr_gym/Laplacian-v0:
   <<: *ce-default
   n_timesteps: 5000

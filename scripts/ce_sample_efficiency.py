@@ -8,7 +8,8 @@ but ``n_timesteps``) and records the EXACT gap of its policy on the true task,
 
 both costs analytic (:func:`lqr_gym.solvers.expected_cost`, nothing simulated), so the spread across seeds is
 the estimator's own, not Monte Carlo noise. Writes ``results/ce_sample_efficiency.json`` (every seed's gap,
-per-budget mean / median / std / min / max, the estimate's max-abs (A, B) error) and prints a table.
+per-budget mean / median / std / min / max, the estimate's max-abs (A, B) error, the samples kept for the fit
+— the rest ended in exits from the divergence region) and prints a table.
 
 The tasks are in the env's current units (whatever ``env.unwrapped.problem`` is); the agent reads nothing else.
 
@@ -37,9 +38,11 @@ from lqr_gym.agents.certainty_equivalent import NotStabilisableEstimateWarning
 from lqr_gym.rl.zoo import load_zoo_entry
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr
 
-TASKS = ["LinearPendulum-v0", "Laplacian-v0", "StochasticPendulum-v0", "AffinePendulum-v0"]
+TASKS = ["LinearPendulum-v0", "Laplacian-v0", "StochasticPendulum-v0", "AffinePendulum-v0",
+         "TimeVaryingPendulum-v0", "DelayedPendulum-v0", "SmoothPendulum-v0"]
 BUDGETS = [50, 100, 200, 500, 1000, 2000, 5000, 10000]
-_AGENT_KEYS = ("exploration_std", "rollout_length", "initial_timesteps", "fit_offset", "infinite_horizon")
+_AGENT_KEYS = ("exploration_std", "rollout_length", "restart_fraction", "initial_timesteps", "fit_offset",
+               "infinite_horizon")
 
 
 def _git_commit() -> str | None:
@@ -60,7 +63,7 @@ def run_task(env_id: str, budgets: list[int], seeds: int) -> dict[str, Any]:
     j_star = float(expected_cost(p, solve_lqr(p)))
     rows = []
     for n in budgets:
-        gaps, errs, unstab, used = [], [], 0, []
+        gaps, errs, unstab, used, kept = [], [], 0, [], []
         for seed in range(seeds):
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", NotStabilisableEstimateWarning)
@@ -71,11 +74,14 @@ def run_task(env_id: str, budgets: list[int], seeds: int) -> dict[str, Any]:
             assert agent.A_hat is not None and agent.B_hat is not None
             errs.append(float(max(np.abs(agent.A_hat - p.A[0]).max(), np.abs(agent.B_hat - p.B[0]).max())))
             used.append(int(agent.num_timesteps))
+            kept.append(int(agent.samples_used))
         g = np.asarray(gaps)
         finite = g[np.isfinite(g)]
         rows.append({
             "samples": n,
             "timesteps_used": used,
+            "samples_kept": kept,
+            "kept_fraction_mean": float(np.sum(kept) / np.sum(used)),
             "gaps": gaps,
             "gap_mean": float(finite.mean()) if finite.size == g.size else float("inf"),
             "gap_median": float(np.median(g)),
@@ -114,13 +120,14 @@ def main() -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
     print(f"{'task':24s} {'N':>6s} {'gap mean':>10s} {'median':>10s} {'std':>10s} {'min':>10s} {'max':>10s} "
-          f"{'|AB err|':>9s} unstab")
+          f"{'|AB err|':>9s} {'kept':>6s} unstab")
     for task in results:
         for r in task["rows"]:
             std = "—" if r["gap_std"] is None else f"{r['gap_std']:.2e}"
             print(f"{task['env_id'].split('/')[1]:24s} {r['samples']:6d} {r['gap_mean']:10.2e} "
                   f"{r['gap_median']:10.2e} {std:>10s} {r['gap_min']:10.2e} {r['gap_max']:10.2e} "
-                  f"{r['ab_error_median']:9.1e} {r['seeds_with_unstabilisable_warning']}")
+                  f"{r['ab_error_median']:9.1e} {r['kept_fraction_mean']:6.3f} "
+                  f"{r['seeds_with_unstabilisable_warning']}")
     print(f"wrote {path} ({out['wall_time_s']:.1f} s)")
 
 

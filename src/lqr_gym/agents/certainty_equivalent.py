@@ -25,7 +25,7 @@ reinforcement learning: the view from continuous control", §"Model-based RL"):
    ``StochasticPendulum-v0`` came out ~0.007 low at 20 000 steps, several standard errors). The restart
    box stops a rollout on the *current* state — a stopping time, which leaves the regression unbiased —
    before an exit is likely, and ``σ_u = 0.3`` (about twice the optimal action's spread, ~0.1% of the draws
-   clipped) keeps a single step from jumping from inside half the region to outside it: ≥ 99.4% of the
+   clipped) keeps a single step from jumping from inside half the region to outside it: ≥ 99% of the
    samples are kept on every pendulum task and the bias is gone (``scripts/ce_sample_efficiency.py``
    records the fraction). Restarts cost no samples (``reset`` is not a step). Tasks with a weak actuator
    and a nearly stable open loop (``Laplacian-v0``, no exits at all) gain from stronger inputs and long
