@@ -1,4 +1,8 @@
-"""Learning curves: evaluation cost vs training timesteps per algorithm, shaded across seeds, with ``J*``."""
+"""Figures of a comparison: learning curves (cost vs timesteps) and sample-efficiency curves (gap vs steps).
+
+Both take a :class:`~lqr_gym.rl.results.Summary` (duck-typed: only its attributes are read, this module
+imports nothing of :mod:`lqr_gym.rl` but the atomic writer) and write a PNG atomically.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_learning_curves"]
+from lqr_gym.rl.store import atomic_write_bytes
+
+__all__ = ["plot_learning_curves", "plot_sample_efficiency"]
 
 
 def _seed_grid(curves: list[dict[str, Any]], n: int = 60) -> tuple[np.ndarray, np.ndarray] | None:
@@ -28,22 +34,10 @@ def _seed_grid(curves: list[dict[str, Any]], n: int = 60) -> tuple[np.ndarray, n
 def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> None:
     """One panel per task: each algorithm's mean cost over seeds (geometric mean), min–max band, ``J*``.
 
-    Written atomically (rendered to memory, then :func:`~lqr_gym.rl.compare.atomic_write_bytes`).
+    Written atomically (rendered to memory, then :func:`~lqr_gym.rl.store.atomic_write_bytes`).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from lqr_gym.rl.compare import atomic_write_bytes
-
     tasks = summary.tasks
-    n = max(len(tasks), 1)
-    cols = min(n, 3)
-    rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
-    for ax in axes.flat[n:]:
-        ax.set_visible(False)
+    fig, axes = _panels(len(tasks))
     for ax, ts in zip(axes.flat, tasks, strict=False):
         drew = False
         for algo, curves in ts.curves.items():
@@ -80,8 +74,93 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
                 ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, 50.0 * ts.J_star))
         ax.grid(True, alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    _save(fig, path, dpi)
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _panels(n_tasks: int) -> tuple[Any, Any]:
+    plt = _pyplot()
+    n = max(n_tasks, 1)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+def _save(fig: Any, path: str | Path, dpi: int) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
+    _pyplot().close(fig)
     atomic_write_bytes(path, buf.getvalue())
+
+
+_GAP_FLOOR = 1e-6  # log axes: gaps at or below this (the optimum has gap 0) are drawn on the floor
+
+
+def _draw_sample_efficiency(ax: Any, title: str, data: dict[str, Any]) -> None:
+    lowest = np.inf
+    for algo, curve in data["algos"].items():
+        t = np.asarray(curve["timesteps"], dtype=float)
+        mean = np.asarray([np.nan if v is None else v for v in curve["gap_mean"]], dtype=float)
+        lo = np.asarray([np.nan if v is None else v for v in curve["gap_ci_low"]], dtype=float)
+        hi = np.asarray([np.nan if v is None else v for v in curve["gap_ci_high"]], dtype=float)
+        keep = (t > 0) & np.isfinite(mean)  # log x: the untrained t = 0 point is in the JSON only
+        if not keep.any():
+            continue
+        n_seeds = curve["n_seeds"]
+        est = "exact gap" if all(e == "exact" for e in np.asarray(curve["estimator"])[keep]) else "MC gap"
+        (line,) = ax.plot(t[keep], np.maximum(mean[keep], _GAP_FLOOR), marker="o", markersize=3,
+                          label=f"{algo.upper()} ({n_seeds} seed{'s' * (n_seeds > 1)}, {est})")
+        ax.fill_between(t[keep], np.maximum(lo[keep], _GAP_FLOOR), np.maximum(hi[keep], _GAP_FLOOR),
+                        color=line.get_color(), alpha=0.2)
+        lowest = min(lowest, float(np.nanmin(np.maximum(mean[keep], _GAP_FLOOR))))
+    greys = iter(["dimgray", "darkgray", "silver"])
+    for agent, gap in data.get("analytic_gaps", {}).items():
+        if gap is not None and gap > _GAP_FLOOR:
+            ax.axhline(gap, linestyle="-.", linewidth=1.0, color=next(greys, "grey"), label=f"{agent} (analytic)")
+            lowest = min(lowest, gap)
+    floor = _GAP_FLOOR if not np.isfinite(lowest) else max(_GAP_FLOOR, 0.3 * lowest)
+    ax.axhline(floor, color="black", linestyle="--", linewidth=1.2,
+               label=f"optimum: gap 0 (J* = {data['J_star']:.4g}, exact), drawn at the floor")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=0.8 * floor)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("gap (J − J*)/J*, mean and 95% CI over seeds")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def plot_sample_efficiency(summary: Any, path: str | Path, *, dpi: int = 110) -> bool:
+    """Gap against environment steps on log–log axes, one panel per task with an exact optimum.
+
+    One line per algorithm: the mean over seeds of each checkpoint's gap (the exact gap, mean episode
+    excess cost / J*, where the checkpoint recorded it), shaded by its 95% interval (Student t over seeds;
+    one seed: over episodes); the optimum (gap 0) as the floor line, the other analytic agents' exact gaps
+    as dash-dot lines. Reads ``summary.tasks[i].sample_efficiency`` (see
+    :func:`lqr_gym.rl.results.sample_efficiency_curve`). Written atomically.
+
+    Returns
+    -------
+    bool
+        ``False`` (and nothing written) when no task has sample-efficiency data.
+    """
+    tasks = [ts for ts in summary.tasks if ts.sample_efficiency is not None and ts.sample_efficiency["algos"]]
+    if not tasks:
+        return False
+    fig, axes = _panels(len(tasks))
+    for ax, ts in zip(axes.flat, tasks, strict=False):
+        _draw_sample_efficiency(ax, ts.title.split("/", 1)[-1], ts.sample_efficiency)
+    _save(fig, path, dpi)
+    return True

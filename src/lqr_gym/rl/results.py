@@ -45,6 +45,10 @@ from typing import Any
 
 import numpy as np
 
+from lqr_gym.rl.plots import plot_learning_curves, plot_sample_efficiency
+from lqr_gym.rl.store import atomic_write_text
+from lqr_gym.rl.tasks import task_info
+
 __all__ = [
     "CSV_FIELDS",
     "AgentRow",
@@ -53,6 +57,7 @@ __all__ = [
     "markdown_tables",
     "read_csv_rows",
     "render_tables",
+    "sample_efficiency_curve",
     "summarize",
     "write_outputs",
 ]
@@ -110,6 +115,7 @@ class TaskSummary:
     notes: list[str] = field(default_factory=list)
     reference_curve_cost: float | None = None  # the reference agent's cost on the curve's episodes
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    sample_efficiency: dict[str, Any] | None = None  # exact tasks: gap vs steps per algorithm
 
     @property
     def title(self) -> str:
@@ -181,8 +187,9 @@ def _excess(r: Mapping[str, Any], J_star: float | None) -> tuple[float, float, f
     return float(d.mean()), lo, hi
 
 
-def _excess_row(per_seed: Sequence[tuple[float, float, float] | None]) -> tuple[float | None, ...]:
-    """Aggregate per-seed exact gaps: one seed keeps its episode interval, several get a t over seeds."""
+def _seed_aggregate(per_seed: Sequence[tuple[float, float, float] | None]) -> tuple[float | None, ...]:
+    """Aggregate per-seed ``(value, low, high)``: several seeds get the mean and a t-interval over the seed
+    values (the spread that matters: training luck); one seed keeps its own interval over episodes."""
     if not per_seed or any(p is None for p in per_seed):
         return (None, None, None)
     vals = [p[0] for p in per_seed if p is not None]
@@ -193,118 +200,188 @@ def _excess_row(per_seed: Sequence[tuple[float, float, float] | None]) -> tuple[
     return first
 
 
-def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) -> Summary:
-    """Aggregate the unit results of ``units`` (a list of :class:`~lqr_gym.rl.compare.UnitSpec`)."""
-    from lqr_gym.rl.compare import _task_info
+@dataclass
+class _Reference:
+    """The reference of one task: ``J*``, the agent it comes from, and that agent's Monte Carlo costs."""
 
-    tasks: list[str] = []
-    for u in units:
-        if u.task not in tasks:
-            tasks.append(u.task)
-    out: list[TaskSummary] = []
-    for task in tasks:
-        info = _task_info(task)
-        exact_task = bool(info is not None and info.exact_optimum)
-        mine = [u for u in units if u.task == task]
-        analytic = [u for u in mine if u.kind == "analytic"]
-        # Reference
-        J_star: float | None = None
-        ref: str | None = None
-        ref_label: str | None = None
-        ref_exact = False
-        notes: list[str] = []
-        ok_analytic = [(u, results[u.key]) for u in analytic
-                       if u.key in results and results[u.key].get("status") == "ok"]
-        lqr = next(((u, r) for u, r in ok_analytic if u.agent == "lqr"), None)
-        if exact_task and lqr is not None and lqr[1].get("expected_cost") is not None:
-            J_star = float(lqr[1]["expected_cost"])
-            ref, ref_label, ref_exact = "lqr", lqr[1]["label"], True
-        elif ok_analytic:
-            best_u, best_r = min(ok_analytic, key=lambda ur: ur[1]["mean_cost"])
-            J_star = float(best_r["mean_cost"])
-            ref, ref_label = best_u.agent, best_r["label"]
-        ts = TaskSummary(task, J_star, ref, ref_label, ref_exact, notes=notes)
-        ref_costs: np.ndarray | None = None
-        ref_curve_cost: float | None = None
-        if ref is not None:
-            ref_result = next(r for u, r in ok_analytic if u.agent == ref)
-            ref_costs = np.asarray(ref_result["costs"], dtype=float)
-            ref_curve_cost = ref_result.get("curve_episodes_cost")
-        ts.reference_curve_cost = ref_curve_cost
-        ts.env_kwargs = dict(mine[0].env_kwargs) if mine else {}
+    J_star: float | None = None
+    agent: str | None = None
+    label: str | None = None
+    exact: bool = False
+    costs: np.ndarray | None = None
+    curve_cost: float | None = None
 
-        # Analytic rows
-        for u in analytic:
-            r = results.get(u.key)
-            if r is None:
-                continue
-            if r.get("status") != "ok":
-                notes.append(f"{r.get('label', u.agent)} unavailable: {r.get('reason', '')}")
-                continue
-            pg = _paired(r, ref_costs, J_star)
-            xg = _excess_row([_excess(r, J_star if ref_exact else None)])
-            exp_cost = r.get("expected_cost")
-            ts.rows.append(AgentRow(
-                task=task, agent=u.agent, label=r["label"], kind="analytic", status="ok", J_star=J_star,
-                reference_agent=ref, reference_exact=ref_exact, mean_cost=r["mean_cost"], ci_low=r["ci_low"],
-                ci_high=r["ci_high"], excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
-                gap=_gap(r["mean_cost"], J_star), gap_ci_low=_gap(r["ci_low"], J_star),
-                gap_ci_high=_gap(r["ci_high"], J_star),
-                paired_gap=None if pg is None else pg[0], paired_gap_ci_low=None if pg is None else pg[1],
-                paired_gap_ci_high=None if pg is None else pg[2],
-                expected_cost=exp_cost, exact_gap=_gap(exp_cost, J_star) if ref_exact else None,
-                n_episodes=r["n_episodes"], timesteps=0, train_wall_time_s=r.get("train_wall_time_s"),
-                note="reference" if u.agent == ref else "",
-            ))
-        # RL rows, one per algorithm
-        algos: list[str] = []
-        for u in mine:
-            if u.kind == "rl" and u.agent not in algos:
-                algos.append(u.agent)
-        for algo in algos:
-            specs = [u for u in mine if u.agent == algo]
-            done = [(u, results[u.key]) for u in specs if u.key in results]
-            if not done:
-                ts.rows.append(AgentRow(
-                    task=task, agent=algo, label=algo.upper(), kind="rl", status="missing",
-                    J_star=J_star, reference_agent=ref, reference_exact=ref_exact,
-                ))
-                continue
-            means = [float(r["mean_cost"]) for _, r in done]
-            if len(done) >= 2:
-                lo, hi = _t_interval(means)
-            else:
-                lo, hi = float(done[0][1]["ci_low"]), float(done[0][1]["ci_high"])
-            mean = float(np.mean(means))
-            status = "ok" if len(done) == len(specs) else "partial"
-            pgs = [_paired(r, ref_costs, J_star) for _, r in done]
-            pg_row: tuple[float | None, float | None, float | None] = (None, None, None)
-            if all(p is not None for p in pgs):
-                vals = [p[0] for p in pgs if p is not None]
-                if len(vals) >= 2:
-                    pg_row = (float(np.mean(vals)), *_t_interval(vals))
-                elif pgs[0] is not None:
-                    pg_row = pgs[0]
-            xg = _excess_row([_excess(r, J_star if ref_exact else None) for _, r in done])
-            exacts = [r.get("expected_cost") for _, r in done]
-            exact_mean = (float(np.mean([float(e) for e in exacts if e is not None]))
-                          if exacts and all(e is not None for e in exacts) else None)
-            ts.rows.append(AgentRow(
-                task=task, agent=algo, label=algo.upper(), kind="rl", status=status, J_star=J_star,
-                reference_agent=ref, reference_exact=ref_exact, mean_cost=mean, ci_low=lo, ci_high=hi,
-                excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
-                gap=_gap(mean, J_star), gap_ci_low=_gap(lo, J_star), gap_ci_high=_gap(hi, J_star),
-                best_seed_gap=_gap(min(means), J_star), n_seeds=len(done),
-                paired_gap=pg_row[0], paired_gap_ci_low=pg_row[1], paired_gap_ci_high=pg_row[2],
-                expected_cost=exact_mean, exact_gap=_gap(exact_mean, J_star) if ref_exact else None,
-                seeds=" ".join(str(u.seed) for u, _ in done), n_episodes=int(done[0][1]["n_episodes"]),
-                timesteps=int(np.mean([r["timesteps"] for _, r in done])),
-                train_wall_time_s=float(np.mean([r["train_wall_time_s"] for _, r in done])),
-                note="" if status == "ok" else f"{len(done)}/{len(specs)} seeds finished",
-            ))
+    @property
+    def exact_J_star(self) -> float | None:
+        """``J*`` if it is the exact optimum (what the exact gap is relative to), else ``None``."""
+        return self.J_star if self.exact else None
+
+
+def _ok(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) -> list[tuple[Any, Mapping[str, Any]]]:
+    return [(u, results[u.key]) for u in units if u.key in results and results[u.key].get("status") == "ok"]
+
+
+def _reference(exact_task: bool, ok_analytic: list[tuple[Any, Mapping[str, Any]]]) -> _Reference:
+    """The exact LQR's ``expected_cost()`` on an exact task, else the analytic agent of lowest MC cost."""
+    lqr = next((r for u, r in ok_analytic if u.agent == "lqr"), None)
+    if exact_task and lqr is not None and lqr.get("expected_cost") is not None:
+        ref = _Reference(float(lqr["expected_cost"]), "lqr", lqr["label"], True)
+        chosen: Mapping[str, Any] = lqr
+    elif ok_analytic:
+        best_u, chosen = min(ok_analytic, key=lambda ur: ur[1]["mean_cost"])
+        ref = _Reference(float(chosen["mean_cost"]), best_u.agent, chosen["label"], False)
+    else:
+        return _Reference()
+    ref.costs = np.asarray(chosen["costs"], dtype=float)
+    ref.curve_cost = chosen.get("curve_episodes_cost")
+    return ref
+
+
+def _triple(t: tuple[float, float, float] | None) -> tuple[float | None, float | None, float | None]:
+    return (None, None, None) if t is None else t
+
+
+def _analytic_row(task: str, u: Any, r: Mapping[str, Any], ref: _Reference) -> AgentRow:
+    pg = _triple(_paired(r, ref.costs, ref.J_star))
+    xg = _seed_aggregate([_excess(r, ref.exact_J_star)])
+    exp_cost = r.get("expected_cost")
+    return AgentRow(
+        task=task, agent=u.agent, label=r["label"], kind="analytic", status="ok", J_star=ref.J_star,
+        reference_agent=ref.agent, reference_exact=ref.exact, mean_cost=r["mean_cost"], ci_low=r["ci_low"],
+        ci_high=r["ci_high"], excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
+        gap=_gap(r["mean_cost"], ref.J_star), gap_ci_low=_gap(r["ci_low"], ref.J_star),
+        gap_ci_high=_gap(r["ci_high"], ref.J_star),
+        paired_gap=pg[0], paired_gap_ci_low=pg[1], paired_gap_ci_high=pg[2],
+        expected_cost=exp_cost, exact_gap=_gap(exp_cost, ref.J_star) if ref.exact else None,
+        n_episodes=r["n_episodes"], timesteps=0, train_wall_time_s=r.get("train_wall_time_s"),
+        note="reference" if u.agent == ref.agent else "",
+    )
+
+
+def _cost_interval(done: list[tuple[Any, Mapping[str, Any]]]) -> tuple[float, float, float]:
+    means = [float(r["mean_cost"]) for _, r in done]
+    if len(done) >= 2:
+        lo, hi = _t_interval(means)
+    else:
+        lo, hi = float(done[0][1]["ci_low"]), float(done[0][1]["ci_high"])
+    return float(np.mean(means)), lo, hi
+
+
+def _mean_or_none(values: Sequence[Any]) -> float | None:
+    if not values or any(v is None for v in values):
+        return None
+    return float(np.mean([float(v) for v in values]))
+
+
+def _rl_row(task: str, algo: str, specs: list[Any], done: list[tuple[Any, Mapping[str, Any]]],
+            ref: _Reference) -> AgentRow:
+    if not done:
+        return AgentRow(task=task, agent=algo, label=algo.upper(), kind="rl", status="missing",
+                        J_star=ref.J_star, reference_agent=ref.agent, reference_exact=ref.exact)
+    mean, lo, hi = _cost_interval(done)
+    status = "ok" if len(done) == len(specs) else "partial"
+    pg = _seed_aggregate([_paired(r, ref.costs, ref.J_star) for _, r in done])
+    xg = _seed_aggregate([_excess(r, ref.exact_J_star) for _, r in done])
+    exact_mean = _mean_or_none([r.get("expected_cost") for _, r in done])
+    return AgentRow(
+        task=task, agent=algo, label=algo.upper(), kind="rl", status=status, J_star=ref.J_star,
+        reference_agent=ref.agent, reference_exact=ref.exact, mean_cost=mean, ci_low=lo, ci_high=hi,
+        excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
+        gap=_gap(mean, ref.J_star), gap_ci_low=_gap(lo, ref.J_star), gap_ci_high=_gap(hi, ref.J_star),
+        best_seed_gap=_gap(min(float(r["mean_cost"]) for _, r in done), ref.J_star), n_seeds=len(done),
+        paired_gap=pg[0], paired_gap_ci_low=pg[1], paired_gap_ci_high=pg[2],
+        expected_cost=exact_mean, exact_gap=_gap(exact_mean, ref.J_star) if ref.exact else None,
+        seeds=" ".join(str(u.seed) for u, _ in done), n_episodes=int(done[0][1]["n_episodes"]),
+        timesteps=int(np.mean([r["timesteps"] for _, r in done])),
+        train_wall_time_s=float(np.mean([r["train_wall_time_s"] for _, r in done])),
+        note="" if status == "ok" else f"{len(done)}/{len(specs)} seeds finished",
+    )
+
+
+def _point_gap(p: Mapping[str, Any], J_star: float) -> tuple[float, float, float, str]:
+    """One curve point's gap with its episode interval: exact (excess cost) if recorded, else Monte Carlo."""
+    if p.get("excess_mean") is not None:
+        return (float(p["excess_mean"]) / J_star, float(p["excess_ci_low"]) / J_star,
+                float(p["excess_ci_high"]) / J_star, "exact")
+    return ((float(p["mean_cost"]) - J_star) / J_star, (float(p["ci_low"]) - J_star) / J_star,
+            (float(p["ci_high"]) - J_star) / J_star, "mc")
+
+
+def sample_efficiency_curve(curves: Sequence[Mapping[str, Any]], J_star: float) -> dict[str, Any] | None:
+    """Gap against environment steps for one algorithm, mean and 95% CI across seeds (issue 9 §3).
+
+    Seeds are aligned by checkpoint index (the same hyperparameters give the same checkpoints; the
+    ``timesteps`` of a checkpoint is the median over seeds, truncated to the shortest curve). Each point's
+    gap is the exact gap ``mean Σ excess_cost / J*`` where the checkpoint recorded it, else the Monte Carlo
+    gap ``(J − J*)/J*`` (``estimator`` says which, per checkpoint). Several seeds: Student t over the seed
+    gaps; one seed: that seed's interval over episodes.
+
+    Returns ``None`` without checkpoints.
+    """
+    seeds = [c for c in curves if c.get("points")]
+    if not seeds or not J_star > 0:
+        return None
+    n = min(len(c["points"]) for c in seeds)
+    out: dict[str, list[Any]] = {k: [] for k in ("timesteps", "gap_mean", "gap_ci_low", "gap_ci_high",
+                                                 "estimator")}
+    per_seed: dict[str, list[float]] = {str(c["seed"]): [] for c in seeds}
+    for i in range(n):
+        points = [(str(c["seed"]), c["points"][i]) for c in seeds]
+        gaps = [(_point_gap(p, J_star), s) for s, p in points]
+        exact = all(g[3] == "exact" for g, _ in gaps)
+        if not exact:  # one estimator per checkpoint: Monte Carlo for every seed
+            gaps = [(_point_gap({k: v for k, v in p.items() if not k.startswith("excess")}, J_star), s)
+                    for s, p in points]
+        for g, s in gaps:
+            per_seed[s].append(g[0])
+        agg = _seed_aggregate([g[:3] for g, _ in gaps])
+        out["timesteps"].append(int(np.median([p["timesteps"] for _, p in points])))
+        out["gap_mean"].append(agg[0])
+        out["gap_ci_low"].append(agg[1])
+        out["gap_ci_high"].append(agg[2])
+        out["estimator"].append("exact" if exact else "mc")
+    return {**out, "n_seeds": len(seeds), "per_seed": per_seed}
+
+
+def _sample_efficiency(ts: TaskSummary, ref: _Reference) -> dict[str, Any] | None:
+    if not ref.exact or ref.J_star is None:
+        return None
+    algos = {algo: sample_efficiency_curve(curves, ref.J_star) for algo, curves in ts.curves.items()}
+    floors = {r.agent: r.excess_gap for r in ts.rows
+              if r.kind == "analytic" and r.agent != ref.agent and r.excess_gap is not None}
+    return {"J_star": ref.J_star, "reference_agent": ref.agent,
+            "algos": {a: c for a, c in algos.items() if c is not None}, "analytic_gaps": floors}
+
+
+def _summarize_task(task: str, mine: list[Any], results: Mapping[str, Mapping[str, Any]]) -> TaskSummary:
+    info = task_info(task)
+    analytic = [u for u in mine if u.kind == "analytic"]
+    ref = _reference(bool(info is not None and info.exact_optimum), _ok(analytic, results))
+    ts = TaskSummary(task, ref.J_star, ref.agent, ref.label, ref.exact, reference_curve_cost=ref.curve_cost,
+                     env_kwargs=dict(mine[0].env_kwargs) if mine else {})
+    for u in analytic:
+        r = results.get(u.key)
+        if r is None:
+            continue
+        if r.get("status") != "ok":
+            ts.notes.append(f"{r.get('label', u.agent)} unavailable: {r.get('reason', '')}")
+            continue
+        ts.rows.append(_analytic_row(task, u, r, ref))
+    algos = list(dict.fromkeys(u.agent for u in mine if u.kind == "rl"))
+    for algo in algos:
+        specs = [u for u in mine if u.agent == algo]
+        done = [(u, results[u.key]) for u in specs if u.key in results]
+        ts.rows.append(_rl_row(task, algo, specs, done, ref))
+        if done:
             ts.curves[algo] = [{"seed": u.seed, "points": r.get("curve", [])} for u, r in done]
-        out.append(ts)
-    return Summary(out)
+    ts.sample_efficiency = _sample_efficiency(ts, ref)
+    return ts
+
+
+def summarize(units: Sequence[Any], results: Mapping[str, Mapping[str, Any]]) -> Summary:
+    """Aggregate the unit results of ``units`` (a list of :class:`~lqr_gym.rl.units.UnitSpec`), task by task."""
+    tasks = list(dict.fromkeys(u.task for u in units))
+    return Summary([_summarize_task(t, [u for u in units if u.task == t], results) for t in tasks])
 
 
 # --------------------------------------------------------------------------- formatting
@@ -445,10 +522,9 @@ def write_outputs(
     failed: Mapping[str, str],
     wall_time: float,
 ) -> None:
-    """Write ``results.json``, ``results.csv``, ``results.md`` and ``learning_curves.png`` atomically."""
+    """Write ``results.json``, ``results.csv``, ``results.md``, ``learning_curves.png`` and (tasks with an exact
+    optimum and RL curves) ``sample_efficiency.png``, each atomically."""
     from lqr_gym import __version__
-    from lqr_gym.rl.compare import atomic_write_text
-    from lqr_gym.rl.plots import plot_learning_curves
 
     cfg = {
         "tasks": [t.task for t in summary.tasks],
@@ -485,6 +561,7 @@ def write_outputs(
                 "rows": [asdict(r) for r in ts.rows],
                 "curves": ts.curves,
                 "reference_curve_cost": ts.reference_curve_cost,
+                "sample_efficiency": ts.sample_efficiency,
             }
             for ts in summary.tasks
         ],
@@ -498,3 +575,4 @@ def write_outputs(
     atomic_write_text(out / "results.csv", _csv_text(summary.rows()))
     atomic_write_text(out / "results.md", markdown_tables(summary))
     plot_learning_curves(summary, out / "learning_curves.png")
+    plot_sample_efficiency(summary, out / "sample_efficiency.png")

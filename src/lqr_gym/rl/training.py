@@ -173,16 +173,28 @@ class NormalizedPolicy:
 
 @dataclass(frozen=True)
 class CurvePoint:
-    """One point of a learning curve: the policy after ``timesteps`` steps, scored on the protocol."""
+    """One point of a learning curve: the policy after ``timesteps`` steps, scored on the protocol.
+
+    ``excess_*`` are the mean episode excess cost ``Σ_t info["excess_cost"]`` (the exact gap's numerator,
+    an unbiased estimate of ``J^π − J*``) and its 95% Student-t interval over the point's episodes, on
+    tasks that report it (``None`` elsewhere).
+    """
 
     timesteps: int
     mean_cost: float
     ci_low: float
     ci_high: float
+    excess_mean: float | None = None
+    excess_ci_low: float | None = None
+    excess_ci_high: float | None = None
 
 
-def _result_stats(result: Any) -> tuple[float, float, float]:
-    return float(result.mean_cost), float(result.ci_low), float(result.ci_high)
+def _result_stats(result: Any) -> tuple[float, float, float, float | None, float | None, float | None]:
+    summary = result.excess_summary() if hasattr(result, "excess_summary") else None
+    excess: tuple[float | None, float | None, float | None] = (None, None, None)
+    if summary is not None:
+        excess = (float(summary["mean"]), float(summary["ci_low"]), float(summary["ci_high"]))
+    return (float(result.mean_cost), float(result.ci_low), float(result.ci_high), *excess)
 
 
 class LearningCurveCallback(BaseCallback):
