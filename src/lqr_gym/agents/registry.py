@@ -124,9 +124,9 @@ def get_agent(name: str) -> NamedAgent:
 
 
 def agent_names_help(*, aliases: bool = True) -> str:
-    """``"lqr (finite-horizon optimum), lqr_stationary or lqr-inf (stationary DARE policy), ..."``."""
+    """``"lqr (finite-horizon optimum), lqr-inf or lqr_stationary (stationary DARE policy), ..."``."""
     parts = []
     for a in NAMED_AGENTS.values():
-        names = " or ".join(a.spellings if aliases else (a.name,))
+        names = " or ".join((*a.aliases, a.name) if aliases else (a.name,))
         parts.append(f"{names} ({a.summary})")
     return ", ".join(parts)

@@ -74,6 +74,10 @@ def _split(values: list[str] | None) -> list[str]:
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``compare`` on the CLI's subparsers."""
+    from lqr_gym.agents.registry import NAMED_AGENTS
+    from lqr_gym.rl.zoo import ALGORITHMS
+
+    analytic = ", ".join(NAMED_AGENTS)
     p: argparse.ArgumentParser = subparsers.add_parser(
         NAME,
         help="train RL baselines and compare them with the analytic optimum (gap table)",
@@ -81,7 +85,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "Train RL baselines (stable-baselines3 / sb3-contrib) on lqr_gym tasks and score them with SB3's "
             "evaluate_policy beside the analytic agents on the same seeds and initial states. Prints the "
             "gap table (gap = (J - J*)/J*) and writes results.json, results.csv, results.md and "
-            "learning_curves.png to --out. An interrupted run resumes: rerun the same command."
+            "learning_curves.png (and sample_efficiency.png on tasks with an exact optimum) to --out. The "
+            f"analytic agents ({analytic}: lqr_gym.agents.registry) run on the tasks they apply to. An "
+            "interrupted run resumes: rerun the same command. One run at a time per --out (a second one is "
+            "refused while the first holds OUT/.lock)."
         ),
     )
     p.add_argument("--env", action="append", metavar="ID",
@@ -89,7 +96,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--env-kwargs", nargs="+", metavar="KEY=VALUE",
                    help="task keyword arguments (Python literals, e.g. horizon=500) or one JSON object")
     p.add_argument("--algos", default="ppo", metavar="A,B",
-                   help="RL algorithms: ppo,sac,td3,a2c,ars (comma-separated; 'none' for analytic only)")
+                   help=f"RL algorithms: {','.join(ALGORITHMS)} (comma-separated; 'none' for analytic only)")
     p.add_argument("--timesteps", metavar="N", help="training budget per run (default: the zoo's n_timesteps)")
     p.add_argument("--seeds", default="1", metavar="N|S1,S2",
                    help="number of training seeds (0..N-1) or a comma-separated list (default 1)")
@@ -107,7 +114,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--hyperparams", nargs="+", metavar="KEY=VALUE",
                    help="override zoo hyperparameters for every algorithm")
     p.add_argument("--eval-seed", type=int, default=None, metavar="S",
-                   help="seed of the evaluation episodes shared by all agents")
+                   help="seed of the evaluation episodes shared by all agents (>= 0)")
     p.add_argument("--evaluator", choices=("batched", "sb3"), default="batched",
                    help="batched: all episodes in one native vector env (default); sb3: stable-baselines3's "
                         "evaluate_policy, the reference path (same seeds, same per-episode costs)")

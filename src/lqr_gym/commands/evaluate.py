@@ -3,8 +3,9 @@
 Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (finite-horizon optimum),
 ``lqr-inf`` (stationary DARE policy), ``ilqr`` / ``ddp`` (nonlinear tasks), ``tracking`` / ``replay`` (tracking
 tasks) or a saved agent file (``PATH.npz``, see
-:meth:`lqr_gym.agents.BaseAgent.save`). To add a kind, register a builder in :data:`NAMED_AGENTS` or a
-file loader in :data:`FILE_LOADERS` (e.g. ``FILE_LOADERS[".zip"] = load_sb3_model``).
+:meth:`lqr_gym.agents.BaseAgent.save`). Named agents come from :mod:`lqr_gym.agents.registry`, the table
+``compare`` uses too (``lqr-inf`` = ``lqr_stationary``, ``tracking`` = ``tracking_lqr``): to add a kind, add an
+entry there, or a file loader to :data:`FILE_LOADERS` (e.g. ``FILE_LOADERS[".zip"] = load_sb3_model``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from lqr_gym.commands import (
     make_env,
     parse_env_kwargs,
 )
+from lqr_gym.agents.registry import NAMED_AGENTS as AGENT_REGISTRY
+from lqr_gym.agents.registry import agent_names_help
 from lqr_gym.errors import LQRGymError
 from lqr_gym.problems import LQProblem
 
@@ -54,52 +57,21 @@ class ResolvedAgent:
     analytic_cost: float | None = None
 
 
-def _lqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
+def _named_builder(name: str, spelling: str) -> Callable[[Any], ResolvedAgent]:
+    """The builder of the registry agent ``name`` (:mod:`lqr_gym.agents.registry`), labelled ``spelling``."""
 
-    agent = LQRAgent.from_env(env)
-    return ResolvedAgent(agent, "lqr", f"finite-horizon LQR (time-varying K_t, T={agent.horizon})",
-                         agent.expected_cost())
+    def build(env: Any) -> ResolvedAgent:
+        named = AGENT_REGISTRY[name]
+        agent = named.build(env)
+        if named.cost_takes_problem:
+            problem = getattr(env.unwrapped, "problem", None)
+            analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
+        else:
+            analytic = agent.expected_cost()
+        description = named.description.replace("{T}", str(getattr(agent, "horizon", "?")))
+        return ResolvedAgent(agent, spelling, description, analytic)
 
-
-def _lqr_inf(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
-
-    agent = LQRAgent.from_env(env, infinite_horizon=True)
-    return ResolvedAgent(agent, "lqr-inf", "stationary LQR (DARE gain K∞)", agent.expected_cost())
-
-
-def _ilqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import ILQRAgent
-
-    agent = ILQRAgent.from_env(env)
-    return ResolvedAgent(agent, "ilqr", "iLQR plan from the observed start, closed loop u = ū + k + K(x − x̄) "
-                         "(expected cost below: the plan from x0_mean, a local optimum)", agent.expected_cost())
-
-
-def _ddp(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import DDPAgent
-
-    agent = DDPAgent.from_env(env)
-    return ResolvedAgent(agent, "ddp", "DDP plan (iLQR screening, DDP polish), closed loop", agent.expected_cost())
-
-
-def _tracking(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import TrackingLQRAgent
-
-    agent = TrackingLQRAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "tracking", "time-varying LQR around the reference (2.3.10)", analytic)
-
-
-def _replay(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import ReplayAgent
-
-    agent = ReplayAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "replay", "open-loop replay of the reference controls u*_t", analytic)
+    return build
 
 
 def _load_npz(path: Path, env: Any) -> ResolvedAgent:
@@ -130,9 +102,9 @@ def _load_sb3_zip(path: Path, env: Any) -> ResolvedAgent:
 
 
 NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {
-    "lqr": _lqr, "lqr-inf": _lqr_inf, "ilqr": _ilqr, "ddp": _ddp, "tracking": _tracking, "replay": _replay,
+    spelling: _named_builder(a.name, spelling) for a in AGENT_REGISTRY.values() for spelling in (*a.aliases, a.name)
 }
-"""Agent name → builder ``(env) -> ResolvedAgent``."""
+"""Agent name (every spelling of :data:`lqr_gym.agents.registry.NAMED_AGENTS`) → builder ``(env) -> ResolvedAgent``."""
 FILE_LOADERS: dict[str, Callable[[Path, Any], ResolvedAgent]] = {".npz": _load_npz, ".zip": _load_sb3_zip}
 """File suffix → loader ``(path, env) -> ResolvedAgent``."""
 
@@ -275,13 +247,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "evaluate", help="Monte Carlo cost of an agent beside the optimum J*",
         description="Evaluate an agent on seeded episodes (episode i seeded SEED+i): the exact gap (mean episode "
-        "excess cost / J*, from the env's info['excess_cost']) with its 95%% CI as the headline, the mean episode "
-        "cost with a 95%% Student-t CI, the analytic optimum J* and the Monte Carlo gap (J − J*)/J*.",
+        "excess cost / J*, from the env's info['excess_cost']) with its 95% CI as the headline, the mean episode "
+        "cost with a 95% Student-t CI, the analytic optimum J* and the Monte Carlo gap (J − J*)/J*.",
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
-                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy), ilqr or "
-                             "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
+                        help=f"a named agent: {agent_names_help()} (default lqr); or PATH.npz (a saved "
                              "lqr_gym agent) or PATH.zip (an SB3 model, e.g. from lqr-gym train)")
     parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
     parser.add_argument("--seed", type=int, default=0,
