@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from lqr_gym.agents.registry import NAMED_AGENTS as AGENT_REGISTRY
+from lqr_gym.agents.registry import agent_names_help
 from lqr_gym.commands import (
     CLIError,
     add_env_arguments,
@@ -27,8 +29,6 @@ from lqr_gym.commands import (
     make_env,
     parse_env_kwargs,
 )
-from lqr_gym.agents.registry import NAMED_AGENTS as AGENT_REGISTRY
-from lqr_gym.agents.registry import agent_names_help
 from lqr_gym.errors import LQRGymError
 from lqr_gym.problems import LQProblem
 
