@@ -252,25 +252,33 @@ def check_hyperparams(entry: ZooEntry, n_actions: int, overridden: Iterable[str]
         For an unknown key, an unreadable value or a value whose type the constructor's annotation refuses.
     """
     over = set(overridden)
+
+    def where(key: str | None) -> str:
+        return "hyperparams" if key in over else "zoo"
+
     try:
         kwargs = model_kwargs(entry, n_actions)
-        if not _is_int(entry.hyperparams.get("n_envs", 1)) or entry.n_envs < 1:
-            raise InvalidArgumentError("n_envs", f"must be a positive integer, got {entry.hyperparams['n_envs']!r}")
-        entry.normalize_kwargs()
-        _ = entry.train_env_kwargs
-    except InvalidArgumentError as exc:
-        argument = "hyperparams" if getattr(exc, "argument", None) in over else "zoo"
-        raise InvalidArgumentError(argument, f"{entry.algo}: {exc}") from None
+    except InvalidArgumentError as exc:  # unknown key (argument "zoo") or unreadable value (argument = the key)
+        blamed = getattr(exc, "argument", None) in over or any(k in str(exc) for k in over)
+        raise InvalidArgumentError("hyperparams" if blamed else "zoo", f"{entry.algo}: {exc}") from None
     params = inspect.signature(algorithm_class(entry.algo).__init__).parameters
     for key, value in kwargs.items():
         hint = params[key].annotation if key in params else inspect.Parameter.empty
         if not _conforms(value, hint):
-            where = "hyperparams" if key in over else "zoo"
             shown = getattr(hint, "__name__", None) or str(hint)
             raise InvalidArgumentError(
-                where, f"{entry.algo}: {key}={entry.hyperparams.get(key, value)!r} is not {shown} "
+                where(key), f"{entry.algo}: {key}={entry.hyperparams.get(key, value)!r} is not {shown} "
                 f"({entry.source})"
             )
+    n_envs = entry.hyperparams.get("n_envs", 1)
+    if not _is_int(n_envs) or n_envs < 1:
+        raise InvalidArgumentError(where("n_envs"), f"{entry.algo}: n_envs must be a positive integer, got {n_envs!r}")
+    try:
+        entry.normalize_kwargs()
+        _ = entry.train_env_kwargs
+    except (ValueError, TypeError) as exc:
+        key = getattr(exc, "argument", "normalize")
+        raise InvalidArgumentError(where(key), f"{entry.algo}: {exc}") from None
 
 
 def _n_actions(task: str, env_kwargs: Mapping[str, Any]) -> int:
