@@ -308,3 +308,59 @@ def test_summary_reports_the_exact_gap_with_its_interval_beside_the_mc_gap() -> 
     assert ppo_line.split(" | ")[1] == f"{100 * r.excess_gap:+.2f}% [{100 * lo:+.2f}%, {100 * hi:+.2f}%]"
     ars_line = next(line for line in md.splitlines() if line.startswith("| ARS"))
     assert ars_line.split(" | ")[1] == "—"
+
+
+def test_sample_efficiency_curves(serial: compare_mod.CompareRun, tmp_path: Path) -> None:
+    """sample_efficiency.png and its data: per checkpoint the exact gap (mean episode excess / J*), mean and
+    t-interval over seeds; the last checkpoint agrees with the final evaluation on the same initial states."""
+    from scipy import stats
+
+    from lqr_gym.rl.plots import plot_sample_efficiency
+    from lqr_gym.rl.results import write_outputs
+
+    assert (serial.out / "sample_efficiency.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # other tests rerun compare in serial.out: write the fixture run's outputs again, as run_compare did
+    out = tmp_path / "out"
+    write_outputs(out, serial.config, serial.summary, serial.units, serial.results, failed={}, wall_time=0.0)
+    assert (out / "sample_efficiency.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    doc = json.loads((out / "results.json").read_text())
+    (task,) = doc["tasks"]
+    se = task["sample_efficiency"]
+    j_star = task["J_star"]
+    assert se["J_star"] == j_star and set(se["algos"]) == {"ars", "ppo"}
+    for algo, curve in se["algos"].items():
+        units = [serial.results[f"LinearPendulum-v0/{algo}/seed{s}"] for s in (0, 1)]
+        curves = [u["curve"] for u in units]
+        n = min(len(c) for c in curves)
+        assert len(curve["timesteps"]) == n == len(curve["gap_mean"]) == len(curve["gap_ci_low"]) >= 2
+        assert curve["n_seeds"] == 2 and curve["estimator"] == ["exact"] * n
+        assert curve["timesteps"][0] == 0 and curve["timesteps"] == sorted(curve["timesteps"])
+        for i in range(n):
+            gaps = [c[i]["excess_mean"] / j_star for c in curves]
+            lo, hi = (stats.t.interval(0.95, 1, loc=np.mean(gaps), scale=stats.sem(gaps)) if np.ptp(gaps) > 0
+                      else (np.mean(gaps), np.mean(gaps)))  # e.g. ARS's zero policy at t = 0, both seeds
+            assert curve["gap_mean"][i] == pytest.approx(np.mean(gaps), rel=1e-12)
+            assert (curve["gap_ci_low"][i], curve["gap_ci_high"][i]) == (pytest.approx(lo, rel=1e-9),
+                                                                         pytest.approx(hi, rel=1e-9))
+            assert min(gaps) >= 0.0  # sums of optimal advantages: never negative
+        for u in units:  # the final checkpoint is the final policy on the first curve_episodes initial states
+            last = u["curve"][-1]
+            first = np.asarray(u["excess_costs"][: u["config"]["curve_episodes"]])
+            assert last["timesteps"] == u["timesteps"]
+            assert last["excess_mean"] == pytest.approx(first.mean(), rel=1e-9, abs=1e-12)
+            assert last["excess_ci_low"] <= last["excess_mean"] <= last["excess_ci_high"]
+    assert se["analytic_gaps"]["lqr_stationary"] == pytest.approx(
+        next(r["excess_gap"] for r in task["rows"] if r["agent"] == "lqr_stationary"), rel=1e-12)
+    # usable from scripts, on a Summary
+    assert plot_sample_efficiency(serial.summary, tmp_path / "se.png")
+    assert (tmp_path / "se.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_no_sample_efficiency_without_an_exact_optimum(tmp_path: Path) -> None:
+    from lqr_gym.rl.plots import plot_sample_efficiency
+
+    run = run_compare(CompareConfig(tasks=["PendulumBalance-v0"], algos=[], episodes=2, out=tmp_path,
+                                    curve_episodes=2), progress=False, print_table=False)
+    assert run.summary.tasks[0].sample_efficiency is None
+    assert not plot_sample_efficiency(run.summary, tmp_path / "se.png")
+    assert not (tmp_path / "sample_efficiency.png").exists()

@@ -98,6 +98,7 @@ def _panels(n_tasks: int) -> tuple[Any, Any]:
 
 
 def _save(fig: Any, path: str | Path, dpi: int) -> None:
+    fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     _pyplot().close(fig)
