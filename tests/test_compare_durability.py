@@ -307,7 +307,7 @@ def test_every_zoo_entry_passes_the_hyperparameter_check(tmp_path: Path) -> None
         if not path.is_file():
             continue
         ids = [k for k in yaml.safe_load(path.read_text()) if k != "default"]
-        for env_id in ids + [TASKS[0].id]:
+        for env_id in [*ids, TASKS[0].id]:
             check_hyperparams(load_zoo_entry(algo, env_id), 1)
             checked += 1
     assert checked >= len(ALGORITHMS)
