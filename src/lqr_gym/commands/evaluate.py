@@ -5,9 +5,10 @@ Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (fin
 tasks) or a saved agent file: ``PATH.npz`` (see
 :meth:`lqr_gym.agents.BaseAgent.save`) or ``PATH.zip``, an SB3 model from ``lqr-gym train``, plain SB3 or
 rl-zoo3, read without unpickling (:mod:`lqr_gym.rl.sb3_io`; ``--algo``, ``--vecnormalize``, and the unsafe
-``--trust-pickle``). To add a kind, register a builder in :data:`NAMED_AGENTS` or a file loader in
-:data:`FILE_LOADERS`. Scores are always on the task as registered (plus ``--env-kwargs``): never on the
-``env_kwargs`` a zoo entry trains with.
+``--trust-pickle``). Named agents come from :mod:`lqr_gym.agents.registry`, the table ``compare`` uses too
+(``lqr-inf`` = ``lqr_stationary``, ``tracking`` = ``tracking_lqr``): to add a kind, add an entry there, or a
+file loader to :data:`FILE_LOADERS`. Scores are always on the task as registered (plus ``--env-kwargs``):
+never on the ``env_kwargs`` a zoo entry trains with.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from lqr_gym.agents.registry import NAMED_AGENTS as AGENT_REGISTRY
+from lqr_gym.agents.registry import agent_names_help
 from lqr_gym.commands import (
     CLIError,
     add_env_arguments,
@@ -57,52 +60,21 @@ class ResolvedAgent:
     analytic_cost: float | None = None
 
 
-def _lqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
+def _named_builder(name: str, spelling: str) -> Callable[[Any], ResolvedAgent]:
+    """The builder of the registry agent ``name`` (:mod:`lqr_gym.agents.registry`), labelled ``spelling``."""
 
-    agent = LQRAgent.from_env(env)
-    return ResolvedAgent(agent, "lqr", f"finite-horizon LQR (time-varying K_t, T={agent.horizon})",
-                         agent.expected_cost())
+    def build(env: Any) -> ResolvedAgent:
+        named = AGENT_REGISTRY[name]
+        agent = named.build(env)
+        if named.cost_takes_problem:
+            problem = getattr(env.unwrapped, "problem", None)
+            analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
+        else:
+            analytic = agent.expected_cost()
+        description = named.description.replace("{T}", str(getattr(agent, "horizon", "?")))
+        return ResolvedAgent(agent, spelling, description, analytic)
 
-
-def _lqr_inf(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
-
-    agent = LQRAgent.from_env(env, infinite_horizon=True)
-    return ResolvedAgent(agent, "lqr-inf", "stationary LQR (DARE gain K∞)", agent.expected_cost())
-
-
-def _ilqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import ILQRAgent
-
-    agent = ILQRAgent.from_env(env)
-    return ResolvedAgent(agent, "ilqr", "iLQR plan from the observed start, closed loop u = ū + k + K(x − x̄) "
-                         "(expected cost below: the plan from x0_mean, a local optimum)", agent.expected_cost())
-
-
-def _ddp(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import DDPAgent
-
-    agent = DDPAgent.from_env(env)
-    return ResolvedAgent(agent, "ddp", "DDP plan (iLQR screening, DDP polish), closed loop", agent.expected_cost())
-
-
-def _tracking(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import TrackingLQRAgent
-
-    agent = TrackingLQRAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "tracking", "time-varying LQR around the reference (2.3.10)", analytic)
-
-
-def _replay(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import ReplayAgent
-
-    agent = ReplayAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "replay", "open-loop replay of the reference controls u*_t", analytic)
+    return build
 
 
 @dataclass(frozen=True)
@@ -182,9 +154,9 @@ def _load_sb3_zip(path: Path, env: Any, options: LoadOptions) -> ResolvedAgent:
 
 
 NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {
-    "lqr": _lqr, "lqr-inf": _lqr_inf, "ilqr": _ilqr, "ddp": _ddp, "tracking": _tracking, "replay": _replay,
+    spelling: _named_builder(a.name, spelling) for a in AGENT_REGISTRY.values() for spelling in (*a.aliases, a.name)
 }
-"""Agent name → builder ``(env) -> ResolvedAgent``."""
+"""Agent name (every spelling of :data:`lqr_gym.agents.registry.NAMED_AGENTS`) → builder ``(env) -> ResolvedAgent``."""
 FILE_LOADERS: dict[str, Callable[[Path, Any, LoadOptions], ResolvedAgent]] = {
     ".npz": _load_npz, ".zip": _load_sb3_zip,
 }
@@ -341,8 +313,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
-                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy), ilqr or "
-                             "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
+                        help=f"a named agent: {agent_names_help()} (default lqr); or PATH.npz (a saved "
                              "lqr_gym agent) or PATH.zip (an SB3 model from lqr-gym train, plain SB3 "
                              "model.save() or rl-zoo3; read without unpickling)")
     parser.add_argument("--algo", default=None, metavar="ALGO",
