@@ -8,7 +8,9 @@ the Monte Carlo cost difference with a paired confidence interval, and random sy
 
 from __future__ import annotations
 
+import inspect
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -63,6 +65,22 @@ def union_bound(problem, region) -> float:
                 total += float(abs(m) > b)
             else:
                 total += stats.norm.sf((b - m) / s) + stats.norm.cdf((-b - m) / s)
+    return total
+
+
+def clip_bound(problem, bound, K=None, k=None) -> float:
+    """Σ_t Σ_j P(|u_t,j| ≥ bound_j) under u = K_t x + k_t (default: the optimum), from scipy's tails."""
+    if K is None:
+        sol = solvers.solve_lqr(problem)
+        K, k = sol.K, sol.k
+    K = np.broadcast_to(K, (problem.horizon, problem.k, problem.n))
+    k = np.broadcast_to(k, (problem.horizon, problem.k))
+    M, C = moments(problem, K, k)
+    total = 0.0
+    for t in range(problem.horizon):
+        mu, sd = K[t] @ M[t] + k[t], np.sqrt(np.maximum(np.diag(K[t] @ C[t] @ K[t].T), 0.0))
+        for m, s, b in zip(mu, sd, np.broadcast_to(bound, mu.shape), strict=True):
+            total += float(abs(m) >= b) if s == 0.0 else stats.norm.sf((b - m) / s) + stats.norm.cdf((-b - m) / s)
     return total
 
 
@@ -191,10 +209,19 @@ def test_units_and_scales_arguments() -> None:
     with pytest.raises(InvalidArgumentError):
         Scales(np.array([1.0, -1.0]), np.ones(1), 1.0)
     np.testing.assert_allclose(custom.state_to_physical(custom.state_from_physical([3.0, 4.0])), [3.0, 4.0])
-    # the scales follow the kwargs
-    a = gym.make("lqr_gym/LinearPendulum-v0").unwrapped.scales
-    b = gym.make("lqr_gym/LinearPendulum-v0", x0_cov=np.diag([1e-4, 1e-4])).unwrapped.scales
-    assert b.state[0] > 2 * a.state[0]
+    # kwargs change the problem, not the units: a start 5x wider than the default keeps the task's units
+    a = gym.make("lqr_gym/LinearPendulum-v0").unwrapped
+    with pytest.warns(UserWarning, match="default configuration"):
+        b = gym.make("lqr_gym/LinearPendulum-v0", x0_cov=np.diag([1e-4, 1e-4])).unwrapped
+    np.testing.assert_array_equal(b.scales.state, a.scales.state)
+    assert b.exit_probability_bound > 0.1
+    # region= widens the region (b in RL coordinates), and the bound follows it
+    c = gym.make("lqr_gym/LinearPendulum-v0", region=13.0).unwrapped
+    np.testing.assert_array_equal(c.region, [13.0, 13.0])
+    assert c.region_exit_bound < a.region_exit_bound
+    with pytest.raises(InvalidArgumentError) as err:
+        gym.make("lqr_gym/LinearPendulum-v0", region=-1.0)
+    assert err.value.argument == "region"
     with pytest.raises(InvalidArgumentError) as err:
         un.physical_problem.rescaled([1.0, 0.0], [1.0], 1.0)
     assert err.value.argument == "state_scale"
@@ -218,7 +245,11 @@ def test_exit_probability_bound_is_recomputed_independently(env_id: str) -> None
     un = make(env_id).unwrapped
     bound = union_bound(un.problem, un.region)
     assert bound <= 0.5e-9
-    np.testing.assert_allclose(un.exit_probability_bound, bound, rtol=1e-6, atol=1e-300)
+    np.testing.assert_allclose(un.region_exit_bound, bound, rtol=1e-6, atol=1e-300)
+    clip = clip_bound(un.problem, un.action_bound)
+    assert clip <= 0.5e-9
+    np.testing.assert_allclose(un.clip_probability_bound, clip, rtol=1e-6, atol=1e-300)
+    np.testing.assert_allclose(un.exit_probability_bound, bound + clip, rtol=1e-6, atol=1e-300)
     b = un.region_halfwidth
     assert b == nice_ceil(b)
     if b > MIN_REGION:  # minimal up to the rounding: the next smaller nice value is not enough
@@ -385,3 +416,109 @@ def test_excess_cost_on_random_systems(system, gain_scale) -> None:
     if not exited and not clipped:
         gap = float(solvers.evaluate_linear_policy(p, Kp, sol.k).value(0, x0)) - J0
         np.testing.assert_allclose(exc, gap, rtol=1e-8, atol=1e-10 * scale)
+
+
+# =========================================================================== the task's units
+TASK_IDS = [i for i in EXACT_IDS if i != "lqr_gym/LinearQuadratic-v0"]  # the user-system env has no defaults
+
+
+def _configs(env_id: str) -> list[dict[str, object]]:
+    """horizon 20 / 200 / 500 and, where the task takes one, a 4x narrower initial covariance."""
+    cfgs: list[dict[str, object]] = [{"horizon": 20}, {"horizon": 200}, {"horizon": 500}]
+    if "x0_cov" in inspect.signature(type(gym.make(env_id).unwrapped).__init__).parameters:
+        cfgs.append({"x0_cov": 0.25 * gym.make(env_id, units="physical").unwrapped.physical_problem.x0_cov})
+    return cfgs
+
+
+@pytest.mark.filterwarnings("ignore:.*default configuration")  # horizon 500 may exceed the 1e-9 bound (it warns)
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_a_task_has_the_same_units_and_boxes_whatever_its_kwargs(env_id: str) -> None:
+    ref = gym.make(env_id)
+    un = ref.unwrapped
+    for kw in _configs(env_id):
+        env = gym.make(env_id, **kw)
+        other = env.unwrapped
+        for name in ("low", "high"):
+            np.testing.assert_array_equal(getattr(env.observation_space, name), getattr(ref.observation_space, name))
+            np.testing.assert_array_equal(getattr(env.action_space, name), getattr(ref.action_space, name))
+        assert env.observation_space == ref.observation_space and env.action_space == ref.action_space
+        np.testing.assert_array_equal(other.scales.state, un.scales.state)
+        np.testing.assert_array_equal(other.scales.action, un.scales.action)
+        assert other.scales.cost == un.scales.cost and other.region_halfwidth == un.region_halfwidth
+        # ... and the bound is the one of the env's own configuration, recomputed here
+        np.testing.assert_allclose(
+            other.exit_probability_bound,
+            union_bound(other.problem, other.region) + clip_bound(other.problem, other.action_bound),
+            rtol=1e-6, atol=1e-300,
+        )
+    # the region is the nice number itself in RL units (no physical round trip)
+    np.testing.assert_array_equal(un.region, np.full(un.problem.n, un.region_halfwidth))
+    assert un.region_halfwidth == nice_ceil(un.region_halfwidth)
+    # the vector env has the same spaces
+    venv = gym.make_vec(env_id, num_envs=2, horizon=20)
+    assert venv.single_observation_space == ref.observation_space
+    np.testing.assert_array_equal(venv.unwrapped.scales.state, un.scales.state)
+
+
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_the_default_configuration_meets_the_bound_and_does_not_warn(env_id: str) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        un = gym.make(env_id).unwrapped
+    assert un.exit_probability_bound <= 1e-9
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [
+    ("lqr_gym/Laplacian-v0", {"horizon": 5000}),
+    ("lqr_gym/StochasticPendulum-v0", {"x0_cov": np.diag([4e-4, 4e-4])}),
+])
+def test_a_configuration_that_breaks_the_bound_warns(env_id: str, kwargs: dict[str, object]) -> None:
+    with pytest.warns(UserWarning, match=r"scales=Scales\(\.\.\.\) or region=b, or use units='physical'"):
+        env = gym.make(env_id, **kwargs)
+    un = env.unwrapped
+    independent = union_bound(un.problem, un.region) + clip_bound(un.problem, un.action_bound)
+    assert independent > 1e-9
+    np.testing.assert_allclose(un.exit_probability_bound, independent, rtol=1e-6)
+    # physical units: no warning (the Box is the task's own there), the same region and bound
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ph = gym.make(env_id, units="physical", **kwargs).unwrapped
+    np.testing.assert_allclose(ph.region, un.region * un.scales.state, rtol=1e-15)
+    np.testing.assert_allclose(ph.region_exit_bound, un.region_exit_bound, rtol=1e-12)
+
+
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_the_stationary_lqr_policy_fits_the_units_too(env_id: str) -> None:
+    """The DARE policy is the classic baseline: it must not clip or exit routinely at the default config."""
+    un = gym.make(env_id).unwrapped
+    p = un.problem
+    if not p.time_invariant or "BrokenMotor" in env_id:
+        return  # no stationary policy (time-varying, or not stabilisable)
+    st = solvers.stationary_lqr(p)
+    K = np.broadcast_to(st.K, (p.horizon, p.k, p.n))
+    k = np.broadcast_to(st.k, (p.horizon, p.k))
+    assert clip_bound(p, un.action_bound, K, k) <= 0.5e-9
+    M, C = moments(p, K, k)
+    total = 0.0
+    for mu, S in zip(M, C, strict=True):
+        sd = np.sqrt(np.maximum(np.diag(S), 0.0))
+        with np.errstate(divide="ignore"):  # sd = 0 (the stored command at t = 0): ±inf, tails 0 or 1 exactly
+            total += float(np.sum(stats.norm.sf((un.region - mu) / sd) + stats.norm.cdf((-un.region - mu) / sd)))
+    assert total <= 0.5e-9
+
+
+def test_a_model_trained_on_short_episodes_loads_for_the_task(tmp_path) -> None:
+    """rl-zoo3's curriculum: train on horizon=20, evaluate on the 200-step task (same spaces)."""
+    from stable_baselines3 import PPO
+
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    task = "lqr_gym/LinearPendulum-v0"
+    model = PPO("MlpPolicy", gym.make(task, horizon=20), n_steps=16, batch_size=16, device="cpu", seed=0)
+    path = tmp_path / "ppo.zip"
+    model.save(path)  # trained 0 steps
+    env = gym.make(task)
+    safe = load_sb3_model(path, env=env)  # our safe loader compares the saved spaces with the env's
+    sb3 = PPO.load(path, env=env, device="cpu")  # SB3's own check of the spaces
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(safe.predict(obs, deterministic=True)[0], sb3.predict(obs, deterministic=True)[0])

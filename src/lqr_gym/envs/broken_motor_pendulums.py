@@ -97,6 +97,9 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0, 2)
 
     def __init__(
@@ -118,6 +121,7 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         s2 = as_scalar("broken_x0_std", broken_x0_std, minimum=0.0)
         A1, B1 = pendulum_matrices(g, l, m, dt)
@@ -133,7 +137,7 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

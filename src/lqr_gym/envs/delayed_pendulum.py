@@ -86,6 +86,9 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0,)
 
     def __init__(
@@ -106,6 +109,7 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         A, B = pendulum_matrices(g, l, m, dt)
         Ad, Bd = delayed_matrices(A, B)
@@ -116,7 +120,7 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

@@ -76,6 +76,9 @@ class LaplacianEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     def __init__(
         self,
         *,
@@ -88,6 +91,7 @@ class LaplacianEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         problem = LQProblem.create(
             LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_int("horizon", horizon, minimum=1),
@@ -97,7 +101,7 @@ class LaplacianEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

@@ -171,6 +171,9 @@ class LinearPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0,)
 
     def __init__(
@@ -191,13 +194,14 @@ class LinearPendulumEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         problem = linear_pendulum_problem(
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

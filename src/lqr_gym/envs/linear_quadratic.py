@@ -76,6 +76,8 @@ changes what ``step`` does (not just the problem) must also provide its own vect
 
 from __future__ import annotations
 
+import contextvars
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -90,7 +92,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.rendering import RendererOwner
-from lqr_gym.envs.scaling import Scales, as_scales, divergence_region, rl_scales
+from lqr_gym.envs.scaling import (
+    TOTAL_TAIL,
+    Scales,
+    as_scales,
+    clip_union_bound,
+    closed_loop_moments,
+    divergence_region,
+    region_union_bound,
+    rl_scales,
+)
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import (
@@ -109,9 +120,11 @@ __all__ = [
     "UNITS",
     "LinearQuadraticEnv",
     "LinearQuadraticVectorEnv",
+    "TaskUnits",
     "as_bool",
     "as_scalar",
     "psd_factor",
+    "task_units",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -289,6 +302,47 @@ class _Kernel:
         return x0
 
 
+# --------------------------------------------------------------------------- the task's units
+@dataclass(frozen=True)
+class TaskUnits:
+    """The fixed RL units of a registered task: its scales and its region's half-width ``b``.
+
+    Attributes
+    ----------
+    scales
+        :func:`~lqr_gym.envs.scaling.rl_scales` of the task's default configuration.
+    region_halfwidth
+        :func:`~lqr_gym.envs.scaling.divergence_region` of the default configuration (a nice number: the
+        region is ``|x_env,i| ≤ b`` exactly in RL units).
+    exit_probability_bound
+        The default configuration's union bound on ``P(the optimum clips or leaves the region)``.
+    """
+
+    scales: Scales
+    region_halfwidth: float
+    exit_probability_bound: float
+
+
+_BUILDING_TASK_UNITS: contextvars.ContextVar[bool] = contextvars.ContextVar("_BUILDING_TASK_UNITS", default=False)
+"""True while :func:`task_units` builds a default configuration (whose units are then its own)."""
+
+
+@functools.lru_cache(maxsize=None)
+def task_units(cls: type[LinearQuadraticEnv], key: tuple[tuple[str, Any], ...] = ()) -> TaskUnits:
+    """The units of task ``cls``: computed once (per process) from ``cls(**dict(key))``, its defaults.
+
+    Kwargs change the problem, not the units: every configuration of a task observes, acts and is rewarded
+    in these units and has the same observation and action Boxes, so a model trained on one configuration
+    (e.g. short training episodes) loads for another. Computed lazily on the first construction.
+    """
+    token = _BUILDING_TASK_UNITS.set(True)
+    try:
+        env = cls(units="rl", **dict(key))
+    finally:
+        _BUILDING_TASK_UNITS.reset(token)
+    return TaskUnits(env.rl_scales, env.region_halfwidth, env.exit_probability_bound)
+
+
 def _is_stack(value: Any, base_ndim: int) -> bool:
     return value is not None and np.ndim(value) == base_ndim + 1
 
@@ -361,6 +415,11 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
     pendulum_angles: ClassVar[tuple[int, ...]] = ()
     """State indices of pendulum angles to draw as pendulums; empty: draw the state as bars."""
 
+    fixed_units: ClassVar[bool] = False
+    """True for a task with a default configuration: its RL units and region are the task's units
+    (:func:`task_units`), whatever the kwargs. False here: ``LinearQuadratic-v0``'s units come from the given
+    system (so they depend on its kwargs, ``horizon`` included)."""
+
     def __init__(
         self,
         problem: LQProblem | None = None,
@@ -386,6 +445,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         render_mode: str | None = None,
         units: str = "physical",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         matrices = {
             "A": A, "B": B, "Q": Q, "R": R, "P": P, "gx": gx, "gu": gu, "const": const, "offset": offset,
@@ -423,11 +483,33 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 noise_cov=noise_cov, Qf=Qf, gf=gf, constf=constf, x0_mean=x0_mean,
                 x0_cov=np.eye(n) if x0_cov is None else x0_cov,
             )
-        self._setup(problem, action_bound, observe_time, render_mode, units, scales)
+        self._setup(problem, action_bound, observe_time, render_mode, units, scales, region)
 
     # ------------------------------------------------------------------ construction
+    def _task_units(self) -> TaskUnits | None:
+        """The units of this env's task, or ``None`` when they come from the given system.
+
+        ``None`` for :class:`LinearQuadraticEnv` itself (``LinearQuadratic-v0``: no default configuration)
+        and for subclasses with ``fixed_units = False``; else :func:`task_units` of the class and
+        :meth:`_units_key`.
+        """
+        cls = type(self)
+        if not cls.fixed_units or _BUILDING_TASK_UNITS.get():
+            return None
+        return task_units(cls, self._units_key())
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """Kwargs that select a different system of the task family, with its own units (default none).
+
+        A task whose kwargs can change the state or action dimension (``RandomLQR-v0``'s ``n``, ``k``,
+        ``system_seed``) returns them here (set on ``self`` before ``super().__init__``): its units are those
+        of the default configuration with these kwargs.
+        """
+        return ()
+
     def _setup(self, problem: LQProblem, action_bound: ArrayLike, observe_time: bool,
-               render_mode: str | None, units: str = "rl", scales: Scales | None = None) -> None:
+               render_mode: str | None, units: str = "rl", scales: Scales | None = None,
+               region: float | None = None) -> None:
         """Build the env from its problem in PHYSICAL units (subclasses call it through ``__init__``)."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
@@ -439,8 +521,14 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self.physical_problem: LQProblem = problem
         """The task in physical units (``x_phys = scales.state ⊙ x``, ...)."""
         sol_phys = solve_lqr(problem)
-        self.rl_scales: Scales = rl_scales(problem, sol_phys)
-        """The automatic RL scales of :func:`lqr_gym.envs.scaling.rl_scales` (whatever ``units`` is)."""
+        units_of_task = self._task_units()
+        if units_of_task is None:
+            rl, b_own = rl_scales(problem, sol_phys), None
+        else:
+            rl, b_own = units_of_task.scales.check(problem.n, problem.k, "problem"), units_of_task.region_halfwidth
+        self.rl_scales: Scales = rl
+        """The RL scales: the task's units (:meth:`task_units`) for a registered task, else
+        :func:`lqr_gym.envs.scaling.rl_scales` of the given system (whatever ``units`` is)."""
         if scales is not None:
             if self.units != "rl":
                 raise InvalidArgumentError("scales", "explicit scales replace the RL ones: use units='rl'")
@@ -450,14 +538,21 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self.scales: Scales = env_scales
         """Env units in physical ones: ``x_phys = state ⊙ x_env``, ``u_phys = action ⊙ u_env``, ``cost_phys =
         cost · cost_env`` (all ones in physical units)."""
-        b, bound = divergence_region(problem, sol_phys, self.rl_scales.state)
+        if region is not None:
+            b = as_scalar("region", region, minimum=0.0, strict=True)
+        elif b_own is not None:
+            b = b_own
+        else:
+            b = divergence_region(problem, sol_phys, rl.state)[0]
         self.region_halfwidth: float = b
         """Half-width ``b`` of the divergence region in RL coordinates (``|x_phys,i| ≤ b · rl_scales.state_i``)."""
-        self.exit_probability_bound: float = bound
-        """Union bound on ``P(the optimal policy ever leaves the region)`` (≤ 0.5·10⁻⁹)."""
-        region = b * self.rl_scales.state / env_scales.state
-        if np.any(region > OBSERVATION_BOUND):
+        if env_scales is rl or (np.array_equal(env_scales.state, rl.state)):
+            region_env = np.full(problem.n, b)  # exactly b: identical Boxes across configurations of a task
+        else:
+            region_env = b * rl.state / env_scales.state
+        if np.any(region_env > OBSERVATION_BOUND):
             raise InvalidArgumentError("scales", "the divergence region overflows float32 in these units")
+        region = region_env
         self.region: FloatArray = region
         """``(n,)`` half-widths of the divergence region ``|x_i| ≤ region_i`` in env units (the observation Box)."""
         if env_scales.is_identity:
@@ -475,6 +570,22 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self._kernel = kern
         self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
         """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
+        mom = closed_loop_moments(problem, sol_phys.K, sol_phys.k)  # physical: the probabilities are unit-free
+        self.region_exit_bound: float = region_union_bound(mom, b * rl.state)
+        """Union bound on ``P(the optimal policy of THIS configuration ever leaves the region)``."""
+        self.clip_probability_bound: float = clip_union_bound(mom, self.action_bound * env_scales.action)
+        """Union bound on ``P(the optimal policy of THIS configuration ever reaches the action Box's edge)``."""
+        self.exit_probability_bound: float = self.region_exit_bound + self.clip_probability_bound
+        """Union bound on ``P(the optimal policy clips or leaves the region)`` for this configuration (≤ 10⁻⁹
+        for a task's default configuration in RL units; a warning is given above that)."""
+        if self.units == "rl" and self.exit_probability_bound > TOTAL_TAIL and not _BUILDING_TASK_UNITS.get():
+            gym.logger.warn(
+                f"{type(self).__name__}: with these kwargs the optimal policy may clip or leave the divergence "
+                f"region (union bound {self.exit_probability_bound:.3g} > {TOTAL_TAIL:g}: clip "
+                f"{self.clip_probability_bound:.3g}, exit {self.region_exit_bound:.3g}); the task's units "
+                "(scales and region) are those of its default configuration. Pass scales=Scales(...) or "
+                "region=b, or use units='physical', if this configuration needs other ones."
+            )
         self.action_space = spaces.Box(
             low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
             dtype=np.float32,
@@ -773,6 +884,8 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.region: FloatArray = template.region
         self.region_halfwidth: float = template.region_halfwidth
         self.exit_probability_bound: float = template.exit_probability_bound
+        self.region_exit_bound: float = template.region_exit_bound
+        self.clip_probability_bound: float = template.clip_probability_bound
         self.optimal_solution: LQSolution = template.optimal_solution
         self.optimal_cost: float = template.optimal_cost
         self.observe_time: bool = template.observe_time

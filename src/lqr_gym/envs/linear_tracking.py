@@ -150,6 +150,9 @@ class LinearTrackingEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     def __init__(
         self,
         *,
@@ -174,8 +177,10 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         form: TrackingCostForm = normalise_cost_form(cost)
+        self._cost_form_key = (("cost", form),)
         if reference is None:
             T = 200 if horizon is None else as_int("horizon", horizon, minimum=1)
             ref = linear_pendulum_reference(profile, horizon=T, dt=dt, amplitude=amplitude, period=period,
@@ -196,7 +201,7 @@ class LinearTrackingEnv(LinearQuadraticEnv):
                                           x0_mean=x0_mean, x0_cov=x0_cov, noise_cov=noise_cov)
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
         sc = self.scales
         self.physical_reference: Reference = ref
@@ -228,6 +233,11 @@ class LinearTrackingEnv(LinearQuadraticEnv):
 
     def __repr__(self) -> str:
         return f"LinearTrackingEnv(cost={self.tracking_cost_form}, horizon={self.horizon})"
+
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """The two cost forms are two optima (the (2.3.9) one tracks loosely): each form has its own units."""
+        return self._cost_form_key
 
 
 class LinearTrackingVectorEnv(LinearQuadraticVectorEnv):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -113,6 +115,9 @@ class RandomLQREnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     def __init__(
         self,
         *,
@@ -128,6 +133,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         n = as_int("n", n, minimum=1)
         k = as_int("k", k, minimum=1)
@@ -139,6 +145,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         scale = 0.05 / unit_start_action_gain(unit)
         self.system_seed = seed
         """Seed that fixed ``A`` and ``B``."""
+        self._system_kwargs = (("n", n), ("k", k), ("system_seed", seed), ("spectral_radius", rho))
         self.start_scale = scale
         """The initial spread ``s``."""
         problem = LQProblem.create(
@@ -148,8 +155,13 @@ class RandomLQREnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
+
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """``n``, ``k``, ``system_seed``, ``spectral_radius`` pick the system: each has its own units."""
+        return self._system_kwargs
 
 
 class RandomLQRVectorEnv(LinearQuadraticVectorEnv):

@@ -47,9 +47,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr, ndtri
 
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, NotStabilisableError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import LQSolution, expected_cost, solve_lqr
+from lqr_gym.solvers import LQSolution, expected_cost, solve_lqr, stationary_lqr
 from lqr_gym.validation import as_finite_array
 
 __all__ = [
@@ -59,10 +59,13 @@ __all__ = [
     "REGION_TAIL",
     "ClosedLoopMoments",
     "Scales",
+    "TOTAL_TAIL",
     "action_z",
+    "clip_union_bound",
     "closed_loop_moments",
     "divergence_region",
     "nice_ceil",
+    "reference_policies",
     "region_union_bound",
     "rl_scales",
 ]
@@ -74,6 +77,10 @@ ACTION_TAIL = 0.5e-9
 
 REGION_TAIL = 0.5e-9
 """Union bound on ``P(the optimal closed loop ever leaves the divergence region)``."""
+
+TOTAL_TAIL = ACTION_TAIL + REGION_TAIL
+"""Union bound on ``P(the optimal policy ever clips or leaves the region)`` of a task's default configuration;
+an env whose own configuration exceeds it (in RL units) warns."""
 
 MAX_OPTIMAL_COST = 100.0
 """``J*`` in RL units is at most this (see :func:`rl_scales`)."""
@@ -272,6 +279,13 @@ def region_union_bound(moments: ClosedLoopMoments, region: ArrayLike) -> float:
     return float(_two_sided_tail(moments.x_mean, std, np.broadcast_to(b, moments.x_mean.shape)).sum())
 
 
+def clip_union_bound(moments: ClosedLoopMoments, bound: ArrayLike) -> float:
+    """``Σ_t Σ_j P(|u_{t,j}| ≥ bound_j)`` under the Gaussian ``moments`` (exact terms, union bound)."""
+    b = np.asarray(bound, dtype=np.float64)
+    std = np.sqrt(np.maximum(np.diagonal(moments.u_cov, axis1=1, axis2=2), 0.0))
+    return float(_two_sided_tail(moments.u_mean, std, np.broadcast_to(b, moments.u_mean.shape)).sum())
+
+
 def nice_ceil(value: float) -> float:
     """Round ``value > 0`` up to ``{1, 1.5, 2, 2.5, ..., 9.5} × 10^e`` (a half-step of its leading digit)."""
     if not value > 0.0:
@@ -292,6 +306,24 @@ def _positive_fallback(values: FloatArray) -> FloatArray:
     return out
 
 
+def reference_policies(problem: LQProblem, solution: LQSolution) -> list[ClosedLoopMoments]:
+    """Closed-loop moments of the analytic reference policies the units must accommodate.
+
+    The finite-horizon optimum ``solution`` and, when the problem is time-invariant and stabilisable, the
+    stationary (DARE, (2.2.15)) policy of :func:`lqr_gym.solvers.stationary_lqr` run over the same horizon:
+    it is not the task's optimum, but it is the classic baseline (``LQRAgent(infinite_horizon=True)``) and
+    a user evaluating it should not be clipped or leave the region routinely either.
+    """
+    out = [closed_loop_moments(problem, solution.K, solution.k)]
+    if problem.time_invariant:
+        try:
+            st = stationary_lqr(problem)
+        except (NotStabilisableError, InvalidArgumentError, np.linalg.LinAlgError):
+            return out
+        out.append(closed_loop_moments(problem, st.K, st.k))
+    return out
+
+
 def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     r"""The automatic RL units of a problem given in physical units (see the module docstring).
 
@@ -305,16 +337,20 @@ def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     Returns
     -------
     Scales
-        ``s`` (the optimal state's largest RMS per coordinate), ``u_scale`` (``max_t |E u| + z_a std u``)
-        and ``c`` (largest expected per-step cost → 1, capped so that ``J* ≤ 100``).
+        ``s`` (the optimal state's largest RMS per coordinate), ``u_scale`` (``max_t |E u| + z_a std u``
+        over the :func:`reference_policies`) and ``c`` (largest expected per-step cost → 1, capped so that ``J* ≤ 100``).
     """
     sol = solve_lqr(problem) if solution is None else solution
-    mom = closed_loop_moments(problem, sol.K, sol.k)
+    policies = reference_policies(problem, sol)
+    mom = policies[0]
     var_x = np.maximum(np.diagonal(mom.x_cov, axis1=1, axis2=2), 0.0)
     s = _positive_fallback(np.sqrt(np.max(mom.x_mean**2 + var_x, axis=0)))
     z = action_z(problem.horizon, problem.k)
-    std_u = np.sqrt(np.maximum(np.diagonal(mom.u_cov, axis1=1, axis2=2), 0.0))
-    a = _positive_fallback(np.max(np.abs(mom.u_mean) + z * std_u, axis=0))
+    a_raw = np.zeros(problem.k)
+    for m in policies:
+        std_u = np.sqrt(np.maximum(np.diagonal(m.u_cov, axis1=1, axis2=2), 0.0))
+        a_raw = np.maximum(a_raw, np.max(np.abs(m.u_mean) + z * std_u, axis=0))
+    a = _positive_fallback(a_raw)
     per_step = np.array(mom.stage_cost)
     per_step[-1] += mom.terminal_cost
     top = float(np.max(np.abs(per_step)))
@@ -331,8 +367,9 @@ def divergence_region(
 ) -> tuple[float, float]:
     """Smallest nice ``b`` with ``Σ_t Σ_i P(|x_{t,i}| > b s_i) ≤ total`` under the optimal closed loop.
 
-    ``problem`` and ``solution`` in any units, ``state_scale`` the RL state scale ``s`` in those units (the
-    region is ``|x_i| ≤ b s_i``). Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
+    The same holds for the stationary policy when there is one (:func:`reference_policies`; the bound used
+    is the larger of the two, the one returned is the optimum's). ``problem`` and ``solution`` in any
+    units, ``state_scale`` the RL state scale ``s`` in those units (the region is ``|x_i| ≤ b s_i``). Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
     up with :func:`nice_ceil`, floored at :data:`MIN_REGION`.
 
     Returns
@@ -341,10 +378,10 @@ def divergence_region(
         The half-width in RL coordinates and the union bound it achieves (``≤ total``).
     """
     s = np.asarray(state_scale, dtype=np.float64)
-    mom = closed_loop_moments(problem, solution.K, solution.k)
+    policies = reference_policies(problem, solution)
 
     def bound(b: float) -> float:
-        return region_union_bound(mom, b * s)
+        return max(region_union_bound(m, b * s) for m in policies)
 
     lo, hi = 0.0, MIN_REGION
     while bound(hi) > total:
@@ -358,4 +395,4 @@ def divergence_region(
         else:
             hi = mid
     b = max(MIN_REGION, nice_ceil(hi))
-    return b, bound(b)
+    return b, region_union_bound(policies[0], b * s)

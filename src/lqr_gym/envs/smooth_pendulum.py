@@ -102,6 +102,9 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0,)
 
     def __init__(
@@ -123,6 +126,7 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         S = as_scalar("smoothness", smoothness, minimum=0.0)
         A, B = pendulum_matrices(g, l, m, dt)
@@ -146,7 +150,7 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

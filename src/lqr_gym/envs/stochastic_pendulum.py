@@ -71,6 +71,9 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0,)
 
     def __init__(
@@ -93,6 +96,7 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         s = as_scalar("torque_noise_std", torque_noise_std, minimum=0.0)
         if noise_cov is None:
@@ -104,7 +108,7 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 

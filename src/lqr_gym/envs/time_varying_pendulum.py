@@ -83,6 +83,9 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
     * v0: initial version.
     """
 
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
+
     pendulum_angles = (0,)
 
     def __init__(
@@ -104,6 +107,7 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         lengths = reeled_lengths(l, l_end, horizon)
         self.lengths = lengths
@@ -117,7 +121,7 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
 
 
