@@ -479,12 +479,15 @@ def test_a_configuration_that_breaks_the_bound_warns(env_id: str, kwargs: dict[s
     independent = union_bound(un.problem, un.region) + clip_bound(un.problem, un.action_bound)
     assert independent > 1e-9
     np.testing.assert_allclose(un.exit_probability_bound, independent, rtol=1e-6)
-    # physical units: no warning (the Box is the task's own there), the same region and bound
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
+    # physical units: the same region and exit bound; the action Box is the task's own there, so only an
+    # exit bound above 1e-9 warns
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         ph = gym.make(env_id, units="physical", **kwargs).unwrapped
     np.testing.assert_allclose(ph.region, un.region * un.scales.state, rtol=1e-15)
     np.testing.assert_allclose(ph.region_exit_bound, un.region_exit_bound, rtol=1e-12)
+    warned = any("default configuration" in str(w.message) for w in caught)
+    assert warned == (ph.region_exit_bound > 1e-9)
 
 
 @pytest.mark.parametrize("env_id", TASK_IDS)

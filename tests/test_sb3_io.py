@@ -300,7 +300,10 @@ def test_evaluate_cli_scores_the_registered_task(zoo_run: Path, capsys: pytest.C
     from lqr_gym.evaluation import evaluate
 
     res = evaluate(load_policy(zoo_run, env=gym.make(TASK)), TASK, n_episodes=3, seed=0)
-    assert set(res.lengths.tolist()) == {200}
+    # 1600 training steps do not stabilise the pendulum: an episode may leave the divergence region
+    # (terminated, exit penalty); any other episode runs the task's 200 steps, not the training env's 20
+    assert res.terminated is not None and np.all(res.lengths <= 200)
+    assert np.all(res.lengths[~res.terminated] == 200)
     assert res.mean_cost == pytest.approx(out["mean_cost"], rel=1e-9)
 
 

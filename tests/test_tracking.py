@@ -100,7 +100,8 @@ def test_problem_and_rewards_are_the_tracking_cost(cost: str) -> None:
 @pytest.mark.parametrize("cost", ["2.3.8", "2.3.9"])
 def test_tracking_agent_equals_lqr_on_the_env_problem(cost: str) -> None:
     """(2.3.10) in ũ = u − u* (TrackingLQRAgent) and the linear-term form in u (LQRAgent) agree exactly."""
-    env = gym.make(LT, units="physical", cost=cost, Qf=1e5 * np.eye(2), noise_cov=1e-6 * np.eye(2), profile="smooth_step")
+    env = gym.make(LT, units="physical", cost=cost, Qf=1e5 * np.eye(2), noise_cov=1e-6 * np.eye(2),
+                   profile="smooth_step")
     trk, lqr = TrackingLQRAgent.from_env(env), LQRAgent.from_env(env)
     np.testing.assert_allclose(trk.K, lqr.K, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(trk.k, lqr.k, rtol=1e-9, atol=1e-10)
@@ -112,15 +113,21 @@ def test_tracking_agent_equals_lqr_on_the_env_problem(cost: str) -> None:
 def test_monte_carlo_cost_matches_the_analytic_optimum(cost: str) -> None:
     agent = TrackingLQRAgent.from_env(gym.make(LT, units="physical", cost=cost))
     j_star = agent.expected_cost()
-    res = evaluate(agent, LT, env_kwargs={"cost": cost, "units": "physical"}, n_episodes=120, n_envs=4, evaluator="sb3", seed=3)
+    res = evaluate(agent, LT, env_kwargs={"cost": cost, "units": "physical"}, n_episodes=120, n_envs=4,
+                   evaluator="sb3", seed=3)
     assert res.ci_low <= j_star <= res.ci_high, (res.mean_cost, res.ci_low, res.ci_high, j_star)
     assert np.all(res.lengths == 200)
 
 
 def test_monte_carlo_cost_of_replay_matches_its_exact_open_loop_cost() -> None:
-    kw = {"horizon": 40}
+    # Open loop, the unstable pendulum drifts off the reference (x1.16 per step) and would leave the task's
+    # region within 40 steps: an exit hands the rest of the episode to the optimum (exit penalty J*_τ), so
+    # the Monte Carlo cost would be the STOPPED policy's. A wide region (b = 1000) keeps every episode whole,
+    # and then its cost is the replay's exact open-loop cost.
+    kw = {"horizon": 40, "region": 1000.0}
     agent = ReplayAgent.from_env(gym.make(LT, **kw))
     res = evaluate(agent, LT, env_kwargs=kw, n_episodes=200, n_envs=4, evaluator="sb3", seed=5)
+    assert np.all(res.lengths == 40)
     assert res.ci_low <= agent.expected_cost() <= res.ci_high
 
 
@@ -197,7 +204,7 @@ def test_make_vec_builds_the_tracking_task_and_matches_single_envs() -> None:
         returns += r
     assert trunc.all()
     for i in range(3):
-        env = gym.make(LT, units="physical", cost="2.3.9", horizon=50)
+        env = gym.make(LT, cost="2.3.9", horizon=50)  # the venv's own units (RL), where the agent was built
         _, _, cost, _ = rollout(env, agent, seed=10 + i)
         assert -returns[i] == pytest.approx(cost, rel=1e-10)
     venv.close()

@@ -73,13 +73,16 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     ## Units
 
-    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in
-    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
-    ``x0_cov``, ... changes them). Defaults: s ≈ (0.0020, 0.0030, 0.053), u_scale ≈ 0.371 N·m, c ≈ 8.13, J* ≈ 3.90
-    (31.7 physical), b = 6.5 (exit bound 4.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives
-    the task in the physical
-    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in ``[−1,
+    1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0030, 0.053), u_scale ≈ 0.371 N·m, c ≈ 8.13, J* ≈ 3.90 (31.7 physical), b = 6.5 (exit bound
+    4.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
 
     ## Version History
 

@@ -63,13 +63,16 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Units
 
-    ``units="rl"`` (default): observations ``(x₁, x₂, x₃)`` divided by the state scale ``s``, actions in
-    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
-    ``x0_cov``, ... changes them). Defaults: s ≈ (6.81, 6.92, 6.81) (the noise builds the state up), u_scale ≈
-    (1.24, 1.28, 1.24), c ≈ 0.242 (J* capped at 100; 24.16 physical), b = 6.5 (exit bound 3.6·10⁻¹⁰), optimal
-    action std ≈ 0.037 at t=0 and ≈ 0.14 at its largest. ``units="physical"`` gives the task in the physical
-    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+    ``units="rl"`` (default): observations ``(x₁, x₂, x₃)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (6.81, 6.92, 6.81) (the noise builds the state up), u_scale ≈ (1.24, 1.28, 1.24), c ≈ 0.242 (J* capped at 100;
+    24.16 physical), b = 6.5 (exit bound 3.6·10⁻¹⁰), optimal action std ≈ 0.037 at t=0 and ≈ 0.14 at its largest.
+    ``units="physical"`` gives the task in the physical units described above (same region,
+    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 

@@ -22,14 +22,27 @@ Conventions shared by every linear env
   ``"physical"`` (the user's own units). ``scales=Scales(...)`` overrides the automatic RL scales.
   ``env.unwrapped.problem`` is ALWAYS the problem in env units — what the env steps, what agents solve and
   what ``J*`` (``env.unwrapped.optimal_cost``) comes from; ``env.unwrapped.physical_problem`` is the task in
-  physical units. The scales follow the task's kwargs (``Q``, ``horizon``, ``x0_cov``, ... change them).
+  physical units. **A registered task's units are fixed**: the scales and the region's half-width ``b`` are
+  computed once per process from the task's default configuration (:func:`task_units`, cached per class)
+  and kept whatever the kwargs — ``horizon``, ``x0_cov``, ``Q``, ... change the problem, not the units, so
+  every configuration has bit-identical observation and action Boxes and a model trained on one (e.g. the
+  zoo's 20-step training episodes) loads for another (SB3 and :mod:`lqr_gym.rl.sb3_io` compare the spaces).
+  Only kwargs that pick another system of the family (``RandomLQR-v0``'s ``n, k, system_seed,
+  spectral_radius``; ``LinearTracking-v0``'s ``cost`` form and ``profile``) have their own units, those of
+  their default configuration. ``LinearQuadratic-v0`` with ``units="rl"`` has no defaults: its units come
+  from the given system and so depend on its kwargs, ``horizon`` included. ``region=b`` overrides ``b``.
 * Reward ``r_t = −c_t(x_t, u_t)`` of the problem (appendix half form, i.e. exactly the cost the solvers
   optimise); the terminal cost ``c_T(x_T)`` is added to the last step's reward. Horizon ``T`` means ``T``
   stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps.
 * Divergence region: ``|x_i| ≤ region_i`` (``env.unwrapped.region``, the same physical set in both unit
   systems, :func:`~lqr_gym.envs.scaling.divergence_region`), chosen so that the union bound on the
-  probability that the optimal closed loop ever leaves it is ``≤ 0.5·10⁻⁹``
-  (``env.unwrapped.exit_probability_bound``). When the next state ``x_τ`` (``τ < T``) leaves it, the episode
+  probability that the optimal closed loop ever leaves it is ``≤ 0.5·10⁻⁹`` in the task's default
+  configuration. Every env computes, for its OWN configuration, the union bounds on the probability that
+  its optimal policy leaves the region (``env.unwrapped.region_exit_bound``) or reaches the action Box's
+  edge (``clip_probability_bound``) and their sum ``exit_probability_bound`` (``≤ 10⁻⁹`` by construction
+  for the default configuration in RL units); above ``10⁻⁹`` it warns (gymnasium logger) and suggests
+  ``scales=``/``region=`` or ``units="physical"`` (in physical units only the region part warns: the
+  action Box is then the task's own bound). When the next state ``x_τ`` (``τ < T``) leaves it, the episode
   ends with ``terminated=True`` and the reward includes the **exit penalty** ``J*_τ(x_τ) = ½x_τᵀV_τx_τ +
   G_τᵀx_τ + W_τ``, the optimal expected cost-to-go (noise trace terms included): leaving hands the rest of
   the episode over to the optimal controller. By optional stopping the optimal policy's expected return is
@@ -327,7 +340,7 @@ _BUILDING_TASK_UNITS: contextvars.ContextVar[bool] = contextvars.ContextVar("_BU
 """True while :func:`task_units` builds a default configuration (whose units are then its own)."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def task_units(cls: type[LinearQuadraticEnv], key: tuple[tuple[str, Any], ...] = ()) -> TaskUnits:
     """The units of task ``cls``: computed once (per process) from ``cls(**dict(key))``, its defaults.
 
@@ -400,8 +413,11 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
     * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
     * ``render_mode``: ``None`` or ``"rgb_array"``.
-    * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale).
+    * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale of
+      THIS system: with no default configuration, its units depend on the kwargs, ``horizon`` included).
     * ``scales``: an explicit :class:`~lqr_gym.envs.scaling.Scales` (with ``units="rl"``).
+    * ``region``: the divergence region's half-width ``b > 0`` in RL coordinates (default: the automatic
+      one, :func:`~lqr_gym.envs.scaling.divergence_region`).
 
     Bad values raise :class:`~lqr_gym.errors.InvalidArgumentError` (a ``ValueError``) naming the argument.
 
@@ -496,7 +512,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         cls = type(self)
         if not cls.fixed_units or _BUILDING_TASK_UNITS.get():
             return None
-        return task_units(cls, self._units_key())
+        return task_units(cls, self._units_key())  # type: ignore[arg-type]  # classes hash fine
 
     def _units_key(self) -> tuple[tuple[str, Any], ...]:
         """Kwargs that select a different system of the task family, with its own units (default none).
@@ -552,8 +568,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
             region_env = b * rl.state / env_scales.state
         if np.any(region_env > OBSERVATION_BOUND):
             raise InvalidArgumentError("scales", "the divergence region overflows float32 in these units")
-        region = region_env
-        self.region: FloatArray = region
+        self.region: FloatArray = region_env
         """``(n,)`` half-widths of the divergence region ``|x_i| ≤ region_i`` in env units (the observation Box)."""
         if env_scales.is_identity:
             env_problem, sol = problem, sol_phys
@@ -566,7 +581,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         """``solve_lqr(problem)``: the optimal gains and value (half form) in env units."""
         self.optimal_cost: float = expected_cost(env_problem, sol)
         """``J*``: the analytic optimal expected episode cost of the env's protocol, in env units."""
-        kern = _Kernel.build(env_problem, sol, region)
+        kern = _Kernel.build(env_problem, sol, region_env)
         self._kernel = kern
         self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
         """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
@@ -578,13 +593,17 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self.exit_probability_bound: float = self.region_exit_bound + self.clip_probability_bound
         """Union bound on ``P(the optimal policy clips or leaves the region)`` for this configuration (≤ 10⁻⁹
         for a task's default configuration in RL units; a warning is given above that)."""
-        if self.units == "rl" and self.exit_probability_bound > TOTAL_TAIL and not _BUILDING_TASK_UNITS.get():
+        # In physical units the action Box is the task's own bound: only leaving the region is a warning there.
+        at_risk = self.exit_probability_bound if self.units == "rl" else self.region_exit_bound
+        if at_risk > TOTAL_TAIL and not _BUILDING_TASK_UNITS.get():
             gym.logger.warn(
                 f"{type(self).__name__}: with these kwargs the optimal policy may clip or leave the divergence "
                 f"region (union bound {self.exit_probability_bound:.3g} > {TOTAL_TAIL:g}: clip "
                 f"{self.clip_probability_bound:.3g}, exit {self.region_exit_bound:.3g}); the task's units "
-                "(scales and region) are those of its default configuration. Pass scales=Scales(...) or "
-                "region=b, or use units='physical', if this configuration needs other ones."
+                "(scales and region) are those of its default configuration. "
+                + ("Pass scales=Scales(...) or region=b, or use units='physical', " if self.units == "rl"
+                   else "Pass region=b ")
+                + "if this configuration needs other ones."
             )
         self.action_space = spaces.Box(
             low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
@@ -592,7 +611,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         )
         n_obs = kern.n + (1 if self.observe_time else 0)
         high = np.ones(n_obs)
-        high[: kern.n] = region
+        high[: kern.n] = region_env
         low = -high
         if self.observe_time:
             low[-1], high[-1] = 0.0, 1.0
@@ -600,7 +619,7 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         T = kern.T
         # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
         self._G: list[FloatArray] = list(kern.G1)
-        self._region_list: list[float] = region.tolist()
+        self._region_list: list[float] = region_env.tolist()
         self._np_region_check = kern.n > 8
         self._T = T
         self._n = kern.n

@@ -135,15 +135,18 @@ class LinearTrackingEnv(LinearQuadraticEnv):
 
     ## Units
 
-    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in
-    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
-    ``x0_cov``, ... changes them). Defaults: s ≈ (0.060, 0.047) (the reference's size), u_scale ≈ 0.674 N·m
-    (mostly the reference torque), c ≈ 6.28, J* ≈ 4.00 (25.1 physical), b = 2.0 (the floor; exit bound
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the ``cost`` form and
+    ``profile``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the
+    problem, not the units, the region or the Boxes, so a model trained on one configuration loads for another; an
+    env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
+    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈ (0.060, 0.047) (the reference's size), u_scale ≈
+    0.674 N·m (mostly the reference torque), c ≈ 6.28, J* ≈ 4.00 (25.1 physical), b = 2.0 (the floor; exit bound
     1.8·10⁻¹⁵⁴), optimal action std at t=0 ≈ 0.067. ``env.unwrapped.reference``,
     ``tracking_Q``/``tracking_R``/``tracking_Qf`` are in env units (``physical_reference`` keeps the original).
-    ``units="physical"`` gives the task in the physical
-    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+    ``units="physical"`` gives the task in the physical units described above (same region,
+    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 
@@ -180,7 +183,7 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         region: float | None = None,
     ) -> None:
         form: TrackingCostForm = normalise_cost_form(cost)
-        self._cost_form_key = (("cost", form),)
+        self._units_kwargs = (("cost", form), ("profile", profile))
         if reference is None:
             T = 200 if horizon is None else as_int("horizon", horizon, minimum=1)
             ref = linear_pendulum_reference(profile, horizon=T, dt=dt, amplitude=amplitude, period=period,
@@ -236,8 +239,9 @@ class LinearTrackingEnv(LinearQuadraticEnv):
 
 
     def _units_key(self) -> tuple[tuple[str, Any], ...]:
-        """The two cost forms are two optima (the (2.3.9) one tracks loosely): each form has its own units."""
-        return self._cost_form_key
+        """``cost`` and ``profile`` select task variants (two optima, three reference shapes): each has its own
+        units, those of its default configuration (``reference``, ``amplitude``, ``period``, ... do not)."""
+        return self._units_kwargs
 
 
 class LinearTrackingVectorEnv(LinearQuadraticVectorEnv):

@@ -102,13 +102,17 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Units
 
-    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in
-    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
-    ``x0_cov``, ... changes them). Defaults: for the defaults (n=4, k=2, system_seed=0): s ≈ (0.054, 0.054, 0.054,
-    0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound 3.4·10⁻¹⁰), optimal
-    action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical
-    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in ``[−1, 1]`` times
+    ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the system ``(n, k,
+    system_seed, spectral_radius)``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``,
+    ...) change the problem, not the units, the region or the Boxes, so a model trained on one configuration loads
+    for another; an env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
+    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: for the defaults (n=4, k=2, system_seed=0): s ≈
+    (0.054, 0.054, 0.054, 0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound
+    3.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
 
     ## Version History
 

@@ -6,8 +6,14 @@ change of units (:meth:`lqr_gym.problems.LQProblem.rescaled`)::
     x_phys = S · x_env   (S = diag(s), s > 0),      u_phys = u_scale ⊙ u_env,      cost_phys = c · cost_env
 
 The scale factors are a :class:`Scales`. They are not hand-tuned per task: :func:`rl_scales` derives them
-from the physical problem's exact optimum, so the optimal closed loop is O(1) in env units whatever the
-task's kwargs (changing ``Q``, ``horizon``, ``x0_cov``, ... changes the scales).
+from the physical problem's exact optimum, so the optimal closed loop is O(1) in env units. A registered
+task applies the rules ONCE, to its default configuration: those are **the task's units** (scales and
+region half-width ``b``, :func:`lqr_gym.envs.linear_quadratic.task_units`), kept whatever the kwargs
+(``horizon``, ``x0_cov``, ``Q``, ...), which change the problem but not the units, so every configuration
+of a task has the same observation and action Boxes (a model trained on short episodes loads for the full
+task). Each env computes the bound below for its OWN configuration (``exit_probability_bound``) and warns
+when it exceeds ``10⁻⁹``. ``LinearQuadratic-v0`` with ``units="rl"`` has no default configuration: its
+units come from the given system, so they depend on its kwargs, ``horizon`` included.
 
 Under the optimal policy ``u_t = K_t x_t + k_t`` of :func:`lqr_gym.solvers.solve_lqr` the state is exactly
 Gaussian at every ``t`` — ``x_0 ~ N(μ₀, Σ₀)`` and, by (2.5.3),
@@ -22,7 +28,11 @@ those moments:
 * **action scale** ``u_scale_j = max_t (|E u_{t,j}| + z_a · std u_{t,j})`` with ``z_a`` chosen so that the
   union bound ``Σ_t Σ_j P(|u_{t,j}| ≥ u_scale_j) ≤ 2 T k Φ(−z_a) = 0.5·10⁻⁹`` (:func:`action_z`): the
   optimal action never reaches the action Box ``[−1, 1]`` except with probability ``≤ 0.5·10⁻⁹`` (its
-  standard deviation is about ``1/z_a ≈ 0.14`` in env units). An action that is identically 0 under the
+  standard deviation is about ``1/z_a ≈ 0.14`` in env units). The maximum is also taken over the stationary (DARE)
+  policy's closed loop over the same horizon when there is one (:func:`reference_policies`): it is not the
+  task's optimum, but it is the classic baseline, and a user evaluating it must not be clipped routinely
+  either (on the default tasks its actions are the smaller ones, so this changes no scale today; it makes
+  the property a guarantee instead of an accident). An action that is identically 0 under the
   optimum (the broken motor's) gets the median of the other action scales (1 if all are 0);
 * **cost scale** ``c``: the largest expected optimal per-step cost (the last step's includes the terminal
   cost) becomes 1, unless that makes ``J* > 100``, in which case ``J* = 100``. So ``J*`` lies in about
@@ -31,10 +41,12 @@ those moments:
 The **divergence region** (:func:`divergence_region`) is ``|x_phys,i| ≤ b · s_i``, one scalar ``b`` in
 RL coordinates: the smallest "nice" value (:func:`nice_ceil`) such that the union bound
 ``Σ_{t=0..T} Σ_i P(|x_{t,i}| > b s_i)`` under the optimal closed loop's exact Gaussian distribution is
-``≤ 0.5·10⁻⁹``; with the action bound above, the optimal policy clips *or* leaves the region with
-probability ``≤ 10⁻⁹``. Coordinates with zero variance only need ``b s_i ≥ max_t |μ_{t,i}|``; ``b ≥ 2``
+``≤ 0.5·10⁻⁹`` (for the stationary policy too, :func:`reference_policies`); with the action bound above,
+the optimal policy clips *or* leaves the region with probability ``≤ 10⁻⁹`` (:data:`TOTAL_TAIL`).
+Coordinates with zero variance only need ``b s_i ≥ max_t |μ_{t,i}|``; ``b ≥ 2``
 (:data:`MIN_REGION`) keeps a margin over them. The region is the same set of physical states in both
-unit systems (in env units its bounds are ``b s_i / S_ii``).
+unit systems: in RL units its bounds are exactly ``b`` (a nice number, no round trip through physical
+units), in physical units ``b s_i``, under explicit ``scales=`` ``b s_i / S_ii``.
 """
 
 from __future__ import annotations
@@ -57,9 +69,9 @@ __all__ = [
     "MAX_OPTIMAL_COST",
     "MIN_REGION",
     "REGION_TAIL",
+    "TOTAL_TAIL",
     "ClosedLoopMoments",
     "Scales",
-    "TOTAL_TAIL",
     "action_z",
     "clip_union_bound",
     "closed_loop_moments",
@@ -338,7 +350,8 @@ def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     -------
     Scales
         ``s`` (the optimal state's largest RMS per coordinate), ``u_scale`` (``max_t |E u| + z_a std u``
-        over the :func:`reference_policies`) and ``c`` (largest expected per-step cost → 1, capped so that ``J* ≤ 100``).
+        over the :func:`reference_policies`) and ``c`` (largest expected per-step cost → 1, capped so that
+        ``J* ≤ 100``).
     """
     sol = solve_lqr(problem) if solution is None else solution
     policies = reference_policies(problem, sol)
@@ -369,7 +382,8 @@ def divergence_region(
 
     The same holds for the stationary policy when there is one (:func:`reference_policies`; the bound used
     is the larger of the two, the one returned is the optimum's). ``problem`` and ``solution`` in any
-    units, ``state_scale`` the RL state scale ``s`` in those units (the region is ``|x_i| ≤ b s_i``). Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
+    units, ``state_scale`` the RL state scale ``s`` in those units (the region is ``|x_i| ≤ b s_i``).
+    Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
     up with :func:`nice_ceil`, floored at :data:`MIN_REGION`.
 
     Returns
