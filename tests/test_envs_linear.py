@@ -560,11 +560,13 @@ def test_vector_env_seeding_and_autoreset_semantics() -> None:
 
 
 def test_vector_env_counts_clips_per_sub_env() -> None:
-    vec = gym.make_vec("lqr_gym/LinearPendulum-v0", num_envs=3, horizon=5)
+    # a wide region (b = 100): saturated torque must not carry sub-env 0 out of it (an exit would autoreset it)
+    vec = gym.make_vec("lqr_gym/LinearPendulum-v0", num_envs=3, horizon=5, region=100.0)
     vec.reset(seed=0)
     a = np.array([[2.0], [0.0], [-1.0]], dtype=np.float32)
     for s in range(3):
-        *_, infos = vec.step(a)
+        *_, term, _, infos = vec.step(a)
+        assert not term.any()
         np.testing.assert_array_equal(infos["clipped"], [True, False, False])
         np.testing.assert_array_equal(infos["n_clipped"], [s + 1, 0, 0])
         assert infos["_clipped"].all()
