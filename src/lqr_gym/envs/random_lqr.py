@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -100,18 +102,25 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Units
 
-    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in
-    ``[−1, 1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales`, recomputed from the kwargs — changing ``Q``, ``horizon``,
-    ``x0_cov``, ... changes them). Defaults: for the defaults (n=4, k=2, system_seed=0): s ≈ (0.054, 0.054, 0.054,
-    0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound 3.4·10⁻¹⁰), optimal
-    action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical
-    units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` overrides.
+    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in ``[−1, 1]`` times
+    ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the system ``(n, k,
+    system_seed, spectral_radius)``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``,
+    ...) change the problem, not the units, the region or the Boxes, so a model trained on one configuration loads
+    for another; an env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
+    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: for the defaults (n=4, k=2, system_seed=0): s ≈
+    (0.054, 0.054, 0.054, 0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound
+    3.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
 
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     def __init__(
         self,
@@ -128,6 +137,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         render_mode: str | None = None,
         units: str = "rl",
         scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         n = as_int("n", n, minimum=1)
         k = as_int("k", k, minimum=1)
@@ -139,6 +149,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         scale = 0.05 / unit_start_action_gain(unit)
         self.system_seed = seed
         """Seed that fixed ``A`` and ``B``."""
+        self._system_kwargs = (("n", n), ("k", k), ("system_seed", seed), ("spectral_radius", rho))
         self.start_scale = scale
         """The initial spread ``s``."""
         problem = LQProblem.create(
@@ -148,8 +159,13 @@ class RandomLQREnv(LinearQuadraticEnv):
         )
         super().__init__(
             problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales,
+            units=units, scales=scales, region=region,
         )
+
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """``n``, ``k``, ``system_seed``, ``spectral_radius`` pick the system: each has its own units."""
+        return self._system_kwargs
 
 
 class RandomLQRVectorEnv(LinearQuadraticVectorEnv):

@@ -6,8 +6,14 @@ change of units (:meth:`lqr_gym.problems.LQProblem.rescaled`)::
     x_phys = S · x_env   (S = diag(s), s > 0),      u_phys = u_scale ⊙ u_env,      cost_phys = c · cost_env
 
 The scale factors are a :class:`Scales`. They are not hand-tuned per task: :func:`rl_scales` derives them
-from the physical problem's exact optimum, so the optimal closed loop is O(1) in env units whatever the
-task's kwargs (changing ``Q``, ``horizon``, ``x0_cov``, ... changes the scales).
+from the physical problem's exact optimum, so the optimal closed loop is O(1) in env units. A registered
+task applies the rules ONCE, to its default configuration: those are **the task's units** (scales and
+region half-width ``b``, :func:`lqr_gym.envs.linear_quadratic.task_units`), kept whatever the kwargs
+(``horizon``, ``x0_cov``, ``Q``, ...), which change the problem but not the units, so every configuration
+of a task has the same observation and action Boxes (a model trained on short episodes loads for the full
+task). Each env computes the bound below for its OWN configuration (``exit_probability_bound``) and warns
+when it exceeds ``10⁻⁹``. ``LinearQuadratic-v0`` with ``units="rl"`` has no default configuration: its
+units come from the given system, so they depend on its kwargs, ``horizon`` included.
 
 Under the optimal policy ``u_t = K_t x_t + k_t`` of :func:`lqr_gym.solvers.solve_lqr` the state is exactly
 Gaussian at every ``t`` — ``x_0 ~ N(μ₀, Σ₀)`` and, by (2.5.3),
@@ -22,7 +28,11 @@ those moments:
 * **action scale** ``u_scale_j = max_t (|E u_{t,j}| + z_a · std u_{t,j})`` with ``z_a`` chosen so that the
   union bound ``Σ_t Σ_j P(|u_{t,j}| ≥ u_scale_j) ≤ 2 T k Φ(−z_a) = 0.5·10⁻⁹`` (:func:`action_z`): the
   optimal action never reaches the action Box ``[−1, 1]`` except with probability ``≤ 0.5·10⁻⁹`` (its
-  standard deviation is about ``1/z_a ≈ 0.14`` in env units). An action that is identically 0 under the
+  standard deviation is about ``1/z_a ≈ 0.14`` in env units). The maximum is also taken over the stationary (DARE)
+  policy's closed loop over the same horizon when there is one (:func:`reference_policies`): it is not the
+  task's optimum, but it is the classic baseline, and a user evaluating it must not be clipped routinely
+  either (on the default tasks its actions are the smaller ones, so this changes no scale today; it makes
+  the property a guarantee instead of an accident). An action that is identically 0 under the
   optimum (the broken motor's) gets the median of the other action scales (1 if all are 0);
 * **cost scale** ``c``: the largest expected optimal per-step cost (the last step's includes the terminal
   cost) becomes 1, unless that makes ``J* > 100``, in which case ``J* = 100``. So ``J*`` lies in about
@@ -31,10 +41,12 @@ those moments:
 The **divergence region** (:func:`divergence_region`) is ``|x_phys,i| ≤ b · s_i``, one scalar ``b`` in
 RL coordinates: the smallest "nice" value (:func:`nice_ceil`) such that the union bound
 ``Σ_{t=0..T} Σ_i P(|x_{t,i}| > b s_i)`` under the optimal closed loop's exact Gaussian distribution is
-``≤ 0.5·10⁻⁹``; with the action bound above, the optimal policy clips *or* leaves the region with
-probability ``≤ 10⁻⁹``. Coordinates with zero variance only need ``b s_i ≥ max_t |μ_{t,i}|``; ``b ≥ 2``
+``≤ 0.5·10⁻⁹`` (for the stationary policy too, :func:`reference_policies`); with the action bound above,
+the optimal policy clips *or* leaves the region with probability ``≤ 10⁻⁹`` (:data:`TOTAL_TAIL`).
+Coordinates with zero variance only need ``b s_i ≥ max_t |μ_{t,i}|``; ``b ≥ 2``
 (:data:`MIN_REGION`) keeps a margin over them. The region is the same set of physical states in both
-unit systems (in env units its bounds are ``b s_i / S_ii``).
+unit systems: in RL units its bounds are exactly ``b`` (a nice number, no round trip through physical
+units), in physical units ``b s_i``, under explicit ``scales=`` ``b s_i / S_ii``.
 """
 
 from __future__ import annotations
@@ -47,9 +59,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr, ndtri
 
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, NotStabilisableError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import LQSolution, expected_cost, solve_lqr
+from lqr_gym.solvers import LQSolution, expected_cost, solve_lqr, stationary_lqr
 from lqr_gym.validation import as_finite_array
 
 __all__ = [
@@ -57,12 +69,15 @@ __all__ = [
     "MAX_OPTIMAL_COST",
     "MIN_REGION",
     "REGION_TAIL",
+    "TOTAL_TAIL",
     "ClosedLoopMoments",
     "Scales",
     "action_z",
+    "clip_union_bound",
     "closed_loop_moments",
     "divergence_region",
     "nice_ceil",
+    "reference_policies",
     "region_union_bound",
     "rl_scales",
 ]
@@ -74,6 +89,10 @@ ACTION_TAIL = 0.5e-9
 
 REGION_TAIL = 0.5e-9
 """Union bound on ``P(the optimal closed loop ever leaves the divergence region)``."""
+
+TOTAL_TAIL = ACTION_TAIL + REGION_TAIL
+"""Union bound on ``P(the optimal policy ever clips or leaves the region)`` of a task's default configuration;
+an env whose own configuration exceeds it (in RL units) warns."""
 
 MAX_OPTIMAL_COST = 100.0
 """``J*`` in RL units is at most this (see :func:`rl_scales`)."""
@@ -272,6 +291,13 @@ def region_union_bound(moments: ClosedLoopMoments, region: ArrayLike) -> float:
     return float(_two_sided_tail(moments.x_mean, std, np.broadcast_to(b, moments.x_mean.shape)).sum())
 
 
+def clip_union_bound(moments: ClosedLoopMoments, bound: ArrayLike) -> float:
+    """``Σ_t Σ_j P(|u_{t,j}| ≥ bound_j)`` under the Gaussian ``moments`` (exact terms, union bound)."""
+    b = np.asarray(bound, dtype=np.float64)
+    std = np.sqrt(np.maximum(np.diagonal(moments.u_cov, axis1=1, axis2=2), 0.0))
+    return float(_two_sided_tail(moments.u_mean, std, np.broadcast_to(b, moments.u_mean.shape)).sum())
+
+
 def nice_ceil(value: float) -> float:
     """Round ``value > 0`` up to ``{1, 1.5, 2, 2.5, ..., 9.5} × 10^e`` (a half-step of its leading digit)."""
     if not value > 0.0:
@@ -292,6 +318,24 @@ def _positive_fallback(values: FloatArray) -> FloatArray:
     return out
 
 
+def reference_policies(problem: LQProblem, solution: LQSolution) -> list[ClosedLoopMoments]:
+    """Closed-loop moments of the analytic reference policies the units must accommodate.
+
+    The finite-horizon optimum ``solution`` and, when the problem is time-invariant and stabilisable, the
+    stationary (DARE, (2.2.15)) policy of :func:`lqr_gym.solvers.stationary_lqr` run over the same horizon:
+    it is not the task's optimum, but it is the classic baseline (``LQRAgent(infinite_horizon=True)``) and
+    a user evaluating it should not be clipped or leave the region routinely either.
+    """
+    out = [closed_loop_moments(problem, solution.K, solution.k)]
+    if problem.time_invariant:
+        try:
+            st = stationary_lqr(problem)
+        except (NotStabilisableError, InvalidArgumentError, np.linalg.LinAlgError):
+            return out
+        out.append(closed_loop_moments(problem, st.K, st.k))
+    return out
+
+
 def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     r"""The automatic RL units of a problem given in physical units (see the module docstring).
 
@@ -305,16 +349,21 @@ def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     Returns
     -------
     Scales
-        ``s`` (the optimal state's largest RMS per coordinate), ``u_scale`` (``max_t |E u| + z_a std u``)
-        and ``c`` (largest expected per-step cost → 1, capped so that ``J* ≤ 100``).
+        ``s`` (the optimal state's largest RMS per coordinate), ``u_scale`` (``max_t |E u| + z_a std u``
+        over the :func:`reference_policies`) and ``c`` (largest expected per-step cost → 1, capped so that
+        ``J* ≤ 100``).
     """
     sol = solve_lqr(problem) if solution is None else solution
-    mom = closed_loop_moments(problem, sol.K, sol.k)
+    policies = reference_policies(problem, sol)
+    mom = policies[0]
     var_x = np.maximum(np.diagonal(mom.x_cov, axis1=1, axis2=2), 0.0)
     s = _positive_fallback(np.sqrt(np.max(mom.x_mean**2 + var_x, axis=0)))
     z = action_z(problem.horizon, problem.k)
-    std_u = np.sqrt(np.maximum(np.diagonal(mom.u_cov, axis1=1, axis2=2), 0.0))
-    a = _positive_fallback(np.max(np.abs(mom.u_mean) + z * std_u, axis=0))
+    a_raw = np.zeros(problem.k)
+    for m in policies:
+        std_u = np.sqrt(np.maximum(np.diagonal(m.u_cov, axis1=1, axis2=2), 0.0))
+        a_raw = np.maximum(a_raw, np.max(np.abs(m.u_mean) + z * std_u, axis=0))
+    a = _positive_fallback(a_raw)
     per_step = np.array(mom.stage_cost)
     per_step[-1] += mom.terminal_cost
     top = float(np.max(np.abs(per_step)))
@@ -331,8 +380,10 @@ def divergence_region(
 ) -> tuple[float, float]:
     """Smallest nice ``b`` with ``Σ_t Σ_i P(|x_{t,i}| > b s_i) ≤ total`` under the optimal closed loop.
 
-    ``problem`` and ``solution`` in any units, ``state_scale`` the RL state scale ``s`` in those units (the
-    region is ``|x_i| ≤ b s_i``). Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
+    The same holds for the stationary policy when there is one (:func:`reference_policies`; the bound used
+    is the larger of the two, the one returned is the optimum's). ``problem`` and ``solution`` in any
+    units, ``state_scale`` the RL state scale ``s`` in those units (the region is ``|x_i| ≤ b s_i``).
+    Bisection on ``b`` (the bound is non-increasing in ``b``), then rounded
     up with :func:`nice_ceil`, floored at :data:`MIN_REGION`.
 
     Returns
@@ -341,10 +392,10 @@ def divergence_region(
         The half-width in RL coordinates and the union bound it achieves (``≤ total``).
     """
     s = np.asarray(state_scale, dtype=np.float64)
-    mom = closed_loop_moments(problem, solution.K, solution.k)
+    policies = reference_policies(problem, solution)
 
     def bound(b: float) -> float:
-        return region_union_bound(mom, b * s)
+        return max(region_union_bound(m, b * s) for m in policies)
 
     lo, hi = 0.0, MIN_REGION
     while bound(hi) > total:
@@ -358,4 +409,4 @@ def divergence_region(
         else:
             hi = mid
     b = max(MIN_REGION, nice_ceil(hi))
-    return b, bound(b)
+    return b, region_union_bound(policies[0], b * s)
