@@ -5,9 +5,10 @@ Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (fin
 tasks) or a saved agent file: ``PATH.npz`` (see
 :meth:`lqr_gym.agents.BaseAgent.save`) or ``PATH.zip``, an SB3 model from ``lqr-gym train``, plain SB3 or
 rl-zoo3, read without unpickling (:mod:`lqr_gym.rl.sb3_io`; ``--algo``, ``--vecnormalize``, and the unsafe
-``--trust-pickle``). To add a kind, register a builder in :data:`NAMED_AGENTS` or a file loader in
-:data:`FILE_LOADERS`. Scores are always on the task as registered (plus ``--env-kwargs``): never on the
-``env_kwargs`` a zoo entry trains with.
+``--trust-pickle``). Named agents come from :mod:`lqr_gym.agents.registry`, the table ``compare`` uses too
+(``lqr-inf`` = ``lqr_stationary``, ``tracking`` = ``tracking_lqr``): to add a kind, add an entry there, or a
+file loader to :data:`FILE_LOADERS`. Scores are always on the task as registered (plus ``--env-kwargs``):
+never on the ``env_kwargs`` a zoo entry trains with.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from lqr_gym.agents.registry import NAMED_AGENTS as AGENT_REGISTRY
+from lqr_gym.agents.registry import agent_names_help
 from lqr_gym.commands import (
     CLIError,
     add_env_arguments,
@@ -57,52 +60,21 @@ class ResolvedAgent:
     analytic_cost: float | None = None
 
 
-def _lqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
+def _named_builder(name: str, spelling: str) -> Callable[[Any], ResolvedAgent]:
+    """The builder of the registry agent ``name`` (:mod:`lqr_gym.agents.registry`), labelled ``spelling``."""
 
-    agent = LQRAgent.from_env(env)
-    return ResolvedAgent(agent, "lqr", f"finite-horizon LQR (time-varying K_t, T={agent.horizon})",
-                         agent.expected_cost())
+    def build(env: Any) -> ResolvedAgent:
+        named = AGENT_REGISTRY[name]
+        agent = named.build(env)
+        if named.cost_takes_problem:
+            problem = getattr(env.unwrapped, "problem", None)
+            analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
+        else:
+            analytic = agent.expected_cost()
+        description = named.description.replace("{T}", str(getattr(agent, "horizon", "?")))
+        return ResolvedAgent(agent, spelling, description, analytic)
 
-
-def _lqr_inf(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.lqr import LQRAgent
-
-    agent = LQRAgent.from_env(env, infinite_horizon=True)
-    return ResolvedAgent(agent, "lqr-inf", "stationary LQR (DARE gain K∞)", agent.expected_cost())
-
-
-def _ilqr(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import ILQRAgent
-
-    agent = ILQRAgent.from_env(env)
-    return ResolvedAgent(agent, "ilqr", "iLQR plan from the observed start, closed loop u = ū + k + K(x − x̄) "
-                         "(expected cost below: the plan from x0_mean, a local optimum)", agent.expected_cost())
-
-
-def _ddp(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.ilqr import DDPAgent
-
-    agent = DDPAgent.from_env(env)
-    return ResolvedAgent(agent, "ddp", "DDP plan (iLQR screening, DDP polish), closed loop", agent.expected_cost())
-
-
-def _tracking(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import TrackingLQRAgent
-
-    agent = TrackingLQRAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "tracking", "time-varying LQR around the reference (2.3.10)", analytic)
-
-
-def _replay(env: Any) -> ResolvedAgent:
-    from lqr_gym.agents.tracking import ReplayAgent
-
-    agent = ReplayAgent.from_env(env)
-    problem = getattr(env.unwrapped, "problem", None)
-    analytic = agent.expected_cost(problem) if isinstance(problem, LQProblem) else None
-    return ResolvedAgent(agent, "replay", "open-loop replay of the reference controls u*_t", analytic)
+    return build
 
 
 @dataclass(frozen=True)
@@ -182,9 +154,9 @@ def _load_sb3_zip(path: Path, env: Any, options: LoadOptions) -> ResolvedAgent:
 
 
 NAMED_AGENTS: dict[str, Callable[[Any], ResolvedAgent]] = {
-    "lqr": _lqr, "lqr-inf": _lqr_inf, "ilqr": _ilqr, "ddp": _ddp, "tracking": _tracking, "replay": _replay,
+    spelling: _named_builder(a.name, spelling) for a in AGENT_REGISTRY.values() for spelling in (*a.aliases, a.name)
 }
-"""Agent name → builder ``(env) -> ResolvedAgent``."""
+"""Agent name (every spelling of :data:`lqr_gym.agents.registry.NAMED_AGENTS`) → builder ``(env) -> ResolvedAgent``."""
 FILE_LOADERS: dict[str, Callable[[Path, Any, LoadOptions], ResolvedAgent]] = {
     ".npz": _load_npz, ".zip": _load_sb3_zip,
 }
@@ -240,6 +212,9 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--n-envs must be at least 1, got {args.n_envs}")
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    if args.evaluator == "batched" and (args.n_envs != 1 or args.subproc):
+        raise CLIError("--n-envs and --subproc are options of --evaluator sb3 (the batched evaluator runs "
+                       "every episode in one vector env)")
     env_id, env = make_env(args.env, env_kwargs)
     try:
         resolved = resolve_agent(args.agent, env, LoadOptions(
@@ -250,21 +225,28 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(problem, LQProblem):
             from lqr_gym.agents.lqr import LQRAgent
 
-            j_star = LQRAgent.from_env(env).expected_cost()
+            optimal = getattr(env.unwrapped, "optimal_cost", None)
+            j_star = float(optimal) if optimal is not None else LQRAgent.from_env(env).expected_cost()
             horizon = problem.horizon
     finally:
         env.close()
 
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
     from lqr_gym.evaluation import evaluate
 
     progress = args.progress if args.progress is not None else (sys.stderr.isatty() and not args.json)
-    result = evaluate(
-        resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes, seed=args.seed,
-        n_envs=args.n_envs, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv, progress=progress,
-    )
+    if args.evaluator == "sb3":
+        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+        result = evaluate(
+            resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes, seed=args.seed,
+            evaluator="sb3", n_envs=args.n_envs, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv,
+            progress=progress,
+        )
+    else:
+        result = evaluate(resolved.agent, env_id, env_kwargs=env_kwargs, n_episodes=args.episodes,
+                          seed=args.seed, progress=progress)
     gap = result.gap(j_star) if j_star not in (None, 0.0) else None
+    exact = result.excess_gap(j_star) if gap is not None and j_star is not None else None
     if args.json:
         payload: dict[str, Any] = {
             "env_id": env_id,
@@ -274,6 +256,7 @@ def run(args: argparse.Namespace) -> int:
             "horizon": horizon,
             **result.to_dict(include_costs=args.costs),
             "j_star": j_star,
+            "exact_gap": None if exact is None else exact.to_dict(),
             "gap": None if gap is None else gap.to_dict(),
             "agent_expected_cost": resolved.analytic_cost,
             "j_star_in_ci": None if j_star is None else result.contains(j_star),
@@ -291,6 +274,11 @@ def run(args: argparse.Namespace) -> int:
     table.add_column(style="bold", no_wrap=True, min_width=len("gap (J − J*)/J*"))
     table.add_column(justify="right", no_wrap=True)
     table.add_column(overflow="fold")
+    if exact is not None:
+        table.add_row("gap (exact)", fmt_pct(exact.value),
+                      f"{pct}% CI [{fmt_pct(exact.ci_low)}, {fmt_pct(exact.ci_high)}]")
+    else:
+        table.add_row("gap (exact)", "—", "no excess_cost on this task")
     table.add_row("mean cost J", fmt(result.mean_cost),
                   f"{pct}% CI [{fmt(result.ci_low)}, {fmt(result.ci_high)}]   (std {fmt(result.std, 4)})")
     if j_star is not None:
@@ -299,7 +287,7 @@ def run(args: argparse.Namespace) -> int:
         table.add_row("optimum J*", "–", "no exact optimum for this task")
     if gap is not None:
         gap_ci = f"{pct}% CI [{fmt_pct(gap.ci_low)}, {fmt_pct(gap.ci_high)}]"
-        table.add_row("gap (J − J*)/J*", fmt_pct(gap.value), gap_ci)
+        table.add_row("MC gap (J − J*)/J*", fmt_pct(gap.value), gap_ci)
     out = console()
     out.print(f"[bold]{env_id}[/bold] · agent [bold]{resolved.label}[/bold] · {result.n_episodes} episodes "
               f"· seed {args.seed}{T}")
@@ -309,8 +297,9 @@ def run(args: argparse.Namespace) -> int:
         inside = result.contains(resolved.analytic_cost)
         verdict = "inside" if inside else "[red]OUTSIDE[/red]"
         out.print(f"analytic cost of this agent: {fmt(resolved.analytic_cost)} — {verdict} the {pct}% CI")
-    out.print("J: SB3 evaluate_policy, cost = −return; Student-t CI; same seeds for every agent",
-              style="dim")
+    how = "SB3 evaluate_policy" if args.evaluator == "sb3" else "batched evaluator (one native vector env)"
+    out.print(f"J: {how}, cost = −return; episode i seeded {args.seed}+i for every agent; Student-t CIs. "
+              "Exact gap: Σ_t info['excess_cost'] = Σ_t A*_t(x_t, u_t), unbiased for J − J*", style="dim")
     return 0
 
 
@@ -318,13 +307,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``evaluate``."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "evaluate", help="Monte Carlo cost of an agent beside the optimum J*",
-        description="Evaluate an agent with stable-baselines3's evaluate_policy on a seeded, Monitor-wrapped "
-        "env: mean episode cost with a 95% Student-t CI, the analytic optimum J* and the gap (J − J*)/J*.",
+        description="Evaluate an agent on seeded episodes (episode i seeded SEED+i): the exact gap (mean episode "
+        "excess cost / J*, from the env's info['excess_cost']) with its 95% CI as the headline, the mean episode "
+        "cost with a 95% Student-t CI, the analytic optimum J* and the Monte Carlo gap (J − J*)/J*.",
     )
     add_env_arguments(parser)
     parser.add_argument("--agent", default="lqr", metavar="AGENT",
-                        help="lqr (finite-horizon optimum, default), lqr-inf (stationary DARE policy), ilqr or "
-                             "ddp (nonlinear tasks), tracking or replay (tracking tasks), PATH.npz (a saved "
+                        help=f"a named agent: {agent_names_help()} (default lqr); or PATH.npz (a saved "
                              "lqr_gym agent) or PATH.zip (an SB3 model from lqr-gym train, plain SB3 "
                              "model.save() or rl-zoo3; read without unpickling)")
     parser.add_argument("--algo", default=None, metavar="ALGO",
@@ -337,9 +326,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         help="UNSAFE: unpickle SB3 zips and vecnormalize.pkl with SB3's own loaders, which runs "
                              "any code a crafted file contains; only for files you trust")
     parser.add_argument("--episodes", "-n", type=int, default=100, help="number of episodes N (default 100)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation env (default 0)")
-    parser.add_argument("--n-envs", type=int, default=1, help="parallel sub-envs (default 1)")
-    parser.add_argument("--subproc", action="store_true", help="use SubprocVecEnv for the sub-envs")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of episode 0; episode i is seeded SEED+i (default 0)")
+    parser.add_argument("--evaluator", choices=("batched", "sb3"), default="batched",
+                        help="batched: every episode in one native vector env, one predict per step (default); "
+                             "sb3: stable-baselines3's evaluate_policy, the reference path (same per-episode costs)")
+    parser.add_argument("--n-envs", type=int, default=1, help="with --evaluator sb3: parallel sub-envs (default 1)")
+    parser.add_argument("--subproc", action="store_true", help="with --evaluator sb3: use SubprocVecEnv")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="progress bar on stderr (default: when stderr is a terminal)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 
 __all__ = ["AffinePendulumEnv", "AffinePendulumVectorEnv"]
 
@@ -31,7 +32,7 @@ class AffinePendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -46,17 +47,34 @@ class AffinePendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/AffinePendulum-v0", disturbance=0.02, g=10.0, l=1.0, m=1.0, dt=0.05, Q=None,
     R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0050), u_scale ≈ 0.35 N·m, c ≈ 8.80, J* ≈ 14.5 (127.3 physical), b = 6.5 (exit bound 1.3·10⁻¹⁰),
+    optimal action std at t=0 ≈ 0.13. ``units="physical"`` gives the task in the physical units described above
+    (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -77,6 +95,9 @@ class AffinePendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         d = as_scalar("disturbance", disturbance)
         _, B = pendulum_matrices(g, l, m, dt)
@@ -86,7 +107,10 @@ class AffinePendulumEnv(LinearQuadraticEnv):
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
             offset=np.asarray(B[:, 0] * d),
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class AffinePendulumVectorEnv(LinearQuadraticVectorEnv):

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -43,7 +44,8 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` — the pending (clipped) command is part of
+    ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})`` — the pending (clipped)
+    command is part of
     the state (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
@@ -59,7 +61,9 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
@@ -67,10 +71,26 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
     horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``; ``Q``, ``Qf``,
     ``x0_mean``, ``x0_cov`` are on the 3-dimensional augmented state (a ``(2, 2)`` ``Q``/``Qf`` is padded).
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in ``[−1,
+    1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0030, 0.053), u_scale ≈ 0.371 N·m, c ≈ 8.13, J* ≈ 3.90 (31.7 physical), b = 6.5 (exit bound
+    4.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -90,6 +110,9 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         A, B = pendulum_matrices(g, l, m, dt)
         Ad, Bd = delayed_matrices(A, B)
@@ -98,7 +121,10 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
             Ad, Bd, d["Q"], d["R"], horizon=as_int("horizon", horizon, minimum=1), Qf=_pad(Qf),
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 def _pad(M: ArrayLike | None) -> ArrayLike | None:

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -36,7 +37,7 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: the node states (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (3,), float64)`` (the divergence region): the node states (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -51,17 +52,35 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/Laplacian-v0", horizon=200, noise_cov=None, x0_mean=None, x0_cov=None,
     action_bound=1.0, observe_time=False)``.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(x₁, x₂, x₃)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (6.81, 6.92, 6.81) (the noise builds the state up), u_scale ≈ (1.24, 1.28, 1.24), c ≈ 0.242 (J* capped at 100;
+    24.16 physical), b = 6.5 (exit bound 3.6·10⁻¹⁰), optimal action std ≈ 0.037 at t=0 and ≈ 0.14 at its largest.
+    ``units="physical"`` gives the task in the physical units described above (same region,
+    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     def __init__(
         self,
@@ -73,6 +92,9 @@ class LaplacianEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         problem = LQProblem.create(
             LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_int("horizon", horizon, minimum=1),
@@ -80,7 +102,10 @@ class LaplacianEnv(LinearQuadraticEnv):
             x0_mean=np.zeros(3) if x0_mean is None else x0_mean,
             x0_cov=np.eye(3) if x0_cov is None else x0_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class LaplacianVectorEnv(LinearQuadraticVectorEnv):

@@ -17,6 +17,7 @@ from lqr_gym.envs.linear_quadratic import (
     LinearQuadraticVectorEnv,
     as_scalar,
 )
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -127,7 +128,8 @@ class LinearPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` in rad, rad/s (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` in rad, rad/s (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
@@ -144,7 +146,9 @@ class LinearPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200, i.e. 10 s); never terminated.
+    Truncated after ``horizon`` steps (default 200, i.e. 10 s); ``terminated=True`` (reward includes the exit
+    penalty ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
@@ -152,10 +156,26 @@ class LinearPendulumEnv(LinearQuadraticEnv):
     horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``; ``Q``, ``R``,
     ``Qf`` in the standard form, ``x0_mean``/``x0_cov`` override the initial distribution.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020 rad, 0.0030 rad/s), u_scale ≈ 0.319 N·m, c ≈ 6.27, J* ≈ 3.85 (24.17 physical), b = 6.5 (exit bound
+    3.1·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -175,11 +195,17 @@ class LinearPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         problem = linear_pendulum_problem(
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class LinearPendulumVectorEnv(LinearQuadraticVectorEnv):

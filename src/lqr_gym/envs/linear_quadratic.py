@@ -14,26 +14,65 @@ Conventions shared by every linear env
   ``e_t ~ N(0, I)`` from the env's ``np_random`` only. The ``e_t`` are drawn in blocks of
   ``min(T, 4096 // n)`` steps — the first right after ``x_0`` in ``reset``, the next when a block is used
   up — so the vector env, drawing the same blocks from each sub-env's generator, needs no per-step loop.
+* Units (``units="rl"`` or ``"physical"``, :mod:`lqr_gym.envs.scaling`): env units are a linear change of
+  the physical ones, ``x_phys = S x``, ``u_phys = u_scale ⊙ u``, ``cost_phys = c · cost``
+  (``env.unwrapped.scales``). Registered tasks default to ``"rl"``, where the scales come from the exact
+  optimum (:func:`~lqr_gym.envs.scaling.rl_scales`: optimal state RMS 1, optimal action's 1σ ≈ 0.14 of the
+  Box, largest expected optimal per-step cost 1 with ``J* ≤ 100``); ``LinearQuadratic-v0`` defaults to
+  ``"physical"`` (the user's own units). ``scales=Scales(...)`` overrides the automatic RL scales.
+  ``env.unwrapped.problem`` is ALWAYS the problem in env units — what the env steps, what agents solve and
+  what ``J*`` (``env.unwrapped.optimal_cost``) comes from; ``env.unwrapped.physical_problem`` is the task in
+  physical units. **A registered task's units are fixed**: the scales and the region's half-width ``b`` are
+  computed once per process from the task's default configuration (:func:`task_units`, cached per class)
+  and kept whatever the kwargs — ``horizon``, ``x0_cov``, ``Q``, ... change the problem, not the units, so
+  every configuration has bit-identical observation and action Boxes and a model trained on one (e.g. the
+  zoo's 20-step training episodes) loads for another (SB3 and :mod:`lqr_gym.rl.sb3_io` compare the spaces).
+  Only kwargs that pick another system of the family (``RandomLQR-v0``'s ``n, k, system_seed,
+  spectral_radius``; ``LinearTracking-v0``'s ``cost`` form and ``profile``) have their own units, those of
+  their default configuration. ``LinearQuadratic-v0`` with ``units="rl"`` has no defaults: its units come
+  from the given system and so depend on its kwargs, ``horizon`` included. ``region=b`` overrides ``b``.
 * Reward ``r_t = −c_t(x_t, u_t)`` of the problem (appendix half form, i.e. exactly the cost the solvers
   optimise); the terminal cost ``c_T(x_T)`` is added to the last step's reward. Horizon ``T`` means ``T``
-  stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps (``terminated`` is
-  always ``False``), so the undiscounted return is minus the cost :func:`lqr_gym.solvers.expected_cost`
-  predicts for the policy.
-* Observation = the true state, ``float64`` (both env checkers accept it without a warning and no
-  precision is lost, so agents reading observations see ``env.unwrapped.state`` exactly); with
-  ``observe_time=True`` the normalised time ``t/T`` is appended. The observation Box is finite (±``float32``
-  max, the checkers warn on infinite bounds).
-* Action = the control ``u`` in physical units (a torque for the pendulums). The Box is ``float32``,
-  symmetric, ``[−b, b]``; the env clips to it and counts clips in ``info``. The default ``b`` of every
-  task is 1 — the only bound that both Gymnasium's and Stable-Baselines3's checkers accept without a
-  "normalise your action space" warning — and each task's initial distribution is chosen so the optimal
-  policy never comes close to it. Other bounds work, with that checker warning. The bound is stored rounded
-  to ``float32`` so the Box and the clipping agree exactly.
+  stage costs: the episode ends with ``truncated=True`` after exactly ``T`` steps.
+* Divergence region: ``|x_i| ≤ region_i`` (``env.unwrapped.region``, the same physical set in both unit
+  systems, :func:`~lqr_gym.envs.scaling.divergence_region`), chosen so that the union bound on the
+  probability that the optimal closed loop ever leaves it is ``≤ 0.5·10⁻⁹`` in the task's default
+  configuration. Every env computes, for its OWN configuration, the union bounds on the probability that
+  its optimal policy leaves the region (``env.unwrapped.region_exit_bound``) or reaches the action Box's
+  edge (``clip_probability_bound``) and their sum ``exit_probability_bound`` (``≤ 10⁻⁹`` by construction
+  for the default configuration in RL units); above ``10⁻⁹`` it warns (gymnasium logger) and suggests
+  ``scales=``/``region=`` or ``units="physical"`` (in physical units only the region part warns: the
+  action Box is then the task's own bound). When the next state ``x_τ`` (``τ < T``) leaves it, the episode
+  ends with ``terminated=True`` and the reward includes the **exit penalty** ``J*_τ(x_τ) = ½x_τᵀV_τx_τ +
+  G_τᵀx_τ + W_τ``, the optimal expected cost-to-go (noise trace terms included): leaving hands the rest of
+  the episode over to the optimal controller. By optional stopping the optimal policy's expected return is
+  still exactly ``−J*``, every policy's expected cost is ``≥ J*``, and the return is still minus the cost
+  of the (stopped) policy. (At ``τ = T`` the terminal cost is that value already; ``terminated`` is then
+  set beside ``truncated``.) Nothing can overflow ``float32`` whatever the policy does.
+* Observation = the true state, ``float64``: the analytic agents must see the exact state
+  (``env.unwrapped.state``), which float32 would round (both checkers accept float64 without a warning);
+  with ``observe_time=True`` the normalised time ``t/T ∈ [0, 1]`` is appended. The observation Box IS the
+  divergence region. The observation returned at an exit step (or by ``reset`` from a start outside the
+  region, e.g. ``options={"x0": ...}``) is clipped into the Box; ``env.unwrapped.state`` keeps the true state.
+* Action = the control ``u`` in env units. The Box is ``float32``, symmetric, ``[−b, b]`` with ``b =
+  action_bound`` in env units (default 1: in RL units the optimal action reaches it with probability
+  ``≤ 0.5·10⁻⁹``; in physical units 1 is the task's own bound); the env clips to it and counts clips in
+  ``info``. Other bounds work, with a "normalise your action space" checker warning. The bound is stored
+  rounded to ``float32`` so the Box and the clipping agree exactly.
 * ``render_mode="rgb_array"`` (needs pygame): pendulum tasks draw their pendulum(s), others the state as
   bars. It is accepted so tools that ask for it by default (SB3's ``make_vec_env``) work unchanged.
-* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``cost`` (``= −reward``), ``t`` (index of the
-  stage just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped``
-  (clipped actions so far this episode). ``reset`` returns an empty ``info``.
+* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``exit_cost`` (the exit penalty, 0 unless the
+  step left the region), ``cost`` (``= −reward`` = their sum), ``excess_cost``, ``t`` (index of the stage
+  just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped`` (clipped
+  actions so far this episode). ``reset`` returns an empty ``info``.
+* ``info["excess_cost"]`` is the exact optimal advantage of the action applied (after clipping),
+  ``A*_t(x_t, u_t) = ½ δuᵀ(R_t + B_tᵀV_{t+1}B_t)δu``, ``δu = u_t − K_t x_t − k_t`` (half form; equal to the
+  standard form ``(u − Kx − k)ᵀ(R + BᵀVB)(u − Kx − k)``, cross terms included through ``K``), plus, on an
+  exit step, ``penalty − J*_τ(x_τ)`` (0 for the penalty above). By the performance-difference lemma its
+  episode sum is an unbiased estimate of ``J^π − J*`` for ANY policy (neural, stochastic, recurrent, under
+  noise) and exactly 0 for the optimal one; each term is ``≥ 0``, so its variance is far below that of a
+  difference of Monte Carlo costs. The gains come from one ``solve_lqr`` per env
+  (``env.unwrapped.optimal_solution``) and are folded into the step's single matrix product.
 
 Subclassing
 -----------
@@ -50,6 +89,8 @@ changes what ``step`` does (not just the problem) must also provide its own vect
 
 from __future__ import annotations
 
+import contextvars
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,19 +105,39 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.rendering import RendererOwner
+from lqr_gym.envs.scaling import (
+    TOTAL_TAIL,
+    Scales,
+    as_scales,
+    clip_union_bound,
+    closed_loop_moments,
+    divergence_region,
+    region_union_bound,
+    rl_scales,
+)
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import _homogeneous_cost, _homogeneous_dynamics, _terminal_value
+from lqr_gym.solvers import (
+    LQSolution,
+    _homogeneous_cost,
+    _homogeneous_dynamics,
+    _terminal_value,
+    expected_cost,
+    solve_lqr,
+)
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
     "DEFAULT_HORIZON",
     "OBSERVATION_BOUND",
+    "UNITS",
     "LinearQuadraticEnv",
     "LinearQuadraticVectorEnv",
+    "TaskUnits",
     "as_bool",
     "as_scalar",
     "psd_factor",
+    "task_units",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -85,7 +146,19 @@ DEFAULT_HORIZON = 200
 """Horizon used when ``LinearQuadratic-v0`` gets only time-invariant matrices and no ``horizon``."""
 
 OBSERVATION_BOUND = float(np.finfo(np.float32).max)
-"""Finite bound of every state coordinate of the observation Box (Gymnasium warns on infinite bounds)."""
+"""Largest value any observation bound may take (float32-representable)."""
+
+UNITS = ("rl", "physical")
+"""The unit systems of every linear env (see :mod:`lqr_gym.envs.scaling`)."""
+
+
+def as_units(value: Any) -> str:
+    """Validate ``units`` (``"rl"`` or ``"physical"``)."""
+    if not isinstance(value, str):
+        raise ArgumentTypeError("units", f"expected 'rl' or 'physical', got {value!r}")
+    if value not in UNITS:
+        raise InvalidArgumentError("units", f"must be 'rl' or 'physical', got {value!r}")
+    return value
 
 
 # --------------------------------------------------------------------------- small validated helpers
@@ -138,27 +211,28 @@ _NOISE_BLOCK_VALUES = 4096
 
 @dataclass(frozen=True, eq=False)
 class _Kernel:
-    """Everything ``step`` needs, precomputed once from a problem (shared by single and vector envs).
+    """Everything ``step`` needs, precomputed once from a problem and its optimum (single and vector envs).
 
     The step works on the packed vector ``z = [x; 1; u; e]`` of length ``p`` (the homogeneous packing of
     :mod:`lqr_gym.solvers`, (2.3.7), extended by the standard-normal noise draw ``e`` when the problem is
     stochastic)::
 
         x_{t+1} = [A_t, c_t, B_t, L_t] z,      c_t(x, u) = zᵀ C_t z,      c_T(x) = x̃ᵀ F x̃,  x̃ = [x; 1]
+        A*_t(x, u) = |D_t z|²,   D_t = √½ Lₕ,tᵀ [−K_t, −k_t, I, 0],   Lₕ,t Lₕ,tᵀ = R_t + B_tᵀV_{t+1}B_t
 
-    with ``L_t L_tᵀ = Σ_t`` and ``C_t`` half the homogeneous cost Hessian, zero on the noise block.
-    ``G1[s] = [[A c B L], [C]]`` (``(n+p, p)``) gives both in one product for the single env;
-    ``GV[s] = [[A c B L], [C₁ 0]]`` (``(n+m, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the
-    same for a feature-major batch ``Zt`` (p, N) in the vector env. Stacks have ``S = 1`` entry when the
-    problem is time-invariant, else ``T``.
+    with ``L_t L_tᵀ = Σ_t``, ``C_t`` half the homogeneous cost Hessian (zero on the noise block) and ``D_t``
+    the optimal advantage's factor (``u − K_t x − k_t`` is linear in ``z``). ``G1[t] = [[A c B L], [C], [D]]``
+    (``(n+p+k, p)``) gives all three in one product for the single env; ``GV[t] = [[A c B L], [C₁ 0], [D]]``
+    (``(n+m+k, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the same for a feature-major batch
+    ``Zt`` (p, N) in the vector env. Stacks have ``T`` entries (the gains vary with ``t``).
     """
 
     T: int
     n: int
     k: int
     p: int
-    G1: FloatArray  # (S, n+p, p)
-    GV: FloatArray  # (S, n+m, p)
+    G1: FloatArray  # (T, n+p+k, p)
+    GV: FloatArray  # (T, n+m+k, p)
     F: FloatArray  # (n+1, n+1)
     has_terminal: bool
     noisy: bool
@@ -166,9 +240,13 @@ class _Kernel:
     x0_mean: FloatArray
     L0: FloatArray | None  # (n, n) factor of x0_cov, None when x0 is deterministic
     time_invariant: bool
+    V: FloatArray  # (T+1, n, n) half-form optimal value J*_t(x) = ½xᵀV_t x + G_tᵀx + W_t
+    Gv: FloatArray  # (T+1, n)
+    Wv: FloatArray  # (T+1,)
+    region: FloatArray  # (n,) half-widths of the divergence region
 
     @classmethod
-    def build(cls, problem: LQProblem) -> _Kernel:
+    def build(cls, problem: LQProblem, solution: LQSolution, region: FloatArray) -> _Kernel:
         T, n, k = problem.horizon, problem.n, problem.k
         S = 1 if problem.time_invariant else T
         noisy = problem.is_stochastic
@@ -184,15 +262,40 @@ class _Kernel:
             Mfull[:, :n, m:] = psd_factor(problem.noise_cov[:S])
         C = np.zeros((S, p, p))
         C[:, :m, :m] = 0.5 * Ch
-        G1 = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C], axis=1))
-        GV = np.ascontiguousarray(np.concatenate([Mfull[:, :n, :], C[:, :m, :]], axis=1))
+        # Optimal advantage rows: √½ Lₕᵀ (u − K x − k), Lₕ the Cholesky factor of Quu = R + BᵀV'B.
+        Quu = problem.R + np.swapaxes(problem.B, 1, 2) @ solution.V[1:] @ problem.B  # (T, k, k)
+        Lh = np.linalg.cholesky(0.5 * (Quu + np.swapaxes(Quu, 1, 2)))
+        Dz = np.zeros((T, k, p))
+        Dz[:, :, :n] = -solution.K
+        Dz[:, :, n] = -solution.k
+        Dz[:, :, n + 1 : m] = np.eye(k)
+        D = math.sqrt(0.5) * np.swapaxes(Lh, 1, 2) @ Dz
+        G1 = np.empty((T, n + p + k, p))
+        G1[:, :n] = Mfull[:, :n, :]
+        G1[:, n : n + p] = C
+        G1[:, n + p :] = D
+        GV = np.empty((T, n + m + k, p))
+        GV[:, :n] = Mfull[:, :n, :]
+        GV[:, n : n + m] = C[:, :m, :]
+        GV[:, n + m :] = D
         F = 0.5 * _terminal_value(problem.Qf, problem.gf, problem.constf)
         L0 = psd_factor(problem.x0_cov) if np.any(problem.x0_cov) else None
         return cls(
             T=T, n=n, k=k, p=p, G1=G1, GV=GV, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
             noisy=noisy, block=max(1, min(T, _NOISE_BLOCK_VALUES // n)), x0_mean=np.array(problem.x0_mean),
-            L0=L0, time_invariant=problem.time_invariant,
+            L0=L0, time_invariant=problem.time_invariant, V=np.array(solution.V), Gv=np.array(solution.G),
+            Wv=np.array(solution.W), region=np.array(region, dtype=np.float64),
         )
+
+    def optimal_value(self, t: int, x: FloatArray) -> float:
+        """``J*_t(x) = ½xᵀV_t x + G_tᵀx + W_t`` (half form, ``W`` holds the noise trace terms (2.5.8))."""
+        return float(0.5 * x.dot(self.V[t].dot(x)) + self.Gv[t].dot(x) + self.Wv[t])
+
+    def optimal_values(self, ts: NDArray[np.int64], X: FloatArray) -> FloatArray:
+        """Row-wise ``J*_{t_i}(x_i)`` for ``X`` (N, n)."""
+        V = self.V[ts]
+        out: FloatArray = 0.5 * np.einsum("ni,nij,nj->n", X, V, X) + np.einsum("ni,ni->n", self.Gv[ts], X)
+        return out + self.Wv[ts]
 
     def sample_x0(self, rng: np.random.Generator) -> FloatArray:
         """``x_0 ~ N(x0_mean, x0_cov)`` drawn from ``rng`` (no draw when the covariance is zero)."""
@@ -210,6 +313,47 @@ class _Kernel:
         if x0.shape != (self.n,):
             raise InvalidArgumentError(name, f"expected shape ({self.n},), got {x0.shape}")
         return x0
+
+
+# --------------------------------------------------------------------------- the task's units
+@dataclass(frozen=True)
+class TaskUnits:
+    """The fixed RL units of a registered task: its scales and its region's half-width ``b``.
+
+    Attributes
+    ----------
+    scales
+        :func:`~lqr_gym.envs.scaling.rl_scales` of the task's default configuration.
+    region_halfwidth
+        :func:`~lqr_gym.envs.scaling.divergence_region` of the default configuration (a nice number: the
+        region is ``|x_env,i| ≤ b`` exactly in RL units).
+    exit_probability_bound
+        The default configuration's union bound on ``P(the optimum clips or leaves the region)``.
+    """
+
+    scales: Scales
+    region_halfwidth: float
+    exit_probability_bound: float
+
+
+_BUILDING_TASK_UNITS: contextvars.ContextVar[bool] = contextvars.ContextVar("_BUILDING_TASK_UNITS", default=False)
+"""True while :func:`task_units` builds a default configuration (whose units are then its own)."""
+
+
+@functools.cache
+def task_units(cls: type[LinearQuadraticEnv], key: tuple[tuple[str, Any], ...] = ()) -> TaskUnits:
+    """The units of task ``cls``: computed once (per process) from ``cls(**dict(key))``, its defaults.
+
+    Kwargs change the problem, not the units: every configuration of a task observes, acts and is rewarded
+    in these units and has the same observation and action Boxes, so a model trained on one configuration
+    (e.g. short training episodes) loads for another. Computed lazily on the first construction.
+    """
+    token = _BUILDING_TASK_UNITS.set(True)
+    try:
+        env = cls(units="rl", **dict(key))
+    finally:
+        _BUILDING_TASK_UNITS.reset(token)
+    return TaskUnits(env.rl_scales, env.region_halfwidth, env.exit_probability_bound)
 
 
 def _is_stack(value: Any, base_ndim: int) -> bool:
@@ -235,8 +379,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``); with
-    ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
+    ``Box(-region, region, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``, clipped into
+    the Box only at an exit); with ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
 
     ## Rewards
 
@@ -250,7 +394,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
 
     ## Episode End
 
-    Truncation after exactly ``T`` steps (``truncated=True``); never terminated.
+    Truncation after exactly ``T`` steps (``truncated=True``); ``terminated=True`` (with the exit penalty
+    ``J*_τ(x_τ)`` in the reward) when the state leaves the divergence region (module docstring).
 
     ## Arguments
 
@@ -268,6 +413,11 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
     * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
     * ``render_mode``: ``None`` or ``"rgb_array"``.
+    * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale of
+      THIS system: with no default configuration, its units depend on the kwargs, ``horizon`` included).
+    * ``scales``: an explicit :class:`~lqr_gym.envs.scaling.Scales` (with ``units="rl"``).
+    * ``region``: the divergence region's half-width ``b > 0`` in RL coordinates (default: the automatic
+      one, :func:`~lqr_gym.envs.scaling.divergence_region`).
 
     Bad values raise :class:`~lqr_gym.errors.InvalidArgumentError` (a ``ValueError``) naming the argument.
 
@@ -280,6 +430,11 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
 
     pendulum_angles: ClassVar[tuple[int, ...]] = ()
     """State indices of pendulum angles to draw as pendulums; empty: draw the state as bars."""
+
+    fixed_units: ClassVar[bool] = False
+    """True for a task with a default configuration: its RL units and region are the task's units
+    (:func:`task_units`), whatever the kwargs. False here: ``LinearQuadratic-v0``'s units come from the given
+    system (so they depend on its kwargs, ``horizon`` included)."""
 
     def __init__(
         self,
@@ -304,6 +459,9 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "physical",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         matrices = {
             "A": A, "B": B, "Q": Q, "R": R, "P": P, "gx": gx, "gu": gu, "const": const, "offset": offset,
@@ -341,40 +499,134 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 noise_cov=noise_cov, Qf=Qf, gf=gf, constf=constf, x0_mean=x0_mean,
                 x0_cov=np.eye(n) if x0_cov is None else x0_cov,
             )
-        self._setup(problem, action_bound, observe_time, render_mode)
+        self._setup(problem, action_bound, observe_time, render_mode, units, scales, region)
 
     # ------------------------------------------------------------------ construction
+    def _task_units(self) -> TaskUnits | None:
+        """The units of this env's task, or ``None`` when they come from the given system.
+
+        ``None`` for :class:`LinearQuadraticEnv` itself (``LinearQuadratic-v0``: no default configuration)
+        and for subclasses with ``fixed_units = False``; else :func:`task_units` of the class and
+        :meth:`_units_key`.
+        """
+        cls = type(self)
+        if not cls.fixed_units or _BUILDING_TASK_UNITS.get():
+            return None
+        return task_units(cls, self._units_key())  # type: ignore[arg-type]  # classes hash fine
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """Kwargs that select a different system of the task family, with its own units (default none).
+
+        A task whose kwargs can change the state or action dimension (``RandomLQR-v0``'s ``n``, ``k``,
+        ``system_seed``) returns them here (set on ``self`` before ``super().__init__``): its units are those
+        of the default configuration with these kwargs.
+        """
+        return ()
+
     def _setup(self, problem: LQProblem, action_bound: ArrayLike, observe_time: bool,
-               render_mode: str | None) -> None:
+               render_mode: str | None, units: str = "rl", scales: Scales | None = None,
+               region: float | None = None) -> None:
+        """Build the env from its problem in PHYSICAL units (subclasses call it through ``__init__``)."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
+        self.units: str = as_units(units)
+        """``"rl"`` or ``"physical"``: the unit system of observations, actions and rewards."""
         self.render_mode = render_mode
         self._renderer: Any = None
-        self.problem: LQProblem = problem
-        """The :class:`LQProblem` the env simulates (agents build from it)."""
         self.observe_time: bool = as_bool("observe_time", observe_time)
-        kern = _Kernel.build(problem)
+        self.physical_problem: LQProblem = problem
+        """The task in physical units (``x_phys = scales.state ⊙ x``, ...)."""
+        sol_phys = solve_lqr(problem)
+        units_of_task = self._task_units()
+        if units_of_task is None:
+            rl, b_own = rl_scales(problem, sol_phys), None
+        else:
+            rl, b_own = units_of_task.scales.check(problem.n, problem.k, "problem"), units_of_task.region_halfwidth
+        self.rl_scales: Scales = rl
+        """The RL scales: the task's units (:meth:`task_units`) for a registered task, else
+        :func:`lqr_gym.envs.scaling.rl_scales` of the given system (whatever ``units`` is)."""
+        if scales is not None:
+            if self.units != "rl":
+                raise InvalidArgumentError("scales", "explicit scales replace the RL ones: use units='rl'")
+            env_scales = as_scales(scales, problem.n, problem.k)
+        else:
+            env_scales = self.rl_scales if self.units == "rl" else Scales.ones(problem.n, problem.k)
+        self.scales: Scales = env_scales
+        """Env units in physical ones: ``x_phys = state ⊙ x_env``, ``u_phys = action ⊙ u_env``, ``cost_phys =
+        cost · cost_env`` (all ones in physical units)."""
+        if region is not None:
+            b = as_scalar("region", region, minimum=0.0, strict=True)
+        elif b_own is not None:
+            b = b_own
+        else:
+            b = divergence_region(problem, sol_phys, rl.state)[0]
+        self.region_halfwidth: float = b
+        """Half-width ``b`` of the divergence region in RL coordinates (``|x_phys,i| ≤ b · rl_scales.state_i``)."""
+        if env_scales is rl or (np.array_equal(env_scales.state, rl.state)):
+            region_env = np.full(problem.n, b)  # exactly b: identical Boxes across configurations of a task
+        else:
+            region_env = b * rl.state / env_scales.state
+        if np.any(region_env > OBSERVATION_BOUND):
+            raise InvalidArgumentError("scales", "the divergence region overflows float32 in these units")
+        self.region: FloatArray = region_env
+        """``(n,)`` half-widths of the divergence region ``|x_i| ≤ region_i`` in env units (the observation Box)."""
+        if env_scales.is_identity:
+            env_problem, sol = problem, sol_phys
+        else:
+            env_problem = env_scales.apply(problem)
+            sol = solve_lqr(env_problem)
+        self.problem: LQProblem = env_problem
+        """The :class:`LQProblem` in the env's own units: what the env steps and the agents solve."""
+        self.optimal_solution: LQSolution = sol
+        """``solve_lqr(problem)``: the optimal gains and value (half form) in env units."""
+        self.optimal_cost: float = expected_cost(env_problem, sol)
+        """``J*``: the analytic optimal expected episode cost of the env's protocol, in env units."""
+        kern = _Kernel.build(env_problem, sol, region_env)
         self._kernel = kern
         self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
         """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
+        mom = closed_loop_moments(problem, sol_phys.K, sol_phys.k)  # physical: the probabilities are unit-free
+        self.region_exit_bound: float = region_union_bound(mom, b * rl.state)
+        """Union bound on ``P(the optimal policy of THIS configuration ever leaves the region)``."""
+        self.clip_probability_bound: float = clip_union_bound(mom, self.action_bound * env_scales.action)
+        """Union bound on ``P(the optimal policy of THIS configuration ever reaches the action Box's edge)``."""
+        self.exit_probability_bound: float = self.region_exit_bound + self.clip_probability_bound
+        """Union bound on ``P(the optimal policy clips or leaves the region)`` for this configuration (≤ 10⁻⁹
+        for a task's default configuration in RL units; a warning is given above that)."""
+        # In physical units the action Box is the task's own bound: only leaving the region is a warning there.
+        at_risk = self.exit_probability_bound if self.units == "rl" else self.region_exit_bound
+        if at_risk > TOTAL_TAIL and not _BUILDING_TASK_UNITS.get():
+            gym.logger.warn(
+                f"{type(self).__name__}: with these kwargs the optimal policy may clip or leave the divergence "
+                f"region (union bound {self.exit_probability_bound:.3g} > {TOTAL_TAIL:g}: clip "
+                f"{self.clip_probability_bound:.3g}, exit {self.region_exit_bound:.3g}); the task's units "
+                "(scales and region) are those of its default configuration. "
+                + ("Pass scales=Scales(...) or region=b, or use units='physical', " if self.units == "rl"
+                   else "Pass region=b ")
+                + "if this configuration needs other ones."
+            )
         self.action_space = spaces.Box(
             low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
             dtype=np.float32,
         )
         n_obs = kern.n + (1 if self.observe_time else 0)
-        high = np.full(n_obs, OBSERVATION_BOUND)
+        high = np.ones(n_obs)
+        high[: kern.n] = region_env
         low = -high
         if self.observe_time:
             low[-1], high[-1] = 0.0, 1.0
         self.observation_space = spaces.Box(low=low, high=high, dtype=np.float64)
         T = kern.T
         # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
-        self._G: list[FloatArray] = list(kern.G1) * (T if kern.time_invariant else 1)
+        self._G: list[FloatArray] = list(kern.G1)
+        self._region_list: list[float] = region_env.tolist()
+        self._np_region_check = kern.n > 8
         self._T = T
         self._n = kern.n
         self._n1 = kern.n + 1
         self._m = kern.n + 1 + kern.k
         self._k1 = kern.k == 1
+        self._p = kern.n + kern.p
         self._bounds: list[float] = self.action_bound.tolist()
         self._b0 = self._bounds[0]
         self._action_shape = (kern.k,)
@@ -438,6 +690,9 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         self._z[: self._n] = x0
         self._t = 0
         self._n_clipped = 0
+        region = self._kernel.region
+        if np.any(np.abs(x0) > region):  # a start outside the region: observe it clipped into the Box
+            return self._observation(np.clip(x0, -region, region), 0), {}
         return self._observation(x0.copy(), 0), {}
 
     def _read_action(self, action: Any) -> list[float]:
@@ -492,25 +747,57 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 self._eps = self._kernel.noise_block(self.np_random, t)
             z[self._m :] = self._eps[j]
         n = self._n
+        p = self._p
         w = self._G[t].dot(z)
         x = w[:n]
-        stage = float(z.dot(w[n:]))
+        stage = float(z.dot(w[n:p]))
+        if self._k1:
+            e = float(w[p])
+            excess = e * e
+        else:
+            e_ = w[p:]
+            excess = float(e_.dot(e_))
         z[:n] = x
         t += 1
         self._t = t
+        if self._np_region_check:
+            exited = bool(np.any(np.abs(x) > self._kernel.region))
+        else:
+            exited = False
+            for xi, bi in zip(x.tolist(), self._region_list, strict=True):
+                if xi > bi or xi < -bi:
+                    exited = True
+                    break
         terminal = 0.0
+        exit_cost = 0.0
         truncated = t == self._T
-        if truncated and self._kernel.has_terminal:
-            zx = z[: self._n1]
-            terminal = float(zx.dot(self._kernel.F.dot(zx)))
+        if truncated:
+            if self._kernel.has_terminal:
+                zx = z[: self._n1]
+                terminal = float(zx.dot(self._kernel.F.dot(zx)))
+        elif exited:
+            # Hand-over to the optimal controller: pay its expected cost-to-go from the exit state.
+            exit_cost = self._exit_penalty(t, x)
+            excess += exit_cost - self._kernel.optimal_value(t, x)
+        if exited:
+            self._t = self._T  # the episode is over
+            x = np.clip(x, -self._kernel.region, self._kernel.region)
         if clipped:
             self._n_clipped += 1
-        cost = stage + terminal
+        cost = stage + terminal + exit_cost
         info = {
-            "stage_cost": stage, "terminal_cost": terminal, "cost": cost, "t": t - 1,
-            "clipped": clipped, "n_clipped": self._n_clipped,
+            "stage_cost": stage, "terminal_cost": terminal, "exit_cost": exit_cost, "cost": cost,
+            "excess_cost": excess, "t": t - 1, "clipped": clipped, "n_clipped": self._n_clipped,
         }
-        return self._observation(x, t), -cost, False, truncated, info
+        return self._observation(x, t), -cost, exited, truncated, info
+
+    def _exit_penalty(self, t: int, x: FloatArray) -> float:
+        """Cost paid when the state leaves the region at time ``t < T``: ``J*_t(x)`` (the optimal cost-to-go).
+
+        ``info["excess_cost"]`` adds ``penalty − J*_t(x)`` (0 here), so it stays the exact per-step gap
+        for a subclass that changes the penalty.
+        """
+        return self._kernel.optimal_value(t, x)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> NDArray[np.uint8] | None:
@@ -609,6 +896,17 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.template_env_class = cls
         self.num_envs = N
         self.problem: LQProblem = template.problem
+        self.physical_problem: LQProblem = template.physical_problem
+        self.units: str = template.units
+        self.scales: Scales = template.scales
+        self.rl_scales: Scales = template.rl_scales
+        self.region: FloatArray = template.region
+        self.region_halfwidth: float = template.region_halfwidth
+        self.exit_probability_bound: float = template.exit_probability_bound
+        self.region_exit_bound: float = template.region_exit_bound
+        self.clip_probability_bound: float = template.clip_probability_bound
+        self.optimal_solution: LQSolution = template.optimal_solution
+        self.optimal_cost: float = template.optimal_cost
         self.observe_time: bool = template.observe_time
         self.action_bound: FloatArray = template.action_bound
         self.render_mode = template.render_mode
@@ -632,7 +930,10 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         # GV gives [x_next; C z] for all of them in W (n+m, N).
         self._Zt = np.zeros((p, N))
         self._Zt[kern.n] = 1.0
-        self._W = np.empty((kern.n + self._m, N))
+        self._W = np.empty((kern.n + self._m + kern.k, N))
+        self._region_col = np.ascontiguousarray(kern.region[:, None])
+        self._absbuf = np.empty((kern.n, N))
+        self._gtbuf = np.empty((kern.n, N), dtype=np.bool_)
         self._tmp = np.empty((self._m, N))
         self._ones = np.ones(self._m)
         self._true = np.ones(N, dtype=np.bool_)
@@ -775,7 +1076,9 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._reset_rows(rows, x0)
         self._started = True
         self._update_sync()
-        return self._observations(self._Zt[: self._n]), {}
+        obs = self._observations(self._Zt[: self._n])
+        obs[:, : self._n] = np.clip(obs[:, : self._n], -self.region, self.region)
+        return obs, {}
 
     def _load_actions(self, actions: Any) -> NDArray[np.bool_] | None:
         """Validate the ``(N, k)`` actions, clip them and write them into the packed state's ``u`` rows.
@@ -830,6 +1133,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             stepping = True
         synced = self._t_sync >= 0 and not resetting
         terminal = None
+        exited: NDArray[np.bool_]
         if stepping:
             if kern.noisy:
                 B = kern.block
@@ -845,17 +1149,37 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                         self._refill_noise(due)
                     Zt[m:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
             W = self._W
-            if kern.time_invariant or synced:
-                np.dot(kern.GV[0 if kern.time_invariant else self._t_sync], Zt, out=W)
+            if synced:
+                np.dot(kern.GV[self._t_sync], Zt, out=W)
+            elif kern.time_invariant:
+                # Sub-envs at different times (after an exit, a partial reset, or while some reset): shared
+                # dynamics and cost rows, each sub-env's own optimal-advantage rows D_t.
+                np.dot(kern.GV[0, : n + m], Zt, out=W[: n + m])
+                D_t = kern.GV[np.minimum(ts, T - 1), n + m :]  # (N, k, p)
+                W[n + m :] = np.einsum("nkp,pn->kn", D_t, Zt)
             else:
-                # Sub-envs at different times (after a partial reset, or while some reset): own matrices.
-                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m, p)
+                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m+k, p): every matrix is the sub-env's own
                 W[:] = np.matmul(GV, Zt.T[:, :, None])[:, :, 0].T
-            np.multiply(W[n:], Zt[:m], out=self._tmp)
+            np.multiply(W[n : n + m], Zt[:m], out=self._tmp)
             stage = self._ones.dot(self._tmp)
+            D = W[n + m :]
+            excess = np.einsum("ij,ij->j", D, D) if self._k > 1 else D[0] * D[0]
             Zt[:n] = W[:n]  # rows of resetting sub-envs hold garbage until _reset_rows rewrites them
+            np.abs(W[:n], out=self._absbuf)
+            np.greater(self._absbuf, self._region_col, out=self._gtbuf)
+            if self._gtbuf.any():
+                exited = np.asarray(self._gtbuf.any(axis=0), dtype=np.bool_)
+                if rows is not None:
+                    exited[rows] = False
+                any_exit = bool(exited.any())
+            else:
+                exited = np.zeros(N, dtype=np.bool_)
+                any_exit = False
         else:
             stage = np.zeros(N)
+            excess = np.zeros(N)
+            exited = np.zeros(N, dtype=np.bool_)
+            any_exit = False
         ts += 1
         if synced:
             any_truncated = self._t_sync + 1 == T
@@ -869,10 +1193,21 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             cost = stage + terminal
         else:
             cost = stage.copy()
+        exit_cost = np.zeros(N)
+        if any_exit:
+            early = np.flatnonzero(exited & ~truncated)
+            if early.size:
+                Xe = np.ascontiguousarray(Zt[:n, early].T)
+                te = ts[early]
+                pen = self._exit_penalties(te, Xe)
+                exit_cost[early] = pen
+                cost[early] += pen
+                excess[early] += pen - kern.optimal_values(te, Xe)
         clipped = np.zeros(N, dtype=np.bool_) if clip_flags is None else clip_flags
         if rows is not None:
             clipped[rows] = False
             stage[rows] = 0.0
+            excess[rows] = 0.0
             cost[rows] = 0.0
             if terminal is not None:
                 terminal[rows] = 0.0
@@ -885,8 +1220,12 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                 self._n_clipped += clipped
             if self._t_sync >= 0:
                 self._t_sync += 1
-        self._autoreset = truncated.copy() if any_truncated else self._false
-        self._any_autoreset = any_truncated
+        if any_exit:
+            self._autoreset = truncated | exited
+            self._any_autoreset = True
+        else:
+            self._autoreset = truncated.copy() if any_truncated else self._false
+            self._any_autoreset = any_truncated
         infos: dict[str, Any] = {}
         if stepping:
             mask = self._true.copy() if stepped is None else stepped
@@ -897,11 +1236,20 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             infos = {
                 "stage_cost": stage, "_stage_cost": mask,
                 "terminal_cost": np.zeros(N) if terminal is None else terminal, "_terminal_cost": mask,
-                "cost": cost, "_cost": mask, "t": t_info, "_t": mask, "clipped": clipped, "_clipped": mask,
-                "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
+                "exit_cost": exit_cost, "_exit_cost": mask, "cost": cost, "_cost": mask,
+                "excess_cost": excess, "_excess_cost": mask, "t": t_info, "_t": mask,
+                "clipped": clipped, "_clipped": mask, "n_clipped": self._n_clipped.copy(), "_n_clipped": mask,
             }
         obs = self._observations(Zt[:n])
-        return obs, -cost, np.zeros(N, dtype=np.bool_), truncated, infos
+        if any_exit or rows is not None:
+            ex = np.flatnonzero(exited) if rows is None else np.union1d(np.flatnonzero(exited), rows)
+            obs[ex, :n] = np.clip(obs[ex, :n], -self.region, self.region)
+        return obs, -cost, exited, truncated, infos
+
+    def _exit_penalties(self, ts: NDArray[np.int64], X: FloatArray) -> FloatArray:
+        """Exit penalty of each exiting sub-env (``X`` (N_exit, n) at times ``ts``), as the single env's."""
+        penalties: FloatArray = self._kernel.optimal_values(ts, X)
+        return penalties
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """One frame per sub-env (``render_mode="rgb_array"``), drawn like the single env draws."""

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import InvalidArgumentError, NotStabilisableError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import check_stabilisable, solve_lqr
@@ -74,7 +77,7 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (n,), float64)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (n,), float64)`` (the divergence region) (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -88,17 +91,36 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/RandomLQR-v0", n=4, k=2, system_seed=0, spectral_radius=1.05, horizon=200,
     x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in ``[−1, 1]`` times
+    ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the system ``(n, k,
+    system_seed, spectral_radius)``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``,
+    ...) change the problem, not the units, the region or the Boxes, so a model trained on one configuration loads
+    for another; an env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
+    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: for the defaults (n=4, k=2, system_seed=0): s ≈
+    (0.054, 0.054, 0.054, 0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound
+    3.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     def __init__(
         self,
@@ -113,6 +135,9 @@ class RandomLQREnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         n = as_int("n", n, minimum=1)
         k = as_int("k", k, minimum=1)
@@ -124,6 +149,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         scale = 0.05 / unit_start_action_gain(unit)
         self.system_seed = seed
         """Seed that fixed ``A`` and ``B``."""
+        self._system_kwargs = (("n", n), ("k", k), ("system_seed", seed), ("spectral_radius", rho))
         self.start_scale = scale
         """The initial spread ``s``."""
         problem = LQProblem.create(
@@ -131,7 +157,15 @@ class RandomLQREnv(LinearQuadraticEnv):
             x0_mean=np.zeros(n) if x0_mean is None else x0_mean,
             x0_cov=scale**2 * np.eye(n) if x0_cov is None else x0_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
+
+
+    def _units_key(self) -> tuple[tuple[str, Any], ...]:
+        """``n``, ``k``, ``system_seed``, ``spectral_radius`` pick the system: each has its own units."""
+        return self._system_kwargs
 
 
 class RandomLQRVectorEnv(LinearQuadraticVectorEnv):

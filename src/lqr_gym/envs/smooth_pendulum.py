@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import PENDULUM_R, pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array, as_int
@@ -60,7 +61,8 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (3,), float64)``: ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
@@ -74,7 +76,9 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
@@ -83,10 +87,26 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
     the ``(2, 2)`` pendulum weight, ``R`` and ``smoothness`` scalars or ``(1, 1)``; ``Qf``, ``x0_mean``,
     ``x0_cov`` are on the augmented state (``Qf`` may be ``(2, 2)``, then padded).
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇, u_{t−1})`` divided by the state scale ``s``, actions in ``[−1,
+    1]`` times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0024, 0.031), u_scale ≈ 0.218 N·m, c ≈ 8.90, J* ≈ 4.68 (41.7 physical), b = 7.0 (exit bound
+    1.9·10⁻¹¹), optimal action std at t=0 ≈ 0.077. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -107,6 +127,9 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         S = as_scalar("smoothness", smoothness, minimum=0.0)
         A, B = pendulum_matrices(g, l, m, dt)
@@ -128,7 +151,10 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
             At, Bt, Qt, Rt, P=Pt, horizon=as_int("horizon", horizon, minimum=1), Qf=Qf_arr,
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class SmoothPendulumVectorEnv(LinearQuadraticVectorEnv):

@@ -6,6 +6,7 @@ from numpy.typing import ArrayLike
 
 from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 
 __all__ = ["StochasticPendulumEnv", "StochasticPendulumVectorEnv"]
 
@@ -30,7 +31,7 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
@@ -45,7 +46,9 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
@@ -53,10 +56,25 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
     m=1.0, dt=0.05, Q=None, R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0,
     observe_time=False)``. ``noise_cov`` (any PSD ``(2, 2)`` matrix) replaces ``s² B Bᵀ``.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0030), u_scale ≈ 0.319 N·m, c ≈ 6.27, J* ≈ 7.28 (45.7 physical), b = 6.5 (exit bound 3.1·10⁻¹⁰),
+    optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units described above
+    (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -78,6 +96,9 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         s = as_scalar("torque_noise_std", torque_noise_std, minimum=0.0)
         if noise_cov is None:
@@ -87,7 +108,10 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
             g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
             noise_cov=noise_cov,
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class StochasticPendulumVectorEnv(LinearQuadraticVectorEnv):

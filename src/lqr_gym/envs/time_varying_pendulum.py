@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_int
 
@@ -44,7 +45,8 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
 
     ## Observation Space
 
-    ``Box(-3.4e38, 3.4e38, (2,), float64)``: ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``, recommended).
+    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if
+    ``observe_time``, recommended).
 
     ## Rewards
 
@@ -57,17 +59,34 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
 
     ## Episode End
 
-    Truncated after ``horizon`` steps (default 200); never terminated.
+    Truncated after ``horizon`` steps (default 200); ``terminated=True`` (reward includes the exit penalty
+    ``J*_τ(x_τ)``) when the state
+    leaves the divergence region (see :mod:`lqr_gym.envs.linear_quadratic`).
 
     ## Arguments
 
     ``gym.make("lqr_gym/TimeVaryingPendulum-v0", l=1.0, l_end=0.5, g=10.0, m=1.0, dt=0.05, Q=None,
     R=None, Qf=None, horizon=200, x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
 
+    ## Units
+
+    ``units="rl"`` (default): observations ``(θ, θ̇)`` divided by the state scale ``s``, actions in ``[−1, 1]``
+    times ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
+    units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
+    Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
+    (0.0020, 0.0030), u_scale ≈ 0.315 N·m, c ≈ 6.16, J* ≈ 3.90 (24.0 physical), b = 6.5 (exit bound 3.2·10⁻¹⁰),
+    optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units described above
+    (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+
     ## Version History
 
     * v0: initial version.
     """
+
+    fixed_units = True
+    """The task's units are those of its default configuration (:func:`~lqr_gym.envs.linear_quadratic.task_units`)."""
 
     pendulum_angles = (0,)
 
@@ -88,6 +107,9 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         action_bound: ArrayLike = 1.0,
         observe_time: bool = False,
         render_mode: str | None = None,
+        units: str = "rl",
+        scales: Scales | None = None,
+        region: float | None = None,
     ) -> None:
         lengths = reeled_lengths(l, l_end, horizon)
         self.lengths = lengths
@@ -99,7 +121,10 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
         problem = LQProblem.create(
             A, B, d["Q"], d["R"], horizon=len(lengths), Qf=Qf, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"]
         )
-        super().__init__(problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode)
+        super().__init__(
+            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
+            units=units, scales=scales, region=region,
+        )
 
 
 class TimeVaryingPendulumVectorEnv(LinearQuadraticVectorEnv):
