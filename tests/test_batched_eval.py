@@ -109,15 +109,22 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("env_id", "kw"), CASES)
-@pytest.mark.parametrize("which", ["lqr", "lqr_stationary", "ppo"])
+def _combinations() -> list[Any]:
+    """Every (task, agent) pair, except the stationary policy on the time-varying task (it has none: refused)."""
+    return [
+        pytest.param(case.values[0], case.values[1], which, id=f"{case.id}-{which}")
+        for case in CASES
+        for which in ("lqr", "lqr_stationary", "ppo")
+        if not (case.id == "time-varying" and which == "lqr_stationary")
+    ]
+
+
+@pytest.mark.parametrize(("env_id", "kw", "which"), _combinations())
 def test_batched_gives_evaluate_policys_costs_episode_by_episode(env_id: str, kw: dict[str, Any], which: str) -> None:
     env = gym.make(env_id, **kw)
     if which == "ppo":
         agent = _ppo(env_id, kw)
     elif which == "lqr_stationary":
-        if not env.unwrapped.problem.time_invariant:  # type: ignore[attr-defined]
-            pytest.skip("a time-varying task has no stationary policy (refusal tested in test_evaluation)")
         agent = LQRAgent.from_env(env, infinite_horizon=True)
     else:
         agent = LQRAgent.from_env(env)
