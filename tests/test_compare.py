@@ -93,7 +93,8 @@ def test_outputs_written(serial: compare_mod.CompareRun) -> None:
     out = serial.out
     assert (out / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "results.md").read_text()
-    assert "| agent | gap % [95% CI] | MC gap % [95% CI] | mean cost | 95% CI | J* |" in md and "exact optimum" in md
+    header = "| agent | gap % [95% CI] | per-seed gap % | MC gap % [95% CI] | mean cost | 95% CI | J* |"
+    assert header in md and "exact optimum" in md
     assert (out / "models/LinearPendulum-v0/ppo_seed1.zip").is_file()
     assert not list(out.rglob("*.tmp")), "temporary files left behind"
     doc = json.loads((out / "results.json").read_text())

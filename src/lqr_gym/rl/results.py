@@ -85,6 +85,7 @@ class AgentRow:
     gap_ci_low: float | None = None
     gap_ci_high: float | None = None
     best_seed_gap: float | None = None
+    seed_gaps: str = ""
     paired_gap: float | None = None
     paired_gap_ci_low: float | None = None
     paired_gap_ci_high: float | None = None
@@ -273,6 +274,16 @@ def _mean_or_none(values: Sequence[Any]) -> float | None:
     return float(np.mean([float(v) for v in values]))
 
 
+def _seed_gaps(done: list[tuple[Any, Mapping[str, Any]]], ref: _Reference) -> str:
+    """Each seed's gap in percent, in seed order: the exact gap where the task has one, else the MC gap."""
+    out = []
+    for _, r in sorted(done, key=lambda ur: ur[0].seed):
+        xg = _excess(r, ref.exact_J_star)
+        g = xg[0] if xg is not None else _gap(float(r["mean_cost"]), ref.J_star)
+        out.append("—" if g is None else _fmt_gap(g))
+    return " ".join(out)
+
+
 def _rl_row(task: str, algo: str, specs: list[Any], done: list[tuple[Any, Mapping[str, Any]]],
             ref: _Reference) -> AgentRow:
     if not done:
@@ -284,6 +295,7 @@ def _rl_row(task: str, algo: str, specs: list[Any], done: list[tuple[Any, Mappin
     xg = _seed_aggregate([_excess(r, ref.exact_J_star) for _, r in done])
     exact_mean = _mean_or_none([r.get("expected_cost") for _, r in done])
     return AgentRow(
+        seed_gaps=_seed_gaps(done, ref),
         task=task, agent=algo, label=algo.upper(), kind="rl", status=status, J_star=ref.J_star,
         reference_agent=ref.agent, reference_exact=ref.exact, mean_cost=mean, ci_low=lo, ci_high=hi,
         excess_gap=xg[0], excess_gap_ci_low=xg[1], excess_gap_ci_high=xg[2],
@@ -415,17 +427,21 @@ def _cells(r: AgentRow) -> list[str]:
     steps = "—" if r.kind == "analytic" else f"{r.timesteps:,}"
     wall = _fmt_time(r.train_wall_time_s) if r.kind == "rl" else "—"
     paired = _gap_ci(r.paired_gap, r.paired_gap_ci_low, r.paired_gap_ci_high)
-    return [label, _gap_ci(r.excess_gap, r.excess_gap_ci_low, r.excess_gap_ci_high),
+    seeds = r.seed_gaps if r.kind == "rl" else "—"
+    return [label, _gap_ci(r.excess_gap, r.excess_gap_ci_low, r.excess_gap_ci_high), seeds,
             _gap_ci(r.gap, r.gap_ci_low, r.gap_ci_high), _fmt_cost(r.mean_cost), ci, _fmt_cost(r.J_star),
             paired, _fmt_gap(r.exact_gap), steps, wall]
 
 
-HEADERS = ["agent", "gap % [95% CI]", "MC gap % [95% CI]", "mean cost", "95% CI", "J*", "paired gap % [95% CI]",
-           "analytic gap %", "timesteps", "train wall time"]
+HEADERS = ["agent", "gap % [95% CI]", "per-seed gap %", "MC gap % [95% CI]", "mean cost", "95% CI", "J*",
+           "paired gap % [95% CI]", "analytic gap %", "timesteps", "train wall time"]
+CONSOLE_COLUMNS = (0, 1, 2, 3, 4, 6, 9, 10)
+"""The columns the terminal table shows (the markdown and CSV outputs have all of them)."""
 EXPLAIN = ("gap = exact gap: mean episode excess cost Σ A*_t(x_t, u_t) (the optimal advantage of each applied "
-           "action, info['excess_cost']) / J*, unbiased for any policy; MC gap = (J − J*)/J*, the Monte Carlo "
-           "cross-check; paired gap = (J − J_ref)/J* with J_ref the reference agent's cost on the same episodes; "
-           "analytic gap = analytic cost of a linear policy vs J* (no simulation)")
+           "action, info['excess_cost']) / J*, unbiased for any policy; several seeds: mean and t-interval over "
+           "the seeds (per-seed gap: each seed's own); MC gap = (J − J*)/J*, the Monte Carlo cross-check; paired "
+           "gap = (J − J_ref)/J* with J_ref the reference agent's cost on the same episodes; analytic gap = "
+           "analytic cost of a linear policy vs J* (no simulation)")
 
 
 def render_tables(summary: Summary, console: Any) -> None:
@@ -434,14 +450,15 @@ def render_tables(summary: Summary, console: Any) -> None:
 
     for ts in summary.tasks:
         table = Table(title=ts.title, caption=ts.reference_note, caption_justify="left")
-        for i, h in enumerate(HEADERS):
-            table.add_column(h, justify="left" if i == 0 else "right")
+        for i in CONSOLE_COLUMNS:
+            table.add_column(HEADERS[i], justify="left" if i == 0 else "right")
         for r in ts.rows:
             style = "bold" if r.note == "reference" else None
             if r.status == "missing":
-                table.add_row(r.label, "not run", *[""] * (len(HEADERS) - 2), style="dim")
+                table.add_row(r.label, "not run", *[""] * (len(CONSOLE_COLUMNS) - 2), style="dim")
                 continue
-            table.add_row(*_cells(r), style=style)
+            cells = _cells(r)
+            table.add_row(*[cells[i] for i in CONSOLE_COLUMNS], style=style)
         console.print(table)
         console.print(f"  {EXPLAIN}", style="dim")
         for note in ts.notes:
@@ -492,14 +509,14 @@ def read_csv_rows(path: str | Path) -> list[dict[str, Any]]:
     """Read ``results.csv`` back with numbers as numbers (``""`` → ``None``)."""
     ints = {"n_seeds", "n_episodes", "timesteps"}
     bools = {"reference_exact"}
-    text_fields = {"task", "agent", "label", "kind", "status", "reference_agent", "seeds", "note"}
+    text_fields = {"task", "agent", "label", "kind", "status", "reference_agent", "seeds", "seed_gaps", "note"}
     rows = []
     with open(path, encoding="utf-8", newline="") as f:
         for raw in csv.DictReader(f):
             row: dict[str, Any] = {}
             for k, v in raw.items():
                 if k in text_fields:
-                    row[k] = v if v != "" or k in {"seeds", "note"} else None
+                    row[k] = v if v != "" or k in {"seeds", "seed_gaps", "note"} else None
                 elif k in bools:
                     row[k] = v == "True"
                 elif v == "":
