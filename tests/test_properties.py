@@ -247,3 +247,45 @@ def test_check_stabilisable_agrees_with_an_independent_pbh_test(seed: int, n: in
             raise AssertionError("an unstable unreachable mode was not detected")
     else:
         check_stabilisable(A, B)
+
+
+@PROPERTY
+@given(data=finite_problems(), log_scale=st.floats(min_value=-150.0, max_value=150.0))
+def test_gains_and_values_are_invariant_under_joint_cost_scaling(
+    data: tuple[System, LQProblem, int], log_scale: float
+) -> None:
+    """Scaling every cost term (Q, P, R, g, const, Qf, ...) by s leaves K, k unchanged and scales V, G, W by s.
+
+    Over s = 1e-150 .. 1e150 (issue #10): the solver's tolerances, fixed-point test and PD checks must be
+    relative, never absolute.
+    """
+    _, p, _ = data
+    s = 10.0**log_scale
+    scaled = LQProblem.create(
+        p.A[0], p.B[0], s * p.Q[0], s * p.R[0], horizon=p.horizon, P=s * p.P[0], gx=s * p.gx[0],
+        gu=s * p.gu[0], const=s * p.const[0], offset=p.c[0], noise_cov=p.noise_cov[0], Qf=s * p.Qf,
+        gf=s * p.gf, constf=s * p.constf, x0_mean=p.x0_mean, x0_cov=p.x0_cov, cost_form="half",
+    )
+    ref, sol = solve_lqr(p), solve_lqr(scaled)
+    for name in ("K", "k"):
+        a, b = getattr(sol, name), getattr(ref, name)
+        assert np.abs(a - b).max() <= 1e-9 * max(np.abs(b).max(), 1e-300) + 1e-12, name
+    for name in ("V", "G", "W"):
+        a, b = getattr(sol, name) / s, getattr(ref, name)
+        assert np.abs(a - b).max() <= 1e-9 * max(np.abs(b).max(), 1e-300), name
+    J, J_ref = expected_cost(scaled, sol), expected_cost(p, ref)
+    assert abs(J / s - J_ref) <= 1e-9 * max(abs(J_ref), 1e-300)
+    ev = evaluate_linear_policy(scaled, ref.K, ref.k)
+    assert abs(expected_cost(scaled, ev) / s - J_ref) <= 1e-9 * max(abs(J_ref), 1e-300)
+
+
+@PROPERTY
+@given(sys=systems(), log_scale=st.floats(min_value=-150.0, max_value=150.0))
+def test_dare_is_invariant_under_joint_weight_scaling(sys: System, log_scale: float) -> None:
+    s = 10.0**log_scale
+    V_ref, _ = solve_dare(sys.A, sys.B, sys.Q, sys.R, sys.P)
+    P = None if sys.P is None else s * sys.P
+    for method in ("auto", "schur", "doubling"):
+        V, _ = solve_dare(sys.A, sys.B, s * sys.Q, s * sys.R, P, method=method)
+        assert rel(V / s, V_ref) <= 1e-9, method
+        assert dare_residual(sys.A, sys.B, s * sys.Q, s * sys.R, V, P) <= 1e-10

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from lqr_gym.errors import LQRGymError, NotStabilisableError
+from lqr_gym.errors import InvalidArgumentError, LQRGymError, NotStabilisableError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import (
     LQSolution,
@@ -913,3 +913,222 @@ def test_non_detectable_cost_gets_the_stabilising_solution_or_a_clear_error() ->
         np.testing.assert_allclose(V, reference, atol=1e-10)
     with pytest.raises(SolverError, match="detectable"):
         solve_dare(A, B, Q, R, method="value_iteration")
+
+
+# ======================================================================================= extremes (issue #10)
+# Each bullet of issue #10's "Correctness at extremes" is one test here; the hypothesis test over scales is
+# in tests/test_properties.py.
+def _overflow_error() -> type[Exception]:
+    from lqr_gym.errors import NumericalOverflowError
+
+    return NumericalOverflowError
+
+
+@pytest.mark.parametrize("scale", [1e-150, 1e-100, 1e155, 1e200])
+def test_fixed_point_shortcut_is_scale_invariant(scale: float) -> None:
+    """Q = s·I, R = s: the squared-norm fixed-point test overflowed (inf <= inf passed) above ~1e154."""
+    A = np.array([[1.1, 0.1], [0.0, 0.9]])
+    B = np.array([[0.0], [1.0]])
+    T = 300
+    ref = solve_lqr(LQProblem.create(A, B, np.eye(2), np.eye(1), horizon=T, Qf=np.eye(2)))
+    sol = solve_lqr(LQProblem.create(A, B, scale * np.eye(2), scale * np.eye(1), horizon=T,
+                                     Qf=scale * np.eye(2)))
+    assert rel(sol.K, ref.K) < 1e-12
+    assert rel(sol.V / scale, ref.V) < 1e-12
+    K_loop, V_loop = riccati_loop([A] * T, [B] * T, [np.eye(2)] * T, [np.eye(1)] * T, Qf=np.eye(2))
+    assert rel(sol.K, K_loop) < 1e-10
+    assert rel(sol.V / scale, 2 * V_loop) < 1e-10
+
+
+def test_broken_motor_long_horizon_value_is_not_truncated() -> None:
+    """The broken pendulum's value grows like λ^2T; at T = 1500 it is ≈1e200 and must not stop at 1e154."""
+    A, B = broken_motor()
+    T = 1500
+    Q = np.diag([1.0, 0.1, 1.0, 0.1])
+    sol = solve_lqr(LQProblem.create(A, B, Q, R_PEND, horizon=T))
+    K_ref, V_ref = riccati_loop([A] * T, [B] * T, [Q] * T, [R_PEND] * T)
+    assert np.abs(V_ref[0]).max() > 1e190  # the plain loop has no squared norms: an independent reference
+    assert rel(sol.V[0], 2 * V_ref[0]) < 1e-9
+    assert rel(sol.K[0], K_ref[0]) < 1e-9
+
+
+def test_optimal_value_beyond_float64_raises_a_typed_overflow_error() -> None:
+    """At T = 3000 the broken pendulum's value is ≈1e400: no finite answer, and never 'Quu not PD'."""
+    A, B = broken_motor()
+    problem = LQProblem.create(A, B, np.eye(4), R_PEND, horizon=3000)
+    with pytest.raises(_overflow_error(), match="float64") as ei:
+        solve_lqr(problem)
+    assert isinstance(ei.value, OverflowError) and isinstance(ei.value, LQRGymError)
+    assert "positive definite" not in str(ei.value)
+    huge = LQProblem.create(np.array([[1e200]]), np.eye(1), np.eye(1), np.eye(1), horizon=5)
+    with pytest.raises(_overflow_error()):
+        solve_lqr(huge)
+
+
+def test_destabilising_policy_cost_is_plus_inf_never_nan() -> None:
+    """expected_cost of a policy whose value overflows is +inf (it returned NaN)."""
+    A = np.array([[2.0, 0.3], [-0.2, 1.5]])
+    B = np.array([[1.0], [0.5]])
+    K = np.array([[0.4, -0.3]])  # makes A + BK more unstable
+    assert max(abs(np.linalg.eigvals(A + B @ K))) > 1.5
+    problem = LQProblem.create(A, B, np.eye(2), np.eye(1), horizon=3000, x0_mean=[1.0, -1.0],
+                               noise_cov=0.01 * np.eye(2))
+    ev = evaluate_linear_policy(problem, K)
+    assert not np.isnan(ev.V).any() and not np.isnan(ev.G).any() and not np.isnan(ev.W).any()
+    assert expected_cost(problem, ev) == np.inf
+    assert expected_cost(problem, ev, x0_mean=[1e-3, 0.0], x0_cov=np.zeros((2, 2))) == np.inf
+    value = ev.value(0, np.array([1.0, 1.0]))
+    assert not np.isnan(value)
+    # x0 = 0 exactly and no noise: the cost is exactly zero however unstable the loop is
+    quiet = LQProblem.create(A, B, np.eye(2), np.eye(1), horizon=3000)
+    assert expected_cost(quiet, evaluate_linear_policy(quiet, K)) == 0.0
+    # a shorter horizon of the same policy stays finite and matches the plain evaluation
+    short = LQProblem.create(A, B, np.eye(2), np.eye(1), horizon=30, x0_mean=[1.0, -1.0])
+    J = expected_cost(short, evaluate_linear_policy(short, K))
+    x = np.array([1.0, -1.0])
+    total = 0.0
+    for _ in range(30):
+        u = K @ x
+        total += x @ x + u @ u
+        x = A @ x + B @ u
+    assert J == pytest.approx(total, rel=1e-12)
+
+
+def test_create_converts_to_half_form_before_checking_finiteness() -> None:
+    """Q = 1e308 in the standard form is 2e308 in the half form: refused by name, never stored as inf."""
+    A, B = np.eye(2), np.ones((2, 1))
+    with pytest.raises(InvalidArgumentError, match=r"^Q"):
+        LQProblem.create(A, B, 1e308 * np.eye(2), np.eye(1), horizon=2)
+    with pytest.raises(InvalidArgumentError, match=r"^R"):
+        LQProblem.create(A, B, np.eye(2), 1e308 * np.eye(1), horizon=2)
+    with pytest.raises(InvalidArgumentError, match=r"^Qf"):
+        LQProblem.create(A, B, np.eye(2), np.eye(1), Qf=1e308 * np.eye(2), horizon=2)
+    ok = LQProblem.create(A, B, 1e308 * np.eye(2), np.eye(1), horizon=2, cost_form="half")
+    assert np.isfinite(ok.Q).all()
+
+
+def test_pbh_threshold_scales_with_a() -> None:
+    """A = [[1e100]], B = 1 is stabilisable (it was called 'not stabilisable'); scale-free both ways."""
+    check_stabilisable(np.array([[1e100]]), np.eye(1))
+    check_stabilisable(np.array([[1e-3, 0.0], [0.0, 2.0]]), np.array([[0.0], [1e-100]]))
+    with pytest.raises(NotStabilisableError):
+        check_stabilisable(np.array([[1e100, 0.0], [0.0, 0.5]]), np.array([[0.0], [1e100]]))
+    for s in (1e-120, 1.0, 1e120):
+        A, B = broken_motor()
+        with pytest.raises(NotStabilisableError):
+            check_stabilisable(A, s * B)
+        check_stabilisable(A_PEND, s * B_PEND)
+
+
+def test_solve_dare_refuses_singular_r() -> None:
+    """R = 0 returned the R = I answer. Refused by name: the DARE needs R positive definite here."""
+    A = np.array([[1.1, 0.1], [0.0, 0.9]])
+    B = np.array([[0.0], [1.0]])
+    for R in (np.zeros((1, 1)), -np.eye(1)):
+        with pytest.raises(InvalidArgumentError, match=r"^R.*positive definite"):
+            solve_dare(A, B, np.eye(2), R)
+    B2 = np.array([[1.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(InvalidArgumentError, match=r"^R"):
+        solve_dare(A, B2, np.eye(2), np.array([[1.0, 1.0], [1.0, 1.0]]))
+
+
+def test_solve_dare_symmetrises_a_non_symmetric_q() -> None:
+    """xᵀQx only sees (Q + Qᵀ)/2: the answer is the DARE of the symmetric part (it solved neither)."""
+    A = np.array([[1.1, 0.1], [0.0, 0.9]])
+    B = np.array([[0.0], [1.0]])
+    Qn = np.array([[1.0, 2.0], [0.0, 1.0]])
+    Qs = 0.5 * (Qn + Qn.T)
+    assert np.linalg.eigvalsh(Qs).min() >= 0.0
+    ref = scipy.linalg.solve_discrete_are(A, B, Qs, np.eye(1))
+    for method in DARE_METHODS:
+        V, _ = solve_dare(A, B, Qn, np.eye(1), method=method)
+        assert rel(V, ref) < 1e-10, method
+        assert dare_residual(A, B, Qn, np.eye(1), V) < 1e-12
+    with pytest.raises(InvalidArgumentError, match=r"^Q.*positive semi-definite"):
+        solve_dare(A, B, np.array([[1.0, 0.0], [0.0, -1.0]]), np.eye(1))
+
+
+def test_stationary_lqr_with_huge_a_never_returns_nan() -> None:
+    """A = 1e200: V ≈ 1e400 is beyond float64. A typed overflow error (it returned K = NaN silently)."""
+    problem = LQProblem.create(np.array([[1e200]]), np.eye(1), np.eye(1), np.eye(1), horizon=1)
+    with pytest.raises(_overflow_error(), match="float64"):
+        stationary_lqr(problem)
+    # large but representable: K is exact (scalar DARE in closed form)
+    a = 1e100
+    st = stationary_lqr(LQProblem.create(np.array([[a]]), np.eye(1), np.eye(1), np.eye(1), horizon=1))
+    assert np.isfinite(st.K).all() and np.isfinite(st.V).all()
+    v = 0.5 * st.V[0, 0]  # standard form: v² − a²v − 1 = 0 with b = q = r = 1 ⇒ v ≈ a²
+    assert v == pytest.approx(a * a, rel=1e-12)
+    assert st.K[0, 0] == pytest.approx(-a * v / (1.0 + v), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(3), np.eye(1)), "Q"),
+        (lambda: solve_dare(np.eye(2), np.ones((3, 1)), np.eye(2), np.eye(1)), "B"),
+        (lambda: solve_dare(np.ones((2, 3)), np.ones((2, 1)), np.eye(2), np.eye(1)), "A"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(2)), "R"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.ones((1, 2))), "P"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.full((2, 1), 9.0)), "P"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2) * np.nan, np.eye(1)), "Q"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), tol=-1.0), "tol"),
+        (lambda: solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), max_iter=0), "max_iter"),
+        (lambda: check_stabilisable(np.eye(2), np.eye(3)), "B"),
+        (lambda: check_stabilisable(np.ones((2, 3)), np.eye(2)), "A"),
+        (lambda: check_stabilisable(np.eye(2) * np.inf, np.eye(2)), "A"),
+        (lambda: dare_residual(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.eye(3)), "V"),
+        (lambda: dare_residual(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.full((2, 2), np.nan)), "V"),
+    ],
+)
+def test_public_dare_functions_validate_like_lqproblem(call: Any, argument: str) -> None:
+    with pytest.raises(InvalidArgumentError) as ei:
+        call()
+    assert ei.value.argument == argument
+
+
+def test_public_dare_functions_refuse_wrong_types() -> None:
+    from lqr_gym.errors import ArgumentTypeError
+
+    with pytest.raises(ArgumentTypeError):
+        solve_dare("A", np.ones((2, 1)), np.eye(2), np.eye(1))
+    with pytest.raises(ArgumentTypeError):
+        check_stabilisable(np.eye(2), None)
+    with pytest.raises(ArgumentTypeError):
+        stationary_lqr("problem")  # type: ignore[arg-type]
+    with pytest.raises(ArgumentTypeError):
+        solve_lqr({"A": 1})  # type: ignore[arg-type]
+
+
+def test_expected_cost_validates_the_initial_distribution_and_solution() -> None:
+    """An indefinite x0_cov gave a negative expected cost; wrong shapes gave raw NumPy errors."""
+    problem = LQProblem.create(A_PEND, B_PEND, Q_PEND, R_PEND, horizon=10)
+    sol = solve_lqr(problem)
+    with pytest.raises(InvalidArgumentError, match=r"^x0_cov.*positive semi-definite"):
+        expected_cost(problem, sol, x0_cov=-np.eye(2))
+    with pytest.raises(InvalidArgumentError) as ei:
+        expected_cost(problem, sol, x0_cov=np.eye(3))
+    assert ei.value.argument == "x0_cov"
+    with pytest.raises(InvalidArgumentError) as ei:
+        expected_cost(problem, sol, x0_mean=[1.0, 2.0, 3.0])
+    assert ei.value.argument == "x0_mean"
+    other = solve_lqr(LQProblem.create(np.eye(3), np.ones((3, 1)), np.eye(3), np.eye(1), horizon=10))
+    with pytest.raises(InvalidArgumentError) as ei:
+        expected_cost(problem, other)
+    assert ei.value.argument == "solution"
+    from lqr_gym.errors import ArgumentTypeError
+
+    with pytest.raises(ArgumentTypeError):
+        expected_cost(problem, "solution")  # type: ignore[arg-type]
+    # a non-symmetric but PSD-symmetric-part covariance is symmetrised, like LQProblem.create does
+    S = np.array([[1.0, 0.4], [0.0, 1.0]])
+    assert expected_cost(problem, sol, x0_cov=S) == pytest.approx(
+        expected_cost(problem, sol, x0_cov=0.5 * (S + S.T)), rel=1e-15)
+
+
+def test_overflow_is_not_reported_as_quu_not_positive_definite() -> None:
+    """Values reaching inf used to surface as 'Quu not positive definite'."""
+    problem = LQProblem.create(np.array([[1e160]]), np.eye(1), np.eye(1), np.eye(1), horizon=3)
+    with pytest.raises(_overflow_error()) as ei:
+        solve_lqr(problem)
+    assert "positive definite" not in str(ei.value)

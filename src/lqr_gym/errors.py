@@ -13,6 +13,7 @@ __all__ = [
     "InvalidArgumentError",
     "LQRGymError",
     "NotStabilisableError",
+    "NumericalOverflowError",
     "SolverError",
 ]
 
@@ -63,3 +64,12 @@ class SolverError(LQRGymError, RuntimeError):
 
 class ConvergenceError(SolverError):
     """An iterative solver hit its iteration cap before reaching its tolerance."""
+
+
+class NumericalOverflowError(SolverError, OverflowError):
+    """A result exceeds the float64 range (about 1.8e308), so no finite answer can be returned.
+
+    Raised instead of returning ``inf``/``NaN`` silently, e.g. when the optimal value of a long-horizon
+    problem whose cost grows without bound passes 1e308, or when a matrix entry is so large that one
+    Riccati step overflows. The message names the argument or time step responsible.
+    """

@@ -292,6 +292,15 @@ class LQProblem:
         check_psd("x0_cov", S0)
 
         scale = 2.0 if cost_form == "standard" else 1.0
+        # Convert to the half form first, then check finiteness: 2·Q overflows for Q ≳ 9e307.
+        half = {"Q": scale * Qs, "P": scale * S["P"], "R": scale * Rs, "gx": scale * S["gx"],
+                "gu": scale * S["gu"], "Qf": scale * Qf_arr, "gf": scale * gf_arr}
+        for name, arr in half.items():
+            if not np.isfinite(arr).all():
+                raise InvalidArgumentError(
+                    name, f"overflows float64 in the half form used internally (2·{name} for cost_form="
+                    "'standard'); scale the cost down (gains do not change when every cost term is scaled)"
+                )
 
         def ro(x: FloatArray) -> FloatArray:
             x = np.ascontiguousarray(x)
@@ -302,14 +311,14 @@ class LQProblem:
             A=ro(S["A"]),
             B=ro(S["B"]),
             c=ro(S["offset"]),
-            Q=ro(scale * Qs),
-            P=ro(scale * S["P"]),
-            R=ro(scale * Rs),
-            gx=ro(scale * S["gx"]),
-            gu=ro(scale * S["gu"]),
+            Q=ro(half["Q"]),
+            P=ro(half["P"]),
+            R=ro(half["R"]),
+            gx=ro(half["gx"]),
+            gu=ro(half["gu"]),
             const=ro(np.array(S["const"], dtype=np.float64)),
-            Qf=ro(scale * Qf_arr),
-            gf=ro(scale * gf_arr),
+            Qf=ro(half["Qf"]),
+            gf=ro(half["gf"]),
             constf=float(constf_arr),
             noise_cov=ro(symmetric_part(S["noise_cov"])),
             x0_mean=ro(m0),

@@ -20,6 +20,7 @@ against a direct, unpacked implementation of (2.7.15)–(2.7.17) and against the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -28,9 +29,16 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from lqr_gym.errors import ConvergenceError, InvalidArgumentError, NotStabilisableError, SolverError
+from lqr_gym.errors import (
+    ArgumentTypeError,
+    ConvergenceError,
+    InvalidArgumentError,
+    NotStabilisableError,
+    NumericalOverflowError,
+    SolverError,
+)
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_finite_array
+from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
 _dposv = scipy.linalg.lapack.dposv
 _dgesv = scipy.linalg.lapack.dgesv
@@ -44,15 +52,20 @@ __all__ = [
     "ControlSolver",
     "HessianCorrection",
     "LQSolution",
+    "ScaledValue",
     "StationaryLQR",
     "backward_pass",
     "check_stabilisable",
     "dare_residual",
     "evaluate_linear_policy",
     "expected_cost",
+    "lqr_gain",
+    "lqr_step",
+    "q_function",
     "solve_dare",
     "solve_lqr",
     "stationary_lqr",
+    "value_update",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -80,6 +93,12 @@ class BackwardPass:
         ``α dJ1 + ½ α² dJ2`` (Tassa, Erez & Todorov 2012).
     failed_at
         ``None`` on success, else the time step whose control solve failed (iLQR raises ``μ``).
+    overflow_at
+        ``None``, or the latest time step whose value left the float64 range (the failure, if any, is an
+        overflow rather than an indefinite ``Quu``).
+    scaled
+        The block-floating-point values of a policy evaluation that overflowed (``Vt`` then holds them
+        rounded: ``±inf`` beyond 1.8e308), else ``None``.
     """
 
     Kt: FloatArray
@@ -88,6 +107,8 @@ class BackwardPass:
     dJ1: float
     dJ2: float
     failed_at: int | None = None
+    overflow_at: int | None = None
+    scaled: ScaledValue | None = None
 
     @property
     def ok(self) -> bool:
@@ -106,6 +127,10 @@ class LQSolution:
     V, G, W
         ``(T+1, n, n)``, ``(T+1, n)``, ``(T+1,)``: ``J_t(x) = ½ xᵀV_t x + G_tᵀx + W_t`` (2.7.2); index ``T`` is
         the terminal cost. In the chapter-2.2 (standard) convention the value matrix is ``V_t / 2``.
+    scaled
+        For a policy evaluation whose values pass 1.8e308 (:func:`evaluate_linear_policy` of a destabilising
+        policy over a long horizon): the exact values in block floating point; ``V, G, W`` hold them
+        rounded (``±inf``, never ``NaN``) and :func:`expected_cost` uses them. ``None`` otherwise.
     """
 
     K: FloatArray
@@ -113,6 +138,7 @@ class LQSolution:
     V: FloatArray
     G: FloatArray
     W: FloatArray
+    scaled: ScaledValue | None = None
 
     @classmethod
     def from_backward(cls, bp: BackwardPass) -> LQSolution:
@@ -124,6 +150,7 @@ class LQSolution:
             V=bp.Vt[:, :n, :n],
             G=bp.Vt[:, :n, n],
             W=0.5 * bp.Vt[:, n, n],
+            scaled=bp.scaled,
         )
 
     @property
@@ -132,8 +159,12 @@ class LQSolution:
         return int(self.K.shape[0])
 
     def value(self, t: int, x: ArrayLike) -> NDArray[np.float64]:
-        """``J_t(x)`` for ``(n,)`` or ``(N, n)``."""
+        """``J_t(x)`` for ``(n,)`` or ``(N, n)`` (``+inf``/``−inf`` beyond the float64 range, never ``NaN``)."""
         xa = np.asarray(x, dtype=np.float64)
+        if self.scaled is not None:
+            xt = np.concatenate([xa, np.ones((*xa.shape[:-1], 1))], axis=-1)
+            q = 0.5 * np.einsum("...i,ij,...j->...", xt, self.scaled.mantissa[t], xt)
+            return np.asarray(np.ldexp(q, int(self.scaled.exponent[t])))
         quad = 0.5 * np.einsum("...i,ij,...j->...", xa, self.V[t], xa)
         return np.asarray(quad + xa @ self.G[t] + self.W[t])
 
@@ -202,13 +233,136 @@ def _terminal_value(Qf: FloatArray, gf: FloatArray, constf: float) -> FloatArray
 
 
 # --------------------------------------------------------------------------- the backward pass
-def _at_fixed_point(S: FloatArray, S_next: FloatArray, tol2: float) -> bool:
-    """``‖S − S_next‖² <= tol2·‖S‖²`` over the ``V`` and ``G`` entries of ``S = 2Ṽ`` (``W`` keeps growing)."""
-    d = S - S_next
+def lqr_gain(Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
+    """The minimiser ``K̃_t = −Q_uu⁻¹ Q_ux̃`` of the Q-function (2.7.23)–(2.7.24), the one gain formula.
+
+    ``Q_ux̃ = [Q_ux | q_u]`` ``(k, n+1)`` gives ``K̃ = [K_t | k_t]`` at once. Cholesky (a division for
+    ``k = 1``); ``None`` when ``Q_uu`` is not positive definite (or not finite), the caller's signal to
+    regularise or to report the failure.
+    """
+    if Quu.shape[0] == 1:
+        q = float(Quu[0, 0])
+        if not 0.0 < q < math.inf:
+            return None
+        out: FloatArray = Qux * (-1.0 / q)
+        return out
+    _, sol, info = _dposv(Quu, Qux)
+    if info != 0:
+        return None
+    out = -sol
+    return out
+
+
+def q_function(S_next: FloatArray, M_half: FloatArray, M_t: FloatArray, C: FloatArray,
+               noise_cov: FloatArray | None = None) -> FloatArray:
+    """Hessian ``H̃_t = C̃_t + M̃_tᵀ Ṽ_{t+1} M̃_t`` of the Q-function on ``[x̃; u]`` (2.7.18)–(2.7.22).
+
+    ``S_next = 2Ṽ_{t+1}`` and ``M_half = M̃_t/2`` (the ½ folded into one factor), ``M_t = M̃_tᵀ``. Process
+    noise adds ``½ tr(V_{t+1} Σ_t)`` to the constant (2.5.8, half form).
+    """
+    H: FloatArray = M_t.dot(S_next.dot(M_half))
+    H += C
+    if noise_cov is not None:
+        n = noise_cov.shape[0]
+        H[n, n] += 0.5 * float(np.vdot(S_next[:n, :n], noise_cov))
+    return H
+
+
+def value_update(H: FloatArray, K: FloatArray, *, minimiser: bool = False) -> FloatArray:
+    """``S_t = 2Ṽ_t`` of the policy ``u = K̃_t x̃`` from the Q-function: (2.7.15)–(2.7.17).
+
+    ``Ṽ = H_xx + K̃ᵀH_ux + H_xuK̃ + K̃ᵀH_uuK̃`` for any ``K̃``; when ``K̃`` is the exact minimiser
+    (:func:`lqr_gain`) the last two terms cancel, ``Ṽ = H_xx + H_uxᵀK̃``. Returned as ``Ṽ + Ṽᵀ``, symmetric by
+    construction: an asymmetric rounding error would be amplified by unstable dynamics.
+    """
+    m = K.shape[1]
+    if minimiser:
+        V = H[:m, :m] + H[m:, :m].T.dot(K)
+    else:
+        HZ = H[:, :m] + H[:, m:].dot(K)  # H [I; K̃]
+        V = HZ[:m] + K.T.dot(HZ[m:])
+    out: FloatArray = V + V.T
+    return out
+
+
+def lqr_step(
+    t: int,
+    S_next: FloatArray,
+    M_half: FloatArray,
+    M_t: FloatArray,
+    C: FloatArray,
+    noise_cov: FloatArray | None = None,
+    *,
+    gain: FloatArray | None = None,
+    control_solver: ControlSolver | None = None,
+    reg: FloatArray | None = None,
+    correction: HessianCorrection | None = None,
+) -> tuple[FloatArray | None, FloatArray, FloatArray]:
+    """One step of the backward recursion: Q-function, policy, value — ``(K̃_t, S_t, H̃_t)``.
+
+    ``S_next = 2Ṽ_{t+1}``; the policy is ``gain`` when given (policy evaluation), else the minimiser of the
+    Q-function by :func:`lqr_gain` or by the ``control_solver`` hook (box QP), computed from ``H̃ + reg``
+    (Levenberg–Marquardt ``V + μI``; the value uses the unregularised ``H̃``). ``correction`` adds DDP's
+    second-order dynamics term to the ``[x, u]`` block. ``K̃_t`` is ``None`` when the control solve fails
+    (then ``S_t`` is meaningless).
+    """
+    H = q_function(S_next, M_half, M_t, C, noise_cov)
+    n = M_half.shape[0] - 1
+    m = n + 1
+    if correction is not None:
+        grad_next = S_next[:n, :].dot(M_half[:, n])  # ∇J_{t+1} at the predicted next state
+        idx = np.r_[0:n, m : H.shape[0]]
+        H[np.ix_(idx, idx)] += correction(t, grad_next)
+    if gain is not None:
+        return gain, value_update(H, gain), H
+    Hg = H if reg is None else H + reg
+    if control_solver is None:
+        K = lqr_gain(Hg[m:, m:], Hg[m:, :m])
+    else:
+        K = control_solver(t, Hg[m:, m:], Hg[m:, :m])
+    if K is None:
+        return None, S_next, H
+    return K, value_update(H, K, minimiser=control_solver is None and reg is None), H
+
+
+def _at_fixed_point(S: FloatArray, S_next: FloatArray, rtol: float) -> bool:
+    """``max|S − S_next| <= rtol·max|S|`` over the ``V``, ``G`` entries of ``S = 2Ṽ`` (``W`` keeps growing).
+
+    Max-norms, never squared ones: a squared norm overflows once entries pass ~1e154 (then ``inf <= inf``
+    passed) and underflows below ~1e-154; a non-finite ``S`` is never a fixed point.
+    """
+    d = np.abs(S - S_next)
     d[-1, -1] = 0.0
-    dv = d.ravel()
-    vv = S.ravel()
-    return bool(dv.dot(dv) <= tol2 * (vv.dot(vv) - S[-1, -1] * S[-1, -1]))
+    a = np.abs(S)
+    a[-1, -1] = 0.0
+    dmax = float(d.max())
+    return dmax <= rtol * float(a.max()) and dmax < math.inf
+
+
+@dataclass(frozen=True)
+class ScaledValue:
+    """Values beyond the float64 range, in block floating point: ``Ṽ_t = 2^{e_t}·mantissa[t]``.
+
+    Produced by :func:`backward_pass` when a policy evaluation overflows (a destabilising policy over a long
+    horizon): each ``mantissa[t]`` has entries of order one, so the expectation of (2.5.7) is computed
+    exactly and rounded once, to ``±inf`` if it is beyond 1.8e308, never ``NaN``.
+    """
+
+    mantissa: FloatArray
+    exponent: NDArray[np.int64]
+
+    def expectation(self, t: int, second_moment: FloatArray) -> float:
+        """``½ tr(Ṽ_t E[x̃x̃ᵀ])`` for the homogeneous second moment ``E[x̃x̃ᵀ]`` ``(n+1, n+1)``."""
+        return float(np.ldexp(0.5 * float(np.vdot(self.mantissa[t], second_moment)), int(self.exponent[t])))
+
+
+def _renormalise(S: FloatArray) -> tuple[FloatArray, int]:
+    """``S = 2^e·S̃`` with ``max|S̃|`` in ``[½, 1)`` (exact: a power-of-two scaling)."""
+    top = float(np.abs(S).max())
+    if top == 0.0 or not math.isfinite(top):
+        return S, 0
+    e = math.frexp(top)[1]
+    return np.ldexp(S, -e), e
 
 
 def backward_pass(
@@ -235,10 +389,11 @@ def backward_pass(
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
-    For each ``t = T-1 .. 0`` it forms the Q-function of ``c_t + E[J_{t+1}]`` (with the trace term of 2.5.8),
-    chooses ``K̃_t = [K_t, k_t]`` and propagates ``Ṽ_t``. With ``gains`` given it *evaluates* that
-    linear-affine policy instead of optimising (the value update is the general (2.7.15)–(2.7.17), valid
-    for any ``K, k``); otherwise it minimises (2.7.23), by Cholesky or by ``control_solver``.
+    A loop ``t = T-1 .. 0`` over :func:`lqr_step`: form the Q-function of ``c_t + E[J_{t+1}]`` (with the
+    trace term of 2.5.8), choose ``K̃_t = [K_t, k_t]`` and propagate ``Ṽ_t``. With ``gains`` given it
+    *evaluates* that linear-affine policy instead of optimising (the value update is the general
+    (2.7.15)–(2.7.17), valid for any ``K, k``); otherwise it minimises (2.7.23), by :func:`lqr_gain` or by
+    ``control_solver``.
 
     Parameters
     ----------
@@ -257,7 +412,7 @@ def backward_pass(
         ``V_{t+1} + μI`` (so ``Quu + μBᵀB``, ``Qux + μBᵀA``); the value update uses the unregularised terms.
     control_solver
         ``(t, Quu, Qux̃) -> K̃_t`` or ``None`` on failure; e.g. the box-QP of Tassa, Mansard & Todorov (2014).
-        The default is the unconstrained minimiser via Cholesky (failure when ``Quu`` is not PD).
+        The default is the unconstrained minimiser :func:`lqr_gain` (failure when ``Quu`` is not PD).
     hessian_correction
         DDP's second-order dynamics term, added to the ``[x, u]`` block of the Q-function Hessian.
     time_invariant
@@ -268,164 +423,118 @@ def backward_pass(
     Returns
     -------
     BackwardPass
-        Homogeneous stacks; ``failed_at`` set (and the remaining entries zero) if a control solve failed.
+        Homogeneous stacks; ``failed_at`` set (and the remaining entries zero) if a control solve failed;
+        ``overflow_at`` set if a value left the float64 range. A policy *evaluation* that overflows is
+        recomputed in block floating point (:class:`ScaledValue`): its values come back as ``±inf`` where
+        they are beyond 1.8e308, never ``NaN``.
     """
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
-    # Python lists of small contiguous arrays: indexing a list is far cheaper than slicing a stack,
-    # and ``.dot`` has less call overhead than ``@`` on tiny matrices. This loop is the hot path.
-    # A time-invariant problem is packed once and the same matrices are reused at every t.
+    # A time-invariant problem is packed once and the same matrices are reused at every t; Python lists of
+    # small contiguous arrays are much cheaper to index than slices of a stack.
     steps = 1 if time_invariant else T
+    reps = T if time_invariant else 1
     M = _homogeneous_dynamics(A[:steps], B[:steps], c[:steps])
     C = _homogeneous_cost(Q[:steps], P[:steps], R[:steps], gx[:steps], gu[:steps], const[:steps])
-    Mt = np.ascontiguousarray(np.swapaxes(M, 1, 2))
-    reps = T if time_invariant else 1
-    # The loop carries S = Ṽ + Ṽᵀ = 2Ṽ, symmetric by construction: an asymmetric rounding error would
-    # otherwise be propagated by the open-loop dynamics and blow up on unstable systems. The ½ is folded
-    # into the right factor, so H = Mᵀ (S/2) M costs no extra operation.
     Ml = list(0.5 * M) * reps
-    Mtl = list(Mt) * reps
+    Mtl = list(np.ascontiguousarray(np.swapaxes(M, 1, 2))) * reps
     Cl = list(C) * reps
     noisy = noise_cov is not None and bool(np.any(noise_cov[:steps]))
-    Sl = list(noise_cov[:steps]) * reps if noisy else []  # type: ignore[index]
-    regularised = mu > 0.0
-    regl: list[FloatArray] = []
-    if regularised:
+    Nl: list[FloatArray | None] = list(noise_cov[:steps]) * reps if noisy else [None] * T  # type: ignore[index]
+    regl: list[FloatArray | None] = [None] * T
+    if mu > 0.0:
         N = M[:, :n, :]
         regl = list(mu * np.einsum("tia,tib->tab", N, N)) * reps
-    plain = gains is None and control_solver is None and hessian_correction is None and not regularised
+    gl: list[FloatArray | None] = [None] * T if gains is None else list(gains)
+    plain = gains is None and control_solver is None and hessian_correction is None and not mu > 0.0
     shortcut = plain and time_invariant
-    scalar_control = k == 1
-    fast_scalar = plain and scalar_control
-    if hessian_correction is not None:
-        idx = np.r_[0:n, m : m + k]
-        ix = np.ix_(idx, idx)
-    Vs: list[FloatArray] = [np.empty(0)] * (T + 1)
-    Ks: list[FloatArray] = [np.empty(0)] * T
-    Quus: list[FloatArray] = [np.empty(0)] * T
-    Hs: list[FloatArray] = [np.empty(0)] * T  # the Q-function Hessians of the general (non-plain) path
-    Z = np.zeros((m + k, m))
-    Z[:m] = np.eye(m)
-    Zt = Z.T
-    V = _terminal_value(Qf, gf, constf)
-    S = 2.0 * V
-    Vs[T] = S
-    dJ1 = 0.0
-    dJ2 = 0.0
+    S = 2.0 * _terminal_value(Qf, gf, constf)
+    Ss: list[FloatArray] = [S] * (T + 1)
+    Ks: list[FloatArray] = [np.zeros((k, m))] * T
+    Hs: list[FloatArray] = [np.zeros((m + k, m + k))] * T
     failed_at: int | None = None
     converged_at: int | None = None
-    tol2 = fixed_point_rtol * fixed_point_rtol
+    overflow_at: int | None = None
     for t in range(T - 1, -1, -1):
-        H = Mtl[t].dot(S.dot(Ml[t]))
-        H += Cl[t]
-        if noisy:
-            H[n, n] += 0.5 * float(np.vdot(S[:n, :n], Sl[t]))  # ½ tr(V Σ) in W, (2.5.8)
-        if hessian_correction is not None:
-            grad_next = S[:n, :].dot(Ml[t][:, n])  # ∇J_{t+1} at the predicted next state
-            H[ix] += hessian_correction(t, grad_next)
-        if fast_scalar:
-            # k = 1 and the plain optimum: row m of H is [Qux̃ | Quu]; store −K̃ = Qux̃/Quu (negated after
-            # the loop, Quu > 0 checked there) and V = Hxx − Qux̃ᵀQux̃/Quu, (2.7.15) with (2.7.23).
-            h = H[m]
-            q = h[m]
-            K = h[:m] / q
-            V = H[:m, :m] - h[:m, None] * K
-            S = V + V.T
-            Vs[t] = S
-            Ks[t] = K
-            Quus[t] = q
-            if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Vs[t + 1], tol2):
-                converged_at = t
-                break
-            continue
-        Quu = H[m:, m:]
-        Qux = H[m:, :m]
-        if gains is not None:
-            K = gains[t]
-        else:
-            if regularised:
-                Hr = H + regl[t]
-                Quu_g, Qux_g = Hr[m:, m:], Hr[m:, :m]
-            else:
-                Quu_g, Qux_g = Quu, Qux
-            if control_solver is not None:
-                K_opt = control_solver(t, Quu_g, Qux_g)
-                if K_opt is None:
-                    failed_at = t
-                    break
-                K = K_opt
-            elif scalar_control:
-                q = float(Quu_g[0, 0])
-                if not q > 0.0:
-                    failed_at = t
-                    break
-                K = Qux_g * (-1.0 / q)
-            else:
-                _, sol, info = _dposv(Quu_g, Qux_g)
-                if info != 0:
-                    failed_at = t
-                    break
-                K = -sol
-        if plain:
-            V = H[:m, :m] + Qux.T.dot(K)  # optimal K: KᵀQuuK + KᵀQux = 0 in (2.7.15)-(2.7.17)
-        else:
-            # Any K̃ (clamped box-QP rows, regularised or fixed gains): (2.7.15)-(2.7.17) are
-            # V = Hxx + QuxᵀK + KᵀQux + KᵀQuuK = ZᵀHZ with Z = [I; K̃] — two products on the hot path.
-            # ΔJ₁, ΔJ₂ are summed after the loop from the stored H.
-            Z[m:] = K
-            V = Zt.dot(H.dot(Z))
-            Hs[t] = H
-        S = V + V.T
-        Vs[t] = S
-        Ks[t] = K
-        Quus[t] = Quu
-        if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Vs[t + 1], tol2):
+        K, S, H = lqr_step(t, S, Ml[t], Mtl[t], Cl[t], Nl[t], gain=gl[t], control_solver=control_solver,
+                           reg=regl[t], correction=hessian_correction)
+        if K is None:
+            failed_at = t
+            with np.errstate(invalid="ignore"):
+                if not np.isfinite(H).all():  # an overflow, not an indefinite Quu
+                    overflow_at = t
+            break
+        Ss[t], Ks[t], Hs[t] = S, K, H
+        if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Ss[t + 1], fixed_point_rtol):
             converged_at = t
             break
-    Vt = np.empty((T + 1, m, m))
+    stop = failed_at if failed_at is not None else converged_at
+    lo = 0 if stop is None else stop + 1
+    Vt = np.zeros((T + 1, m, m))
     Kt = np.zeros((T, k, m))
-    Quut = np.zeros((T, k, k))
-    lo = 0 if failed_at is None else failed_at + 1
+    Hst = np.zeros((T, m + k, m + k))
+    Vt[lo:] = Ss[lo:]
+    if lo < T:
+        Kt[lo:] = Ks[lo:]
+        Hst[lo:] = Hs[lo:]
     if converged_at is not None:
         # V and G are at their fixed point: K̃ is constant and W grows by a constant per step.
         t0 = converged_at
-        lo = t0 + 1
-        Kt[:lo] = Ks[t0]  # broadcasts the (k, m) gain or, on the k = 1 fast path, the (m,) row
-        Quut[:lo] = Quus[t0]
-        Vt[:lo] = Vs[t0]
-        dW2 = Vs[t0][n, n] - Vs[t0 + 1][n, n]
-        Vt[:lo, n, n] = Vs[t0][n, n] + dW2 * (t0 - np.arange(lo))
-    elif failed_at is not None:
-        Vt[: lo] = 0.0
-    if lo < T:
-        if fast_scalar:
-            Kt[lo:, 0] = Ks[lo:]
-            Quut[lo:, 0, 0] = Quus[lo:]
-        else:
-            Kt[lo:] = Ks[lo:]
-            Quut[lo:] = Quus[lo:]
-    Vt[lo:] = Vs[lo:]
-    Vt *= 0.5  # the loop stored S = 2Ṽ
-    if fast_scalar:
-        np.negative(Kt, out=Kt)
-        bad = np.flatnonzero(~(Quut[:, 0, 0] > 0.0))
-        if bad.size:  # pragma: no cover - validated problems always have R > 0
-            failed_at = int(bad.max())
-            Kt[: failed_at + 1] = 0.0
-            Vt[: failed_at + 1] = 0.0
-    if not plain and failed_at is None and converged_at is None:
-        # ΔJ₁ = Σ k_tᵀ q_u,t and ΔJ₂ = Σ k_tᵀ Q_uu,t k_t with the unregularised Q (Tassa et al. 2012).
-        Hst = np.array(Hs)
-        ku = Kt[:, :, n]
+        Kt[:lo] = Ks[t0]
+        Hst[:lo] = Hs[t0]
+        Vt[:lo] = Ss[t0]
+        dW2 = Ss[t0][n, n] - Ss[t0 + 1][n, n]
+        Vt[:lo, n, n] = Ss[t0][n, n] + dW2 * (t0 - np.arange(lo))
+    Vt *= 0.5  # the loop carried S = 2Ṽ
+    scaled: ScaledValue | None = None
+    with np.errstate(over="ignore", invalid="ignore"):
+        finite = bool(np.isfinite(Vt[lo:]).all())
+    if not finite and failed_at is None:
+        bad = np.flatnonzero(~np.isfinite(Vt).all(axis=(1, 2)))
+        overflow_at = int(bad.max())
+        if gains is not None and control_solver is None and hessian_correction is None:
+            scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
+            Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
+            overflow_at = None
+    ku = Kt[:, :, n]
+    with np.errstate(over="ignore", invalid="ignore"):
         dJ1 = float(np.einsum("ti,ti->", ku, Hst[:, m:, n]))
         dJ2 = float(np.einsum("ti,tij,tj->", ku, Hst[:, m:, m:], ku))
-    if plain and failed_at is None:
-        ku = Kt[:, :, n]
-        dJ2 = float(np.einsum("ti,tij,tj->", ku, Quut, ku))
-        dJ1 = -dJ2  # k = −Quu⁻¹q_u  ⇒  kᵀq_u = −kᵀQuu k
-    Quus_arr = Quut
-    return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quus_arr, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at)
+    Quu = np.ascontiguousarray(Hst[:, m:, m:])
+    return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
+                        scaled=scaled)
+
+
+def _evaluate_scaled(Ml: list[FloatArray], Mtl: list[FloatArray], Cl: list[FloatArray],
+                     Nl: list[FloatArray | None], gains: FloatArray, S_T: FloatArray) -> ScaledValue:
+    """Policy evaluation by :func:`lqr_step` in block floating point, for values beyond float64.
+
+    The value is carried as ``S_t = 2^{e}·S̃_t`` with ``S̃_t`` renormalised after every step (exact powers of
+    two), so the recursion is the same as in :func:`backward_pass` with the stage cost scaled by ``2^{-e}``.
+
+    Raises
+    ------
+    NumericalOverflowError
+        When even one step with ``max|S̃| < 1`` overflows: the dynamics entries themselves are too large.
+    """
+    T = len(Ml)
+    S, e = _renormalise(S_T)
+    mant = np.empty((T + 1, *S.shape))
+    expo = np.empty(T + 1, dtype=np.int64)
+    mant[T], expo[T] = S, e
+    for t in range(T - 1, -1, -1):
+        C = np.ldexp(Cl[t], -e)
+        _, S, _ = lqr_step(t, S, Ml[t], Mtl[t], C, Nl[t], gain=gains[t])
+        if not np.isfinite(S).all():
+            raise NumericalOverflowError(
+                f"policy evaluation: one Riccati step overflows float64 at t={t} even with a normalised "
+                "value: the entries of A, B, c or K are too large; rescale the state or the control"
+            )
+        S, de = _renormalise(S)
+        e += de
+        mant[t], expo[t] = S, e
+    return ScaledValue(mantissa=0.5 * mant, exponent=expo)
 
 
 _NineArrays = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
@@ -440,12 +549,26 @@ def _problem_arrays(problem: LQProblem) -> _NineArrays:
 
 
 # --------------------------------------------------------------------------- finite horizon
+def _check_problem(problem: object) -> LQProblem:
+    if not isinstance(problem, LQProblem):
+        raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+    return problem
+
+
 def solve_lqr(problem: LQProblem) -> LQSolution:
     """Exact finite-horizon optimum of ``problem``: time-varying ``K_t, k_t`` and ``V_t, G_t, W_t``.
 
     Implements (2.2.11) / (2.3.4) / (2.3.7) / (2.5.8) through :func:`backward_pass`. Valid for systems that are
-    not stabilisable (notes §2.2, broken motor): the finite recursion never needs stabilisability.
+    not stabilisable (notes §2.2, broken motor): the finite recursion never needs stabilisability. Scale-free:
+    multiplying every cost term by ``s`` multiplies ``V, G, W`` by ``s`` and leaves the gains unchanged.
+
+    Raises
+    ------
+    NumericalOverflowError
+        When the optimal value passes the float64 range (≈1.8e308; e.g. an unstabilisable mode over a very
+        long horizon) or one Riccati step overflows: no finite answer exists to return.
     """
+    problem = _check_problem(problem)
     bp = backward_pass(
         *_problem_arrays(problem),
         problem.noise_cov,
@@ -454,6 +577,12 @@ def solve_lqr(problem: LQProblem) -> LQSolution:
         problem.constf,
         time_invariant=problem.time_invariant,
     )
+    if bp.overflow_at is not None:
+        raise NumericalOverflowError(
+            f"the optimal value exceeds the float64 range (≈1.8e308) at t={bp.overflow_at} of T={problem.horizon}: "
+            "the cost grows without bound over this horizon (an unstabilisable mode, or huge A, B); "
+            "shorten the horizon or rescale the state"
+        )
     if not bp.ok:  # pragma: no cover - validated problems always have PD Quu
         raise SolverError(f"backward pass failed at t={bp.failed_at}: Quu not positive definite")
     return LQSolution.from_backward(bp)
@@ -482,8 +611,16 @@ def evaluate_linear_policy(problem: LQProblem, K: ArrayLike, k: ArrayLike | None
 
     The same backward pass with the gains fixed: (2.7.15)–(2.7.17) hold for any ``K, k``, and the trace
     term (2.5.8) adds the noise. ``K`` may be ``(k, n)`` (stationary) or ``(T, k, n)``; ``k`` likewise.
-    The returned ``K, k`` are the ones evaluated.
+    The returned ``K, k`` are the ones evaluated. A destabilising policy whose value passes 1.8e308 gets
+    ``±inf`` value entries (never ``NaN``) and its exact values in block floating point
+    (:attr:`LQSolution.scaled`), so :func:`expected_cost` is ``+inf`` for it.
+
+    Raises
+    ------
+    NumericalOverflowError
+        When one Riccati step overflows even with a normalised value (entries of ``A, B, K`` ≳ 1e150).
     """
+    problem = _check_problem(problem)
     gains = _check_gains(problem, K, k)
     bp = backward_pass(
         *_problem_arrays(problem),
@@ -505,33 +642,116 @@ def expected_cost(
     """``E[J_0(x_0)]`` for ``x_0 ~ N(mean, cov)`` (default: the problem's own initial distribution).
 
     ``E[½ x₀ᵀV₀x₀ + G₀ᵀx₀ + W₀] = ½ μᵀV₀μ + ½ tr(V₀ S) + G₀ᵀμ + W₀`` (2.5.7); the process-noise trace terms
-    of (2.5.8) are already in ``W₀``. Analytic — nothing is simulated.
+    of (2.5.8) are already in ``W₀``. Analytic — nothing is simulated. ``x0_cov`` is symmetrised (``xᵀSx``
+    only sees its symmetric part) and must be PSD. ``+inf`` for a policy whose cost passes the float64 range
+    (a destabilising policy over a long horizon); never ``NaN``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        ``x0_mean``/``x0_cov`` of the wrong shape, non-finite or (``x0_cov``) not PSD; a ``solution`` whose
+        sizes do not match ``problem``.
     """
-    mu = problem.x0_mean if x0_mean is None else as_finite_array("x0_mean", x0_mean, ndim=1)
-    S = problem.x0_cov if x0_cov is None else as_finite_array("x0_cov", x0_cov, ndim=2)
+    problem = _check_problem(problem)
+    if not isinstance(solution, LQSolution):
+        raise ArgumentTypeError("solution", f"expected an LQSolution, got {type(solution).__name__}")
+    n = problem.n
+    if solution.V.shape[1:] != (n, n) or solution.V.shape[0] < 1:
+        raise InvalidArgumentError(
+            "solution", f"has state dimension {solution.V.shape[-1]} but the problem has n={n}"
+        )
+    if x0_mean is None:
+        mu = problem.x0_mean
+    else:
+        mu = as_finite_array("x0_mean", x0_mean, ndim=1)
+        if mu.shape != (n,):
+            raise InvalidArgumentError("x0_mean", f"expected shape ({n},), got {mu.shape}")
+    if x0_cov is None:
+        S = problem.x0_cov
+    else:
+        S = as_finite_array("x0_cov", x0_cov, ndim=2)
+        if S.shape != (n, n):
+            raise InvalidArgumentError("x0_cov", f"expected shape ({n}, {n}), got {S.shape}")
+        S = symmetric_part(S)
+        check_psd("x0_cov", S)
+    if solution.scaled is not None:
+        moment = np.empty((n + 1, n + 1))  # E[x̃x̃ᵀ] of x̃ = [x; 1]
+        moment[:n, :n] = S + np.outer(mu, mu)
+        moment[:n, n] = mu
+        moment[n, :n] = mu
+        moment[n, n] = 1.0
+        return solution.scaled.expectation(0, moment)
     V0, G0, W0 = solution.V[0], solution.G[0], solution.W[0]
-    return float(0.5 * mu @ V0 @ mu + 0.5 * np.vdot(V0, S) + G0 @ mu + W0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        value = float(0.5 * mu @ V0 @ mu + 0.5 * np.vdot(V0, S) + G0 @ mu + W0)
+    if math.isnan(value):
+        raise NumericalOverflowError("solution: its value entries are not finite, so E[J_0] is undefined")
+    return value
 
 
 # --------------------------------------------------------------------------- infinite horizon
+def _system_arrays(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """``A (n, n)``, ``B (n, k)`` validated as :meth:`LQProblem.create` does (finite, square, matching)."""
+    A_arr = as_finite_array("A", A, ndim=2)
+    if A_arr.shape[0] != A_arr.shape[1] or A_arr.shape[0] < 1:
+        raise InvalidArgumentError("A", f"must be square with n >= 1, got shape {A_arr.shape}")
+    B_arr = as_finite_array("B", B, ndim=2)
+    n = A_arr.shape[0]
+    if B_arr.shape[0] != n or B_arr.shape[1] < 1:
+        raise InvalidArgumentError("B", f"expected shape ({n}, k) with k >= 1 to match A, got {B_arr.shape}")
+    return A_arr, B_arr
+
+
+def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike,
+                   P: ArrayLike | None) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Cost weights validated as :meth:`LQProblem.create` does: ``Q`` symmetrised and PSD, ``R`` symmetrised
+    and positive definite, the joint ``[[Q, P], [Pᵀ, R]]`` PSD. ``R`` singular is refused: the Riccati
+    equation (2.2.15) inverts ``R + BᵀVB`` and the methods here reduce by ``R⁻¹``."""
+    Q_arr = as_finite_array("Q", Q, ndim=2)
+    if Q_arr.shape != (n, n):
+        raise InvalidArgumentError("Q", f"expected shape ({n}, {n}), got {Q_arr.shape}")
+    R_arr = as_finite_array("R", R, ndim=2)
+    if R_arr.shape != (k, k):
+        raise InvalidArgumentError("R", f"expected shape ({k}, {k}), got {R_arr.shape}")
+    Q_arr = symmetric_part(Q_arr)
+    R_arr = symmetric_part(R_arr)
+    check_psd("Q", Q_arr)
+    check_positive_definite("R", R_arr)
+    if P is None:
+        P_arr = np.zeros((n, k))
+    else:
+        P_arr = as_finite_array("P", P, ndim=2)
+        if P_arr.shape != (n, k):
+            raise InvalidArgumentError("P", f"expected shape ({n}, {k}), got {P_arr.shape}")
+        if np.any(P_arr):
+            check_psd("P", np.block([[Q_arr, P_arr], [P_arr.T, R_arr]]))
+    return Q_arr, R_arr, P_arr
+
+
 def check_stabilisable(A: ArrayLike, B: ArrayLike, *, argument: str = "A, B") -> None:
     """PBH test: raise :class:`NotStabilisableError` naming the first mode ``B`` cannot reach.
 
     ``(A, B)`` is stabilisable iff ``rank [A − λI, B] = n`` for every eigenvalue ``|λ| >= 1``
     (Hautus); equivalently no left eigenvector ``w`` (``wᵀA = λwᵀ``) of an unstable mode has ``wᵀB = 0``.
+
+    The rank test is scale-aware: ``B`` is first scaled to the norm of ``A`` (the rank does not depend on
+    the scale of ``B``), and the smallest singular value of the pencil is compared with ``1e-9`` times
+    its largest. So the verdict is the same for ``(sA, tB)`` at any scales ``s, t > 0`` with ``|λ|`` ≥ 1
+    preserved — ``A = [[1e100]], B = [[1]]`` is stabilisable.
     """
-    A_arr = np.asarray(A, dtype=np.float64)
-    B_arr = np.asarray(B, dtype=np.float64)
+    A_arr, B_arr = _system_arrays(A, B)
     n = A_arr.shape[0]
     eigvals = np.linalg.eigvals(A_arr)
-    scale = max(1.0, float(np.abs(A_arr).max()), float(np.abs(B_arr).max()))
+    a = float(np.linalg.norm(A_arr))
+    b = float(np.linalg.norm(B_arr))
+    Bn = B_arr / b * a if b > 0.0 else B_arr
     lam: complex
     for lam in eigvals:
         if abs(lam) < 1.0 - 1e-12:
             continue
-        pencil = np.hstack([A_arr - lam * np.eye(n), B_arr])
+        pencil = np.hstack([A_arr - lam * np.eye(n), Bn])
         U, sv, _ = np.linalg.svd(pencil)
-        if sv[-1] <= 1e-9 * scale:
+        if sv[-1] <= 1e-9 * sv[0] or b == 0.0:
             # The left singular vector of the smallest singular value is the certificate:
             # wᴴ[A − λI, B] ≈ 0, i.e. a left eigenvector of the mode that B cannot reach.
             w = U[:, -1].conj()
@@ -549,15 +769,38 @@ def check_stabilisable(A: ArrayLike, B: ArrayLike, *, argument: str = "A, B") ->
             )
 
 
-def dare_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, V: FloatArray,
-                  P: FloatArray | None = None) -> float:
-    """Relative residual ``‖V − (Q + AᵀVA − (AᵀVB + P)(R + BᵀVB)⁻¹(BᵀVA + Pᵀ))‖_F / ‖V‖_F`` of (2.2.15)."""
-    Pm = np.zeros_like(B) if P is None else P
-    S = A.T @ V @ B + Pm
-    rhs = Q + A.T @ V @ A - S @ np.linalg.solve(R + B.T @ V @ B, S.T)
-    return float(np.linalg.norm(V - rhs)) / max(float(np.linalg.norm(V)), 1e-300)
+def _pow2_scale(*arrays: FloatArray) -> float:
+    """A power of two ``2^-e`` bringing the largest entry of ``arrays`` to ``[½, 1)`` (exact scaling)."""
+    top = max(float(np.abs(x).max()) if x.size else 0.0 for x in arrays)
+    if not 0.0 < top < math.inf:
+        return 1.0
+    return math.ldexp(1.0, -math.frexp(top)[1])
 
 
+def dare_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, V: ArrayLike,
+                  P: ArrayLike | None = None) -> float:
+    """Relative residual ``‖V − (Q + AᵀVA − (AᵀVB + P)(R + BᵀVB)⁻¹(BᵀVA + Pᵀ))‖_F / ‖V‖_F`` of (2.2.15).
+
+    Inputs are validated as for :func:`solve_dare` (``Q``, ``R`` symmetrised). Computed on ``(Q, R, P, V)``
+    scaled jointly by a power of two (the residual is invariant under that scaling), so it neither
+    overflows nor underflows at extreme weights; ``+inf`` if it is not finite.
+    """
+    A_arr, B_arr = _system_arrays(A, B)
+    n, k = B_arr.shape
+    Q_arr, R_arr, P_arr = _weight_arrays(n, k, Q, R, P)
+    V_arr = as_finite_array("V", V, ndim=2)
+    if V_arr.shape != (n, n):
+        raise InvalidArgumentError("V", f"expected shape ({n}, {n}), got {V_arr.shape}")
+    s = _pow2_scale(Q_arr, R_arr, P_arr, V_arr)
+    Qs, Rs, Ps, Vs = s * Q_arr, s * R_arr, s * P_arr, s * V_arr
+    with np.errstate(over="ignore", invalid="ignore"):
+        S = A_arr.T @ Vs @ B_arr + Ps
+        try:
+            rhs = Qs + A_arr.T @ Vs @ A_arr - S @ np.linalg.solve(Rs + B_arr.T @ Vs @ B_arr, S.T)
+        except np.linalg.LinAlgError:
+            return math.inf
+        out = float(np.linalg.norm(Vs - rhs)) / max(float(np.linalg.norm(Vs)), 1e-300)
+    return out if math.isfinite(out) else math.inf
 def _reduce_cross_term(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray,
                        P: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Remove the cross term: ``u = v − R⁻¹Pᵀx`` turns (A, Q, P) into (A − BR⁻¹Pᵀ, Q − PR⁻¹Pᵀ, 0)."""
@@ -608,19 +851,9 @@ def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: F
     Vt, info = _dgetrs(lu, piv, Z[n:, :n].T)  # Vᵀ = U₁⁻ᵀU₂ᵀ
     if info != 0 or not np.all(np.isfinite(Vt)):
         return None
-    V = (0.5 * scale) * (Vt + Vt.T)
-    # Accept only THE stabilising solution, accurately: the DARE also has non-stabilising solutions
-    # (e.g. when a mode is unreachable), and QZ can lose digits on badly scaled problems.
-    VB = V.dot(B)
-    Quu = R + B.T.dot(VB)
-    S = VB.T.dot(A) + P.T
-    K = -_dgesv(Quu, S)[2]
-    residual = V - Q - A.T.dot(V.dot(A)) - S.T.dot(K)
-    r = residual.ravel()
-    v = V.ravel()
-    if not r.dot(r) <= 1e-22 * v.dot(v) or not _is_schur_stable(A + B.dot(K)):
-        return None
-    return V, 1
+    # solve_dare accepts only THE stabilising solution, accurately (residual, certified closed loop): the
+    # DARE also has non-stabilising solutions (e.g. when a mode is unreachable), and QZ can lose digits.
+    return (0.5 * scale) * (Vt + Vt.T), 1
 
 
 def _is_schur_stable(M: FloatArray, max_squarings: int = 40) -> bool:
@@ -674,6 +907,8 @@ def _dare_doubling(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
             if aa <= threshold:
                 return 0.5 * (Hk + Hk.T), it
             if not aa < 1e300:  # diverging, or NaN
+                if not np.isfinite(Hk).all():
+                    raise _Overflow
                 return None
     return None
 
@@ -703,6 +938,56 @@ def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatA
 DareMethod = Literal["auto", "schur", "doubling", "value_iteration", "scipy"]
 
 
+class _Overflow(Exception):
+    """Internal: a DARE method met entries beyond the float64 range."""
+
+
+def _riccati_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
+                      V: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+    """``(K, Res, ‖Res‖_max/‖V‖_max)``: the policy of ``V`` (2.7.24) and the DARE residual
+    ``Res = Q + AᵀVA − Sᵀ(R + BᵀVB)⁻¹S − V``, ``S = BᵀVA + Pᵀ``, in its closed-loop form
+    ``Q + PK + KᵀPᵀ + KᵀRK + A_clᵀVA_cl − V`` (no cancellation of large terms)."""
+    VB = V.dot(B)
+    K = -_dgesv(R + B.T.dot(VB), VB.T.dot(A) + P.T)[2]
+    Acl = A + B.dot(K)
+    PK = P.dot(K)
+    Res = Q + PK + PK.T + K.T.dot(R.dot(K)) + Acl.T.dot(V.dot(Acl)) - V
+    Res = 0.5 * (Res + Res.T)
+    with np.errstate(invalid="ignore"):
+        rel_res = float(np.abs(Res).max()) / max(float(np.abs(V).max()), 1e-300)
+    return K, Res, rel_res if math.isfinite(rel_res) else math.inf
+
+
+def _newton_refine(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
+                   V: FloatArray, target: float, steps: int = 4) -> FloatArray | None:
+    """Newton–Kleinman refinement (Hewer 1971) of an approximate stabilising solution ``V`` of (2.2.15).
+
+    Each step solves the Stein equation ``X − A_clᵀ X A_cl = Res(V)`` of the closed loop of ``V`` and sets
+    ``V ← V + X``: Newton's method on the residual, quadratically convergent from a stabilising start.
+    Returns the refined ``V`` once the relative residual is ``<= target`` (``None`` if it never gets there
+    or the closed loop is not stable).
+    """
+    for _ in range(steps):
+        K, Res, r = _riccati_residual(A, B, Q, R, P, V)
+        if r <= target:
+            return V
+        Acl = A + B.dot(K)
+        if not _is_schur_stable(Acl):
+            return None
+        try:
+            X = scipy.linalg.solve_discrete_lyapunov(Acl.T, Res)
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+        V = V + 0.5 * (X + X.T)
+        if not np.isfinite(V).all():
+            return None
+    return V if _riccati_residual(A, B, Q, R, P, V)[2] <= target else None
+
+
+_DARE_TARGET = 1e-10
+"""Relative residual (max-norm) every accepted DARE solution reaches (issue #10)."""
+
+
 def solve_dare(
     A: ArrayLike,
     B: ArrayLike,
@@ -716,6 +1001,16 @@ def solve_dare(
 ) -> tuple[FloatArray, int]:
     """Stabilising solution ``V`` of the DARE (2.2.15) (with cross term ``P``), in the weights' own scale.
 
+    Inputs are validated as :meth:`LQProblem.create` does: shapes, finiteness, ``Q`` symmetrised (``xᵀQx``
+    only sees ``(Q + Qᵀ)/2``) and PSD, ``R`` symmetrised and positive definite (a singular ``R`` is
+    refused), ``[[Q, P], [Pᵀ, R]]`` PSD. The weights are scaled jointly by a power of two before solving
+    (exact), so ``V(sQ, sR, sP) = s·V(Q, R, P)`` at every scale.
+
+    Every answer is checked: finite, stabilising (certified closed loop) and with relative residual
+    ``max|Res| / max|V| <= 1e-10``. An answer that misses the residual is refined by Newton–Kleinman steps
+    (:func:`_newton_refine`) and, failing that, the other method is tried — badly scaled weights
+    (``Q·s, R/s``), near-uncontrollable ``B`` and lightly damped modes are where this matters.
+
     Parameters
     ----------
     method
@@ -725,7 +1020,8 @@ def solve_dare(
         ``"auto"`` (default: ``"doubling"``, the fastest here at every size — ``scripts/bench_core.py`` —
         falling back to ``"schur"`` when ``(Q, A)`` is not detectable).
     tol, max_iter
-        Tolerance and iteration cap of the iterative methods (defaults 100 doublings, 100000 VI steps).
+        Tolerance (> 0) and iteration cap (>= 1) of the iterative methods (defaults 100 doublings,
+        100000 VI steps).
 
     Returns
     -------
@@ -733,68 +1029,113 @@ def solve_dare(
 
     Raises
     ------
+    InvalidArgumentError, ArgumentTypeError
+        Bad input, named.
     NotStabilisableError
         When no stabilising solution exists because a mode ``|λ| >= 1`` cannot be reached by ``B``: the
         PBH test (:func:`check_stabilisable`) names it. Run only when the fast path fails, so a
         stabilisable system pays nothing for it.
+    NumericalOverflowError
+        When the solution's entries are beyond the float64 range (e.g. ``A = [[1e200]]``: ``V ≈ 1e400``).
     SolverError
         When the system is stabilisable but no stabilising solution exists (an unobservable mode on the
-        unit circle), or an iteration diverges.
+        unit circle), or no method reaches the residual.
     """
-    A_arr = as_finite_array("A", A, ndim=2)
-    B_arr = as_finite_array("B", B, ndim=2)
-    Q_arr = as_finite_array("Q", Q, ndim=2)
-    R_arr = as_finite_array("R", R, ndim=2)
-    P_arr = np.zeros_like(B_arr) if P is None else as_finite_array("P", P, ndim=2)
-    if method == "auto":
-        method = "doubling"
-    result: tuple[FloatArray, int] | None
-    if method == "schur":
-        result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
-    elif method == "doubling":
-        result = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
-    elif method == "value_iteration":
-        check_stabilisable(A_arr, B_arr)  # otherwise (2.2.14) diverges: say why before iterating
-        result = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
-    elif method == "scipy":
-        check_stabilisable(A_arr, B_arr)
-        result = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr), 0
-    else:
+    A_arr, B_arr = _system_arrays(A, B)
+    n, k = B_arr.shape
+    Q_in, R_in, P_in = _weight_arrays(n, k, Q, R, P)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)):
+        raise ArgumentTypeError("tol", f"expected a real number, got {tol!r}")
+    if not 0.0 < float(tol) < 1.0:
+        raise InvalidArgumentError("tol", f"must be in (0, 1), got {tol}")
+    if max_iter is not None:
+        max_iter = as_int("max_iter", max_iter, minimum=1)
+    if method not in ("auto", "schur", "doubling", "value_iteration", "scipy"):
         raise InvalidArgumentError(
             "method", f"must be 'auto', 'schur', 'doubling', 'value_iteration' or 'scipy', got {method!r}"
         )
-    if result is None and method == "doubling":
-        # Doubling needs (Q, A) detectable; the direct method does not (it only excludes unobservable
-        # modes on the unit circle), so let it decide before giving up.
-        result = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
-    elif result is None and method == "schur":
-        # QZ may be too inaccurate on an ill-conditioned pencil; doubling is the second opinion.
-        result = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
-        method = "schur"
-    if result is not None and method == "schur":
-        # The U₁ conditioning test of _dare_schur is scale-dependent: with large weights an unreachable
-        # unstable mode can pass it and give a non-stabilising V. Certify the closed loop (cheap).
-        VB = result[0].dot(B_arr)
-        K = -_dgesv(R_arr + B_arr.T.dot(VB), P_arr.T + VB.T.dot(A_arr))[2]
-        if not _is_schur_stable(A_arr + B_arr.dot(K)):
-            result = None
+    s = _pow2_scale(Q_in, R_in, P_in)  # exact: (2.2.15) is homogeneous in (Q, R, P, V)
+    Q_arr, R_arr, P_arr = s * Q_in, s * R_in, s * P_in
+    tol = float(tol)
+    target = max(_DARE_TARGET, tol)
+    overflow = False
+
+    def attempt(name: str) -> tuple[FloatArray, int] | None:
+        nonlocal overflow
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                if name == "schur":
+                    out = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
+                elif name == "doubling":
+                    out = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
+                elif name == "value_iteration":
+                    out = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
+                else:
+                    try:
+                        out = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr), 0
+                    except (np.linalg.LinAlgError, ValueError):
+                        out = None
+        except _Overflow:
+            overflow = True
+            return None
+        if out is None:
+            return None
+        V, it = out
+        if not np.isfinite(V).all():
+            overflow = True
+            return None
+        V = 0.5 * (V + V.T)
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                K, _, r = _riccati_residual(A_arr, B_arr, Q_arr, R_arr, P_arr, V)
+            except ValueError:
+                return None
+            if not np.isfinite(K).all():
+                overflow = True
+                return None
+            if not _is_schur_stable(A_arr + B_arr.dot(K)):
+                return None
+            if r > target:
+                refined = _newton_refine(A_arr, B_arr, Q_arr, R_arr, P_arr, V, target)
+                if refined is None:
+                    return None
+                V = refined
+        return V, it
+
+    if method in ("value_iteration", "scipy"):
+        check_stabilisable(A_arr, B_arr)  # otherwise the iteration diverges: say why before iterating
+    primary = "doubling" if method == "auto" else method
+    # Doubling needs (Q, A) detectable and QZ may be inaccurate on an ill-conditioned pencil: each is the
+    # other's second opinion; scipy's (balanced, refined) Schur solver is the last.
+    order = {"doubling": ("doubling", "schur", "scipy"), "schur": ("schur", "doubling", "scipy"),
+             "value_iteration": ("value_iteration",), "scipy": ("scipy",)}[primary]
+    result: tuple[FloatArray, int] | None = None
+    for name in order:
+        result = attempt(name)
+        if result is not None:
+            break
     if result is None:
         check_stabilisable(A_arr, B_arr)
-        raise SolverError(
-            f"no stabilising DARE solution (method={method!r}) although (A, B) is stabilisable: a mode of "
-            "(Q, A) on the unit circle is unobservable, or the problem is too ill-conditioned"
-        )
-    if method == "value_iteration":
-        V = result[0]
-        VB = V.dot(B_arr)
-        K = -_dgesv(R_arr + B_arr.T.dot(VB), P_arr.T + VB.T.dot(A_arr))[2]
-        if not _is_schur_stable(A_arr + B_arr.dot(K)):
+        if overflow:
+            raise NumericalOverflowError(
+                "the stabilising DARE solution has entries beyond the float64 range (≈1.8e308): A is too "
+                "large for the weights; rescale the state"
+            )
+        if method == "value_iteration":
             raise SolverError(
                 "value iteration (2.2.14) converged to a fixed point of (2.2.15) whose policy does not "
                 "stabilise the system: Q does not see an unstable mode ((Q, A) is not detectable), so the "
                 "iteration from V = Q never leaves it; use method='schur' for the stabilising solution"
             )
-    return result
+        raise SolverError(
+            f"no stabilising DARE solution (method={method!r}) although (A, B) is stabilisable: a mode of "
+            "(Q, A) on the unit circle is unobservable, or the problem is too ill-conditioned"
+        )
+    V, it = result
+    V = V / s
+    if not np.isfinite(V).all():
+        raise NumericalOverflowError("the stabilising DARE solution V exceeds the float64 range (≈1.8e308)")
+    return V, it
 
 
 def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: float = 1e-13,
@@ -810,6 +1151,7 @@ def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: floa
     NotStabilisableError
         If a mode with ``|λ| >= 1`` cannot be reached by ``B`` (named in the message).
     """
+    problem = _check_problem(problem)
     if not problem.time_invariant:
         raise InvalidArgumentError(
             "problem", "an infinite-horizon solve needs a time-invariant problem (A, B, Q, R constant in t)"
@@ -833,4 +1175,9 @@ def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: floa
         + 0.5 * x_next_free @ V @ x_next_free + G @ x_next_free
         + 0.5 * float(np.vdot(V, problem.noise_cov[0]))
     )
+    if not (np.isfinite(K).all() and np.isfinite(G).all() and np.isfinite(k).all() and np.isfinite(avg)):
+        raise NumericalOverflowError(
+            "the stationary policy or its average cost exceeds the float64 range (≈1.8e308): A, c or the "
+            "weights are too large; rescale the state"
+        )
     return StationaryLQR(K=K, k=k, V=V, G=G, average_cost=float(avg), iterations=it, method=method)

@@ -82,19 +82,29 @@ def as_int(name: str, value: Any, *, minimum: int | None = None) -> int:
 
 def symmetric_part(M: FloatArray) -> FloatArray:
     """``(M + Mᵀ)/2`` over the last two axes: ``xᵀMx`` only sees this part (notes §2.1, exercise)."""
-    return 0.5 * (M + np.swapaxes(M, -1, -2))
+    return 0.5 * M + 0.5 * np.swapaxes(M, -1, -2)  # halves first: no overflow for entries near 1.8e308
 
 
 def _tolerance(M: FloatArray) -> float:
+    """``1e-10·max|M|``: relative, so a matrix and any positive multiple of it (1e-150 … 1e150) get the
+    same verdict (a cost scaled as a whole describes the same problem)."""
     scale = float(np.max(np.abs(M))) if M.size else 0.0
-    return 1e-10 * max(scale, 1.0)
+    return 1e-10 * scale
+
+
+def _eigvalsh(M: FloatArray) -> FloatArray:
+    """Eigenvalues of the symmetric part, computed on ``M / 2^e`` (exact) so that entries near the ends of
+    the float64 range neither overflow nor underflow inside LAPACK."""
+    top = float(np.max(np.abs(M))) if M.size else 0.0
+    e = int(np.frexp(top)[1]) if 0.0 < top < np.inf else 0
+    return np.ldexp(np.linalg.eigvalsh(symmetric_part(np.ldexp(M, -e))), e)
 
 
 def check_psd(name: str, M: FloatArray) -> None:
     """Raise unless every matrix in the stack ``M`` (..., n, n) is positive semi-definite."""
     if M.shape[-1] == 0:
         return
-    eig = np.linalg.eigvalsh(symmetric_part(M))
+    eig = _eigvalsh(M)
     lowest = float(np.min(eig))
     if lowest < -_tolerance(M):
         where = ""
@@ -106,8 +116,12 @@ def check_psd(name: str, M: FloatArray) -> None:
 
 
 def check_positive_definite(name: str, M: FloatArray) -> None:
-    """Raise unless every matrix in the stack ``M`` (..., n, n) is positive definite."""
-    eig = np.linalg.eigvalsh(symmetric_part(M))
+    """Raise unless every matrix in the stack ``M`` (..., n, n) is positive definite.
+
+    "Positive definite" is relative: the smallest eigenvalue must exceed ``1e-12·max|M|``; a singular (or
+    numerically singular) matrix is refused.
+    """
+    eig = _eigvalsh(M)
     lowest = float(np.min(eig))
     if lowest <= _tolerance(M) * 1e-2:
         where = ""
