@@ -289,3 +289,117 @@ def test_dare_is_invariant_under_joint_weight_scaling(sys: System, log_scale: fl
         V, _ = solve_dare(sys.A, sys.B, s * sys.Q, s * sys.R, P, method=method)
         assert rel(V / s, V_ref) <= 1e-9, method
         assert dare_residual(sys.A, sys.B, s * sys.Q, s * sys.R, V, P) <= 1e-10
+
+
+# ======================================================================================= DARE accuracy (issue #10)
+def _random_dare(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Hard random DARE instances, built with NumPy from ``seed`` (n in 2..8, k in 1..3).
+
+    ``scaled``: cheap control, ``Q·s, R/s`` with ``s`` in 1e5..1e6 (scipy ~1e-12, the old solver 6e-4);
+    ``near_uncontrollable``: the largest (unstable) mode is reached only through a component of size
+    1e-3..1e-2 of ``B``; ``oscillator``: lightly damped or slightly unstable rotations (|λ| = 1 ± 1e-5..1e-2)
+    in a random basis; ``singular_Q``: rank-deficient PSD ``Q``; ``scaled_singular``: both of the first and last.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 9))
+    k = int(rng.integers(1, min(n, 3) + 1))
+    A = rng.normal(size=(n, n))
+    A *= rng.uniform(0.5, 1.3) / max(abs(np.linalg.eigvals(A)))
+    B = rng.normal(size=(n, k))
+    L = rng.normal(size=(n, n))
+    Q = L @ L.T
+    Lr = rng.normal(size=(k, k))
+    R = Lr @ Lr.T + 0.1 * np.eye(k)
+    if kind in ("singular_Q", "scaled_singular"):
+        Lq = rng.normal(size=(n, int(rng.integers(1, n))))
+        Q = Lq @ Lq.T
+    if kind in ("scaled", "scaled_singular"):
+        s = 10.0 ** rng.uniform(5.0, 6.0)
+        Q, R = Q * s, R / s
+    if kind == "near_uncontrollable":
+        w, vl = scipy.linalg.eig(A, left=True, right=False)
+        i = int(np.argmax(abs(w)))
+        A = A * 1.2 / abs(w[i])
+        v = np.real(vl[:, i])
+        v /= np.linalg.norm(v)
+        B = B - np.outer(v, v @ B) + 10.0 ** rng.uniform(-3.0, -2.0) * np.outer(v, rng.normal(size=k))
+    if kind == "oscillator":
+        blocks = []
+        for _ in range(n // 2):
+            th = rng.uniform(0.05, 1.5)
+            r = 1.0 + (1 if rng.random() < 0.5 else -1) * 10.0 ** rng.uniform(-5.0, -2.0)
+            blocks.append(r * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
+        if n % 2:
+            blocks.append(np.array([[rng.uniform(-1.0, 1.0)]]))
+        Tm = rng.normal(size=(n, n))
+        A = Tm @ scipy.linalg.block_diag(*blocks) @ np.linalg.inv(Tm)
+    return A, B, Q, R
+
+
+def _open_loop_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, V: np.ndarray) -> float:
+    S = A.T @ V @ B
+    rhs = Q + A.T @ V @ A - S @ np.linalg.solve(R + B.T @ V @ B, S.T)
+    return float(np.linalg.norm(V - rhs) / np.linalg.norm(V))
+
+
+_DARE_KINDS = ("scaled", "near_uncontrollable", "oscillator", "singular_Q", "scaled_singular")
+
+
+def test_dare_residual_is_below_1e_10_on_hard_random_systems() -> None:
+    """300 hard systems (60 per family): every method's residual <= 1e-10, cross-checked against scipy."""
+    import warnings
+
+    worst: dict[tuple[str, str], float] = {}
+    for kind in _DARE_KINDS:
+        for seed in range(60):
+            A, B, Q, R = _random_dare(kind, seed)
+            try:
+                V_ref = scipy.linalg.solve_discrete_are(A, B, Q, R)
+                r_ref = _open_loop_residual(A, B, Q, R, V_ref)
+            except ValueError:  # scipy's QZ reordering can fail on these ("very ill-conditioned")
+                V_ref, r_ref = None, np.inf
+            for method in ("auto", "schur", "doubling"):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error")  # no accuracy warning may be needed on these
+                    V, _ = solve_dare(A, B, Q, R, method=method)
+                r = _open_loop_residual(A, B, Q, R, V)
+                worst[kind, method] = max(worst.get((kind, method), 0.0), r)
+                assert r <= 1e-10, (kind, seed, method, r, r_ref)
+                assert dare_residual(A, B, Q, R, V) <= 1e-10
+                K = -np.linalg.solve(R + B.T @ V @ B, B.T @ V @ A)
+                assert max(abs(np.linalg.eigvals(A + B @ K))) < 1.0, (kind, seed, method)
+                if V_ref is not None and r_ref <= 1e-12:  # scipy accurate: the two stabilising solutions coincide
+                    assert rel(V, V_ref) <= 1e-6, (kind, seed, method, rel(V, V_ref))
+    print({key: f"{value:.1e}" for key, value in worst.items()})  # shown with pytest -s
+
+
+def test_dare_on_ill_conditioned_systems_is_never_worse_than_scipy_and_warns() -> None:
+    """Unstable modes reached through 1e-4 of B: the residual floor is above 1e-10 for every method.
+
+    solve_dare must then return its most accurate stabilising answer (no worse than scipy's) with a
+    NumericalAccuracyWarning stating the residual — never a silent miss.
+    """
+    import warnings
+
+    from lqr_gym.errors import NumericalAccuracyWarning
+
+    warned = 0
+    for seed in range(20):
+        A, B, Q, R = _random_dare("near_uncontrollable", seed)
+        w, vl = scipy.linalg.eig(A, left=True, right=False)
+        v = np.real(vl[:, int(np.argmax(abs(w)))])
+        v /= np.linalg.norm(v)
+        B = B - np.outer(v, v @ B) + 1e-4 * np.outer(v, np.ones(B.shape[1]))
+        try:
+            r_ref = _open_loop_residual(A, B, Q, R, scipy.linalg.solve_discrete_are(A, B, Q, R))
+        except ValueError:
+            r_ref = np.inf
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            V, _ = solve_dare(A, B, Q, R)
+        r = _open_loop_residual(A, B, Q, R, V)
+        assert r <= max(1e-10, 1.01 * r_ref), (seed, r, r_ref)
+        accuracy = [c for c in caught if issubclass(c.category, NumericalAccuracyWarning)]
+        assert bool(accuracy) == (dare_residual(A, B, Q, R, V) > 1e-10), (seed, r)
+        warned += bool(accuracy)
+    print(f"warned on {warned} of 20")  # shown with pytest -s

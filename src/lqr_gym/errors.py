@@ -13,6 +13,7 @@ __all__ = [
     "InvalidArgumentError",
     "LQRGymError",
     "NotStabilisableError",
+    "NumericalAccuracyWarning",
     "NumericalOverflowError",
     "SolverError",
 ]
@@ -72,4 +73,12 @@ class NumericalOverflowError(SolverError, OverflowError):
     Raised instead of returning ``inf``/``NaN`` silently, e.g. when the optimal value of a long-horizon
     problem whose cost grows without bound passes 1e308, or when a matrix entry is so large that one
     Riccati step overflows. The message names the argument or time step responsible.
+    """
+
+
+class NumericalAccuracyWarning(UserWarning):
+    """A result was returned although it misses the solver's accuracy target (an ill-conditioned problem).
+
+    E.g. :func:`lqr_gym.solvers.solve_dare` when no method, even with Newton refinement, reaches a relative
+    residual of 1e-10: the message states the residual that was reached.
     """

@@ -21,6 +21,7 @@ against a direct, unpacked implementation of (2.7.15)–(2.7.17) and against the
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -34,6 +35,7 @@ from lqr_gym.errors import (
     ConvergenceError,
     InvalidArgumentError,
     NotStabilisableError,
+    NumericalAccuracyWarning,
     NumericalOverflowError,
     SolverError,
 )
@@ -792,15 +794,11 @@ def dare_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, V: Arr
     if V_arr.shape != (n, n):
         raise InvalidArgumentError("V", f"expected shape ({n}, {n}), got {V_arr.shape}")
     s = _pow2_scale(Q_arr, R_arr, P_arr, V_arr)
-    Qs, Rs, Ps, Vs = s * Q_arr, s * R_arr, s * P_arr, s * V_arr
-    with np.errstate(over="ignore", invalid="ignore"):
-        S = A_arr.T @ Vs @ B_arr + Ps
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         try:
-            rhs = Qs + A_arr.T @ Vs @ A_arr - S @ np.linalg.solve(Rs + B_arr.T @ Vs @ B_arr, S.T)
-        except np.linalg.LinAlgError:
+            return _riccati_residual(A_arr, B_arr, s * Q_arr, s * R_arr, s * P_arr, s * V_arr)[2]
+        except (ValueError, np.linalg.LinAlgError):
             return math.inf
-        out = float(np.linalg.norm(Vs - rhs)) / max(float(np.linalg.norm(Vs)), 1e-300)
-    return out if math.isfinite(out) else math.inf
 def _reduce_cross_term(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray,
                        P: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Remove the cross term: ``u = v − R⁻¹Pᵀx`` turns (A, Q, P) into (A − BR⁻¹Pᵀ, Q − PR⁻¹Pᵀ, 0)."""
@@ -944,48 +942,56 @@ class _Overflow(Exception):
 
 def _riccati_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
                       V: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-    """``(K, Res, ‖Res‖_max/‖V‖_max)``: the policy of ``V`` (2.7.24) and the DARE residual
-    ``Res = Q + AᵀVA − Sᵀ(R + BᵀVB)⁻¹S − V``, ``S = BᵀVA + Pᵀ``, in its closed-loop form
-    ``Q + PK + KᵀPᵀ + KᵀRK + A_clᵀVA_cl − V`` (no cancellation of large terms)."""
+    """``(K, F(V), ‖F(V)‖_F/‖V‖_F)``: the policy of ``V`` (2.7.24) and the DARE residual (2.2.15)
+    ``F(V) = Q + AᵀVA − Sᵀ(R + BᵀVB)⁻¹S − V``, ``S = BᵀVA + Pᵀ`` — the measure of :func:`dare_residual`,
+    computed with the norms taken on ``/max|V|`` (no overflow of the squares)."""
     VB = V.dot(B)
-    K = -_dgesv(R + B.T.dot(VB), VB.T.dot(A) + P.T)[2]
-    Acl = A + B.dot(K)
-    PK = P.dot(K)
-    Res = Q + PK + PK.T + K.T.dot(R.dot(K)) + Acl.T.dot(V.dot(Acl)) - V
-    Res = 0.5 * (Res + Res.T)
-    with np.errstate(invalid="ignore"):
-        rel_res = float(np.abs(Res).max()) / max(float(np.abs(V).max()), 1e-300)
-    return K, Res, rel_res if math.isfinite(rel_res) else math.inf
+    S = VB.T.dot(A) + P.T
+    K = -_dgesv(R + B.T.dot(VB), S)[2]
+    F = Q + A.T.dot(V.dot(A)) + S.T.dot(K) - V
+    F = 0.5 * (F + F.T)
+    top = max(float(np.abs(V).max()), 1e-300)
+    with np.errstate(invalid="ignore", over="ignore"):
+        rel_res = float(np.linalg.norm(F / top)) / max(float(np.linalg.norm(V / top)), 1e-300)
+    return K, F, rel_res if math.isfinite(rel_res) else math.inf
 
 
 def _newton_refine(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
-                   V: FloatArray, target: float, steps: int = 4) -> FloatArray | None:
+                   V: FloatArray, target: float, steps: int = 4) -> tuple[FloatArray, float]:
     """Newton–Kleinman refinement (Hewer 1971) of an approximate stabilising solution ``V`` of (2.2.15).
 
-    Each step solves the Stein equation ``X − A_clᵀ X A_cl = Res(V)`` of the closed loop of ``V`` and sets
-    ``V ← V + X``: Newton's method on the residual, quadratically convergent from a stabilising start.
-    Returns the refined ``V`` once the relative residual is ``<= target`` (``None`` if it never gets there
-    or the closed loop is not stable).
+    Each step solves the Stein equation ``X − A_clᵀ X A_cl = F(V)`` of the closed loop of ``V`` (the
+    derivative of the DARE is ``X ↦ A_clᵀXA_cl − X``) and sets ``V ← V + X``: Newton's method on the
+    residual, quadratically convergent from a stabilising start. Stops at ``target``; returns the best
+    iterate seen (a step that does not lower the residual is not taken) and its relative residual.
     """
+    K, F, r = _riccati_residual(A, B, Q, R, P, V)
     for _ in range(steps):
-        K, Res, r = _riccati_residual(A, B, Q, R, P, V)
         if r <= target:
-            return V
+            break
         Acl = A + B.dot(K)
         if not _is_schur_stable(Acl):
-            return None
+            break
         try:
-            X = scipy.linalg.solve_discrete_lyapunov(Acl.T, Res)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+                X = scipy.linalg.solve_discrete_lyapunov(Acl.T, F)
         except (np.linalg.LinAlgError, ValueError):
-            return None
-        V = V + 0.5 * (X + X.T)
-        if not np.isfinite(V).all():
-            return None
-    return V if _riccati_residual(A, B, Q, R, P, V)[2] <= target else None
+            break
+        V_new = V + 0.5 * (X + X.T)
+        if not np.isfinite(V_new).all():
+            break
+        K_new, F_new, r_new = _riccati_residual(A, B, Q, R, P, V_new)
+        if not r_new < r:
+            break
+        V, K, F, r = V_new, K_new, F_new, r_new
+    return V, r
 
 
 _DARE_TARGET = 1e-10
-"""Relative residual (max-norm) every accepted DARE solution reaches (issue #10)."""
+"""Relative residual (:func:`dare_residual`) an accepted DARE solution must reach (issue #10)."""
+_DARE_AIM = 1e-12
+"""Residual above which an answer is refined by Newton steps (a margin below the target)."""
 
 
 def solve_dare(
@@ -1060,7 +1066,8 @@ def solve_dare(
     target = max(_DARE_TARGET, tol)
     overflow = False
 
-    def attempt(name: str) -> tuple[FloatArray, int] | None:
+    def attempt(name: str) -> tuple[FloatArray, int, float] | None:
+        """Run one method; ``(V, iterations, residual)`` for a finite stabilising answer, else ``None``."""
         nonlocal overflow
         try:
             with np.errstate(over="ignore", invalid="ignore"):
@@ -1095,26 +1102,26 @@ def solve_dare(
                 return None
             if not _is_schur_stable(A_arr + B_arr.dot(K)):
                 return None
-            if r > target:
-                refined = _newton_refine(A_arr, B_arr, Q_arr, R_arr, P_arr, V, target)
-                if refined is None:
-                    return None
-                V = refined
-        return V, it
+            if r > _DARE_AIM:
+                V, r = _newton_refine(A_arr, B_arr, Q_arr, R_arr, P_arr, V, _DARE_AIM)
+        return V, it, r
 
     if method in ("value_iteration", "scipy"):
         check_stabilisable(A_arr, B_arr)  # otherwise the iteration diverges: say why before iterating
     primary = "doubling" if method == "auto" else method
     # Doubling needs (Q, A) detectable and QZ may be inaccurate on an ill-conditioned pencil: each is the
-    # other's second opinion; scipy's (balanced, refined) Schur solver is the last.
+    # other's second opinion; scipy's (balanced) Schur solver is the last. The first answer that reaches
+    # the residual target is taken, else the most accurate one, with a warning.
     order = {"doubling": ("doubling", "schur", "scipy"), "schur": ("schur", "doubling", "scipy"),
              "value_iteration": ("value_iteration",), "scipy": ("scipy",)}[primary]
-    result: tuple[FloatArray, int] | None = None
+    best: tuple[FloatArray, int, float] | None = None
     for name in order:
-        result = attempt(name)
-        if result is not None:
+        got = attempt(name)
+        if got is not None and (best is None or got[2] < best[2]):
+            best = got
+        if best is not None and best[2] <= target:
             break
-    if result is None:
+    if best is None:
         check_stabilisable(A_arr, B_arr)
         if overflow:
             raise NumericalOverflowError(
@@ -1131,7 +1138,15 @@ def solve_dare(
             f"no stabilising DARE solution (method={method!r}) although (A, B) is stabilisable: a mode of "
             "(Q, A) on the unit circle is unobservable, or the problem is too ill-conditioned"
         )
-    V, it = result
+    V, it, r = best
+    if r > target:
+        warnings.warn(
+            f"solve_dare: the best stabilising solution found has relative residual {r:.2g} > {target:g} "
+            "(doubling, Schur and scipy, each refined by Newton steps): the DARE is ill-conditioned here "
+            "(e.g. an unstable mode B barely reaches); treat V with care",
+            NumericalAccuracyWarning,
+            stacklevel=2,
+        )
     V = V / s
     if not np.isfinite(V).all():
         raise NumericalOverflowError("the stabilising DARE solution V exceeds the float64 range (≈1.8e308)")
