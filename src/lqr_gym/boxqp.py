@@ -25,7 +25,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.errors import InvalidArgumentError
-from lqr_gym.solvers import ControlSolver
+from lqr_gym.solvers import ControlSolver, lqr_gain
 from lqr_gym.validation import as_finite_array
 
 __all__ = ["BoxQPResult", "BoxQPStatus", "box_qp", "control_solver"]
@@ -309,16 +309,12 @@ def control_solver(
                 out = np.zeros(Qux.shape)
                 out[0, -1] = lo_t if v <= lo_t else hi_t
                 return out
-        res: FloatArray = Qux * (-1.0 / q)
-        return res
+        return lqr_gain(Quu + lam if lam else Quu, Qux)  # unclamped: the unconstrained minimiser (2.7.23)
 
     def solve_vector(t: int, Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
         H = Quu + lam * np.eye(Quu.shape[0]) if lam else Quu
         if not bounded:
-            L = _cholesky(H)
-            if L is None:
-                return None
-            return -_cho_solve(L, Qux)
+            return lqr_gain(H, Qux)
         res = box_qp(H, Qux[:, -1], lo_l[t], hi_l[t], None if warm is None else warm[t], check=False)
         if not res.ok:
             return None

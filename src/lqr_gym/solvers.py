@@ -66,6 +66,7 @@ __all__ = [
     "q_function",
     "solve_dare",
     "solve_lqr",
+    "stationary_gain",
     "stationary_lqr",
     "value_update",
 ]
@@ -253,6 +254,24 @@ def lqr_gain(Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
         return None
     out = -sol
     return out
+
+
+def stationary_gain(A: FloatArray, B: FloatArray, R: FloatArray, P: FloatArray,
+                    V: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(K, Q_uu)`` of a value matrix ``V``: :func:`lqr_gain` with ``Q_uu = R + BᵀVB`` and
+    ``Q_ux = BᵀVA + Pᵀ`` (2.7.24) — the policy of one Riccati step (2.2.14) from ``V``.
+
+    Raises
+    ------
+    SolverError
+        If ``R + BᵀVB`` is not positive definite (cannot happen for PSD ``V`` and PD ``R``).
+    """
+    VB = V.dot(B)
+    Quu = R + B.T.dot(VB)
+    K = lqr_gain(Quu, VB.T.dot(A) + P.T)
+    if K is None:
+        raise SolverError("R + BᵀVB is not positive definite: V is not a PSD value matrix")
+    return K, Quu
 
 
 def q_function(S_next: FloatArray, M_half: FloatArray, M_t: FloatArray, C: FloatArray,
@@ -917,9 +936,8 @@ def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatA
     V = Q.copy()
     delta = np.inf
     for it in range(1, max_iter + 1):
-        S = B.T @ V @ A + P.T
-        K = -np.linalg.solve(R + B.T @ V @ B, S)
-        V_next = Q + A.T @ V @ A + S.T @ K
+        K, Quu = stationary_gain(A, B, R, P, V)
+        V_next = Q + A.T @ V @ A - K.T @ Quu @ K  # (2.2.14): Sᵀ Quu⁻¹ S = Kᵀ Quu K
         V_next = 0.5 * (V_next + V_next.T)
         delta = np.abs(V_next - V).max()
         V = V_next
@@ -945,10 +963,8 @@ def _riccati_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray
     """``(K, F(V), ‖F(V)‖_F/‖V‖_F)``: the policy of ``V`` (2.7.24) and the DARE residual (2.2.15)
     ``F(V) = Q + AᵀVA − Sᵀ(R + BᵀVB)⁻¹S − V``, ``S = BᵀVA + Pᵀ`` — the measure of :func:`dare_residual`,
     computed with the norms taken on ``/max|V|`` (no overflow of the squares)."""
-    VB = V.dot(B)
-    S = VB.T.dot(A) + P.T
-    K = -_dgesv(R + B.T.dot(VB), S)[2]
-    F = Q + A.T.dot(V.dot(A)) + S.T.dot(K) - V
+    K, Quu = stationary_gain(A, B, R, P, V)
+    F = Q + A.T.dot(V.dot(A)) - K.T.dot(Quu.dot(K)) - V
     F = 0.5 * (F + F.T)
     top = max(float(np.abs(V).max()), 1e-300)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -1175,13 +1191,13 @@ def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: floa
     Q, P, R = problem.Q[0], problem.P[0], problem.R[0]
     gx, gu = problem.gx[0], problem.gu[0]
     V, it = solve_dare(A, B, Q, R, P, method=method, tol=tol, max_iter=max_iter)
-    VB = V.dot(B)
-    Quu = R + B.T.dot(VB)
-    K = -_dgesv(Quu, P.T + VB.T.dot(A))[2]
+    K, Quu = stationary_gain(A, B, R, P, V)
     Acl = A + B.dot(K)
     n = problem.n
     G = _dgesv(np.eye(n) - Acl.T, gx + K.T.dot(gu) + Acl.T.dot(V.dot(c)))[2]
-    k = -_dgesv(Quu, gu + B.T.dot(V.dot(c) + G))[2]
+    kff = lqr_gain(Quu, (gu + B.T.dot(V.dot(c) + G))[:, None])
+    assert kff is not None  # Quu is PD: stationary_gain checked it
+    k = kff[:, 0]
     # Average cost per step: one step of (2.7.17) plus the noise trace, at the fixed point.
     # With x_ss the stationary mean, the per-step cost equals the value increment W_t − W_{t+1}.
     x_next_free = c + B @ k
