@@ -452,12 +452,59 @@ def test_quadratic_cost_refuses_bad_weights():
         swingup_cost().stage_derivatives(np.zeros((3, 2)), np.zeros((2, 1)))
 
 
-@pytest.mark.parametrize("model", [PendulumModel(friction=0.3), CartPoleModel()], ids=["pendulum", "cartpole"])
-def test_step_float_is_step_on_floats(model: PendulumModel | CartPoleModel) -> None:
-    """The scalar fast path of the rollouts is the same arithmetic as the batched ``step``."""
+def _reference_step(model: PendulumModel | CartPoleModel, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The discrete dynamics written here from the class docstrings (independent of the kernels)."""
+    dt = model.dt
+    if isinstance(model, PendulumModel):
+        th, om = x
+        acc = model.g / model.l * np.sin(th) + (u[0] - model.friction * om) / (model.m * model.l**2)
+        return np.array([th + dt * om + 0.5 * dt**2 * acc, om + dt * acc])
+    xc, vc, th, om = x
+    mp, lh, M = model.m_pole, model.half_length, model.m_cart + model.m_pole
+    Mm = np.array([[M, mp * lh * np.cos(th)], [mp * lh * np.cos(th), 4.0 / 3.0 * mp * lh**2]])
+    rhs = np.array([u[0] + mp * lh * om**2 * np.sin(th), mp * model.g * lh * np.sin(th)])
+    ax, ath = np.linalg.solve(Mm, rhs)
+    return np.array([xc + dt * vc + 0.5 * dt**2 * ax, vc + dt * ax, th + dt * om + 0.5 * dt**2 * ath,
+                     om + dt * ath])
+
+
+@pytest.mark.parametrize("model", [PendulumModel(friction=0.3), CartPoleModel(), PendulumModel(g=9.81, l=0.7, m=1.3,
+                                   dt=0.02), CartPoleModel(m_cart=2.0, m_pole=0.3, half_length=0.8, dt=0.01)],
+                         ids=["pendulum", "cartpole", "pendulum-params", "cartpole-params"])
+def test_compiled_step_and_rollout_match_an_independent_reference(model: PendulumModel | CartPoleModel) -> None:
+    """The compiled kernel (the models' one copy of their dynamics) against the equations written here,
+    in ``step`` (any batch shape) and in the compiled rollout against the plain-Python rollout."""
+    from lqr_gym.dynamics import FunctionDynamics
+
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        x = rng.uniform(-4, 4, model.n)
-        u = rng.uniform(-5, 5, model.k)
-        np.testing.assert_allclose(model.step_float(x.tolist(), u.tolist()), model.step(x, u), rtol=1e-13,
-                                   atol=1e-14)
+    X = rng.uniform(-4, 4, (20, model.n))
+    U = rng.uniform(-5, 5, (20, model.k))
+    ref = np.array([_reference_step(model, x, u) for x, u in zip(X, U, strict=True)])
+    np.testing.assert_allclose(model.step(X, U), ref, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(model.step(X.reshape(4, 5, -1), U.reshape(4, 5, -1)), ref.reshape(4, 5, -1),
+                               rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(model.step(X[0], U[0]), ref[0], rtol=1e-12, atol=1e-13)
+    assert model.kernel() is not None
+    plain = FunctionDynamics(lambda x, u: np.array([_reference_step(model, xi, ui) for xi, ui in
+                                                    zip(np.atleast_2d(x), np.atleast_2d(u), strict=True)]).reshape(
+                                 np.shape(x)), model.n, model.k, model.dt)
+    assert plain.kernel() is None
+    Useq = rng.uniform(-2, 2, (30, 3, model.k))
+    batch = model.rollout(X[:3], Useq)  # compiled, a batch of 3 starts
+    for i in range(3):
+        np.testing.assert_allclose(batch[:, i], plain.rollout(X[i], Useq[:, i]), rtol=1e-10, atol=1e-10)
+
+
+def test_a_subclass_that_changes_the_physics_gets_no_kernel() -> None:
+    class Heavier(PendulumModel):
+        def step(self, x, u):  # type: ignore[no-untyped-def]
+            return super().step(x, 2 * np.asarray(u))
+
+    m = Heavier()
+    assert m.kernel() is None and PendulumModel().kernel() is not None
+    U = np.full((5, 1), 0.3)
+    X = m.rollout([0.1, 0.0], U)
+    x = np.array([0.1, 0.0])
+    for t in range(5):
+        x = PendulumModel().step(x, 2 * U[t])
+        np.testing.assert_allclose(X[t + 1], x, rtol=1e-14)

@@ -347,12 +347,15 @@ def test_iteration_log(swingup_solution: ilqr_module.ILQRResult, capsys: pytest.
     assert "iter" in out and "alpha" in out
 
 
-def test_float_and_batched_line_searches_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_compiled_and_plain_python_rollouts_give_the_same_solve(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The built-in model through its compiled kernels and through the plain-Python path (no kernel)."""
     model, cost = PendulumModel(), swingup_cost()
     U0 = np.full((100, 1), 1.0)
     a = ilqr(model, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
-    monkeypatch.setattr(ilqr_module, "float_step", lambda model: None)
-    b = ilqr(model, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
+    plain = PendulumModel()
+    monkeypatch.setattr(plain, "kernel", lambda: None)
+    assert plain.kernel() is None
+    b = ilqr(plain, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
     assert b.iterations == a.iterations
     assert b.cost == pytest.approx(a.cost, rel=1e-9)
     np.testing.assert_allclose(b.U, a.U, atol=1e-7)
@@ -448,33 +451,26 @@ def test_nan_from_user_dynamics_is_a_clear_error() -> None:
     assert exc.value.argument == "model" and "t=3" in str(exc.value)
 
 
-def test_float_step_matches_the_models() -> None:
+def test_float_step_is_the_models_own_step() -> None:
+    """float_step (kept for callers stepping one state on floats) is model.step, for any model."""
     rng = np.random.default_rng(1)
     models: list[DynamicsModel] = [
         PendulumModel(), PendulumModel(g=9.81, l=0.7, m=1.3, dt=0.02, friction=0.3),
         CartPoleModel(), CartPoleModel(m_cart=2.0, m_pole=0.3, half_length=0.8, g=9.81, dt=0.01),
+        FunctionDynamics(lambda x, u: 0.9 * x + u[0], 2, 1, 0.1),
     ]
-    for model in models:
-        fstep = float_step(model)
-        assert fstep is not None
-        X = rng.uniform(-7, 7, size=(50, model.n))
-        U = rng.uniform(-10, 10, size=(50, model.k))
-        ref = model.step(X, U)
-        got = np.array([fstep(X[i].tolist(), U[i].tolist()) for i in range(50)])
-        np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-13)
 
-    class Heavier(PendulumModel):  # a subclass may change the physics: no float step
+    class Heavier(PendulumModel):
         def step(self, x, u):  # type: ignore[no-untyped-def]
             return super().step(x, 2 * np.asarray(u))
 
-    assert float_step(Heavier()) is None
-
-    class WrongFloat(PendulumModel):
-        def step_float(self, x: list[float], u: list[float]) -> list[float]:
-            return [0.0, 0.0]
-
-    assert float_step(WrongFloat()) is None  # disagrees with step(): refused
-    assert float_step(FunctionDynamics(lambda x, u: x, 2, 1, 0.1)) is None
+    models.append(Heavier())
+    for model in models:
+        fstep = float_step(model)
+        X = rng.uniform(-7, 7, size=(20, model.n))
+        U = rng.uniform(-10, 10, size=(20, model.k))
+        got = np.array([fstep(X[i].tolist(), U[i].tolist()) for i in range(20)])
+        np.testing.assert_allclose(got, model.step(X, U), rtol=1e-14, atol=1e-14)
 
 
 def test_hessian_fixes() -> None:

@@ -41,7 +41,6 @@ dynamic programming", ICRA 2014. D. H. Jacobson, D. Q. Mayne, *Differential Dyna
 from __future__ import annotations
 
 import math
-import operator
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -53,6 +52,8 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym.boxqp import control_solver as make_control_solver
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel
+from lqr_gym.dynamics.kernels import model_step
+from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
@@ -459,8 +460,8 @@ def closed_loop_rollout(
     """Simulate the true model under ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for every ``α`` at once.
 
     Notes §2.4 step 5. The policy is rewritten ``K_t x_t + b_t(α)`` with ``b_t(α) = ū_t + α k_t − K_t x̄_t``
-    precomputed for all ``t`` and ``α``, so each time step costs two small products, the clip and one
-    batched ``model.step``.
+    and simulated by the package's one rollout, :func:`lqr_gym.dynamics.rollout.simulate` (compiled for
+    the built-in models), one batch entry per ``α``.
 
     Returns
     -------
@@ -473,22 +474,20 @@ def closed_loop_rollout(
     n = X.shape[1]
     a = np.asarray(alphas, dtype=np.float64)
     na = a.shape[0]
-    # b[t, α] = ū_t − K_t x̄_t + α k_t
-    base = U - np.einsum("tij,tj->ti", K, X[:-1])
+    base = U - np.einsum("tij,tj->ti", K, X[:-1])  # b[t, α] = ū_t − K_t x̄_t + α k_t
     b = base[:, None, :] + a[None, :, None] * kff[:, None, :]
     KT = np.ascontiguousarray(np.swapaxes(K, 1, 2))
+    x0s = np.broadcast_to(x0, (na, n))
     try:
-        return _rollout(model, x0, KT, b, lower, upper, n)
+        return simulate(model, x0s, KT, b, lower, upper)
     except InvalidArgumentError:
-        if na == 1:
-            nan_x = np.full((T + 1, 1, n), np.nan)
-            nan_x[0] = x0
-            return nan_x, np.full((T, 1, k), np.nan)
+        pass
     Xs = np.full((T + 1, na, n), np.nan)
     Us = np.full((T, na, k), np.nan)
-    for j in range(na):
+    Xs[0] = x0
+    for j in range(na if na > 1 else 0):
         try:
-            Xj, Uj = _rollout(model, x0, KT, b[:, j : j + 1], lower, upper, n)
+            Xj, Uj = simulate(model, x0s[j : j + 1], KT, b[:, j : j + 1], lower, upper)
         except InvalidArgumentError:
             continue
         Xs[:, j] = Xj[:, 0]
@@ -496,102 +495,37 @@ def closed_loop_rollout(
     return Xs, Us
 
 
-def _rollout(
-    model: DynamicsModel,
-    x0: FloatArray,
-    KT: FloatArray,
-    b: FloatArray,
-    lower: FloatArray | None,
-    upper: FloatArray | None,
-    n: int,
-) -> tuple[FloatArray, FloatArray]:
-    T, na, k = b.shape
-    x = np.broadcast_to(x0, (na, n)).copy()
-    Xs = np.empty((T + 1, na, n))
-    Us = np.empty((T, na, k))
-    Xs[0] = x
-    KTl = list(KT)
-    bl = list(b)
-    step = model.step
-    for t in range(T):
-        u = x.dot(KTl[t])
-        u += bl[t]
-        if lower is not None and upper is not None:
-            np.minimum(u, upper, out=u)
-            np.maximum(u, lower, out=u)
-        Us[t] = u
-        x = step(x, u)
-        Xs[t + 1] = x
-    return Xs, Us
-
-
-# --------------------------------------------------------------------------- pure-float rollouts
 FloatStep = Callable[[list[float], list[float]], list[float]]
-"""``(x, u) -> x'`` on Python lists of floats: one state, no validation (the rollout's inner loop)."""
+"""``(x, u) -> x'`` on Python lists of floats for one state."""
 
 
-def float_step(model: DynamicsModel) -> FloatStep | None:
-    """A pure-Python-float version of ``model.step`` for one state, or ``None`` (use the batched NumPy path).
+def float_step(model: DynamicsModel) -> FloatStep:
+    """``model.step`` for one state on lists of floats (kept for callers that step one state at a time).
 
-    At ``T = 100`` a rollout is 100 *sequential* steps, and for small ``n`` a NumPy call costs more in
-    overhead than the arithmetic: on floats a pendulum step takes ≈0.5 µs against ≈40 µs through
-    ``model.step``'s validated, broadcasting path. A model opts in by providing ``step_float(x, u)`` (lists
-    of floats in and out), as :class:`~lqr_gym.dynamics.PendulumModel` and
-    :class:`~lqr_gym.dynamics.CartPoleModel` do. The float step is checked against ``model.step`` at a
-    few random points (relative error ≤ 1e-9) and rejected otherwise, so a subclass that changes the
-    physics but not ``step_float`` can never silently disagree with its model.
+    The dynamics are those of ``model.step`` itself (for the built-in models, their compiled kernel), so
+    it can never disagree with the model. Rollouts do not need it: :func:`closed_loop_rollout` and
+    :func:`policy_rollout` go through :func:`lqr_gym.dynamics.rollout.simulate`.
     """
-    own = getattr(model, "step_float", None)
-    if not callable(own):
-        return None
-    fn: FloatStep = own
-    rng = np.random.default_rng(12345)
-    xs = rng.uniform(-4.0, 4.0, size=(3, model.n))
-    us = rng.uniform(-3.0, 3.0, size=(3, model.k))
-    try:
-        ref = np.asarray(model.step(xs, us), dtype=np.float64)
-        got = np.array([fn(xs[i].tolist(), us[i].tolist()) for i in range(3)], dtype=np.float64)
-    except Exception:  # a float step that cannot even run is simply not used
-        return None
-    if got.shape != ref.shape or not np.allclose(got, ref, rtol=1e-9, atol=1e-12):
-        return None
-    return fn
+    kernel = model.kernel()
+    if kernel is not None:  # the compiled kernel on one state, without step()'s batch handling
+        kind, params = kernel  # the model's parameters now: a model mutated later needs a new float_step
+        n = model.n
 
+        def kstep(x: list[float], u: list[float]) -> list[float]:
+            out = np.empty(n)
+            model_step(kind, np.array(x, dtype=np.float64), np.array(u, dtype=np.float64), params, out)
+            res: list[float] = out.tolist()
+            return res
 
-def _float_rollout(
-    fstep: FloatStep,
-    x0: list[float],
-    Kl: list[list[list[float]]],
-    bl: list[list[float]],
-    lo: list[float] | None,
-    hi: list[float] | None,
-) -> tuple[list[list[float]], list[list[float]]] | None:
-    """``u_t = clip(K_t x_t + b_t)``, ``x_{t+1} = f(x_t, u_t)`` on floats; ``None`` if the rollout breaks."""
-    mul = operator.mul
-    xs = [x0]
-    us: list[list[float]] = []
-    x = x0
-    try:
-        if len(bl[0]) == 1:  # k = 1: the common case, without the inner loops over control dimensions
-            lo1 = -math.inf if lo is None else lo[0]
-            hi1 = math.inf if hi is None else hi[0]
-            for (K1,), (b1,) in zip(Kl, bl, strict=True):
-                v = b1 + sum(map(mul, K1, x))
-                ul = [lo1 if v < lo1 else (hi1 if v > hi1 else v)]
-                us.append(ul)
-                x = fstep(x, ul)
-                xs.append(x)
-            return xs, us
-        for Kt, bt in zip(Kl, bl, strict=True):
-            u = [bi + sum(map(mul, Ki, x)) for Ki, bi in zip(Kt, bt, strict=True)]
-            if lo is not None and hi is not None:
-                u = [l if ui < l else (h if ui > h else ui) for ui, l, h in zip(u, lo, hi, strict=True)]
-            us.append(u)
-            x = fstep(x, u)
-            xs.append(x)
-    except (ValueError, OverflowError, ZeroDivisionError):  # math.sin(inf) etc.: a diverged rollout
-        return None
-    return xs, us
+        return kstep
+    step = model.step
+
+    def fstep(x: list[float], u: list[float]) -> list[float]:
+        out: list[float] = np.asarray(step(np.array(x, dtype=np.float64), np.array(u, dtype=np.float64)),
+                                      dtype=np.float64).tolist()
+        return out
+
+    return fstep
 
 
 def policy_rollout(
@@ -608,17 +542,10 @@ def policy_rollout(
 
     The usual warm start when the initial state changes (a new episode, a receding-horizon replan):
     the *closed-loop* controls of the old plan stay near its trajectory where its open-loop controls
-    would drift off. Uses the pure-float step when the model has one. Returns ``X (T+1, n)``, ``U (T, k)``.
+    would drift off. :func:`closed_loop_rollout` with ``α = 1``. Returns ``X (T+1, n)``, ``U (T, k)``.
     """
     x = as_finite_array("x0", x0, ndim=1)
     kf = np.zeros_like(U) if kff is None else kff
-    fstep = float_step(model)
-    if fstep is not None:
-        base = U + kf - np.einsum("tij,tj->ti", K, X[:-1])
-        out = _float_rollout(fstep, x.tolist(), K.tolist(), base.tolist(),
-                             None if lower is None else lower.tolist(), None if upper is None else upper.tolist())
-        if out is not None:
-            return np.array(out[0], dtype=np.float64), np.array(out[1], dtype=np.float64)
     Xs, Us = closed_loop_rollout(model, x, X, U, K, kf, (1.0,), lower, upper)
     return Xs[:, 0], Us[:, 0]
 
@@ -649,16 +576,14 @@ def line_search(
     lower: FloatArray | None = None,
     upper: FloatArray | None = None,
     t0: int = 0,
-    fstep: FloatStep | None = None,
 ) -> tuple[_Step | None, int]:
     """Backtracking line search on the ratio of actual to expected improvement (Tassa et al. 2012).
 
     For ``α = α₀ > α₁ > ...`` (``options.alphas``) the closed loop ``u_t = ū_t + α k_t + K_t(x_t − x̄_t)`` is
     simulated on the true model; the first ``α`` with ``c1 ≤ z ≤ c2``,
     ``z = (J − J(α)) / (−(α ΔJ₁ + ½ α² ΔJ₂))``, is accepted. A non-finite rollout has ``J(α) = +∞`` and is
-    rejected, so a NaN trajectory is never returned. With a float step (:func:`float_step`) candidates are
-    simulated one at a time and the search stops at the first acceptable one; otherwise all candidates
-    go through ONE batched rollout (:func:`closed_loop_rollout`) — the same answer either way.
+    rejected, so a NaN trajectory is never returned. All candidates go through ONE batched rollout
+    (:func:`closed_loop_rollout`) and one batched cost evaluation: the result of a sequential search.
 
     Returns
     -------
@@ -666,39 +591,17 @@ def line_search(
         The accepted step (``None`` if none) and the number of candidate rollouts simulated.
     """
     alphas = options.alphas
-
-    def judge(alpha: float, Jn: float) -> tuple[bool, float, float, float]:
-        exp = expected_improvement(dJ1, dJ2, alpha)
-        act = J - Jn
-        if not math.isfinite(act):
-            return False, exp, act, math.nan
-        z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
-        return options.c1 <= z <= options.c2, exp, act, z
-
-    if fstep is None:
-        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lower, upper)
-        Js = trajectory_cost(cost, Xs, Us, t0)
-        for j, alpha in enumerate(alphas):
-            ok, exp, act, z = judge(alpha, float(Js[j]))
-            if ok:
-                return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
-                             float(Js[j]), exp, act, z), len(alphas)
-        return None, len(alphas)
-    base = U - np.einsum("tij,tj->ti", K, X[:-1])  # b_t(α) = ū_t − K_t x̄_t + α k_t
-    Kl = K.tolist()
-    lo_l = None if lower is None else lower.tolist()
-    hi_l = None if upper is None else upper.tolist()
-    x0_l = x0.tolist()
+    Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lower, upper)
+    Js = trajectory_cost(cost, Xs, Us, t0)
     for j, alpha in enumerate(alphas):
-        out = _float_rollout(fstep, x0_l, Kl, (base + alpha * kff).tolist(), lo_l, hi_l)
-        if out is None:
+        exp = expected_improvement(dJ1, dJ2, alpha)
+        act = J - float(Js[j])
+        if not math.isfinite(act):
             continue
-        Xa = np.array(out[0], dtype=np.float64)
-        Ua = np.array(out[1], dtype=np.float64)
-        Jn = float(trajectory_cost(cost, Xa[:, None], Ua[:, None], t0)[0])
-        ok, exp, act, z = judge(alpha, Jn)
-        if ok:
-            return _Step(alpha, Xa, Ua, Jn, exp, act, z), j + 1
+        z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
+        if options.c1 <= z <= options.c2:
+            return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
+                         float(Js[j]), exp, act, z), len(alphas)
     return None, len(alphas)
 
 
@@ -736,29 +639,17 @@ def _check_inputs(
     return x, U
 
 
-def _nominal_rollout(
-    model: DynamicsModel, x0: FloatArray, U: FloatArray, fstep: FloatStep | None = None
-) -> FloatArray:
+def _nominal_rollout(model: DynamicsModel, x0: FloatArray, U: FloatArray) -> FloatArray:
     """Open-loop rollout of the initial guess; a non-finite state is the user's dynamics' fault."""
-    T, n = U.shape[0], x0.shape[0]
-    if fstep is not None:
-        out = _float_rollout(fstep, x0.tolist(), np.zeros((T, U.shape[1], n)).tolist(), U.tolist(), None, None)
-        if out is not None:
-            X = np.array(out[0], dtype=np.float64)
-            if np.isfinite(X).all():
-                return X
-    X = np.empty((T + 1, n))
-    X[0] = x0
-    x = x0[None]
-    for t in range(T):
-        x = model.step(x, U[t][None])
-        X[t + 1] = x[0]
-        if not np.isfinite(x).all():
-            raise InvalidArgumentError(
-                "model",
-                f"the dynamics returned a non-finite state at t={t} from finite x={X[t].tolist()}, "
-                f"u={U[t].tolist()}",
-            )
+    Xs, _ = simulate(model, x0[None], None, U[:, None])  # a model's own refusal propagates, naming t
+    X = Xs[:, 0]
+    finite = np.isfinite(X).all(axis=1)
+    if not finite.all():
+        t = int(np.argmin(finite)) - 1
+        raise InvalidArgumentError(
+            "model", f"the dynamics returned a non-finite state (NaN or inf) at t={t} from finite "
+            f"x={X[t].tolist()}, u={U[t].tolist()}"
+        )
     return X
 
 
@@ -821,12 +712,11 @@ def ilqr(
     if lo is not None and hi is not None:
         U = np.clip(U, lo, hi)
     t_start = time.perf_counter()
-    fstep = float_step(model)
-    X = _nominal_rollout(model, x, U, fstep)
+    X = _nominal_rollout(model, x, U)
     J = float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
     if not math.isfinite(J):
         raise InvalidArgumentError("cost", f"the initial guess has a non-finite cost ({J})")
-    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start, fstep)
+    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start)
 
 
 def ddp(
@@ -944,7 +834,6 @@ def _optimise(
     opts: ILQROptions,
     t0: int,
     t_start: float,
-    fstep: FloatStep | None,
 ) -> ILQRResult:
     T, k = U.shape
     n = X.shape[1]
@@ -987,7 +876,7 @@ def _optimise(
             break
         # step 5: forward pass / line search
         step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
-                              lo, hi, t0, fstep)
+                              lo, hi, t0)
         mu_used = mu
         expected = actual = ratio = math.nan
         alpha = 0.0

@@ -65,6 +65,60 @@ class DynamicsModel(ABC):
     k: int
     dt: float
 
+    _kernel_kind: int | None = None
+    """Id of the compiled kernel (:mod:`lqr_gym.dynamics.kernels`) of a built-in model, else ``None``."""
+
+    # ------------------------------------------------------------------ compiled kernel
+    def _kernel_params(self) -> FloatArray:  # pragma: no cover - only models with a kernel define it
+        raise NotImplementedError
+
+    def _kernel_owner(self) -> type[DynamicsModel] | None:
+        """The built-in class whose kernel this model's dynamics are, if the dynamics are not overridden."""
+        for cls in type(self).__mro__:
+            if "_kernel_kind" in vars(cls) and vars(cls)["_kernel_kind"] is not None:
+                return cls
+        return None
+
+    def _kernel_step(self, kind: int, x: ArrayLike, u: ArrayLike) -> FloatArray:
+        """:meth:`step` of a built-in model through its compiled kernel, any batch shape."""
+        from lqr_gym.dynamics.kernels import step_many
+
+        xa, ua = self._xu(x, u)
+        lead = xa.shape[:-1]
+        X = np.ascontiguousarray(xa.reshape(-1, self.n))
+        out = np.empty_like(X)
+        step_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.k)), out)
+        return out.reshape(*lead, self.n)
+
+    def _kernel_jacobians(self, kind: int, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`jacobians` of a built-in model through its compiled kernel, any batch shape."""
+        from lqr_gym.dynamics.kernels import jacobians_many
+
+        xa, ua = self._xu(x, u)
+        lead = xa.shape[:-1]
+        X = np.ascontiguousarray(xa.reshape(-1, self.n))
+        A = np.empty((X.shape[0], self.n, self.n))
+        B = np.empty((X.shape[0], self.n, self.k))
+        jacobians_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.k)), A, B)
+        return A.reshape(*lead, self.n, self.n), B.reshape(*lead, self.n, self.k)
+
+    def kernel(self) -> tuple[int, FloatArray] | None:
+        """``(kind, params)`` of the compiled kernel that computes :meth:`step` and :meth:`jacobians`, or
+        ``None`` (a user model: the plain-Python path is used everywhere).
+
+        A subclass of a built-in model that overrides ``step`` or ``jacobians`` changes the physics, so it
+        gets no kernel: the compiled path can never silently disagree with the model's own methods.
+        """
+        owner = self._kernel_owner()
+        if owner is None:
+            return None
+        cls = type(self)
+        if cls.step is not owner.step or cls.jacobians is not owner.jacobians:
+            return None
+        kind = owner._kernel_kind
+        assert kind is not None
+        return kind, self._kernel_params()
+
     # ------------------------------------------------------------------ helpers for subclasses
     def _xu(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``x, u`` as float64 arrays with trailing sizes ``n`` and ``k`` (leading dims broadcast)."""
@@ -144,17 +198,25 @@ class DynamicsModel(ABC):
         numpy.ndarray
             States ``X`` of shape ``(T+1, n)`` (``(T+1, ..., n)``) with ``X[0] = x0``.
         """
+        from lqr_gym.dynamics.rollout import simulate
+
         x = np.asarray(x0, dtype=np.float64)
         Ua = np.asarray(U, dtype=np.float64)
         if x.ndim == 0 or x.shape[-1] != self.n:
             raise InvalidArgumentError("x0", f"expected shape ({self.n},), got {x.shape}")
         if Ua.ndim < 2 or Ua.shape[-1] != self.k:
             raise InvalidArgumentError("U", f"expected shape (T, {self.k}), got {Ua.shape}")
-        X = np.empty((Ua.shape[0] + 1, *np.broadcast_shapes(x.shape[:-1], Ua.shape[1:-1]), self.n))
-        X[0] = x
-        for t in range(Ua.shape[0]):
-            X[t + 1] = self.step(X[t], Ua[t])
-        return X
+        try:
+            lead = np.broadcast_shapes(x.shape[:-1], Ua.shape[1:-1])
+        except ValueError:
+            raise InvalidArgumentError(
+                "x0, U", f"batch dimensions do not broadcast: {x.shape} and {Ua.shape}"
+            ) from None
+        T = Ua.shape[0]
+        x_flat = np.broadcast_to(x, (*lead, self.n)).reshape(-1, self.n)
+        U_flat = np.broadcast_to(Ua, (T, *lead, self.k)).reshape(T, -1, self.k)
+        X, _ = simulate(self, x_flat, None, U_flat)
+        return X.reshape(T + 1, *lead, self.n)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(n={self.n}, k={self.k}, dt={self.dt})"

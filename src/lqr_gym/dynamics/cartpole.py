@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.kernels import CARTPOLE
 
 __all__ = ["CartPoleModel"]
 
@@ -168,55 +167,23 @@ class CartPoleModel(DynamicsModel):
         return a, da, dda
 
     # ------------------------------------------------------------------ DynamicsModel
+    _kernel_kind = CARTPOLE
+
+    def _kernel_params(self) -> FloatArray:
+        return np.array([self.total_mass, self.m_pole, self.half_length, self.g, self.dt])
+
     def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
-        """One Taylor step (see class docstring); shapes ``(..., 4), (..., 1) -> (..., 4)``."""
-        xa, ua = self._xu(x, u)
-        acc = self.accelerations(xa[..., 2], xa[..., 3], ua[..., 0])
-        dt = self.dt
-        h = 0.5 * dt**2
-        out = np.empty(xa.shape, dtype=np.float64)
-        out[..., 0] = xa[..., 0] + dt * xa[..., 1] + h * acc[..., 0]
-        out[..., 1] = xa[..., 1] + dt * acc[..., 0]
-        out[..., 2] = xa[..., 2] + dt * xa[..., 3] + h * acc[..., 1]
-        out[..., 3] = xa[..., 3] + dt * acc[..., 1]
-        return out
+        """One Taylor step (see class docstring); shapes ``(..., 4), (..., 1) -> (..., 4)``.
 
-    def step_float(self, x: list[float], u: list[float]) -> list[float]:
-        """:meth:`step` for one state on Python floats (the same 2×2 mass-matrix solve; no validation).
-
-        See :meth:`lqr_gym.dynamics.PendulumModel.step_float`; checked against :meth:`step` before use.
+        Computed by the compiled kernel :func:`lqr_gym.dynamics.kernels.cartpole_step`, the one place the
+        discrete dynamics are written (the NumPy mass-matrix form above serves the second derivatives).
         """
-        xc, vc, th, om = x
-        s, c = math.sin(th), math.cos(th)
-        mpl = self.m_pole * self.half_length
-        M = self.total_mass
-        m11 = 4.0 / 3.0 * self.m_pole * self.half_length**2
-        m01 = mpl * c
-        b0 = u[0] + mpl * om**2 * s
-        b1 = mpl * self.g * s
-        det = M * m11 - m01 * m01
-        ax = (m11 * b0 - m01 * b1) / det
-        ath = (M * b1 - m01 * b0) / det
-        dt = self.dt
-        h = 0.5 * dt**2
-        return [xc + dt * vc + h * ax, vc + dt * ax, th + dt * om + h * ath, om + dt * ath]
+        return self._kernel_step(CARTPOLE, x, u)
 
-    # z = (θ, θ̇, F) ↦ indices into (x, u): θ is x[2], θ̇ is x[3], F is u[0]
     def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Exact ``A = ∂f/∂x`` ``(..., 4, 4)``, ``B = ∂f/∂u`` ``(..., 4, 1)`` of the discrete step."""
-        xa, ua = self._xu(x, u)
-        lead = xa.shape[:-1]
-        _, da, _ = self._acc_derivatives(xa[..., 2], xa[..., 3], ua[..., 0], order=1)
-        dt = self.dt
-        w = np.array([0.5 * dt**2, dt, 0.5 * dt**2, dt])  # weight of the acceleration in each output
-        which = np.array([0, 0, 1, 1])  # which acceleration (ẍ_c, θ̈) feeds each output
-        A = np.broadcast_to(np.eye(4), (*lead, 4, 4)).copy()
-        A[..., 0, 1] += dt
-        A[..., 2, 3] += dt
-        A[..., :, 2] += w * da[..., which, 0]
-        A[..., :, 3] += w * da[..., which, 1]
-        B = (w * da[..., which, 2])[..., None]
-        return A, B
+        """Exact ``A = ∂f/∂x`` ``(..., 4, 4)``, ``B = ∂f/∂u`` ``(..., 4, 1)`` of the discrete step, by the
+        compiled :func:`lqr_gym.dynamics.kernels.cartpole_jacobian` (implicit differentiation)."""
+        return self._kernel_jacobians(CARTPOLE, x, u)
 
     def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Exact second derivatives ``fxx (..., 4, 4, 4)``, ``fxu (..., 4, 4, 1)``, ``fuu (..., 4, 1, 1)``."""

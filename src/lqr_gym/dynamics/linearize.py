@@ -390,15 +390,7 @@ class FunctionDynamics(DynamicsModel):
         Ua = as_finite_array("U", U, ndim=2)
         if x.shape != (self.n,) or Ua.shape[1] != self.k:
             raise InvalidArgumentError("x0, U", f"expected ({self.n},) and (T, {self.k}), got {x.shape}, {Ua.shape}")
-        X = np.empty((Ua.shape[0] + 1, self.n))
-        X[0] = x
-        for t in range(Ua.shape[0]):
-            try:
-                X[t + 1] = self._eval_flat(X[t][None], Ua[t][None])[0]
-            except InvalidArgumentError as exc:
-                detail = str(exc).removeprefix(f"{exc.argument}: ").replace(" at time step t=0", "")
-                raise InvalidArgumentError("step", f"rollout failed at time step t={t}: {detail}") from None
-        return X
+        return super().rollout(x, Ua)  # the one rollout; it names the time step of a refusal
 
     # ------------------------------------------------------------------ derivatives
     def _jac_flat(self, X: FloatArray, U: FloatArray, method: LinearizeMethod) -> tuple[FloatArray, FloatArray]:

@@ -6,12 +6,11 @@ gravity pushes it), control ``u = (τ,)`` the torque at the pivot.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.kernels import PENDULUM
 
 __all__ = ["PendulumModel"]
 
@@ -73,55 +72,25 @@ class PendulumModel(DynamicsModel):
         """``m l²``."""
         return self.m * self.l**2
 
-    def acceleration(self, theta: ArrayLike, theta_dot: ArrayLike, tau: ArrayLike) -> FloatArray:
-        """``θ̈ = (g/l) sin θ + (τ − friction·θ̇)/(m l²)`` of (2.1.2)."""
-        th = np.asarray(theta, dtype=np.float64)
-        om = np.asarray(theta_dot, dtype=np.float64)
-        ta = np.asarray(tau, dtype=np.float64)
-        out: FloatArray = self.alpha * np.sin(th) + (ta - self.friction * om) / self.inertia
-        return out
-
     # ------------------------------------------------------------------ DynamicsModel
+    _kernel_kind = PENDULUM
+
+    def _kernel_params(self) -> FloatArray:
+        return np.array([self.alpha, self.inertia, self.friction, self.dt])
+
     def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
-        """One step of (2.1.3) applied to (2.1.2); shapes ``(..., 2), (..., 1) -> (..., 2)``."""
-        xa, ua = self._xu(x, u)
-        th, om = xa[..., 0], xa[..., 1]
-        acc = self.acceleration(th, om, ua[..., 0])
-        dt = self.dt
-        out = np.empty(xa.shape, dtype=np.float64)
-        out[..., 0] = th + dt * om + 0.5 * dt**2 * acc
-        out[..., 1] = om + dt * acc
-        return out
+        """One step of (2.1.3) applied to (2.1.2); shapes ``(..., 2), (..., 1) -> (..., 2)``.
 
-    def step_float(self, x: list[float], u: list[float]) -> list[float]:
-        """:meth:`step` for one state on Python floats, operation for operation (no validation).
-
-        A sequential rollout of a 2-state model is dominated by NumPy call overhead; this costs ≈0.5 µs
-        instead of ≈40 µs. :func:`lqr_gym.ilqr.float_step` checks it against :meth:`step` before use.
+        Computed by the compiled kernel :func:`lqr_gym.dynamics.kernels.pendulum_step`, the one place the
+        pendulum's dynamics are written: ``θ̈ = (g/l) sin θ + (τ − friction·θ̇)/(m l²)``,
+        ``θ' = θ + Δtθ̇ + ½Δt²θ̈``, ``θ̇' = θ̇ + Δtθ̈``.
         """
-        th, om = x
-        acc = self.alpha * math.sin(th) + (u[0] - self.friction * om) / self.inertia
-        dt = self.dt
-        return [th + dt * om + 0.5 * dt**2 * acc, om + dt * acc]
+        return self._kernel_step(PENDULUM, x, u)
 
     def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Analytic ``A = ∂f/∂x`` ``(..., 2, 2)`` and ``B = ∂f/∂u`` ``(..., 2, 1)`` (notes §2.4 step 2a)."""
-        xa, _ = self._xu(x, u)
-        lead = xa.shape[:-1]
-        dt = self.dt
-        h = 0.5 * dt**2
-        a_th = self.alpha * np.cos(xa[..., 0])  # ∂θ̈/∂θ
-        a_om = -self.friction / self.inertia  # ∂θ̈/∂θ̇
-        a_u = 1.0 / self.inertia  # ∂θ̈/∂τ
-        A = np.empty((*lead, 2, 2), dtype=np.float64)
-        A[..., 0, 0] = 1.0 + h * a_th
-        A[..., 0, 1] = dt + h * a_om
-        A[..., 1, 0] = dt * a_th
-        A[..., 1, 1] = 1.0 + dt * a_om
-        B = np.empty((*lead, 2, 1), dtype=np.float64)
-        B[..., 0, 0] = h * a_u
-        B[..., 1, 0] = dt * a_u
-        return A, B
+        """Analytic ``A = ∂f/∂x`` ``(..., 2, 2)`` and ``B = ∂f/∂u`` ``(..., 2, 1)`` (notes §2.4 step 2a),
+        by the compiled :func:`lqr_gym.dynamics.kernels.pendulum_jacobian`."""
+        return self._kernel_jacobians(PENDULUM, x, u)
 
     def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Analytic second derivatives; only ``∂²θ̈/∂θ² = −(g/l) sin θ`` is non-zero."""
