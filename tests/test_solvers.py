@@ -1132,3 +1132,66 @@ def test_overflow_is_not_reported_as_quu_not_positive_definite() -> None:
     with pytest.raises(_overflow_error()) as ei:
         solve_lqr(problem)
     assert "positive definite" not in str(ei.value)
+
+
+# ======================================================================================= compiled = Python path
+@pytest.mark.parametrize(
+    ("option", "k"),
+    [(o, k) for o in ("plain", "gains", "noise", "mu", "control_reg", "second_order") for k in (1, 2)]
+    + [("box", 1)],  # the box QP of k > 1 always runs in Python (projected Newton)
+)
+def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: int) -> None:
+    """The compiled sweep (riccati_kernel) against the loop over lqr_step that user hooks run through."""
+    from lqr_gym.boxqp import control_solver
+    from lqr_gym.solvers import lqr_gain
+
+    rng = np.random.default_rng(11 + k)
+    T, n = 25, 3
+    A = 0.9 * np.eye(n) + 0.2 * rng.normal(size=(T, n, n))
+    B = rng.normal(size=(T, n, k))
+    c = 0.1 * rng.normal(size=(T, n))
+    L = rng.normal(size=(T, n + k, n + k))
+    H = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(n + k)
+    Q, P, R = H[:, :n, :n], H[:, :n, n:], H[:, n:, n:]
+    gx, gu, const = rng.normal(size=(T, n)), rng.normal(size=(T, k)), rng.normal(size=T)
+    Lf = rng.normal(size=(n, n))
+    gf = rng.normal(size=n)
+    args = (A, B, c, Q, P, R, gx, gu, const)
+    noise = None
+    kw: dict[str, Any] = {}
+    python: dict[str, Any] = {"control_solver": lambda t, Quu, Qux: lqr_gain(Quu, Qux)}
+    if option == "gains":
+        kw["gains"] = rng.normal(size=(T, k, n + 1))
+        python = {"hessian_correction": lambda t, g: np.zeros((n + k, n + k))}
+    elif option == "noise":
+        Ln = 0.3 * rng.normal(size=(T, n, n))
+        noise = Ln @ np.swapaxes(Ln, 1, 2)
+    elif option == "mu":
+        kw["mu"] = 0.7
+    elif option == "control_reg":
+        kw["control_reg"] = 0.3
+        python = {"control_solver": control_solver(None, None, reg=0.3)}
+    elif option == "box":
+        lo, hi = -0.2 * np.ones((T, 1)), 0.3 * np.ones((T, 1))
+        kw.update(lower=lo, upper=hi)
+        python = {"control_solver": control_solver(lo, hi)}
+    elif option == "second_order":
+        F = 0.1 * rng.normal(size=(T, n, n + k, n + k))
+        kw["second_order"] = F + np.swapaxes(F, 2, 3)
+        python["hessian_correction"] = None
+    compiled = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, **kw)
+    kw_py = {key: value for key, value in kw.items() if key not in ("lower", "upper", "control_reg")}
+    if option == "second_order":
+        from lqr_gym.solvers import _second_order_hook
+
+        kw_py.pop("second_order")
+        python["hessian_correction"] = _second_order_hook(kw["second_order"])
+    reference = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, **kw_py, **python)
+    assert compiled.ok and reference.ok
+    if option == "box":
+        assert np.any(compiled.Kt[:, 0, n] == 0.3) or np.any(compiled.Kt[:, 0, n] == -0.2)  # clamps active
+    assert rel(compiled.Kt, reference.Kt) < 1e-11
+    assert rel(compiled.Vt, reference.Vt) < 1e-11
+    assert rel(compiled.Quu, reference.Quu) < 1e-11
+    assert compiled.dJ1 == pytest.approx(reference.dJ1, rel=1e-10, abs=1e-12)
+    assert compiled.dJ2 == pytest.approx(reference.dJ2, rel=1e-10, abs=1e-12)

@@ -177,13 +177,15 @@ class QuadraticCost(Cost):
         """``dᵀQd + uᵀRu`` (time-invariant: ``t`` only broadcasts)."""
         d = self.difference(x)
         ua = self._u(u)
-        out = np.einsum("...i,ij,...j->...", d, self.Q, d) + np.einsum("...i,ij,...j->...", ua, self.R, ua)
-        return np.asarray(out + np.zeros(np.shape(t)), dtype=np.float64)
+        out = np.sum((d @ self.Q) * d, axis=-1) + np.sum((ua @ self.R) * ua, axis=-1)
+        if np.ndim(t):
+            out = out + np.zeros(np.shape(t))
+        return np.asarray(out, dtype=np.float64)
 
     def terminal(self, x: ArrayLike) -> FloatArray:
         """``dᵀ Q_f d``."""
         d = self.difference(x)
-        return np.asarray(np.einsum("...i,ij,...j->...", d, self.Qf, d), dtype=np.float64)
+        return np.asarray(np.sum((d @ self.Qf) * d, axis=-1), dtype=np.float64)
 
     def stage_derivatives(
         self, X: ArrayLike, U: ArrayLike

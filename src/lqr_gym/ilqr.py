@@ -56,7 +56,7 @@ from lqr_gym.dynamics.kernels import model_step
 from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
+from lqr_gym.solvers import BackwardPass, backward_pass
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
@@ -474,7 +474,7 @@ def closed_loop_rollout(
     n = X.shape[1]
     a = np.asarray(alphas, dtype=np.float64)
     na = a.shape[0]
-    base = U - np.einsum("tij,tj->ti", K, X[:-1])  # b[t, α] = ū_t − K_t x̄_t + α k_t
+    base = U - np.matmul(K, X[:-1, :, None])[:, :, 0]  # b[t, α] = ū_t − K_t x̄_t + α k_t
     b = base[:, None, :] + a[None, :, None] * kff[:, None, :]
     KT = np.ascontiguousarray(np.swapaxes(K, 1, 2))
     x0s = np.broadcast_to(x0, (na, n))
@@ -591,18 +591,24 @@ def line_search(
         The accepted step (``None`` if none) and the number of candidate rollouts simulated.
     """
     alphas = options.alphas
-    Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lower, upper)
-    Js = trajectory_cost(cost, Xs, Us, t0)
-    for j, alpha in enumerate(alphas):
-        exp = expected_improvement(dJ1, dJ2, alpha)
-        act = J - float(Js[j])
-        if not math.isfinite(act):
+    done = 0
+    # the full step first (accepted in most iterations), then every smaller candidate in one batch
+    for batch in (alphas[:1], alphas[1:]):
+        if not batch:
             continue
-        z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
-        if options.c1 <= z <= options.c2:
-            return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
-                         float(Js[j]), exp, act, z), len(alphas)
-    return None, len(alphas)
+        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, batch, lower, upper)
+        Js = trajectory_cost(cost, Xs, Us, t0)
+        done += len(batch)
+        for j, alpha in enumerate(batch):
+            exp = expected_improvement(dJ1, dJ2, alpha)
+            act = J - float(Js[j])
+            if not math.isfinite(act):
+                continue
+            z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
+            if options.c1 <= z <= options.c2:
+                return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
+                             float(Js[j]), exp, act, z), done
+    return None, done
 
 
 # --------------------------------------------------------------------------- the driver
@@ -776,18 +782,6 @@ def lq_approximation(
     return LQApproximation(A, B, lx, lu, lxx, lxu, luu, lfx, lfxx, F)
 
 
-def _ddp_correction(F: FloatArray) -> HessianCorrection:
-    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
-    T, n, m, _ = F.shape
-    Fl = list(F.reshape(T, n, m * m))
-
-    def correction(t: int, grad_next: FloatArray) -> FloatArray:
-        out: FloatArray = grad_next.dot(Fl[t]).reshape(m, m)
-        return out
-
-    return correction
-
-
 def lq_backward_pass(
     approx: LQApproximation,
     U: FloatArray,
@@ -807,18 +801,21 @@ def lq_backward_pass(
     """
     opts = options if options is not None else ILQROptions()
     T, n = approx.lx.shape
+    k = U.shape[1]
     reg_u = mu if opts.regularization == "control" else 0.0
-    if lower is not None and upper is not None:
-        solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)
-    else:
-        solver = make_control_solver(None, None, reg=reg_u)
-    correction = None if approx.F is None else _ddp_correction(approx.F)
+    bounded = lower is not None and upper is not None
+    solver = None
+    if bounded and k > 1:  # the projected-Newton box QP (the compiled pass clamps k = 1 itself)
+        solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)  # type: ignore[operator]
     return backward_pass(
         approx.A, approx.B, np.zeros((T, n)), approx.lxx, approx.lxu, approx.luu, approx.lx, approx.lu,
         np.zeros(T), None, approx.lfxx, approx.lfx, 0.0,
         mu=mu if opts.regularization == "state" else 0.0,
         control_solver=solver,
-        hessian_correction=correction,
+        lower=(lower - U) if bounded and solver is None else None,  # type: ignore[operator]
+        upper=(upper - U) if bounded and solver is None else None,  # type: ignore[operator]
+        control_reg=reg_u if solver is None else 0.0,
+        second_order=approx.F,
     )
 
 

@@ -40,6 +40,7 @@ from lqr_gym.errors import (
     SolverError,
 )
 from lqr_gym.problems import LQProblem
+from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
 from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
 _dposv = scipy.linalg.lapack.dposv
@@ -407,6 +408,10 @@ def backward_pass(
     hessian_correction: HessianCorrection | None = None,
     time_invariant: bool = False,
     fixed_point_rtol: float = 1e-14,
+    lower: FloatArray | None = None,
+    upper: FloatArray | None = None,
+    control_reg: float = 0.0,
+    second_order: FloatArray | None = None,
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
@@ -436,6 +441,16 @@ def backward_pass(
         The default is the unconstrained minimiser :func:`lqr_gain` (failure when ``Quu`` is not PD).
     hessian_correction
         DDP's second-order dynamics term, added to the ``[x, u]`` block of the Q-function Hessian.
+    lower, upper
+        ``(T, k)`` box on the control ``u_t`` of the recursion (iLQR: the change ``v_t = u_t − ū_t``): the
+        minimisation is the box QP of Tassa, Mansard & Todorov (2014), :func:`lqr_gym.boxqp.box_qp`
+        (for ``k = 1`` the clamp of the Newton point), with the feedback of a clamped control zeroed.
+    control_reg
+        ``λ ≥ 0`` added to the diagonal of ``Q_uu`` for the control solve (the ``Q_uu + λI`` variant of
+        Levenberg–Marquardt).
+    second_order
+        ``(T, n, n+k, n+k)`` second derivatives ``∇²_{(x,u)} f_i`` of the dynamics (DDP, notes §2.5): adds
+        ``Σ_i (V'_x)_i ∇²f_i`` to the ``[x, u]`` block (``V'_x`` the value gradient at the predicted state).
     time_invariant
         Promise that every stage quantity is constant in ``t``. With no gains, hooks or ``mu``, the
         recursion stops once ``V, G`` reach their fixed point (relative change ``<= fixed_point_rtol``)
@@ -452,6 +467,15 @@ def backward_pass(
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
+    if control_solver is None and hessian_correction is None and (lower is None or k == 1):
+        return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
+                                       time_invariant, lower, upper, control_reg, second_order)
+    if control_solver is None and (lower is not None or control_reg > 0.0) and gains is None:
+        from lqr_gym.boxqp import control_solver as box_control_solver
+
+        control_solver = box_control_solver(lower, upper, reg=control_reg)
+    if hessian_correction is None and second_order is not None:
+        hessian_correction = _second_order_hook(second_order)
     # A time-invariant problem is packed once and the same matrices are reused at every t; Python lists of
     # small contiguous arrays are much cheaper to index than slices of a stack.
     steps = 1 if time_invariant else T
@@ -518,13 +542,80 @@ def backward_pass(
             scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
             Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
             overflow_at = None
-    ku = Kt[:, :, n]
-    with np.errstate(over="ignore", invalid="ignore"):
-        dJ1 = float(np.einsum("ti,ti->", ku, Hst[:, m:, n]))
-        dJ2 = float(np.einsum("ti,tij,tj->", ku, Hst[:, m:, m:], ku))
+    dJ1, dJ2 = _expected_change(Kt[:, :, n], Hst, m)
     Quu = np.ascontiguousarray(Hst[:, m:, m:])
     return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
                         scaled=scaled)
+
+
+def _expected_change(ku: FloatArray, H: FloatArray, m: int) -> tuple[float, float]:
+    """``ΔJ₁ = Σ_t k_tᵀ q_u,t`` and ``ΔJ₂ = Σ_t k_tᵀ Q_uu,t k_t`` (Tassa, Erez & Todorov 2012)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        dJ1 = float(np.sum(ku * H[:, m:, m - 1]))
+        dJ2 = float(np.sum(ku * np.matmul(H[:, m:, m:], ku[:, :, None])[:, :, 0]))
+    return dJ1, dJ2
+
+
+def _second_order_hook(F: FloatArray) -> HessianCorrection:
+    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
+    T, n, mk, _ = F.shape
+    Fl = list(F.reshape(T, n, mk * mk))
+
+    def correction(t: int, grad_next: FloatArray) -> FloatArray:
+        out: FloatArray = grad_next.dot(Fl[t]).reshape(mk, mk)
+        return out
+
+    return correction
+
+
+def _compiled_backward_pass(
+    A: FloatArray, B: FloatArray, c: FloatArray, Q: FloatArray, P: FloatArray, R: FloatArray, gx: FloatArray,
+    gu: FloatArray, const: FloatArray, noise_cov: FloatArray | None, Qf: FloatArray, gf: FloatArray,
+    constf: float, gains: FloatArray | None, mu: float, time_invariant: bool, lower: FloatArray | None,
+    upper: FloatArray | None, control_reg: float, second_order: FloatArray | None,
+) -> BackwardPass:
+    """:func:`backward_pass` by the compiled :func:`lqr_gym.riccati_kernel.sweep` (same recursion)."""
+    T, n, _ = A.shape
+    k = B.shape[2]
+    m = n + 1
+    steps = 1 if time_invariant else T
+    M = _homogeneous_dynamics(A[:steps], B[:steps], c[:steps])
+    C = _homogeneous_cost(Q[:steps], P[:steps], R[:steps], gx[:steps], gu[:steps], const[:steps])
+    noisy = noise_cov is not None and bool(np.any(noise_cov[:steps]))
+    N = np.array(noise_cov[:steps], dtype=np.float64) if noisy else np.zeros((0, n, n))  # type: ignore[index]
+    bounded = lower is not None and upper is not None
+    lo = np.ascontiguousarray(lower, dtype=np.float64) if bounded else np.zeros((1, 1))
+    hi = np.ascontiguousarray(upper, dtype=np.float64) if bounded else np.zeros((1, 1))
+    G = np.zeros((1, 1, 1)) if gains is None else np.ascontiguousarray(gains, dtype=np.float64)
+    F = np.zeros((1, 1, 1, 1)) if second_order is None else np.ascontiguousarray(second_order, dtype=np.float64)
+    Kt = np.zeros((T, k, m))
+    Vt = np.zeros((T + 1, m, m))
+    Ht = np.zeros((T, m + k, m + k))
+    with np.errstate(all="ignore"):
+        bad = sweep(M, C, N, _terminal_value(Qf, gf, constf), T, MINIMISE if gains is None else EVALUATE, G,
+                    float(mu), float(control_reg), lo, hi, bounded, F, second_order is not None, Kt, Vt, Ht)
+    failed_at = None if bad < 0 else int(bad)
+    overflow_at: int | None = None
+    scaled: ScaledValue | None = None
+    if failed_at is not None:
+        if not np.isfinite(Ht[failed_at]).all():
+            overflow_at = failed_at
+        Kt[: failed_at + 1] = 0.0
+        Vt[: failed_at + 1] = 0.0
+        Ht[: failed_at + 1] = 0.0
+    elif not np.isfinite(Vt).all():
+        overflow_at = int(np.flatnonzero(~np.isfinite(Vt).all(axis=(1, 2))).max())
+        if gains is not None:  # a policy evaluation: exact values in block floating point, never NaN
+            Ml = list(0.5 * M) * (T if time_invariant else 1)
+            Mtl = list(np.ascontiguousarray(np.swapaxes(M, 1, 2))) * (T if time_invariant else 1)
+            Cl = list(C) * (T if time_invariant else 1)
+            Nl: list[FloatArray | None] = list(N) * (T if time_invariant else 1) if noisy else [None] * T
+            scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
+            Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
+            overflow_at = None
+    dJ1, dJ2 = _expected_change(Kt[:, :, n], Ht, m)
+    return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, m:, m:]), dJ1=dJ1, dJ2=dJ2,
+                        failed_at=failed_at, overflow_at=overflow_at, scaled=scaled)
 
 
 def _evaluate_scaled(Ml: list[FloatArray], Mtl: list[FloatArray], Cl: list[FloatArray],
