@@ -7,44 +7,53 @@ What is measured (DESIGN.md, "Named benchmark problems"; issue "Nonlinear pendul
 iLQR and DDP agents"):
 
 * the **swing-up benchmark** (``PendulumSwingUp-v0`` defaults, x0 = (π, 0), |u| ≤ 3, T = 100): final cost
-  against the reference 632.19 (target: within 1%), iterations, median ms to convergence over several runs
-  (single solve from the winning start, and the whole multi-start strategy), ms per iteration (target ≤ 1 ms;
-  trajax's jitted iLQR ≈ 1.2 ms here) and the ratio against a **plain NumPy iLQR** written below (per-step
-  loops, tanh-squashed torque, no box QP; target ≥ 5× faster per iteration);
-* the same for ``CartPoleSwingUp-v0``;
+  against the best known 406.045 (θ wrapped; must be reached), iterations, median ms to convergence over
+  several runs (single solve from the winning start, and the whole multi-start strategy: target ≤ 20 ms),
+  ms per iteration (target ≤ 0.1 ms, i.e. ≥ 10× trajax's jitted CPU iLQR at ≈1.2 ms) and the ratio against a
+  **plain NumPy iLQR** written below (per-step loops, tanh-squashed torque, no box QP; target ≥ 50×);
+* the same for ``CartPoleSwingUp-v0`` (target ≤ 0.2 ms per iteration);
+* an MPC episode: T = 100 steps, replanning at every step warm-started from the shifted plan (target
+  ≤ 100 ms per episode);
 * an **independent check of the reference**: ``scipy.optimize.minimize(method="L-BFGS-B")`` with bounds over
   the 100 controls from 33 starts, with the pendulum, cost and adjoint gradient written out here in floats
   — for the cost as specified (θ wrapped) and, to explain where 632.19 comes from, with θ *not* wrapped;
 * receding-horizon MPC vs the closed-loop plan vs open-loop replay under process noise.
 
-Timings are medians (or best-of) on a shared 2-core machine; the load average is recorded in the JSON.
+Timings are medians (or best-of) on a shared 2-core machine with single-threaded BLAS; the load average is
+recorded in the JSON and printed. The first run compiles the numba kernels (cached on disk afterwards);
+every timing here is taken after a warm-up solve.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
 import os
-import platform
-import statistics
-import time
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
-import numpy as np
-from scipy.optimize import minimize
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # single-threaded BLAS (issue #10)
+    os.environ.setdefault(_var, "1")
 
-import lqr_gym
-from lqr_gym.agents.ilqr import ILQRAgent
-from lqr_gym.ilqr import ILQRResult, ddp, ilqr, initial_control_sequences, solve_multistart
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
+import lqr_gym  # noqa: E402
+from lqr_gym.agents.ilqr import ILQRAgent  # noqa: E402
+from lqr_gym.ilqr import ILQRResult, ddp, ilqr, initial_control_sequences, solve_multistart  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS_JSON = ROOT / "results" / "bench_ilqr.json"
 RESULTS_PNG = ROOT / "results" / "swingup.png"
-REFERENCE = 632.19
+REFERENCE = 406.045  # DESIGN.md: best known swing-up cost, θ wrapped as specified
+TRAJAX_MS_PER_ITER = 1.2  # DESIGN.md: trajax's jit-compiled CPU iLQR on this machine
 
 
 # --------------------------------------------------------------------------- the plain NumPy baseline
@@ -315,8 +324,9 @@ def mpc_bench(solution: ILQRResult, seeds: int, sigma: float) -> dict[str, Any]:
     ]:
         t0 = time.perf_counter()
         costs = [run(policy, s) for s in range(seeds)]
+        seconds = time.perf_counter() - t0
         out[name] = {"mean": float(np.mean(costs)), "sem": float(np.std(costs, ddof=1) / math.sqrt(seeds)),
-                     "seconds": time.perf_counter() - t0}
+                     "seconds": seconds, "ms_per_episode": 1e3 * seconds / seeds}
     return out
 
 
@@ -371,6 +381,8 @@ def main() -> None:
     if args.quick:
         args.runs, args.starts, args.mpc_seeds = 2, 3, 2
     load_before = os.getloadavg()
+    warm = gym.make("lqr_gym/PendulumSwingUp-v0").unwrapped  # compile / load the cached kernels first
+    solve_multistart(warm.model, warm.cost, warm.x0_mean, horizon=warm.horizon, lower=-3.0, upper=3.0)
     swing = task_bench("PendulumSwingUp-v0", args.runs, pendulum_plain())
     cart = task_bench("CartPoleSwingUp-v0", max(1, args.runs // 2), cartpole_plain())
     lb_wrapped = lbfgsb_swingup(args.starts, wrap_angle=True)
@@ -388,8 +400,8 @@ def main() -> None:
     plot(swing["_result"], swing["_plain_costs"], lb_wrapped["best"], RESULTS_PNG)
 
     rows = [
-        ("swing-up cost (iLQR, multi-start)", f"{swing['ilqr_cost']:.3f}", f"reference {REFERENCE} (≤ +1%)"),
-        ("  vs reference", f"{100 * (swing['ilqr_cost'] / REFERENCE - 1):+.1f}%", "target within 1% (or below)"),
+        ("swing-up cost (iLQR, multi-start)", f"{swing['ilqr_cost']:.3f}", f"best known {REFERENCE} (reach it)"),
+        ("  vs best known", f"{swing['ilqr_cost'] - REFERENCE:+.4f}", "target ≤ +0.001"),
         ("  L-BFGS-B 33 starts, θ wrapped", f"{lb_wrapped['best']:.3f}", "independent, cost as specified"),
         ("  L-BFGS-B 33 starts, θ unwrapped", f"{lb_unwrapped['best']:.3f}, {lb_unwrapped_seed1['best']:.3f}",
          "two start seeds; same ballpark as 632.19"),
@@ -398,11 +410,13 @@ def main() -> None:
         ("  iterations (winning start: alone / in multi-start)",
          f"{swing['single_iterations']} / {swing['multistart_iterations']}", f"start {swing['winning_start']}"),
         ("  ms to convergence (winning start / whole multi-start)", f"{swing['single_ms_median']:.1f} / "
-         f"{swing['multistart_ms_median']:.1f}", "median"),
-        ("  ms per iteration", f"{swing['ms_per_iter']:.2f}", "target ≤ 1 (trajax ≈1.2)"),
+         f"{swing['multistart_ms_median']:.1f}", "median; multi-start target ≤ 20 ms"),
+        ("  ms per iteration", f"{swing['ms_per_iter']:.3f}",
+         f"target ≤ 0.1 ({TRAJAX_MS_PER_ITER / swing['ms_per_iter']:.1f}x trajax's {TRAJAX_MS_PER_ITER} ms; "
+         "target ≥ 10x)"),
         ("  plain NumPy iLQR (tanh)", f"{swing['plain_cost']:.1f} in {swing['plain_iterations']} it, "
-         f"{swing['plain_ms_per_iter']:.2f} ms/it", "DESIGN: 971 / 29 it / 5.7 ms"),
-        ("  speed-up per iteration", f"{swing['speedup_per_iter']:.1f}x", "target ≥ 5x"),
+         f"{swing['plain_ms_per_iter']:.2f} ms/it", "measured in this run"),
+        ("  speed-up per iteration", f"{swing['speedup_per_iter']:.1f}x", "target ≥ 50x"),
         ("  DDP from the optimum + 1e-3 noise", f"{swing['ddp_cost_near_optimum']:.3f} in "
          f"{swing['ddp_iterations']} it", f"{swing['ddp_ms_per_iter']:.2f} ms/it "
          f"(iLQR: {swing['ilqr_iterations_near_optimum']} it)"),
@@ -412,13 +426,17 @@ def main() -> None:
          f"{cart['single_iterations']} / {cart['multistart_iterations']}", ""),
         ("  ms to convergence (winning start / whole multi-start)",
          f"{cart['single_ms_median']:.1f} / {cart['multistart_ms_median']:.1f}", f"T={cart['horizon']}"),
-        ("  ms per iteration", f"{cart['ms_per_iter']:.2f}", ""),
+        ("  ms per iteration", f"{cart['ms_per_iter']:.3f}", "target ≤ 0.2"),
         ("  plain NumPy iLQR (tanh)", f"{cart['plain_cost']:.1f} in {cart['plain_iterations']} it, "
          f"{cart['plain_ms_per_iter']:.2f} ms/it", ""),
         ("  speed-up per iteration", f"{cart['speedup_per_iter']:.1f}x", ""),
         ("MPC under noise σ=0.01 (mean cost)", f"replay {mpc['replay']['mean']:.1f}, closed loop "
          f"{mpc['closed_loop']['mean']:.1f}", f"MPC/1 {mpc['mpc_every_1']['mean']:.1f}, "
          f"MPC/5 {mpc['mpc_every_5']['mean']:.1f}"),
+        ("MPC episode, T=100, replan every step (warm start)", f"{mpc['mpc_every_1']['ms_per_episode']:.1f} ms",
+         "target ≤ 100 ms per episode"),
+        ("load average (1 min) before / after", f"{load_before[0]:.2f} / {os.getloadavg()[0]:.2f}",
+         f"{os.cpu_count()} CPUs, shared"),
     ]
     width = max(len(r[0]) for r in rows)
     for name, value, note in rows:

@@ -347,15 +347,30 @@ def test_iteration_log(swingup_solution: ilqr_module.ILQRResult, capsys: pytest.
     assert "iter" in out and "alpha" in out
 
 
-def test_compiled_and_plain_python_rollouts_give_the_same_solve(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The built-in model through its compiled kernels and through the plain-Python path (no kernel)."""
-    model, cost = PendulumModel(), swingup_cost()
+@pytest.mark.parametrize("variant", ["pendulum", "control_reg", "damping", "cartpole"])
+def test_compiled_and_plain_python_rollouts_give_the_same_solve(monkeypatch: pytest.MonkeyPatch,
+                                                                 variant: str) -> None:
+    """The compiled iteration (fast_ilqr: kernels + QuadraticCost) against the general Python path."""
+    kw: dict[str, object] = {"lower": -3, "upper": 3, "max_iter": 15}
+    model: DynamicsModel = PendulumModel()
+    plain: DynamicsModel = PendulumModel()
+    cost = swingup_cost()
+    x0 = X0_SWINGUP
     U0 = np.full((100, 1), 1.0)
-    a = ilqr(model, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
-    plain = PendulumModel()
+    if variant == "control_reg":
+        kw.update(regularization="control", mu_init=1e-3)
+    elif variant == "damping":
+        kw.update(state_damping=0.1, control_damping=0.05)
+    elif variant == "cartpole":
+        model, plain = CartPoleModel(), CartPoleModel()
+        cost = QuadraticCost(np.diag([1.0, 0.1, 5.0, 0.1]), [[0.01]], np.diag([10.0, 1.0, 50.0, 1.0]), wrap=(2,))
+        x0 = np.array([0.0, 0.0, np.pi, 0.0])
+        U0 = np.full((60, 1), 2.0)
+        kw.update(lower=-10, upper=10)
+    a = ilqr(model, cost, x0, U0, **kw)  # type: ignore[arg-type]
     monkeypatch.setattr(plain, "kernel", lambda: None)
     assert plain.kernel() is None
-    b = ilqr(plain, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
+    b = ilqr(plain, cost, x0, U0, **kw)  # type: ignore[arg-type]
     assert b.iterations == a.iterations
     assert b.cost == pytest.approx(a.cost, rel=1e-9)
     np.testing.assert_allclose(b.U, a.U, atol=1e-7)

@@ -49,6 +49,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym import fast_ilqr
 from lqr_gym.boxqp import control_solver as make_control_solver
 from lqr_gym.costs import Cost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel
@@ -56,7 +57,7 @@ from lqr_gym.dynamics.kernels import model_step
 from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import BackwardPass, backward_pass
+from lqr_gym.solvers import BackwardPass, backward_pass, expected_change
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
@@ -819,6 +820,78 @@ def lq_backward_pass(
     )
 
 
+class _FastPath:
+    """The compiled iteration (:mod:`lqr_gym.fast_ilqr`) for a built-in model with a QuadraticCost."""
+
+    def __init__(self, kind: int, params: FloatArray, cost: QuadraticCost, opts: ILQROptions,
+                 lo: FloatArray | None, hi: FloatArray | None, k: int) -> None:
+        self.kind, self.params, self.opts = kind, params, opts
+        self.Q, self.R, self.Qf = (np.ascontiguousarray(a, dtype=np.float64) for a in (cost.Q, cost.R, cost.Qf))
+        self.goal = np.ascontiguousarray(cost.x_goal, dtype=np.float64)
+        self.wrap = np.zeros(cost.n)
+        self.wrap[list(cost.wrap)] = 1.0
+        self.bounded = lo is not None and hi is not None
+        self.lo = np.full(k, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
+        self.hi = np.full(k, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
+        self.alphas = np.asarray(opts.alphas, dtype=np.float64)
+
+    @classmethod
+    def of(cls, model: DynamicsModel, cost: Cost, opts: ILQROptions, lo: FloatArray | None,
+           hi: FloatArray | None) -> _FastPath | None:
+        """The fast path when it computes exactly what the general one does, else ``None``."""
+        kernel = model.kernel()
+        if kernel is None or opts.second_order or not isinstance(cost, QuadraticCost):
+            return None
+        for name in ("stage", "terminal", "stage_derivatives", "terminal_derivatives", "difference"):
+            if getattr(type(cost), name) is not getattr(QuadraticCost, name):  # a subclass changed the cost
+                return None
+        if lo is not None and model.k > 1:  # the box QP of k > 1 runs in Python
+            return None
+        return cls(kernel[0], kernel[1], cost, opts, lo, hi, model.k)
+
+    def backward(self, X: FloatArray, U: FloatArray, mu: float) -> BackwardPass:
+        T, k = U.shape
+        m = X.shape[1] + 1
+        Kt = np.zeros((T, k, m))
+        Vt = np.zeros((T + 1, m, m))
+        Ht = np.zeros((T, m + k, m + k))
+        o = self.opts
+        state_mu = mu if o.regularization == "state" else 0.0
+        control_mu = mu if o.regularization == "control" else 0.0
+        with np.errstate(all="ignore"):
+            bad = fast_ilqr.backward(self.kind, self.params, X, U, self.Q, self.R, self.Qf, self.goal, self.wrap,
+                                     float(o.state_damping), float(o.control_damping), float(state_mu),
+                                     float(control_mu), self.lo, self.hi, self.bounded, Kt, Vt, Ht)
+        if bad >= 0:
+            return BackwardPass(Kt=np.zeros_like(Kt), Vt=np.zeros_like(Vt), Quu=np.zeros((T, k, k)), dJ1=0.0,
+                                dJ2=0.0, failed_at=int(bad))
+        dJ1, dJ2 = expected_change(Kt[:, :, m - 1], Ht, m)
+        return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, m:, m:]), dJ1=dJ1, dJ2=dJ2)
+
+    def line_search(self, x0: FloatArray, X: FloatArray, U: FloatArray, J: float, bp: BackwardPass) -> _Step | None:
+        Xn = np.empty_like(X)
+        Un = np.empty_like(U)
+        out = np.empty(4)
+        o = self.opts
+        with np.errstate(all="ignore"):
+            j = fast_ilqr.line_search(self.kind, self.params, x0, X, U, bp.Kt, J, bp.dJ1, bp.dJ2, self.alphas,
+                                      float(o.c1), float(o.c2), self.lo, self.hi, self.Q, self.R, self.Qf,
+                                      self.goal, self.wrap, Xn, Un, out)
+        if j < 0:
+            return None
+        return _Step(float(self.alphas[j]), Xn, Un, float(out[0]), float(out[1]), float(out[2]), float(out[3]))
+
+
+def _solve_lq(fast: _FastPath | None, approx: LQApproximation | None, X: FloatArray, U: FloatArray,
+              lo: FloatArray | None, hi: FloatArray | None, mu: float, opts: ILQROptions,
+              warm: FloatArray | None) -> BackwardPass:
+    """Step 4 with regularisation ``mu``: the compiled iteration's backward pass, or the general one."""
+    if fast is not None:
+        return fast.backward(X, U, mu)
+    assert approx is not None
+    return lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+
+
 def _optimise(
     model: DynamicsModel,
     cost: Cost,
@@ -845,18 +918,19 @@ def _optimise(
     warm: FloatArray | None = None
     iteration = 0
     approx: LQApproximation | None = None
+    fast = _FastPath.of(model, cost, opts, lo, hi)
     while True:
-        if approx is None:  # the nominal moved (after a rejected step only μ changes)
+        if approx is None and fast is None:  # the nominal moved (after a rejected step only μ changes)
             approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
         # step 4: the backward pass, raising μ until every control QP has a positive-definite Hessian
         failures = 0
-        bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+        bp = _solve_lq(fast, approx, X, U, lo, hi, mu, opts, warm)
         while not bp.ok:
             failures += 1
             mu, delta = increase_mu(mu, delta, opts)
             if mu > opts.mu_max:
                 break
-            bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+            bp = _solve_lq(fast, approx, X, U, lo, hi, mu, opts, warm)
         if not bp.ok:
             reason, converged, bp = "mu_max", False, None
             break
@@ -872,8 +946,11 @@ def _optimise(
             reason, converged = "max_iter", False
             break
         # step 5: forward pass / line search
-        step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
-                              lo, hi, t0)
+        if fast is not None:
+            step = fast.line_search(x0, X, U, J, bp)
+        else:
+            step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
+                                  lo, hi, t0)
         mu_used = mu
         expected = actual = ratio = math.nan
         alpha = 0.0

@@ -61,6 +61,7 @@ __all__ = [
     "check_stabilisable",
     "dare_residual",
     "evaluate_linear_policy",
+    "expected_change",
     "expected_cost",
     "lqr_gain",
     "lqr_step",
@@ -542,13 +543,13 @@ def backward_pass(
             scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
             Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
             overflow_at = None
-    dJ1, dJ2 = _expected_change(Kt[:, :, n], Hst, m)
+    dJ1, dJ2 = expected_change(Kt[:, :, n], Hst, m)
     Quu = np.ascontiguousarray(Hst[:, m:, m:])
     return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
                         scaled=scaled)
 
 
-def _expected_change(ku: FloatArray, H: FloatArray, m: int) -> tuple[float, float]:
+def expected_change(ku: FloatArray, H: FloatArray, m: int) -> tuple[float, float]:
     """``ΔJ₁ = Σ_t k_tᵀ q_u,t`` and ``ΔJ₂ = Σ_t k_tᵀ Q_uu,t k_t`` (Tassa, Erez & Todorov 2012)."""
     with np.errstate(over="ignore", invalid="ignore"):
         dJ1 = float(np.sum(ku * H[:, m:, m - 1]))
@@ -613,7 +614,7 @@ def _compiled_backward_pass(
             scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
             Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
             overflow_at = None
-    dJ1, dJ2 = _expected_change(Kt[:, :, n], Ht, m)
+    dJ1, dJ2 = expected_change(Kt[:, :, n], Ht, m)
     return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, m:, m:]), dJ1=dJ1, dJ2=dJ2,
                         failed_at=failed_at, overflow_at=overflow_at, scaled=scaled)
 

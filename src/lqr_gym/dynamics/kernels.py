@@ -172,14 +172,21 @@ def step_many(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, out: Float
 
 
 @_jit
+def model_jacobian(kind: int, x: FloatArray, u: FloatArray, p: FloatArray, A: FloatArray,
+                   B: FloatArray) -> None:  # pragma: no cover
+    """``A = ∂f/∂x``, ``B = ∂f/∂u`` at ``(x, u)`` for the built-in model ``kind``."""
+    if kind == PENDULUM:
+        pendulum_jacobian(x, u, p, A, B)
+    else:
+        cartpole_jacobian(x, u, p, A, B)
+
+
+@_jit
 def jacobians_many(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, A: FloatArray,
                    B: FloatArray) -> None:  # pragma: no cover
     """``A[i], B[i]`` = the Jacobians at ``(X[i], U[i])``, for all ``i`` at once."""
     for i in range(X.shape[0]):
-        if kind == PENDULUM:
-            pendulum_jacobian(X[i], U[i], p, A[i], B[i])
-        else:
-            cartpole_jacobian(X[i], U[i], p, A[i], B[i])
+        model_jacobian(kind, X[i], U[i], p, A[i], B[i])
 
 
 @_jit

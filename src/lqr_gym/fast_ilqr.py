@@ -1,0 +1,173 @@
+"""Compiled iLQR iterations for a built-in model with a :class:`~lqr_gym.costs.QuadraticCost` (numba, cached).
+
+An iLQR iteration on the swing-up (n = 2, k = 1, T = 100) is a few thousand flops; through NumPy it is a few
+hundred small calls. :func:`lqr_gym.ilqr.ilqr` therefore runs the two halves of an iteration as two compiled
+calls when the model has a compiled kernel (:meth:`DynamicsModel.kernel`) and the cost is a
+:class:`~lqr_gym.costs.QuadraticCost` (and no DDP term, and ``k = 1`` or no control limits):
+
+* :func:`backward` — steps 2–4 of notes §2.4: the Jacobians of the model's kernel, the quadratic cost's
+  derivatives (``l_x = 2Qd``, ``l_u = 2Ru``, ``l_xx = 2Q``, ``l_uu = 2R``, ``d`` with the angles wrapped), the
+  notes' state/control damping, and the backward pass :func:`lqr_gym.riccati_kernel.sweep` (the compiled
+  engine of :func:`lqr_gym.solvers.backward_pass`);
+* :func:`line_search` — step 5: the closed-loop rollouts of the step sizes, largest first, each costed and
+  judged on the ratio of actual to expected improvement (Tassa, Erez & Todorov 2012), stopping at the first
+  acceptable one.
+
+Every other case goes through the general Python functions (:func:`lqr_gym.ilqr.lq_approximation`,
+:func:`lqr_gym.ilqr.lq_backward_pass`, :func:`lqr_gym.ilqr.line_search`); ``tests/test_ilqr.py`` checks
+that both paths give the same solve.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from lqr_gym.dynamics.kernels import model_jacobian, model_step
+from lqr_gym.riccati_kernel import MINIMISE, sweep
+
+__all__ = ["backward", "line_search", "trajectory_cost"]
+
+FloatArray = NDArray[np.float64]
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _difference(x: FloatArray, goal: FloatArray, wrap: FloatArray, d: FloatArray) -> None:  # pragma: no cover
+    """``d = x − goal`` with the wrapped coordinates in ``(−π, π]`` (as :func:`lqr_gym.dynamics.wrap_angle`)."""
+    for i in range(x.shape[0]):
+        v = x[i] - goal[i]
+        if wrap[i] != 0.0 and not (v > -math.pi and v <= math.pi):
+            v = math.pi - (math.pi - v) % (2.0 * math.pi)
+        d[i] = v
+
+
+@_jit
+def _quad(d: FloatArray, W: FloatArray) -> float:  # pragma: no cover
+    acc = 0.0
+    for i in range(d.shape[0]):
+        for j in range(d.shape[0]):
+            acc += d[i] * W[i, j] * d[j]
+    return acc
+
+
+@_jit
+def trajectory_cost(X: FloatArray, U: FloatArray, Q: FloatArray, R: FloatArray, Qf: FloatArray, goal: FloatArray,
+                    wrap: FloatArray) -> float:  # pragma: no cover
+    """``Σ_t dᵀQd + uᵀRu + d_Tᵀ Q_f d_T`` of :class:`~lqr_gym.costs.QuadraticCost`; ``+inf`` if not finite."""
+    T = U.shape[0]
+    d = np.empty(X.shape[1])
+    J = 0.0
+    for t in range(T):
+        _difference(X[t], goal, wrap, d)
+        J += _quad(d, Q) + _quad(U[t], R)
+    _difference(X[T], goal, wrap, d)
+    J += _quad(d, Qf)
+    return J if (J == J and abs(J) < math.inf) else math.inf
+
+
+@_jit
+def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArray, R: FloatArray,
+             Qf: FloatArray, goal: FloatArray, wrap: FloatArray, state_damping: float, control_damping: float,
+             mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool, Kt: FloatArray,
+             Vt: FloatArray, Ht: FloatArray) -> int:  # pragma: no cover
+    """Linearise, quadratise and solve the LQ subproblem about ``(X, U)``; returns ``failed_at`` or ``−1``.
+
+    Deviation coordinates (``c_t = 0``), half-form cost expansion, bounds ``lo − ū_t ≤ v_t ≤ hi − ū_t``.
+    Fills ``Kt (T, k, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does.
+    """
+    T, k = U.shape
+    n = X.shape[1]
+    m = n + 1
+    M = np.zeros((T, m, m + k))
+    C = np.zeros((T, m + k, m + k))
+    A = np.empty((n, n))
+    B = np.empty((n, k))
+    d = np.empty(n)
+    lov = np.empty((T, k))
+    hiv = np.empty((T, k))
+    for t in range(T):
+        model_jacobian(kind, X[t], U[t], p, A, B)
+        for i in range(n):
+            for j in range(n):
+                M[t, i, j] = A[i, j]
+            for j in range(k):
+                M[t, i, m + j] = B[i, j]
+        M[t, n, n] = 1.0
+        _difference(X[t], goal, wrap, d)
+        for i in range(n):
+            g = 0.0
+            for j in range(n):
+                C[t, i, j] = 2.0 * Q[i, j]
+                g += 2.0 * Q[i, j] * d[j]
+            C[t, i, i] += state_damping
+            C[t, i, n] = g
+            C[t, n, i] = g
+        for i in range(k):
+            g = 0.0
+            for j in range(k):
+                C[t, m + i, m + j] = 2.0 * R[i, j]
+                g += 2.0 * R[i, j] * U[t, j]
+            C[t, m + i, m + i] += control_damping
+            C[t, m + i, n] = g
+            C[t, n, m + i] = g
+            lov[t, i] = lo[i] - U[t, i]
+            hiv[t, i] = hi[i] - U[t, i]
+    VT = np.zeros((m, m))
+    _difference(X[T], goal, wrap, d)
+    for i in range(n):
+        g = 0.0
+        for j in range(n):
+            VT[i, j] = 2.0 * Qf[i, j]
+            g += 2.0 * Qf[i, j] * d[j]
+        VT[i, n] = g
+        VT[n, i] = g
+    return sweep(M, C, np.zeros((0, n, n)), VT, T, MINIMISE, np.zeros((1, 1, 1)), mu, lam, lov, hiv, bounded,
+                 np.zeros((1, 1, 1, 1)), False, Kt, Vt, Ht)
+
+
+@_jit
+def line_search(kind: int, p: FloatArray, x0: FloatArray, X: FloatArray, U: FloatArray, Kt: FloatArray,
+                J: float, dJ1: float, dJ2: float, alphas: FloatArray, c1: float, c2: float, lo: FloatArray,
+                hi: FloatArray, Q: FloatArray, R: FloatArray, Qf: FloatArray, goal: FloatArray, wrap: FloatArray,
+                Xn: FloatArray, Un: FloatArray, out: FloatArray) -> int:  # pragma: no cover
+    """Simulate ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for ``α`` in ``alphas`` (largest first) and
+    return the index of the first accepted step (``−1``: none). ``Xn, Un`` hold its trajectory and ``out`` its
+    ``[cost, expected, actual, ratio]``. Acceptance as :func:`lqr_gym.ilqr.line_search`."""
+    T, k = U.shape
+    n = X.shape[1]
+    for j in range(alphas.shape[0]):
+        alpha = alphas[j]
+        for a in range(n):
+            Xn[0, a] = x0[a]
+        for t in range(T):
+            for r in range(k):
+                v = U[t, r] + alpha * Kt[t, r, n]
+                for a in range(n):
+                    v += Kt[t, r, a] * (Xn[t, a] - X[t, a])
+                if v < lo[r]:
+                    v = lo[r]
+                elif v > hi[r]:
+                    v = hi[r]
+                Un[t, r] = v
+            model_step(kind, Xn[t], Un[t], p, Xn[t + 1])
+        Jn = trajectory_cost(Xn, Un, Q, R, Qf, goal, wrap)
+        exp = -(alpha * dJ1 + 0.5 * alpha * alpha * dJ2)
+        act = J - Jn
+        if not (act == act and abs(act) < math.inf):
+            continue
+        if exp > 0.0:
+            z = act / exp
+        else:
+            z = 1.0 if act > 0.0 else -1.0
+        if c1 <= z <= c2:
+            out[0] = Jn
+            out[1] = exp
+            out[2] = act
+            out[3] = z
+            return j
+    return -1
