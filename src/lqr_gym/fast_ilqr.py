@@ -74,11 +74,12 @@ def trajectory_cost(X: FloatArray, U: FloatArray, Q: FloatArray, R: FloatArray, 
 def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArray, R: FloatArray,
              Qf: FloatArray, goal: FloatArray, wrap: FloatArray, state_damping: float, control_damping: float,
              mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool, Kt: FloatArray,
-             Vt: FloatArray, Ht: FloatArray) -> int:  # pragma: no cover
+             Vt: FloatArray, Ht: FloatArray, stats: FloatArray) -> int:  # pragma: no cover
     """Linearise, quadratise and solve the LQ subproblem about ``(X, U)``; returns ``failed_at`` or ``−1``.
 
     Deviation coordinates (``c_t = 0``), half-form cost expansion, bounds ``lo − ū_t ≤ v_t ≤ hi − ū_t``.
-    Fills ``Kt (T, k, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does.
+    Fills ``Kt (T, k, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does, and ``stats`` with
+    ``[ΔJ₁, ΔJ₂, gradient norm]`` (:func:`lqr_gym.solvers.expected_change`, :func:`lqr_gym.ilqr.gradient_norm`).
     """
     T, k = U.shape
     n = X.shape[1]
@@ -126,8 +127,28 @@ def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArr
             g += 2.0 * Qf[i, j] * d[j]
         VT[i, n] = g
         VT[n, i] = g
-    return sweep(M, C, np.zeros((0, n, n)), VT, T, MINIMISE, np.zeros((1, 1, 1)), mu, lam, lov, hiv, bounded,
-                 np.zeros((1, 1, 1, 1)), False, Kt, Vt, Ht)
+    bad = sweep(M, C, np.zeros((0, n, n)), VT, T, MINIMISE, np.zeros((1, 1, 1)), mu, lam, lov, hiv, bounded,
+                np.zeros((1, 1, 1, 1)), False, Kt, Vt, Ht)
+    if bad >= 0:
+        return bad
+    dJ1 = 0.0
+    dJ2 = 0.0
+    gsum = 0.0
+    for t in range(T):
+        gmax = 0.0
+        for i in range(k):
+            ki = Kt[t, i, n]
+            dJ1 += ki * Ht[t, m + i, n]
+            for j in range(k):
+                dJ2 += ki * Ht[t, m + i, m + j] * Kt[t, j, n]
+            g = abs(ki) / (abs(U[t, i]) + 1.0)
+            if g > gmax:
+                gmax = g
+        gsum += gmax
+    stats[0] = dJ1
+    stats[1] = dJ2
+    stats[2] = gsum / T
+    return -1
 
 
 @_jit

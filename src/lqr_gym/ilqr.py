@@ -57,7 +57,7 @@ from lqr_gym.dynamics.kernels import model_step
 from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import BackwardPass, backward_pass, expected_change
+from lqr_gym.solvers import BackwardPass, backward_pass
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
@@ -720,10 +720,11 @@ def ilqr(
         U = np.clip(U, lo, hi)
     t_start = time.perf_counter()
     X = _nominal_rollout(model, x, U)
-    J = float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
+    fast = _FastPath.of(model, cost, opts, lo, hi)
+    J = fast.cost(X, U) if fast is not None else float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
     if not math.isfinite(J):
         raise InvalidArgumentError("cost", f"the initial guess has a non-finite cost ({J})")
-    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start)
+    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start, fast)
 
 
 def ddp(
@@ -834,6 +835,9 @@ class _FastPath:
         self.lo = np.full(k, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
         self.hi = np.full(k, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
         self.alphas = np.asarray(opts.alphas, dtype=np.float64)
+        self.c1, self.c2 = float(opts.c1), float(opts.c2)
+        self.state_damping, self.control_damping = float(opts.state_damping), float(opts.control_damping)
+        self.grad_norm = math.nan
 
     @classmethod
     def of(cls, model: DynamicsModel, cost: Cost, opts: ILQROptions, lo: FloatArray | None,
@@ -858,25 +862,27 @@ class _FastPath:
         o = self.opts
         state_mu = mu if o.regularization == "state" else 0.0
         control_mu = mu if o.regularization == "control" else 0.0
-        with np.errstate(all="ignore"):
-            bad = fast_ilqr.backward(self.kind, self.params, X, U, self.Q, self.R, self.Qf, self.goal, self.wrap,
-                                     float(o.state_damping), float(o.control_damping), float(state_mu),
-                                     float(control_mu), self.lo, self.hi, self.bounded, Kt, Vt, Ht)
+        stats = np.empty(3)
+        bad = fast_ilqr.backward(self.kind, self.params, X, U, self.Q, self.R, self.Qf, self.goal, self.wrap,
+                                 self.state_damping, self.control_damping, float(state_mu), float(control_mu),
+                                 self.lo, self.hi, self.bounded, Kt, Vt, Ht, stats)
         if bad >= 0:
             return BackwardPass(Kt=np.zeros_like(Kt), Vt=np.zeros_like(Vt), Quu=np.zeros((T, k, k)), dJ1=0.0,
                                 dJ2=0.0, failed_at=int(bad))
-        dJ1, dJ2 = expected_change(Kt[:, :, m - 1], Ht, m)
-        return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, m:, m:]), dJ1=dJ1, dJ2=dJ2)
+        self.grad_norm = float(stats[2])
+        return BackwardPass(Kt=Kt, Vt=Vt, Quu=Ht[:, m:, m:], dJ1=float(stats[0]), dJ2=float(stats[1]))
+
+    def cost(self, X: FloatArray, U: FloatArray) -> float:
+        """The trajectory cost (``+inf`` if not finite), compiled."""
+        return float(fast_ilqr.trajectory_cost(X, U, self.Q, self.R, self.Qf, self.goal, self.wrap))
 
     def line_search(self, x0: FloatArray, X: FloatArray, U: FloatArray, J: float, bp: BackwardPass) -> _Step | None:
         Xn = np.empty_like(X)
         Un = np.empty_like(U)
         out = np.empty(4)
-        o = self.opts
-        with np.errstate(all="ignore"):
-            j = fast_ilqr.line_search(self.kind, self.params, x0, X, U, bp.Kt, J, bp.dJ1, bp.dJ2, self.alphas,
-                                      float(o.c1), float(o.c2), self.lo, self.hi, self.Q, self.R, self.Qf,
-                                      self.goal, self.wrap, Xn, Un, out)
+        j = fast_ilqr.line_search(self.kind, self.params, x0, X, U, bp.Kt, J, bp.dJ1, bp.dJ2, self.alphas,
+                                  self.c1, self.c2, self.lo, self.hi, self.Q, self.R, self.Qf, self.goal,
+                                  self.wrap, Xn, Un, out)
         if j < 0:
             return None
         return _Step(float(self.alphas[j]), Xn, Un, float(out[0]), float(out[1]), float(out[2]), float(out[3]))
@@ -904,6 +910,7 @@ def _optimise(
     opts: ILQROptions,
     t0: int,
     t_start: float,
+    fast: _FastPath | None = None,
 ) -> ILQRResult:
     T, k = U.shape
     n = X.shape[1]
@@ -918,7 +925,6 @@ def _optimise(
     warm: FloatArray | None = None
     iteration = 0
     approx: LQApproximation | None = None
-    fast = _FastPath.of(model, cost, opts, lo, hi)
     while True:
         if approx is None and fast is None:  # the nominal moved (after a rejected step only μ changes)
             approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
@@ -936,7 +942,7 @@ def _optimise(
             break
         kff = bp.Kt[:, :, n]
         warm = kff
-        gnorm = gradient_norm(kff, U)
+        gnorm = fast.grad_norm if fast is not None else gradient_norm(kff, U)
         if finishing:
             break
         if gnorm < opts.tol_grad:
