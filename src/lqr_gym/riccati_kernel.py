@@ -38,13 +38,18 @@ EVALUATE = 1
 def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
           gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
           F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray,
-          Ht: FloatArray) -> int:  # pragma: no cover - compiled; tested through backward_pass
+          Ht: FloatArray, fixed_point_rtol: float = 0.0) -> int:  # pragma: no cover - compiled
+    # (tested through backward_pass)
     """Backward recursion ``t = T−1 .. 0``; fills ``Kt (T,k,m)``, ``Vt (T+1,m,m)``, ``Ht (T,m+k,m+k)``.
 
     ``M``, ``C``, ``noise`` hold either one stage (time-invariant: reused at every ``t``) or ``T``. ``lo,
     hi (T, k)`` bound the control change ``v_t`` when ``bounded`` (``k = 1`` only); ``F (T, n, n+k, n+k)``
     are the dynamics' second derivatives when ``second_order``. Returns the step whose control Hessian
     was not positive definite (or not finite), else ``−1``; ``Ht[t]`` is then that step's Q-function.
+
+    ``fixed_point_rtol > 0`` (time-invariant problems only) stops once ``V, G`` reach their fixed point
+    (max-norm change ``<= rtol·max|V|``, checked every 8 steps, never on non-finite values) and fills the
+    remaining steps in closed form: the same gains, ``W`` growing by a constant per step.
     """
     m = M.shape[1]
     n = m - 1
@@ -185,4 +190,31 @@ def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: i
         for a in range(m):
             for b in range(m):
                 Vt[t, a, b] = V[a, b]
+        if fixed_point_rtol > 0.0 and (t & 7) == 0 and t < T - 1:
+            dmax = 0.0
+            vmax = 0.0
+            for a in range(m):
+                for b in range(m):
+                    if a == n and b == n:
+                        continue
+                    d = abs(V[a, b] - Vt[t + 1, a, b])
+                    if not d <= dmax:  # NaN propagates into dmax
+                        dmax = d
+                    va = abs(V[a, b])
+                    if va > vmax:
+                        vmax = va
+            if dmax <= fixed_point_rtol * vmax and dmax < math.inf:
+                dW = V[n, n] - Vt[t + 1, n, n]
+                for t2 in range(t):
+                    for r in range(k):
+                        for j in range(m):
+                            Kt[t2, r, j] = K[r, j]
+                    for i in range(mk):
+                        for j in range(mk):
+                            Ht[t2, i, j] = H[i, j]
+                    for a in range(m):
+                        for b in range(m):
+                            Vt[t2, a, b] = V[a, b]
+                    Vt[t2, n, n] = V[n, n] + dW * (t - t2)
+                return -1
     return -1

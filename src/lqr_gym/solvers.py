@@ -469,8 +469,11 @@ def backward_pass(
     k = B.shape[2]
     m = n + 1
     if control_solver is None and hessian_correction is None and (lower is None or k == 1):
+        shortcut = (time_invariant and gains is None and not mu > 0.0 and lower is None and not control_reg > 0.0
+                    and second_order is None)
         return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
-                                       time_invariant, lower, upper, control_reg, second_order)
+                                       time_invariant, lower, upper, control_reg, second_order,
+                                       fixed_point_rtol if shortcut else 0.0)
     if control_solver is None and (lower is not None or control_reg > 0.0) and gains is None:
         from lqr_gym.boxqp import control_solver as box_control_solver
 
@@ -573,7 +576,7 @@ def _compiled_backward_pass(
     A: FloatArray, B: FloatArray, c: FloatArray, Q: FloatArray, P: FloatArray, R: FloatArray, gx: FloatArray,
     gu: FloatArray, const: FloatArray, noise_cov: FloatArray | None, Qf: FloatArray, gf: FloatArray,
     constf: float, gains: FloatArray | None, mu: float, time_invariant: bool, lower: FloatArray | None,
-    upper: FloatArray | None, control_reg: float, second_order: FloatArray | None,
+    upper: FloatArray | None, control_reg: float, second_order: FloatArray | None, fixed_point_rtol: float = 0.0,
 ) -> BackwardPass:
     """:func:`backward_pass` by the compiled :func:`lqr_gym.riccati_kernel.sweep` (same recursion)."""
     T, n, _ = A.shape
@@ -594,7 +597,8 @@ def _compiled_backward_pass(
     Ht = np.zeros((T, m + k, m + k))
     with np.errstate(all="ignore"):
         bad = sweep(M, C, N, _terminal_value(Qf, gf, constf), T, MINIMISE if gains is None else EVALUATE, G,
-                    float(mu), float(control_reg), lo, hi, bounded, F, second_order is not None, Kt, Vt, Ht)
+                    float(mu), float(control_reg), lo, hi, bounded, F, second_order is not None, Kt, Vt, Ht,
+                    float(fixed_point_rtol))
     failed_at = None if bad < 0 else int(bad)
     overflow_at: int | None = None
     scaled: ScaledValue | None = None
