@@ -41,6 +41,7 @@ from lqr_gym.errors import (
 )
 from lqr_gym.problems import LQProblem
 from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
+from lqr_gym.riccati_kernel import dare as _dare_compiled
 from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
 _dposv = scipy.linalg.lapack.dposv
@@ -819,8 +820,8 @@ def _system_arrays(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray]:
     return A_arr, B_arr
 
 
-def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike,
-                   P: ArrayLike | None) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
+                   *, check_definiteness: bool = True) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Cost weights validated as :meth:`LQProblem.create` does: ``Q`` symmetrised and PSD, ``R`` symmetrised
     and positive definite, the joint ``[[Q, P], [Pᵀ, R]]`` PSD. ``R`` singular is refused: the Riccati
     equation (2.2.15) inverts ``R + BᵀVB`` and the methods here reduce by ``R⁻¹``."""
@@ -832,15 +833,16 @@ def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike,
         raise InvalidArgumentError("R", f"expected shape ({k}, {k}), got {R_arr.shape}")
     Q_arr = symmetric_part(Q_arr)
     R_arr = symmetric_part(R_arr)
-    check_psd("Q", Q_arr)
-    check_positive_definite("R", R_arr)
+    if check_definiteness:
+        check_psd("Q", Q_arr)
+        check_positive_definite("R", R_arr)
     if P is None:
         P_arr = np.zeros((n, k))
     else:
         P_arr = as_finite_array("P", P, ndim=2)
         if P_arr.shape != (n, k):
             raise InvalidArgumentError("P", f"expected shape ({n}, {k}), got {P_arr.shape}")
-        if np.any(P_arr):
+        if check_definiteness and np.any(P_arr):
             check_psd("P", np.block([[Q_arr, P_arr], [P_arr.T, R_arr]]))
     return Q_arr, R_arr, P_arr
 
@@ -1104,6 +1106,8 @@ _DARE_TARGET = 1e-10
 """Relative residual (:func:`dare_residual`) an accepted DARE solution must reach (issue #10)."""
 _DARE_AIM = 1e-12
 """Residual above which an answer is refined by Newton steps (a margin below the target)."""
+_COMPILED_DARE_MAX_N = 40
+"""Largest state dimension for the compiled doubling path; above it BLAS-based NumPy is faster."""
 
 
 def solve_dare(
@@ -1161,6 +1165,18 @@ def solve_dare(
     """
     A_arr, B_arr = _system_arrays(A, B)
     n, k = B_arr.shape
+    if (method in ("auto", "doubling") and n <= _COMPILED_DARE_MAX_N and type(tol) is float and 0.0 < tol < 1.0
+            and (max_iter is None or (type(max_iter) is int and max_iter >= 1))):
+        # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything it
+        # cannot certify goes on to the general path, which decides, refines or names the problem
+        Q_f = as_finite_array("Q", Q, ndim=2)
+        R_f = as_finite_array("R", R, ndim=2)
+        P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
+        if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
+            V_fast = np.empty((n, n))
+            it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
+            if it_fast > 0 and np.isfinite(V_fast).all():
+                return V_fast, int(it_fast)
     Q_in, R_in, P_in = _weight_arrays(n, k, Q, R, P)
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)):
         raise ArgumentTypeError("tol", f"expected a real number, got {tol!r}")
