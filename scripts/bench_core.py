@@ -4,9 +4,9 @@ Run: ``.venv/bin/python scripts/bench_core.py`` (or ``make bench``). Prints a ta
 ``results/bench_core.json``. Timings are the best of several repeats (the least noisy statistic on a
 shared machine); ratios compare two timings taken back to back in this process.
 
-Targets (issue #2):
-- finite-horizon backward pass, LinearPendulum-v0, T=1000: >= 20x a plain per-step NumPy loop of (2.2.11);
-- infinite-horizon solve: >= 10x ``scipy.linalg.solve_discrete_are`` for n <= 10, never slower than 1.2x scipy
+Targets (issues #2 and #10; single-threaded BLAS, set below before NumPy is imported):
+- finite-horizon backward pass, LinearPendulum-v0, T=1000: >= 100x a plain per-step NumPy loop of (2.2.11);
+- infinite-horizon solve: >= 10x ``scipy.linalg.solve_discrete_are`` for n <= 10, never slower than scipy
   up to n=200, relative DARE residual <= 1e-10;
 - one env step through ``gym.make``: >= 2x faster than ``gym.make("Pendulum-v1")``;
 - ``gym.make_vec`` at 1024 envs: >= 500x the env-steps/s of ``SyncVectorEnv`` over Pendulum-v1 at 1024.
@@ -14,21 +14,26 @@ Targets (issue #2):
 
 from __future__ import annotations
 
-import argparse
-import json
-import platform
-import time
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+import os
 
-import gymnasium as gym
-import numpy as np
-import scipy
-import scipy.linalg
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # single-threaded BLAS (issue #10)
+    os.environ.setdefault(_var, "1")
 
-import lqr_gym
-from lqr_gym import solvers
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+import scipy.linalg  # noqa: E402
+
+import lqr_gym  # noqa: E402
+from lqr_gym import solvers  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "bench_core.json"
 
@@ -65,8 +70,8 @@ def bench_backward(repeat: int) -> dict[str, Any]:
     K_plain = np.array(plain_riccati_loop(A, B, Q, R, 1000))
     err = float(np.abs(solvers.solve_lqr(problem).K - K_plain).max() / np.abs(K_plain).max())
     return {"name": "finite-horizon backward pass, LinearPendulum-v0, T=1000", "ours_s": ours, "baseline_s": base,
-            "baseline": "plain per-step NumPy loop of (2.2.11)", "ratio": base / ours, "target": ">= 20x",
-            "met": base / ours >= 20, "max_rel_gain_difference": err}
+            "baseline": "plain per-step NumPy loop of (2.2.11)", "ratio": base / ours, "target": ">= 100x",
+            "met": base / ours >= 100, "max_rel_gain_difference": err}
 
 
 def random_stabilisable(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -92,10 +97,10 @@ def bench_dare(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
         V, _ = solvers.solve_dare(A, B, Q, R)
         residual = solvers.dare_residual(A, B, Q, R, V)
         ratio = ref / ours
-        target = 10.0 if n <= 10 else 1 / 1.2
+        target = 10.0 if n <= 10 else 1.0
         rows.append({"name": f"infinite-horizon DARE, {name}", "n": n, "ours_s": ours, "baseline_s": ref,
                      "baseline": "scipy.linalg.solve_discrete_are", "ratio": ratio,
-                     "target": ">= 10x" if n <= 10 else ">= 0.83x (never slower than 1.2x scipy)",
+                     "target": ">= 10x" if n <= 10 else ">= 1x (never slower than scipy)",
                      "met": bool(ratio >= target and residual <= 1e-10), "relative_residual": residual})
     return rows
 
@@ -152,6 +157,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s]
+    warm = solvers.solve_lqr(gym.make("lqr_gym/LinearPendulum-v0").unwrapped.problem)  # load the cached kernels
+    del warm
+    load_before = os.getloadavg()
     rows = [bench_backward(args.repeat)]
     rows += bench_dare(sizes, args.repeat)
     rows.append(bench_env_step(args.repeat))
@@ -162,7 +170,10 @@ def main(argv: list[str] | None = None) -> int:
               f" {r['target']:<8} {'yes' if r['met'] else 'NO'}")
     meta = {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
             "gymnasium": gym.__version__, "lqr_gym": lqr_gym.__version__, "machine": platform.machine(),
-            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "repeat": args.repeat}
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "repeat": args.repeat,
+            "load_average_before": load_before, "load_average_after": os.getloadavg(), "cpu_count": os.cpu_count()}
+    print(f"load average (1 min) before / after: {load_before[0]:.2f} / {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} shared CPUs")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"meta": meta, "benchmarks": rows}, indent=2, default=float))
     md = args.out.with_suffix(".md")
