@@ -759,3 +759,34 @@ def test_indefinite_cost_hessians(fix: str) -> None:
     assert np.isfinite(res.X).all() and res.cost < res.initial_cost
     assert np.all(np.diff(res.costs) <= 1e-12 * np.abs(res.costs[:-1]))
     assert abs(math.cos(res.X[-1, 0]) - 1.0) < 1e-2  # (nearly) upright at the end
+
+
+@pytest.mark.parametrize("kind", ["regulator", "affine_noise_cross", "terminal"])
+def test_ilqr_and_ddp_on_an_lq_problem_reproduce_lqr(kind: str) -> None:
+    """Solver side of issue #10 item 5: one iLQR iteration on an LQProblem is the exact LQR solve."""
+    from lqr_gym.ilqr import lq_model_and_cost
+    from lqr_gym.solvers import evaluate_linear_policy, expected_cost
+
+    rng = np.random.default_rng(5)
+    A = np.array([[1.0125, 0.05], [0.5, 1.0]])
+    B = np.array([[0.00125], [0.05]])
+    kw: dict[str, object] = {"x0_mean": [0.3, -0.2], "x0_cov": 0.01 * np.eye(2)}
+    if kind == "affine_noise_cross":
+        kw.update(P=[[0.01], [0.0]], gx=rng.normal(size=2), gu=[0.1], const=2.0, offset=[0.01, -0.02],
+                  noise_cov=1e-4 * np.eye(2), Qf=np.eye(2), gf=[0.5, 0.0], constf=1.0)
+    elif kind == "terminal":
+        kw.update(Qf=10 * np.eye(2))
+    problem = LQProblem.create(A, B, np.diag([1.0, 0.1]), [[0.01]], horizon=60, **kw)  # type: ignore[arg-type]
+    ref = solve_lqr(problem)
+    model, cost = lq_model_and_cost(problem)
+    for solver in (ilqr, ddp):
+        res = solver(model, cost, problem.x0_mean, horizon=60)
+        K = res.K
+        k = res.U + res.k - np.einsum("tij,tj->ti", res.K, res.X[:-1])
+        assert np.abs(K - ref.K).max() <= 1e-9 * max(1.0, np.abs(ref.K).max())
+        assert np.abs(k - ref.k).max() <= 1e-9 * max(1.0, np.abs(ref.k).max())
+        J = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+        assert J == pytest.approx(expected_cost(problem, ref), rel=1e-9)
+    tv = LQProblem.create(np.stack([A, 1.01 * A]), B, np.eye(2), [[1.0]])
+    with pytest.raises(InvalidArgumentError, match="time-invariant"):
+        lq_model_and_cost(tv)

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.dynamics.base import wrap_angle
-from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.validation import (
     as_finite_array,
     as_int,
@@ -25,7 +25,7 @@ from lqr_gym.validation import (
     symmetric_part,
 )
 
-__all__ = ["Cost", "QuadraticCost", "swingup_cost"]
+__all__ = ["Cost", "LQCost", "QuadraticCost", "swingup_cost"]
 
 FloatArray = NDArray[np.float64]
 
@@ -217,6 +217,77 @@ class QuadraticCost(Cost):
             f"QuadraticCost(Q={self.Q.tolist()}, R={self.R.tolist()}, Qf={self.Qf.tolist()}, "
             f"x_goal={self.x_goal.tolist()}, wrap={self.wrap})"
         )
+
+
+class LQCost(Cost):
+    """The cost of an :class:`~lqr_gym.problems.LQProblem` as a :class:`Cost` (half form, notes §2.7)::
+
+        c_t(x, u) = ½xᵀQ_t x + xᵀP_t u + ½uᵀR_t u + g_x,tᵀx + g_u,tᵀu + const_t,
+        c_T(x)    = ½xᵀQ_f x + g_fᵀx + const_f
+
+    exactly as the problem stores it (time-varying allowed). ``stage_derivatives(X, U)`` reads ``X[i]`` as
+    time ``t0 + i``; give ``t0`` when planning from a later time step (receding horizon).
+    """
+
+    def __init__(self, problem: Any, t0: int = 0) -> None:
+        from lqr_gym.problems import LQProblem
+
+        if not isinstance(problem, LQProblem):
+            raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+        self.problem = problem
+        self.n, self.k = problem.n, problem.k
+        self.t0 = as_int("t0", t0, minimum=0)
+        if self.t0 >= problem.horizon:
+            raise InvalidArgumentError("t0", f"must be < horizon T={problem.horizon}, got {self.t0}")
+
+    def _t(self, t: ArrayLike) -> NDArray[np.intp]:
+        tt = np.asarray(t, dtype=np.intp)
+        if np.any(tt < 0) or np.any(tt >= self.problem.horizon):
+            raise InvalidArgumentError("t", f"time steps must be in [0, {self.problem.horizon})")
+        return tt
+
+    def stage(self, x: ArrayLike, u: ArrayLike, t: ArrayLike = 0) -> FloatArray:
+        """``c_t(x, u)``; ``t`` an int or an int array broadcasting against the leading dimensions."""
+        p = self.problem
+        xa = np.asarray(x, dtype=np.float64)
+        ua = np.asarray(u, dtype=np.float64)
+        tt = self._t(t)
+        Q, P, R = p.Q[tt], p.P[tt], p.R[tt]
+        quad = 0.5 * np.einsum("...i,...ij,...j->...", xa, Q, xa) + np.einsum("...i,...ij,...j->...", xa, P, ua)
+        quad = quad + 0.5 * np.einsum("...i,...ij,...j->...", ua, R, ua)
+        lin = np.einsum("...i,...i->...", xa, p.gx[tt]) + np.einsum("...i,...i->...", ua, p.gu[tt])
+        return np.asarray(quad + lin + p.const[tt], dtype=np.float64)
+
+    def terminal(self, x: ArrayLike) -> FloatArray:
+        """``c_T(x)``."""
+        return self.problem.terminal_cost(x)
+
+    def stage_derivatives(
+        self, X: ArrayLike, U: ArrayLike
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``l_x = Q x + P u + g_x``, ``l_u = Pᵀx + R u + g_u``, ``l_xx = Q``, ``l_ux = Pᵀ``, ``l_uu = R``."""
+        p = self.problem
+        Xa = np.asarray(X, dtype=np.float64)
+        Ua = np.asarray(U, dtype=np.float64)
+        T = Xa.shape[0]
+        if Xa.ndim != 2 or Ua.shape != (T, self.k) or Xa.shape[1] != self.n or self.t0 + T > p.horizon:
+            raise InvalidArgumentError(
+                "X, U", f"expected (T, {self.n}) and (T, {self.k}) with t0 + T <= {p.horizon}, got "
+                f"{Xa.shape}, {Ua.shape}"
+            )
+        sl = slice(self.t0, self.t0 + T)
+        Q, P, R = p.Q[sl], p.P[sl], p.R[sl]
+        lx = np.einsum("tij,tj->ti", Q, Xa) + np.einsum("tij,tj->ti", P, Ua) + p.gx[sl]
+        lu = np.einsum("tji,tj->ti", P, Xa) + np.einsum("tij,tj->ti", R, Ua) + p.gu[sl]
+        return lx, lu, np.array(Q), np.ascontiguousarray(np.swapaxes(P, 1, 2)), np.array(R)
+
+    def terminal_derivatives(self, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``Q_f x + g_f``, ``Q_f``."""
+        xa = np.asarray(x, dtype=np.float64)
+        return self.problem.Qf @ xa + self.problem.gf, np.array(self.problem.Qf)
+
+    def __repr__(self) -> str:
+        return f"LQCost(n={self.n}, k={self.k}, T={self.problem.horizon}, t0={self.t0})"
 
 
 def swingup_cost() -> QuadraticCost:

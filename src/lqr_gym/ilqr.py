@@ -51,7 +51,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym import fast_ilqr
 from lqr_gym.boxqp import control_solver as make_control_solver
-from lqr_gym.costs import Cost, QuadraticCost
+from lqr_gym.costs import Cost, LQCost, QuadraticCost
+from lqr_gym.dynamics.affine import AffineModel
 from lqr_gym.dynamics.base import DynamicsModel
 from lqr_gym.dynamics.kernels import model_step
 from lqr_gym.dynamics.rollout import simulate
@@ -83,6 +84,7 @@ __all__ = [
     "linearized_problem",
     "lq_approximation",
     "lq_backward_pass",
+    "lq_model_and_cost",
     "policy_rollout",
     "psd_projection",
     "quadratize_cost",
@@ -1054,6 +1056,32 @@ def linearized_problem(
         A0, B0, lxx, luu, horizon=T, P=lxu, gx=gx, gu=gu, const=const, offset=offset, Qf=lfxx, gf=gf,
         constf=float(constf), x0_mean=x0_mean, x0_cov=x0_cov, cost_form="half",
     )
+
+
+def lq_model_and_cost(problem: LQProblem, t0: int = 0) -> tuple[AffineModel, LQCost]:
+    """An :class:`~lqr_gym.problems.LQProblem` as ``(model, cost)`` for :func:`ilqr` / :func:`ddp`.
+
+    ``x' = Ax + Bu + c`` (:class:`~lqr_gym.dynamics.AffineModel`) and the problem's own half-form cost
+    (:class:`~lqr_gym.costs.LQCost`). On it one iLQR iteration is the exact LQR solve (the LQ subproblem is
+    the problem), so the plan's affine law ``u_t = K_t x_t + (U_t + k_t − K_t X_t)`` reproduces
+    :func:`lqr_gym.solvers.solve_lqr`'s gains; process noise changes the expected cost (certainty
+    equivalence), not the gains, so evaluate that law with :func:`lqr_gym.solvers.evaluate_linear_policy`
+    and :func:`lqr_gym.solvers.expected_cost` for the cost of the evaluation protocol.
+
+    Raises
+    ------
+    InvalidArgumentError
+        For time-varying dynamics (a :class:`~lqr_gym.dynamics.DynamicsModel` step has no time argument).
+    """
+    if not isinstance(problem, LQProblem):
+        raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+    A, B, c = problem.A, problem.B, problem.c
+    if not (np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0])):
+        raise InvalidArgumentError(
+            "problem", "iLQR/DDP models are time-invariant (step(x, u) has no t): the dynamics A_t, B_t, c_t "
+            "of this problem vary in time; use solve_lqr, which handles them exactly"
+        )
+    return AffineModel(A[0], B[0], c[0]), LQCost(problem, t0)
 
 
 # --------------------------------------------------------------------------- initial guesses
