@@ -81,8 +81,14 @@ class DynamicsModel(ABC):
 
     def _kernel_step(self, kind: int, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """:meth:`step` of a built-in model through its compiled kernel, any batch shape."""
-        from lqr_gym.dynamics.kernels import step_many
+        from lqr_gym.dynamics.kernels import model_step, step_many
 
+        if (type(x) is np.ndarray and type(u) is np.ndarray and x.shape == (self.n,) and u.shape == (self.k,)
+                and x.dtype == np.float64 and u.dtype == np.float64 and x.flags.c_contiguous
+                and u.flags.c_contiguous):  # one state (an env step): no batch handling
+            out1 = np.empty(self.n)
+            model_step(kind, x, u, self._kernel_params(), out1)
+            return out1
         xa, ua = self._xu(x, u)
         lead = xa.shape[:-1]
         X = np.ascontiguousarray(xa.reshape(-1, self.n))
