@@ -9,9 +9,9 @@ calls when the model has a compiled kernel (:meth:`DynamicsModel.kernel`) and th
   derivatives (``l_x = 2Qd``, ``l_u = 2Ru``, ``l_xx = 2Q``, ``l_uu = 2R``, ``d`` with the angles wrapped), the
   notes' state/control damping, and the backward pass :func:`lqr_gym.riccati_kernel.sweep` (the compiled
   engine of :func:`lqr_gym.solvers.backward_pass`);
-* :func:`line_search` — step 5: the closed-loop rollouts of the step sizes, largest first, each costed and
-  judged on the ratio of actual to expected improvement (Tassa, Erez & Todorov 2012), stopping at the first
-  acceptable one.
+* :func:`line_search` — step 5: the closed-loop rollouts of the step sizes (by the one rollout kernel,
+  :func:`lqr_gym.dynamics.kernels.rollout_many`), largest first, each costed and judged on the ratio of actual
+  to expected improvement (Tassa, Erez & Todorov 2012), stopping at the first acceptable one.
 
 Every other case goes through the general Python functions (:func:`lqr_gym.ilqr.lq_approximation`,
 :func:`lqr_gym.ilqr.lq_backward_pass`, :func:`lqr_gym.ilqr.line_search`); ``tests/test_ilqr.py`` checks
@@ -26,7 +26,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from lqr_gym.dynamics.kernels import model_jacobian, model_step
+from lqr_gym.dynamics.kernels import model_jacobian, rollout_many
 from lqr_gym.riccati_kernel import MINIMISE, sweep
 
 __all__ = ["backward", "line_search", "trajectory_cost"]
@@ -161,21 +161,29 @@ def line_search(kind: int, p: FloatArray, x0: FloatArray, X: FloatArray, U: Floa
     ``[cost, expected, actual, ratio]``. Acceptance as :func:`lqr_gym.ilqr.line_search`."""
     T, k = U.shape
     n = X.shape[1]
+    # u_t = K_t x_t + b_t(α) with b_t(α) = ū_t + α k_t − K_t x̄_t, simulated by the one rollout kernel
+    KT = np.empty((T, n, k))
+    base = np.empty((T, k))
+    for t in range(T):
+        for r in range(k):
+            v = U[t, r]
+            for a in range(n):
+                KT[t, a, r] = Kt[t, r, a]
+                v -= Kt[t, r, a] * X[t, a]
+            base[t, r] = v
+    x0b = np.empty((1, n))
+    x0b[0] = x0
+    b = np.empty((T, 1, k))
+    Xs = np.empty((T + 1, 1, n))
+    Us = np.empty((T, 1, k))
     for j in range(alphas.shape[0]):
         alpha = alphas[j]
-        for a in range(n):
-            Xn[0, a] = x0[a]
         for t in range(T):
             for r in range(k):
-                v = U[t, r] + alpha * Kt[t, r, n]
-                for a in range(n):
-                    v += Kt[t, r, a] * (Xn[t, a] - X[t, a])
-                if v < lo[r]:
-                    v = lo[r]
-                elif v > hi[r]:
-                    v = hi[r]
-                Un[t, r] = v
-            model_step(kind, Xn[t], Un[t], p, Xn[t + 1])
+                b[t, 0, r] = base[t, r] + alpha * Kt[t, r, n]
+        rollout_many(kind, p, x0b, KT, b, lo, hi, Xs, Us)
+        Xn[:] = Xs[:, 0]
+        Un[:] = Us[:, 0]
         Jn = trajectory_cost(Xn, Un, Q, R, Qf, goal, wrap)
         exp = -(alpha * dJ1 + 0.5 * alpha * alpha * dJ2)
         act = J - Jn
