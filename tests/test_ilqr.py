@@ -348,12 +348,30 @@ def test_iteration_log(swingup_solution: ilqr_module.ILQRResult, capsys: pytest.
     assert "iter" in out and "alpha" in out
 
 
-def test_float_and_batched_line_searches_agree(monkeypatch: pytest.MonkeyPatch) -> None:
-    model, cost = PendulumModel(), swingup_cost()
+@pytest.mark.parametrize("variant", ["pendulum", "control_reg", "damping", "cartpole"])
+def test_compiled_and_plain_python_rollouts_give_the_same_solve(monkeypatch: pytest.MonkeyPatch,
+                                                                 variant: str) -> None:
+    """The compiled iteration (fast_ilqr: kernels + QuadraticCost) against the general Python path."""
+    kw: dict[str, object] = {"lower": -3, "upper": 3, "max_iter": 15}
+    model: DynamicsModel = PendulumModel()
+    plain: DynamicsModel = PendulumModel()
+    cost = swingup_cost()
+    x0 = X0_SWINGUP
     U0 = np.full((100, 1), 1.0)
-    a = ilqr(model, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
-    monkeypatch.setattr(ilqr_module, "float_step", lambda model: None)
-    b = ilqr(model, cost, X0_SWINGUP, U0, lower=-3, upper=3, max_iter=15)
+    if variant == "control_reg":
+        kw.update(regularization="control", mu_init=1e-3)
+    elif variant == "damping":
+        kw.update(state_damping=0.1, control_damping=0.05)
+    elif variant == "cartpole":
+        model, plain = CartPoleModel(), CartPoleModel()
+        cost = QuadraticCost(np.diag([1.0, 0.1, 5.0, 0.1]), [[0.01]], np.diag([10.0, 1.0, 50.0, 1.0]), wrap=(2,))
+        x0 = np.array([0.0, 0.0, np.pi, 0.0])
+        U0 = np.full((60, 1), 2.0)
+        kw.update(lower=-10, upper=10)
+    a = ilqr(model, cost, x0, U0, **kw)  # type: ignore[arg-type]
+    monkeypatch.setattr(plain, "kernel", lambda: None)
+    assert plain.kernel() is None
+    b = ilqr(plain, cost, x0, U0, **kw)  # type: ignore[arg-type]
     assert b.iterations == a.iterations
     assert b.cost == pytest.approx(a.cost, rel=1e-9)
     np.testing.assert_allclose(b.U, a.U, atol=1e-7)
@@ -449,33 +467,26 @@ def test_nan_from_user_dynamics_is_a_clear_error() -> None:
     assert exc.value.argument == "model" and "t=3" in str(exc.value)
 
 
-def test_float_step_matches_the_models() -> None:
+def test_float_step_is_the_models_own_step() -> None:
+    """float_step (kept for callers stepping one state on floats) is model.step, for any model."""
     rng = np.random.default_rng(1)
     models: list[DynamicsModel] = [
         PendulumModel(), PendulumModel(g=9.81, l=0.7, m=1.3, dt=0.02, friction=0.3),
         CartPoleModel(), CartPoleModel(m_cart=2.0, m_pole=0.3, half_length=0.8, g=9.81, dt=0.01),
+        FunctionDynamics(lambda x, u: 0.9 * x + u[0], 2, 1, 0.1),
     ]
-    for model in models:
-        fstep = float_step(model)
-        assert fstep is not None
-        X = rng.uniform(-7, 7, size=(50, model.n))
-        U = rng.uniform(-10, 10, size=(50, model.k))
-        ref = model.step(X, U)
-        got = np.array([fstep(X[i].tolist(), U[i].tolist()) for i in range(50)])
-        np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-13)
 
-    class Heavier(PendulumModel):  # a subclass may change the physics: no float step
+    class Heavier(PendulumModel):
         def step(self, x, u):  # type: ignore[no-untyped-def]
             return super().step(x, 2 * np.asarray(u))
 
-    assert float_step(Heavier()) is None
-
-    class WrongFloat(PendulumModel):
-        def step_float(self, x: list[float], u: list[float]) -> list[float]:
-            return [0.0, 0.0]
-
-    assert float_step(WrongFloat()) is None  # disagrees with step(): refused
-    assert float_step(FunctionDynamics(lambda x, u: x, 2, 1, 0.1)) is None
+    models.append(Heavier())
+    for model in models:
+        fstep = float_step(model)
+        X = rng.uniform(-7, 7, size=(20, model.n))
+        U = rng.uniform(-10, 10, size=(20, model.k))
+        got = np.array([fstep(X[i].tolist(), U[i].tolist()) for i in range(20)])
+        np.testing.assert_allclose(got, model.step(X, U), rtol=1e-14, atol=1e-14)
 
 
 def test_hessian_fixes() -> None:
@@ -796,3 +807,34 @@ def test_indefinite_cost_hessians(fix: str) -> None:
     assert np.isfinite(res.X).all() and res.cost < res.initial_cost
     assert np.all(np.diff(res.costs) <= 1e-12 * np.abs(res.costs[:-1]))
     assert abs(math.cos(res.X[-1, 0]) - 1.0) < 1e-2  # (nearly) upright at the end
+
+
+@pytest.mark.parametrize("kind", ["regulator", "affine_noise_cross", "terminal"])
+def test_ilqr_and_ddp_on_an_lq_problem_reproduce_lqr(kind: str) -> None:
+    """Solver side of issue #10 item 5: one iLQR iteration on an LQProblem is the exact LQR solve."""
+    from lqr_gym.ilqr import lq_model_and_cost
+    from lqr_gym.solvers import evaluate_linear_policy, expected_cost
+
+    rng = np.random.default_rng(5)
+    A = np.array([[1.0125, 0.05], [0.5, 1.0]])
+    B = np.array([[0.00125], [0.05]])
+    kw: dict[str, object] = {"x0_mean": [0.3, -0.2], "x0_cov": 0.01 * np.eye(2)}
+    if kind == "affine_noise_cross":
+        kw.update(P=[[0.01], [0.0]], gx=rng.normal(size=2), gu=[0.1], const=2.0, offset=[0.01, -0.02],
+                  noise_cov=1e-4 * np.eye(2), Qf=np.eye(2), gf=[0.5, 0.0], constf=1.0)
+    elif kind == "terminal":
+        kw.update(Qf=10 * np.eye(2))
+    problem = LQProblem.create(A, B, np.diag([1.0, 0.1]), [[0.01]], horizon=60, **kw)  # type: ignore[arg-type]
+    ref = solve_lqr(problem)
+    model, cost = lq_model_and_cost(problem)
+    for solver in (ilqr, ddp):
+        res = solver(model, cost, problem.x0_mean, horizon=60)
+        K = res.K
+        k = res.U + res.k - np.einsum("tij,tj->ti", res.K, res.X[:-1])
+        assert np.abs(K - ref.K).max() <= 1e-9 * max(1.0, np.abs(ref.K).max())
+        assert np.abs(k - ref.k).max() <= 1e-9 * max(1.0, np.abs(ref.k).max())
+        J = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+        assert J == pytest.approx(expected_cost(problem, ref), rel=1e-9)
+    tv = LQProblem.create(np.stack([A, 1.01 * A]), B, np.eye(2), [[1.0]])
+    with pytest.raises(InvalidArgumentError, match="time-invariant"):
+        lq_model_and_cost(tv)

@@ -41,7 +41,6 @@ dynamic programming", ICRA 2014. D. H. Jacobson, D. Q. Mayne, *Differential Dyna
 from __future__ import annotations
 
 import math
-import operator
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -50,12 +49,16 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym import fast_ilqr
 from lqr_gym.boxqp import control_solver as make_control_solver
-from lqr_gym.costs import Cost, QuadraticCost
+from lqr_gym.costs import Cost, LQCost, QuadraticCost
+from lqr_gym.dynamics.affine import AffineModel
 from lqr_gym.dynamics.base import DynamicsModel
+from lqr_gym.dynamics.kernels import model_step
+from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
-from lqr_gym.solvers import BackwardPass, HessianCorrection, backward_pass
+from lqr_gym.solvers import BackwardPass, backward_pass
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = [
@@ -81,6 +84,7 @@ __all__ = [
     "linearized_problem",
     "lq_approximation",
     "lq_backward_pass",
+    "lq_model_and_cost",
     "policy_rollout",
     "psd_projection",
     "quadratize_cost",
@@ -459,8 +463,8 @@ def closed_loop_rollout(
     """Simulate the true model under ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for every ``α`` at once.
 
     Notes §2.4 step 5. The policy is rewritten ``K_t x_t + b_t(α)`` with ``b_t(α) = ū_t + α k_t − K_t x̄_t``
-    precomputed for all ``t`` and ``α``, so each time step costs two small products, the clip and one
-    batched ``model.step``.
+    and simulated by the package's one rollout, :func:`lqr_gym.dynamics.rollout.simulate` (compiled for
+    the built-in models), one batch entry per ``α``.
 
     Returns
     -------
@@ -473,22 +477,20 @@ def closed_loop_rollout(
     n = X.shape[1]
     a = np.asarray(alphas, dtype=np.float64)
     na = a.shape[0]
-    # b[t, α] = ū_t − K_t x̄_t + α k_t
-    base = U - np.einsum("tij,tj->ti", K, X[:-1])
+    base = U - np.matmul(K, X[:-1, :, None])[:, :, 0]  # b[t, α] = ū_t − K_t x̄_t + α k_t
     b = base[:, None, :] + a[None, :, None] * kff[:, None, :]
     KT = np.ascontiguousarray(np.swapaxes(K, 1, 2))
+    x0s = np.broadcast_to(x0, (na, n))
     try:
-        return _rollout(model, x0, KT, b, lower, upper, n)
+        return simulate(model, x0s, KT, b, lower, upper)
     except InvalidArgumentError:
-        if na == 1:
-            nan_x = np.full((T + 1, 1, n), np.nan)
-            nan_x[0] = x0
-            return nan_x, np.full((T, 1, k), np.nan)
+        pass
     Xs = np.full((T + 1, na, n), np.nan)
     Us = np.full((T, na, k), np.nan)
-    for j in range(na):
+    Xs[0] = x0
+    for j in range(na if na > 1 else 0):
         try:
-            Xj, Uj = _rollout(model, x0, KT, b[:, j : j + 1], lower, upper, n)
+            Xj, Uj = simulate(model, x0s[j : j + 1], KT, b[:, j : j + 1], lower, upper)
         except InvalidArgumentError:
             continue
         Xs[:, j] = Xj[:, 0]
@@ -496,102 +498,37 @@ def closed_loop_rollout(
     return Xs, Us
 
 
-def _rollout(
-    model: DynamicsModel,
-    x0: FloatArray,
-    KT: FloatArray,
-    b: FloatArray,
-    lower: FloatArray | None,
-    upper: FloatArray | None,
-    n: int,
-) -> tuple[FloatArray, FloatArray]:
-    T, na, k = b.shape
-    x = np.broadcast_to(x0, (na, n)).copy()
-    Xs = np.empty((T + 1, na, n))
-    Us = np.empty((T, na, k))
-    Xs[0] = x
-    KTl = list(KT)
-    bl = list(b)
-    step = model.step
-    for t in range(T):
-        u = x.dot(KTl[t])
-        u += bl[t]
-        if lower is not None and upper is not None:
-            np.minimum(u, upper, out=u)
-            np.maximum(u, lower, out=u)
-        Us[t] = u
-        x = step(x, u)
-        Xs[t + 1] = x
-    return Xs, Us
-
-
-# --------------------------------------------------------------------------- pure-float rollouts
 FloatStep = Callable[[list[float], list[float]], list[float]]
-"""``(x, u) -> x'`` on Python lists of floats: one state, no validation (the rollout's inner loop)."""
+"""``(x, u) -> x'`` on Python lists of floats for one state."""
 
 
-def float_step(model: DynamicsModel) -> FloatStep | None:
-    """A pure-Python-float version of ``model.step`` for one state, or ``None`` (use the batched NumPy path).
+def float_step(model: DynamicsModel) -> FloatStep:
+    """``model.step`` for one state on lists of floats (kept for callers that step one state at a time).
 
-    At ``T = 100`` a rollout is 100 *sequential* steps, and for small ``n`` a NumPy call costs more in
-    overhead than the arithmetic: on floats a pendulum step takes ≈0.5 µs against ≈40 µs through
-    ``model.step``'s validated, broadcasting path. A model opts in by providing ``step_float(x, u)`` (lists
-    of floats in and out), as :class:`~lqr_gym.dynamics.PendulumModel` and
-    :class:`~lqr_gym.dynamics.CartPoleModel` do. The float step is checked against ``model.step`` at a
-    few random points (relative error ≤ 1e-9) and rejected otherwise, so a subclass that changes the
-    physics but not ``step_float`` can never silently disagree with its model.
+    The dynamics are those of ``model.step`` itself (for the built-in models, their compiled kernel), so
+    it can never disagree with the model. Rollouts do not need it: :func:`closed_loop_rollout` and
+    :func:`policy_rollout` go through :func:`lqr_gym.dynamics.rollout.simulate`.
     """
-    own = getattr(model, "step_float", None)
-    if not callable(own):
-        return None
-    fn: FloatStep = own
-    rng = np.random.default_rng(12345)
-    xs = rng.uniform(-4.0, 4.0, size=(3, model.n))
-    us = rng.uniform(-3.0, 3.0, size=(3, model.k))
-    try:
-        ref = np.asarray(model.step(xs, us), dtype=np.float64)
-        got = np.array([fn(xs[i].tolist(), us[i].tolist()) for i in range(3)], dtype=np.float64)
-    except Exception:  # a float step that cannot even run is simply not used
-        return None
-    if got.shape != ref.shape or not np.allclose(got, ref, rtol=1e-9, atol=1e-12):
-        return None
-    return fn
+    kernel = model.kernel()
+    if kernel is not None:  # the compiled kernel on one state, without step()'s batch handling
+        kind, params = kernel  # the model's parameters now: a model mutated later needs a new float_step
+        n = model.n
 
+        def kstep(x: list[float], u: list[float]) -> list[float]:
+            out = np.empty(n)
+            model_step(kind, np.array(x, dtype=np.float64), np.array(u, dtype=np.float64), params, out)
+            res: list[float] = out.tolist()
+            return res
 
-def _float_rollout(
-    fstep: FloatStep,
-    x0: list[float],
-    Kl: list[list[list[float]]],
-    bl: list[list[float]],
-    lo: list[float] | None,
-    hi: list[float] | None,
-) -> tuple[list[list[float]], list[list[float]]] | None:
-    """``u_t = clip(K_t x_t + b_t)``, ``x_{t+1} = f(x_t, u_t)`` on floats; ``None`` if the rollout breaks."""
-    mul = operator.mul
-    xs = [x0]
-    us: list[list[float]] = []
-    x = x0
-    try:
-        if len(bl[0]) == 1:  # k = 1: the common case, without the inner loops over control dimensions
-            lo1 = -math.inf if lo is None else lo[0]
-            hi1 = math.inf if hi is None else hi[0]
-            for (K1,), (b1,) in zip(Kl, bl, strict=True):
-                v = b1 + sum(map(mul, K1, x))
-                ul = [lo1 if v < lo1 else (hi1 if v > hi1 else v)]
-                us.append(ul)
-                x = fstep(x, ul)
-                xs.append(x)
-            return xs, us
-        for Kt, bt in zip(Kl, bl, strict=True):
-            u = [bi + sum(map(mul, Ki, x)) for Ki, bi in zip(Kt, bt, strict=True)]
-            if lo is not None and hi is not None:
-                u = [l if ui < l else (h if ui > h else ui) for ui, l, h in zip(u, lo, hi, strict=True)]
-            us.append(u)
-            x = fstep(x, u)
-            xs.append(x)
-    except (ValueError, OverflowError, ZeroDivisionError):  # math.sin(inf) etc.: a diverged rollout
-        return None
-    return xs, us
+        return kstep
+    step = model.step
+
+    def fstep(x: list[float], u: list[float]) -> list[float]:
+        out: list[float] = np.asarray(step(np.array(x, dtype=np.float64), np.array(u, dtype=np.float64)),
+                                      dtype=np.float64).tolist()
+        return out
+
+    return fstep
 
 
 def policy_rollout(
@@ -608,17 +545,10 @@ def policy_rollout(
 
     The usual warm start when the initial state changes (a new episode, a receding-horizon replan):
     the *closed-loop* controls of the old plan stay near its trajectory where its open-loop controls
-    would drift off. Uses the pure-float step when the model has one. Returns ``X (T+1, n)``, ``U (T, k)``.
+    would drift off. :func:`closed_loop_rollout` with ``α = 1``. Returns ``X (T+1, n)``, ``U (T, k)``.
     """
     x = as_finite_array("x0", x0, ndim=1)
     kf = np.zeros_like(U) if kff is None else kff
-    fstep = float_step(model)
-    if fstep is not None:
-        base = U + kf - np.einsum("tij,tj->ti", K, X[:-1])
-        out = _float_rollout(fstep, x.tolist(), K.tolist(), base.tolist(),
-                             None if lower is None else lower.tolist(), None if upper is None else upper.tolist())
-        if out is not None:
-            return np.array(out[0], dtype=np.float64), np.array(out[1], dtype=np.float64)
     Xs, Us = closed_loop_rollout(model, x, X, U, K, kf, (1.0,), lower, upper)
     return Xs[:, 0], Us[:, 0]
 
@@ -649,16 +579,14 @@ def line_search(
     lower: FloatArray | None = None,
     upper: FloatArray | None = None,
     t0: int = 0,
-    fstep: FloatStep | None = None,
 ) -> tuple[_Step | None, int]:
     """Backtracking line search on the ratio of actual to expected improvement (Tassa et al. 2012).
 
     For ``α = α₀ > α₁ > ...`` (``options.alphas``) the closed loop ``u_t = ū_t + α k_t + K_t(x_t − x̄_t)`` is
     simulated on the true model; the first ``α`` with ``c1 ≤ z ≤ c2``,
     ``z = (J − J(α)) / (−(α ΔJ₁ + ½ α² ΔJ₂))``, is accepted. A non-finite rollout has ``J(α) = +∞`` and is
-    rejected, so a NaN trajectory is never returned. With a float step (:func:`float_step`) candidates are
-    simulated one at a time and the search stops at the first acceptable one; otherwise all candidates
-    go through ONE batched rollout (:func:`closed_loop_rollout`) — the same answer either way.
+    rejected, so a NaN trajectory is never returned. All candidates go through ONE batched rollout
+    (:func:`closed_loop_rollout`) and one batched cost evaluation: the result of a sequential search.
 
     Returns
     -------
@@ -666,40 +594,24 @@ def line_search(
         The accepted step (``None`` if none) and the number of candidate rollouts simulated.
     """
     alphas = options.alphas
-
-    def judge(alpha: float, Jn: float) -> tuple[bool, float, float, float]:
-        exp = expected_improvement(dJ1, dJ2, alpha)
-        act = J - Jn
-        if not math.isfinite(act):
-            return False, exp, act, math.nan
-        z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
-        return options.c1 <= z <= options.c2, exp, act, z
-
-    if fstep is None:
-        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, alphas, lower, upper)
-        Js = trajectory_cost(cost, Xs, Us, t0)
-        for j, alpha in enumerate(alphas):
-            ok, exp, act, z = judge(alpha, float(Js[j]))
-            if ok:
-                return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
-                             float(Js[j]), exp, act, z), len(alphas)
-        return None, len(alphas)
-    base = U - np.einsum("tij,tj->ti", K, X[:-1])  # b_t(α) = ū_t − K_t x̄_t + α k_t
-    Kl = K.tolist()
-    lo_l = None if lower is None else lower.tolist()
-    hi_l = None if upper is None else upper.tolist()
-    x0_l = x0.tolist()
-    for j, alpha in enumerate(alphas):
-        out = _float_rollout(fstep, x0_l, Kl, (base + alpha * kff).tolist(), lo_l, hi_l)
-        if out is None:
+    done = 0
+    # the full step first (accepted in most iterations), then every smaller candidate in one batch
+    for batch in (alphas[:1], alphas[1:]):
+        if not batch:
             continue
-        Xa = np.array(out[0], dtype=np.float64)
-        Ua = np.array(out[1], dtype=np.float64)
-        Jn = float(trajectory_cost(cost, Xa[:, None], Ua[:, None], t0)[0])
-        ok, exp, act, z = judge(alpha, Jn)
-        if ok:
-            return _Step(alpha, Xa, Ua, Jn, exp, act, z), j + 1
-    return None, len(alphas)
+        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, batch, lower, upper)
+        Js = trajectory_cost(cost, Xs, Us, t0)
+        done += len(batch)
+        for j, alpha in enumerate(batch):
+            exp = expected_improvement(dJ1, dJ2, alpha)
+            act = J - float(Js[j])
+            if not math.isfinite(act):
+                continue
+            z = act / exp if exp > 0.0 else (1.0 if act > 0.0 else -1.0)
+            if options.c1 <= z <= options.c2:
+                return _Step(alpha, np.ascontiguousarray(Xs[:, j]), np.ascontiguousarray(Us[:, j]),
+                             float(Js[j]), exp, act, z), done
+    return None, done
 
 
 # --------------------------------------------------------------------------- the driver
@@ -736,29 +648,17 @@ def _check_inputs(
     return x, U
 
 
-def _nominal_rollout(
-    model: DynamicsModel, x0: FloatArray, U: FloatArray, fstep: FloatStep | None = None
-) -> FloatArray:
+def _nominal_rollout(model: DynamicsModel, x0: FloatArray, U: FloatArray) -> FloatArray:
     """Open-loop rollout of the initial guess; a non-finite state is the user's dynamics' fault."""
-    T, n = U.shape[0], x0.shape[0]
-    if fstep is not None:
-        out = _float_rollout(fstep, x0.tolist(), np.zeros((T, U.shape[1], n)).tolist(), U.tolist(), None, None)
-        if out is not None:
-            X = np.array(out[0], dtype=np.float64)
-            if np.isfinite(X).all():
-                return X
-    X = np.empty((T + 1, n))
-    X[0] = x0
-    x = x0[None]
-    for t in range(T):
-        x = model.step(x, U[t][None])
-        X[t + 1] = x[0]
-        if not np.isfinite(x).all():
-            raise InvalidArgumentError(
-                "model",
-                f"the dynamics returned a non-finite state at t={t} from finite x={X[t].tolist()}, "
-                f"u={U[t].tolist()}",
-            )
+    Xs, _ = simulate(model, x0[None], None, U[:, None])  # a model's own refusal propagates, naming t
+    X = Xs[:, 0]
+    finite = np.isfinite(X).all(axis=1)
+    if not finite.all():
+        t = int(np.argmin(finite)) - 1
+        raise InvalidArgumentError(
+            "model", f"the dynamics returned a non-finite state (NaN or inf) at t={t} from finite "
+            f"x={X[t].tolist()}, u={U[t].tolist()}"
+        )
     return X
 
 
@@ -821,12 +721,12 @@ def ilqr(
     if lo is not None and hi is not None:
         U = np.clip(U, lo, hi)
     t_start = time.perf_counter()
-    fstep = float_step(model)
-    X = _nominal_rollout(model, x, U, fstep)
-    J = float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
+    X = _nominal_rollout(model, x, U)
+    fast = _FastPath.of(model, cost, opts, lo, hi)
+    J = fast.cost(X, U) if fast is not None else float(trajectory_cost(cost, X[:, None], U[:, None], t0)[0])
     if not math.isfinite(J):
         raise InvalidArgumentError("cost", f"the initial guess has a non-finite cost ({J})")
-    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start, fstep)
+    return _optimise(model, cost, x, X, U, J, lo, hi, opts, t0, t_start, fast)
 
 
 def ddp(
@@ -886,18 +786,6 @@ def lq_approximation(
     return LQApproximation(A, B, lx, lu, lxx, lxu, luu, lfx, lfxx, F)
 
 
-def _ddp_correction(F: FloatArray) -> HessianCorrection:
-    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
-    T, n, m, _ = F.shape
-    Fl = list(F.reshape(T, n, m * m))
-
-    def correction(t: int, grad_next: FloatArray) -> FloatArray:
-        out: FloatArray = grad_next.dot(Fl[t]).reshape(m, m)
-        return out
-
-    return correction
-
-
 def lq_backward_pass(
     approx: LQApproximation,
     U: FloatArray,
@@ -917,19 +805,99 @@ def lq_backward_pass(
     """
     opts = options if options is not None else ILQROptions()
     T, n = approx.lx.shape
+    k = U.shape[1]
     reg_u = mu if opts.regularization == "control" else 0.0
-    if lower is not None and upper is not None:
-        solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)
-    else:
-        solver = make_control_solver(None, None, reg=reg_u)
-    correction = None if approx.F is None else _ddp_correction(approx.F)
+    bounded = lower is not None and upper is not None
+    solver = None
+    if bounded and k > 1:  # the projected-Newton box QP (the compiled pass clamps k = 1 itself)
+        solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)  # type: ignore[operator]
     return backward_pass(
         approx.A, approx.B, np.zeros((T, n)), approx.lxx, approx.lxu, approx.luu, approx.lx, approx.lu,
         np.zeros(T), None, approx.lfxx, approx.lfx, 0.0,
         mu=mu if opts.regularization == "state" else 0.0,
         control_solver=solver,
-        hessian_correction=correction,
+        lower=(lower - U) if bounded and solver is None else None,  # type: ignore[operator]
+        upper=(upper - U) if bounded and solver is None else None,  # type: ignore[operator]
+        control_reg=reg_u if solver is None else 0.0,
+        second_order=approx.F,
     )
+
+
+class _FastPath:
+    """The compiled iteration (:mod:`lqr_gym.fast_ilqr`) for a built-in model with a QuadraticCost."""
+
+    def __init__(self, kind: int, params: FloatArray, cost: QuadraticCost, opts: ILQROptions,
+                 lo: FloatArray | None, hi: FloatArray | None, k: int) -> None:
+        self.kind, self.params, self.opts = kind, params, opts
+        self.Q, self.R, self.Qf = (np.ascontiguousarray(a, dtype=np.float64) for a in (cost.Q, cost.R, cost.Qf))
+        self.goal = np.ascontiguousarray(cost.x_goal, dtype=np.float64)
+        self.wrap = np.zeros(cost.n)
+        self.wrap[list(cost.wrap)] = 1.0
+        self.bounded = lo is not None and hi is not None
+        self.lo = np.full(k, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
+        self.hi = np.full(k, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
+        self.alphas = np.asarray(opts.alphas, dtype=np.float64)
+        self.c1, self.c2 = float(opts.c1), float(opts.c2)
+        self.state_damping, self.control_damping = float(opts.state_damping), float(opts.control_damping)
+        self.grad_norm = math.nan
+
+    @classmethod
+    def of(cls, model: DynamicsModel, cost: Cost, opts: ILQROptions, lo: FloatArray | None,
+           hi: FloatArray | None) -> _FastPath | None:
+        """The fast path when it computes exactly what the general one does, else ``None``."""
+        kernel = model.kernel()
+        if kernel is None or opts.second_order or not isinstance(cost, QuadraticCost):
+            return None
+        for name in ("stage", "terminal", "stage_derivatives", "terminal_derivatives", "difference"):
+            if getattr(type(cost), name) is not getattr(QuadraticCost, name):  # a subclass changed the cost
+                return None
+        if lo is not None and model.k > 1:  # the box QP of k > 1 runs in Python
+            return None
+        return cls(kernel[0], kernel[1], cost, opts, lo, hi, model.k)
+
+    def backward(self, X: FloatArray, U: FloatArray, mu: float) -> BackwardPass:
+        T, k = U.shape
+        m = X.shape[1] + 1
+        Kt = np.zeros((T, k, m))
+        Vt = np.zeros((T + 1, m, m))
+        Ht = np.zeros((T, m + k, m + k))
+        o = self.opts
+        state_mu = mu if o.regularization == "state" else 0.0
+        control_mu = mu if o.regularization == "control" else 0.0
+        stats = np.empty(3)
+        bad = fast_ilqr.backward(self.kind, self.params, X, U, self.Q, self.R, self.Qf, self.goal, self.wrap,
+                                 self.state_damping, self.control_damping, float(state_mu), float(control_mu),
+                                 self.lo, self.hi, self.bounded, Kt, Vt, Ht, stats)
+        if bad >= 0:
+            return BackwardPass(Kt=np.zeros_like(Kt), Vt=np.zeros_like(Vt), Quu=np.zeros((T, k, k)), dJ1=0.0,
+                                dJ2=0.0, failed_at=int(bad))
+        self.grad_norm = float(stats[2])
+        return BackwardPass(Kt=Kt, Vt=Vt, Quu=Ht[:, m:, m:], dJ1=float(stats[0]), dJ2=float(stats[1]))
+
+    def cost(self, X: FloatArray, U: FloatArray) -> float:
+        """The trajectory cost (``+inf`` if not finite), compiled."""
+        return float(fast_ilqr.trajectory_cost(X, U, self.Q, self.R, self.Qf, self.goal, self.wrap))
+
+    def line_search(self, x0: FloatArray, X: FloatArray, U: FloatArray, J: float, bp: BackwardPass) -> _Step | None:
+        Xn = np.empty_like(X)
+        Un = np.empty_like(U)
+        out = np.empty(4)
+        j = fast_ilqr.line_search(self.kind, self.params, x0, X, U, bp.Kt, J, bp.dJ1, bp.dJ2, self.alphas,
+                                  self.c1, self.c2, self.lo, self.hi, self.Q, self.R, self.Qf, self.goal,
+                                  self.wrap, Xn, Un, out)
+        if j < 0:
+            return None
+        return _Step(float(self.alphas[j]), Xn, Un, float(out[0]), float(out[1]), float(out[2]), float(out[3]))
+
+
+def _solve_lq(fast: _FastPath | None, approx: LQApproximation | None, X: FloatArray, U: FloatArray,
+              lo: FloatArray | None, hi: FloatArray | None, mu: float, opts: ILQROptions,
+              warm: FloatArray | None) -> BackwardPass:
+    """Step 4 with regularisation ``mu``: the compiled iteration's backward pass, or the general one."""
+    if fast is not None:
+        return fast.backward(X, U, mu)
+    assert approx is not None
+    return lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
 
 
 def _optimise(
@@ -944,7 +912,7 @@ def _optimise(
     opts: ILQROptions,
     t0: int,
     t_start: float,
-    fstep: FloatStep | None,
+    fast: _FastPath | None = None,
 ) -> ILQRResult:
     T, k = U.shape
     n = X.shape[1]
@@ -960,23 +928,23 @@ def _optimise(
     iteration = 0
     approx: LQApproximation | None = None
     while True:
-        if approx is None:  # the nominal moved (after a rejected step only μ changes)
+        if approx is None and fast is None:  # the nominal moved (after a rejected step only μ changes)
             approx = lq_approximation(model, cost, X, U, opts)  # steps 2-3
         # step 4: the backward pass, raising μ until every control QP has a positive-definite Hessian
         failures = 0
-        bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+        bp = _solve_lq(fast, approx, X, U, lo, hi, mu, opts, warm)
         while not bp.ok:
             failures += 1
             mu, delta = increase_mu(mu, delta, opts)
             if mu > opts.mu_max:
                 break
-            bp = lq_backward_pass(approx, U, lo, hi, mu, opts, warm)
+            bp = _solve_lq(fast, approx, X, U, lo, hi, mu, opts, warm)
         if not bp.ok:
             reason, converged, bp = "mu_max", False, None
             break
         kff = bp.Kt[:, :, n]
         warm = kff
-        gnorm = gradient_norm(kff, U)
+        gnorm = fast.grad_norm if fast is not None else gradient_norm(kff, U)
         if finishing:
             break
         if gnorm < opts.tol_grad:
@@ -986,8 +954,11 @@ def _optimise(
             reason, converged = "max_iter", False
             break
         # step 5: forward pass / line search
-        step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
-                              lo, hi, t0, fstep)
+        if fast is not None:
+            step = fast.line_search(x0, X, U, J, bp)
+        else:
+            step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
+                                  lo, hi, t0)
         mu_used = mu
         expected = actual = ratio = math.nan
         alpha = 0.0
@@ -1085,6 +1056,32 @@ def linearized_problem(
         A0, B0, lxx, luu, horizon=T, P=lxu, gx=gx, gu=gu, const=const, offset=offset, Qf=lfxx, gf=gf,
         constf=float(constf), x0_mean=x0_mean, x0_cov=x0_cov, cost_form="half",
     )
+
+
+def lq_model_and_cost(problem: LQProblem, t0: int = 0) -> tuple[AffineModel, LQCost]:
+    """An :class:`~lqr_gym.problems.LQProblem` as ``(model, cost)`` for :func:`ilqr` / :func:`ddp`.
+
+    ``x' = Ax + Bu + c`` (:class:`~lqr_gym.dynamics.AffineModel`) and the problem's own half-form cost
+    (:class:`~lqr_gym.costs.LQCost`). On it one iLQR iteration is the exact LQR solve (the LQ subproblem is
+    the problem), so the plan's affine law ``u_t = K_t x_t + (U_t + k_t − K_t X_t)`` reproduces
+    :func:`lqr_gym.solvers.solve_lqr`'s gains; process noise changes the expected cost (certainty
+    equivalence), not the gains, so evaluate that law with :func:`lqr_gym.solvers.evaluate_linear_policy`
+    and :func:`lqr_gym.solvers.expected_cost` for the cost of the evaluation protocol.
+
+    Raises
+    ------
+    InvalidArgumentError
+        For time-varying dynamics (a :class:`~lqr_gym.dynamics.DynamicsModel` step has no time argument).
+    """
+    if not isinstance(problem, LQProblem):
+        raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+    A, B, c = problem.A, problem.B, problem.c
+    if not (np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0])):
+        raise InvalidArgumentError(
+            "problem", "iLQR/DDP models are time-invariant (step(x, u) has no t): the dynamics A_t, B_t, c_t "
+            "of this problem vary in time; use solve_lqr, which handles them exactly"
+        )
+    return AffineModel(A[0], B[0], c[0]), LQCost(problem, t0)
 
 
 # --------------------------------------------------------------------------- initial guesses
