@@ -17,14 +17,24 @@ __all__ = ["add_parser", "describe", "run"]
 def describe(env_id: str) -> dict[str, Any]:
     """``n``, ``k`` and ``horizon`` of a registered task, read from a default instance.
 
-    For LQ tasks from ``env.unwrapped.problem``; otherwise from the spaces and ``env.unwrapped.horizon``.
+    For LQ tasks from ``env.unwrapped.problem``, with the env's units: ``J*`` (``optimal_cost``), the
+    half-width of the divergence region and the union bound on the optimal policy leaving it or clipping
+    (``exit_probability_bound``); otherwise from the spaces and ``env.unwrapped.horizon``.
     """
     env = gym.make(env_id)
     try:
         base = env.unwrapped
         problem = getattr(base, "problem", None)
         if isinstance(problem, LQProblem):
-            return {"n": problem.n, "k": problem.k, "horizon": problem.horizon}
+            region = getattr(base, "region", None)
+            bound = getattr(base, "exit_probability_bound", None)
+            j_star = getattr(base, "optimal_cost", None)
+            return {
+                "n": problem.n, "k": problem.k, "horizon": problem.horizon, "units": getattr(base, "units", None),
+                "J_star": None if j_star is None else float(j_star),
+                "region": None if region is None else float(max(region)),
+                "exit_probability_bound": None if bound is None else float(bound),
+            }
         obs_shape = getattr(env.observation_space, "shape", None) or (None,)
         act_shape = getattr(env.action_space, "shape", None) or (None,)
         n = obs_shape[0]
@@ -66,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
     table.add_column("k", justify="right")
     table.add_column("T", justify="right")
     table.add_column("optimum", no_wrap=True)
+    table.add_column("units", no_wrap=True)
+    table.add_column("J*", justify="right")
+    table.add_column("|obs| ≤", justify="right")
+    table.add_column("P(exit or clip) ≤", justify="right")
     if args.verbose:
         table.add_column("what")
 
@@ -74,7 +88,10 @@ def run(args: argparse.Namespace) -> int:
 
     for row in rows:
         optimum = "exact J*" if row["exact_optimum"] else "baseline"
-        cells = [row["id"], cell(row["n"]), cell(row["k"]), cell(row["horizon"]), optimum]
+        j_star, region, bound = row.get("J_star"), row.get("region"), row.get("exit_probability_bound")
+        cells = [row["id"], cell(row["n"]), cell(row["k"]), cell(row["horizon"]), optimum, cell(row.get("units")),
+                 "–" if j_star is None else f"{j_star:.4g}", "–" if region is None else f"{region:g}",
+                 "–" if bound is None else f"{bound:.1e}"]
         if "error" in row:
             cells[4] = f"[red]error[/red] ({row['error'][:40]})"
         if args.verbose:
@@ -82,7 +99,10 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(*cells)
     out = console()
     out.print(table)
-    out.print("exact J*: analytic optimum known (lqr-gym solve ENV); baseline: reference only", style="dim")
+    out.print("exact J*: analytic optimum known (lqr-gym solve ENV), in the env's units; baseline: reference only. "
+              "|obs| ≤: the divergence region (the observation Box); leaving it ends the episode with the optimal "
+              "cost-to-go as penalty. P(exit or clip): union bound on the optimal policy ever leaving it or "
+              "clipping, from its exact Gaussian state distribution", style="dim")
     if missing:
         out.print(f"{missing} catalogued task(s) not installed yet", style="dim")
     return 0
