@@ -14,8 +14,19 @@ from numpy.typing import NDArray
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 
 __all__ = [
+    "MAX_ALLOCATION_BYTES",
+    "MAX_HORIZON",
+    "MAX_NUM_ENVS",
+    "MIN_ACTION_BOUND",
+    "as_action_bound",
+    "as_bool",
     "as_finite_array",
+    "as_horizon",
     "as_int",
+    "as_num_envs",
+    "as_positive_float",
+    "as_scalar",
+    "check_allocation",
     "check_positive_definite",
     "check_psd",
     "symmetric_part",
@@ -139,3 +150,107 @@ def _refuse_dtype(name: str, dtype: np.dtype[Any]) -> None:
         raise ArgumentTypeError(name, "expected real numbers, got booleans")
     if dtype.kind not in "iufc":  # m/M: timedelta/datetime, O: objects, U/S/V: text and records
         raise ArgumentTypeError(name, f"expected real numbers, got dtype {dtype}")
+
+
+# =========================================================================== scalars, flags, bounds and sizes
+# (envs, dynamics parameters, references; kept in one block, apart from the array and matrix checks above)
+MIN_ACTION_BOUND = float(np.finfo(np.float32).tiny)
+"""Smallest accepted action bound (``float32``'s smallest normal number, ≈ 1.2e-38): the action Box is
+``float32``, and a bound below it would round to a zero-width (or subnormal) Box."""
+
+MAX_FLOAT32 = float(np.finfo(np.float32).max)
+"""Largest accepted action bound (≈ 3.4e38): every Box bound must be finite in ``float32``."""
+
+MAX_HORIZON = 100_000
+"""Largest accepted episode length ``T`` of an env (500× the default 200 steps). Every finite-horizon
+solution has ``T`` gains and value matrices, and a linear env precomputes one packed step matrix per step,
+so a longer horizon means gigabytes; refused up front with a typed error instead of a ``MemoryError``."""
+
+MAX_NUM_ENVS = 1_000_000
+"""Largest accepted ``num_envs`` of a native vector env (its state is ``(p, num_envs)`` floats)."""
+
+MAX_ALLOCATION_BYTES = 2 * 1024**3
+"""Largest array budget (bytes) an env may precompute (per-step matrices, noise blocks, vector state)."""
+
+
+def as_bool(name: str, value: Any) -> bool:
+    """Return ``value`` if it is a ``bool`` (or ``numpy.bool_``), else raise :class:`ArgumentTypeError`."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ArgumentTypeError(name, f"expected True or False, got {value!r}")
+
+
+def as_scalar(name: str, value: Any, *, minimum: float | None = None, strict: bool = False) -> float:
+    """A finite real scalar (anything :func:`as_finite_array` reads with shape ``()``), optionally
+    ``>= minimum`` (``> minimum`` with ``strict=True``)."""
+    arr = as_finite_array(name, value)
+    if arr.shape != ():
+        raise InvalidArgumentError(name, f"expected a scalar, got shape {arr.shape}")
+    out = float(arr)
+    if minimum is not None and (out <= minimum if strict else out < minimum):
+        raise InvalidArgumentError(name, f"must be {'>' if strict else '>='} {minimum:g}, got {out:g}")
+    return out
+
+
+def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """A Python or NumPy real number (not a bool, not an array) that is finite and ``> 0`` (``>= 0`` with
+    ``allow_zero``), as a ``float``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ArgumentTypeError(name, f"expected a real number, got {value!r}")
+    out = float(value)
+    if not np.isfinite(out):
+        raise InvalidArgumentError(name, f"must be finite, got {out}")
+    if out < 0 or (out == 0 and not allow_zero):
+        raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {out}")
+    return out
+
+
+def as_action_bound(value: Any, k: int, name: str = "action_bound") -> FloatArray:
+    """The one check of an env's symmetric action bound ``b``: the Box is ``[−b, b]`` in ``float32``.
+
+    ``value`` is a scalar or ``(k,)``; each entry must lie in ``[MIN_ACTION_BOUND, MAX_FLOAT32]``
+    (so the ``float32`` Box has a normal, non-zero width and finite edges). Returns ``(k,)`` float64 values
+    rounded to ``float32``, so the Box and the env's clipping agree exactly.
+    """
+    b = as_finite_array(name, value, ndim=(0, 1))
+    if b.ndim == 0:
+        b = np.full(k, float(b))
+    if b.shape != (k,):
+        raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {b.shape}")
+    if np.any(b <= 0.0):
+        raise InvalidArgumentError(name, f"must be positive, got {b.tolist()}")
+    if np.any(b < MIN_ACTION_BOUND):
+        raise InvalidArgumentError(
+            name, f"must be >= {MIN_ACTION_BOUND:.3g} (float32's smallest normal number: below it the "
+            f"float32 action Box has no width), got {b.tolist()}"
+        )
+    if np.any(b > MAX_FLOAT32):
+        raise InvalidArgumentError(name, f"must be finite in float32 (<= {MAX_FLOAT32:.3g}), got {b.tolist()}")
+    out: FloatArray = b.astype(np.float32).astype(np.float64)
+    return out
+
+
+def as_horizon(value: Any, name: str = "horizon") -> int:
+    """An episode length ``1 <= T <= MAX_HORIZON`` (:func:`as_int` rules)."""
+    T = as_int(name, value, minimum=1)
+    if T > MAX_HORIZON:
+        raise InvalidArgumentError(name, f"must be <= {MAX_HORIZON} (lqr_gym.validation.MAX_HORIZON), got {T}")
+    return T
+
+
+def as_num_envs(value: Any, name: str = "num_envs") -> int:
+    """A number of sub-envs ``1 <= N <= MAX_NUM_ENVS`` (:func:`as_int` rules)."""
+    N = as_int(name, value, minimum=1)
+    if N > MAX_NUM_ENVS:
+        raise InvalidArgumentError(name, f"must be <= {MAX_NUM_ENVS} (lqr_gym.validation.MAX_NUM_ENVS), got {N}")
+    return N
+
+
+def check_allocation(name: str, n_values: int, what: str) -> None:
+    """Refuse (naming ``name``) an allocation of ``n_values`` float64 beyond :data:`MAX_ALLOCATION_BYTES`."""
+    n_bytes = 8 * int(n_values)
+    if n_bytes > MAX_ALLOCATION_BYTES:
+        raise InvalidArgumentError(
+            name, f"would need {n_bytes / 1024**3:.3g} GiB for {what} (limit "
+            f"{MAX_ALLOCATION_BYTES / 1024**3:g} GiB, lqr_gym.validation.MAX_ALLOCATION_BYTES)"
+        )

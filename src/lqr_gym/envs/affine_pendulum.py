@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
+from typing import Any
 
-from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
-from lqr_gym.envs.scaling import Scales
+import numpy as np
+
+from lqr_gym.envs.linear_pendulum import PendulumParams
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.validation import as_scalar
 
 __all__ = ["AffinePendulumEnv", "AffinePendulumVectorEnv"]
 
@@ -82,35 +83,15 @@ class AffinePendulumEnv(LinearQuadraticEnv):
         self,
         *,
         disturbance: float = 0.02,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
         d = as_scalar("disturbance", disturbance)
-        _, B = pendulum_matrices(g, l, m, dt)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        _, B = p.matrices()
         self.disturbance = d
         """The constant disturbance torque ``d`` (N·m)."""
-        problem = linear_pendulum_problem(
-            g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
-            offset=np.asarray(B[:, 0] * d),
-        )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        problem = p.problem(offset=np.asarray(B[:, 0] * d))
+        super().__init__(problem, **p.env_kwargs())
 
 
 class AffinePendulumVectorEnv(LinearQuadraticVectorEnv):

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
+from typing import Any
 
-from lqr_gym.envs.linear_pendulum import PENDULUM_Q, PENDULUM_R, PENDULUM_X0_STD, pendulum_matrices
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
-from lqr_gym.envs.scaling import Scales
+import numpy as np
+
+from lqr_gym.envs.linear_pendulum import PENDULUM_Q, PENDULUM_R, PENDULUM_X0_STD, PendulumParams
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_int
+from lqr_gym.validation import as_horizon, as_scalar
 
 __all__ = ["BrokenMotorPendulumsEnv", "BrokenMotorPendulumsVectorEnv", "broken_motor_matrices"]
 
@@ -109,39 +109,22 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
         self,
         *,
         broken_x0_std: float = 0.0,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
         s2 = as_scalar("broken_x0_std", broken_x0_std, minimum=0.0)
-        A1, B1 = pendulum_matrices(g, l, m, dt)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        A1, B1 = p.matrices()
         A, B = broken_motor_matrices(A1, B1)
         Qd = np.zeros((4, 4))
         Qd[:2, :2] = PENDULUM_Q
         Qd[2:, 2:] = PENDULUM_Q
         cov = np.diag([PENDULUM_X0_STD**2] * 2 + [s2 * s2] * 2)
         problem = LQProblem.create(
-            A, B, Qd if Q is None else Q, PENDULUM_R[0, 0] * np.eye(2) if R is None else R,
-            horizon=as_int("horizon", horizon, minimum=1), Qf=Qf,
-            x0_mean=np.zeros(4) if x0_mean is None else x0_mean, x0_cov=cov if x0_cov is None else x0_cov,
+            A, B, Qd if p.Q is None else p.Q, PENDULUM_R[0, 0] * np.eye(2) if p.R is None else p.R,
+            horizon=as_horizon(p.horizon), Qf=p.Qf,
+            x0_mean=np.zeros(4) if p.x0_mean is None else p.x0_mean, x0_cov=cov if p.x0_cov is None else p.x0_cov,
         )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        super().__init__(problem, **p.env_kwargs())
 
 
 class BrokenMotorPendulumsVectorEnv(LinearQuadraticVectorEnv):

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_pendulum import PendulumParams, pendulum_defaults
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
-from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_int
+from lqr_gym.validation import as_horizon
 
 __all__ = ["DelayedPendulumEnv", "DelayedPendulumVectorEnv", "delayed_matrices"]
 
@@ -96,35 +97,17 @@ class DelayedPendulumEnv(LinearQuadraticEnv):
 
     def __init__(
         self,
-        *,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
-        A, B = pendulum_matrices(g, l, m, dt)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        A, B = p.matrices()
         Ad, Bd = delayed_matrices(A, B)
-        d = pendulum_defaults(3, _pad(Q), R, x0_mean, x0_cov)
+        d = pendulum_defaults(3, _pad(p.Q), p.R, p.x0_mean, p.x0_cov)
         problem = LQProblem.create(
-            Ad, Bd, d["Q"], d["R"], horizon=as_int("horizon", horizon, minimum=1), Qf=_pad(Qf),
+            Ad, Bd, d["Q"], d["R"], horizon=as_horizon(p.horizon), Qf=_pad(p.Qf),
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        super().__init__(problem, **p.env_kwargs())
 
 
 def _pad(M: ArrayLike | None) -> ArrayLike | None:

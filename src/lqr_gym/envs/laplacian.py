@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
 from lqr_gym.envs.scaling import Scales
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_int
+from lqr_gym.validation import as_horizon
 
 __all__ = ["LAPLACIAN_A", "LaplacianEnv", "LaplacianVectorEnv"]
 
@@ -97,7 +97,7 @@ class LaplacianEnv(LinearQuadraticEnv):
         region: float | None = None,
     ) -> None:
         problem = LQProblem.create(
-            LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_int("horizon", horizon, minimum=1),
+            LAPLACIAN_A, np.eye(3), 1e-3 * np.eye(3), np.eye(3), horizon=as_horizon(horizon),
             noise_cov=np.eye(3) if noise_cov is None else noise_cov,
             x0_mean=np.zeros(3) if x0_mean is None else x0_mean,
             x0_cov=np.eye(3) if x0_cov is None else x0_cov,

@@ -1,25 +1,23 @@
 """``LinearPendulum-v0``: the inverted pendulum linearised at upright, (2.1.3).
 
-Also the shared pendulum pieces of the linear task family: :func:`pendulum_matrices` (the notes'
-discretisation) and the default cost weights and initial spread, used by the affine, stochastic,
-time-varying, delayed, smooth and broken-motor variants.
+The pieces the pendulum family shares (:func:`pendulum_matrices`, the default weights, :class:`PendulumParams`)
+live in :mod:`lqr_gym.envs.pendulum_params` and are re-exported here.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-from numpy.typing import ArrayLike
-
-from lqr_gym.envs.linear_quadratic import (
-    LinearQuadraticEnv,
-    LinearQuadraticVectorEnv,
-    as_scalar,
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.envs.pendulum_params import (
+    PENDULUM_Q,
+    PENDULUM_R,
+    PENDULUM_X0_STD,
+    PendulumParams,
+    linear_pendulum_problem,
+    pendulum_defaults,
+    pendulum_matrices,
 )
-from lqr_gym.envs.scaling import Scales
-from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_int
 
 __all__ = [
     "PENDULUM_Q",
@@ -27,85 +25,11 @@ __all__ = [
     "PENDULUM_X0_STD",
     "LinearPendulumEnv",
     "LinearPendulumVectorEnv",
+    "PendulumParams",
     "linear_pendulum_problem",
     "pendulum_defaults",
     "pendulum_matrices",
 ]
-
-PENDULUM_X0_STD = 0.002
-"""Default initial spread ``σ₀``: ``θ₀, θ̇₀ ~ N(0, σ₀²)`` independently (rad, rad/s)."""
-
-PENDULUM_Q = np.diag([1.0, 0.1]) / PENDULUM_X0_STD**2
-"""Default state weight ``Q = diag(1, 0.1)/σ₀²`` (standard form ``xᵀQx``)."""
-
-PENDULUM_R = np.array([[0.01]]) / PENDULUM_X0_STD**2
-"""Default control weight ``R = 0.01/σ₀²`` (standard form ``uᵀRu``)."""
-
-
-def pendulum_matrices(
-    g: float = 10.0, l: float = 1.0, m: float = 1.0, dt: float = 0.05
-) -> tuple[np.ndarray, np.ndarray]:
-    """``A, B`` of the point-mass pendulum (2.1.2) linearised at upright with the notes' scheme (2.1.3).
-
-    With ``α = g/l`` and inertia ``I = m l²``, ``θ̈ ≈ αθ + τ/I`` and
-    ``θ' = θ + Δt θ̇ + ½Δt² θ̈``, ``θ̇' = θ̇ + Δt θ̈`` give::
-
-        A = [[1 + ½Δt²α, Δt], [αΔt, 1]],      B = [[½Δt²], [Δt]] / I
-
-    (the notes print ``c·Δt`` in A's lower-left entry; ``αΔt`` is the correct value).
-    """
-    g = as_scalar("g", g, minimum=0.0)
-    l = as_scalar("l", l, minimum=0.0, strict=True)
-    m = as_scalar("m", m, minimum=0.0, strict=True)
-    dt = as_scalar("dt", dt, minimum=0.0, strict=True)
-    alpha = g / l
-    inertia = m * l * l
-    A = np.array([[1.0 + 0.5 * dt * dt * alpha, dt], [alpha * dt, 1.0]])
-    B = np.array([[0.5 * dt * dt], [dt]]) / inertia
-    return A, B
-
-
-def pendulum_defaults(
-    n: int, Q: ArrayLike | None, R: ArrayLike | None, x0_mean: ArrayLike | None, x0_cov: ArrayLike | None
-) -> dict[str, Any]:
-    """Fill the pendulum family's defaults for an ``n``-dimensional state whose first two entries are θ, θ̇.
-
-    Extra state entries (a stored command) get zero state weight and start exactly at zero.
-    """
-    Qd = np.zeros((n, n))
-    Qd[:2, :2] = PENDULUM_Q
-    cov = np.zeros((n, n))
-    cov[:2, :2] = PENDULUM_X0_STD**2 * np.eye(2)
-    return {
-        "Q": Qd if Q is None else Q,
-        "R": PENDULUM_R if R is None else R,
-        "x0_mean": np.zeros(n) if x0_mean is None else x0_mean,
-        "x0_cov": cov if x0_cov is None else x0_cov,
-    }
-
-
-def linear_pendulum_problem(
-    *,
-    g: float = 10.0,
-    l: float = 1.0,
-    m: float = 1.0,
-    dt: float = 0.05,
-    Q: ArrayLike | None = None,
-    R: ArrayLike | None = None,
-    Qf: ArrayLike | None = None,
-    horizon: int = 200,
-    x0_mean: ArrayLike | None = None,
-    x0_cov: ArrayLike | None = None,
-    offset: ArrayLike | None = None,
-    noise_cov: ArrayLike | None = None,
-) -> LQProblem:
-    """The :class:`LQProblem` of ``LinearPendulum-v0`` (and, with ``offset``/``noise_cov``, its variants)."""
-    A, B = pendulum_matrices(g, l, m, dt)
-    d = pendulum_defaults(2, Q, R, x0_mean, x0_cov)
-    return LQProblem.create(
-        A, B, d["Q"], d["R"], horizon=as_int("horizon", horizon, minimum=1), Qf=Qf, offset=offset,
-        noise_cov=noise_cov, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
-    )
 
 
 class LinearPendulumEnv(LinearQuadraticEnv):
@@ -181,31 +105,10 @@ class LinearPendulumEnv(LinearQuadraticEnv):
 
     def __init__(
         self,
-        *,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
-        problem = linear_pendulum_problem(
-            g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov
-        )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        params = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        super().__init__(params.problem(), **params.env_kwargs())
 
 
 class LinearPendulumVectorEnv(LinearQuadraticVectorEnv):

@@ -98,13 +98,13 @@ from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import ArrayLike, NDArray
 
-from lqr_gym.envs.rendering import RendererOwner
+from lqr_gym.envs.episode import EpisodeEnv
+from lqr_gym.envs.pendulum_params import linear_pendulum_problem
 from lqr_gym.envs.scaling import (
     TOTAL_TAIL,
     Scales,
@@ -125,7 +125,13 @@ from lqr_gym.solvers import (
     expected_cost,
     solve_lqr,
 )
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import (
+    as_finite_array,
+    as_horizon,
+    as_num_envs,
+    as_scalar,
+    check_allocation,
+)
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -134,8 +140,6 @@ __all__ = [
     "LinearQuadraticEnv",
     "LinearQuadraticVectorEnv",
     "TaskUnits",
-    "as_bool",
-    "as_scalar",
     "psd_factor",
     "task_units",
 ]
@@ -161,25 +165,6 @@ def as_units(value: Any) -> str:
     return value
 
 
-# --------------------------------------------------------------------------- small validated helpers
-def as_bool(name: str, value: Any) -> bool:
-    """Return ``value`` if it is a ``bool`` (or ``numpy.bool_``), else raise :class:`ArgumentTypeError`."""
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    raise ArgumentTypeError(name, f"expected True or False, got {value!r}")
-
-
-def as_scalar(name: str, value: Any, *, minimum: float | None = None, strict: bool = False) -> float:
-    """A finite real scalar, optionally ``>= minimum`` (``> minimum`` with ``strict=True``)."""
-    arr = as_finite_array(name, value)
-    if arr.shape != ():
-        raise InvalidArgumentError(name, f"expected a scalar, got shape {arr.shape}")
-    out = float(arr)
-    if minimum is not None and (out <= minimum if strict else out < minimum):
-        raise InvalidArgumentError(name, f"must be {'>' if strict else '>='} {minimum:g}, got {out:g}")
-    return out
-
-
 def psd_factor(S: FloatArray) -> FloatArray:
     """``L`` with ``L Lᵀ = S`` for a symmetric PSD ``S`` (..., n, n), from ``eigh`` (valid when singular).
 
@@ -190,23 +175,24 @@ def psd_factor(S: FloatArray) -> FloatArray:
     return np.ascontiguousarray(U * np.sqrt(w)[..., None, :])
 
 
-def _action_bound(value: Any, k: int) -> FloatArray:
-    """Validate ``action_bound`` (scalar or ``(k,)``, finite, > 0) and round it to ``float32``."""
-    b = as_finite_array("action_bound", value, ndim=(0, 1))
-    if b.ndim == 0:
-        b = np.full(k, float(b))
-    if b.shape != (k,):
-        raise InvalidArgumentError("action_bound", f"expected a scalar or shape ({k},), got {b.shape}")
-    if np.any(b <= 0.0):
-        raise InvalidArgumentError("action_bound", f"must be positive, got {b}")
-    if np.any(b > np.finfo(np.float32).max):
-        raise InvalidArgumentError("action_bound", "must be finite in float32 (<= 3.4e38)")
-    return b.astype(np.float32).astype(np.float64)
-
-
 # --------------------------------------------------------------------------- the precomputed kernel
 _NOISE_BLOCK_VALUES = 4096
 """Process noise is pre-drawn in blocks of ``max(1, min(T, 4096 // n))`` steps (same in single and vector envs)."""
+
+
+def _kernel_values_per_step(n: int, k: int) -> int:
+    """Float64 values a linear env precomputes per time step: the solution (``V, G, W, K, k``), the
+    kernel's ``G1``/``GV`` step matrices and its value copies (the problem's own stacks come on top)."""
+    p = 2 * n + 1 + k
+    return 2 * (n + p + k) * p + 2 * (n * n + n + 1) + k * n + k + 4 * n * n + 3 * n * k + k * k
+
+
+def _check_kernel_size(problem: LQProblem) -> None:
+    """Refuse (naming ``horizon``) a configuration whose per-step precomputation exceeds the memory budget."""
+    check_allocation(
+        "horizon", (problem.horizon + 1) * _kernel_values_per_step(problem.n, problem.k),
+        f"the per-step gains and step matrices of T={problem.horizon} steps (n={problem.n}, k={problem.k})",
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -361,7 +347,7 @@ def _is_stack(value: Any, base_ndim: int) -> bool:
 
 
 # --------------------------------------------------------------------------- the single env
-class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
+class LinearQuadraticEnv(EpisodeEnv):
     r"""Any linear-quadratic problem as a Gymnasium environment (``lqr_gym/LinearQuadratic-v0``).
 
     ## Description
@@ -477,11 +463,10 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                 raise InvalidArgumentError(
                     "problem", f"give either a problem or matrices, not both (also got {', '.join(given)})"
                 )
-            if horizon is not None and as_int("horizon", horizon, minimum=1) != problem.horizon:
+            if horizon is not None and as_horizon(horizon) != problem.horizon:
                 problem = problem.with_horizon(horizon)
         elif not given:
-            from lqr_gym.envs.linear_pendulum import linear_pendulum_problem
-
+            # The registry-level default (LinearPendulum-v0's problem), from the neutral pendulum module.
             problem = linear_pendulum_problem(horizon=DEFAULT_HORIZON if horizon is None else horizon)
         else:
             for name in ("A", "B", "Q", "R"):
@@ -493,6 +478,8 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                                                  (const, 0), (offset, 1), (noise_cov, 2))
                 )
                 horizon = None if stacked else DEFAULT_HORIZON
+            if horizon is not None:
+                horizon = as_horizon(horizon)  # before LQProblem.create allocates T-step stacks
             n = as_finite_array("A", A, ndim=(2, 3)).shape[-1]
             problem = LQProblem.create(
                 A, B, Q, R, horizon=horizon, P=P, gx=gx, gu=gu, const=const, offset=offset,  # type: ignore[arg-type]
@@ -527,13 +514,12 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                render_mode: str | None, units: str = "rl", scales: Scales | None = None,
                region: float | None = None) -> None:
         """Build the env from its problem in PHYSICAL units (subclasses call it through ``__init__``)."""
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
+        self._init_episode(horizon=problem.horizon, observe_time=observe_time, action_bound=action_bound,
+                           k=problem.k, render_mode=render_mode)
+        _check_kernel_size(problem)
         self.units: str = as_units(units)
         """``"rl"`` or ``"physical"``: the unit system of observations, actions and rewards."""
-        self.render_mode = render_mode
         self._renderer: Any = None
-        self.observe_time: bool = as_bool("observe_time", observe_time)
         self.physical_problem: LQProblem = problem
         """The task in physical units (``x_phys = scales.state ⊙ x``, ...)."""
         sol_phys = solve_lqr(problem)
@@ -583,8 +569,6 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         """``J*``: the analytic optimal expected episode cost of the env's protocol, in env units."""
         kern = _Kernel.build(env_problem, sol, region_env)
         self._kernel = kern
-        self.action_bound: FloatArray = _action_bound(action_bound, kern.k)
-        """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
         mom = closed_loop_moments(problem, sol_phys.K, sol_phys.k)  # physical: the probabilities are unit-free
         self.region_exit_bound: float = region_union_bound(mom, b * rl.state)
         """Union bound on ``P(the optimal policy of THIS configuration ever leaves the region)``."""
@@ -605,38 +589,22 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
                    else "Pass region=b ")
                 + "if this configuration needs other ones."
             )
-        self.action_space = spaces.Box(
-            low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
-            dtype=np.float32,
-        )
-        n_obs = kern.n + (1 if self.observe_time else 0)
-        high = np.ones(n_obs)
-        high[: kern.n] = region_env
-        low = -high
-        if self.observe_time:
-            low[-1], high[-1] = 0.0, 1.0
-        self.observation_space = spaces.Box(low=low, high=high, dtype=np.float64)
-        T = kern.T
+        self.observation_space = self._observation_box(region_env)
         # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
         self._G: list[FloatArray] = list(kern.G1)
         self._region_list: list[float] = region_env.tolist()
         self._np_region_check = kern.n > 8
-        self._T = T
         self._n = kern.n
         self._n1 = kern.n + 1
         self._m = kern.n + 1 + kern.k
         self._k1 = kern.k == 1
         self._p = kern.n + kern.p
-        self._bounds: list[float] = self.action_bound.tolist()
         self._b0 = self._bounds[0]
-        self._action_shape = (kern.k,)
         self._noisy = kern.noisy
         self._block = kern.block
         self._eps = np.zeros((0, kern.n))
         self._z = np.zeros(kern.p)  # [x; 1; u; e], the state lives in z[:n]
         self._z[kern.n] = 1.0
-        self._t = T  # "episode over" until the first reset
-        self._n_clipped = 0
 
     # ------------------------------------------------------------------ public state
     @property
@@ -647,16 +615,6 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
     @state.setter
     def state(self, value: ArrayLike) -> None:
         self._z[: self._n] = self._kernel.check_x0(value, "state")
-
-    @property
-    def t(self) -> int:
-        """Time index: ``0`` after ``reset``, ``T`` when the episode is over."""
-        return self._t
-
-    @property
-    def horizon(self) -> int:
-        """Episode length ``T`` (number of stage costs)."""
-        return self._T
 
     def _observation(self, x: FloatArray, t: int) -> FloatArray:
         if not self.observe_time:
@@ -675,32 +633,21 @@ class LinearQuadraticEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[
         The process noise of the first steps is drawn here too, right after ``x_0`` (see the module notes).
         """
         super().reset(seed=seed)
-        x0 = None
-        if options:
-            unknown = set(options) - {"x0"}
-            if unknown:
-                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
-            if options.get("x0") is not None:
-                x0 = self._kernel.check_x0(options["x0"])
+        x0 = self._reset_options(options)
+        region = self._kernel.region
+        if x0 is not None:
+            x0 = self._kernel.check_x0(x0)
+            self._check_start(x0, -region, region, "the divergence region (the observation Box)")
         rng = self.np_random
         if x0 is None:
             x0 = self._kernel.sample_x0(rng)
         if self._noisy:
             self._eps = self._kernel.noise_block(rng, 0)
         self._z[: self._n] = x0
-        self._t = 0
-        self._n_clipped = 0
-        region = self._kernel.region
-        if np.any(np.abs(x0) > region):  # a start outside the region: observe it clipped into the Box
+        self._begin_episode()
+        if np.any(np.abs(x0) > region):  # a drawn start outside the region: observe it clipped into the Box
             return self._observation(np.clip(x0, -region, region), 0), {}
         return self._observation(x0.copy(), 0), {}
-
-    def _read_action(self, action: Any) -> list[float]:
-        """Slow path of :meth:`step`: validate any array-like action and return it as a list."""
-        arr = as_finite_array("action", action)
-        if arr.shape != self._action_shape and not (arr.shape == () and self._action_shape == (1,)):
-            raise InvalidArgumentError("action", f"expected shape {self._action_shape}, got {arr.shape}")
-        return arr.reshape(-1).tolist()
 
     def step(self, action: Any) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``u_t`` (clipped to the bound), pay ``c_t(x_t, u_t)``, move to ``x_{t+1}``.
@@ -888,11 +835,14 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
 
     def __init__(self, num_envs: int = 1, *, env_class: type[LinearQuadraticEnv] | None = None,
                  **kwargs: Any) -> None:
-        N = as_int("num_envs", num_envs, minimum=1)
+        N = as_num_envs(num_envs)
         cls = type(self).env_class if env_class is None else env_class
         if not (isinstance(cls, type) and issubclass(cls, LinearQuadraticEnv)):
             raise ArgumentTypeError("env_class", f"expected a LinearQuadraticEnv subclass, got {cls!r}")
         template = cls(**kwargs)
+        kt = template._kernel
+        per_env = 3 * kt.p + 4 * kt.n + 2 * kt.k + 8 + (kt.block * kt.n if kt.noisy else 0)
+        check_allocation("num_envs", N * per_env, f"the state, buffers and noise blocks of {N} sub-envs")
         self.template_env_class = cls
         self.num_envs = N
         self.problem: LQProblem = template.problem

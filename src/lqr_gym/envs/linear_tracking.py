@@ -16,9 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_pendulum import PendulumParams, pendulum_defaults, pendulum_matrices
 from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
-from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.reference import (
@@ -29,7 +28,7 @@ from lqr_gym.reference import (
     normalise_cost_form,
     tracking_cost_terms,
 )
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_horizon
 
 __all__ = ["LinearTrackingEnv", "LinearTrackingVectorEnv", "linear_tracking_problem"]
 
@@ -165,27 +164,15 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         amplitude: float = 0.06,
         period: float = 4.0,
         horizon: int | None = None,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
         noise_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
         form: TrackingCostForm = normalise_cost_form(cost)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        g, l, m, dt = p.g, p.l, p.m, p.dt
         self._units_kwargs = (("cost", form), ("profile", profile))
         if reference is None:
-            T = 200 if horizon is None else as_int("horizon", horizon, minimum=1)
+            T = 200 if horizon is None else as_horizon(horizon)
             ref = linear_pendulum_reference(profile, horizon=T, dt=dt, amplitude=amplitude, period=period,
                                             g=g, l=l, m=m)
         else:
@@ -198,14 +185,11 @@ class LinearTrackingEnv(LinearQuadraticEnv):
                                 as_finite_array("u_ref", reference[1], ndim=2), dt=dt, name="user reference")
             else:
                 raise ArgumentTypeError("reference", "expected a Reference or a pair (x_ref, u_ref)")
-            if horizon is not None and as_int("horizon", horizon, minimum=1) != ref.horizon:
+            if horizon is not None and as_horizon(horizon) != ref.horizon:
                 raise InvalidArgumentError("horizon", f"is fixed by the reference (T={ref.horizon}), got {horizon}")
-        problem = linear_tracking_problem(ref, g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, cost=form,
-                                          x0_mean=x0_mean, x0_cov=x0_cov, noise_cov=noise_cov)
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        problem = linear_tracking_problem(ref, g=g, l=l, m=m, dt=dt, Q=p.Q, R=p.R, Qf=p.Qf, cost=form,
+                                          x0_mean=p.x0_mean, x0_cov=p.x0_cov, noise_cov=noise_cov)
+        super().__init__(problem, **p.env_kwargs())
         sc = self.scales
         self.physical_reference: Reference = ref
         """The reference in physical units."""
@@ -215,13 +199,13 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         """The reference ``(x*, u*)`` in env units: ``x_ref (T+1, 2)``, ``u_ref (T, 1)`` (unpacks as a pair)."""
         self.tracking_cost_form: TrackingCostForm = form
         """``"2.3.8"`` or ``"2.3.9"``: the cost the rewards pay."""
-        d = pendulum_defaults(2, Q, R, None, None)
+        d = pendulum_defaults(2, p.Q, p.R, None, None)
         S, D = np.diag(sc.state), np.diag(sc.action)
         self.tracking_Q = S @ np.array(as_finite_array("Q", d["Q"])) @ S / sc.cost
         """State weight ``Q`` of (2.3.8)/(2.3.9) (standard form, env units: ``S Q S / c``)."""
         self.tracking_R = D @ np.array(as_finite_array("R", d["R"])).reshape(1, 1) @ D / sc.cost
         """Control weight ``R`` (standard form, env units: ``D R D / c``)."""
-        self.tracking_Qf = None if Qf is None else S @ np.array(as_finite_array("Qf", Qf)) @ S / sc.cost
+        self.tracking_Qf = None if p.Qf is None else S @ np.array(as_finite_array("Qf", p.Qf)) @ S / sc.cost
         """Terminal weight on ``x_T − x*_T`` or ``None`` (env units)."""
 
     @property

@@ -7,12 +7,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
 from lqr_gym.envs.scaling import Scales
 from lqr_gym.errors import InvalidArgumentError, NotStabilisableError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import check_stabilisable, solve_lqr
-from lqr_gym.validation import as_int
+from lqr_gym.validation import as_horizon, as_int, as_scalar
 
 __all__ = ["RandomLQREnv", "RandomLQRVectorEnv", "random_stabilisable_system", "unit_start_action_gain"]
 
@@ -143,7 +143,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         k = as_int("k", k, minimum=1)
         seed = as_int("system_seed", system_seed, minimum=0)
         rho = as_scalar("spectral_radius", spectral_radius, minimum=0.0, strict=True)
-        T = as_int("horizon", horizon, minimum=1)
+        T = as_horizon(horizon)
         A, B = random_stabilisable_system(n, k, seed, rho)
         unit = LQProblem.create(A, B, np.eye(n), np.eye(k), horizon=T)
         scale = 0.05 / unit_start_action_gain(unit)

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
+from typing import Any
 
-from lqr_gym.envs.linear_pendulum import PENDULUM_R, pendulum_defaults, pendulum_matrices
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
-from lqr_gym.envs.scaling import Scales
+import numpy as np
+
+from lqr_gym.envs.linear_pendulum import PENDULUM_R, PendulumParams, pendulum_defaults
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_horizon, as_scalar
 
 __all__ = ["SMOOTHNESS", "SmoothPendulumEnv", "SmoothPendulumVectorEnv", "smooth_problem_matrices"]
 
@@ -114,27 +114,13 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         self,
         *,
         smoothness: float = SMOOTHNESS,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
         S = as_scalar("smoothness", smoothness, minimum=0.0)
-        A, B = pendulum_matrices(g, l, m, dt)
-        d = pendulum_defaults(3, None, R, x0_mean, x0_cov)
-        Qx = d["Q"][:2, :2] if Q is None else as_finite_array("Q", Q)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        A, B = p.matrices()
+        d = pendulum_defaults(3, None, p.R, p.x0_mean, p.x0_cov)
+        Qx = d["Q"][:2, :2] if p.Q is None else as_finite_array("Q", p.Q)
         if Qx.shape != (2, 2):
             raise InvalidArgumentError("Q", f"expected the (2, 2) pendulum weight, got shape {Qx.shape}")
         Rx = as_finite_array("R", d["R"])
@@ -143,18 +129,15 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
         self.smoothness = S
         """Weight ``S`` of ``S (u_t − u_{t−1})²``."""
         At, Bt, Qt, Rt, Pt = smooth_problem_matrices(A, B, Qx, Rx.reshape(1, 1), np.array([[S]]))
-        Qf_arr = Qf
-        if Qf is not None and as_finite_array("Qf", Qf).shape == (2, 2):
+        Qf_arr = p.Qf
+        if p.Qf is not None and as_finite_array("Qf", p.Qf).shape == (2, 2):
             Qf_arr = np.zeros((3, 3))
-            Qf_arr[:2, :2] = as_finite_array("Qf", Qf)
+            Qf_arr[:2, :2] = as_finite_array("Qf", p.Qf)
         problem = LQProblem.create(
-            At, Bt, Qt, Rt, P=Pt, horizon=as_int("horizon", horizon, minimum=1), Qf=Qf_arr,
+            At, Bt, Qt, Rt, P=Pt, horizon=as_horizon(p.horizon), Qf=Qf_arr,
             x0_mean=d["x0_mean"], x0_cov=d["x0_cov"],
         )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        super().__init__(problem, **p.env_kwargs())
 
 
 class SmoothPendulumVectorEnv(LinearQuadraticVectorEnv):

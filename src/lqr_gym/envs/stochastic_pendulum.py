@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from numpy.typing import ArrayLike
 
-from lqr_gym.envs.linear_pendulum import linear_pendulum_problem, pendulum_matrices
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
-from lqr_gym.envs.scaling import Scales
+from lqr_gym.envs.linear_pendulum import PendulumParams
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
+from lqr_gym.validation import as_scalar
 
 __all__ = ["StochasticPendulumEnv", "StochasticPendulumVectorEnv"]
 
@@ -83,35 +85,15 @@ class StochasticPendulumEnv(LinearQuadraticEnv):
         *,
         torque_noise_std: float = 0.01,
         noise_cov: ArrayLike | None = None,
-        g: float = 10.0,
-        l: float = 1.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
         s = as_scalar("torque_noise_std", torque_noise_std, minimum=0.0)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
         if noise_cov is None:
-            _, B = pendulum_matrices(g, l, m, dt)
+            _, B = p.matrices()
             noise_cov = s * s * (B @ B.T)
-        problem = linear_pendulum_problem(
-            g=g, l=l, m=m, dt=dt, Q=Q, R=R, Qf=Qf, horizon=horizon, x0_mean=x0_mean, x0_cov=x0_cov,
-            noise_cov=noise_cov,
-        )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        problem = p.problem(noise_cov=noise_cov)
+        super().__init__(problem, **p.env_kwargs())
 
 
 class StochasticPendulumVectorEnv(LinearQuadraticVectorEnv):

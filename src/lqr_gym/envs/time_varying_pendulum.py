@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from typing import Any
 
-from lqr_gym.envs.linear_pendulum import pendulum_defaults, pendulum_matrices
-from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv, as_scalar
-from lqr_gym.envs.scaling import Scales
+import numpy as np
+from numpy.typing import NDArray
+
+from lqr_gym.envs.linear_pendulum import PendulumParams, pendulum_defaults, pendulum_matrices
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv, LinearQuadraticVectorEnv
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_int
+from lqr_gym.validation import as_horizon, as_scalar
 
 __all__ = ["TimeVaryingPendulumEnv", "TimeVaryingPendulumVectorEnv", "reeled_lengths"]
 
@@ -18,7 +19,7 @@ def reeled_lengths(l_start: float, l_end: float, horizon: int) -> NDArray[np.flo
     """Rod length at the start of each step, ``l_t = l_start + (l_end − l_start)·t/T``, ``t = 0..T−1``."""
     l0 = as_scalar("l", l_start, minimum=0.0, strict=True)
     l1 = as_scalar("l_end", l_end, minimum=0.0, strict=True)
-    T = as_int("horizon", horizon, minimum=1)
+    T = as_horizon(horizon)
     return np.asarray(l0 + (l1 - l0) * np.arange(T) / T)
 
 
@@ -93,38 +94,21 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
     def __init__(
         self,
         *,
-        l: float = 1.0,
         l_end: float = 0.5,
-        g: float = 10.0,
-        m: float = 1.0,
-        dt: float = 0.05,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
-        horizon: int = 200,
-        x0_mean: ArrayLike | None = None,
-        x0_cov: ArrayLike | None = None,
-        action_bound: ArrayLike = 1.0,
-        observe_time: bool = False,
-        render_mode: str | None = None,
-        units: str = "rl",
-        scales: Scales | None = None,
-        region: float | None = None,
+        **kwargs: Any,
     ) -> None:
-        lengths = reeled_lengths(l, l_end, horizon)
+        p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
+        lengths = reeled_lengths(p.l, l_end, p.horizon)
         self.lengths = lengths
         """Rod length ``l_t`` at the start of each step (m)."""
-        mats = [pendulum_matrices(g, lt, m, dt) for lt in lengths]
+        mats = [pendulum_matrices(p.g, lt, p.m, p.dt) for lt in lengths]
         A = np.stack([a for a, _ in mats])
         B = np.stack([b for _, b in mats])
-        d = pendulum_defaults(2, Q, R, x0_mean, x0_cov)
+        d = pendulum_defaults(2, p.Q, p.R, p.x0_mean, p.x0_cov)
         problem = LQProblem.create(
-            A, B, d["Q"], d["R"], horizon=len(lengths), Qf=Qf, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"]
+            A, B, d["Q"], d["R"], horizon=len(lengths), Qf=p.Qf, x0_mean=d["x0_mean"], x0_cov=d["x0_cov"]
         )
-        super().__init__(
-            problem, action_bound=action_bound, observe_time=observe_time, render_mode=render_mode,
-            units=units, scales=scales, region=region,
-        )
+        super().__init__(problem, **p.env_kwargs())
 
 
 class TimeVaryingPendulumVectorEnv(LinearQuadraticVectorEnv):
