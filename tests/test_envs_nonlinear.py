@@ -138,9 +138,9 @@ def test_options_x0_sets_the_state_exactly(name):
     big[idx] = 2 * np.pi + 0.25
     env.reset(options={"x0": big})
     assert_allclose(env.unwrapped.state[idx], 0.25, atol=1e-12)
-    with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
+    with pytest.raises(InvalidArgumentError, match=r"^x0"):
         env.reset(options={"x0": np.zeros(n + 1)})
-    with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
+    with pytest.raises(InvalidArgumentError, match=r"^x0"):
         env.reset(options={"x0": np.full(n, np.nan)})
 
 
@@ -412,7 +412,7 @@ def test_cartpole_leaving_the_limits_terminates_with_the_documented_penalty(name
     # the penalty bounds what any policy staying inside could still pay: leaving never pays
     for t in (0, T // 2, T - 1):
         assert env.exit_penalty(t) == pytest.approx((T - 1 - t) * cbar + cbar_f, rel=1e-12)
-    with pytest.raises(InvalidArgumentError, match=r"options\['x0'\]"):
+    with pytest.raises(InvalidArgumentError, match=r"^x0"):
         env.reset(options={"x0": [25.0, 0.0, 0.0, 0.0]})
     wide = make(name, x_limit=50.0, v_limit=30.0, omega_limit=40.0).unwrapped
     assert_array_equal(wide.observation_space.high, [50.0, 30.0, 1.0, 1.0, 40.0])

@@ -99,7 +99,6 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     _t: int
     _n_clipped: int
     observe_time: bool
-    action_bound: FloatArray
 
     # ------------------------------------------------------------------ construction
     def _init_episode(
@@ -112,14 +111,12 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
         self.render_mode = render_mode
         self.observe_time = as_bool("observe_time", observe_time)
         self._T = as_horizon(horizon)
-        self.action_bound = as_action_bound(action_bound, k)
+        bound = as_action_bound(action_bound, k)
+        self._bound_array: FloatArray = bound
         """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
-        self._bounds: list[float] = self.action_bound.tolist()
+        self._bounds: list[float] = bound.tolist()
         self._action_shape: tuple[int, ...] = (k,)
-        self.action_space = spaces.Box(
-            low=-self.action_bound.astype(np.float32), high=self.action_bound.astype(np.float32),
-            dtype=np.float32,
-        )
+        self.action_space = spaces.Box(low=-bound.astype(np.float32), high=bound.astype(np.float32), dtype=np.float32)
         self._t = self._T  # "episode over" until the first reset
         self._n_clipped = 0
 
@@ -162,13 +159,15 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
 
     @staticmethod
     def _check_start(x0: FloatArray, low: ArrayLike, high: ArrayLike, what: str) -> None:
-        """Refuse a given start outside ``[low, high]`` (naming ``x0``)."""
-        lo, hi = np.asarray(low), np.asarray(high)
+        """Refuse a given start ``(n,)`` (or a batch ``(N, n)``) outside ``[low, high]``, naming ``x0``."""
+        lo = np.broadcast_to(np.asarray(low, dtype=np.float64), x0.shape)
+        hi = np.broadcast_to(np.asarray(high, dtype=np.float64), x0.shape)
         out = (x0 < lo) | (x0 > hi)
         if np.any(out):
-            i = int(np.argmax(out))
+            idx = np.unravel_index(int(np.argmax(out)), x0.shape)
+            where = ", ".join(map(str, idx))
             raise InvalidArgumentError(
-                "x0", f"x0[{i}] = {x0[i]:.6g} is outside {what} [{float(lo[i]):.6g}, {float(hi[i]):.6g}]: "
+                "x0", f"x0[{where}] = {x0[idx]:.6g} is outside {what} [{lo[idx]:.6g}, {hi[idx]:.6g}]: "
                 "the observation would leave the observation space"
             )
 

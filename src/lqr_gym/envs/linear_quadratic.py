@@ -517,6 +517,8 @@ class LinearQuadraticEnv(EpisodeEnv):
         self._init_episode(horizon=problem.horizon, observe_time=observe_time, action_bound=action_bound,
                            k=problem.k, render_mode=render_mode)
         _check_kernel_size(problem)
+        self.action_bound: FloatArray = self._bound_array
+        """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
         self.units: str = as_units(units)
         """``"rl"`` or ``"physical"``: the unit system of observations, actions and rewards."""
         self._renderer: Any = None
@@ -1019,6 +1021,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                 x0 = x0v[rows]
             else:
                 raise InvalidArgumentError("x0", f"expected shape ({self._n},) or ({N}, {self._n}), got {x0v.shape}")
+            EpisodeEnv._check_start(x0, -self.region, self.region, "the divergence region (the observation Box)")
         for i in rows.tolist():
             s = seeds[i]
             if s is not None:

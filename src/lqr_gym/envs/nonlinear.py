@@ -4,17 +4,10 @@ Each task file (``pendulum_balance.py``, ``pendulum_swingup.py``, ``cartpole_bal
 ``cartpole_swingup.py``) is a thin subclass that fixes the model, the cost, the horizon, the initial
 distribution, the action bound and the state region, and documents them.
 
-The step contract is the linear envs' (:class:`~lqr_gym.envs.linear_quadratic.LinearQuadraticEnv`):
-
-* ``step`` before the first ``reset`` or after the episode ended raises
-  :class:`gymnasium.error.ResetNeeded`;
-* an action must hold ``k`` finite real numbers (shape ``(k,)``, or a scalar when ``k = 1``): NaN, inf,
-  complex, string, object or wrongly shaped actions raise :class:`~lqr_gym.errors.InvalidArgumentError` /
-  :class:`~lqr_gym.errors.ArgumentTypeError` naming ``action``, and nothing happens; finite actions outside
-  the box are clipped and counted;
-* ``reset`` accepts ``options=None`` or a dict whose only key is ``"x0"``; reset ``info`` is ``{}``;
-* step ``info``: ``t`` (index of the stage just paid), ``stage_cost``, ``terminal_cost``, ``cost``,
-  ``clipped``, ``n_clipped``.
+The episode, action, reset and info contract is every env's, implemented once in
+:class:`~lqr_gym.envs.episode.EpisodeEnv` (see :mod:`lqr_gym.envs.episode`). Here ``action_bound`` is one
+scalar for every control, and with ``bound_mode="terminate"`` the exit penalty is reported in
+``info["terminal_cost"]``.
 
 Observations are :class:`~lqr_gym.observations.AngleObservation` of the state (each angle as
 ``(cos θ, sin θ)``, ``env.unwrapped.observation_map``), every coordinate finitely bounded: the non-angle
@@ -28,15 +21,15 @@ from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.costs import Cost
 from lqr_gym.dynamics.base import DynamicsModel, as_positive_float, wrap_angle
-from lqr_gym.envs.rendering import Renderer, RendererOwner
+from lqr_gym.envs.episode import EpisodeEnv
+from lqr_gym.envs.rendering import Renderer
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.observations import AngleObservation
-from lqr_gym.validation import as_finite_array, as_int, check_psd
+from lqr_gym.validation import as_finite_array, check_psd
 
 __all__ = ["BOUND_MODES", "NonlinearControlEnv"]
 
@@ -47,7 +40,7 @@ BOUND_MODES = ("clip", "terminate")
 """How an env keeps its state in the box ``|x_i| ≤ state_bound_i``: clamp it, or end the episode."""
 
 
-class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]]):
+class NonlinearControlEnv(EpisodeEnv):
     """A finite-horizon control task ``x_{t+1} = f(x_t, u_t)`` with reward ``−c_t(x_t, u_t)``.
 
     Parameters
@@ -107,16 +100,13 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
             raise ArgumentTypeError("cost", f"expected a Cost, got {type(cost).__name__}")
         if (cost.n, cost.k) != (model.n, model.k):
             raise InvalidArgumentError("cost", f"has (n, k)={(cost.n, cost.k)}, model has {(model.n, model.k)}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError(
-                "render_mode", f"expected None or one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        if not isinstance(observe_time, (bool, np.bool_)):
-            raise ArgumentTypeError("observe_time", f"expected a bool, got {observe_time!r}")
         n, k = model.n, model.k
+        self._init_episode(
+            horizon=horizon, observe_time=observe_time, render_mode=render_mode, k=k,
+            action_bound=as_positive_float("action_bound", action_bound),
+        )
         self.model = model
         self.cost = cost
-        self.horizon = as_int("horizon", horizon, minimum=1)
         mean = as_finite_array("x0_mean", x0_mean, ndim=1)
         if mean.shape != (n,):
             raise InvalidArgumentError("x0_mean", f"expected shape ({n},), got {mean.shape}")
@@ -132,9 +122,8 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         # a PSD square root for sampling (eigh copes with a singular or zero covariance)
         w, V = np.linalg.eigh(cov)
         self._x0_sqrt = V * np.sqrt(np.clip(w, 0.0, None))
-        self.action_bound = as_positive_float("action_bound", action_bound)
-        if self.action_bound > _F32_MAX:
-            raise InvalidArgumentError("action_bound", "must be finite in float32 (<= 3.4e38)")
+        self.action_bound: float = self._bounds[0]
+        """The torque/force limit (one scalar for every control, float32-representable)."""
         self.angle_indices = tuple(angle_indices)
         self.observation_map = AngleObservation(n, self.angle_indices)
         """The observation ↔ state map (:class:`~lqr_gym.observations.AngleObservation`)."""
@@ -150,24 +139,13 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         self.state_bound: FloatArray = sb
         """Bounds ``(n,)`` of the non-angle state coordinates (``inf`` at the angles)."""
         self._lo, self._hi = -sb[self._plain], sb[self._plain]
-        self.observe_time = bool(observe_time)
-        self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / model.dt))}
 
-        bound = np.float32(self.action_bound)
-        self.action_space = spaces.Box(-bound, bound, shape=(k,), dtype=np.float32)
-        high = self.observation_map.observation_bounds(sb)
-        low = -high
-        if self.observe_time:
-            low, high = np.append(low, 0.0), np.append(high, 1.0)
-        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self.observation_space = self._observation_box(self.observation_map.observation_bounds(sb))
         self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
         self.exit_penalty_rate, self.exit_penalty_terminal = self._max_costs()
 
         self.state: FloatArray = self._wrap(self.x0_mean.copy())
-        self.t = 0
-        self._done = True  # "episode over" until the first reset (step() raises ResetNeeded)
-        self.n_clipped = 0
         self.last_u: FloatArray = np.zeros(k)
         self._renderer: Renderer | None = None
 
@@ -230,7 +208,7 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
     def _obs(self) -> FloatArray:
         obs = self.observation_map.observation_from_state(self.state)
         if self.observe_time:
-            obs = np.append(obs, self.t / self.horizon)
+            obs = np.append(obs, self._t / self._T)
         # the clamp only bites on a "terminate" exit step (NaN, from a simulation that blew up, reads as 0)
         return np.clip(np.nan_to_num(obs, nan=0.0), self._obs_low, self._obs_high)
 
@@ -251,27 +229,16 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         """
         super().reset(seed=seed)
         n = self.model.n
-        x0 = None
-        if options is not None and not isinstance(options, dict):
-            raise ArgumentTypeError("options", f"expected a dict or None, got {type(options).__name__}")
-        if options:
-            unknown = set(options) - {"x0"}
-            if unknown:
-                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
-            if options.get("x0") is not None:
-                x0 = as_finite_array("options['x0']", options["x0"], ndim=1)
-                if x0.shape != (n,):
-                    raise InvalidArgumentError("options['x0']", f"expected shape ({n},), got {x0.shape}")
-                if not self._in_box(x0):
-                    raise InvalidArgumentError(
-                        "options['x0']", f"{x0.tolist()} is outside the state box |x_i| <= {self.state_bound.tolist()}"
-                    )
+        x0 = self._reset_options(options)
+        if x0 is not None:
+            x0 = as_finite_array("x0", x0, ndim=1)
+            if x0.shape != (n,):
+                raise InvalidArgumentError("x0", f"expected shape ({n},), got {x0.shape}")
+            self._check_start(x0, -self.state_bound, self.state_bound, "the state box")
         if x0 is None:
             x0 = self._clamp(self.x0_mean + self._x0_sqrt @ self.np_random.standard_normal(n))
         self.state = self._wrap(np.array(x0, dtype=np.float64))
-        self.t = 0
-        self._done = False
-        self.n_clipped = 0
+        self._begin_episode()
         self.last_u = np.zeros(self.model.k)
         if self.render_mode == "human":
             self.render()
@@ -287,17 +254,11 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         gymnasium.error.ResetNeeded
             When the episode is over (or was never started).
         """
-        if self._done:
-            raise gym.error.ResetNeeded("the episode is over (or has not started): call reset() before step()")
-        k = self.model.k
-        a = as_finite_array("action", action)  # refuses NaN/inf, complex, strings, objects
-        if a.shape != (k,) and not (a.shape == () and k == 1):
-            raise InvalidArgumentError("action", f"expected shape ({k},), got {a.shape}")
-        a = a.reshape(k)
-        u = np.clip(a, -self.action_bound, self.action_bound)
-        clipped = bool(np.any(u != a))
-        self.n_clipped += int(clipped)
-        t = self.t
+        self._check_running()
+        ul = self._read_action(action)
+        clipped = self._clip(ul)
+        u = np.array(ul)
+        t = self._t
         stage = float(self.cost.stage(self.state, u, t))
         x_next = self._wrap(np.array(self.model.step(self.state, u), dtype=np.float64))
         terminated = False
@@ -308,24 +269,19 @@ class NonlinearControlEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
             # NaN (a blown-up simulation) is outside too; the penalty keeps the reward finite
             terminated = True
             penalty = self.exit_penalty(t)
-        self.t = t + 1
-        truncated = self.t >= self.horizon and not terminated
+        truncated = t + 1 >= self._T and not terminated
         terminal = float(self.cost.terminal(x_next)) if truncated else penalty
-        self._done = terminated or truncated  # then the next step() raises ResetNeeded
+        self._t = t + 1
         self.state = x_next
         self.last_u = u
         cost = stage + terminal
-        info = {
-            "t": t,
-            "stage_cost": stage,
-            "terminal_cost": terminal,
-            "cost": cost,
-            "clipped": clipped,
-            "n_clipped": self.n_clipped,
-        }
+        info = self._info(stage, terminal, cost, t, clipped)
+        obs = self._obs()
+        if terminated:
+            self._t = self._T  # the episode is over: the next step() raises ResetNeeded
         if self.render_mode == "human":
             self.render()
-        return self._obs(), -cost, terminated, truncated, info
+        return obs, -cost, terminated, truncated, info
 
     # ------------------------------------------------------------------ rendering
     def _draw(self, pg: Any, surface: Any) -> None:  # pragma: no cover - subclasses implement

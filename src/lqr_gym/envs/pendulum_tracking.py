@@ -13,19 +13,18 @@ from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.costs import Cost, swingup_cost
 from lqr_gym.dynamics.pendulum import PendulumModel
-from lqr_gym.envs.linear_quadratic import as_bool, as_scalar
+from lqr_gym.envs.episode import EpisodeEnv
 from lqr_gym.envs.pendulum_swingup import MAX_SPEED
-from lqr_gym.envs.rendering import Renderer, RendererOwner, draw_pendulum
+from lqr_gym.envs.rendering import Renderer, draw_pendulum
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.observations import AngleObservation
 from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_int, as_scalar
 
 __all__ = ["PendulumTrackingEnv"]
 
@@ -53,7 +52,7 @@ def _std2(name: str, value: Any) -> FloatArray:
     return arr
 
 
-class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]]):
+class PendulumTrackingEnv(EpisodeEnv):
     r"""Follow an iLQR swing-up demonstration on a mismatched, noisy pendulum (notes Figure 2.3.1).
 
     ## Description
@@ -169,9 +168,6 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         observe_time: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError("render_mode", f"must be None, 'human' or 'rgb_array', got {render_mode!r}")
-        self.render_mode = render_mode
         self.mass_scale = as_scalar("mass_scale", mass_scale, minimum=0.0, strict=True)
         self.length_scale = as_scalar("length_scale", length_scale, minimum=0.0, strict=True)
         self.friction = as_scalar("friction", friction, minimum=0.0)
@@ -204,8 +200,9 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         else:
             self.cost = TrackingCost(self.reference, self.tracking_Q, self.tracking_R, self.tracking_Qf,
                                      cost=self.tracking_cost_form)
-        b = as_scalar("action_bound", action_bound, minimum=0.0, strict=True)
-        self.action_bound: FloatArray = np.array([float(np.float32(b))])
+        self._init_episode(horizon=self.reference.horizon, observe_time=observe_time,
+                           action_bound=as_scalar("action_bound", action_bound), k=1, render_mode=render_mode)
+        self.action_bound: FloatArray = self._bound_array
         """Torque limit ``(1,)`` (float32-representable)."""
         self.x0_mean: FloatArray = np.array(self.reference.x[0])
         """Mean initial state ``x*_0 = (π, 0)`` (read by planners such as ``ILQRAgent.from_env``)."""
@@ -219,18 +216,9 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
             raise InvalidArgumentError("max_speed", "must be finite in float32 (<= 3.4e38)")
         self.max_speed = float(np.float32(vmax))
         """Clamp of ``|θ̇|`` (rad/s)."""
-        self.observe_time = as_bool("observe_time", observe_time)
-        self.action_space = spaces.Box(-np.float32(b), np.float32(b), shape=(1,), dtype=np.float32)
-        high = np.array([1.0, 1.0, self.max_speed] + ([1.0] if self.observe_time else []))
-        low = -high
-        if self.observe_time:
-            low[-1] = 0.0
-        self.observation_space = spaces.Box(low, high, dtype=np.float64)
-        self._T = self.reference.horizon
+        self.observation_space = self._observation_box([1.0, 1.0, self.max_speed])
         self._setup_fast_path()
         self._th, self._om = float(self.reference.x[0, 0]), float(self.reference.x[0, 1])
-        self._t = self._T  # "episode over" until reset
-        self._n_clipped = 0
         self._last_u = 0.0
         self._renderer: Renderer | None = None
 
@@ -265,11 +253,6 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
 
     # ------------------------------------------------------------------ public state
     @property
-    def horizon(self) -> int:
-        """Episode length ``T`` (demo + hold)."""
-        return self._T
-
-    @property
     def x_ref(self) -> FloatArray:
         """Reference states ``(T+1, 2)`` (unwrapped: ``θ*`` runs continuously from π to 0)."""
         return self.reference.x
@@ -283,11 +266,6 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
     def state(self) -> FloatArray:
         """True state ``(θ, θ̇)`` (``θ`` not wrapped, a new array)."""
         return np.array([self._th, self._om])
-
-    @property
-    def t(self) -> int:
-        """Time index (``T`` when the episode is over)."""
-        return self._t
 
     def observation_from_state(self, x: ArrayLike) -> FloatArray:
         """``φ(x)``: states ``(..., 2)`` to ``[cos θ, sin θ, θ̇]`` (without ``t/T``); see :attr:`observation_map`."""
@@ -313,23 +291,17 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
     ) -> tuple[FloatArray, dict[str, Any]]:
         """``x_0 = x*_0 + N(0, diag(x0_std²))`` from ``np_random``, or ``options["x0"]`` exactly."""
         super().reset(seed=seed)
-        x0 = None
-        if options:
-            unknown = set(options) - {"x0"}
-            if unknown:
-                raise InvalidArgumentError("options", f"unknown keys {sorted(unknown)}; only 'x0' is accepted")
-            if options.get("x0") is not None:
-                x0 = as_finite_array("x0", options["x0"])
-                if x0.shape != (2,):
-                    raise InvalidArgumentError("x0", f"expected shape (2,), got {x0.shape}")
-                if abs(float(x0[1])) > self.max_speed:
-                    raise InvalidArgumentError("x0", f"|θ̇| = {abs(float(x0[1]))} exceeds max_speed={self.max_speed}")
+        x0 = self._reset_options(options)
+        if x0 is not None:
+            x0 = as_finite_array("x0", x0)
+            if x0.shape != (2,):
+                raise InvalidArgumentError("x0", f"expected shape (2,), got {x0.shape}")
+            self._check_start(x0, [-np.inf, -self.max_speed], [np.inf, self.max_speed], "max_speed")
         if x0 is None:
             x0 = self.reference.x[0] + self.x0_std * self.np_random.standard_normal(2)
         self._th = float(x0[0])
         self._om = min(max(float(x0[1]), -self.max_speed), self.max_speed)
-        self._t = 0
-        self._n_clipped = 0
+        self._begin_episode()
         self._last_u = 0.0
         if self.render_mode == "human":
             self.render()
@@ -343,10 +315,7 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
             u = float(action[0])
         else:
-            a = as_finite_array("action", action)
-            if a.shape not in ((1,), ()):
-                raise InvalidArgumentError("action", f"expected shape (1,), got {a.shape}")
-            u = float(a.reshape(-1)[0])
+            u = self._read_action(action)[0]
         if not -math.inf < u < math.inf:
             raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
         b = self._b
@@ -384,10 +353,8 @@ class PendulumTrackingEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.float32]
         self._last_u = u
         cost = stage + terminal
         err = nth - self._xr0[t]
-        info = {
-            "stage_cost": stage, "terminal_cost": terminal, "cost": cost, "t": t - 1, "clipped": clipped,
-            "n_clipped": self._n_clipped, "theta_error": _PI - ((_PI - err) % _TWO_PI),
-        }
+        info = self._info(stage, terminal, cost, t - 1, clipped)
+        info["theta_error"] = _PI - ((_PI - err) % _TWO_PI)
         if self.render_mode == "human":
             self.render()
         return self._obs(), -cost, False, truncated, info
