@@ -41,6 +41,7 @@ from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.validation import (
     as_finite_array,
     as_int,
+    check_allocation,
     check_positive_definite,
     check_psd,
     symmetric_part,
@@ -246,6 +247,9 @@ class LQProblem:
             )
         if T < 1:
             raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
+        # The stacks below hold T entries each: refuse a size the machine cannot hold, before allocating.
+        check_allocation("horizon", T * (3 * n * n + 2 * n * k + 2 * k * k + 3 * n + 2 * k + 1),
+                         f"the problem's {T}-step stacks (n={n}, k={k})")
         # Second pass: stacks found before T was known must match it.
         for name, (arr, was_stack) in stacks.items():
             if was_stack and arr.shape[0] != T:

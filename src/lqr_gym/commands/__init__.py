@@ -111,10 +111,9 @@ def resolve_env_id(name: str) -> str:
     Raises
     ------
     CLIError
-        Unknown id (with close matches), or a catalogued task whose module is not installed yet.
+        Unknown id (with close matches).
     """
     import lqr_gym  # noqa: F401  # registers the namespace
-    from lqr_gym.envs.registration import TASKS
 
     if name in gym.registry:
         return name
@@ -122,8 +121,6 @@ def resolve_env_id(name: str) -> str:
     if "/" not in name and candidate in gym.registry:
         return candidate
     full = name if "/" in name else candidate
-    if any(task.id == full for task in TASKS):
-        raise CLIError(f"{full} is in the catalogue but its module is not available in this installation")
     known = _lqr_gym_ids()
     close = difflib.get_close_matches(full, known, n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(close)}?" if close else "; run `lqr-gym envs` for the list"

@@ -90,20 +90,10 @@ TASKS: tuple[TaskInfo, ...] = (
 )
 
 
-def _module_exists(entry_point: str) -> bool:
-    import importlib.util
-
-    module = entry_point.split(":")[0]
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ModuleNotFoundError:
-        return False
-
-
 def register_envs() -> None:
-    """Register every task whose module is present (idempotent)."""
+    """Register every task of :data:`TASKS` (idempotent)."""
     for task in TASKS:
-        if task.id in gym.registry or not _module_exists(task.entry_point):
+        if task.id in gym.registry:
             continue
         gym.register(
             id=task.id,
