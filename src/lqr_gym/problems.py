@@ -41,6 +41,9 @@ from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.validation import (
     as_finite_array,
     as_int,
+    as_psd_matrix,
+    as_scalar,
+    as_shaped_array,
     check_allocation,
     check_positive_definite,
     check_psd,
@@ -66,6 +69,23 @@ def _stack(name: str, value: Any, T: int | None, shape: tuple[int, ...]) -> tupl
         return arr, True
     want = f"{shape}" if T is None else f"{shape} or ({T}, {', '.join(map(str, shape))})"
     raise InvalidArgumentError(name, f"expected shape {want}, got {arr.shape}")
+
+
+def _dynamics_dims(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray, int, int]:
+    """``A`` (``(n, n)`` or a stack), ``B`` (``(n, k)`` or a stack) as arrays, with ``n, k >= 1``."""
+    A_arr = as_finite_array("A", A, ndim=(2, 3))
+    B_arr = as_finite_array("B", B, ndim=(2, 3))
+    if A_arr.shape[-1] != A_arr.shape[-2]:
+        raise InvalidArgumentError("A", f"must be square, got shape {A_arr.shape}")
+    n = A_arr.shape[-1]
+    if n < 1:
+        raise InvalidArgumentError("A", "state dimension must be at least 1")
+    if B_arr.shape[-2] != n:
+        raise InvalidArgumentError("B", f"must have n={n} rows to match A, got shape {B_arr.shape}")
+    k = B_arr.shape[-1]
+    if k < 1:
+        raise InvalidArgumentError("B", "control dimension must be at least 1")
+    return A_arr, B_arr, n, k
 
 
 def _broadcast(arr: FloatArray, was_stack: bool, T: int) -> FloatArray:
@@ -205,18 +225,7 @@ class LQProblem:
             raise InvalidArgumentError("cost_form", f"must be 'standard' or 'half', got {cost_form!r}")
         T = None if horizon is None else as_int("horizon", horizon, minimum=1)
 
-        A_arr = as_finite_array("A", A, ndim=(2, 3))
-        B_arr = as_finite_array("B", B, ndim=(2, 3))
-        if A_arr.shape[-1] != A_arr.shape[-2]:
-            raise InvalidArgumentError("A", f"must be square, got shape {A_arr.shape}")
-        n = A_arr.shape[-1]
-        if n < 1:
-            raise InvalidArgumentError("A", "state dimension must be at least 1")
-        if B_arr.shape[-2] != n:
-            raise InvalidArgumentError("B", f"must have n={n} rows to match A, got shape {B_arr.shape}")
-        k = B_arr.shape[-1]
-        if k < 1:
-            raise InvalidArgumentError("B", "control dimension must be at least 1")
+        A_arr, B_arr, n, k = _dynamics_dims(A, B)
 
         # Fix T from the first stack we see, then check every other argument against it.
         stacks: dict[str, tuple[FloatArray, bool]] = {}
@@ -274,26 +283,11 @@ class LQProblem:
             check_psd("P", H)  # the joint stage Hessian must be convex
         check_psd("noise_cov", S["noise_cov"])
 
-        Qf_arr = np.zeros((n, n)) if Qf is None else as_finite_array("Qf", Qf)
-        if Qf_arr.shape != (n, n):
-            raise InvalidArgumentError("Qf", f"expected shape {(n, n)}, got {Qf_arr.shape}")
-        Qf_arr = symmetric_part(Qf_arr)
-        check_psd("Qf", Qf_arr)
-        gf_arr = np.zeros(n) if gf is None else as_finite_array("gf", gf)
-        if gf_arr.shape != (n,):
-            raise InvalidArgumentError("gf", f"expected shape {(n,)}, got {gf_arr.shape}")
-        constf_arr = as_finite_array("constf", constf)
-        if constf_arr.shape != ():
-            raise InvalidArgumentError("constf", f"expected a scalar, got shape {constf_arr.shape}")
-
-        m0 = np.zeros(n) if x0_mean is None else as_finite_array("x0_mean", x0_mean)
-        if m0.shape != (n,):
-            raise InvalidArgumentError("x0_mean", f"expected shape {(n,)}, got {m0.shape}")
-        S0 = np.zeros((n, n)) if x0_cov is None else as_finite_array("x0_cov", x0_cov)
-        if S0.shape != (n, n):
-            raise InvalidArgumentError("x0_cov", f"expected shape {(n, n)}, got {S0.shape}")
-        S0 = symmetric_part(S0)
-        check_psd("x0_cov", S0)
+        Qf_arr = as_psd_matrix("Qf", Qf, n)
+        gf_arr = as_shaped_array("gf", gf, (n,), default=np.zeros(n))
+        constf_value = as_scalar("constf", constf)
+        m0 = as_shaped_array("x0_mean", x0_mean, (n,), default=np.zeros(n))
+        S0 = as_psd_matrix("x0_cov", x0_cov, n)
 
         scale = 2.0 if cost_form == "standard" else 1.0
 
@@ -314,7 +308,7 @@ class LQProblem:
             const=ro(np.array(S["const"], dtype=np.float64)),
             Qf=ro(scale * Qf_arr),
             gf=ro(scale * gf_arr),
-            constf=float(constf_arr),
+            constf=constf_value,
             noise_cov=ro(symmetric_part(S["noise_cov"])),
             x0_mean=ro(m0),
             x0_cov=ro(S0),

@@ -51,7 +51,14 @@ from lqr_gym.costs import Cost
 from lqr_gym.dynamics.base import wrap_angle
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
+from lqr_gym.validation import (
+    as_finite_array,
+    as_int,
+    as_scalar,
+    check_positive_definite,
+    check_psd,
+    symmetric_part,
+)
 
 __all__ = [
     "DEMO_SPEC",
@@ -367,9 +374,9 @@ def angle_profile(
         ``(T+1,)`` each.
     """
     T = as_int("horizon", horizon, minimum=1)
-    h = _positive("dt", dt)
+    h = as_scalar("dt", dt, minimum=0.0, strict=True)
     a = float(as_finite_array("amplitude", amplitude, ndim=0))
-    P = _positive("period", period)
+    P = as_scalar("period", period, minimum=0.0, strict=True)
     t = np.arange(T + 1) * h
     w = 2.0 * np.pi / P
     if kind == "raised_cosine":
@@ -394,13 +401,6 @@ def angle_profile(
     raise InvalidArgumentError("profile", f"must be 'raised_cosine', 'sine' or 'smooth_step', got {kind!r}")
 
 
-def _positive(name: str, value: Any) -> float:
-    out = float(as_finite_array(name, value, ndim=0))
-    if out <= 0:
-        raise InvalidArgumentError(name, f"must be > 0, got {out:g}")
-    return out
-
-
 def linear_pendulum_reference(
     profile: ProfileKind = "raised_cosine",
     *,
@@ -421,9 +421,9 @@ def linear_pendulum_reference(
     With ``amplitude = 0`` the reference is identically zero (the regulator).
     """
     th, om, ac = angle_profile(profile, horizon=horizon, dt=dt, amplitude=amplitude, period=period)
-    length = _positive("l", l)
+    length = as_scalar("l", l, minimum=0.0, strict=True)
     alpha = float(as_finite_array("g", g, ndim=0)) / length
-    inertia = _positive("m", m) * length**2
+    inertia = as_scalar("m", m, minimum=0.0, strict=True) * length**2
     x = np.stack([th, om], axis=1)
     u = (inertia * (ac - alpha * th))[:-1, None]
     meta = {"profile": profile, "amplitude": float(amplitude), "period": float(period), "g": float(g),

@@ -25,7 +25,9 @@ __all__ = [
     "as_int",
     "as_num_envs",
     "as_positive_float",
+    "as_psd_matrix",
     "as_scalar",
+    "as_shaped_array",
     "check_allocation",
     "check_positive_definite",
     "check_psd",
@@ -254,3 +256,22 @@ def check_allocation(name: str, n_values: int, what: str) -> None:
             name, f"would need {n_bytes / 1024**3:.3g} GiB for {what} (limit "
             f"{MAX_ALLOCATION_BYTES / 1024**3:g} GiB, lqr_gym.validation.MAX_ALLOCATION_BYTES)"
         )
+
+
+def as_shaped_array(name: str, value: Any, shape: tuple[int, ...], *, default: Any = None) -> FloatArray:
+    """:func:`as_finite_array` of exactly ``shape``; ``None`` gives ``default`` (or is refused when there is none)."""
+    if value is None:
+        if default is None:
+            raise InvalidArgumentError(name, "is required")
+        return np.array(default, dtype=np.float64)
+    arr = as_finite_array(name, value)
+    if arr.shape != shape:
+        raise InvalidArgumentError(name, f"expected shape {shape}, got {arr.shape}")
+    return arr
+
+
+def as_psd_matrix(name: str, value: Any, n: int) -> FloatArray:
+    """A symmetric PSD ``(n, n)`` matrix (its symmetric part: ``xᵀMx`` only sees it); ``None`` gives zeros."""
+    M = symmetric_part(as_shaped_array(name, value, (n, n), default=np.zeros((n, n))))
+    check_psd(name, M)
+    return M
