@@ -44,13 +44,13 @@ def test_single_env_info_contract(env_id: str) -> None:
     env = gym.make(env_id)
     with pytest.raises(ResetNeeded):
         env.unwrapped.step(env.action_space.sample())
-    obs, info = env.reset(seed=0)
+    _, info = env.reset(seed=0)
     assert info == {}
     assert env.unwrapped.t == 0
     T = env.unwrapped.horizon
     for step in range(3):
         a = np.zeros(env.action_space.shape, dtype=np.float32)
-        obs, reward, term, trunc, info = env.step(a)
+        _, reward, term, trunc, info = env.step(a)
         assert set(info) == _expected_keys(env_id)
         assert info["t"] == step == env.unwrapped.t - 1  # the stage just paid
         assert info["cost"] == pytest.approx(-float(reward), rel=1e-12, abs=1e-300)
@@ -84,9 +84,9 @@ def test_vector_env_info_contract(env_id: str) -> None:
 @pytest.mark.parametrize("env_id", ALL)
 def test_reset_options_contract(env_id: str) -> None:
     env = gym.make(env_id)
-    with pytest.raises(InvalidArgumentError, match="^options"):
+    with pytest.raises(InvalidArgumentError, match=r"^options"):
         env.reset(options={"x_0": [0.0]})
-    with pytest.raises(ArgumentTypeError, match="^options"):
+    with pytest.raises(ArgumentTypeError, match=r"^options"):
         env.reset(options=[("x0", 0.0)])  # type: ignore[arg-type]
 
 
@@ -96,7 +96,7 @@ def test_bad_actions_are_refused_naming_action(env_id: str) -> None:
     env.reset(seed=0)
     k = env.action_space.shape[0]
     for bad in (np.full(k, np.nan), np.full(k, np.inf), np.full(k, 1j), "a", np.zeros(k + 1), np.ones(k, bool)):
-        with pytest.raises((InvalidArgumentError, ArgumentTypeError), match="^action"):
+        with pytest.raises((InvalidArgumentError, ArgumentTypeError), match=r"^action"):
             env.step(bad)
     assert env.unwrapped.t == 0  # nothing happened
 
@@ -105,7 +105,7 @@ def test_bad_actions_are_refused_naming_action(env_id: str) -> None:
 @pytest.mark.parametrize("env_id", ["lqr_gym/LinearPendulum-v0", "lqr_gym/LinearQuadratic-v0",
                                     "lqr_gym/PendulumBalance-v0", "lqr_gym/PendulumTracking-v0"])
 def test_tiny_action_bound_is_refused(env_id: str) -> None:
-    with pytest.raises(InvalidArgumentError, match="^action_bound"):
+    with pytest.raises(InvalidArgumentError, match=r"^action_bound"):
         gym.make(env_id, action_bound=1e-50)
     # the documented minimum itself is accepted and gives a Box of non-zero width
     env = gym.make(env_id, action_bound=MIN_ACTION_BOUND) if env_id in EXACT else None
@@ -130,19 +130,19 @@ def test_huge_horizon_is_refused_with_a_clear_limit(env_id: str, kwargs: dict, h
 
 def test_per_step_memory_budget_is_checked_before_allocating() -> None:
     # within MAX_HORIZON, but a large system's per-step matrices would need far more than the budget
-    with pytest.raises(InvalidArgumentError, match="^horizon: would need"):
+    with pytest.raises(InvalidArgumentError, match=r"^horizon: would need"):
         gym.make("lqr_gym/RandomLQR-v0", n=200, k=100, horizon=MAX_HORIZON)
 
 
 @pytest.mark.parametrize("num_envs", [10**9, MAX_NUM_ENVS + 1])
 def test_huge_num_envs_is_refused(num_envs: int) -> None:
-    with pytest.raises(InvalidArgumentError, match="^num_envs"):
+    with pytest.raises(InvalidArgumentError, match=r"^num_envs"):
         gym.make_vec("lqr_gym/LinearPendulum-v0", num_envs=num_envs)
 
 
 def test_num_envs_memory_budget() -> None:
     # allowed count, but the noise blocks of a stochastic task would need more than the budget
-    with pytest.raises(InvalidArgumentError, match="^num_envs: would need"):
+    with pytest.raises(InvalidArgumentError, match=r"^num_envs: would need"):
         gym.make_vec("lqr_gym/StochasticPendulum-v0", num_envs=MAX_NUM_ENVS)
 
 
@@ -152,7 +152,7 @@ def test_x0_outside_the_observation_box_is_refused(env_id: str) -> None:
     n = env.unwrapped.state.shape[0]
     x0 = np.zeros(n)
     x0[-1] = 1e300  # the last coordinate is never an angle in these tasks
-    with pytest.raises(InvalidArgumentError, match="^x0"):
+    with pytest.raises(InvalidArgumentError, match=r"^x0"):
         env.reset(options={"x0": x0})
     # a start inside is accepted and observed inside the observation space
     inside = np.array(env.unwrapped.state)
@@ -164,7 +164,7 @@ def test_x0_outside_the_observation_box_is_refused(env_id: str) -> None:
 def test_vector_x0_outside_the_region_is_refused(env_id: str) -> None:
     venv = gym.make_vec(env_id, num_envs=2)
     n = venv.unwrapped.problem.n
-    with pytest.raises(InvalidArgumentError, match="^x0"):
+    with pytest.raises(InvalidArgumentError, match=r"^x0"):
         venv.reset(options={"x0": np.full(n, 1e300)})
     x0 = np.zeros((2, n))
     x0[1, 0] = 2.0 * venv.unwrapped.region[0]
@@ -195,7 +195,7 @@ def test_pendulum_kwargs_map_onto_pendulum_params(env_id: str) -> None:
 def test_pendulum_params_defaults_are_the_documented_ones() -> None:
     p = PendulumParams()
     assert (p.g, p.l, p.m, p.dt, p.horizon, p.units) == (10.0, 1.0, 1.0, 0.05, 200, "rl")
-    with pytest.raises(ArgumentTypeError, match="^foo"):
+    with pytest.raises(ArgumentTypeError, match=r"^foo"):
         PendulumParams.from_kwargs("X", {"foo": 1})
 
 

@@ -29,17 +29,33 @@ class AffinePendulumEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``: the motor torque ``τ`` (N·m), clipped to ``±action_bound``.
+    ``Box(-1, 1, (1,), float32)`` in the default RL units: the action ``a`` is the motor torque τ (N·m) divided by
+    the action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units);
+    actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (1,), float32)``: the motor torque ``τ`` (N·m), clipped to
+    ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if ``observe_time``).
+    ``Box(-b, b, (2,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (θ (rad)/s_1, θ̇ (rad/s)/s_2), plus ``t/T ∈ [0, 1]`` with
+    ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus
+    ``t/T`` if ``observe_time``).
 
     ## Rewards
 
-    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (``Q = diag(1, 0.1)/σ₀²``,
-    ``R = 0.01/σ₀²``, ``σ₀ = 0.002``). Holding off the disturbance costs about 0.5 per step, so the optimal
-    episode cost (≈ 127) is mostly the price of the disturbance; a policy that ignores it pays far more.
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (``Q = diag(1,
+    0.1)/σ₀²``, ``R = 0.01/σ₀²``, ``σ₀ = 0.002``). Holding off the disturbance costs about 0.5 per step, so the
+    optimal episode cost (≈ 127) is mostly the price of the disturbance; a policy that ignores it pays far more.
 
     ## Starting State
 
@@ -64,10 +80,12 @@ class AffinePendulumEnv(LinearQuadraticEnv):
     :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
     units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
     Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
-    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
-    (0.0020, 0.0050), u_scale ≈ 0.35 N·m, c ≈ 8.80, J* ≈ 14.5 (127.3 physical), b = 6.5 (exit bound 1.3·10⁻¹⁰),
-    optimal action std at t=0 ≈ 0.13. ``units="physical"`` gives the task in the physical units described above
-    (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default
+    configuration (read from ``env.unwrapped``; a test checks them to the printed precision): ``scales.state`` =
+    (0.002, 0.005), ``scales.action`` = (0.35), ``scales.cost`` = 8.8, ``optimal_cost`` = 14.5 (J* in physical
+    units: 127.3), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 1.3e-10. ``units="physical"`` gives the
+    task in the physical units described above (same region, ``env.unwrapped.physical_problem``);
+    ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 

@@ -48,17 +48,31 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (2,), float32)``: the torques of motor 1 and motor 2 (N·m; motor 2's has no effect but is
-    still paid for), clipped to ``±action_bound``.
+    ``Box(-1, 1, (2,), float32)`` in the default RL units: the action ``a`` is the torques of motors 1 and 2 (N·m)
+    divided by the action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under
+    Units); actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (2,), float32)``: the torques of motor 1 and motor 2 (N·m; motor 2's has
+    no effect but is still paid for), clipped to ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (4,), float64)`` (the divergence region): ``(θ₁, θ̇₁, θ₂, θ̇₂)`` (plus ``t/T`` if
-    ``observe_time``).
+    ``Box(-b, b, (4,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (θ₁ (rad)/s_1, θ̇₁ (rad/s)/s_2, θ₂ (rad)/s_3, θ̇₂ (rad/s)/s_4),
+    plus ``t/T ∈ [0, 1]`` with ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (4,), float64)`` (the divergence region): ``(θ₁, θ̇₁, θ₂,
+    θ̇₂)`` (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
-    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``Q = blockdiag(Q₁, Q₁)``, ``R = R₁·I₂`` and
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``Q = blockdiag(Q₁, Q₁)``, ``R = R₁·I₂`` and
     ``LinearPendulum-v0``'s ``Q₁, R₁``. Optimal episode cost ≈ 24 with the default start.
 
     ## Starting State
@@ -88,12 +102,13 @@ class BrokenMotorPendulumsEnv(LinearQuadraticEnv):
     :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
     units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
     Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
-    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
-    (0.0020, 0.0030, fallback median for pendulum 2, which stays at 0), u_scale ≈ (0.323, 0.323 — the broken motor's
-    optimal command is 0, so it gets the median), c ≈ 6.27, J* ≈ 3.85 (24.17 physical), b = 6.5 (exit bound
-    3.1·10⁻¹⁰), optimal action std at t=0 ≈ (0.14, 0). ``units="physical"`` gives the task in the physical units
-    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
-    override.
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default
+    configuration (read from ``env.unwrapped``; a test checks them to the printed precision): ``scales.state`` =
+    (0.002, 0.00275, 0.00237, 0.00237), ``scales.action`` = (0.323, 0.323), ``scales.cost`` = 6.27, ``optimal_cost``
+    = 3.85 (J* in physical units: 24.17), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 3.1e-10. Pendulum
+    2's state and motor 2's command stay at 0 under the optimum, so their scales are the fallback median of the
+    others. ``units="physical"`` gives the task in the physical units described above (same region,
+    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 

@@ -33,15 +33,32 @@ class LaplacianEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (3,), float32)``: the control of each node, clipped to ``±action_bound``.
+    ``Box(-1, 1, (3,), float32)`` in the default RL units: the action ``a`` is the control of each node divided by
+    the action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units);
+    actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (3,), float32)``: the control of each node, clipped to
+    ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (3,), float64)`` (the divergence region): the node states (plus ``t/T`` if ``observe_time``).
+    ``Box(-b, b, (3,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (node 1/s_1, node 2/s_2, node 3/s_3), plus ``t/T ∈ [0, 1]`` with
+    ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (3,), float64)`` (the divergence region): the node states
+    (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
-    ``r_t = −(10⁻³ x_tᵀx_t + u_tᵀu_t)``. Optimal expected episode cost ≈ 24 (mostly the noise's trace terms).
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −(10⁻³ x_tᵀx_t + u_tᵀu_t)``. Optimal expected episode cost ≈ 24 (mostly the
+    noise's trace terms).
 
     ## Starting State
 
@@ -68,11 +85,13 @@ class LaplacianEnv(LinearQuadraticEnv):
     :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
     units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
     Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
-    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
-    (6.81, 6.92, 6.81) (the noise builds the state up), u_scale ≈ (1.24, 1.28, 1.24), c ≈ 0.242 (J* capped at 100;
-    24.16 physical), b = 6.5 (exit bound 3.6·10⁻¹⁰), optimal action std ≈ 0.037 at t=0 and ≈ 0.14 at its largest.
-    ``units="physical"`` gives the task in the physical units described above (same region,
-    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default
+    configuration (read from ``env.unwrapped``; a test checks them to the printed precision): ``scales.state`` =
+    (6.81, 6.92, 6.81), ``scales.action`` = (1.24, 1.28, 1.24), ``scales.cost`` = 0.242, ``optimal_cost`` = 100 (J*
+    in physical units: 24.16), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 5.4e-10. The noise builds
+    the state up, so s is large; J* is capped at 100. ``units="physical"`` gives the task in the physical units
+    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
+    override.
 
     ## Version History
 

@@ -52,8 +52,10 @@ Conventions shared by every linear env
 * Observation = the true state, ``float64``: the analytic agents must see the exact state
   (``env.unwrapped.state``), which float32 would round (both checkers accept float64 without a warning);
   with ``observe_time=True`` the normalised time ``t/T ∈ [0, 1]`` is appended. The observation Box IS the
-  divergence region. The observation returned at an exit step (or by ``reset`` from a start outside the
-  region, e.g. ``options={"x0": ...}``) is clipped into the Box; ``env.unwrapped.state`` keeps the true state.
+  divergence region. The observation returned at an exit step (or by ``reset`` from a drawn start outside
+  the region) is clipped into the Box; ``env.unwrapped.state`` keeps the true state. A given start
+  ``options={"x0": ...}`` outside the region is refused (:class:`~lqr_gym.errors.InvalidArgumentError` naming
+  ``x0``): the env would otherwise return an observation outside its own observation space.
 * Action = the control ``u`` in env units. The Box is ``float32``, symmetric, ``[−b, b]`` with ``b =
   action_bound`` in env units (default 1: in RL units the optimal action reaches it with probability
   ``≤ 0.5·10⁻⁹``; in physical units 1 is the task's own bound); the env clips to it and counts clips in
@@ -61,10 +63,12 @@ Conventions shared by every linear env
   rounded to ``float32`` so the Box and the clipping agree exactly.
 * ``render_mode="rgb_array"`` (needs pygame): pendulum tasks draw their pendulum(s), others the state as
   bars. It is accepted so tools that ask for it by default (SB3's ``make_vec_env``) work unchanged.
-* ``info`` of ``step``: ``stage_cost``, ``terminal_cost``, ``exit_cost`` (the exit penalty, 0 unless the
-  step left the region), ``cost`` (``= −reward`` = their sum), ``excess_cost``, ``t`` (index of the stage
-  just paid, ``env.unwrapped.t − 1``), ``clipped`` (this action was clipped) and ``n_clipped`` (clipped
-  actions so far this episode). ``reset`` returns an empty ``info``.
+* ``info`` of ``step``: the contract of every env (:mod:`lqr_gym.envs.episode`: ``stage_cost``,
+  ``terminal_cost``, ``cost`` ``= −reward``, ``t`` the index of the stage just paid, ``clipped``,
+  ``n_clipped``) plus ``exit_cost`` (the exit penalty, 0 unless the step left the region; ``cost`` is the sum
+  of the three costs) and ``excess_cost``. ``reset`` returns an empty ``info``. Horizon, action checks and
+  clipping, reset options and ``ResetNeeded`` come from :class:`~lqr_gym.envs.episode.EpisodeEnv`; the
+  step's hot loop stays here.
 * ``info["excess_cost"]`` is the exact optimal advantage of the action applied (after clipping),
   ``A*_t(x_t, u_t) = ½ δuᵀ(R_t + B_tᵀV_{t+1}B_t)δu``, ``δu = u_t − K_t x_t − k_t`` (half form; equal to the
   standard form ``(u − Kx − k)ᵀ(R + BᵀVB)(u − Kx − k)``, cross terms included through ``K``), plus, on an
@@ -376,7 +380,7 @@ class LinearQuadraticEnv(EpisodeEnv):
     ## Starting State
 
     ``x_0 ~ N(x0_mean, x0_cov)`` from ``self.np_random`` (default ``N(0, I)`` when the system is given by
-    kwargs). ``reset(options={"x0": x})`` starts from ``x`` exactly.
+    kwargs). ``reset(options={"x0": x})`` starts from ``x`` exactly (refused outside the observation Box).
 
     ## Episode End
 
@@ -394,9 +398,11 @@ class LinearQuadraticEnv(EpisodeEnv):
       standard form of :meth:`LQProblem.create`. A non-symmetric ``Q``/``R``/``Qf`` is replaced by its
       symmetric part (``xᵀQx`` only sees it). With no matrices at all the env is ``LinearPendulum-v0``'s
       problem, so the id works out of the box.
-    * ``horizon``: ``T >= 1``; default the stacks' length, or 200 when everything is time-invariant.
+    * ``horizon``: ``1 <= T <=`` :data:`~lqr_gym.validation.MAX_HORIZON`; default the stacks' length, or 200
+      when everything is time-invariant.
     * ``x0_mean`` (default 0), ``x0_cov`` (default ``I``): the initial distribution.
-    * ``action_bound``: ``b > 0``, scalar or ``(k,)``, default 1.
+    * ``action_bound``: ``b >=`` :data:`~lqr_gym.validation.MIN_ACTION_BOUND` (float32's smallest normal
+      number), scalar or ``(k,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
     * ``render_mode``: ``None`` or ``"rgb_array"``.
     * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale of

@@ -88,28 +88,41 @@ class LinearTrackingEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound`` (default 1; the default
-    reference needs at most ≈ 0.67 N·m and the optimal feedback adds ≈ 0.01, so the optimum never clips).
+    ``Box(-1, 1, (1,), float32)`` in the default RL units: the action ``a`` is the torque τ (N·m) divided by the
+    action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units);
+    actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound``
+    (default 1; the default reference needs at most ≈ 0.67 N·m and the optimal feedback adds ≈ 0.01, so the optimum
+    never clips).
 
     ## Observation Space
 
-    ``(θ, θ̇)`` float64 (plus ``t/T`` with ``observe_time=True``, which a learned policy needs to know where on
-    the reference it is). The reference itself is ``env.unwrapped.reference`` (``x_ref, u_ref = ...``).
+    ``Box(-b, b, (2,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (θ (rad)/s_1, θ̇ (rad/s)/s_2), plus ``t/T ∈ [0, 1]`` with
+    ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``(θ, θ̇)`` float64 (plus ``t/T`` with ``observe_time=True``, which a learned policy
+    needs to know where on the reference it is). The reference itself is ``env.unwrapped.reference`` (``x_ref, u_ref
+    = ...``).
 
     ## Rewards
 
-    ``r_t = −c_t(x_t, u_t)``, the tracking cost in the standard form of chapter 2.2:
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
 
-    * ``cost="2.3.8"`` (alias ``"deviation"``, default): ``(x − x*_t)ᵀQ(x − x*_t) + (u − u*_t)ᵀR(u − u*_t)``;
-    * ``cost="2.3.9"`` (alias ``"control"``): ``(x − x*_t)ᵀQ(x − x*_t) + uᵀRu``.
-
-    ``Q = diag(1, 0.1)/σ₀²``, ``R = 0.01/σ₀²`` with ``σ₀ = 0.002`` (``LinearPendulum-v0``'s weights). The two
-    costs have different optima: with (2.3.8) the optimum follows the reference closely (the default episode
-    costs ≈ 25, the regulator's cost plus the reference's small inconsistency); with (2.3.9) every N·m the
-    reference needs is penalised, so the optimum lets gravity do part of the work — it uses less than half the
-    reference's peak torque (≈ 0.32 vs 0.67 N·m) and pays a visible tracking error (J* ≈ 3.5·10⁴). The feedback
-    gains ``K_t`` of the two are identical (same ``Q``, ``R``); the feedforward ``k_t`` differs. Optional
-    terminal cost ``(x_T − x*_T)ᵀQ_f(x_T − x*_T)``.
+    With ``units="physical"``: ``r_t = −c_t(x_t, u_t)``, the tracking cost in the standard form of chapter 2.2: *
+    ``cost="2.3.8"`` (alias ``"deviation"``, default): ``(x − x*_t)ᵀQ(x − x*_t) + (u − u*_t)ᵀR(u − u*_t)``; *
+    ``cost="2.3.9"`` (alias ``"control"``): ``(x − x*_t)ᵀQ(x − x*_t) + uᵀRu``. ``Q = diag(1, 0.1)/σ₀²``, ``R =
+    0.01/σ₀²`` with ``σ₀ = 0.002`` (``LinearPendulum-v0``'s weights). The two costs have different optima: with
+    (2.3.8) the optimum follows the reference closely (the default episode costs ≈ 25, the regulator's cost plus the
+    reference's small inconsistency); with (2.3.9) every N·m the reference needs is penalised, so the optimum lets
+    gravity do part of the work — it uses less than half the reference's peak torque (≈ 0.32 vs 0.67 N·m) and pays a
+    visible tracking error (J* ≈ 3.5·10⁴). The feedback gains ``K_t`` of the two are identical (same ``Q``, ``R``);
+    the feedforward ``k_t`` differs. Optional terminal cost ``(x_T − x*_T)ᵀQ_f(x_T − x*_T)``.
 
     ## Starting State
 
@@ -140,12 +153,12 @@ class LinearTrackingEnv(LinearQuadraticEnv):
     ``profile``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the
     problem, not the units, the region or the Boxes, so a model trained on one configuration loads for another; an
     env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
-    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈ (0.060, 0.047) (the reference's size), u_scale ≈
-    0.674 N·m (mostly the reference torque), c ≈ 6.28, J* ≈ 4.00 (25.1 physical), b = 2.0 (the floor; exit bound
-    1.8·10⁻¹⁵⁴), optimal action std at t=0 ≈ 0.067. ``env.unwrapped.reference``,
-    ``tracking_Q``/``tracking_R``/``tracking_Qf`` are in env units (``physical_reference`` keeps the original).
-    ``units="physical"`` gives the task in the physical units described above (same region,
-    ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+    (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default configuration (read from ``env.unwrapped``; a
+    test checks them to the printed precision): ``scales.state`` = (0.06, 0.0471), ``scales.action`` = (0.674),
+    ``scales.cost`` = 6.28, ``optimal_cost`` = 4 (J* in physical units: 25.12), ``region_halfwidth`` = 2,
+    ``exit_probability_bound`` = 1.2e-12. s is the reference's size and u_scale mostly the reference torque; b = 2
+    is the floor of the region rule. ``units="physical"`` gives the task in the physical units described above (same
+    region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 

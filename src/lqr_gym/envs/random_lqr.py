@@ -73,15 +73,30 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (k,), float32)``, clipped to ``±action_bound``.
+    ``Box(-1, 1, (2,), float32)`` in the default RL units: the action ``a`` is the controls divided by the action
+    scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units); actions
+    outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (k,), float32)``, clipped to ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (n,), float64)`` (the divergence region) (plus ``t/T`` if ``observe_time``).
+    ``Box(-b, b, (4,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (x_i/s_i), plus ``t/T ∈ [0, 1]`` with ``observe_time=True``. The
+    Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (n,), float64)`` (the divergence region) (plus ``t/T`` if
+    ``observe_time``).
 
     ## Rewards
 
-    ``r_t = −(x_tᵀx_t + u_tᵀu_t)/s²``.
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −(x_tᵀx_t + u_tᵀu_t)/s²``.
 
     ## Starting State
 
@@ -108,11 +123,13 @@ class RandomLQREnv(LinearQuadraticEnv):
     system_seed, spectral_radius)``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``,
     ...) change the problem, not the units, the region or the Boxes, so a model trained on one configuration loads
     for another; an env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
-    (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: for the defaults (n=4, k=2, system_seed=0): s ≈
-    (0.054, 0.054, 0.054, 0.069), u_scale ≈ (0.276, 0.355), c ≈ 5.39, J* ≈ 1.93 (10.4 physical), b = 6.5 (exit bound
-    3.4·10⁻¹⁰), optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units
-    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
-    override.
+    (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default configuration (read from ``env.unwrapped``; a
+    test checks them to the printed precision): ``scales.state`` = (0.0538, 0.0538, 0.0538, 0.0691),
+    ``scales.action`` = (0.276, 0.355), ``scales.cost`` = 5.39, ``optimal_cost`` = 1.93 (J* in physical units:
+    10.42), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 3.4e-10. For the defaults n=4, k=2,
+    system_seed=0 (other systems of the family have their own units). ``units="physical"`` gives the task in the
+    physical units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and
+    ``region=b`` override.
 
     ## Version History
 

@@ -57,17 +57,32 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), applied immediately, clipped to ``±action_bound``.
+    ``Box(-1, 1, (1,), float32)`` in the default RL units: the action ``a`` is the torque τ (N·m) divided by the
+    action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units);
+    actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), applied immediately, clipped
+    to ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})`` (plus ``t/T`` if
-    ``observe_time``).
+    ``Box(-b, b, (3,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (θ (rad)/s_1, θ̇ (rad/s)/s_2, the previous torque u_{t−1}
+    (N·m)/s_3), plus ``t/T ∈ [0, 1]`` with ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (3,), float64)`` (the divergence region): ``(θ, θ̇, u_{t−1})``
+    (plus ``t/T`` if ``observe_time``).
 
     ## Rewards
 
-    ``r_t = −c_t`` above, with ``LinearPendulum-v0``'s ``Q, R`` and ``S = 10 R = 0.1/σ₀²``. Optimal
-    episode cost ≈ 42 (≈ 24 without the smoothness term).
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −c_t`` above, with ``LinearPendulum-v0``'s ``Q, R`` and ``S = 10 R =
+    0.1/σ₀²``. Optimal episode cost ≈ 42 (≈ 24 without the smoothness term).
 
     ## Starting State
 
@@ -94,11 +109,12 @@ class SmoothPendulumEnv(LinearQuadraticEnv):
     :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
     units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
     Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
-    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
-    (0.0020, 0.0024, 0.031), u_scale ≈ 0.218 N·m, c ≈ 8.90, J* ≈ 4.68 (41.7 physical), b = 7.0 (exit bound
-    1.9·10⁻¹¹), optimal action std at t=0 ≈ 0.077. ``units="physical"`` gives the task in the physical units
-    described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b``
-    override.
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default
+    configuration (read from ``env.unwrapped``; a test checks them to the printed precision): ``scales.state`` =
+    (0.00202, 0.00245, 0.0311), ``scales.action`` = (0.218), ``scales.cost`` = 8.9, ``optimal_cost`` = 4.68 (J* in
+    physical units: 41.65), ``region_halfwidth`` = 7, ``exit_probability_bound`` = 2.2e-11. ``units="physical"``
+    gives the task in the physical units described above (same region, ``env.unwrapped.physical_problem``);
+    ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 

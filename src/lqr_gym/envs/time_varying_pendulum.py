@@ -42,16 +42,31 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound``.
+    ``Box(-1, 1, (1,), float32)`` in the default RL units: the action ``a`` is the torque τ (N·m) divided by the
+    action scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units);
+    actions outside are clipped to ``±action_bound`` and counted in ``info``.
+
+    With ``units="physical"``: ``Box(-1, 1, (1,), float32)``: the torque ``τ`` (N·m), clipped to ``±action_bound``.
 
     ## Observation Space
 
-    ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus ``t/T`` if
-    ``observe_time``, recommended).
+    ``Box(-b, b, (2,), float64)`` with ``b = region_halfwidth`` in the default RL units: the physical state divided
+    by the state scale ``s = scales.state``, i.e. (θ (rad)/s_1, θ̇ (rad/s)/s_2), plus ``t/T ∈ [0, 1]`` with
+    ``observe_time=True``. The Box is the divergence region.
+
+    With ``units="physical"``: ``Box(-region, region, (2,), float64)`` (the divergence region): ``(θ, θ̇)`` (plus
+    ``t/T`` if ``observe_time``, recommended).
 
     ## Rewards
 
-    ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (optimal episode cost ≈ 24).
+    In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
+    ``c``, so the optimal expected return is ``−J*`` (``env.unwrapped.optimal_cost``). A state that leaves the
+    region ends the episode (``terminated=True``) with the exit penalty ``J*_τ(x_τ)`` in the reward; the union bound
+    on the probability that the optimal policy leaves the region or reaches the action Box's edge is
+    ``env.unwrapped.exit_probability_bound`` (numbers under Units).
+
+    With ``units="physical"``: ``r_t = −(x_tᵀQx_t + u_tᵀRu_t)`` with ``LinearPendulum-v0``'s weights (optimal
+    episode cost ≈ 24).
 
     ## Starting State
 
@@ -76,10 +91,12 @@ class TimeVaryingPendulumEnv(LinearQuadraticEnv):
     :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration). These are **the task's
     units**: other kwargs (``horizon``, ``x0_cov``, ``Q``, ...) change the problem, not the units, the region or the
     Boxes, so a model trained on one configuration loads for another; an env warns when its own configuration's
-    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). The task's units: s ≈
-    (0.0020, 0.0030), u_scale ≈ 0.315 N·m, c ≈ 6.16, J* ≈ 3.90 (24.0 physical), b = 6.5 (exit bound 3.2·10⁻¹⁰),
-    optimal action std at t=0 ≈ 0.14. ``units="physical"`` gives the task in the physical units described above
-    (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and ``region=b`` override.
+    bound ``exit_probability_bound`` exceeds 10⁻⁹ (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default
+    configuration (read from ``env.unwrapped``; a test checks them to the printed precision): ``scales.state`` =
+    (0.002, 0.00273), ``scales.action`` = (0.315), ``scales.cost`` = 6.16, ``optimal_cost`` = 3.9 (J* in physical
+    units: 24.03), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 3.2e-10. ``units="physical"`` gives the
+    task in the physical units described above (same region, ``env.unwrapped.physical_problem``);
+    ``scales=Scales(...)`` and ``region=b`` override.
 
     ## Version History
 
