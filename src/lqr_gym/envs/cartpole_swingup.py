@@ -7,11 +7,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from lqr_gym.costs import QuadraticCost
-from lqr_gym.dynamics.base import as_positive_float
 from lqr_gym.dynamics.cartpole import CartPoleModel
 from lqr_gym.envs.cartpole_balance import CARTPOLE_Q, CARTPOLE_QF, CARTPOLE_R, OMEGA_LIMIT, V_LIMIT, X_LIMIT
 from lqr_gym.envs.nonlinear import NonlinearControlEnv
 from lqr_gym.envs.rendering import draw_cartpole
+from lqr_gym.validation import as_positive_float
 
 __all__ = ["CartPoleSwingUpEnv"]
 

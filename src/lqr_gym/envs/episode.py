@@ -61,7 +61,7 @@ that is still outside, and the nonlinear envs clamp it into their box.
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -93,7 +93,7 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     inlined equivalent), and :meth:`_info` for the info dict.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012
 
     _T: int
     _t: int
@@ -120,7 +120,7 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
         self._t = self._T  # "episode over" until the first reset
         self._n_clipped = 0
 
-    def _observation_box(self, high: ArrayLike) -> spaces.Box:
+    def _observation_box(self, high: ArrayLike) -> spaces.Space[FloatArray]:
         """The ``float64`` observation Box ``[−high, high]``, plus ``[0, 1]`` for ``t/T`` with ``observe_time``."""
         h = np.asarray(high, dtype=np.float64)
         low = -h

@@ -21,15 +21,16 @@ from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym.costs import Cost
-from lqr_gym.dynamics.base import DynamicsModel, as_positive_float, wrap_angle
+from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.envs.episode import EpisodeEnv
 from lqr_gym.envs.rendering import Renderer
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.observations import AngleObservation
-from lqr_gym.validation import as_finite_array, check_psd
+from lqr_gym.validation import as_finite_array, as_positive_float, check_psd
 
 __all__ = ["BOUND_MODES", "NonlinearControlEnv"]
 
@@ -141,8 +142,10 @@ class NonlinearControlEnv(EpisodeEnv):
         self._lo, self._hi = -sb[self._plain], sb[self._plain]
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / model.dt))}
 
-        self.observation_space = self._observation_box(self.observation_map.observation_bounds(sb))
-        self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
+        box = self._observation_box(self.observation_map.observation_bounds(sb))
+        assert isinstance(box, spaces.Box)
+        self.observation_space = box
+        self._obs_low, self._obs_high = box.low, box.high
         self.exit_penalty_rate, self.exit_penalty_terminal = self._max_costs()
 
         self.state: FloatArray = self._wrap(self.x0_mean.copy())

@@ -7,10 +7,10 @@ from typing import Any
 import numpy as np
 
 from lqr_gym.costs import QuadraticCost
-from lqr_gym.dynamics.base import as_positive_float
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.envs.nonlinear import NonlinearControlEnv
 from lqr_gym.envs.rendering import draw_pendulum
+from lqr_gym.validation import as_positive_float
 
 __all__ = ["MAX_SPEED", "PendulumSwingUpEnv"]
 
