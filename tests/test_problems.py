@@ -18,7 +18,7 @@ from lqr_gym.problems import LQProblem
 
 N, K, T = 2, 1, 5
 
-# Corrected discretisation of (2.1.3) (see docs/CONTRIBUTING-HELPERS.md): g/l = 10, ml² = 1, Δt = 0.05.
+# Corrected discretisation of (2.1.3) (see docs/theory.md, (2.1.3)): g/l = 10, ml² = 1, Δt = 0.05.
 DT, ALPHA = 0.05, 10.0
 A_PEND = np.array([[1.0 + 0.5 * DT**2 * ALPHA, DT], [ALPHA * DT, 1.0]])
 B_PEND = np.array([[0.5 * DT**2], [DT]])

@@ -37,7 +37,7 @@ from lqr_gym.solvers import (
     stationary_lqr,
 )
 
-# Corrected discretisation of (2.1.3) (docs/CONTRIBUTING-HELPERS.md): θ̈ = αθ + τ, ml² = 1.
+# Corrected discretisation of (2.1.3) (docs/theory.md, (2.1.3)): θ̈ = αθ + τ, ml² = 1.
 DT, ALPHA = 0.05, 10.0
 A_PEND = np.array([[1.0 + 0.5 * DT**2 * ALPHA, DT], [ALPHA * DT, 1.0]])
 B_PEND = np.array([[0.5 * DT**2], [DT]])
