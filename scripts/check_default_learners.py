@@ -63,8 +63,15 @@ def exact_tasks() -> list[str]:
     return [t.id if t.id.startswith("lqr_gym/") else f"lqr_gym/{t.id}" for t in TASKS if t.exact_optimum]
 
 
+OBSERVE_TIME = False
+"""``--observe-time``: append t/T to the observation (lets a stationary network represent a time-varying optimum)."""
+
+
 def env_kwargs_for(env_id: str) -> dict[str, Any]:
-    return {"units": "rl"} if env_id.endswith("LinearQuadratic-v0") else {}
+    kw: dict[str, Any] = {"units": "rl"} if env_id.endswith("LinearQuadratic-v0") else {}
+    if OBSERVE_TIME:
+        kw["observe_time"] = True
+    return kw
 
 
 def zoo_hyperparameters(algo: str) -> dict[str, Any]:
@@ -186,7 +193,8 @@ def summarize(results: list[dict[str, Any]], out: Path) -> None:
         a, b = r["checkpoints"][0], r["checkpoints"][-1]
         gap = f"{fmt(a.get('exact_gap'))} → {fmt(b.get('exact_gap'))}" if "exact_gap" in a else "—"
         lines.append(
-            f"| {r['task'].split('/')[-1]} | {r['algo'].upper()} | {r['budget']:,} | {gap} | {fmt(a['J'])} → "
+            f"| {r['task'].split('/')[-1]}{' (observe_time)' if r['env_kwargs'].get('observe_time') else ''} "
+            f"| {r['algo'].upper()} | {r['budget']:,} | {gap} | {fmt(a['J'])} → "
             f"{fmt(b['J'])} | {'none' if r['no_nan_inf'] else 'YES: ' + str(r['error'])} | "
             f"{'yes' if r['cost_fell'] else '**no**'} | {fmt(r['steps_per_s'])} |"
         )
@@ -202,7 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--algos", nargs="*", default=list(BUDGETS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny budgets (smoke test; results not comparable)")
+    p.add_argument("--observe-time", action="store_true", help="observe t/T too (results get an _observe_time suffix)")
     args = p.parse_args(argv)
+    global OBSERVE_TIME
+    OBSERVE_TIME = args.observe_time
     args.out.mkdir(parents=True, exist_ok=True)
     tasks = args.tasks or exact_tasks()
     results = []
@@ -210,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
         env_id = env_id if env_id.startswith("lqr_gym/") else f"lqr_gym/{env_id}"
         for algo in args.algos:
             budget = 400 if args.quick else BUDGETS[algo]
-            path = args.out / f"{env_id.split('/')[-1]}__{algo}{'_quick' if args.quick else ''}.json"
+            suffix = ("_quick" if args.quick else "") + ("_observe_time" if args.observe_time else "")
+            path = args.out / f"{env_id.split('/')[-1]}__{algo}{suffix}.json"
             if path.exists():
                 results.append(json.loads(path.read_text()))
                 continue
