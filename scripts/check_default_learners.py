@@ -210,11 +210,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--algos", nargs="*", default=list(BUDGETS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny budgets (smoke test; results not comparable)")
+    p.add_argument("--summarize", action="store_true", help="only rewrite summary.{json,md} from the unit files")
     p.add_argument("--observe-time", action="store_true", help="observe t/T too (results get an _observe_time suffix)")
     args = p.parse_args(argv)
     global OBSERVE_TIME
     OBSERVE_TIME = args.observe_time
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.summarize:
+        summarize(all_results(args.out), args.out)
+        return 0
     tasks = args.tasks or exact_tasks()
     results = []
     for env_id in tasks:
@@ -232,8 +236,17 @@ def main(argv: list[str] | None = None) -> int:
             tmp.write_text(json.dumps(res, indent=1))
             tmp.replace(path)
             results.append(res)
-    summarize(results, args.out)
+    summarize(all_results(args.out), args.out)
     return 0
+
+
+def all_results(out: Path) -> list[dict[str, Any]]:
+    """Every unit file in ``out`` (all invocations), in catalogue order, then algorithm, plain before observe_time."""
+    order = {t: i for i, t in enumerate(exact_tasks())}
+    algos = {a: i for i, a in enumerate(BUDGETS)}
+    units = [json.loads(p.read_text()) for p in sorted(out.glob("*__*.json")) if "_quick" not in p.name]
+    return sorted(units, key=lambda r: (order.get(r["task"], 99), bool(r["env_kwargs"].get("observe_time")),
+                                        algos.get(r["algo"], 9)))
 
 
 if __name__ == "__main__":
