@@ -15,10 +15,10 @@ $(STAMP): pyproject.toml constraints.txt
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/lqr-gym compare --out runs/demo
+	$(BIN)/lqr-gym compare --seeds 3 --jobs 2 --out runs/demo
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests scripts
+	$(BIN)/ruff check src tests scripts examples
 	$(BIN)/mypy
 
 test: $(STAMP) lint
@@ -27,6 +27,8 @@ test: $(STAMP) lint
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_core.py
 	$(BIN)/python scripts/bench_ilqr.py
+	$(BIN)/python scripts/bench_eval.py
+	$(BIN)/python scripts/bench_cold_start.py
 
 clean:
 	rm -rf $(VENV)
