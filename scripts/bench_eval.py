@@ -69,8 +69,12 @@ def main() -> None:
     t_sb3_lqr, _ = timed(lambda: evaluate(lqr, TASK, n_episodes=M, seed=0, evaluator="sb3", n_envs=1))
     scale = N / M
     # the same episodes: the first M of the batched run are evaluate_policy's M (episode i seeded 0 + i)
-    same = bool(np.allclose(r_ppo.costs[:M], r_sb3_1.costs, rtol=1e-6, atol=1e-6)
-                and np.allclose(r_ppo.costs[:M], r_sb3_m.costs, rtol=1e-6, atol=1e-6))
+    # (a torch MLP's float32 output depends slightly on the batch size, so an episode that grazes the
+    # divergence region can exit one step earlier or later in one of the runs: count them, don't hide them)
+    close_1 = np.isclose(r_ppo.costs[:M], r_sb3_1.costs, rtol=1e-6, atol=1e-6)
+    close_m = np.isclose(r_ppo.costs[:M], r_sb3_m.costs, rtol=1e-6, atol=1e-6)
+    n_same = int(np.sum(close_1 & close_m))
+    same = n_same == M
     rows = {
         "lqr_batched_s": t_lqr,
         "ppo_batched_s": t_ppo,
@@ -95,11 +99,12 @@ def main() -> None:
           f"  -> batched is {rows['ratio_ppo_vs_sb3_n_envs_M']:.0f}x faster")
     print(f"  LQR agent, evaluate_policy n_envs=1     {t_sb3_lqr * scale:7.1f} s   (scaled from {t_sb3_lqr:.2f} s)"
           f"  -> batched is {rows['ratio_lqr_vs_sb3_n_envs_1']:.0f}x faster")
-    print(f"  same episodes (first {M} PPO costs equal, rtol 1e-6): {same}")
+    print(f"  same episodes: {n_same}/{M} of the first PPO episode costs equal to evaluate_policy's (rtol 1e-6; "
+          "the others differ by the batch-size dependence of torch's float32 output)")
     doc = {
         "task": TASK, "episodes": N, "sb3_episodes": M, "torch_threads": torch.get_num_threads(),
         "lqr_gym_version": lqr_gym.__version__, "python": platform.python_version(),
-        "machine": platform.machine(), "same_episodes": same, **rows,
+        "machine": platform.machine(), "same_episodes": same, "n_same_episodes": n_same, **rows,
         "lqr_mean_cost": r_lqr.mean_cost, "ppo_mean_cost": r_ppo.mean_cost,
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
