@@ -241,6 +241,8 @@ def test_installed_command_runs(tmp_path: Path) -> None:
     ("lqr_gym/LinearTracking-v0", "tracking", True),
     ("lqr_gym/LinearTracking-v0", "lqr", True),
     ("lqr_gym/PendulumSwingUp-v0", "ilqr", False),
+    ("lqr_gym/LinearPendulum-v0", "ilqr", True),
+    ("lqr_gym/StochasticPendulum-v0", "ddp", True),
 ])
 def test_evaluate_named_analytic_agents(env_id: str, agent: str, exact: bool,
                                         capsys: pytest.CaptureFixture[str]) -> None:
@@ -251,6 +253,6 @@ def test_evaluate_named_analytic_agents(env_id: str, agent: str, exact: bool,
     assert data["agent"] == agent and data["n_episodes"] == 4
     if exact:
         assert data["agent_expected_cost"] == pytest.approx(data["j_star"], rel=1e-9)
-    else:
+    else:  # a nonlinear task: no J*, and the iLQR agent's expected cost has no closed form (not its plan's cost)
         assert data["j_star"] is None
-        assert data["mean_cost"] == pytest.approx(data["agent_expected_cost"], rel=0.05)
+        assert data["agent_expected_cost"] is None

@@ -159,8 +159,8 @@ def test_installed_command_reports_the_typed_error() -> None:
 
 # --------------------------------------------------------------------------- CLI messages
 @pytest.mark.parametrize(("task", "agent", "cause"), [
-    ("LinearPendulum-v0", "ilqr", "no dynamics model and cost"),
-    ("LinearPendulum-v0", "ddp", "no dynamics model and cost"),
+    ("TimeVaryingPendulum-v0", "ilqr", "TimeVaryingPendulum-v0 has time-varying dynamics"),
+    ("TimeVaryingPendulum-v0", "ddp", "TimeVaryingPendulum-v0 has time-varying dynamics"),
     ("LinearPendulum-v0", "tracking", "no tracking reference"),
     ("LinearPendulum-v0", "replay", "no tracking reference"),
     ("PendulumTracking-v0", "lqr", "is a tracking task"),

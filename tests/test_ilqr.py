@@ -547,12 +547,12 @@ def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent:
     from stable_baselines3.common.monitor import Monitor
 
     agent = ILQRAgent.from_env(swingup_env)
-    assert agent.expected_cost() == pytest.approx(swingup_agent.expected_cost(), rel=1e-9)
+    assert agent.plan_cost() == pytest.approx(swingup_agent.plan_cost(), rel=1e-9)
     env = Monitor(gym.make("lqr_gym/PendulumSwingUp-v0"))
     env.reset(seed=3)
     returns, _ = evaluate_policy(agent, env, n_eval_episodes=4, return_episode_rewards=True)
     # x0 is perturbed by N(0, 0.01²): each episode's plan from the observed x0 costs about the nominal
-    assert np.allclose(-np.array(returns), agent.expected_cost(), rtol=0.02)
+    assert np.allclose(-np.array(returns), agent.plan_cost(), rtol=0.02)
     # exactly the nominal start: the closed loop, reading [cos θ, sin θ, θ̇], reproduces the planned cost,
     # which is DESIGN.md's best known swing-up cost
     obs, _ = env.reset(options={"x0": X0_SWINGUP})
@@ -563,7 +563,7 @@ def test_agent_from_env_and_evaluate_policy(swingup_env: gym.Env, swingup_agent:
         start = False
         obs, reward, _terminated, truncated, _ = env.step(action)
         total -= float(reward)
-    assert truncated and total == pytest.approx(agent.expected_cost(), rel=1e-5)
+    assert truncated and total == pytest.approx(agent.plan_cost(), rel=1e-5)
     assert total == pytest.approx(BEST_KNOWN_SWINGUP, abs=1e-3)
 
 
@@ -574,7 +574,7 @@ def test_agent_batches_with_per_env_plans(swingup_agent: ILQRAgent) -> None:
     vec = DummyVecEnv([lambda: gym.make("lqr_gym/PendulumSwingUp-v0") for _ in range(2)])
     vec.seed(11)
     returns, _ = evaluate_policy(swingup_agent, vec, n_eval_episodes=4, return_episode_rewards=True)
-    assert np.allclose(-np.array(returns), swingup_agent.expected_cost(), rtol=0.02)
+    assert np.allclose(-np.array(returns), swingup_agent.plan_cost(), rtol=0.02)
     # two different start states in one batch: each env follows its own plan
     x_a, x_b = _trig(X0_SWINGUP), _trig(np.array([-np.pi + 0.02, 0.01]))
     act, state = swingup_agent.predict(np.stack([x_a, x_b]), None, episode_start=np.array([True, True]))
@@ -594,7 +594,7 @@ def test_agent_batches_with_per_env_plans(swingup_agent: ILQRAgent) -> None:
             start[:] = False
             obs, reward, _terminated, truncated, _ = gvec.step(action)
             totals -= reward
-        assert truncated.all() and np.allclose(totals, agent.expected_cost(), rtol=0.02)
+        assert truncated.all() and np.allclose(totals, agent.plan_cost(), rtol=0.02)
     finally:
         gvec.close()
 
@@ -604,14 +604,14 @@ def test_agent_works_with_subproc_vec_env_and_pickles(swingup_agent: ILQRAgent) 
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     clone = pickle.loads(pickle.dumps(swingup_agent))
-    assert clone.expected_cost() == swingup_agent.expected_cost()
+    assert clone.plan_cost() == swingup_agent.plan_cost()
     vec = SubprocVecEnv([lambda: gym.make("lqr_gym/PendulumSwingUp-v0") for _ in range(2)], start_method="fork")
     try:
         agent = ILQRAgent.from_env(vec, max_iter=100)  # attributes fetched across processes (get_attr)
-        assert agent.expected_cost() == pytest.approx(swingup_agent.expected_cost(), rel=1e-6)
+        assert agent.plan_cost() == pytest.approx(swingup_agent.plan_cost(), rel=1e-6)
         vec.seed(5)
         returns, _ = evaluate_policy(clone, vec, n_eval_episodes=2, return_episode_rewards=True)
-        assert np.allclose(-np.array(returns), swingup_agent.expected_cost(), rtol=0.02)
+        assert np.allclose(-np.array(returns), swingup_agent.plan_cost(), rtol=0.02)
     finally:
         vec.close()
 
@@ -620,7 +620,7 @@ def test_agent_save_load_roundtrip(swingup_agent: ILQRAgent, tmp_path) -> None: 
     path = swingup_agent.save(tmp_path / "swingup")
     loaded = ILQRAgent.load(path)
     assert isinstance(loaded, ILQRAgent) and loaded.can_plan
-    assert loaded.expected_cost() == swingup_agent.expected_cost()
+    assert loaded.plan_cost() == swingup_agent.plan_cost()
     assert loaded.observation_map == swingup_agent.observation_map  # from the file's JSON header, no env
     obs = _trig(np.array([[np.pi - 0.01, 0.02]]))
     a, _ = swingup_agent.predict(obs, None, episode_start=np.array([True]))
@@ -651,8 +651,8 @@ def test_ddp_agent_and_observe_time() -> None:
     assert obs.shape == (4,)  # [cos θ, sin θ, θ̇, t/T]
     action, _ = agent.predict(obs, None, episode_start=np.array([True]))
     assert action.shape == (1,) and action.dtype == np.float32 and abs(float(action[0])) <= 3.0
-    with pytest.raises(InvalidArgumentError, match="env"):
-        ILQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0"))
+    with pytest.raises(InvalidArgumentError, match="TimeVaryingPendulum-v0 has time-varying dynamics"):
+        ILQRAgent.from_env(gym.make("lqr_gym/TimeVaryingPendulum-v0"))
 
 
 def _simulate(agent_or_controls, model: PendulumModel, cost: QuadraticCost, seed: int, sigma: float) -> float:  # type: ignore[no-untyped-def]
@@ -727,7 +727,7 @@ def test_ilqr_agent_on_a_linear_problem_is_the_lqr_agent(linear_pendulum: LQProb
     law = agent.as_linear_feedback()
     np.testing.assert_allclose(law.K, lqr.K, rtol=1e-7, atol=1e-9 * np.abs(lqr.K).max())
     assert law.expected_cost(p) == pytest.approx(lqr.expected_cost(), rel=1e-7)
-    assert agent.expected_cost() == pytest.approx(float(lqr.solution.value(0, [0.01, -0.02])), rel=1e-9)
+    assert agent.plan_cost() == pytest.approx(float(lqr.solution.value(0, [0.01, -0.02])), rel=1e-9)
 
 
 def test_ddp_second_order_terms_give_the_exact_hessian() -> None:

@@ -1,12 +1,13 @@
-r"""iLQR and DDP agents for the nonlinear tasks (notes §2.4, §2.5), behind SB3's ``predict`` interface.
+r"""iLQR and DDP agents (notes §2.4, §2.5) for every task with a model, behind SB3's ``predict`` interface.
 
 >>> import gymnasium as gym, lqr_gym
 >>> from lqr_gym.agents.ilqr import ILQRAgent
 >>> env = gym.make("lqr_gym/PendulumSwingUp-v0")          # doctest: +SKIP
 >>> agent = ILQRAgent.from_env(env)                        # plans from env.unwrapped.x0_mean   # doctest: +SKIP
->>> agent.expected_cost()                                  # the planned (locally optimal) cost  # doctest: +SKIP
+>>> agent.plan_cost()                                      # the nominal plan's (locally optimal) cost  # doctest: +SKIP
 >>> from stable_baselines3.common.evaluation import evaluate_policy
 >>> evaluate_policy(agent, env, n_eval_episodes=10)         # doctest: +SKIP
+>>> ILQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0")).expected_cost()   # J*, exact  # doctest: +SKIP
 
 Policy
 ------
@@ -27,9 +28,15 @@ the agent replans in a receding (shrinking) horizon every ``replan_every`` steps
 over the rest of the episode, warm-started from the shifted previous plan — the closed loop then corrects
 for disturbances and model error that the fixed feedback law ``K_t`` only treats to first order.
 
-``expected_cost()`` is the cost of the nominal plan from ``x0_mean``: a *local* optimum of a non-convex
-problem (not an exact optimum like LQR's), and for a random initial state only an approximation of the
-expected cost of the protocol.
+Costs
+-----
+``plan_cost()`` is the cost of the nominal plan from ``x0_mean``: on a nonlinear task a *local* optimum of a
+non-convex problem (not an exact optimum like LQR's), and not the expected cost of the evaluation protocol
+(on the balance tasks the plan from the upright start costs 0; Monte Carlo gives ≈ 0.05).
+``expected_cost()`` is the exact expected cost of the evaluation protocol, and exists only where it can be
+computed: on the linear tasks (``J*``; the agent is built from ``env.unwrapped.problem`` through
+:func:`lqr_gym.ilqr.lq_model_and_cost`, and its law reproduces ``solve_lqr``'s gains). On a nonlinear task it
+raises :class:`~lqr_gym.errors.InvalidArgumentError`: estimate the cost by Monte Carlo.
 
 ``LQRAgent.from_env`` on the balance tasks uses :func:`lqr_gym.ilqr.linearized_problem` (the LQ
 approximation at the upright equilibrium); this module's agents work on any task with a model and a cost.
@@ -43,14 +50,24 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
+from lqr_gym.agents import io
 from lqr_gym.agents.base import BaseAgent, IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
-from lqr_gym.costs import Cost, QuadraticCost
+from lqr_gym.costs import Cost, LQCost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.dynamics.cartpole import CartPoleModel
 from lqr_gym.dynamics.pendulum import PendulumModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.ilqr import ILQROptions, ILQRResult, control_bounds, ilqr, policy_rollout, solve_multistart
+from lqr_gym.ilqr import (
+    ILQROptions,
+    ILQRResult,
+    control_bounds,
+    ilqr,
+    lq_model_and_cost,
+    policy_rollout,
+    solve_multistart,
+)
 from lqr_gym.observations import AngleObservation
+from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array, as_int
 
 __all__ = ["DDPAgent", "ILQRAgent", "Plan"]
@@ -114,6 +131,21 @@ def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
             "cost.x_goal": np.array(cost.x_goal)}
 
 
+def _time_invariant_dynamics(problem: LQProblem) -> bool:
+    """Whether ``A_t, B_t, c_t`` are constant in ``t`` (what :func:`lqr_gym.ilqr.lq_model_and_cost` needs)."""
+    A, B, c = problem.A, problem.B, problem.c
+    return bool(np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0]))
+
+
+def _env_name(env: Any, base: Any) -> str:
+    """The env's Gymnasium id (``lqr_gym/TimeVaryingPendulum-v0``) for messages, else its class name."""
+    for obj in (env, base):
+        spec = getattr(obj, "spec", None)
+        if getattr(spec, "id", None):
+            return str(spec.id)
+    return type(base if base is not None else env).__name__
+
+
 # --------------------------------------------------------------------------- the agent
 class ILQRAgent(BaseAgent):
     """Closed-loop iLQR policy (or receding-horizon iLQR with ``mpc=True``); see the module docstring.
@@ -150,6 +182,12 @@ class ILQRAgent(BaseAgent):
         ``env.unwrapped.observation_map``); default: the observation is the state.
     observe_time, action_dtype
         See :class:`~lqr_gym.agents.base.BaseAgent`.
+    problem
+        An :class:`~lqr_gym.problems.LQProblem` (a linear task): with ``model = cost = None`` the agent plans
+        on :func:`lqr_gym.ilqr.lq_model_and_cost` of it, and :meth:`expected_cost` is exact. Its dynamics
+        must be time-invariant (a model's ``step(x, u)`` has no time argument); the cost may vary in time.
+        On an LQ problem the nominal plan is one iLQR/DDP solve from zero controls (the problem is convex;
+        no multi-start).
     """
 
     second_order: ClassVar[bool] = False
@@ -172,8 +210,21 @@ class ILQRAgent(BaseAgent):
         observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        problem: LQProblem | None = None,
         **solver_options: Any,
     ) -> None:
+        if problem is not None:
+            if not isinstance(problem, LQProblem):
+                raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
+            if model is None and cost is None:
+                model, cost = lq_model_and_cost(problem)
+            elif model is None or cost is None or (model.n, model.k) != (problem.n, problem.k):
+                raise InvalidArgumentError(
+                    "problem", "give the problem alone (the model and cost are built from it), or a model and "
+                    f"cost of its (n, k) = ({problem.n}, {problem.k})"
+                )
+            if as_int("horizon", horizon, minimum=1) != problem.horizon:
+                raise InvalidArgumentError("horizon", f"is {horizon} but the problem's horizon is {problem.horizon}")
         if (model is None) != (cost is None):
             raise InvalidArgumentError("model, cost", "give both the model and the cost, or neither")
         if model is not None and not isinstance(model, DynamicsModel):
@@ -229,21 +280,27 @@ class ILQRAgent(BaseAgent):
                 raise InvalidArgumentError("x0_mean", "needed to compute the nominal plan")
             x0 = as_finite_array("x0_mean", x0_mean, ndim=1)
             assert model is not None and cost is not None
-            # The initial-guess portfolio is screened with iLQR (cheaper per iteration, and from the
-            # portfolio it finds the better basin on the swing-up); DDP then polishes the winner.
-            plan = solve_multistart(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper,
-                                    options=replace(opts, second_order=False),
-                                    lower_bound=0.0 if isinstance(cost, QuadraticCost) else None)
-            if opts.second_order:
-                start = plan.start
-                plan = replace(ilqr(model, cost, x0, plan.U, lower=self.lower, upper=self.upper, options=opts),
-                               start=start)
+            if isinstance(cost, LQCost):
+                # An LQ problem is convex: one iLQR (or DDP) solve from zero controls is its exact optimum,
+                # the LQ subproblem of the first iteration being the problem itself (solve_lqr's gains).
+                plan = ilqr(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper, options=opts)
+            else:
+                # The initial-guess portfolio is screened with iLQR (cheaper per iteration, and from the
+                # portfolio it finds the better basin on the swing-up); DDP then polishes the winner.
+                plan = solve_multistart(model, cost, x0, horizon=T, lower=self.lower, upper=self.upper,
+                                        options=replace(opts, second_order=False),
+                                        lower_bound=0.0 if isinstance(cost, QuadraticCost) else None)
+                if opts.second_order:
+                    start = plan.start
+                    plan = replace(ilqr(model, cost, x0, plan.U, lower=self.lower, upper=self.upper,
+                                        options=opts), start=start)
         if plan.U.shape != (T, k) or plan.X.shape != (T + 1, n):
             raise InvalidArgumentError(
                 "plan", f"expected X ({T + 1}, {n}) and U ({T}, {k}), got {plan.X.shape} and {plan.U.shape}"
             )
         self.nominal: Plan = Plan.from_result(plan, 0)
         self.x0_mean = np.array(plan.X[0]) if x0_mean is None else as_finite_array("x0_mean", x0_mean, ndim=1)
+        self.problem: LQProblem | None = problem
         self._plans: dict[int, Plan] = {}
 
     # ------------------------------------------------------------------ construction from an env
@@ -255,10 +312,19 @@ class ILQRAgent(BaseAgent):
         mpc: bool = False,
         replan_every: int = 1,
         mpc_max_iter: int = 20,
-        replan_at_start: bool = True,
+        replan_at_start: bool | None = None,
         **solver_options: Any,
     ) -> ILQRAgent:
-        """Build from ``env.unwrapped``'s ``model``, ``cost``, ``horizon``, ``x0_mean``, ``action_bound``.
+        """Build from ``env.unwrapped``: its ``model``, ``cost``, … on a nonlinear task, its ``problem`` on a linear one.
+
+        * Nonlinear task: ``model``, ``cost``, ``horizon``, ``x0_mean``, ``action_bound``, the angle
+          coordinates and the observation map; the nominal plan is :func:`~lqr_gym.ilqr.solve_multistart`'s.
+        * Linear task (``env.unwrapped.problem``, in the env's own units; the observation is the state): the
+          agent plans on :func:`lqr_gym.ilqr.lq_model_and_cost` of the problem. Its affine law
+          ``u_t = K_t x_t + (ū_t + k_t − K_t x̄_t)`` is then ``solve_lqr``'s (to ~1e-12 relative) and
+          :meth:`expected_cost` is the exact ``J*``. The law is global, so ``replan_at_start`` defaults to
+          ``False`` here (replanning from the observed start gives the same law); no control bound is given to
+          the solver (the env clips, as for :class:`~lqr_gym.agents.LQRAgent`, whose gains these are).
 
         Works through wrappers, Gymnasium vector envs and stable-baselines3 ``VecEnv`` (also
         ``SubprocVecEnv``: the attributes are fetched with ``get_attr``). ``solver_options`` are
@@ -267,7 +333,9 @@ class ILQRAgent(BaseAgent):
         Raises
         ------
         InvalidArgumentError
-            If the env has no model/cost (e.g. a linear task: use :class:`~lqr_gym.agents.LQRAgent`).
+            If the env has neither a model and cost nor an LQ problem, or (named ``env``, with the task's id)
+            if its LQ problem has time-varying dynamics (e.g. ``TimeVaryingPendulum-v0``): iLQR/DDP models are
+            time-invariant; :class:`~lqr_gym.agents.LQRAgent` solves those tasks exactly.
         """
         info = read_env(env)
         base = info.unwrapped
@@ -276,17 +344,30 @@ class ILQRAgent(BaseAgent):
             return env_attribute(env, name, base)
 
         model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
+        common = {"mpc": mpc, "replan_every": replan_every, "mpc_max_iter": mpc_max_iter,
+                  "observe_time": info.observe_time, "action_dtype": info.action_dtype}
         if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
-            raise InvalidArgumentError(
-                "env", "has no dynamics model and cost (env.unwrapped.model, .cost, .horizon); iLQR needs a "
-                "nonlinear task such as lqr_gym/PendulumSwingUp-v0 (use LQRAgent on linear tasks)"
-            )
+            problem = info.problem
+            if not isinstance(problem, LQProblem):
+                raise InvalidArgumentError(
+                    "env", "has neither a dynamics model and cost (env.unwrapped.model, .cost, .horizon) nor an "
+                    "LQ problem (env.unwrapped.problem): iLQR needs one of them"
+                )
+            if not _time_invariant_dynamics(problem):
+                raise InvalidArgumentError(
+                    "env", f"{_env_name(env, base)} has time-varying dynamics A_t, B_t, c_t; iLQR/DDP plan on a "
+                    "time-invariant model x' = f(x, u), so they do not apply to it: use LQRAgent.from_env(env) "
+                    "(solve_lqr handles time-varying dynamics exactly)"
+                )
+            return cls(None, None, problem.horizon, x0_mean=problem.x0_mean, problem=problem,
+                       replan_at_start=False if replan_at_start is None else replan_at_start,
+                       **common, **solver_options)
         angles = attr("angle_indices")
         return cls(
             model, cost, int(horizon), x0_mean=attr("x0_mean"), action_bound=info.action_bound,
-            angle_indices=None if angles is None else tuple(angles), mpc=mpc, replan_every=replan_every,
-            mpc_max_iter=mpc_max_iter, replan_at_start=replan_at_start, observation_map=attr("observation_map"),
-            observe_time=info.observe_time, action_dtype=info.action_dtype, **solver_options,
+            angle_indices=None if angles is None else tuple(angles),
+            replan_at_start=True if replan_at_start is None else replan_at_start,
+            observation_map=attr("observation_map"), **common, **solver_options,
         )
 
     # ------------------------------------------------------------------ planning
@@ -378,14 +459,39 @@ class ILQRAgent(BaseAgent):
             np.clip(out, self.lower, self.upper, out=out)
         return out
 
-    # ------------------------------------------------------------------ analytic-ish quantities
-    def expected_cost(self) -> float:
-        """Planned cost of the nominal plan from ``x0_mean`` — a LOCAL optimum, not an exact ``J*``.
+    # ------------------------------------------------------------------ costs
+    def plan_cost(self) -> float:
+        """Cost of the nominal plan from ``x0_mean`` (the noise-free open-loop trajectory ``x̄, ū``).
 
-        For an env with a random initial state it approximates the expected cost of the evaluation
-        protocol (the closed loop from nearby starts costs about the same); nothing is simulated.
+        On a nonlinear task a LOCAL optimum of a non-convex problem, not an exact ``J*``; and not the expected
+        cost of the evaluation protocol either — that averages the closed loop over the random initial state
+        (and noise): on the balance tasks the plan from the upright ``x0_mean`` costs 0 while Monte Carlo gives
+        ≈ 0.05. On an LQ task the plan's cost is ``J_0(x0_mean)`` without the trace terms of (2.5.7)/(2.5.8).
         """
         return float(self.nominal.cost)
+
+    def expected_cost(self, problem: LQProblem | None = None) -> float:
+        """Exact expected cost of the evaluation protocol — only where it can be computed: on an LQ problem.
+
+        ``solvers.expected_cost(problem, evaluate_linear_policy(problem, K, k))`` for the agent's affine law
+        :meth:`as_linear_feedback` (value of a fixed policy (2.7.15)–(2.7.17), expectation (2.5.7) over the
+        initial distribution with the process-noise trace term (2.5.8)); nothing is simulated. On a linear task
+        (:meth:`from_env`) that is ``J*``. ``problem`` defaults to the agent's own.
+
+        Raises
+        ------
+        InvalidArgumentError
+            (named ``problem``) On a nonlinear task, with no LQ problem: the expected closed-loop cost has no
+            closed form there. Estimate it by Monte Carlo (``evaluate_policy``); :meth:`plan_cost` is the
+            nominal plan's cost.
+        """
+        p = self.problem if problem is None else problem
+        if p is None:
+            raise InvalidArgumentError(
+                "problem", "this iLQR/DDP agent has no LQ problem (a nonlinear task), so its expected cost has no "
+                "closed form: estimate it by Monte Carlo (evaluate_policy); plan_cost() is the nominal plan's cost"
+            )
+        return self.as_linear_feedback().expected_cost(p)
 
     @property
     def plan(self) -> Plan:
@@ -396,11 +502,14 @@ class ILQRAgent(BaseAgent):
         """The nominal plan's closed loop as a plain affine policy ``u_t = K_t x_t + (ū_t + k_t − K_t x̄_t)``.
 
         No clipping, no angle wrapping, no replanning: the form the LQ tools understand — e.g.
-        ``agent.as_linear_feedback().expected_cost(problem)`` is the exact cost of this law on an LQ problem.
+        ``agent.as_linear_feedback().expected_cost(problem)`` is the exact cost of this law on an LQ problem
+        (the agent's own problem, if it has one, is carried along). On an LQ task this law is the agent's
+        policy (and ``solve_lqr``'s); on a nonlinear one it is the plan's local linearisation of it.
         """
         p = self.nominal
         feedforward = p.U + p.k - np.einsum("tij,tj->ti", p.K, p.X[:-1])
-        return LinearFeedbackAgent(p.K, feedforward, observe_time=self.observe_time, action_dtype=self.action_dtype)
+        return LinearFeedbackAgent(p.K, feedforward, problem=self.problem, observe_time=self.observe_time,
+                                   action_dtype=self.action_dtype)
 
     # ------------------------------------------------------------------ save / load
     def _state_arrays(self) -> dict[str, NDArray[Any]]:
@@ -411,6 +520,8 @@ class ILQRAgent(BaseAgent):
         if self.upper is not None:
             arrays["action_bound"] = np.array(self.upper)
         arrays.update(_cost_arrays(self.cost))
+        if self.problem is not None:
+            arrays.update(io.problem_to_arrays(self.problem)[0])
         return arrays
 
     def _state_metadata(self) -> dict[str, Any]:
@@ -423,6 +534,9 @@ class ILQRAgent(BaseAgent):
             "replan_at_start": self.replan_at_start, "angle_indices": list(self.angle_indices),
             "model": _model_to_json(self.model), "cost_wrap": list(getattr(self.cost, "wrap", ())),
             "options": opts, "observation": self.observation_map.to_json(),
+            "has_problem": self.problem is not None,
+            **({} if self.problem is None else {"problem_horizon": self.problem.horizon,
+                                                "problem_time_invariant": self.problem.time_invariant}),
         }
 
     @classmethod
@@ -430,6 +544,8 @@ class ILQRAgent(BaseAgent):
         cls, arrays: dict[str, NDArray[Any]], metadata: dict[str, Any], **common: Any
     ) -> ILQRAgent:
         horizon = _meta(metadata, "horizon", int)
+        # files written before the linear tasks were supported have no has_problem: they hold none
+        problem = LinearFeedbackAgent._load_problem(arrays, {"has_problem": False, **metadata})
         model = _model_from_json(metadata.get("model"))
         cost: Cost | None = None
         cost_keys = {"cost.Q", "cost.R", "cost.Qf", "cost.x_goal"}
@@ -438,7 +554,11 @@ class ILQRAgent(BaseAgent):
                                  wrap=tuple(_meta(metadata, "cost_wrap", list)))
         if model is None or cost is None:
             model, cost = None, None
+        if problem is not None:  # an LQ task: the model and cost are the problem's (lq_model_and_cost)
+            model, cost = None, None
         allowed = {"X", "U", "K", "k", "x0_mean", "action_bound"} | cost_keys
+        if problem is not None:
+            allowed |= {"problem." + f for f in io.PROBLEM_FIELDS}
         extra = sorted(set(arrays) - allowed)
         missing = sorted({"X", "U", "K", "k", "x0_mean"} - set(arrays))
         if extra or missing:
@@ -453,7 +573,7 @@ class ILQRAgent(BaseAgent):
                           reason="loaded", iterations=0, log=(), initial_cost=float("nan"), solve_time=0.0)
         if K.shape != (U.shape[0], U.shape[1], X.shape[1]) or k.shape != U.shape:
             raise InvalidArgumentError("K", f"shapes do not match the plan: K {K.shape}, k {k.shape}")
-        mpc = _meta(metadata, "mpc", bool) and model is not None
+        mpc = _meta(metadata, "mpc", bool) and (model is not None or problem is not None)
         # files written before observations encoded angles as (cos, sin) have no map: they observe the state
         obs = metadata.get("observation")
         obs_map = None if obs is None else AngleObservation.from_json(obs)
@@ -463,7 +583,7 @@ class ILQRAgent(BaseAgent):
             mpc=mpc, replan_every=_meta(metadata, "replan_every", int),
             mpc_max_iter=_meta(metadata, "mpc_max_iter", int),
             replan_at_start=_meta(metadata, "replan_at_start", bool), plan=plan, options=options,
-            observation_map=obs_map, **common,
+            observation_map=obs_map, problem=problem, **common,
         )
 
     def __getstate__(self) -> dict[str, Any]:
@@ -473,8 +593,9 @@ class ILQRAgent(BaseAgent):
 
     def __repr__(self) -> str:
         mode = f", mpc every {self.replan_every}" if self.mpc else ""
+        task = ", LQ problem" if self.problem is not None else ""
         return (f"{type(self).__name__}(n={self.observation_map.n}, k={self.action_dim}, T={self.horizon}, "
-                f"planned cost={self.nominal.cost:.6g}{mode})")
+                f"plan cost={self.nominal.cost:.6g}{task}{mode})")
 
 
 class DDPAgent(ILQRAgent):

@@ -7,7 +7,7 @@ Each :class:`NamedAgent` has a canonical name (an identifier: it names ``compare
     lqr_stationary   stationary DARE policy            (alias: lqr-inf)
     tracking_lqr     LQR tracking of the reference      (alias: tracking)
     replay           open-loop replay of the reference controls
-    ilqr, ddp        iLQR / DDP plans on nonlinear tasks
+    ilqr, ddp        iLQR / DDP plans, closed loop (any task with time-invariant dynamics; LQR's gains on LQ tasks)
 
 To add an agent, add one entry to :data:`NAMED_AGENTS`: ``evaluate`` and ``compare`` (and their ``--help``)
 pick it up. Nothing here imports an agent module until :meth:`NamedAgent.build` is called.
@@ -46,9 +46,10 @@ class NamedAgent:
     aliases
         Other accepted spellings.
     scope
-        Tasks it applies to: ``"lq"`` (linear-quadratic), ``"tracking"`` or ``"nonlinear"``.
+        Tasks it applies to: ``"lq"`` (linear-quadratic), ``"tracking"``, ``"nonlinear"`` or ``"any"``.
     cost_takes_problem
-        Its ``expected_cost`` needs the task's :class:`~lqr_gym.problems.LQProblem` (tracking agents).
+        Its ``expected_cost`` needs the task's :class:`~lqr_gym.problems.LQProblem` (tracking agents, iLQR/DDP:
+        an exact expected cost exists only on an LQ task; elsewhere the agent has none).
     """
 
     name: str
@@ -91,12 +92,13 @@ NAMED_AGENTS: dict[str, NamedAgent] = {
         NamedAgent("replay", "open-loop replay", "tracking tasks: open-loop replay of the reference controls",
                    "open-loop replay of the reference controls u*_t", "lqr_gym.agents.tracking:ReplayAgent",
                    scope="tracking", cost_takes_problem=True),
-        NamedAgent("ilqr", "iLQR", "nonlinear tasks: iLQR plan, closed loop",
-                   "iLQR plan from the observed start, closed loop u = ū + k + K(x − x̄) (expected cost below: "
-                   "the plan from x0_mean, a local optimum)", "lqr_gym.agents.ilqr:ILQRAgent", scope="nonlinear"),
-        NamedAgent("ddp", "DDP", "nonlinear tasks: DDP plan, closed loop",
-                   "DDP plan (iLQR screening, DDP polish), closed loop", "lqr_gym.agents.ilqr:DDPAgent",
-                   scope="nonlinear"),
+        NamedAgent("ilqr", "iLQR", "iLQR plan, closed loop (LQR's gains on LQ tasks)",
+                   "iLQR plan, closed loop u = ū + k + K(x − x̄) (on a nonlinear task a local optimum, replanned "
+                   "from the observed start; on an LQ task the exact LQR law)", "lqr_gym.agents.ilqr:ILQRAgent",
+                   scope="any", cost_takes_problem=True),
+        NamedAgent("ddp", "DDP", "DDP plan, closed loop (LQR's gains on LQ tasks)",
+                   "DDP plan (on a nonlinear task: iLQR screening, DDP polish), closed loop",
+                   "lqr_gym.agents.ilqr:DDPAgent", scope="any", cost_takes_problem=True),
     )
 }
 """Canonical name → :class:`NamedAgent`."""
