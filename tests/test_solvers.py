@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from lqr_gym import _lazy
 from lqr_gym.errors import InvalidArgumentError, LQRGymError, NotStabilisableError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import (
@@ -1179,7 +1180,9 @@ def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: 
         F = 0.1 * rng.normal(size=(T, n, n + k, n + k))
         kw["second_order"] = F + np.swapaxes(F, 2, 3)
         python["hessian_correction"] = None
-    compiled = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, **kw)
+    compiled = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, engine="compiled", **kw)
+    assert _lazy.is_loaded("lqr_gym.riccati_kernel")
+    plain = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, engine="python", **kw)  # same loop, no user hook
     kw_py = {key: value for key, value in kw.items() if key not in ("lower", "upper", "control_reg")}
     if option == "second_order":
         from lqr_gym.solvers import _second_order_hook
@@ -1195,3 +1198,5 @@ def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: 
     assert rel(compiled.Quu, reference.Quu) < 1e-11
     assert compiled.dJ1 == pytest.approx(reference.dJ1, rel=1e-10, abs=1e-12)
     assert compiled.dJ2 == pytest.approx(reference.dJ2, rel=1e-10, abs=1e-12)
+    for name in ("Kt", "Vt", "Quu"):
+        assert rel(getattr(plain, name), getattr(reference, name)) < 1e-12

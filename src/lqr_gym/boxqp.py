@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym._lazy import Lapack
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.solvers import ControlSolver, lqr_gain
 from lqr_gym.validation import as_finite_array
@@ -33,8 +33,8 @@ __all__ = ["BoxQPResult", "BoxQPStatus", "box_qp", "control_solver"]
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-_dpotrf = scipy.linalg.lapack.dpotrf
-_dpotrs = scipy.linalg.lapack.dpotrs
+_dpotrf = Lapack("dpotrf")  # scipy.linalg is imported on the first call
+_dpotrs = Lapack("dpotrs")
 
 
 class BoxQPStatus:

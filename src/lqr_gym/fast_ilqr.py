@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from lqr_gym._lazy import njit  # numba.njit, imported on the first call (lazy)
 from lqr_gym.dynamics.kernels import model_jacobian, rollout_many
 from lqr_gym.riccati_kernel import MINIMISE, sweep
 
@@ -33,7 +33,7 @@ __all__ = ["backward", "line_search", "trajectory_cost"]
 
 FloatArray = NDArray[np.float64]
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = njit(cache=True, nogil=True)
 
 
 @_jit

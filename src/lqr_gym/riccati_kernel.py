@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from lqr_gym._lazy import njit  # numba.njit, imported on the first call (lazy)
 
 __all__ = ["EVALUATE", "MINIMISE", "dare", "sweep"]
 
@@ -34,7 +35,7 @@ EVALUATE = 1
 """Mode of :func:`sweep`: evaluate the given gains."""
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
           gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
           F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray,
@@ -221,7 +222,7 @@ def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: i
 
 
 # --------------------------------------------------------------------------- the DARE (2.2.15), compiled
-@nb.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _chol(M: FloatArray, shift: float, L: FloatArray) -> bool:  # pragma: no cover
     """Cholesky ``M + shift·I = L Lᵀ``; False if not positive definite (or not finite)."""
     k = M.shape[0]
@@ -239,7 +240,7 @@ def _chol(M: FloatArray, shift: float, L: FloatArray) -> bool:  # pragma: no cov
     return True
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _chol_solve(L: FloatArray, Bm: FloatArray, X: FloatArray) -> None:  # pragma: no cover
     """``X = (L Lᵀ)⁻¹ Bm`` column by column."""
     k = L.shape[0]
@@ -256,7 +257,7 @@ def _chol_solve(L: FloatArray, Bm: FloatArray, X: FloatArray) -> None:  # pragma
             X[i, j] = acc / L[i, i]
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _lu_solve(Mm: FloatArray, Bm: FloatArray) -> bool:  # pragma: no cover
     """Solve ``Mm X = Bm`` in place (``Bm ← X``) by Gaussian elimination with partial pivoting."""
     n = Mm.shape[0]
@@ -294,7 +295,7 @@ def _lu_solve(Mm: FloatArray, Bm: FloatArray) -> bool:  # pragma: no cover
     return True
 
 
-@nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})  # no nnan/ninf: the checks stay exact
+@njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})  # no nnan/ninf: the checks stay exact
 def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: FloatArray, tol: float, max_iter: int,
          aim: float, V: FloatArray) -> int:  # pragma: no cover - compiled; tested through solve_dare
     """The certified fast path of :func:`lqr_gym.solvers.solve_dare`.

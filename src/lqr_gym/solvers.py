@@ -21,15 +21,17 @@ against a direct, unpacked implementation of (2.7.15)–(2.7.17) and against the
 from __future__ import annotations
 
 import math
+import os
+import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym import _lazy
 from lqr_gym.errors import (
     ArgumentTypeError,
     ConvergenceError,
@@ -44,16 +46,17 @@ from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
 from lqr_gym.riccati_kernel import dare as _dare_compiled
 from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
-_dposv = scipy.linalg.lapack.dposv
-_dgesv = scipy.linalg.lapack.dgesv
-_dgges = scipy.linalg.lapack.dgges
-_dgetrf = scipy.linalg.lapack.dgetrf
-_dgetrs = scipy.linalg.lapack.dgetrs
-_dgecon = scipy.linalg.lapack.dgecon
+_dposv = _lazy.Lapack("dposv")
+_dgesv = _lazy.Lapack("dgesv")
+_dgges = _lazy.Lapack("dgges")
+_dgetrf = _lazy.Lapack("dgetrf")
+_dgetrs = _lazy.Lapack("dgetrs")
+_dgecon = _lazy.Lapack("dgecon")
 
 __all__ = [
     "BackwardPass",
     "ControlSolver",
+    "Engine",
     "HessianCorrection",
     "LQSolution",
     "ScaledValue",
@@ -64,6 +67,7 @@ __all__ = [
     "evaluate_linear_policy",
     "expected_change",
     "expected_cost",
+    "load_kernels",
     "lqr_gain",
     "lqr_step",
     "q_function",
@@ -236,6 +240,53 @@ def _terminal_value(Qf: FloatArray, gf: FloatArray, constf: float) -> FloatArray
     V[n, :n] = gf
     V[n, n] = 2.0 * constf
     return V
+
+
+# --------------------------------------------------------------------------- which engine runs the recursion
+Engine = Literal["auto", "compiled", "python"]
+"""Engine of :func:`backward_pass`: the compiled sweep, the loop over :func:`lqr_step`, or the choice below."""
+
+_PYTHON_BUDGET_S = 0.3
+"""Python-loop seconds ``"auto"`` spends before loading the compiled kernels (about what loading them costs)."""
+_PYTHON_STEP_S = 2e-5
+"""Upper estimate of one :func:`lqr_step` in Python (small ``n``, ``k``), for the size of the next call."""
+_python_seconds = 0.0
+
+
+def load_kernels() -> None:
+    """Hand the compiled backward pass to numba now: from here on ``engine="auto"`` always runs it.
+
+    Importing numba and loading the cached kernels costs ~0.3–0.6 s once per process (first-ever compile:
+    tens of seconds, then cached on disk). Benchmarks call this before timing; nothing else needs to.
+    """
+    _lazy.materialise("lqr_gym.riccati_kernel")
+
+
+def _compiled_engine(engine: Engine, steps: int) -> bool:
+    """Whether a hook-free backward pass of ``steps`` stages runs compiled.
+
+    ``engine="auto"`` (the default) is a ski-rental rule: once the compiled kernels are loaded (by anything in
+    the process, e.g. a compiled iLQR) they always run; before that the Python loop runs until it has cost
+    about :data:`_PYTHON_BUDGET_S` in total — or at once if this call alone would — and then the kernels are
+    loaded. A short command (``lqr-gym solve``: a few small solves) thus never pays the ~0.5 s load, and a
+    long computation pays it at most once, after at most as much Python time. ``$LQR_GYM_KERNELS``
+    (``compiled`` / ``python``) overrides ``"auto"``. The two engines agree to ~1e-15 relative
+    (``tests/test_solvers.py``).
+    """
+    if engine not in ("auto", "compiled", "python"):
+        raise InvalidArgumentError("engine", f"must be 'auto', 'compiled' or 'python', got {engine!r}")
+    if engine == "auto":
+        forced = os.environ.get("LQR_GYM_KERNELS", "auto")
+        if forced not in ("auto", "compiled", "python"):
+            raise InvalidArgumentError(
+                "LQR_GYM_KERNELS", f"must be 'auto', 'compiled' or 'python', got {forced!r}"
+            )
+        engine = forced  # type: ignore[assignment]
+    if engine != "auto":
+        return engine == "compiled"
+    if _lazy.is_loaded("lqr_gym.riccati_kernel"):
+        return True
+    return _python_seconds + steps * _PYTHON_STEP_S > _PYTHON_BUDGET_S
 
 
 # --------------------------------------------------------------------------- the backward pass
@@ -414,6 +465,7 @@ def backward_pass(
     upper: FloatArray | None = None,
     control_reg: float = 0.0,
     second_order: FloatArray | None = None,
+    engine: Engine = "auto",
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
@@ -457,6 +509,11 @@ def backward_pass(
         Promise that every stage quantity is constant in ``t``. With no gains, hooks or ``mu``, the
         recursion stops once ``V, G`` reach their fixed point (relative change ``<= fixed_point_rtol``)
         and fills the remaining steps in closed form (``W`` then grows by a constant per step).
+    engine
+        ``"compiled"``: :func:`lqr_gym.riccati_kernel.sweep` (numba), for every call without user hooks (and
+        without the box QP of ``k > 1``); ``"python"``: the loop over :func:`lqr_step`; ``"auto"``: see
+        :func:`_compiled_engine` (the Python loop for small work until the compiled kernels pay). Calls with
+        hooks always run in Python.
 
     Returns
     -------
@@ -466,15 +523,18 @@ def backward_pass(
         recomputed in block floating point (:class:`ScaledValue`): its values come back as ``±inf`` where
         they are beyond 1.8e308, never ``NaN``.
     """
+    global _python_seconds
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
-    if control_solver is None and hessian_correction is None and (lower is None or k == 1):
+    compilable = control_solver is None and hessian_correction is None and (lower is None or k == 1)
+    if compilable and _compiled_engine(engine, T):
         shortcut = (time_invariant and gains is None and not mu > 0.0 and lower is None and not control_reg > 0.0
                     and second_order is None)
         return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
                                        time_invariant, lower, upper, control_reg, second_order,
                                        fixed_point_rtol if shortcut else 0.0)
+    started = time.perf_counter() if compilable else None
     if control_solver is None and (lower is not None or control_reg > 0.0) and gains is None:
         from lqr_gym.boxqp import control_solver as box_control_solver
 
@@ -549,6 +609,8 @@ def backward_pass(
             overflow_at = None
     dJ1, dJ2 = expected_change(Kt[:, :, n], Hst, m)
     Quu = np.ascontiguousarray(Hst[:, m:, m:])
+    if started is not None:  # work the compiled sweep could have done: counts towards loading it
+        _python_seconds += time.perf_counter() - started
     return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
                         scaled=scaled)
 
@@ -1088,6 +1150,8 @@ def _newton_refine(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
             break
         try:
             with warnings.catch_warnings():
+                import scipy.linalg
+
                 warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
                 X = scipy.linalg.solve_discrete_lyapunov(Acl.T, F)
         except (np.linalg.LinAlgError, ValueError):
@@ -1163,20 +1227,36 @@ def solve_dare(
         When the system is stabilisable but no stabilising solution exists (an unobservable mode on the
         unit circle), or no method reaches the residual.
     """
+    global _python_seconds
     A_arr, B_arr = _system_arrays(A, B)
     n, k = B_arr.shape
+    started: float | None = None
     if (method in ("auto", "doubling") and n <= _COMPILED_DARE_MAX_N and type(tol) is float and 0.0 < tol < 1.0
             and (max_iter is None or (type(max_iter) is int and max_iter >= 1))):
-        # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything it
-        # cannot certify goes on to the general path, which decides, refines or names the problem
-        Q_f = as_finite_array("Q", Q, ndim=2)
-        R_f = as_finite_array("R", R, ndim=2)
-        P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
-        if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
-            V_fast = np.empty((n, n))
-            it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
-            if it_fast > 0 and np.isfinite(V_fast).all():
-                return V_fast, int(it_fast)
+        if _compiled_engine("auto", 0):
+            # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything
+            # it cannot certify goes on to the general path, which decides, refines or names the problem
+            Q_f = as_finite_array("Q", Q, ndim=2)
+            R_f = as_finite_array("R", R, ndim=2)
+            P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
+            if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
+                V_fast = np.empty((n, n))
+                it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
+                if it_fast > 0 and np.isfinite(V_fast).all():
+                    return V_fast, int(it_fast)
+        else:  # the compiled kernels are not loaded yet (see _compiled_engine): this solve counts towards it
+            started = time.perf_counter()
+    try:
+        return _solve_dare_general(A_arr, B_arr, Q, R, P, method, tol, max_iter)
+    finally:
+        if started is not None:
+            _python_seconds += time.perf_counter() - started
+
+
+def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
+                        method: DareMethod, tol: float, max_iter: int | None) -> tuple[FloatArray, int]:
+    """:func:`solve_dare` past its compiled fast path: validation, doubling / Schur / scipy, checks, refinement."""
+    n, k = B_arr.shape
     Q_in, R_in, P_in = _weight_arrays(n, k, Q, R, P)
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)):
         raise ArgumentTypeError("tol", f"expected a real number, got {tol!r}")
@@ -1207,6 +1287,8 @@ def solve_dare(
                     out = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
                 else:
                     try:
+                        import scipy.linalg
+
                         out = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr), 0
                     except (np.linalg.LinAlgError, ValueError):
                         out = None
@@ -1273,7 +1355,7 @@ def solve_dare(
             "(doubling, Schur and scipy, each refined by Newton steps): the DARE is ill-conditioned here "
             "(e.g. an unstable mode B barely reaches); treat V with care",
             NumericalAccuracyWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     V = V / s
     if not np.isfinite(V).all():

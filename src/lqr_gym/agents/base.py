@@ -355,6 +355,9 @@ class BaseAgent(abc.ABC):
     @classmethod
     def registered(cls) -> dict[str, type[BaseAgent]]:
         """Name → class of every agent class :meth:`load` can produce."""
+        from lqr_gym.agents import import_all
+
+        import_all()
         return dict(BaseAgent._REGISTRY)
 
     # ------------------------------------------------------------------ the policy
@@ -566,6 +569,11 @@ class BaseAgent(abc.ABC):
         arrays, header, resolved = io.read_agent_file(path)
         name = header["class"]
         target = BaseAgent._REGISTRY.get(name)
+        if target is None:  # the agent modules are imported on demand (lqr_gym.agents): maybe not yet
+            from lqr_gym.agents import import_all
+
+            import_all()
+            target = BaseAgent._REGISTRY.get(name)
         where = repr(str(resolved))
         if target is None:
             raise InvalidArgumentError(

@@ -315,7 +315,7 @@ class ILQRAgent(BaseAgent):
         replan_at_start: bool | None = None,
         **solver_options: Any,
     ) -> ILQRAgent:
-        """Build from ``env.unwrapped``: its ``model``, ``cost``, … on a nonlinear task, its ``problem`` on a linear one.
+        """Build from ``env.unwrapped``: its ``model`` and ``cost`` (nonlinear task) or its ``problem`` (linear).
 
         * Nonlinear task: ``model``, ``cost``, ``horizon``, ``x0_mean``, ``action_bound``, the angle
           coordinates and the observation map; the nominal plan is :func:`~lqr_gym.ilqr.solve_multistart`'s.

@@ -1,8 +1,8 @@
 """``lqr-gym evaluate ENV --agent ...``: Monte Carlo cost of an agent with a 95% CI, beside ``J*``, and the gap.
 
 Agents are named by a short spec resolved by :func:`resolve_agent`: ``lqr`` (finite-horizon optimum),
-``lqr-inf`` (stationary DARE policy), ``ilqr`` / ``ddp`` (iLQR/DDP plans; the LQR law on LQ tasks), ``tracking`` / ``replay`` (tracking
-tasks) or a saved agent file: ``PATH.npz`` (see
+``lqr-inf`` (stationary DARE policy), ``ilqr`` / ``ddp`` (iLQR/DDP plans; the LQR law on LQ tasks),
+``tracking`` / ``replay`` (tracking tasks) or a saved agent file: ``PATH.npz`` (see
 :meth:`lqr_gym.agents.BaseAgent.save`) or ``PATH.zip``, an SB3 model from ``lqr-gym train``, plain SB3 or
 rl-zoo3, read without unpickling (:mod:`lqr_gym.rl.sb3_io`; ``--algo``, ``--vecnormalize``, and the unsafe
 ``--trust-pickle``). Named agents come from :mod:`lqr_gym.agents.registry`, the table ``compare`` uses too

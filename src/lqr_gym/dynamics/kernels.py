@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from lqr_gym._lazy import njit  # numba.njit, imported on the first call (lazy)
 
 __all__ = [
     "CARTPOLE",
@@ -37,7 +38,7 @@ PENDULUM = 0
 CARTPOLE = 1
 """Kernel id of :class:`~lqr_gym.dynamics.CartPoleModel`; parameters ``[m_c + m_p, m_p, l, g, Δt]``."""
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = njit(cache=True, nogil=True)
 
 
 # --------------------------------------------------------------------------- pendulum (notes 2.1.2, 2.1.3)

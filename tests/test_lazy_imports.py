@@ -1,0 +1,132 @@
+"""Cold start: numba, scipy.linalg and the agent stack are imported only when needed (issue #10, item 3).
+
+Each check runs in a fresh interpreter (``sys.modules`` of this one is already full). No timing here:
+``scripts/bench_cold_start.py`` measures the seconds; these tests pin down *what* is imported.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqr_gym import solvers
+from lqr_gym.errors import InvalidArgumentError
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def _run(code: str, **env: str) -> dict[str, object]:
+    """Run ``code`` in a fresh interpreter (this checkout's ``src`` first); it prints one JSON object."""
+    full_env = {**os.environ, "PYTHONPATH": SRC, **env}
+    if "LQR_GYM_KERNELS" not in env:
+        full_env.pop("LQR_GYM_KERNELS", None)
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          env=full_env, timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr
+    out: dict[str, object] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out
+
+
+def test_a_small_solve_imports_neither_numba_nor_the_ilqr_stack() -> None:
+    out = _run("""
+        import json, sys
+        import gymnasium as gym
+        import lqr_gym
+        from lqr_gym.agents import LQRAgent
+        env = gym.make("lqr_gym/LinearPendulum-v0")
+        agent = LQRAgent.from_env(env)
+        J = agent.expected_cost()
+        loaded = [m for m in ("numba", "lqr_gym.ilqr", "lqr_gym.agents.ilqr", "torch", "stable_baselines3")
+                  if m in sys.modules]
+        print(json.dumps({"loaded": loaded, "J": J, "K": agent.K[0].tolist()}))
+    """)
+    assert out["loaded"] == []
+    # the same numbers as the compiled engine computes in this process
+    import gymnasium as gym
+
+    env = gym.make("lqr_gym/LinearPendulum-v0")
+    problem = env.unwrapped.problem
+    compiled = solvers.backward_pass(*solvers._problem_arrays(problem), problem.noise_cov, problem.Qf,
+                                     problem.gf, problem.constf, time_invariant=True, engine="compiled")
+    K0 = compiled.Kt[0][:, : problem.n]
+    np.testing.assert_allclose(out["K"], K0, rtol=1e-12, atol=1e-15)
+    assert out["J"] == pytest.approx(env.unwrapped.optimal_cost, rel=1e-12)
+
+
+def test_the_auto_engine_switches_to_the_compiled_kernels_once_python_has_cost_enough() -> None:
+    out = _run("""
+        import json, sys
+        import numpy as np
+        from lqr_gym import _lazy, solvers
+        rng = np.random.default_rng(0)
+        T, n, k = 50, 3, 2
+        A = np.broadcast_to(0.9 * np.eye(n), (T, n, n)).copy()
+        B = np.broadcast_to(rng.normal(size=(n, k)), (T, n, k)).copy()
+        Q = np.broadcast_to(np.eye(n), (T, n, n)).copy()
+        R = np.broadcast_to(np.eye(k), (T, k, k)).copy()
+        args = (A, B, np.zeros((T, n)), Q, np.zeros((T, n, k)), R, np.zeros((T, n)), np.zeros((T, k)),
+                np.zeros(T), None, np.eye(n), np.zeros(n), 0.0)
+        first = solvers.backward_pass(*args)
+        before = _lazy.is_loaded("lqr_gym.riccati_kernel") or "numba" in sys.modules
+        solvers._PYTHON_BUDGET_S = 0.0  # as if the Python loop had already cost as much as loading costs
+        second = solvers.backward_pass(*args)
+        after = _lazy.is_loaded("lqr_gym.riccati_kernel") and "numba" in sys.modules
+        err = float(np.abs(first.Kt - second.Kt).max() / np.abs(second.Kt).max())
+        print(json.dumps({"before": before, "after": after, "err": err}))
+    """)
+    assert out == {"before": False, "after": True, "err": pytest.approx(0.0, abs=1e-13)}
+
+
+def test_lqr_gym_kernels_overrides_auto() -> None:
+    code = """
+        import json, sys
+        import gymnasium as gym, lqr_gym
+        env = gym.make("lqr_gym/LinearPendulum-v0")
+        print(json.dumps({"numba": "numba" in sys.modules}))
+    """
+    assert _run(code, LQR_GYM_KERNELS="compiled") == {"numba": True}
+    assert _run(code, LQR_GYM_KERNELS="python") == {"numba": False}
+
+
+def test_engine_arguments_are_validated(monkeypatch: pytest.MonkeyPatch) -> None:
+    args = (np.eye(1)[None], np.eye(1)[None], np.zeros((1, 1)), np.eye(1)[None], np.zeros((1, 1, 1)),
+            np.eye(1)[None], np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), None, np.eye(1), np.zeros(1), 0.0)
+    with pytest.raises(InvalidArgumentError, match="engine"):
+        solvers.backward_pass(*args, engine="fast")  # type: ignore[arg-type]
+    monkeypatch.setenv("LQR_GYM_KERNELS", "numba")
+    with pytest.raises(InvalidArgumentError, match="LQR_GYM_KERNELS"):
+        solvers.backward_pass(*args)
+    monkeypatch.delenv("LQR_GYM_KERNELS")
+    a = solvers.backward_pass(*args, engine="python")
+    b = solvers.backward_pass(*args, engine="compiled")
+    np.testing.assert_allclose(a.Kt, b.Kt, rtol=1e-14)
+
+
+def test_agents_are_imported_on_demand_and_load_still_finds_every_class(tmp_path: Path) -> None:
+    import gymnasium as gym
+
+    from lqr_gym.agents import ILQRAgent
+
+    path = ILQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0", horizon=20)).save(tmp_path / "a")
+    out = _run(f"""
+        import json, sys
+        import lqr_gym.agents as agents
+        lazy = "lqr_gym.agents.ilqr" not in sys.modules
+        agent = agents.BaseAgent.load({str(path)!r})  # an ILQRAgent file, its module not imported yet
+        names = sorted(agents.BaseAgent.registered())
+        print(json.dumps({{"lazy": lazy, "cls": type(agent).__name__, "names": names,
+                          "J": agent.expected_cost(), "dir": "ILQRAgent" in dir(agents)}}))
+    """)
+    assert out["lazy"] is True and out["cls"] == "ILQRAgent" and out["dir"] is True
+    assert {"ILQRAgent", "DDPAgent", "LQRAgent", "TrackingLQRAgent", "ReplayAgent"} <= set(out["names"])  # type: ignore[arg-type]
+    with pytest.raises(AttributeError):
+        import lqr_gym.agents as agents
+
+        _ = agents.NoSuchAgent  # type: ignore[attr-defined]
