@@ -215,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s]
+    solvers.load_kernels()  # the compiled engine from the first call on (engine="auto" would start in Python)
     warm = solvers.solve_lqr(gym.make("lqr_gym/LinearPendulum-v0").unwrapped.problem)  # load the cached kernels
     del warm
     load_before = os.getloadavg()
