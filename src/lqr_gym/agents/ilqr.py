@@ -140,9 +140,9 @@ def _time_invariant_dynamics(problem: LQProblem) -> bool:
 def _env_name(env: Any, base: Any) -> str:
     """The env's Gymnasium id (``lqr_gym/TimeVaryingPendulum-v0``) for messages, else its class name."""
     for obj in (env, base):
-        spec = getattr(obj, "spec", None)
-        if getattr(spec, "id", None):
-            return str(spec.id)
+        env_id = getattr(getattr(obj, "spec", None), "id", None)
+        if env_id:
+            return str(env_id)
     return type(base if base is not None else env).__name__
 
 
@@ -344,7 +344,7 @@ class ILQRAgent(BaseAgent):
             return env_attribute(env, name, base)
 
         model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
-        common = {"mpc": mpc, "replan_every": replan_every, "mpc_max_iter": mpc_max_iter,
+        common: dict[str, Any] = {"mpc": mpc, "replan_every": replan_every, "mpc_max_iter": mpc_max_iter,
                   "observe_time": info.observe_time, "action_dtype": info.action_dtype}
         if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
             problem = info.problem
