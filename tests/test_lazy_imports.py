@@ -130,3 +130,41 @@ def test_agents_are_imported_on_demand_and_load_still_finds_every_class(tmp_path
         import lqr_gym.agents as agents
 
         _ = agents.NoSuchAgent  # type: ignore[attr-defined]
+
+
+def test_importing_every_module_imports_no_numba() -> None:
+    """numba is imported by a kernel's first call only: every kernel module decorates with lqr_gym._lazy.njit."""
+    out = _run("""
+        import json, pkgutil, importlib, sys
+        import lqr_gym
+        skipped = []
+        for info in pkgutil.walk_packages(lqr_gym.__path__, "lqr_gym."):
+            if info.name.startswith(("lqr_gym.rl", "lqr_gym.commands")):
+                continue  # torch / SB3 / rich territory: not about numba, and slow to import
+            importlib.import_module(info.name)
+        print(json.dumps({"numba": "numba" in sys.modules,
+                          "kernels": "lqr_gym.fast_ilqr" in sys.modules and "lqr_gym.riccati_kernel" in sys.modules}))
+    """)
+    assert out == {"numba": False, "kernels": True}
+
+
+def test_materialised_kernels_rebind_their_importers() -> None:
+    out = _run("""
+        import json
+        import numpy as np
+        from lqr_gym import _lazy, fast_ilqr, ilqr
+        from lqr_gym.dynamics import kernels
+        before = type(fast_ilqr.sweep).__name__, type(ilqr.model_step).__name__
+        from lqr_gym.dynamics.pendulum import PendulumModel
+        x = PendulumModel().step(np.array([0.1, 0.0]), np.array([0.0]))  # first call of a dynamics kernel
+        _lazy.materialise("lqr_gym.fast_ilqr")
+        after = type(fast_ilqr.sweep).__name__, type(ilqr.model_step).__name__, type(kernels.step_many).__name__
+        print(json.dumps({"before": before, "after": after, "x": x.tolist()}))
+    """)
+    assert out["before"] == ["LazyKernel", "LazyKernel"]
+    assert all(name != "LazyKernel" for name in out["after"])  # type: ignore[union-attr]
+    # the notes' discretisation (2.1.3) by hand: θ̈ = (g/l) sin θ with g/l = 10, ml² = 1, Δt = 0.05
+    import math
+
+    acc = 10.0 * math.sin(0.1)
+    assert out["x"] == pytest.approx([0.1 + 0.5 * 0.05**2 * acc, 0.05 * acc], rel=1e-12)

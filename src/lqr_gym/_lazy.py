@@ -11,8 +11,9 @@ instead of ``numba.njit``: the decorator records the plain Python function and r
 On the first call of any kernel of a module, :func:`materialise` imports numba, wraps every kernel of that
 module in a real ``numba.njit`` dispatcher (same options, so the on-disk cache is the same) and rebinds the
 module's globals to the dispatchers — including kernels the module imported from another kernel module — so
-that numba, compiling a kernel, finds dispatchers (not proxies) for the kernels it calls. Callers outside the
-kernel modules keep the proxy, whose call forwards to the dispatcher (one extra Python call).
+that numba, compiling a kernel, finds dispatchers (not proxies) for the kernels it calls. The names other
+``lqr_gym`` modules imported are rebound as well; a reference kept elsewhere still works (the proxy's call
+forwards to the dispatcher, one extra Python call).
 
 The math lives in the decorated functions, untouched; only *when* numba sees them changes.
 
@@ -54,7 +55,10 @@ class LazyKernel:
         return self._dispatcher
 
     def __call__(self, *args: Any) -> Any:
-        return self.dispatcher(*args)
+        dispatcher = self._dispatcher
+        if dispatcher is None:
+            dispatcher = self.dispatcher
+        return dispatcher(*args)
 
     def __repr__(self) -> str:
         state = "loaded" if self._dispatcher is not None else "not loaded"
@@ -91,6 +95,15 @@ def materialise(module_name: str) -> None:
                 value._dispatcher = numba.njit(**value.options)(value.py_func)
             namespace[name] = value._dispatcher
         _loaded_modules.add(module_name)
+        # modules that imported a kernel by name (``from lqr_gym.dynamics.kernels import model_step``) get the
+        # dispatcher too, so their calls do not go through the proxy (~0.3 µs each, in iLQR's inner loop)
+        for other_name, other in list(sys.modules.items()):
+            if other is None or not (other_name == "lqr_gym" or other_name.startswith("lqr_gym.")):
+                continue
+            other_ns = vars(other)
+            for name, value in list(other_ns.items()):
+                if isinstance(value, LazyKernel) and value._dispatcher is not None:
+                    other_ns[name] = value._dispatcher
 
 
 def is_loaded(module_name: str) -> bool:
