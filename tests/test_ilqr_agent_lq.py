@@ -176,3 +176,16 @@ def test_problem_argument_is_validated() -> None:
         ILQRAgent(PendulumModel(), None, p.horizon, x0_mean=p.x0_mean, problem=p)
     with pytest.raises(InvalidArgumentError, match="neither a dynamics model"):
         ILQRAgent.from_env(object())
+
+
+def test_compare_units_record_no_plan_cost_as_an_expected_cost() -> None:
+    """``compare``'s analytic unit: on a nonlinear task the iLQR unit has no ``expected_cost`` (its plan's cost is
+    not the protocol's), on a linear one it is ``J*``; the gap table's reference never comes from a plan cost."""
+    from lqr_gym.rl.units import UnitSpec, execute_unit
+
+    balance = execute_unit(UnitSpec("lqr_gym/PendulumBalance-v0", "ilqr", None, episodes=4, curve_episodes=2))
+    assert balance.result["status"] == "ok" and balance.result["expected_cost"] is None
+    assert balance.result["mean_cost"] > 1e-3
+    linear = execute_unit(UnitSpec("lqr_gym/LinearPendulum-v0", "ilqr", None, episodes=4, curve_episodes=2))
+    j_star = LQRAgent.from_env(gym.make("lqr_gym/LinearPendulum-v0")).expected_cost()
+    assert linear.result["expected_cost"] == pytest.approx(j_star, rel=1e-9)
