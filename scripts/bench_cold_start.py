@@ -7,8 +7,8 @@ Every timing is a fresh process (wall clock, ``subprocess.run``), the commands i
 load is shared fairly between them; the statistic is the median of ``--repeat`` runs. Measured, in one run:
 
 - ``baseline``: ``python -c "import gymnasium"`` — the floor any Gymnasium package starts from;
-- ``solve``: ``lqr-gym solve lqr_gym/LinearPendulum-v0`` as installed (default ``engine="auto"``: a small
-  solve runs the Python loop and never imports numba; :func:`lqr_gym.solvers.backward_pass`);
+- ``solve``: ``lqr-gym solve lqr_gym/LinearPendulum-v0`` as installed (its solves run on the Python engine,
+  :func:`lqr_gym.solvers.default_engine`: milliseconds of work, and numba is never imported);
 - ``solve (compiled)``: the same with ``LQR_GYM_KERNELS=compiled`` — numba imported and the cached kernels
   loaded (the disk cache is warmed first);
 - ``first-ever compile``: ``LQR_GYM_KERNELS=compiled lqr-gym solve`` with an empty ``NUMBA_CACHE_DIR`` (a temp

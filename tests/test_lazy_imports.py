@@ -34,65 +34,47 @@ def _run(code: str, **env: str) -> dict[str, object]:
     return out
 
 
-def test_a_small_solve_imports_neither_numba_nor_the_ilqr_stack() -> None:
+def test_lqr_gym_solve_imports_neither_numba_nor_the_ilqr_stack() -> None:
     out = _run("""
-        import json, sys
-        import gymnasium as gym
-        import lqr_gym
-        from lqr_gym.agents import LQRAgent
-        env = gym.make("lqr_gym/LinearPendulum-v0")
-        agent = LQRAgent.from_env(env)
-        J = agent.expected_cost()
+        import contextlib, io, json, sys
+        from lqr_gym.cli import main
+        text = io.StringIO()
+        with contextlib.redirect_stdout(text):
+            code = main(["solve", "lqr_gym/LinearPendulum-v0", "--json"])
         loaded = [m for m in ("numba", "lqr_gym.ilqr", "lqr_gym.agents.ilqr", "torch", "stable_baselines3")
                   if m in sys.modules]
-        print(json.dumps({"loaded": loaded, "J": J, "K": agent.K[0].tolist()}))
+        data = json.loads(text.getvalue())
+        print(json.dumps({"code": code, "loaded": loaded, "J": data["J_star"], "K": data["K"]}))
     """)
-    assert out["loaded"] == []
-    # the same numbers as the compiled engine computes in this process
+    assert out["code"] == 0 and out["loaded"] == []
+    # the same numbers as the compiled engine gives (this process; tolerance: the engines' rounding)
     import gymnasium as gym
 
+    from lqr_gym.agents import LQRAgent
+
     env = gym.make("lqr_gym/LinearPendulum-v0")
-    problem = env.unwrapped.problem
-    compiled = solvers.backward_pass(*solvers._problem_arrays(problem), problem.noise_cov, problem.Qf,
-                                     problem.gf, problem.constf, time_invariant=True, engine="compiled")
-    K0 = compiled.Kt[0][:, : problem.n]
-    np.testing.assert_allclose(out["K"], K0, rtol=1e-12, atol=1e-15)
-    assert out["J"] == pytest.approx(env.unwrapped.optimal_cost, rel=1e-12)
+    lqr = LQRAgent.from_env(env)
+    np.testing.assert_allclose(out["K"], lqr.K[0], rtol=1e-12, atol=1e-15)
+    assert out["J"] == pytest.approx(lqr.expected_cost(), rel=1e-12)
 
 
-def test_the_auto_engine_switches_to_the_compiled_kernels_once_python_has_cost_enough() -> None:
-    out = _run("""
-        import json, sys
-        import numpy as np
-        from lqr_gym import _lazy, solvers
-        rng = np.random.default_rng(0)
-        T, n, k = 50, 3, 2
-        A = np.broadcast_to(0.9 * np.eye(n), (T, n, n)).copy()
-        B = np.broadcast_to(rng.normal(size=(n, k)), (T, n, k)).copy()
-        Q = np.broadcast_to(np.eye(n), (T, n, n)).copy()
-        R = np.broadcast_to(np.eye(k), (T, k, k)).copy()
-        args = (A, B, np.zeros((T, n)), Q, np.zeros((T, n, k)), R, np.zeros((T, n)), np.zeros((T, k)),
-                np.zeros(T), None, np.eye(n), np.zeros(n), 0.0)
-        first = solvers.backward_pass(*args)
-        before = _lazy.is_loaded("lqr_gym.riccati_kernel") or "numba" in sys.modules
-        solvers._PYTHON_BUDGET_S = 0.0  # as if the Python loop had already cost as much as loading costs
-        second = solvers.backward_pass(*args)
-        after = _lazy.is_loaded("lqr_gym.riccati_kernel") and "numba" in sys.modules
-        err = float(np.abs(first.Kt - second.Kt).max() / np.abs(second.Kt).max())
-        print(json.dumps({"before": before, "after": after, "err": err}))
-    """)
-    assert out == {"before": False, "after": True, "err": pytest.approx(0.0, abs=1e-13)}
-
-
-def test_lqr_gym_kernels_overrides_auto() -> None:
+def test_the_default_engine_is_compiled_in_every_process() -> None:
+    """Deterministic: the same inputs run on the same engine whatever the process did before (compare's workers
+    reproduce a serial run bit for bit)."""
     code = """
         import json, sys
         import gymnasium as gym, lqr_gym
+        from lqr_gym import solvers
+        with solvers.default_engine("python"):
+            env = gym.make("lqr_gym/LinearPendulum-v0")
+        inside = "numba" in sys.modules
         env = gym.make("lqr_gym/LinearPendulum-v0")
-        print(json.dumps({"numba": "numba" in sys.modules}))
+        print(json.dumps({"inside": inside, "after": "numba" in sys.modules}))
     """
-    assert _run(code, LQR_GYM_KERNELS="compiled") == {"numba": True}
-    assert _run(code, LQR_GYM_KERNELS="python") == {"numba": False}
+    assert _run(code) == {"inside": False, "after": True}
+    # $LQR_GYM_KERNELS wins over the default and over default_engine(...)
+    assert _run(code, LQR_GYM_KERNELS="compiled") == {"inside": True, "after": True}
+    assert _run(code, LQR_GYM_KERNELS="python") == {"inside": False, "after": False}
 
 
 def test_engine_arguments_are_validated(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -100,6 +82,8 @@ def test_engine_arguments_are_validated(monkeypatch: pytest.MonkeyPatch) -> None
             np.eye(1)[None], np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), None, np.eye(1), np.zeros(1), 0.0)
     with pytest.raises(InvalidArgumentError, match="engine"):
         solvers.backward_pass(*args, engine="fast")  # type: ignore[arg-type]
+    with pytest.raises(InvalidArgumentError, match="engine"), solvers.default_engine("auto"):  # type: ignore[arg-type]
+        pass
     monkeypatch.setenv("LQR_GYM_KERNELS", "numba")
     with pytest.raises(InvalidArgumentError, match="LQR_GYM_KERNELS"):
         solvers.backward_pass(*args)

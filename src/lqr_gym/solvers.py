@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import math
 import os
-import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Literal
 
@@ -64,6 +64,7 @@ __all__ = [
     "backward_pass",
     "check_stabilisable",
     "dare_residual",
+    "default_engine",
     "evaluate_linear_policy",
     "expected_change",
     "expected_cost",
@@ -243,50 +244,50 @@ def _terminal_value(Qf: FloatArray, gf: FloatArray, constf: float) -> FloatArray
 
 
 # --------------------------------------------------------------------------- which engine runs the recursion
-Engine = Literal["auto", "compiled", "python"]
-"""Engine of :func:`backward_pass`: the compiled sweep, the loop over :func:`lqr_step`, or the choice below."""
+Engine = Literal["compiled", "python"]
+"""Engine of :func:`backward_pass` and :func:`solve_dare`'s fast path: the numba kernels or the Python code."""
 
-_PYTHON_BUDGET_S = 0.3
-"""Python-loop seconds ``"auto"`` spends before loading the compiled kernels (about what loading them costs)."""
-_PYTHON_STEP_S = 2e-5
-"""Upper estimate of one :func:`lqr_step` in Python (small ``n``, ``k``), for the size of the next call."""
-_python_seconds = 0.0
+_ENGINES: tuple[str, ...] = ("compiled", "python")
+_default_engine: list[str] = ["compiled"]
+
+
+@contextmanager
+def default_engine(engine: Engine) -> Iterator[None]:
+    """Within the block, calls that give no ``engine`` run on ``engine`` (``$LQR_GYM_KERNELS`` still wins).
+
+    The default is ``"compiled"`` everywhere: the same inputs give the same bits in every process (the two
+    engines agree to ~1e-15 relative, not bit for bit, and ``compare``'s workers must reproduce a serial run).
+    ``lqr-gym solve`` runs its few small solves with ``"python"``: they cost milliseconds, while importing numba
+    and loading the cached kernels costs ~0.5 s of the command's cold start (``scripts/bench_cold_start.py``).
+    """
+    if engine not in _ENGINES:
+        raise InvalidArgumentError("engine", f"must be 'compiled' or 'python', got {engine!r}")
+    _default_engine.append(engine)
+    try:
+        yield
+    finally:
+        _default_engine.pop()
 
 
 def load_kernels() -> None:
-    """Hand the compiled backward pass to numba now: from here on ``engine="auto"`` always runs it.
+    """Hand the compiled kernels of the backward pass and the DARE to numba now (benchmarks, before timing).
 
-    Importing numba and loading the cached kernels costs ~0.3–0.6 s once per process (first-ever compile:
-    tens of seconds, then cached on disk). Benchmarks call this before timing; nothing else needs to.
+    Otherwise numba is imported, and the cached kernels loaded, on the first compiled call (~0.3–0.6 s once per
+    process; the first-ever compile takes tens of seconds and is cached on disk).
     """
     _lazy.materialise("lqr_gym.riccati_kernel")
 
 
-def _compiled_engine(engine: Engine, steps: int) -> bool:
-    """Whether a hook-free backward pass of ``steps`` stages runs compiled.
-
-    ``engine="auto"`` (the default) is a ski-rental rule: once the compiled kernels are loaded (by anything in
-    the process, e.g. a compiled iLQR) they always run; before that the Python loop runs until it has cost
-    about :data:`_PYTHON_BUDGET_S` in total — or at once if this call alone would — and then the kernels are
-    loaded. A short command (``lqr-gym solve``: a few small solves) thus never pays the ~0.5 s load, and a
-    long computation pays it at most once, after at most as much Python time. ``$LQR_GYM_KERNELS``
-    (``compiled`` / ``python``) overrides ``"auto"``. The two engines agree to ~1e-15 relative
-    (``tests/test_solvers.py``).
-    """
-    if engine not in ("auto", "compiled", "python"):
-        raise InvalidArgumentError("engine", f"must be 'auto', 'compiled' or 'python', got {engine!r}")
-    if engine == "auto":
-        forced = os.environ.get("LQR_GYM_KERNELS", "auto")
-        if forced not in ("auto", "compiled", "python"):
-            raise InvalidArgumentError(
-                "LQR_GYM_KERNELS", f"must be 'auto', 'compiled' or 'python', got {forced!r}"
-            )
-        engine = forced  # type: ignore[assignment]
-    if engine != "auto":
-        return engine == "compiled"
-    if _lazy.is_loaded("lqr_gym.riccati_kernel"):
-        return True
-    return _python_seconds + steps * _PYTHON_STEP_S > _PYTHON_BUDGET_S
+def _compiled_engine(engine: Engine | None) -> bool:
+    """Whether to run compiled: the ``engine`` argument, else ``$LQR_GYM_KERNELS``, else :func:`default_engine`."""
+    if engine is None:
+        forced = os.environ.get("LQR_GYM_KERNELS", "")
+        if forced and forced not in _ENGINES:
+            raise InvalidArgumentError("LQR_GYM_KERNELS", f"must be 'compiled' or 'python', got {forced!r}")
+        engine = forced or _default_engine[-1]  # type: ignore[assignment]
+    elif engine not in _ENGINES:
+        raise InvalidArgumentError("engine", f"must be 'compiled' or 'python', got {engine!r}")
+    return engine == "compiled"
 
 
 # --------------------------------------------------------------------------- the backward pass
@@ -465,7 +466,7 @@ def backward_pass(
     upper: FloatArray | None = None,
     control_reg: float = 0.0,
     second_order: FloatArray | None = None,
-    engine: Engine = "auto",
+    engine: Engine | None = None,
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
@@ -511,8 +512,8 @@ def backward_pass(
         and fills the remaining steps in closed form (``W`` then grows by a constant per step).
     engine
         ``"compiled"``: :func:`lqr_gym.riccati_kernel.sweep` (numba), for every call without user hooks (and
-        without the box QP of ``k > 1``); ``"python"``: the loop over :func:`lqr_step`; ``"auto"``: see
-        :func:`_compiled_engine` (the Python loop for small work until the compiled kernels pay). Calls with
+        without the box QP of ``k > 1``); ``"python"``: the loop over :func:`lqr_step`; ``None`` (default):
+        ``$LQR_GYM_KERNELS`` if set, else :func:`default_engine` (``"compiled"`` unless changed). Calls with
         hooks always run in Python.
 
     Returns
@@ -523,18 +524,16 @@ def backward_pass(
         recomputed in block floating point (:class:`ScaledValue`): its values come back as ``±inf`` where
         they are beyond 1.8e308, never ``NaN``.
     """
-    global _python_seconds
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
     compilable = control_solver is None and hessian_correction is None and (lower is None or k == 1)
-    if compilable and _compiled_engine(engine, T):
+    if compilable and _compiled_engine(engine):
         shortcut = (time_invariant and gains is None and not mu > 0.0 and lower is None and not control_reg > 0.0
                     and second_order is None)
         return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
                                        time_invariant, lower, upper, control_reg, second_order,
                                        fixed_point_rtol if shortcut else 0.0)
-    started = time.perf_counter() if compilable else None
     if control_solver is None and (lower is not None or control_reg > 0.0) and gains is None:
         from lqr_gym.boxqp import control_solver as box_control_solver
 
@@ -609,8 +608,6 @@ def backward_pass(
             overflow_at = None
     dJ1, dJ2 = expected_change(Kt[:, :, n], Hst, m)
     Quu = np.ascontiguousarray(Hst[:, m:, m:])
-    if started is not None:  # work the compiled sweep could have done: counts towards loading it
-        _python_seconds += time.perf_counter() - started
     return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
                         scaled=scaled)
 
@@ -1227,13 +1224,11 @@ def solve_dare(
         When the system is stabilisable but no stabilising solution exists (an unobservable mode on the
         unit circle), or no method reaches the residual.
     """
-    global _python_seconds
     A_arr, B_arr = _system_arrays(A, B)
     n, k = B_arr.shape
-    started: float | None = None
     if (method in ("auto", "doubling") and n <= _COMPILED_DARE_MAX_N and type(tol) is float and 0.0 < tol < 1.0
             and (max_iter is None or (type(max_iter) is int and max_iter >= 1))):
-        if _compiled_engine("auto", 0):
+        if _compiled_engine(None):
             # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything
             # it cannot certify goes on to the general path, which decides, refines or names the problem
             Q_f = as_finite_array("Q", Q, ndim=2)
@@ -1244,13 +1239,7 @@ def solve_dare(
                 it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
                 if it_fast > 0 and np.isfinite(V_fast).all():
                     return V_fast, int(it_fast)
-        else:  # the compiled kernels are not loaded yet (see _compiled_engine): this solve counts towards it
-            started = time.perf_counter()
-    try:
-        return _solve_dare_general(A_arr, B_arr, Q, R, P, method, tol, max_iter)
-    finally:
-        if started is not None:
-            _python_seconds += time.perf_counter() - started
+    return _solve_dare_general(A_arr, B_arr, Q, R, P, method, tol, max_iter)
 
 
 def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,

@@ -21,7 +21,7 @@ from lqr_gym.commands import (
     make_env,
     parse_env_kwargs,
 )
-from lqr_gym.solvers import DareMethod
+from lqr_gym.solvers import DareMethod, default_engine
 
 __all__ = ["add_parser", "run", "solve_summary"]
 
@@ -74,12 +74,15 @@ def run(args: argparse.Namespace) -> int:
     """Solve and print."""
     if args.method is not None and not args.infinite_horizon:
         raise CLIError("--method selects the DARE solver; it only applies with --infinite-horizon")
-    env_id, env = make_env(args.env, parse_env_kwargs(args.env_kwargs))
-    try:
-        lq_problem(env, env_id)
-        summary = solve_summary(env, infinite_horizon=args.infinite_horizon, method=args.method)
-    finally:
-        env.close()
+    # A few small solves (the env's own, then the agent's): milliseconds in Python, while the compiled engine
+    # would first import numba and load its kernels (~0.5 s of this command's cold start).
+    with default_engine("python"):
+        env_id, env = make_env(args.env, parse_env_kwargs(args.env_kwargs))
+        try:
+            lq_problem(env, env_id)
+            summary = solve_summary(env, infinite_horizon=args.infinite_horizon, method=args.method)
+        finally:
+            env.close()
     summary["env_id"] = env_id
     if args.json:
         print(json.dumps(summary, indent=2, default=lambda z: [z.real, z.imag]))
