@@ -21,15 +21,17 @@ against a direct, unpacked implementation of (2.7.15)–(2.7.17) and against the
 from __future__ import annotations
 
 import math
+import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from lqr_gym import _lazy
 from lqr_gym.errors import (
     ArgumentTypeError,
     ConvergenceError,
@@ -44,16 +46,17 @@ from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
 from lqr_gym.riccati_kernel import dare as _dare_compiled
 from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
-_dposv = scipy.linalg.lapack.dposv
-_dgesv = scipy.linalg.lapack.dgesv
-_dgges = scipy.linalg.lapack.dgges
-_dgetrf = scipy.linalg.lapack.dgetrf
-_dgetrs = scipy.linalg.lapack.dgetrs
-_dgecon = scipy.linalg.lapack.dgecon
+_dposv = _lazy.Lapack("dposv")
+_dgesv = _lazy.Lapack("dgesv")
+_dgges = _lazy.Lapack("dgges")
+_dgetrf = _lazy.Lapack("dgetrf")
+_dgetrs = _lazy.Lapack("dgetrs")
+_dgecon = _lazy.Lapack("dgecon")
 
 __all__ = [
     "BackwardPass",
     "ControlSolver",
+    "Engine",
     "HessianCorrection",
     "LQSolution",
     "ScaledValue",
@@ -61,9 +64,11 @@ __all__ = [
     "backward_pass",
     "check_stabilisable",
     "dare_residual",
+    "default_engine",
     "evaluate_linear_policy",
     "expected_change",
     "expected_cost",
+    "load_kernels",
     "lqr_gain",
     "lqr_step",
     "q_function",
@@ -236,6 +241,53 @@ def _terminal_value(Qf: FloatArray, gf: FloatArray, constf: float) -> FloatArray
     V[n, :n] = gf
     V[n, n] = 2.0 * constf
     return V
+
+
+# --------------------------------------------------------------------------- which engine runs the recursion
+Engine = Literal["compiled", "python"]
+"""Engine of :func:`backward_pass` and :func:`solve_dare`'s fast path: the numba kernels or the Python code."""
+
+_ENGINES: tuple[str, ...] = ("compiled", "python")
+_default_engine: list[str] = ["compiled"]
+
+
+@contextmanager
+def default_engine(engine: Engine) -> Iterator[None]:
+    """Within the block, calls that give no ``engine`` run on ``engine`` (``$LQR_GYM_KERNELS`` still wins).
+
+    The default is ``"compiled"`` everywhere: the same inputs give the same bits in every process (the two
+    engines agree to ~1e-15 relative, not bit for bit, and ``compare``'s workers must reproduce a serial run).
+    ``lqr-gym solve`` runs its few small solves with ``"python"``: they cost milliseconds, while importing numba
+    and loading the cached kernels costs ~0.5 s of the command's cold start (``scripts/bench_cold_start.py``).
+    """
+    if engine not in _ENGINES:
+        raise InvalidArgumentError("engine", f"must be 'compiled' or 'python', got {engine!r}")
+    _default_engine.append(engine)
+    try:
+        yield
+    finally:
+        _default_engine.pop()
+
+
+def load_kernels() -> None:
+    """Hand the compiled kernels of the backward pass and the DARE to numba now (benchmarks, before timing).
+
+    Otherwise numba is imported, and the cached kernels loaded, on the first compiled call (~0.3–0.6 s once per
+    process; the first-ever compile takes tens of seconds and is cached on disk).
+    """
+    _lazy.materialise("lqr_gym.riccati_kernel")
+
+
+def _compiled_engine(engine: Engine | None) -> bool:
+    """Whether to run compiled: the ``engine`` argument, else ``$LQR_GYM_KERNELS``, else :func:`default_engine`."""
+    if engine is None:
+        forced = os.environ.get("LQR_GYM_KERNELS", "")
+        if forced and forced not in _ENGINES:
+            raise InvalidArgumentError("LQR_GYM_KERNELS", f"must be 'compiled' or 'python', got {forced!r}")
+        engine = forced or _default_engine[-1]  # type: ignore[assignment]
+    elif engine not in _ENGINES:
+        raise InvalidArgumentError("engine", f"must be 'compiled' or 'python', got {engine!r}")
+    return engine == "compiled"
 
 
 # --------------------------------------------------------------------------- the backward pass
@@ -414,6 +466,7 @@ def backward_pass(
     upper: FloatArray | None = None,
     control_reg: float = 0.0,
     second_order: FloatArray | None = None,
+    engine: Engine | None = None,
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
@@ -457,6 +510,11 @@ def backward_pass(
         Promise that every stage quantity is constant in ``t``. With no gains, hooks or ``mu``, the
         recursion stops once ``V, G`` reach their fixed point (relative change ``<= fixed_point_rtol``)
         and fills the remaining steps in closed form (``W`` then grows by a constant per step).
+    engine
+        ``"compiled"``: :func:`lqr_gym.riccati_kernel.sweep` (numba), for every call without user hooks (and
+        without the box QP of ``k > 1``); ``"python"``: the loop over :func:`lqr_step`; ``None`` (default):
+        ``$LQR_GYM_KERNELS`` if set, else :func:`default_engine` (``"compiled"`` unless changed). Calls with
+        hooks always run in Python.
 
     Returns
     -------
@@ -469,7 +527,8 @@ def backward_pass(
     T, n, _ = A.shape
     k = B.shape[2]
     m = n + 1
-    if control_solver is None and hessian_correction is None and (lower is None or k == 1):
+    compilable = control_solver is None and hessian_correction is None and (lower is None or k == 1)
+    if compilable and _compiled_engine(engine):
         shortcut = (time_invariant and gains is None and not mu > 0.0 and lower is None and not control_reg > 0.0
                     and second_order is None)
         return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
@@ -1088,6 +1147,8 @@ def _newton_refine(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
             break
         try:
             with warnings.catch_warnings():
+                import scipy.linalg
+
                 warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
                 X = scipy.linalg.solve_discrete_lyapunov(Acl.T, F)
         except (np.linalg.LinAlgError, ValueError):
@@ -1167,16 +1228,24 @@ def solve_dare(
     n, k = B_arr.shape
     if (method in ("auto", "doubling") and n <= _COMPILED_DARE_MAX_N and type(tol) is float and 0.0 < tol < 1.0
             and (max_iter is None or (type(max_iter) is int and max_iter >= 1))):
-        # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything it
-        # cannot certify goes on to the general path, which decides, refines or names the problem
-        Q_f = as_finite_array("Q", Q, ndim=2)
-        R_f = as_finite_array("R", R, ndim=2)
-        P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
-        if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
-            V_fast = np.empty((n, n))
-            it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
-            if it_fast > 0 and np.isfinite(V_fast).all():
-                return V_fast, int(it_fast)
+        if _compiled_engine(None):
+            # the certified compiled path (symmetrisation, scaling and definiteness checks included); anything
+            # it cannot certify goes on to the general path, which decides, refines or names the problem
+            Q_f = as_finite_array("Q", Q, ndim=2)
+            R_f = as_finite_array("R", R, ndim=2)
+            P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
+            if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
+                V_fast = np.empty((n, n))
+                it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
+                if it_fast > 0 and np.isfinite(V_fast).all():
+                    return V_fast, int(it_fast)
+    return _solve_dare_general(A_arr, B_arr, Q, R, P, method, tol, max_iter)
+
+
+def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
+                        method: DareMethod, tol: float, max_iter: int | None) -> tuple[FloatArray, int]:
+    """:func:`solve_dare` past its compiled fast path: validation, doubling / Schur / scipy, checks, refinement."""
+    n, k = B_arr.shape
     Q_in, R_in, P_in = _weight_arrays(n, k, Q, R, P)
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)):
         raise ArgumentTypeError("tol", f"expected a real number, got {tol!r}")
@@ -1207,6 +1276,8 @@ def solve_dare(
                     out = _dare_value_iteration(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100_000)
                 else:
                     try:
+                        import scipy.linalg
+
                         out = scipy.linalg.solve_discrete_are(A_arr, B_arr, Q_arr, R_arr, s=P_arr), 0
                     except (np.linalg.LinAlgError, ValueError):
                         out = None
@@ -1273,7 +1344,7 @@ def solve_dare(
             "(doubling, Schur and scipy, each refined by Newton steps): the DARE is ill-conditioned here "
             "(e.g. an unstable mode B barely reaches); treat V with care",
             NumericalAccuracyWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     V = V / s
     if not np.isfinite(V).all():
