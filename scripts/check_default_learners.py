@@ -183,6 +183,22 @@ def fmt(x: float | None) -> str:
     return f"{x:.3g}" if abs(x) < 1e4 else f"{x:.2e}"
 
 
+def compact_table(results: list[dict[str, Any]]) -> str:
+    """One row per task (and observe_time variant), one column per algorithm: exact gap before → after."""
+    rows: dict[str, dict[str, str]] = {}
+    for r in results:
+        name = r["task"].split("/")[-1] + (" (observe_time)" if r["env_kwargs"].get("observe_time") else "")
+        a, b = r["checkpoints"][0], r["checkpoints"][-1]
+        key = r["score_key"]
+        cell = f"{fmt(a[key])} → {fmt(b[key])}" + ("" if r["cost_fell"] else " ✗") + ("" if r["no_nan_inf"] else " NaN")
+        rows.setdefault(name, {})[r["algo"]] = cell
+    algos = [a for a in BUDGETS if any(a in v for v in rows.values())]
+    head = "| task | " + " | ".join(f"{a.upper()} ({BUDGETS[a]:,} steps)" for a in algos) + " |"
+    lines = [head, "|---|" + "---:|" * len(algos)]
+    lines += [f"| {t} | " + " | ".join(v.get(a, "—") for a in algos) + " |" for t, v in rows.items()]
+    return "\n".join(lines) + "\n"
+
+
 def summarize(results: list[dict[str, Any]], out: Path) -> None:
     lines = [
         "| task | algo | steps | exact gap before → after (J^π/J* − 1) | J before → after | NaN/inf "
@@ -199,6 +215,7 @@ def summarize(results: list[dict[str, Any]], out: Path) -> None:
             f"{'yes' if r['cost_fell'] else '**no**'} | {fmt(r['steps_per_s'])} |"
         )
     (out / "summary.md").write_text("\n".join(lines) + "\n")
+    (out / "summary_compact.md").write_text(compact_table(results))
     (out / "summary.json").write_text(json.dumps(results, indent=1))
     print("\n".join(lines))
 
