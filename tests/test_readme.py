@@ -1,0 +1,31 @@
+"""The README's Python blocks paste and run as shown (imports included)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"), flags=re.S)
+
+
+def test_the_readme_has_python_blocks() -> None:
+    assert len(BLOCKS) >= 2
+
+
+def test_the_quickstart_block_is_the_quickstart_script() -> None:
+    script = (ROOT / "scripts" / "quickstart.py").read_text(encoding="utf-8")
+    assert any(block.strip() in script for block in BLOCKS if "evaluate_policy" in block)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(len(BLOCKS)))
+def test_block_runs(index: int, tmp_path: Path) -> None:
+    script = tmp_path / f"block{index}.py"
+    script.write_text(BLOCKS[index], encoding="utf-8")
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
