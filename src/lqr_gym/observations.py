@@ -26,7 +26,7 @@ from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array, as_int
 
-__all__ = ["AngleObservation"]
+__all__ = ["AngleObservation", "ObservationMapMixin"]
 
 FloatArray = NDArray[np.float64]
 
@@ -225,3 +225,25 @@ class AngleObservation:
     def identity(cls, n: int) -> AngleObservation:
         """The map of a task that observes its state as it is."""
         return cls(n, ())
+
+
+class ObservationMapMixin:
+    """``observation_from_state`` / ``state_from_observation`` for an env with an :class:`AngleObservation`.
+
+    The env sets ``observation_map`` and ``observe_time``; a trailing ``t/T`` entry (``observe_time=True``) is
+    dropped before mapping an observation back to a state.
+    """
+
+    observation_map: AngleObservation
+    observe_time: bool
+
+    def observation_from_state(self, x: ArrayLike) -> FloatArray:
+        """``φ(x)``: states ``(..., n)`` to observations (without ``t/T``); see :attr:`observation_map`."""
+        return self.observation_map.observation_from_state(x)
+
+    def state_from_observation(self, obs: ArrayLike) -> FloatArray:
+        """``ψ(obs)``: observations (a trailing ``t/T`` is dropped when ``observe_time``) to states, angles wrapped."""
+        z = np.asarray(obs, dtype=np.float64)
+        if self.observe_time:
+            z = z[..., :-1]
+        return self.observation_map.state_from_observation(z)

@@ -29,7 +29,7 @@ from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.envs.episode import EpisodeEnv
 from lqr_gym.envs.rendering import Renderer
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.observations import AngleObservation
+from lqr_gym.observations import AngleObservation, ObservationMapMixin
 from lqr_gym.validation import as_finite_array, as_positive_float, check_psd
 
 __all__ = ["BOUND_MODES", "NonlinearControlEnv"]
@@ -41,7 +41,7 @@ BOUND_MODES = ("clip", "terminate")
 """How an env keeps its state in the box ``|x_i| ≤ state_bound_i``: clamp it, or end the episode."""
 
 
-class NonlinearControlEnv(EpisodeEnv):
+class NonlinearControlEnv(ObservationMapMixin, EpisodeEnv):
     """A finite-horizon control task ``x_{t+1} = f(x_t, u_t)`` with reward ``−c_t(x_t, u_t)``.
 
     Parameters
@@ -189,16 +189,6 @@ class NonlinearControlEnv(EpisodeEnv):
         """
         return (self.horizon - 1 - t) * self.exit_penalty_rate + self.exit_penalty_terminal
 
-    def observation_from_state(self, x: ArrayLike) -> FloatArray:
-        """``φ(x)``: states ``(..., n)`` to observations (without ``t/T``); see :attr:`observation_map`."""
-        return self.observation_map.observation_from_state(x)
-
-    def state_from_observation(self, obs: ArrayLike) -> FloatArray:
-        """``ψ(obs)``: observations ``(..., n_obs)`` (a trailing ``t/T`` is dropped when ``observe_time``) to states."""
-        z = np.asarray(obs, dtype=np.float64)
-        if self.observe_time:
-            z = z[..., :-1]
-        return self.observation_map.state_from_observation(z)
 
     def _in_box(self, x: FloatArray) -> bool:
         xp = x[self._plain]

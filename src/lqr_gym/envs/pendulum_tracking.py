@@ -22,7 +22,7 @@ from lqr_gym.envs.episode import EpisodeEnv
 from lqr_gym.envs.pendulum_swingup import MAX_SPEED
 from lqr_gym.envs.rendering import Renderer, draw_pendulum
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.observations import AngleObservation
+from lqr_gym.observations import AngleObservation, ObservationMapMixin
 from lqr_gym.reference import DEMO_SPEC, Reference, TrackingCost, normalise_cost_form, swingup_reference
 from lqr_gym.validation import as_finite_array, as_int, as_scalar
 
@@ -52,7 +52,7 @@ def _std2(name: str, value: Any) -> FloatArray:
     return arr
 
 
-class PendulumTrackingEnv(EpisodeEnv):
+class PendulumTrackingEnv(ObservationMapMixin, EpisodeEnv):
     r"""Follow an iLQR swing-up demonstration on a mismatched, noisy pendulum (notes Figure 2.3.1).
 
     ## Description
@@ -267,16 +267,6 @@ class PendulumTrackingEnv(EpisodeEnv):
         """True state ``(θ, θ̇)`` (``θ`` not wrapped, a new array)."""
         return np.array([self._th, self._om])
 
-    def observation_from_state(self, x: ArrayLike) -> FloatArray:
-        """``φ(x)``: states ``(..., 2)`` to ``[cos θ, sin θ, θ̇]`` (without ``t/T``); see :attr:`observation_map`."""
-        return self.observation_map.observation_from_state(x)
-
-    def state_from_observation(self, obs: ArrayLike) -> FloatArray:
-        """``ψ(obs)``: observations (a trailing ``t/T`` is dropped when ``observe_time``) to ``(θ, θ̇)``, θ wrapped."""
-        z = np.asarray(obs, dtype=np.float64)
-        if self.observe_time:
-            z = z[..., :-1]
-        return self.observation_map.state_from_observation(z)
 
     def _obs(self) -> FloatArray:
         # the map of self.observation_map, written out on floats (a test checks it against the map)
