@@ -63,11 +63,24 @@ def _net(trial: optuna.Trial, choices: tuple[str, ...] = ("tiny", "small", "medi
     return {"tiny": [32], "small": [64, 64], "medium": [128, 128]}[trial.suggest_categorical("net_arch", choices)]
 
 
+_NORMALIZE = {
+    "none": False,
+    "reward": "dict(norm_obs=False, norm_reward=True)",
+    "obs_reward": "dict(norm_obs=True, norm_reward=True)",
+}
+
+
+def _normalize(trial: optuna.Trial) -> str | bool:
+    """VecNormalize or not: observations are O(1) in RL units, returns are not (J* ≈ 2–100)."""
+    return _NORMALIZE[trial.suggest_categorical("normalize", list(_NORMALIZE))]
+
+
 def sample_ppo(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     """PPO: rollout/batch sizes as powers of two (batch ≤ rollout), rates log-uniform, initial log-std."""
-    n_steps = 2 ** trial.suggest_int("n_steps_pow", 6, 11)
+    n_steps = 2 ** trial.suggest_int("n_steps_pow", 6, 10)
     batch = min(2 ** trial.suggest_int("batch_size_pow", 5, 9), n_steps * n_envs)
     return {
+        "normalize": _normalize(trial),
         "n_steps": n_steps, "batch_size": batch, "gamma": _gamma(trial),
         "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
@@ -84,6 +97,7 @@ def sample_a2c(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     """A2C: short rollouts, rates log-uniform, initial log-std."""
     del n_envs
     return {
+        "normalize": _normalize(trial),
         "n_steps": trial.suggest_categorical("n_steps", [8, 16, 32, 64, 128, 256]),
         "gamma": _gamma(trial),
         "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
@@ -97,17 +111,20 @@ def sample_a2c(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
 
 
 def _off_policy_common(trial: optuna.Trial) -> dict[str, Any]:
-    # affordable on 2 cores: small networks, gradient steps tied to train_freq (one update per env step)
-    train_freq = trial.suggest_categorical("train_freq", [1, 4, 8, 16])
+    # Affordable on 2 cores (scripts/bench_offpolicy.py): small networks; train_freq 4 or 8 with as many
+    # gradient steps (one update per env step) or a half or a quarter as many (UTD 0.25 is ~2.5x faster).
+    # learning_starts stays well below the ~5k-step trial budgets; the buffer holds every transition.
+    train_freq = trial.suggest_categorical("train_freq", [4, 8])
+    utd = trial.suggest_categorical("updates_per_step", [0.25, 0.5, 1.0])
     return {
         "gamma": _gamma(trial),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
-        "batch_size": 2 ** trial.suggest_int("batch_size_pow", 6, 9),
-        "buffer_size": int(trial.suggest_categorical("buffer_size", [int(1e5), int(1e6)])),
-        "learning_starts": trial.suggest_categorical("learning_starts", [100, 1000, 5000]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+        "batch_size": 2 ** trial.suggest_int("batch_size_pow", 6, 8),
+        "buffer_size": 100_000,
+        "learning_starts": trial.suggest_categorical("learning_starts", [100, 300, 1000]),
         "train_freq": train_freq,
-        "gradient_steps": train_freq,
-        "tau": trial.suggest_float("tau", 1e-3, 0.08, log=True),
+        "gradient_steps": max(int(train_freq * utd), 1),
+        "tau": trial.suggest_float("tau", 5e-3, 0.08, log=True),
     }
 
 
@@ -141,6 +158,7 @@ def sample_ars(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
         "learning_rate": trial.suggest_float("learning_rate", 1e-3, 3.0, log=True),
         "n_eval_episodes": trial.suggest_categorical("n_eval_episodes", [1, 2, 4]),
         "zero_policy": True,
+        "normalize": trial.suggest_categorical("normalize", [False, "dict(norm_obs=True, norm_reward=False)"]),
     }
 
 
@@ -228,6 +246,8 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
     def objective(trial: optuna.Trial) -> float:
         sampled = SAMPLERS[algo](trial, base.n_envs)
         hp = {**dict(base.hyperparams), **sampled, "n_timesteps": budget}
+        if not hp.get("normalize", True):
+            del hp["normalize"]
         entry = ZooEntry(algo, env_id, hp, f"{base.source} + trial {trial.number}")
         trial.set_user_attr("hyperparams", hp)
 
@@ -318,13 +338,17 @@ def main() -> None:
     ap.add_argument("--eval-episodes", type=int, default=10, help="episodes per gap estimate")
     ap.add_argument("--n-startup-trials", type=int, default=5, help="trials before the pruner/TPE kick in")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--base", choices=("default", "task"), default="default",
+                    help="entry whose unsampled keys a trial keeps: the file's 'default' (RL units; no horizon "
+                         "curricula of the old physical-unit entries) or the task's own entry")
     ap.add_argument("--out-dir", default="results/tune")
     ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args()
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
-    base = load_zoo_entry(args.algo, env_id)
+    base = load_zoo_entry(args.algo, env_id if args.base == "task" else "default")
+    base = ZooEntry(args.algo, env_id, dict(base.hyperparams), base.source)
     budget = int(args.timesteps or base.n_timesteps)
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
