@@ -1,68 +1,22 @@
 # ARS (sb3-contrib) with a linear policy for lqr_gym tasks, in rl-zoo3's format. rl-zoo3 trains ARS on one
 # env (n_envs > 1 means asynchronous candidate evaluation there); `lqr-gym compare` uses one env too.
+# RL units (issue #8): observations O(0.1-1), actions in [-1, 1], optimal gains ~0.1 (LinearPendulum-v0:
+# K ~ [-0.137, -0.057]), so parameter noise and steps are ~0.05 and ~0.01; raw observations (no VecNormalize).
+#
+# `default` = one shared recipe for every linear task, tuned on LinearPendulum-v0 by scripts/tune.py
+# (scripts/tune_linear.sh; study 'ars_LinearPendulum-v0_50000' in results/tune/studies.db, Optuna TPE +
+# MedianPruner, objective = exact gap = mean episode sum of info["excess_cost"] / J* over 10 fixed episodes):
+# 50,000 steps per trial, 15 trials (7 complete, 8 pruned), 2026-12-16, commit 35cb599. Best complete trial #9:
+# exact gap 0.126 (12.6%); its intermediate scores were 3.0%, 2.7%, 1.4% at 20k-40k steps — the constant step
+# size makes the last iterate wander. (A pruned trial, #10, ended at 5.6%: the first study's pruner could stop
+# a trial at its last report; fixed.) Raw best trial: results/tune/ars_LinearPendulum-v0.{yml,json}.
 default: &ars-default
   n_envs: 1
-  n_timesteps: !!float 2e5
+  n_timesteps: 50000
   policy: 'LinearPolicy'
-  normalize: "dict(norm_obs=True, norm_reward=False)"
-  n_delta: 8
-  n_top: 4
-  delta_std: 0.05
-  learning_rate: 0.02
+  n_delta: 4
+  n_top: 1
+  delta_std: 0.046
+  learning_rate: 0.0133
   zero_policy: True
-
-# LinearPendulum-v0: a linear policy u = Wx on raw observations (the optimum is linear, W* ≈ [-21.8, -6.7]);
-# no normalisation (the running statistics of the unstable early episodes are useless); parameter noise and
-# step size of a few units, both decayed linearly so the last iterations refine. Candidates are scored on
-# 4 episodes of 40 steps (env_kwargs: training env only; every score is on the 200-step task): one random
-# initial state per candidate drowns the difference between candidates (episode costs are ~chi-square), and
-# short episodes buy both the averaging and more iterations. (200-step single episodes: exact gaps of
-# 3%, 20%, 6% over three seeds at 1e5 steps.)
-lqr_gym/LinearPendulum-v0: &ars-pendulum
-  <<: *ars-default
-  n_timesteps: !!float 1.5e5
-  env_kwargs: {horizon: 40}
-  normalize: False
-  n_delta: 8
-  n_top: 4
   n_eval_episodes: 4
-  delta_std: lin_2.0
-  learning_rate: lin_2.0
-
-# StochasticPendulum-v0: LinearPendulum plus process noise — the same recipe.
-lqr_gym/StochasticPendulum-v0:
-  <<: *ars-pendulum
-
-# LinearTracking-v0 (observe_time=True): a linear policy in (θ, θ̇, t/T) cannot follow the reference's
-# cosine — this row shows what the policy class costs.
-lqr_gym/LinearTracking-v0:
-  <<: *ars-pendulum
-  n_timesteps: !!float 5e4
-  env_kwargs: {}
-
-# Laplacian-v0 (Dean et al. 2017): optimal gains are small (|K| ≈ 0.08) and returns are dominated by the
-# process noise, so parameter noise and steps are small and many directions are averaged. A stationary
-# policy cannot beat the DARE policy, which is already +5.9% over the finite-horizon J*.
-lqr_gym/Laplacian-v0:
-  <<: *ars-default
-  n_timesteps: !!float 2.5e5
-  normalize: False
-  n_delta: 16
-  n_top: 8
-  delta_std: lin_0.02
-  learning_rate: lin_0.005
-
-# SmoothPendulum-v0: the gain on the stored command is sharp (±0.3 around 0.52 costs +300%, ±0.5
-# destabilises) while the angle gains are flat, and one random initial state per candidate drowns the
-# differences between candidates. Training on 40-step episodes (env_kwargs: training env only; every score
-# is on the 200-step task) and averaging 8 of them per candidate gives both more iterations and less noise.
-lqr_gym/SmoothPendulum-v0:
-  <<: *ars-default
-  n_timesteps: !!float 3e5
-  env_kwargs: {horizon: 40}
-  normalize: False
-  n_delta: 8
-  n_top: 4
-  n_eval_episodes: 8
-  delta_std: lin_1.0
-  learning_rate: lin_1.0

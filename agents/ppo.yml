@@ -1,66 +1,34 @@
 # PPO hyperparameters for lqr_gym tasks, in rl-zoo3's format (read by `lqr-gym compare`, and by rl-zoo3:
 #   python -m rl_zoo3.train --algo ppo --env lqr_gym/LinearPendulum-v0 --gym-packages lqr_gym \
 #       --conf-file agents/ppo.yml
-# Budgets assume ~800 PPO steps/s on one core.
+# The linear tasks are in RL units (issue #8): observations O(0.1-1), actions in [-1, 1], and the optimal actions
+# are small (|u| ~ 0.02 on LinearPendulum-v0, gains ~0.1), so the recipe is a linear actor u = Wx (the optimum is
+# linear) with an MLP critic and an initial exploration std of e^-3.2 ~ 0.04 (SB3's sigma = 1 buries the
+# optimal actions in noise; the first trials with log_std_init in [-3, 0] all ended at exact gaps of 12-60).
+#
+# `default` = one shared recipe for every linear task, tuned on LinearPendulum-v0 by scripts/tune.py
+# (scripts/tune_linear.sh; study 'ppo_LinearPendulum-v0_50000' in results/tune/studies.db, Optuna TPE +
+# MedianPruner, objective = exact gap = mean episode sum of info["excess_cost"] / J* over 10 fixed episodes):
+# 50,000 steps per trial, 12 trials (10 complete, 2 pruned), 2026-12-16, commit 35cb599. Best trial #7: exact
+# gap 1.74 (174%) at the end of its budget (0.17 at 30k steps, then worse: a constant rate this high drifts).
+# results/tune/ppo_LinearPendulum-v0.{yml,json} hold the raw best trial. Validation on the other exact tasks:
+# results/gap_table/gap_table.md. No VecNormalize (the tuner preferred none) and no horizon curricula.
 default: &ppo-default
   n_envs: 8
-  n_timesteps: !!float 1e5
+  n_timesteps: 50000
   policy: 'MlpPolicy'
-  normalize: "dict(norm_obs=True, norm_reward=True)"
   n_steps: 256
-  batch_size: 256
-  gamma: 0.99
-  gae_lambda: 0.95
-  n_epochs: 10
-  learning_rate: !!float 3e-4
-  ent_coef: 0.0
+  batch_size: 64
+  gamma: 0.985
+  gae_lambda: 0.914
+  n_epochs: 5
+  learning_rate: !!float 7.49e-3
+  ent_coef: !!float 5.4e-5
   clip_range: 0.2
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  max_grad_norm: 1.93
+  policy_kwargs: "dict(net_arch=dict(pi=[], vf=[64, 64]), log_std_init=-3.153)"
 
-# LinearPendulum-v0: upright is unstable (eigenvalue 1.164 per step), so the long episodes of an untrained
-# policy diverge by ~1e10 and teach nothing: PPO trains on 20-step episodes (env_kwargs, training env only;
-# every score is on the 200-step task) where the state stays in the linear, unclipped regime. The optimal
-# policy is linear: a linear actor (net_arch pi=[]) on normalised observations with a large step size;
-# exploration noise on the scale of the optimal torques (log_std_init -5 → σ ≈ 0.007 N·m).
-lqr_gym/LinearPendulum-v0: &ppo-pendulum
-  <<: *ppo-default
-  n_envs: 8
-  n_timesteps: !!float 1e5
-  env_kwargs: {horizon: 20}
-  normalize: "dict(norm_obs=True, norm_reward=True)"
-  n_steps: 100
-  batch_size: 200
-  gamma: 0.99
-  gae_lambda: 0.95
-  n_epochs: 10
-  learning_rate: lin_5e-3
-  policy_kwargs: "dict(net_arch=dict(pi=[], vf=[64, 64]), log_std_init=-5.0)"
-
-# StochasticPendulum-v0 and SmoothPendulum-v0: the same unstable pendulum (process noise; cost on control
-# changes with the last command in the state): the LinearPendulum recipe.
-lqr_gym/StochasticPendulum-v0:
-  <<: *ppo-pendulum
-
-lqr_gym/SmoothPendulum-v0:
-  <<: *ppo-pendulum
-
-# Laplacian-v0: noise-driven, mildly unstable (|λ| ≈ 1.024); states and optimal torques are O(0.1–1).
-lqr_gym/Laplacian-v0:
-  <<: *ppo-default
-  n_timesteps: !!float 5e4
-  n_steps: 200
-  batch_size: 400
-  learning_rate: !!float 3e-4
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
-
-# LinearTracking-v0 (compare it with observe_time=True: the optimum is time-varying): an MLP actor.
-lqr_gym/LinearTracking-v0:
-  <<: *ppo-default
-  n_timesteps: !!float 6e4
-  n_steps: 200
-  batch_size: 400
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.0)"
-
+# Nonlinear tasks (not retuned yet for issue #9; they come after the linear ones).
 # PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100).
 lqr_gym/PendulumSwingUp-v0:
   n_envs: 4

@@ -1,22 +1,26 @@
-"""Reproduce the README's gap table: RL baselines vs the analytic optimum on the linear tasks (and more).
+"""Reproduce the README's gap table: five RL baselines vs the exact optimum on every exact task (issue #9 §2).
 
-Runs ``lqr-gym compare`` (:func:`lqr_gym.rl.compare.run_compare`) on LinearPendulum-v0,
-StochasticPendulum-v0, Laplacian-v0, SmoothPendulum-v0 and, where they are registered, PendulumSwingUp-v0
-and LinearTracking-v0, with the zoo's tuned hyperparameters (``agents/*.yml``) and several seeds, and writes
+Runs ``lqr-gym compare`` (:func:`lqr_gym.rl.compare.run_compare`) with the zoo's tuned hyperparameters and
+budgets (``agents/*.yml``) for PPO, SAC, TD3, A2C and ARS on every exact task (3 seeds; 5 on
+LinearPendulum-v0 and Laplacian-v0), then the nonlinear tasks against iLQR/LQR, and writes
 ``results/gap_table/``::
 
     results.json, results.csv        every row (and per-seed unit results in results.json)
-    results.md                       the per-task tables
+    results.md                       the per-task tables of ``compare``
     learning_curves.png              cost vs timesteps per algorithm, shaded across seeds, J* drawn in
-    gap_table.md                     the README's table: best RL baseline per task, within 10% of J* or not
-    units/, models/                  per-unit results (resume) and the trained SB3 zips (not committed)
+    gap_table.md                     the README's table: per task the best RL baseline's exact gap with its
+                                     95% CI (the Monte Carlo gap beside it), the 5% target; then every
+                                     algorithm's exact gap per task and the 20% target
+    units/, models/                  per-unit results (resume; committed) and the trained SB3 zips (not)
 
-The run resumes: rerun the script after an interruption and finished (task, algorithm, seed) units are
-reused. ``--jobs 2`` by default (this 2-core machine); ``--quick`` is a smoke test with tiny budgets.
+Work is done in priority groups (``GROUPS``): after each group the tables are rewritten over everything
+finished so far, so an interrupted run leaves a consistent partial table. The run resumes: rerun the script
+and finished (task, algorithm, seed) units are reused. ``--jobs 2`` by default (this 2-core machine);
+``--quick`` is a smoke test with tiny budgets (1 seed, 2000 steps, 10 episodes).
 
 Usage::
 
-    .venv/bin/python scripts/reproduce_gap_table.py [--out results/gap_table] [--seeds 3] [--jobs 2]
+    .venv/bin/python scripts/reproduce_gap_table.py [--out results/gap_table] [--jobs 2] [--tasks T ...]
 """
 
 from __future__ import annotations
@@ -25,132 +29,181 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 import lqr_gym  # noqa: F401  (registers the tasks)
-from lqr_gym.rl.compare import CompareConfig, atomic_write_text, run_compare
-from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, render_tables
+from lqr_gym.rl.compare import CompareConfig, ResultStore, atomic_write_text, plan_units, run_compare, validate_config
+from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, summarize, write_outputs
 
-LINEAR_TASKS = ["LinearPendulum-v0", "StochasticPendulum-v0", "Laplacian-v0", "SmoothPendulum-v0"]
-OPTIONAL_TASKS = ["LinearTracking-v0", "PendulumSwingUp-v0"]
-ALGOS = {
-    # Which baselines run on which task (budgets and hyperparameters: agents/<algo>.yml).
-    "LinearPendulum-v0": ["ars", "ppo"],
-    "StochasticPendulum-v0": ["ars", "ppo"],
-    "Laplacian-v0": ["ars", "ppo"],
-    "SmoothPendulum-v0": ["ars", "ppo"],
-    "LinearTracking-v0": ["ars", "ppo"],
-    "PendulumSwingUp-v0": ["ppo"],
-}
-TASK_ENV_KWARGS = {
-    # The tracking optimum is time-varying: observing t/T lets a stationary learned policy represent it.
+ALGOS = ["ppo", "sac", "td3", "a2c", "ars"]
+#: Tasks in priority order, grouped (tables are refreshed after each group), with their number of seeds.
+GROUPS: list[list[tuple[str, int]]] = [
+    [("LinearPendulum-v0", 5), ("Laplacian-v0", 5)],
+    [("StochasticPendulum-v0", 3), ("SmoothPendulum-v0", 3), ("LinearTracking-v0", 3)],
+    [("AffinePendulum-v0", 3), ("TimeVaryingPendulum-v0", 3), ("DelayedPendulum-v0", 3)],
+    [("BrokenMotorPendulums-v0", 3), ("RandomLQR-v0", 3), ("LinearQuadratic-v0", 3)],
+    [("PendulumBalance-v0", 3), ("CartPoleBalance-v0", 3), ("PendulumSwingUp-v0", 3)],
+]
+TASK_ENV_KWARGS: dict[str, dict[str, Any]] = {
+    # The optimum is time-varying: observing t/T lets a stationary learned policy represent it (fair).
     "LinearTracking-v0": {"observe_time": True},
+    "TimeVaryingPendulum-v0": {"observe_time": True},
+    # The generic LQ task defaults to the pendulum in physical units; in RL units it is LinearPendulum-v0.
+    "LinearQuadratic-v0": {"units": "rl"},
 }
-THRESHOLD = 0.10
-
-
-def _verdict_gap(r: AgentRow) -> float | None:
-    """The gap the verdict uses: exact (analytic cost of a linear policy) if known, else the paired one."""
-    if r.exact_gap is not None:
-        return r.exact_gap
-    return r.paired_gap if r.paired_gap is not None else r.gap
+TARGET_BEST, TARGET_EACH = 0.05, 0.20
 
 
 def _pct(x: float | None) -> str:
-    if x is None:
-        return "—"
+    if x is None or not np.isfinite(x):
+        return "—" if x is None else "diverged"
     return f"{100 * x:+.1f}%" if abs(x) < 100 else f"{100 * x:+.1e}%"
 
 
-def gap_table_markdown(summary: Summary, wall_time: float, seeds: int, episodes: int) -> str:
-    """The README's table: per task the best RL baseline, its gaps, and whether it is within 10% of J*."""
+def _headline(r: AgentRow) -> float | None:
+    """The gap a verdict uses: the exact-gap estimate (excess cost), else the Monte Carlo gap."""
+    return r.excess_gap if r.excess_gap is not None else r.gap
+
+
+def _ci(r: AgentRow) -> str:
+    if r.excess_gap_ci_low is None or r.excess_gap_ci_high is None:
+        return ""
+    return f" [{_pct(r.excess_gap_ci_low)}, {_pct(r.excess_gap_ci_high)}]"
+
+
+def _seed_gaps(results: dict[str, dict[str, Any]], units: list[Any], task: str, algo: str,
+               j_star: float | None) -> list[float]:
+    out = []
+    for u in units:
+        if u.task == task and u.agent == algo and u.kind == "rl" and u.key in results:
+            ex = results[u.key].get("excess_costs")
+            if ex is not None and j_star:
+                out.append(float(np.mean(ex)) / j_star)
+    return out
+
+
+def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, dict[str, Any]],
+                       wall_time: float, episodes: int) -> str:
+    """The README's tables: best RL baseline per task (5% target) and every algorithm per task (20% target)."""
     lines = [
-        "| task | J* | best RL baseline | J (mean over seeds) [95% CI] | gap | paired gap [95% CI] "
-        "| exact gap | within 10%? |",
-        "|---|---:|---|---:|---:|---:|---:|:---:|",
+        "| task | J* | best RL baseline | exact gap [95% CI] | MC gap | within 5%? |",
+        "|---|---:|---|---:|---:|:---:|",
+    ]
+    per_algo: list[str] = [
+        "| task | " + " | ".join(a.upper() for a in ALGOS) + " |",
+        "|---|" + "---:|" * len(ALGOS),
     ]
     for ts in summary.tasks:
-        rl = [r for r in ts.rows if r.kind == "rl" and _verdict_gap(r) is not None]
+        rl = [r for r in ts.rows if r.kind == "rl" and _headline(r) is not None]
         name = ts.title.split("/", 1)[-1]
-        if ts.J_star is None:
-            lines.append(f"| {name} | — | — | — | — | — | — | no reference |")
-            continue
         ref = "" if ts.reference_exact else f" ({ts.reference_label}, not exact)"
+        jstar = "—" if ts.J_star is None else f"{ts.J_star:.4g}{ref}"
         if not rl:
-            lines.append(f"| {name} | {ts.J_star:.4g}{ref} | — | — | — | — | — | not run |")
+            lines.append(f"| {name} | {jstar} | — | — | — | not run |")
             continue
-        best = min(rl, key=lambda r: _verdict_gap(r) or float("inf"))
-        g = _verdict_gap(best)
-        assert g is not None and best.mean_cost is not None
-        ok = "**yes**" if g <= THRESHOLD else f"no ({_pct(g)})"
-        ci = f"[{best.ci_low:.4g}, {best.ci_high:.4g}]"
-        pci = ("" if best.paired_gap_ci_low is None
-               else f" [{_pct(best.paired_gap_ci_low)}, {_pct(best.paired_gap_ci_high)}]")
+        best = min(rl, key=lambda r: _headline(r) if _headline(r) is not None else np.inf)
+        g = _headline(best)
+        assert g is not None
+        target = TARGET_BEST if ts.reference_exact else 0.10
+        ok = "**yes**" if g <= target else "no"
         lines.append(
-            f"| {name} | {ts.J_star:.4g}{ref} | {best.label} ({best.n_seeds} seeds, {best.timesteps:,} steps) "
-            f"| {best.mean_cost:.4g} {ci} | {_pct(best.gap)} | {_pct(best.paired_gap)}{pci} "
-            f"| {_pct(best.exact_gap)} | {ok} |"
+            f"| {name} | {jstar} | {best.label} ({best.n_seeds} seeds, {best.timesteps:,} steps) "
+            f"| {_pct(best.excess_gap)}{_ci(best)} | {_pct(best.gap)} | {ok} |"
         )
+        cells = []
+        by_algo = {r.agent: r for r in rl}
+        for a in ALGOS:
+            r = by_algo.get(a)
+            if r is None:
+                cells.append("—")
+                continue
+            h = _headline(r)
+            seeds = _seed_gaps(results, units, ts.task, a, ts.J_star)
+            spread = (f" (seeds {_pct(min(seeds))}…{_pct(max(seeds))})" if len(seeds) > 1 else "")
+            mark = " ✓" if (h is not None and ts.reference_exact and h <= TARGET_EACH) else ""
+            cells.append(f"{_pct(h)}{_ci(r)}{spread}{mark}")
+        per_algo.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        f"J = mean over {seeds} training seeds of each seed's mean cost over {episodes} evaluation episodes "
-        "(SB3 `evaluate_policy`; the same seeds, initial states and noise for every agent). "
-        "gap = (J − J*)/J*. Episode costs are roughly chi-square, so J itself carries a Monte Carlo error of "
-        "about ±10% at this N; the **paired gap** (J − J_ref)/J*, with J_ref the exact optimum's cost on the "
-        "same episodes, removes most of it, and the **exact gap** is the analytic expected cost of a learned "
-        "*linear* policy (ARS) — no simulation. The verdict uses the exact gap where there is one, else the "
-        "paired gap. "
-        f"Run time: {wall_time / 60:.1f} min wall, `--jobs 2` on a shared 2-core machine "
-        "(`scripts/reproduce_gap_table.py`).",
+        "Exact gap = mean over training seeds of each seed's mean episode sum of `info[\"excess_cost\"]` (the "
+        "optimal advantage of every action taken) / J*, an unbiased low-variance estimate of (J^π − J*)/J*; "
+        "its 95% CI is a t-interval over seeds (over episodes for one seed). MC gap = (J − J*)/J* from the "
+        f"episode costs ({episodes} evaluation episodes, the same for every agent). Non-exact tasks use the "
+        "MC gap against their reference (iLQR/LQR) and a 10% target.",
+        "",
+        "Every algorithm (exact gap, mean over seeds [95% CI] (seed range); ✓ = within 20% of J*):",
+        "",
+        *per_algo,
+        "",
+        f"Run time of the last invocation: {wall_time / 60:.1f} min wall, `--jobs 2` on a shared 2-core "
+        "machine (`scripts/reproduce_gap_table.py`, resumable).",
         "",
     ]
     return "\n".join(lines)
 
 
+def _config(tasks: list[tuple[str, int]], args: argparse.Namespace, seeds: int | None = None) -> CompareConfig:
+    n = max(s for _, s in tasks) if seeds is None else seeds
+    names = [t for t, _ in tasks]
+    return CompareConfig(
+        tasks=names, algos=ALGOS, task_algos={}, seeds=list(range(1 if args.quick else n)),
+        task_env_kwargs={t: TASK_ENV_KWARGS[t] for t in names if t in TASK_ENV_KWARGS},
+        episodes=10 if args.quick else args.episodes, out=args.out, jobs=args.jobs,
+        timesteps=2000 if args.quick else None,
+    )
+
+
+def write_tables(done: list[tuple[str, int]], args: argparse.Namespace, wall: float,
+                 failed: dict[str, str]) -> None:
+    """Rewrite results.* and gap_table.md over every finished unit of the tasks in ``done``."""
+    units: list[Any] = []
+    for task, n in done:
+        cfg = _config([(task, n)], args)
+        resolved, out = validate_config(cfg)
+        units += plan_units(cfg, resolved, out)
+    store = ResultStore(Path(args.out))
+    results = {u.key: r for u in units if (r := store.load(u)) is not None}
+    summary = summarize(units, results)
+    cfg_all = _config(done, args)
+    write_outputs(Path(args.out), cfg_all, summary, units, results, failed=failed, wall_time=wall)
+    table = gap_table_markdown(summary, units, results, wall, cfg_all.episodes)
+    atomic_write_text(Path(args.out) / "gap_table.md", table + "\n" + markdown_tables(summary))
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the comparison and write the tables."""
+    """Run the comparison group by group and write the tables."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="results/gap_table")
-    parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--tasks", nargs="+", help="restrict to these tasks")
+    parser.add_argument("--tasks", nargs="+", help="restrict to these tasks (kept in priority order)")
+    parser.add_argument("--tables-only", action="store_true", help="rewrite the tables from finished units")
     parser.add_argument("--quick", action="store_true", help="smoke test: tiny budgets, 1 seed")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
 
-    tasks = [t for t in LINEAR_TASKS if f"lqr_gym/{t}" in gym.registry]
-    tasks += [t for t in OPTIONAL_TASKS if f"lqr_gym/{t}" in gym.registry]
-    missing = [t for t in LINEAR_TASKS if t not in tasks]
-    if args.tasks:
-        tasks = [t for t in tasks if t in args.tasks]
-    if missing:
-        print(f"not registered (skipped): {', '.join(missing)}", file=sys.stderr)
     start = time.perf_counter()
-    seeds = 1 if args.quick else args.seeds
-    episodes = 10 if args.quick else args.episodes
-    cfg = CompareConfig(
-        tasks=tasks, algos=["ars", "ppo"], task_algos={t: ALGOS[t] for t in tasks if t in ALGOS},
-        task_env_kwargs={t: TASK_ENV_KWARGS[t] for t in tasks if t in TASK_ENV_KWARGS},
-        seeds=list(range(seeds)), episodes=episodes, out=args.out, jobs=args.jobs,
-        timesteps=2000 if args.quick else None,
-    )
-    run = run_compare(cfg, progress=not args.no_progress, print_table=False)
-    summary = run.summary
-    wall = time.perf_counter() - start
-    if run.failed:
-        print(f"failed units: {run.failed}", file=sys.stderr)
-    out = Path(args.out)
-    table = gap_table_markdown(summary, wall, seeds, episodes)
-    atomic_write_text(out / "gap_table.md", table + "\n" + markdown_tables(summary))
-    from rich.console import Console
-
-    console = Console()
-    render_tables(summary, console)
-    console.print(table)
-    print(f"wrote {out}/gap_table.md, results.json, results.csv, learning_curves.png in {wall / 60:.1f} min")
-    return 1 if run.failed else 0
+    done: list[tuple[str, int]] = []
+    failed: dict[str, str] = {}
+    for group in GROUPS:
+        group = [(t, n) for t, n in group if f"lqr_gym/{t}" in gym.registry and (not args.tasks or t in args.tasks)]
+        if not group:
+            continue
+        for task, n in group:  # one compare per task (its own number of seeds), tables over all done so far
+            if not args.tables_only:
+                run = run_compare(_config([(task, n)], args), progress=not args.no_progress, print_table=False)
+                failed.update(run.failed)
+            done.append((task, n))
+            write_tables(done, args, time.perf_counter() - start, failed)
+            print(f"[{time.strftime('%H:%M:%S')}] tables over {', '.join(t for t, _ in done)} -> "
+                  f"{args.out}/gap_table.md", flush=True)
+    if failed:
+        print(f"failed units: {failed}", file=sys.stderr)
+    print((Path(args.out) / "gap_table.md").read_text(encoding="utf-8"))
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

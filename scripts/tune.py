@@ -55,6 +55,14 @@ EVAL_SEED = 2_000_003  # distinct from the comparison's evaluation seed: tuning 
 
 
 # --------------------------------------------------------------------------- search spaces
+def _lr(trial: optuna.Trial, low: float, high: float) -> float | str:
+    """Learning rate, constant or decayed linearly to 0 (rl-zoo3's ``lin_<x>``): late collapses of the
+    policy at a constant rate were the commonest failure in the first trials (gap 1.3 at 80% of the budget,
+    37 at the end)."""
+    lr = trial.suggest_float("learning_rate", low, high, log=True)
+    return f"lin_{lr:.4g}" if trial.suggest_categorical("lr_schedule", ["constant", "linear"]) == "linear" else lr
+
+
 def _gamma(trial: optuna.Trial) -> float:
     return 1.0 - trial.suggest_float("one_minus_gamma", 1e-4, 3e-2, log=True)
 
@@ -75,6 +83,16 @@ def _normalize(trial: optuna.Trial) -> str | bool:
     return _NORMALIZE[trial.suggest_categorical("normalize", list(_NORMALIZE))]
 
 
+def _actor_critic_net(trial: optuna.Trial) -> str:
+    """A linear actor (the optimum is linear: ``u = Kx``) with an MLP critic, or a shared-size MLP.
+
+    The initial log-std (sampled beside it, in [−6, −2]) matters most: in RL units the optimal actions are
+    ~0.02 (gains ≈ 0.1 on O(0.1–1) observations), so SB3's σ = 1 buries them in noise.
+    """
+    choice = trial.suggest_categorical("actor", ["linear", "small", "medium"])
+    return {"linear": "dict(pi=[], vf=[64, 64])", "small": "[64, 64]", "medium": "[128, 128]"}[choice]
+
+
 def sample_ppo(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     """PPO: rollout/batch sizes as powers of two (batch ≤ rollout), rates log-uniform, initial log-std."""
     n_steps = 2 ** trial.suggest_int("n_steps_pow", 6, 10)
@@ -83,13 +101,13 @@ def sample_ppo(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
         "normalize": _normalize(trial),
         "n_steps": n_steps, "batch_size": batch, "gamma": _gamma(trial),
         "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "learning_rate": _lr(trial, 1e-4, 1e-2),
         "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
         "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
         "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
         "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
-        "policy_kwargs": f"dict(net_arch={_net(trial)}, "
-                         f"log_std_init={trial.suggest_float('log_std_init', -3.0, 0.0)})",
+        "policy_kwargs": f"dict(net_arch={_actor_critic_net(trial)}, "
+                         f"log_std_init={trial.suggest_float('log_std', -6.0, -2.0)})",
     }
 
 
@@ -101,12 +119,12 @@ def sample_a2c(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
         "n_steps": trial.suggest_categorical("n_steps", [8, 16, 32, 64, 128, 256]),
         "gamma": _gamma(trial),
         "gae_lambda": 1.0 - trial.suggest_float("one_minus_gae_lambda", 1e-3, 0.1, log=True),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "learning_rate": _lr(trial, 1e-4, 1e-2),
         "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
         "max_grad_norm": trial.suggest_float("max_grad_norm", 0.3, 2.0),
         "normalize_advantage": trial.suggest_categorical("normalize_advantage", [False, True]),
-        "policy_kwargs": f"dict(net_arch={_net(trial)}, "
-                         f"log_std_init={trial.suggest_float('log_std_init', -3.0, 0.0)})",
+        "policy_kwargs": f"dict(net_arch={_actor_critic_net(trial)}, "
+                         f"log_std_init={trial.suggest_float('log_std', -6.0, -2.0)})",
     }
 
 
@@ -118,7 +136,7 @@ def _off_policy_common(trial: optuna.Trial) -> dict[str, Any]:
     utd = trial.suggest_categorical("updates_per_step", [0.25, 0.5, 1.0])
     return {
         "gamma": _gamma(trial),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+        "learning_rate": _lr(trial, 1e-4, 3e-3),
         "batch_size": 2 ** trial.suggest_int("batch_size_pow", 6, 8),
         "buffer_size": 100_000,
         "learning_starts": trial.suggest_categorical("learning_starts", [100, 300, 1000]),
@@ -133,6 +151,9 @@ def sample_sac(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     del n_envs
     hp = _off_policy_common(trial)
     hp["ent_coef"] = f"auto_{trial.suggest_float('ent_coef_init', 1e-3, 1.0, log=True):.4g}"
+    # SB3's default target entropy −dim(A) keeps the exploration std near 0.2, ~10x the optimal actions
+    # (|u| ≈ 0.02 in RL units): a lower target lets the policy's noise shrink to their scale.
+    hp["target_entropy"] = round(trial.suggest_float("target_entropy", -6.0, -1.0), 2)
     hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
     return hp
 
@@ -142,7 +163,7 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     del n_envs
     hp = _off_policy_common(trial)
     hp["noise_type"] = "normal"
-    hp["noise_std"] = trial.suggest_float("noise_std", 0.02, 0.5, log=True)
+    hp["noise_std"] = trial.suggest_float("exploration_std", 0.003, 0.3, log=True)
     hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
     return hp
 
@@ -216,13 +237,17 @@ def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episode
 class TrialReporter(BaseCallback):
     """Score the policy every ``eval_freq`` steps, report the gap to the trial, stop if it should be pruned."""
 
-    def __init__(self, trial: optuna.Trial, score: Callable[[Any], tuple[float, str]], eval_freq: int) -> None:
+    def __init__(self, trial: optuna.Trial, score: Callable[[Any], tuple[float, str]], eval_freq: int,
+                 budget: int) -> None:
         super().__init__(verbose=0)
+        self.budget = budget
         self.trial, self.score, self.eval_freq = trial, score, max(int(eval_freq), 1)
         self.next, self.step, self.last_gap, self.kind, self.pruned = self.eval_freq, 0, math.inf, "exact", False
 
     def _on_step(self) -> bool:
-        if self.num_timesteps < self.next:
+        # intermediate reports only: the last one would be the final score, and a pruner must not stop a
+        # trial that has already spent its whole budget (the first ARS study lost its best trial that way)
+        if self.num_timesteps < self.next or self.next >= self.budget:
             return True
         self.next += self.eval_freq
         self.last_gap, self.kind = self.score(self.model)
@@ -263,7 +288,7 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
             cls = algorithm_class(algo)
             model = cls(entry.policy, env, seed=seed, verbose=0,
                         **model_kwargs(entry, int(np.prod(env.action_space.shape))))
-            reporter = TrialReporter(trial, score, budget // max(n_evaluations, 1))
+            reporter = TrialReporter(trial, score, budget // max(n_evaluations, 1), budget)
             start = time.perf_counter()
             try:
                 model.learn(total_timesteps=budget, callback=reporter)

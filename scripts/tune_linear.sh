@@ -8,7 +8,7 @@ export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 for algo in $1; do
   case $algo in
     sac|td3) steps=5000; trials=${TRIALS:-12} ;;
-    ppo|a2c) steps=30000; trials=${TRIALS:-12} ;;
+    ppo|a2c) steps=50000; trials=${TRIALS:-12} ;;
     ars) steps=50000; trials=${TRIALS:-15} ;;
   esac
   $PY scripts/tune.py --algo "$algo" --env LinearPendulum-v0 --n-trials "$trials" --timesteps "$steps" \

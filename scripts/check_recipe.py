@@ -1,0 +1,82 @@
+"""Train one zoo-format recipe for a few seeds and print the exact gap at checkpoints (a quick recipe check).
+
+Usage::
+
+    PYTHONPATH=src .venv/bin/python scripts/check_recipe.py --algo sac --env LinearPendulum-v0 \\
+        --hp '{"n_timesteps": 5000, "learning_rate": 0.001, "policy_kwargs": "dict(net_arch=[64, 64])"}' --seeds 0 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+
+import lqr_gym  # noqa: E402,F401
+from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch  # noqa: E402
+from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs  # noqa: E402
+from tune import gap_estimate, optimal_cost  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--algo", required=True)
+    ap.add_argument("--env", required=True)
+    ap.add_argument("--hp", required=True, help="JSON: the entry (rl-zoo3 keys), n_timesteps included")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--points", type=int, default=4)
+    ap.add_argument("--eval-episodes", type=int, default=20)
+    ap.add_argument("--env-kwargs", default="{}")
+    args = ap.parse_args()
+    import gymnasium as gym
+
+    env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
+    env_kwargs = json.loads(args.env_kwargs)
+    hp = json.loads(args.hp)
+    probe = gym.make(env_id, **env_kwargs)
+    j_star = optimal_cost(probe)
+    probe.close()
+    entry = ZooEntry(args.algo, env_id, {"policy": "MlpPolicy", **hp,
+                                         **({"env_kwargs": env_kwargs} if env_kwargs else {})}, "check_recipe")
+    budget = entry.n_timesteps
+
+    class Points(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.next, self.gaps = budget // args.points, []
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next and self.next < budget:
+                self.next += budget // args.points
+                self.gaps.append(gap_estimate(NormalizedPolicy.from_model(self.model), env_id, env_kwargs,
+                                              args.eval_episodes, j_star)[0])
+            return True
+
+    for seed in args.seeds:
+        with single_threaded_torch():
+            from stable_baselines3.common.utils import set_random_seed
+
+            set_random_seed(seed)
+            env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
+                                    normalize_kwargs=entry.normalize_kwargs())
+            model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,
+                                               **model_kwargs(entry, int(np.prod(env.action_space.shape))))
+            cb = Points()
+            t0 = time.perf_counter()
+            model.learn(total_timesteps=budget, callback=cb)
+            wall = time.perf_counter() - t0
+            final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
+        print(json.dumps({"algo": args.algo, "env": env_id, "seed": seed, "hp": hp,
+                          "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
+                          "steps_per_s": round(budget / wall, 1)}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
