@@ -16,13 +16,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import numpy as np  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
-import lqr_gym  # noqa: E402,F401
-from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch  # noqa: E402
-from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs  # noqa: E402
-from tune import gap_estimate, optimal_cost  # noqa: E402
+import lqr_gym  # noqa: F401
+from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
+from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs
+from tune import gap_estimate, optimal_cost
 
 
 def main() -> None:
