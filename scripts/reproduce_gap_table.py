@@ -16,7 +16,7 @@ LinearPendulum-v0 and Laplacian-v0), then the nonlinear tasks against iLQR/LQR, 
 Work is done in priority groups (``GROUPS``): after each group the tables are rewritten over everything
 finished so far, so an interrupted run leaves a consistent partial table. The run resumes: rerun the script
 and finished (task, algorithm, seed) units are reused. ``--jobs 2`` by default (this 2-core machine);
-``--quick`` is a smoke test with tiny budgets (1 seed, 2000 steps, 10 episodes).
+``--quick`` is a smoke test with tiny budgets (the first group only, 1 seed, 2000 steps, 10 episodes).
 
 Usage::
 
@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     done: list[tuple[str, int]] = []
     failed: dict[str, str] = {}
-    for group in GROUPS:
+    for group in GROUPS[:1] if args.quick else GROUPS:
         group = [(t, n) for t, n in group if f"lqr_gym/{t}" in gym.registry and (not args.tasks or t in args.tasks)]
         if not group:
             continue
