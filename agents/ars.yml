@@ -26,3 +26,7 @@ default: &ars-default
   learning_rate: lin_0.0133
   zero_policy: True
   n_eval_episodes: 4
+
+# LinearPendulum-v0: the task the recipe was tuned on (the same entry).
+lqr_gym/LinearPendulum-v0:
+  <<: *ars-default

@@ -28,6 +28,10 @@ default: &ppo-default
   max_grad_norm: 1.93
   policy_kwargs: "dict(net_arch=dict(pi=[], vf=[64, 64]), log_std_init=-3.153)"
 
+# LinearPendulum-v0: the task the recipe was tuned on (the same entry).
+lqr_gym/LinearPendulum-v0:
+  <<: *ppo-default
+
 # Nonlinear tasks (not retuned yet for issue #9; they come after the linear ones).
 # PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100).
 lqr_gym/PendulumSwingUp-v0:
