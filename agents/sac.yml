@@ -8,7 +8,7 @@
 #
 # `default` = SB3's SAC with rl-zoo3's Pendulum-v1 learning rate (1e-3) and a [64, 64] network, one update per
 # env step, 5,000 steps. It was NOT found by the tuner: scripts/tune.py's study 'sac_LinearPendulum-v0_5000'
-# (results/tune/studies.db; 5,000 steps per trial, 14 trials (6 complete, 8 pruned), train_freq 4/8 with 0.25-1
+# (results/tune/studies.db; 5,000 steps per trial, 14 trials (5 complete, 8 pruned, 1 interrupted), train_freq 4/8 with 0.25-1
 # updates per env step, [32] or [64, 64] networks, tuned target entropy; 2026-12-16, commit 35cb599) found no
 # trial better than an exact gap of 6.36 (636%) on LinearPendulum-v0 — every trial's score swung by 10-1000x
 # between its checkpoints. This entry, checked with scripts/check_recipe.py (results/tune/check_sac_default64.jsonl):

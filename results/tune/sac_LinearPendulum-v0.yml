@@ -1,4 +1,4 @@
-# sac on lqr_gym/LinearPendulum-v0, tuned by scripts/tune.py (2026-12-16T15:36:04+00:00, commit 35cb599)
+# sac on lqr_gym/LinearPendulum-v0, tuned by scripts/tune.py (2026-12-16T16:14:57+00:00, commit f937d85)
 # study 'sac_LinearPendulum-v0_5000' in sqlite:///results/tune/studies.db: 14 trials (5 complete, 8 pruned), 5000 steps per trial, MedianPruner
 # best trial #0: exact gap 6.359 (mean episode sum of excess_cost / J* over the tuning episodes)
 lqr_gym/LinearPendulum-v0:
