@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/lqr-gym compare --seeds 3 --jobs 2 --out runs/demo
+	$(BIN)/lqr-gym compare --algos ppo,ce --seeds 3 --jobs 2 --out runs/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests scripts examples
