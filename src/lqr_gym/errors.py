@@ -18,6 +18,7 @@ __all__ = [
     "ConvergenceError",
     "InvalidArgumentError",
     "LQRGymError",
+    "ModelSerializationError",
     "NotStabilisableError",
     "NumericalAccuracyWarning",
     "NumericalOverflowError",
@@ -92,6 +93,16 @@ class NotStabilisableError(InvalidArgumentError):
         self.eigenvalue = eigenvalue
         self.left_eigenvector = left_eigenvector
         super().__init__(argument, message)
+
+
+class ModelSerializationError(InvalidArgumentError):
+    """A dynamics model cannot be written to, or rebuilt from, an agent file.
+
+    Raised by ``save()`` for a model that does not implement
+    :meth:`~lqr_gym.dynamics.base.DynamicsModel.params` (rather than dropping it, which would turn MPC off
+    after ``load``), and by ``load()`` for a file naming a model class that is not registered (see
+    :func:`lqr_gym.dynamics.base.model_class`) or whose parameters the class refuses.
+    """
 
 
 class SolverError(LQRGymError, RuntimeError):

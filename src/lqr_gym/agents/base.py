@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from lqr_gym.agents import io
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError, ModelSerializationError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import LQSolution, evaluate_linear_policy, expected_cost
 from lqr_gym.validation import as_finite_array, as_int
@@ -565,6 +565,9 @@ class BaseAgent(abc.ABC):
         InvalidArgumentError
             Naming ``path``: missing, corrupted, truncated or foreign file; wrong format marker or version;
             an unregistered class; arrays with the wrong dtype, NaN/inf, wrong or inconsistent shapes.
+        ModelSerializationError
+            Naming ``path`` (a subclass of :class:`InvalidArgumentError`): the file names a dynamics model class
+            that is not defined (:func:`lqr_gym.dynamics.base.model_class`), or parameters it refuses.
         """
         arrays, header, resolved = io.read_agent_file(path)
         name = header["class"]
@@ -600,6 +603,8 @@ class BaseAgent(abc.ABC):
             raise InvalidArgumentError("path", f"{where}: bad observe_time/action_dtype in the header")
         try:
             agent = target._from_state(arrays, params, observe_time=observe_time, action_dtype=action_dtype)
+        except ModelSerializationError as exc:  # e.g. an unknown model class: keep the specific type
+            raise ModelSerializationError("path", f"{where} is not a loadable {name} file: {exc}") from None
         except (LQRGymError, ValueError, TypeError, KeyError, IndexError) as exc:
             raise InvalidArgumentError("path", f"{where} is not a valid {name} file: {exc}") from None
         return agent

@@ -54,9 +54,7 @@ from lqr_gym.agents import io
 from lqr_gym.agents.base import BaseAgent, IntArray, LinearFeedbackAgent, _meta, env_attribute, read_env
 from lqr_gym.costs import Cost, LQCost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
-from lqr_gym.dynamics.cartpole import CartPoleModel
-from lqr_gym.dynamics.pendulum import PendulumModel
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, ModelSerializationError
 from lqr_gym.ilqr import (
     ILQROptions,
     ILQRResult,
@@ -92,35 +90,15 @@ class Plan:
         return cls(t0, result.X, result.U, result.K, result.k, result.cost)
 
 
-# --------------------------------------------------------------------------- (de)serialising known models/costs
-_MODEL_PARAMS: dict[str, tuple[type, tuple[str, ...]]] = {
-    "PendulumModel": (PendulumModel, ("g", "l", "m", "dt", "friction")),
-    "CartPoleModel": (CartPoleModel, ("m_cart", "m_pole", "half_length", "g", "dt")),
-}
-
-
+# --------------------------------------------------------------------------- (de)serialising models/costs
 def _model_to_json(model: DynamicsModel | None) -> dict[str, Any] | None:
-    if model is None:
-        return None
-    entry = _MODEL_PARAMS.get(type(model).__name__)
-    if entry is None or type(model) is not entry[0]:
-        return None
-    return {"class": type(model).__name__, "params": {p: float(getattr(model, p)) for p in entry[1]}}
+    """The model's own record (:meth:`~lqr_gym.dynamics.base.DynamicsModel.to_json`); raises, never drops."""
+    return None if model is None else model.to_json()
 
 
 def _model_from_json(spec: Any) -> DynamicsModel | None:
-    if spec is None:
-        return None
-    if not isinstance(spec, dict) or spec.get("class") not in _MODEL_PARAMS or not isinstance(
-        spec.get("params"), dict
-    ):
-        raise InvalidArgumentError("metadata", f"unknown model specification {spec!r}")
-    cls, names = _MODEL_PARAMS[spec["class"]]
-    params = spec["params"]
-    if set(params) != set(names) or not all(isinstance(v, (int, float)) for v in params.values()):
-        raise InvalidArgumentError("metadata", f"bad parameters for {spec['class']}: {params!r}")
-    model: DynamicsModel = cls(**params)
-    return model
+    """The model an agent file records, through the registry of model classes (nothing is imported)."""
+    return None if spec is None else DynamicsModel.from_json(spec)
 
 
 def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
@@ -525,6 +503,13 @@ class ILQRAgent(BaseAgent):
         return arrays
 
     def _state_metadata(self) -> dict[str, Any]:
+        # an LQ task's model and cost are rebuilt from its problem; otherwise both are recorded or save refuses
+        model = None if self.problem is not None else _model_to_json(self.model)
+        if model is not None and not _cost_arrays(self.cost):
+            raise ModelSerializationError(
+                "cost", f"{type(self.cost).__name__} cannot be saved (only QuadraticCost is): without it the "
+                "loaded agent could not replan"
+            )
         opts = {f.name: getattr(self.options, f.name) for f in fields(ILQROptions)}
         opts["alphas"] = list(self.options.alphas)
         opts["c2"] = None if not np.isfinite(opts["c2"]) else opts["c2"]
@@ -532,7 +517,7 @@ class ILQRAgent(BaseAgent):
             "horizon": self.horizon, "cost": float(self.nominal.cost), "mpc": self.mpc,
             "replan_every": self.replan_every, "mpc_max_iter": self.mpc_max_iter,
             "replan_at_start": self.replan_at_start, "angle_indices": list(self.angle_indices),
-            "model": _model_to_json(self.model), "cost_wrap": list(getattr(self.cost, "wrap", ())),
+            "model": model, "cost_wrap": list(getattr(self.cost, "wrap", ())),
             "options": opts, "observation": self.observation_map.to_json(),
             "has_problem": self.problem is not None,
             **({} if self.problem is None else {"problem_horizon": self.problem.horizon,

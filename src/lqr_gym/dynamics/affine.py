@@ -7,12 +7,14 @@ iLQR iteration is the exact LQR solve (the LQ subproblem *is* the problem).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.base import DynamicsModel, FloatArray
 from lqr_gym.errors import InvalidArgumentError
-from lqr_gym.validation import as_finite_array
+from lqr_gym.validation import as_finite_array, as_positive_float
 
 __all__ = ["AffineModel"]
 
@@ -43,6 +45,10 @@ class AffineModel(DynamicsModel):
             raise InvalidArgumentError("c", f"expected shape ({n},), got {self.c.shape}")
         self.n, self.k = n, self.B.shape[1]
         self.dt = as_positive_float("dt", dt)
+
+    def params(self) -> dict[str, Any]:
+        """``A, B, c`` as nested lists and ``dt``: JSON-safe; :meth:`from_params` rebuilds the model."""
+        return {"A": self.A.tolist(), "B": self.B.tolist(), "c": self.c.tolist(), "dt": self.dt}
 
     def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """``A x + B u + c`` over leading dimensions."""

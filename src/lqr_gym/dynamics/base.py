@@ -7,17 +7,56 @@ second-order terms DDP adds (notes §2.5).
 
 from __future__ import annotations
 
+import json
 from abc import ABC, abstractmethod
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
+from lqr_gym.errors import InvalidArgumentError, LQRGymError, ModelSerializationError
 
-__all__ = ["DynamicsModel", "FloatArray", "as_positive_float", "wrap_angle"]
+__all__ = ["DynamicsModel", "FloatArray", "model_class", "model_key", "registered_models", "wrap_angle"]
 
 FloatArray = NDArray[np.float64]
+_M = TypeVar("_M", bound="DynamicsModel")
+
+_REGISTRY: dict[str, type[DynamicsModel]] = {}
+"""Every :class:`DynamicsModel` subclass defined so far, by :func:`model_key` (filled by ``__init_subclass__``)."""
+
+_LEGACY_NAMES = {"PendulumModel": "lqr_gym.dynamics.pendulum:PendulumModel",
+                 "CartPoleModel": "lqr_gym.dynamics.cartpole:CartPoleModel"}
+"""Bare class names that agent files written before the registry existed use for the built-in models."""
+
+
+def model_key(cls: type[DynamicsModel]) -> str:
+    """The name an agent file records for a model class: ``"module:QualifiedName"``."""
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def model_class(key: str) -> type[DynamicsModel]:
+    """The registered model class named ``key`` (a :func:`model_key`, or a legacy bare built-in name).
+
+    Only classes already defined (imported) are known; nothing is imported from the name.
+
+    Raises
+    ------
+    ModelSerializationError
+        Naming ``model``, if no such class is registered.
+    """
+    cls = _REGISTRY.get(_LEGACY_NAMES.get(key, key)) if isinstance(key, str) else None
+    if cls is None:
+        raise ModelSerializationError(
+            "model", f"unknown model class {key!r}: no DynamicsModel subclass of that name is defined (import "
+            "the module that defines it before loading)"
+        )
+    return cls
+
+
+def registered_models() -> dict[str, type[DynamicsModel]]:
+    """A copy of the registry: every defined :class:`DynamicsModel` subclass by :func:`model_key`."""
+    return dict(_REGISTRY)
 
 
 def wrap_angle(theta: ArrayLike) -> FloatArray:
@@ -29,17 +68,6 @@ def wrap_angle(theta: ArrayLike) -> FloatArray:
     inside = (th > -np.pi) & (th <= np.pi)
     return np.where(inside, th, np.pi - np.mod(np.pi - th, 2.0 * np.pi))
 
-
-def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a finite ``float`` that is > 0 (or >= 0 with ``allow_zero``), else raise."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ArgumentTypeError(name, f"expected a real number, got {value!r}")
-    out = float(value)
-    if not np.isfinite(out):
-        raise InvalidArgumentError(name, f"must be finite, got {out}")
-    if out < 0 or (out == 0 and not allow_zero):
-        raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {out}")
-    return out
 
 
 class DynamicsModel(ABC):
@@ -64,6 +92,80 @@ class DynamicsModel(ABC):
     n: int
     k: int
     dt: float
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Register every subclass by :func:`model_key`, so agent files can name it (a redefinition replaces)."""
+        super().__init_subclass__(**kwargs)
+        _REGISTRY[model_key(cls)] = cls
+
+    # ------------------------------------------------------------------ serialisation
+    def params(self) -> dict[str, Any]:
+        """The JSON-safe constructor arguments that rebuild this model: ``type(self).from_params(self.params())``.
+
+        Agent files store them (with :func:`model_key`), so a loaded iLQR agent keeps its model (and MPC).
+        A new model implements this (and :meth:`from_params` if its constructor does not take the returned
+        keys); the default refuses.
+
+        Raises
+        ------
+        ModelSerializationError
+            If the model does not implement it (e.g. :class:`~lqr_gym.dynamics.linearize.FunctionDynamics`,
+            which wraps arbitrary code).
+        """
+        raise ModelSerializationError(
+            "model", f"{type(self).__name__} cannot be saved: it does not implement params() -> dict (the "
+            "JSON-safe constructor arguments; see CONTRIBUTING.md, 'A new nonlinear model')"
+        )
+
+    @classmethod
+    def from_params(cls: type[_M], params: Mapping[str, Any]) -> _M:
+        """Rebuild a model from :meth:`params` (default: ``cls(**params)``; the constructor checks the values).
+
+        Raises
+        ------
+        ModelSerializationError
+            If ``params`` is not a mapping with string keys, or the constructor does not take those keys.
+        InvalidArgumentError, ArgumentTypeError
+            From the constructor, for bad values.
+        """
+        if not isinstance(params, Mapping) or not all(isinstance(key, str) for key in params):
+            raise ModelSerializationError("params", f"expected a dict with string keys, got {params!r}")
+        try:
+            return cls(**params)
+        except TypeError as exc:
+            if isinstance(exc, LQRGymError):
+                raise
+            raise ModelSerializationError("params", f"{cls.__name__} does not take {sorted(params)}: {exc}") from None
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"class": model_key, "params": params()}``, checked to be JSON-safe (finite numbers only).
+
+        Raises
+        ------
+        ModelSerializationError
+            If the model cannot be serialised (see :meth:`params`) or its parameters are not JSON-safe.
+        """
+        params = self.params()
+        try:
+            json.dumps(params, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise ModelSerializationError(
+                "model", f"{type(self).__name__}.params() is not JSON-safe (finite numbers, lists, strings): {exc}"
+            ) from None
+        return {"class": model_key(type(self)), "params": params}
+
+    @staticmethod
+    def from_json(spec: Any) -> DynamicsModel:
+        """The model :meth:`to_json` described (its class must be registered, i.e. defined).
+
+        Raises
+        ------
+        ModelSerializationError
+            If ``spec`` is malformed or names an unknown class.
+        """
+        if not isinstance(spec, Mapping) or set(spec) != {"class", "params"}:
+            raise ModelSerializationError("model", f"malformed model specification {spec!r}")
+        return model_class(spec["class"]).from_params(spec["params"])
 
     _kernel_kind: int | None = None
     """Id of the compiled kernel (:mod:`lqr_gym.dynamics.kernels`) of a built-in model, else ``None``."""

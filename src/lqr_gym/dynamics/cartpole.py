@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.base import DynamicsModel, FloatArray
 from lqr_gym.dynamics.kernels import CARTPOLE
+from lqr_gym.validation import as_positive_float
 
 __all__ = ["CartPoleModel"]
 
@@ -76,6 +79,11 @@ class CartPoleModel(DynamicsModel):
         self.half_length = as_positive_float("half_length", half_length)
         self.g = as_positive_float("g", g, allow_zero=True)
         self.dt = as_positive_float("dt", dt)
+
+    def params(self) -> dict[str, Any]:
+        """The constructor arguments (JSON-safe floats); :meth:`from_params` rebuilds the model."""
+        return {"m_cart": self.m_cart, "m_pole": self.m_pole, "half_length": self.half_length, "g": self.g,
+                "dt": self.dt}
 
     @property
     def total_mass(self) -> float:

@@ -26,9 +26,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.base import DynamicsModel, FloatArray
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_int, as_positive_float
 
 __all__ = [
     "FunctionDynamics",

@@ -6,11 +6,14 @@ gravity pushes it), control ``u = (τ,)`` the torque at the pivot.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lqr_gym.dynamics.base import DynamicsModel, FloatArray, as_positive_float
+from lqr_gym.dynamics.base import DynamicsModel, FloatArray
 from lqr_gym.dynamics.kernels import PENDULUM
+from lqr_gym.validation import as_positive_float
 
 __all__ = ["PendulumModel"]
 
@@ -60,6 +63,10 @@ class PendulumModel(DynamicsModel):
         self.m = as_positive_float("m", m)
         self.dt = as_positive_float("dt", dt)
         self.friction = as_positive_float("friction", friction, allow_zero=True)
+
+    def params(self) -> dict[str, Any]:
+        """The constructor arguments (JSON-safe floats); :meth:`from_params` rebuilds the model."""
+        return {"g": self.g, "l": self.l, "m": self.m, "dt": self.dt, "friction": self.friction}
 
     # ------------------------------------------------------------------ physics
     @property
