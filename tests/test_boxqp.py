@@ -230,3 +230,31 @@ def test_box_constrained_backward_pass_on_a_tiny_problem_matches_brute_force() -
         u_best = Ug[np.argmin(c)]
         u_policy = bp.Kt[0, :, 0] * x + bp.Kt[0, :, 1]
         np.testing.assert_allclose(u_policy, u_best, atol=1.5e-3)
+
+
+def test_box_qp_and_ilqr_share_one_bounds_check() -> None:
+    """boxqp and the iLQR solver both validate limits with validation.as_bounds: same types, same messages."""
+    import inspect
+
+    import lqr_gym.boxqp
+    import lqr_gym.ilqr
+    from lqr_gym.errors import ArgumentTypeError
+    from lqr_gym.ilqr import ilqr as ilqr_solve
+    from lqr_gym.validation import as_bounds, control_bounds
+
+    assert "as_bounds(" in inspect.getsource(lqr_gym.boxqp.box_qp)
+    assert not hasattr(lqr_gym.boxqp, "_bounds") and lqr_gym.ilqr.control_bounds is control_bounds
+    lo, hi = as_bounds(None, 2.0, 3)
+    np.testing.assert_array_equal(lo, np.full(3, -np.inf))
+    np.testing.assert_array_equal(hi, np.full(3, 2.0))
+    assert control_bounds(None, [np.inf, np.inf], 2) == (None, None)
+    for bad, err in (("abc", ArgumentTypeError), ([1.0, np.nan], InvalidArgumentError), ([1.0], InvalidArgumentError)):
+        with pytest.raises(err, match="hi"):
+            box_qp(np.eye(2), [0.0, 0.0], None, bad)
+        with pytest.raises(err, match="upper"):
+            control_bounds(None, bad, 2)
+    with pytest.raises(InvalidArgumentError, match="lower, upper: inverted limits"):
+        from lqr_gym.costs import QuadraticCost
+        from lqr_gym.dynamics import PendulumModel
+
+        ilqr_solve(PendulumModel(), QuadraticCost(np.eye(2), np.eye(1)), [0.1, 0.0], horizon=3, lower=1.0, upper=-1.0)

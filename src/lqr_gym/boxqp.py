@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from lqr_gym._lazy import Lapack
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.solvers import ControlSolver, lqr_gain
-from lqr_gym.validation import as_finite_array
+from lqr_gym.validation import as_bounds, as_finite_array
 
 __all__ = ["BoxQPResult", "BoxQPStatus", "box_qp", "control_solver"]
 
@@ -157,7 +157,7 @@ def box_qp(
         if Ha.shape != (k, k):
             raise InvalidArgumentError("H", f"expected shape ({k}, {k}) to match g, got {Ha.shape}")
         Ha = 0.5 * (Ha + Ha.T)
-        loa, hia = _bounds(lo, hi, k)
+        loa, hia = as_bounds(lo, hi, k, names=("lo", "hi"))
     else:
         Ha = np.asarray(H, dtype=np.float64)
         ga = np.asarray(g, dtype=np.float64)
@@ -228,32 +228,6 @@ def box_qp(
         if L is None:
             return BoxQPResult(x, free, None, BoxQPStatus.HESSIAN_NOT_PD, iterations)
     return BoxQPResult(x, free, L, status, iterations)
-
-
-def _bounds(lo: ArrayLike | None, hi: ArrayLike | None, k: int) -> tuple[FloatArray, FloatArray]:
-    """Validate bounds of shape ``()``/``(k,)`` (NaN refused, ±inf allowed, ``lo ≤ hi``)."""
-    out = []
-    for name, value, default in (("lo", lo, -np.inf), ("hi", hi, np.inf)):
-        if value is None:
-            arr = np.full(k, default)
-        else:
-            try:
-                arr = np.asarray(value, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise InvalidArgumentError(name, f"expected real numbers, got {value!r}") from None
-            if arr.ndim == 0:
-                arr = np.full(k, float(arr))
-            if arr.shape != (k,):
-                raise InvalidArgumentError(name, f"expected shape ({k},), got {arr.shape}")
-            if np.any(np.isnan(arr)):
-                raise InvalidArgumentError(name, "contains NaN")
-        out.append(arr)
-    if np.any(out[0] > out[1]):
-        i = int(np.argmax(out[0] > out[1]))
-        raise InvalidArgumentError(
-            "lo, hi", f"lower bound exceeds upper bound in dimension {i}: {out[0][i]} > {out[1][i]}"
-        )
-    return out[0], out[1]
 
 
 def control_solver(

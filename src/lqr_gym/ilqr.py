@@ -59,7 +59,7 @@ from lqr_gym.dynamics.rollout import simulate
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import BackwardPass, backward_pass
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_int, control_bounds
 
 __all__ = [
     "HessianFix",
@@ -69,7 +69,6 @@ __all__ = [
     "LQApproximation",
     "Regularization",
     "closed_loop_rollout",
-    "control_bounds",
     "ddp",
     "decrease_mu",
     "diagonal_regularization",
@@ -411,42 +410,6 @@ def decrease_mu(mu: float, delta: float, options: ILQROptions) -> tuple[float, f
     delta = min(1.0 / options.delta0, delta / options.delta0)
     mu = mu * delta
     return (mu if mu >= options.mu_min else 0.0), delta
-
-
-def control_bounds(
-    lower: ArrayLike | None, upper: ArrayLike | None, k: int
-) -> tuple[FloatArray | None, FloatArray | None]:
-    """Validate control limits: scalars or ``(k,)``, NaN refused, ±inf allowed, ``lower ≤ upper``.
-
-    Returns ``(None, None)`` when there are no finite limits at all.
-    """
-    out: list[FloatArray] = []
-    for name, value, default in (("lower", lower, -np.inf), ("upper", upper, np.inf)):
-        if value is None:
-            out.append(np.full(k, default))
-            continue
-        if isinstance(value, (str, bytes)):
-            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}")
-        try:
-            arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}") from None
-        if arr.ndim == 0:
-            arr = np.full(k, float(arr))
-        if arr.shape != (k,):
-            raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {arr.shape}")
-        if np.isnan(arr).any():
-            raise InvalidArgumentError(name, "contains NaN")
-        out.append(arr)
-    lo, hi = out
-    if np.any(lo > hi):
-        i = int(np.argmax(lo > hi))
-        raise InvalidArgumentError(
-            "lower, upper", f"inverted control limits in dimension {i}: lower={lo[i]} > upper={hi[i]}"
-        )
-    if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
-        return None, None
-    return lo, hi
 
 
 def closed_loop_rollout(

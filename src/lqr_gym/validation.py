@@ -20,6 +20,7 @@ __all__ = [
     "MIN_ACTION_BOUND",
     "as_action_bound",
     "as_bool",
+    "as_bounds",
     "as_finite_array",
     "as_horizon",
     "as_int",
@@ -31,6 +32,7 @@ __all__ = [
     "check_allocation",
     "check_positive_definite",
     "check_psd",
+    "control_bounds",
     "symmetric_part",
 ]
 
@@ -219,6 +221,56 @@ def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> flo
     if out < 0 or (out == 0 and not allow_zero):
         raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {out}")
     return out
+
+
+def as_bounds(
+    lower: Any, upper: Any, k: int, *, names: tuple[str, str] = ("lower", "upper")
+) -> tuple[FloatArray, FloatArray]:
+    """The one check of box limits ``lower ≤ u ≤ upper`` on a ``k``-vector (control limits, box-QP bounds).
+
+    Each limit is ``None`` (unbounded: ``∓inf``), a scalar or ``(k,)`` real numbers; NaN is refused, ``±inf``
+    allowed, and ``lower ≤ upper`` elementwise. ``names`` are the argument names the errors use.
+
+    Returns
+    -------
+    lower, upper
+        ``(k,)`` float64 arrays.
+    """
+    out: list[FloatArray] = []
+    for name, value, default in ((names[0], lower, -np.inf), (names[1], upper, np.inf)):
+        if value is None:
+            out.append(np.full(k, default))
+            continue
+        if isinstance(value, (str, bytes)):
+            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}")
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError(name, f"expected real numbers, got {value!r}") from None
+        if arr.ndim == 0:
+            arr = np.full(k, float(arr))
+        if arr.shape != (k,):
+            raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {arr.shape}")
+        if np.isnan(arr).any():
+            raise InvalidArgumentError(name, "contains NaN")
+        out.append(arr)
+    lo, hi = out
+    if np.any(lo > hi):
+        i = int(np.argmax(lo > hi))
+        raise InvalidArgumentError(
+            f"{names[0]}, {names[1]}", f"inverted limits in dimension {i}: {names[0]}={lo[i]} > {names[1]}={hi[i]}"
+        )
+    return lo, hi
+
+
+def control_bounds(
+    lower: Any, upper: Any, k: int
+) -> tuple[FloatArray | None, FloatArray | None]:
+    """:func:`as_bounds` for control limits, with ``(None, None)`` when no limit is finite (an unconstrained solve)."""
+    lo, hi = as_bounds(lower, upper, k)
+    if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
+        return None, None
+    return lo, hi
 
 
 def as_action_bound(value: Any, k: int, name: str = "action_bound") -> FloatArray:

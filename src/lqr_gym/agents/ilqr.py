@@ -58,7 +58,6 @@ from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, ModelSeriali
 from lqr_gym.ilqr import (
     ILQROptions,
     ILQRResult,
-    control_bounds,
     ilqr,
     lq_model_and_cost,
     policy_rollout,
@@ -66,7 +65,7 @@ from lqr_gym.ilqr import (
 )
 from lqr_gym.observations import AngleObservation
 from lqr_gym.problems import LQProblem
-from lqr_gym.validation import as_finite_array, as_int
+from lqr_gym.validation import as_finite_array, as_int, control_bounds
 
 __all__ = ["DDPAgent", "ILQRAgent", "Plan"]
 
