@@ -96,7 +96,7 @@ def materialise(module_name: str) -> None:
             namespace[name] = value._dispatcher
         _loaded_modules.add(module_name)
         # modules that imported a kernel by name (``from lqr_gym.dynamics.kernels import model_step``) get the
-        # dispatcher too, so their calls do not go through the proxy (~0.3 µs each, in iLQR's inner loop)
+        # dispatcher too, so their calls in iLQR's inner loop skip the proxy (its cost: scripts/bench_ilqr.py)
         for other_name, other in list(sys.modules.items()):
             if other is None or not (other_name == "lqr_gym" or other_name.startswith("lqr_gym.")):
                 continue

@@ -988,8 +988,8 @@ def _inside_unit_circle(alphar: float, alphai: float, beta: float) -> bool:
     return alphar * alphar + alphai * alphai < beta * beta
 
 
-def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
-                tol: float, max_iter: int) -> tuple[FloatArray, int] | None:
+def _dare_schur(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray,
+                P: FloatArray) -> tuple[FloatArray, int] | None:
     """Direct solve of (2.2.15) by the generalised Schur method (Laub 1979; Pappas, Laub & Sandell 1980).
 
     The symplectic pencil ``[[A, 0], [−Q, I]] − λ[[I, G], [0, Aᵀ]]`` (``G = BR⁻¹Bᵀ``) is reduced by QZ with
@@ -1130,21 +1130,26 @@ def _riccati_residual(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray
 
 
 def _newton_refine(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
-                   V: FloatArray, target: float, steps: int = 4) -> tuple[FloatArray, float]:
+                   V: FloatArray, target: float, steps: int = 4, *,
+                   start: tuple[FloatArray, FloatArray, float] | None = None) -> tuple[FloatArray, float]:
     """Newton–Kleinman refinement (Hewer 1971) of an approximate stabilising solution ``V`` of (2.2.15).
 
     Each step solves the Stein equation ``X − A_clᵀ X A_cl = F(V)`` of the closed loop of ``V`` (the
     derivative of the DARE is ``X ↦ A_clᵀXA_cl − X``) and sets ``V ← V + X``: Newton's method on the
     residual, quadratically convergent from a stabilising start. Stops at ``target``; returns the best
     iterate seen (a step that does not lower the residual is not taken) and its relative residual.
+    ``start`` is ``_riccati_residual(..., V)`` when the caller has it and has certified that its ``K``
+    stabilises (then neither is recomputed for the first step).
     """
-    K, F, r = _riccati_residual(A, B, Q, R, P, V)
+    K, F, r = start if start is not None else _riccati_residual(A, B, Q, R, P, V)
+    certified = start is not None
     for _ in range(steps):
         if r <= target:
             break
         Acl = A + B.dot(K)
-        if not _is_schur_stable(Acl):
+        if not certified and not _is_schur_stable(Acl):
             break
+        certified = False
         try:
             with warnings.catch_warnings():
                 import scipy.linalg
@@ -1269,7 +1274,7 @@ def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: A
         try:
             with np.errstate(over="ignore", invalid="ignore"):
                 if name == "schur":
-                    out = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, 1)
+                    out = _dare_schur(A_arr, B_arr, Q_arr, R_arr, P_arr)
                 elif name == "doubling":
                     out = _dare_doubling(A_arr, B_arr, Q_arr, R_arr, P_arr, tol, max_iter or 100)
                 elif name == "value_iteration":
@@ -1293,7 +1298,7 @@ def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: A
         V = 0.5 * (V + V.T)
         with np.errstate(over="ignore", invalid="ignore"):
             try:
-                K, _, r = _riccati_residual(A_arr, B_arr, Q_arr, R_arr, P_arr, V)
+                K, F, r = _riccati_residual(A_arr, B_arr, Q_arr, R_arr, P_arr, V)
             except ValueError:
                 return None
             if not np.isfinite(K).all():
@@ -1302,7 +1307,7 @@ def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: A
             if not _is_schur_stable(A_arr + B_arr.dot(K)):
                 return None
             if r > _DARE_AIM:
-                V, r = _newton_refine(A_arr, B_arr, Q_arr, R_arr, P_arr, V, _DARE_AIM)
+                V, r = _newton_refine(A_arr, B_arr, Q_arr, R_arr, P_arr, V, _DARE_AIM, start=(K, F, r))
         return V, it, r
 
     if method in ("value_iteration", "scipy"):

@@ -7,7 +7,8 @@ with them (:func:`step_many`, :func:`jacobians_many`), and :func:`rollout_many` 
 package's one closed-loop rollout (:func:`lqr_gym.dynamics.rollout.simulate`).
 
 Why compiled: a rollout is ``T`` *sequential* steps of a 2- or 4-state system, a few dozen flops each;
-through NumPy every step costs ~1 µs of call overhead per operation, compiled it costs nanoseconds.
+through NumPy every step pays NumPy's per-call overhead on every operation, which dominates the flops;
+compiled, it does not (``scripts/bench_core.py`` measures the ratio on this machine).
 
 A model is named by an integer id (:data:`PENDULUM`, :data:`CARTPOLE`) and a parameter vector, not by a
 function object: numba caches compiled functions on disk (``cache=True``) only when their arguments are
