@@ -1,4 +1,4 @@
-"""Benchmarks of iLQR / DDP (:mod:`lqr_gym.ilqr`) on the swing-up tasks, against a plain NumPy iLQR and L-BFGS-B.
+"""Benchmarks of iLQR / DDP (:mod:`lqr_gym.optimizers`) on the swing-up tasks, against a plain NumPy iLQR and L-BFGS-B.
 
 Run: ``.venv/bin/python scripts/bench_ilqr.py`` (or ``make bench``). Prints a table and writes
 ``results/bench_ilqr.json`` and ``results/swingup.png`` (θ, θ̇, u over time and the cost per iteration).
@@ -47,7 +47,7 @@ from scipy.optimize import minimize  # noqa: E402
 
 import lqr_gym  # noqa: E402
 from lqr_gym.agents.ilqr import ILQRAgent  # noqa: E402
-from lqr_gym.ilqr import ILQRResult, ddp, ilqr, initial_control_sequences, solve_multistart  # noqa: E402
+from lqr_gym.optimizers import ILQRResult, ddp, ilqr, initial_control_sequences, solve_multistart  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS_JSON = ROOT / "results" / "bench_ilqr.json"

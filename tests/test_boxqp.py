@@ -237,13 +237,13 @@ def test_box_qp_and_ilqr_share_one_bounds_check() -> None:
     import inspect
 
     import lqr_gym.boxqp
-    import lqr_gym.ilqr
+    import lqr_gym.optimizers
     from lqr_gym.errors import ArgumentTypeError
-    from lqr_gym.ilqr import ilqr as ilqr_solve
+    from lqr_gym.optimizers import ilqr as ilqr_solve
     from lqr_gym.validation import as_bounds, control_bounds
 
     assert "as_bounds(" in inspect.getsource(lqr_gym.boxqp.box_qp)
-    assert not hasattr(lqr_gym.boxqp, "_bounds") and lqr_gym.ilqr.control_bounds is control_bounds
+    assert not hasattr(lqr_gym.boxqp, "_bounds") and lqr_gym.optimizers.control_bounds is control_bounds
     lo, hi = as_bounds(None, 2.0, 3)
     np.testing.assert_array_equal(lo, np.full(3, -np.inf))
     np.testing.assert_array_equal(hi, np.full(3, 2.0))

@@ -479,8 +479,8 @@ def test_angle_observation_round_trip_jacobians_and_json():
 def test_lifted_problem_has_the_same_optimum():
     """The LQ problem written in observations (cos, sin) has the same E[J*] and, on the reachable set, the
     same optimal controls as the problem in states — checked against the state problem's solve_lqr."""
-    from lqr_gym.ilqr import linearized_problem
     from lqr_gym.observations import AngleObservation
+    from lqr_gym.optimizers import linearized_problem
     from lqr_gym.solvers import expected_cost
 
     rng = np.random.default_rng(3)

@@ -1,4 +1,4 @@
-"""Tests of iLQR / DDP (:mod:`lqr_gym.ilqr`) and their agents (:mod:`lqr_gym.agents.ilqr`).
+"""Tests of iLQR / DDP (:mod:`lqr_gym.optimizers`) and their agents (:mod:`lqr_gym.agents.ilqr`).
 
 Independent references used here (none calls the code under test):
 
@@ -21,13 +21,13 @@ import pytest
 from scipy.optimize import minimize
 
 import lqr_gym
-import lqr_gym.ilqr as ilqr_module
+import lqr_gym.optimizers as ilqr_module
 from lqr_gym.agents.ilqr import DDPAgent, ILQRAgent
 from lqr_gym.costs import Cost, QuadraticCost, swingup_cost
 from lqr_gym.dynamics import CartPoleModel, FunctionDynamics, PendulumModel
 from lqr_gym.dynamics.base import DynamicsModel
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
-from lqr_gym.ilqr import (
+from lqr_gym.optimizers import (
     ILQROptions,
     closed_loop_rollout,
     ddp,
@@ -812,7 +812,7 @@ def test_indefinite_cost_hessians(fix: str) -> None:
 @pytest.mark.parametrize("kind", ["regulator", "affine_noise_cross", "terminal"])
 def test_ilqr_and_ddp_on_an_lq_problem_reproduce_lqr(kind: str) -> None:
     """Solver side of issue #10 item 5: one iLQR iteration on an LQProblem is the exact LQR solve."""
-    from lqr_gym.ilqr import lq_model_and_cost
+    from lqr_gym.optimizers import lq_model_and_cost
     from lqr_gym.solvers import evaluate_linear_policy, expected_cost
 
     rng = np.random.default_rng(5)

@@ -156,7 +156,7 @@ def test_on_a_balance_task_the_plan_cost_is_not_an_expected_cost(task: str) -> N
     lin = LQRAgent.from_env(env)
     if agent.observation_map.is_identity:  # pragma: no cover - the balance tasks observe (cos θ, sin θ)
         pytest.fail("expected an angle observation")
-    from lqr_gym.ilqr import linearized_problem
+    from lqr_gym.optimizers import linearized_problem
 
     base = env.unwrapped
     p = linearized_problem(base.model, base.cost, base.horizon, x0_mean=base.x0_mean, x0_cov=base.x0_cov)

@@ -41,7 +41,7 @@ def test_lqr_gym_solve_imports_neither_numba_nor_the_ilqr_stack() -> None:
         text = io.StringIO()
         with contextlib.redirect_stdout(text):
             code = main(["solve", "lqr_gym/LinearPendulum-v0", "--json"])
-        loaded = [m for m in ("numba", "lqr_gym.ilqr", "lqr_gym.agents.ilqr", "torch", "stable_baselines3")
+        loaded = [m for m in ("numba", "lqr_gym.optimizers", "lqr_gym.agents.ilqr", "torch", "stable_baselines3")
                   if m in sys.modules]
         data = json.loads(text.getvalue())
         print(json.dumps({"code": code, "loaded": loaded, "J": data["J_star"], "K": data["K"]}))
@@ -136,13 +136,13 @@ def test_materialised_kernels_rebind_their_importers() -> None:
     out = _run("""
         import json
         import numpy as np
-        from lqr_gym import _lazy, fast_ilqr, ilqr
+        from lqr_gym import _lazy, fast_ilqr, optimizers
         from lqr_gym.dynamics import kernels
-        before = type(fast_ilqr.sweep).__name__, type(ilqr.model_step).__name__
+        before = type(fast_ilqr.sweep).__name__, type(optimizers.model_step).__name__
         from lqr_gym.dynamics.pendulum import PendulumModel
         x = PendulumModel().step(np.array([0.1, 0.0]), np.array([0.0]))  # first call of a dynamics kernel
         _lazy.materialise("lqr_gym.fast_ilqr")
-        after = type(fast_ilqr.sweep).__name__, type(ilqr.model_step).__name__, type(kernels.step_many).__name__
+        after = type(fast_ilqr.sweep).__name__, type(optimizers.model_step).__name__, type(kernels.step_many).__name__
         print(json.dumps({"before": before, "after": after, "x": x.tolist()}))
     """)
     assert out["before"] == ["LazyKernel", "LazyKernel"]

@@ -1,7 +1,7 @@
 """Compiled iLQR iterations for a built-in model with a :class:`~lqr_gym.costs.QuadraticCost` (numba, cached).
 
 An iLQR iteration on the swing-up (n = 2, k = 1, T = 100) is a few thousand flops; through NumPy it is a few
-hundred small calls. :func:`lqr_gym.ilqr.ilqr` therefore runs the two halves of an iteration as two compiled
+hundred small calls. :func:`lqr_gym.optimizers.ilqr` therefore runs the two halves of an iteration as two compiled
 calls when the model has a compiled kernel (:meth:`DynamicsModel.kernel`) and the cost is a
 :class:`~lqr_gym.costs.QuadraticCost` (and no DDP term, and ``k = 1`` or no control limits):
 
@@ -13,8 +13,8 @@ calls when the model has a compiled kernel (:meth:`DynamicsModel.kernel`) and th
   :func:`lqr_gym.dynamics.kernels.rollout_many`), largest first, each costed and judged on the ratio of actual
   to expected improvement (Tassa, Erez & Todorov 2012), stopping at the first acceptable one.
 
-Every other case goes through the general Python functions (:func:`lqr_gym.ilqr.lq_approximation`,
-:func:`lqr_gym.ilqr.lq_backward_pass`, :func:`lqr_gym.ilqr.line_search`); ``tests/test_ilqr.py`` checks
+Every other case goes through the general Python functions (:func:`lqr_gym.optimizers.lq_approximation`,
+:func:`lqr_gym.optimizers.lq_backward_pass`, :func:`lqr_gym.optimizers.line_search`); ``tests/test_ilqr.py`` checks
 that both paths give the same solve.
 """
 
@@ -79,7 +79,7 @@ def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArr
 
     Deviation coordinates (``c_t = 0``), half-form cost expansion, bounds ``lo − ū_t ≤ v_t ≤ hi − ū_t``.
     Fills ``Kt (T, k, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does, and ``stats`` with
-    ``[ΔJ₁, ΔJ₂, gradient norm]`` (:func:`lqr_gym.solvers.expected_change`, :func:`lqr_gym.ilqr.gradient_norm`).
+    ``[ΔJ₁, ΔJ₂, gradient norm]`` (:func:`lqr_gym.solvers.expected_change`, :func:`lqr_gym.optimizers.gradient_norm`).
     """
     T, k = U.shape
     n = X.shape[1]
@@ -158,7 +158,7 @@ def line_search(kind: int, p: FloatArray, x0: FloatArray, X: FloatArray, U: Floa
                 Xn: FloatArray, Un: FloatArray, out: FloatArray) -> int:  # pragma: no cover
     """Simulate ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for ``α`` in ``alphas`` (largest first) and
     return the index of the first accepted step (``−1``: none). ``Xn, Un`` hold its trajectory and ``out`` its
-    ``[cost, expected, actual, ratio]``. Acceptance as :func:`lqr_gym.ilqr.line_search`."""
+    ``[cost, expected, actual, ratio]``. Acceptance as :func:`lqr_gym.optimizers.line_search`."""
     T, k = U.shape
     n = X.shape[1]
     # u_t = K_t x_t + b_t(α) with b_t(α) = ū_t + α k_t − K_t x̄_t, simulated by the one rollout kernel

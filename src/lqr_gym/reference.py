@@ -23,7 +23,7 @@ The swing-up demonstration
 The demo is the swing-up benchmark of ``DESIGN.md`` solved on the nominal model — point-mass pendulum
 (2.1.2) with ``g = 10``, ``l = 1``, ``m = 1``, no friction, ``Δt = 0.05``, ``T = 100``, ``x_0 = (π, 0)``,
 ``|u| ≤ 3``, cost ``θ² + 0.1θ̇² + 0.01u²`` plus ``100θ² + 10θ̇²`` at the end — by
-:func:`lqr_gym.ilqr.solve_multistart` (deterministic: seeded starts). It ships as a small ``.npz`` in the
+:func:`lqr_gym.optimizers.solve_multistart` (deterministic: seeded starts). It ships as a small ``.npz`` in the
 package data (``lqr_gym/data/swingup_demo.npz``: the arrays ``X (101, 2)``, ``U (100, 1)`` and a JSON
 header, no pickle) and is loaded once per process (:func:`load_swingup_demo` is cached). On load the file
 is checked: ``X`` must be the nominal model's rollout of ``U`` from ``x_0`` (so the reference is exactly
@@ -489,14 +489,14 @@ def _package_file() -> Path:
 
 
 def compute_swingup_demo() -> SwingUpDemo:
-    """Solve the demo problem (:data:`DEMO_SPEC`) with :func:`lqr_gym.ilqr.solve_multistart` (deterministic)."""
+    """Solve the demo problem (:data:`DEMO_SPEC`) with :func:`lqr_gym.optimizers.solve_multistart` (deterministic)."""
     from lqr_gym.costs import swingup_cost
-    from lqr_gym.ilqr import solve_multistart
+    from lqr_gym.optimizers import solve_multistart
 
     s = DEMO_SPEC
     res = solve_multistart(nominal_model(), swingup_cost(), np.array(s["x0"]), horizon=s["horizon"],
                            lower=-s["u_max"], upper=s["u_max"])
-    info = {"spec": DEMO_SPEC, "solver": "lqr_gym.ilqr.solve_multistart", "start": res.start,
+    info = {"spec": DEMO_SPEC, "solver": "lqr_gym.optimizers.solve_multistart", "start": res.start,
             "iterations": int(res.iterations), "converged": bool(res.converged), "reason": res.reason}
     return SwingUpDemo(X=np.array(res.X), U=np.array(res.U), cost=float(res.cost), info=info, source="computed")
 

@@ -12,9 +12,9 @@ r"""iLQR and DDP agents (notes §2.4, §2.5) for every task with a model, behind
 Policy
 ------
 At each episode start (``t = 0``, i.e. where ``episode_start`` is true or ``state`` is ``None``) the agent
-plans from the *observed* state with :func:`lqr_gym.ilqr.ilqr` (warm-started from the nominal plan it
+plans from the *observed* state with :func:`lqr_gym.optimizers.ilqr` (warm-started from the nominal plan it
 computed at construction from the env's ``x0_mean``; that one uses the multi-start strategy of
-:func:`lqr_gym.ilqr.solve_multistart`) and then acts in closed loop::
+:func:`lqr_gym.optimizers.solve_multistart`) and then acts in closed loop::
 
     u_t = clip(ū_t + k_t + K_t (x_t − x̄_t), −bound, bound)
 
@@ -35,10 +35,10 @@ non-convex problem (not an exact optimum like LQR's), and not the expected cost 
 (on the balance tasks the plan from the upright start costs 0; Monte Carlo gives ≈ 0.05).
 ``expected_cost()`` is the exact expected cost of the evaluation protocol, and exists only where it can be
 computed: on the linear tasks (``J*``; the agent is built from ``env.unwrapped.problem`` through
-:func:`lqr_gym.ilqr.lq_model_and_cost`, and its law reproduces ``solve_lqr``'s gains). On a nonlinear task it
+:func:`lqr_gym.optimizers.lq_model_and_cost`, and its law reproduces ``solve_lqr``'s gains). On a nonlinear task it
 raises :class:`~lqr_gym.errors.InvalidArgumentError`: estimate the cost by Monte Carlo.
 
-``LQRAgent.from_env`` on the balance tasks uses :func:`lqr_gym.ilqr.linearized_problem` (the LQ
+``LQRAgent.from_env`` on the balance tasks uses :func:`lqr_gym.optimizers.linearized_problem` (the LQ
 approximation at the upright equilibrium); this module's agents work on any task with a model and a cost.
 """
 
@@ -55,7 +55,8 @@ from lqr_gym.agents.base import BaseAgent, IntArray, LinearFeedbackAgent, _meta,
 from lqr_gym.costs import Cost, LQCost, QuadraticCost
 from lqr_gym.dynamics.base import DynamicsModel, wrap_angle
 from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, ModelSerializationError
-from lqr_gym.ilqr import (
+from lqr_gym.observations import AngleObservation
+from lqr_gym.optimizers import (
     ILQROptions,
     ILQRResult,
     ilqr,
@@ -63,7 +64,6 @@ from lqr_gym.ilqr import (
     policy_rollout,
     solve_multistart,
 )
-from lqr_gym.observations import AngleObservation
 from lqr_gym.problems import LQProblem
 from lqr_gym.validation import as_finite_array, as_int, control_bounds
 
@@ -85,7 +85,7 @@ class Plan:
 
     @classmethod
     def from_result(cls, result: ILQRResult, t0: int) -> Plan:
-        """The plan of an :func:`~lqr_gym.ilqr.ilqr` solve started at time ``t0``."""
+        """The plan of an :func:`~lqr_gym.optimizers.ilqr` solve started at time ``t0``."""
         return cls(t0, result.X, result.U, result.K, result.k, result.cost)
 
 
@@ -109,7 +109,7 @@ def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
 
 
 def _time_invariant_dynamics(problem: LQProblem) -> bool:
-    """Whether ``A_t, B_t, c_t`` are constant in ``t`` (what :func:`lqr_gym.ilqr.lq_model_and_cost` needs)."""
+    """Whether ``A_t, B_t, c_t`` are constant in ``t`` (what :func:`lqr_gym.optimizers.lq_model_and_cost` needs)."""
     A, B, c = problem.A, problem.B, problem.c
     return bool(np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0]))
 
@@ -148,12 +148,12 @@ class ILQRAgent(BaseAgent):
         Plan from the observed initial state at every episode start (default). ``False``: always use the
         nominal plan from ``x0_mean`` (its feedback ``K_t`` absorbs small initial offsets).
     plan
-        A precomputed nominal plan (:class:`~lqr_gym.ilqr.ILQRResult`); default: solve with
-        :func:`~lqr_gym.ilqr.solve_multistart` from ``x0_mean`` (for DDP: the portfolio is screened with
+        A precomputed nominal plan (:class:`~lqr_gym.optimizers.ILQRResult`); default: solve with
+        :func:`~lqr_gym.optimizers.solve_multistart` from ``x0_mean`` (for DDP: the portfolio is screened with
         iLQR, then DDP polishes the winner — from the portfolio's starts DDP's own path ends in a worse
         basin on the swing-up, 510.7 vs 406.0).
     options
-        :class:`~lqr_gym.ilqr.ILQROptions` for every solve; ``solver_options`` override single fields.
+        :class:`~lqr_gym.optimizers.ILQROptions` for every solve; ``solver_options`` override single fields.
     observation_map
         How observations encode the state (:class:`~lqr_gym.observations.AngleObservation`,
         ``env.unwrapped.observation_map``); default: the observation is the state.
@@ -161,7 +161,7 @@ class ILQRAgent(BaseAgent):
         See :class:`~lqr_gym.agents.base.BaseAgent`.
     problem
         An :class:`~lqr_gym.problems.LQProblem` (a linear task): with ``model = cost = None`` the agent plans
-        on :func:`lqr_gym.ilqr.lq_model_and_cost` of it, and :meth:`expected_cost` is exact. Its dynamics
+        on :func:`lqr_gym.optimizers.lq_model_and_cost` of it, and :meth:`expected_cost` is exact. Its dynamics
         must be time-invariant (a model's ``step(x, u)`` has no time argument); the cost may vary in time.
         On an LQ problem the nominal plan is one iLQR/DDP solve from zero controls (the problem is convex;
         no multi-start).
@@ -295,9 +295,9 @@ class ILQRAgent(BaseAgent):
         """Build from ``env.unwrapped``: its ``model`` and ``cost`` (nonlinear task) or its ``problem`` (linear).
 
         * Nonlinear task: ``model``, ``cost``, ``horizon``, ``x0_mean``, ``action_bound``, the angle
-          coordinates and the observation map; the nominal plan is :func:`~lqr_gym.ilqr.solve_multistart`'s.
+          coordinates and the observation map; the nominal plan is :func:`~lqr_gym.optimizers.solve_multistart`'s.
         * Linear task (``env.unwrapped.problem``, in the env's own units; the observation is the state): the
-          agent plans on :func:`lqr_gym.ilqr.lq_model_and_cost` of the problem. Its affine law
+          agent plans on :func:`lqr_gym.optimizers.lq_model_and_cost` of the problem. Its affine law
           ``u_t = K_t x_t + (ū_t + k_t − K_t x̄_t)`` is then ``solve_lqr``'s (to ~1e-12 relative) and
           :meth:`expected_cost` is the exact ``J*``. The law is global, so ``replan_at_start`` defaults to
           ``False`` here (replanning from the observed start gives the same law); no control bound is given to
@@ -305,7 +305,7 @@ class ILQRAgent(BaseAgent):
 
         Works through wrappers, Gymnasium vector envs and stable-baselines3 ``VecEnv`` (also
         ``SubprocVecEnv``: the attributes are fetched with ``get_attr``). ``solver_options`` are
-        :class:`~lqr_gym.ilqr.ILQROptions` fields (``max_iter=...``, ``regularization="control"``, ...).
+        :class:`~lqr_gym.optimizers.ILQROptions` fields (``max_iter=...``, ``regularization="control"``, ...).
 
         Raises
         ------

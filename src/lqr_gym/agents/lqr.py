@@ -61,7 +61,7 @@ def _require_stabilising(problem: LQProblem, solution: StationaryLQR) -> None:
 def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
     """The LQ expansion of a nonlinear env's ``(model, cost)`` at the cost's goal, in the env's observations.
 
-    :func:`lqr_gym.ilqr.linearized_problem` gives the expansion in states ``x``; when the env observes
+    :func:`lqr_gym.optimizers.linearized_problem` gives the expansion in states ``x``; when the env observes
     ``z = φ(x)`` (``env.unwrapped.observation_map``, e.g. ``[cos θ, sin θ, θ̇]``) it is lifted to ``z`` with
     :meth:`lqr_gym.observations.AngleObservation.lift_problem` (first order in ``φ`` at the goal), so the
     agent's linear law reads the observations as they are. The lifted problem has the same optimal cost and,
@@ -71,8 +71,8 @@ def _linearised_env_problem(env: Any, base: Any) -> LQProblem | None:
     from lqr_gym.agents.base import env_attribute
     from lqr_gym.costs import Cost
     from lqr_gym.dynamics.base import DynamicsModel
-    from lqr_gym.ilqr import linearized_problem
     from lqr_gym.observations import AngleObservation
+    from lqr_gym.optimizers import linearized_problem
 
     if env_attribute(env, "reference", base) is not None:
         # a tracking task's cost follows a reference in time: one expansion at the goal would be wrong

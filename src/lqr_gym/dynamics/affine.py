@@ -1,6 +1,6 @@
 """Time-invariant affine dynamics ``x' = A x + B u + c`` as a :class:`DynamicsModel` (exact derivatives).
 
-The bridge that lets iLQR/DDP run on the linear tasks: :func:`lqr_gym.ilqr.lq_model_and_cost` turns an
+The bridge that lets iLQR/DDP run on the linear tasks: :func:`lqr_gym.optimizers.lq_model_and_cost` turns an
 :class:`~lqr_gym.problems.LQProblem` into this model and an :class:`~lqr_gym.costs.LQCost`, on which one
 iLQR iteration is the exact LQR solve (the LQ subproblem *is* the problem).
 """

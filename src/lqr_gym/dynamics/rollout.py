@@ -2,8 +2,8 @@
 
 ``u_t = clip(K_t x_t + b_t, lower, upper)``, ``x_{t+1} = f(x_t, u_t)`` (notes §2.4, step 5). Every
 simulation in the package goes through :func:`simulate`: :meth:`DynamicsModel.rollout` (open loop,
-``K = 0``), iLQR's forward pass and line search (:func:`lqr_gym.ilqr.closed_loop_rollout`, one batch
-entry per step size), the warm start of a replan (:func:`lqr_gym.ilqr.policy_rollout`, used by MPC).
+``K = 0``), iLQR's forward pass and line search (:func:`lqr_gym.optimizers.closed_loop_rollout`, one batch
+entry per step size), the warm start of a replan (:func:`lqr_gym.optimizers.policy_rollout`, used by MPC).
 
 Built-in models run the compiled kernel :func:`lqr_gym.dynamics.kernels.rollout_many`; any other model
 (plain Python, NumPy, torch behind a NumPy ``step``) runs the same loop in Python, one batched

@@ -224,7 +224,7 @@ class PendulumTrackingEnv(EpisodeEnv):
 
     def _setup_fast_path(self) -> None:
         """Plain-float copies of the model, cost and reference for :meth:`step`."""
-        from lqr_gym.ilqr import float_step
+        from lqr_gym.optimizers import float_step
 
         fstep = float_step(self.true_model)  # the model's step on floats, checked against model.step
         if fstep is None:  # pragma: no cover - PendulumModel always has one
