@@ -260,10 +260,18 @@ def test_malicious_vecnormalize_refused(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------- rl-zoo3 and the CLI
 @pytest.fixture(scope="module")
 def zoo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A model trained by rl-zoo3 itself on our zoo entry (tiny budget), in rl-zoo3's layout."""
-    logs = tmp_path_factory.mktemp("zoo") / "logs"
+    """A model trained by rl-zoo3 itself (tiny budget) in rl-zoo3's layout, from a zoo entry in our format that
+    uses both things the horizon trap is about: VecNormalize and a short training curriculum (env_kwargs)."""
+    root = tmp_path_factory.mktemp("zoo")
+    logs = root / "logs"
+    conf = root / "ppo.yml"
+    conf.write_text(
+        f"{TASK}:\n  n_envs: 2\n  n_timesteps: 1600\n  policy: 'MlpPolicy'\n  n_steps: 100\n  batch_size: 50\n"
+        "  normalize: \"dict(norm_obs=True, norm_reward=True)\"\n  env_kwargs: {horizon: 20}\n"
+        "  policy_kwargs: \"dict(net_arch=[16])\"\n"
+    )
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", TASK, "--gym-packages", "lqr_gym",
-           "--conf-file", str(ROOT / "agents" / "ppo.yml"), "-n", "1600", "-f", str(logs), "--eval-freq", "-1",
+           "--conf-file", str(conf), "-n", "1600", "-f", str(logs), "--eval-freq", "-1",
            "--seed", "0", "--verbose", "0", "--device", "cpu"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=logs.parent,
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
