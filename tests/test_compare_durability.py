@@ -96,9 +96,10 @@ def test_a_unit_without_digest_or_with_an_altered_model_is_recomputed(tmp_path: 
     (tmp_path / "models/x.zip").write_bytes(b"weightz")
     with pytest.warns(UnitFileWarning, match="does not match the recorded SHA-256"):
         assert store.load("units/x.json", "h") is None
+    # an absent model (a fresh clone of committed results) keeps the unit: its numbers are digest-verified
     (tmp_path / "models/x.zip").unlink()
-    with pytest.warns(UnitFileWarning, match="missing"):
-        assert store.load("units/x.json", "h") is None
+    reused = store.load("units/x.json", "h")
+    assert reused is not None and reused["model_available"] is False
 
 
 # --------------------------------------------------------------------------- malformed units

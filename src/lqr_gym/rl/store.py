@@ -137,8 +137,9 @@ class ResultStore:
         """The finished result at ``unit_path`` if it is intact and has ``config_hash`` (else ``None``).
 
         A missing file or another configuration is silently ``None`` (the unit is simply not done); a file
-        that fails its content digest, is unreadable, malformed or whose model is missing or altered warns
-        (:class:`UnitFileWarning`) and gives ``None``.
+        that fails its content digest, is unreadable, malformed or whose model is altered warns
+        (:class:`UnitFileWarning`) and gives ``None``. A unit whose model zip is absent (a fresh clone: results
+        are committed, models are not) is reused, marked ``model_available=False``.
         """
         path = self.root / unit_path
         try:
@@ -173,8 +174,13 @@ class ResultStore:
         if model is not None:
             try:
                 blob = (self.root / str(model)).read_bytes()
+            except FileNotFoundError:
+                # Results are committed and model zips are not: a fresh clone has the numbers without the
+                # models. The content digest vouches for the numbers, so the unit is reused (an ALTERED model
+                # is still refused below); only re-scoring the policy needs the zip.
+                return {**data, "model_available": False}
             except OSError:
-                self._reject(unit_path, f"its model {model} is missing")
+                self._reject(unit_path, f"its model {model} is unreadable")
                 return None
             if _sha256(blob) != data.get("model_sha256"):
                 self._reject(unit_path, f"its model {model} does not match the recorded SHA-256")
