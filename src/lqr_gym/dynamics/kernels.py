@@ -73,14 +73,13 @@ def pendulum_jacobian(x: FloatArray, u: FloatArray, p: FloatArray, A: FloatArray
 
 # --------------------------------------------------------------------------- cart-pole (Florian 2007)
 @_jit
-def cartpole_step(x: FloatArray, u: FloatArray, p: FloatArray, out: FloatArray) -> None:  # pragma: no cover
-    """Solve ``[[M, m_p l c], [m_p l c, 4/3 m_p l²]] [ẍ, θ̈] = [F + m_p l θ̇² s, m_p g l s]`` and take the
-    Taylor step of both coordinates (see :class:`~lqr_gym.dynamics.CartPoleModel`)."""
+def cartpole_accelerations(x: FloatArray, u: FloatArray, p: FloatArray) -> tuple[float, ...]:  # pragma: no cover
+    """``(ẍ, θ̈)`` from ``[[M, m_p l c], [m_p l c, 4/3 m_p l²]] [ẍ, θ̈] = [F + m_p l θ̇² s, m_p g l s]``, with the
+    intermediate terms the Jacobian reuses: ``(ax, ath, s, c, mpl, m01, m11, det)``."""
     M = p[0]
     mp = p[1]
     hl = p[2]
     g = p[3]
-    dt = p[4]
     th = x[2]
     om = x[3]
     s = math.sin(th)
@@ -93,6 +92,17 @@ def cartpole_step(x: FloatArray, u: FloatArray, p: FloatArray, out: FloatArray) 
     det = M * m11 - m01 * m01
     ax = (m11 * b0 - m01 * b1) / det
     ath = (M * b1 - m01 * b0) / det
+    return ax, ath, s, c, mpl, m01, m11, det
+
+
+@_jit
+def cartpole_step(x: FloatArray, u: FloatArray, p: FloatArray, out: FloatArray) -> None:  # pragma: no cover
+    """Solve ``[[M, m_p l c], [m_p l c, 4/3 m_p l²]] [ẍ, θ̈] = [F + m_p l θ̇² s, m_p g l s]`` and take the
+    Taylor step of both coordinates (see :class:`~lqr_gym.dynamics.CartPoleModel`)."""
+    dt = p[4]
+    th = x[2]
+    om = x[3]
+    ax, ath, _, _, _, _, _, _ = cartpole_accelerations(x, u, p)
     h = 0.5 * dt**2
     out[0] = x[0] + dt * x[1] + h * ax
     out[1] = x[1] + dt * ax
@@ -106,22 +116,10 @@ def cartpole_jacobian(x: FloatArray, u: FloatArray, p: FloatArray, A: FloatArray
     """Exact Jacobians of :func:`cartpole_step`, by differentiating ``M(θ) a = h(θ, θ̇, F)`` implicitly:
     ``M ∂a/∂z = ∂h/∂z − (∂M/∂z) a`` with ``z = (θ, θ̇, F)`` (only ``∂M/∂θ ≠ 0``)."""
     M = p[0]
-    mp = p[1]
-    hl = p[2]
     g = p[3]
     dt = p[4]
-    th = x[2]
     om = x[3]
-    s = math.sin(th)
-    c = math.cos(th)
-    mpl = mp * hl
-    m01 = mpl * c
-    m11 = 4.0 / 3.0 * mp * hl**2
-    b0 = u[0] + mpl * om**2 * s
-    b1 = mpl * g * s
-    det = M * m11 - m01 * m01
-    ax = (m11 * b0 - m01 * b1) / det
-    ath = (M * b1 - m01 * b0) / det
+    ax, ath, s, c, mpl, m01, m11, det = cartpole_accelerations(x, u, p)
     # right-hand sides r[i, j] = ∂h_i/∂z_j − (∂M/∂z_j a)_i, with ∂M/∂θ a = [−mpl s ath, −mpl s ax]
     r00 = mpl * om**2 * c + mpl * s * ath
     r10 = mpl * g * c + mpl * s * ax
