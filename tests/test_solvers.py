@@ -1185,10 +1185,9 @@ def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: 
     plain = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, engine="python", **kw)  # same loop, no user hook
     kw_py = {key: value for key, value in kw.items() if key not in ("lower", "upper", "control_reg")}
     if option == "second_order":
-        from lqr_gym.solvers import _second_order_hook
-
         kw_py.pop("second_order")
-        python["hessian_correction"] = _second_order_hook(kw["second_order"])
+        F2 = kw["second_order"]  # an independent NumPy form of the DDP term Σ_i (V'_x)_i ∇²f_i, as a user hook
+        python["hessian_correction"] = lambda t, grad: np.einsum("i,ipq->pq", grad, F2[t])
     reference = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, **kw_py, **python)
     assert compiled.ok and reference.ok
     if option == "box":

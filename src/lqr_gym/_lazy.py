@@ -24,15 +24,32 @@ from __future__ import annotations
 
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, TypeVar, cast
 
-__all__ = ["Lapack", "LazyKernel", "is_loaded", "materialise", "njit"]
+__all__ = ["Lapack", "LazyKernel", "is_loaded", "materialise", "njit", "plain_python"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 _lock = threading.RLock()
 _loaded_modules: set[str] = set()
+_plain = threading.local()
+
+
+@contextmanager
+def plain_python() -> Iterator[None]:
+    """Within the block (this thread), a kernel not yet handed to numba runs as its plain Python function.
+
+    The same code as the compiled kernel, without importing numba: the ``"python"`` engine of
+    :func:`lqr_gym.solvers.backward_pass`. Kernels already materialised keep running compiled.
+    """
+    before = getattr(_plain, "on", False)
+    _plain.on = True
+    try:
+        yield
+    finally:
+        _plain.on = before
 
 
 class LazyKernel:
@@ -57,6 +74,8 @@ class LazyKernel:
     def __call__(self, *args: Any) -> Any:
         dispatcher = self._dispatcher
         if dispatcher is None:
+            if getattr(_plain, "on", False):
+                return self.py_func(*args)
             dispatcher = self.dispatcher
         return dispatcher(*args)
 

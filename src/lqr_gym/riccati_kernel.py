@@ -1,19 +1,31 @@
-"""The compiled engine of :func:`lqr_gym.solvers.backward_pass` (numba, cached on disk).
+"""The per-step math of the backward pass, written once, and its compiled loops (numba, cached on disk).
 
-:func:`sweep` is the loop over time of :func:`lqr_gym.solvers.lqr_step` written out with explicit loops
-for the small matrices of LQ problems (``n + 1 + k`` of a few to a few dozen), where a BLAS call or a NumPy
-operation costs far more in overhead than its arithmetic. It covers the options iLQR, DDP and the exact
-solvers use — the unconstrained minimiser (2.7.23) (division for ``k = 1``, Cholesky otherwise), policy
-evaluation with fixed gains (2.7.15)–(2.7.17), the process-noise trace term (2.5.8), the
-Levenberg–Marquardt state regularisation ``V + μI`` and control regularisation ``Q_uu + λI`` (Tassa,
-Erez & Todorov 2012), the box clamp of a scalar control (Tassa, Mansard & Todorov 2014; for ``k = 1`` the
-box QP is the clamp of the 1-D Newton point) and DDP's second-order dynamics term (notes §2.5).
-Anything else (user hooks, the box QP of ``k > 1``) runs :func:`lqr_gym.solvers.lqr_step` in Python;
-``tests/test_solvers.py`` checks the two paths against each other.
+Every gain and value in lqr_gym comes from the functions of this module:
 
-Conventions are those of :mod:`lqr_gym.solvers`: homogeneous state ``x̃ = [x; 1]`` (``m = n + 1``),
-``M̃_t = [[A, c, B], [0, 1, 0]]`` ``(m, m+k)``, stage Hessian ``C̃_t`` ``(m+k, m+k)`` on ``[x̃; u]``, value
-``J = ½ x̃ᵀṼx̃``.
+* :func:`q_function` — the Q-function ``H̃_t = C̃_t + M̃_tᵀ Ṽ_{t+1} M̃_t`` on ``[x̃; u]`` (2.7.18)–(2.7.22), with
+  the process-noise trace term (2.5.8);
+* :func:`lqr_gain` — the one gain formula, the minimiser ``K̃_t = −Q_uu⁻¹ Q_ux̃`` (2.7.23)–(2.7.24), by
+  Cholesky (:func:`cholesky`, :func:`cholesky_solve`; a division for ``m = 1``);
+* :func:`value_update` — the value of a policy ``Ṽ_t = [I; K̃]ᵀ H̃ [I; K̃]`` (2.7.15)–(2.7.17);
+* :func:`lqr_step` — one step: those three, with the hooks that the compiled loop understands: the DDP
+  second-order term (notes §2.5, :func:`second_order_term`), the Levenberg–Marquardt regularisation
+  ``V + μI`` / ``Q_uu + λI`` (Tassa, Erez & Todorov 2012, :func:`control_rows`), and the box of a scalar
+  control (Tassa, Mansard & Todorov 2014: for ``m = 1`` the box QP is the clamp of the Newton point,
+  :func:`policy`);
+* :func:`sweep` — the loop over time ``t = T−1 .. 0`` calling :func:`lqr_step`, with the fixed-point shortcut
+  of time-invariant problems.
+
+They are written with explicit loops for the small matrices of LQ problems (``n + 1 + m`` of a few to a few
+dozen), where a BLAS call or a NumPy operation costs far more in overhead than its arithmetic. The Python
+path of :func:`lqr_gym.solvers.backward_pass` — user hooks (a ``control_solver``, a ``HessianCorrection``),
+the box QP of ``m > 1``, block floating point — calls the same functions step by step (compiled, or as plain
+Python under :func:`lqr_gym._lazy.plain_python`), with its hooks between them; there is no second copy of the
+formulas. :func:`dare` (the fast path of :func:`lqr_gym.solvers.solve_dare`) uses the same gain helper.
+
+Conventions are those of :mod:`lqr_gym.solvers`: ``T`` horizon, ``n`` state, ``m`` control dimension,
+homogeneous state ``x̃ = [x; 1]`` of dimension ``nh = n + 1``, ``M̃_t = [[A, c, B], [0, 1, 0]]``
+``(nh, nh+m)``, stage Hessian ``C̃_t`` ``(nh+m, nh+m)`` on ``[x̃; u]``, value ``J = ½ x̃ᵀṼx̃``, policy
+``K̃_t = [K_t | k_t]`` ``(m, nh)``.
 """
 
 from __future__ import annotations
@@ -25,210 +37,40 @@ from numpy.typing import NDArray
 
 from lqr_gym._lazy import njit  # numba.njit, imported on the first call (lazy)
 
-__all__ = ["EVALUATE", "MINIMISE", "dare", "sweep"]
+__all__ = [
+    "EVALUATE",
+    "MINIMISE",
+    "cholesky",
+    "cholesky_solve",
+    "control_rows",
+    "dare",
+    "lqr_gain",
+    "lqr_step",
+    "policy",
+    "q_function",
+    "second_order_term",
+    "sweep",
+    "value_update",
+]
 
 FloatArray = NDArray[np.float64]
 
 MINIMISE = 0
-"""Mode of :func:`sweep`: choose the minimising (optionally clamped) policy."""
+"""Mode of :func:`sweep` / :func:`lqr_step`: choose the minimising (optionally clamped) policy."""
 EVALUATE = 1
-"""Mode of :func:`sweep`: evaluate the given gains."""
+"""Mode of :func:`sweep` / :func:`lqr_step`: evaluate the given gains."""
+
+_jit = njit(cache=True, nogil=True)
 
 
-@njit(cache=True, nogil=True)
-def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
-          gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
-          F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray,
-          Ht: FloatArray, fixed_point_rtol: float = 0.0) -> int:  # pragma: no cover - compiled
-    # (tested through backward_pass)
-    """Backward recursion ``t = T−1 .. 0``; fills ``Kt (T,k,m)``, ``Vt (T+1,m,m)``, ``Ht (T,m+k,m+k)``.
-
-    ``M``, ``C``, ``noise`` hold either one stage (time-invariant: reused at every ``t``) or ``T``. ``lo,
-    hi (T, k)`` bound the control change ``v_t`` when ``bounded`` (``k = 1`` only); ``F (T, n, n+k, n+k)``
-    are the dynamics' second derivatives when ``second_order``. Returns the step whose control Hessian
-    was not positive definite (or not finite), else ``−1``; ``Ht[t]`` is then that step's Q-function.
-
-    ``fixed_point_rtol > 0`` (time-invariant problems only) stops once ``V, G`` reach their fixed point
-    (max-norm change ``<= rtol·max|V|``, checked every 8 steps, never on non-finite values) and fills the
-    remaining steps in closed form: the same gains, ``W`` growing by a constant per step.
-    """
-    m = M.shape[1]
-    n = m - 1
-    mk = M.shape[2]
-    k = mk - m
-    S = M.shape[0]
-    noisy = noise.shape[0] > 0
-    V = np.empty((m, m))
-    for a in range(m):
-        for b in range(m):
-            V[a, b] = V_T[a, b]
-            Vt[T, a, b] = V_T[a, b]
-    P = np.empty((m, mk))
-    H = np.empty((mk, mk))
-    Hg = np.empty((k, mk))
-    K = np.empty((k, m))
-    HZ = np.empty((mk, m))
-    L = np.empty((k, k))
-    grad = np.empty(n)
-    for t in range(T - 1, -1, -1):
-        s = 0 if S == 1 else t
-        Ms = M[s]
-        # Q-function H = C + Mᵀ V M (2.7.18)-(2.7.22)
-        for a in range(m):
-            for j in range(mk):
-                acc = 0.0
-                for b in range(m):
-                    acc += V[a, b] * Ms[b, j]
-                P[a, j] = acc
-        for i in range(mk):
-            for j in range(i, mk):
-                acc = C[s, i, j]
-                for a in range(m):
-                    acc += Ms[a, i] * P[a, j]
-                H[i, j] = acc
-                H[j, i] = acc
-        if noisy:  # ½ tr(V Σ) in the constant, i.e. tr(V Σ) in the corner (2.5.8)
-            tr = 0.0
-            for a in range(n):
-                for b in range(n):
-                    tr += V[a, b] * noise[s, a, b]
-            H[n, n] += tr
-        if second_order:  # DDP: Σ_i (V'_x)_i ∇²f_i on the [x, u] block, V'_x = V[:n] M[:, n]
-            for a in range(n):
-                acc = 0.0
-                for b in range(m):
-                    acc += V[a, b] * Ms[b, n]
-                grad[a] = acc
-            nk = n + k
-            for p in range(nk):
-                ip = p if p < n else p + 1
-                for q in range(nk):
-                    iq = q if q < n else q + 1
-                    acc = 0.0
-                    for a in range(n):
-                        acc += grad[a] * F[t, a, p, q]
-                    H[ip, iq] += acc
-        for i in range(mk):
-            for j in range(mk):
-                Ht[t, i, j] = H[i, j]
-        # the policy K̃ = [K | k]
-        if mode == EVALUATE:
-            for r in range(k):
-                for j in range(m):
-                    K[r, j] = gains[t, r, j]
-        else:
-            # control rows of H (+ μ Nᵀ N with N = M[:n], the V + μI regularisation) (+ λ on Q_uu)
-            for r in range(k):
-                for j in range(mk):
-                    acc = H[m + r, j]
-                    if mu > 0.0:
-                        reg = 0.0
-                        for a in range(n):
-                            reg += Ms[a, m + r] * Ms[a, j]
-                        acc += mu * reg
-                    if j == m + r:
-                        acc += lam
-                    Hg[r, j] = acc
-            if k == 1:
-                q = Hg[0, m]
-                if not (q > 0.0 and q < math.inf):
-                    return t
-                v = -Hg[0, n] / q
-                if bounded and (v <= lo[t, 0] or v >= hi[t, 0]):
-                    for j in range(m):
-                        K[0, j] = 0.0
-                    K[0, n] = lo[t, 0] if v <= lo[t, 0] else hi[t, 0]
-                else:
-                    for j in range(m):
-                        K[0, j] = -Hg[0, j] / q
-            else:
-                # Cholesky Q_uu = L Lᵀ, then K̃ = −Q_uu⁻¹ Q_ux̃ by two triangular solves (2.7.23)
-                for i in range(k):
-                    for j in range(i + 1):
-                        acc = Hg[i, m + j]
-                        for r in range(j):
-                            acc -= L[i, r] * L[j, r]
-                        if i == j:
-                            if not (acc > 0.0 and acc < math.inf):
-                                return t
-                            L[i, i] = math.sqrt(acc)
-                        else:
-                            L[i, j] = acc / L[j, j]
-                for j in range(m):
-                    for i in range(k):
-                        acc = Hg[i, j]
-                        for r in range(i):
-                            acc -= L[i, r] * K[r, j]
-                        K[i, j] = acc / L[i, i]
-                    for i in range(k - 1, -1, -1):
-                        acc = K[i, j]
-                        for r in range(i + 1, k):
-                            acc -= L[r, i] * K[r, j]
-                        K[i, j] = acc / L[i, i]
-                for i in range(k):
-                    for j in range(m):
-                        K[i, j] = -K[i, j]
-        for r in range(k):
-            for j in range(m):
-                Kt[t, r, j] = K[r, j]
-        # value of the policy: V = [I; K̃]ᵀ H [I; K̃] (2.7.15)-(2.7.17), symmetric by construction
-        for i in range(mk):
-            for j in range(m):
-                acc = H[i, j]
-                for r in range(k):
-                    acc += H[i, m + r] * K[r, j]
-                HZ[i, j] = acc
-        for i in range(m):
-            for j in range(i, m):
-                a1 = HZ[i, j]
-                a2 = HZ[j, i]
-                for r in range(k):
-                    a1 += K[r, i] * HZ[m + r, j]
-                    a2 += K[r, j] * HZ[m + r, i]
-                val = 0.5 * (a1 + a2)
-                V[i, j] = val
-                V[j, i] = val
-        for a in range(m):
-            for b in range(m):
-                Vt[t, a, b] = V[a, b]
-        if fixed_point_rtol > 0.0 and (t & 7) == 0 and t < T - 1:
-            dmax = 0.0
-            vmax = 0.0
-            for a in range(m):
-                for b in range(m):
-                    if a == n and b == n:
-                        continue
-                    d = abs(V[a, b] - Vt[t + 1, a, b])
-                    if not d <= dmax:  # NaN propagates into dmax
-                        dmax = d
-                    va = abs(V[a, b])
-                    if va > vmax:
-                        vmax = va
-            if dmax <= fixed_point_rtol * vmax and dmax < math.inf:
-                dW = V[n, n] - Vt[t + 1, n, n]
-                for t2 in range(t):
-                    for r in range(k):
-                        for j in range(m):
-                            Kt[t2, r, j] = K[r, j]
-                    for i in range(mk):
-                        for j in range(mk):
-                            Ht[t2, i, j] = H[i, j]
-                    for a in range(m):
-                        for b in range(m):
-                            Vt[t2, a, b] = V[a, b]
-                    Vt[t2, n, n] = V[n, n] + dW * (t - t2)
-                return -1
-    return -1
-
-
-# --------------------------------------------------------------------------- the DARE (2.2.15), compiled
-@njit(cache=True, nogil=True)
-def _chol(M: FloatArray, shift: float, L: FloatArray) -> bool:  # pragma: no cover
-    """Cholesky ``M + shift·I = L Lᵀ``; False if not positive definite (or not finite)."""
-    k = M.shape[0]
-    for i in range(k):
+# --------------------------------------------------------------------------- linear algebra of small matrices
+@_jit
+def cholesky(A: FloatArray, shift: float, L: FloatArray) -> bool:  # pragma: no cover - compiled
+    """``A + shift·I = L Lᵀ`` (the lower triangle of ``A`` is read); False if not positive definite or not finite."""
+    m = A.shape[0]
+    for i in range(m):
         for j in range(i + 1):
-            acc = M[i, j] + (shift if i == j else 0.0)
+            acc = A[i, j] + (shift if i == j else 0.0)
             for r in range(j):
                 acc -= L[i, r] * L[j, r]
             if i == j:
@@ -240,25 +82,304 @@ def _chol(M: FloatArray, shift: float, L: FloatArray) -> bool:  # pragma: no cov
     return True
 
 
-@njit(cache=True, nogil=True)
-def _chol_solve(L: FloatArray, Bm: FloatArray, X: FloatArray) -> None:  # pragma: no cover
-    """``X = (L Lᵀ)⁻¹ Bm`` column by column."""
-    k = L.shape[0]
+@_jit
+def cholesky_solve(L: FloatArray, Bm: FloatArray, X: FloatArray) -> None:  # pragma: no cover - compiled
+    """``X = (L Lᵀ)⁻¹ Bm`` column by column (two triangular solves; ``X`` may be ``Bm``)."""
+    m = L.shape[0]
     for j in range(Bm.shape[1]):
-        for i in range(k):
+        for i in range(m):
             acc = Bm[i, j]
             for r in range(i):
                 acc -= L[i, r] * X[r, j]
             X[i, j] = acc / L[i, i]
-        for i in range(k - 1, -1, -1):
+        for i in range(m - 1, -1, -1):
             acc = X[i, j]
-            for r in range(i + 1, k):
+            for r in range(i + 1, m):
                 acc -= L[r, i] * X[r, j]
             X[i, j] = acc / L[i, i]
 
 
-@njit(cache=True, nogil=True)
-def _lu_solve(Mm: FloatArray, Bm: FloatArray) -> bool:  # pragma: no cover
+@_jit
+def _matmul(A: FloatArray, B: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out = A B``."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for r in range(A.shape[1]):
+                acc += A[i, r] * B[r, j]
+            out[i, j] = acc
+
+
+@_jit
+def _matmul_tn(A: FloatArray, B: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out = Aᵀ B``."""
+    for i in range(A.shape[1]):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for r in range(A.shape[0]):
+                acc += A[r, i] * B[r, j]
+            out[i, j] = acc
+
+
+@_jit
+def _max_abs(A: FloatArray) -> float:  # pragma: no cover - compiled
+    top = 0.0
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            top = max(top, abs(A[i, j]))
+    return top
+
+
+@_jit
+def _sum_squares(A: FloatArray) -> float:  # pragma: no cover - compiled
+    acc = 0.0
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            acc += A[i, j] * A[i, j]
+    return acc
+
+
+# --------------------------------------------------------------------------- one step of the backward pass
+@_jit
+def q_function(V: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, P: FloatArray,
+               H: FloatArray) -> None:  # pragma: no cover - compiled
+    """``H = C̃_t + M̃_tᵀ Ṽ_{t+1} M̃_t``, the Q-function's Hessian on ``[x̃; u]`` (2.7.18)–(2.7.22).
+
+    ``V`` ``(nh, nh)`` is ``Ṽ_{t+1}``, ``M`` ``(nh, nh+m)``, ``C`` ``(nh+m, nh+m)``; ``P`` ``(nh, nh+m)`` is
+    workspace. ``noise`` ``(n, n)`` is ``Σ_t`` (``(0, 0)``: none): it adds ``½ tr(V_{t+1} Σ_t)`` to the
+    constant of the Q-function, ``tr(V Σ)`` in the corner of ``H`` (2.5.8).
+    """
+    nh = M.shape[0]
+    n = nh - 1
+    _matmul(V, M, P)
+    for i in range(M.shape[1]):
+        for j in range(i, M.shape[1]):
+            acc = C[i, j]
+            for a in range(nh):
+                acc += M[a, i] * P[a, j]
+            H[i, j] = acc
+            H[j, i] = acc
+    if noise.shape[0] > 0:
+        tr = 0.0
+        for a in range(n):
+            for b in range(n):
+                tr += V[a, b] * noise[a, b]
+        H[n, n] += tr
+
+
+@_jit
+def second_order_term(V: FloatArray, M: FloatArray, F: FloatArray, grad: FloatArray,
+                      H: FloatArray) -> None:  # pragma: no cover - compiled
+    """DDP's second-order dynamics term (notes §2.5): ``H_[x,u] += Σ_i (V'_x)_i ∇²_{(x,u)} f_i``.
+
+    ``V'_x = V_{t+1}[:n] M̃[:, n]`` is the value gradient at the predicted next state, ``F`` ``(n, n+m, n+m)``
+    the dynamics' second derivatives, ``grad`` ``(n,)`` workspace.
+    """
+    nh = M.shape[0]
+    n = nh - 1
+    for a in range(n):
+        acc = 0.0
+        for b in range(nh):
+            acc += V[a, b] * M[b, n]
+        grad[a] = acc
+    nm = F.shape[1]
+    for p in range(nm):
+        ip = p if p < n else p + 1
+        for q in range(nm):
+            iq = q if q < n else q + 1
+            acc = 0.0
+            for a in range(n):
+                acc += grad[a] * F[a, p, q]
+            H[ip, iq] += acc
+
+
+@_jit
+def control_rows(H: FloatArray, M: FloatArray, mu: float, lam: float, Hg: FloatArray) -> None:  # pragma: no cover
+    """The control rows ``[Q_ux̃ | Q_uu]`` of ``H`` that the gain is computed from, regularised.
+
+    ``μ > 0`` adds ``μ BᵀN`` with ``N = M̃[:n]`` — the Q-function of ``V_{t+1} + μI`` (Tassa, Erez & Todorov
+    2012, their recommended variant: the value update keeps the unregularised ``H``); ``λ > 0`` adds ``λI``
+    to ``Q_uu`` (classic Levenberg–Marquardt). ``Hg`` is ``(m, nh+m)``.
+    """
+    nh = M.shape[0]
+    n = nh - 1
+    for r in range(Hg.shape[0]):
+        for j in range(M.shape[1]):
+            acc = H[nh + r, j]
+            if mu > 0.0:
+                reg = 0.0
+                for a in range(n):
+                    reg += M[a, nh + r] * M[a, j]
+                acc += mu * reg
+            if j == nh + r:
+                acc += lam
+            Hg[r, j] = acc
+
+
+@_jit
+def lqr_gain(Quu: FloatArray, Qux: FloatArray, L: FloatArray, K: FloatArray) -> bool:  # pragma: no cover
+    """The one gain formula: ``K̃_t = −Q_uu⁻¹ Q_ux̃`` (2.7.23)–(2.7.24), the minimiser of the Q-function.
+
+    ``Q_ux̃ = [Q_ux | q_u]`` ``(m, nh)`` gives ``K̃ = [K_t | k_t]`` at once. Cholesky ``Q_uu = L Lᵀ`` (``L``
+    ``(m, m)`` workspace) and two triangular solves; a division for ``m = 1``. False when ``Q_uu`` is not
+    positive definite (or not finite): the caller's signal to regularise or to report the failure.
+    """
+    m = Quu.shape[0]
+    if m == 1:
+        q = Quu[0, 0]
+        if not (q > 0.0 and q < math.inf):
+            return False
+        for j in range(Qux.shape[1]):
+            K[0, j] = -Qux[0, j] / q
+        return True
+    if not cholesky(Quu, 0.0, L):
+        return False
+    cholesky_solve(L, Qux, K)
+    for i in range(m):
+        for j in range(Qux.shape[1]):
+            K[i, j] = -K[i, j]
+    return True
+
+
+@_jit
+def policy(H: FloatArray, M: FloatArray, mu: float, lam: float, lo: float, hi: float, bounded: bool,
+           Hg: FloatArray, L: FloatArray, K: FloatArray) -> bool:  # pragma: no cover - compiled
+    """The minimising policy ``K̃_t`` of the (regularised, :func:`control_rows`) Q-function by :func:`lqr_gain`.
+
+    ``bounded`` (``m = 1`` only) is the box ``lo ≤ v_t ≤ hi`` of Tassa, Mansard & Todorov (2014): for a scalar
+    control the box QP is the clamp of the Newton point, with the feedback of a clamped control zeroed.
+    """
+    nh = M.shape[0]
+    control_rows(H, M, mu, lam, Hg)
+    if not lqr_gain(Hg[:, nh:], Hg[:, :nh], L, K):
+        return False
+    if bounded:
+        v = K[0, nh - 1]
+        if v <= lo or v >= hi:
+            for j in range(nh):
+                K[0, j] = 0.0
+            K[0, nh - 1] = lo if v <= lo else hi
+    return True
+
+
+@_jit
+def value_update(H: FloatArray, K: FloatArray, HZ: FloatArray, V: FloatArray) -> None:  # pragma: no cover
+    """``Ṽ_t = [I; K̃]ᵀ H̃_t [I; K̃]``, the value of the policy ``u = K̃_t x̃`` (2.7.15)–(2.7.17).
+
+    Valid for any ``K̃`` (policy evaluation as well as the minimiser). ``HZ`` ``(nh+m, nh)`` is workspace;
+    ``V`` is symmetric by construction (an asymmetric rounding error would be amplified by unstable dynamics).
+    """
+    m, nh = K.shape
+    for i in range(nh + m):
+        for j in range(nh):
+            acc = H[i, j]
+            for r in range(m):
+                acc += H[i, nh + r] * K[r, j]
+            HZ[i, j] = acc
+    for i in range(nh):
+        for j in range(i, nh):
+            a1 = HZ[i, j]
+            a2 = HZ[j, i]
+            for r in range(m):
+                a1 += K[r, i] * HZ[nh + r, j]
+                a2 += K[r, j] * HZ[nh + r, i]
+            val = 0.5 * (a1 + a2)
+            V[i, j] = val
+            V[j, i] = val
+
+
+@_jit
+def lqr_step(V_next: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, F: FloatArray,
+             second_order: bool, mode: int, gain: FloatArray, mu: float, lam: float, lo: float, hi: float,
+             bounded: bool, H: FloatArray, K: FloatArray, V: FloatArray, P: FloatArray, grad: FloatArray,
+             Hg: FloatArray, L: FloatArray, HZ: FloatArray) -> bool:  # pragma: no cover - compiled
+    """One step of the backward recursion: Q-function, policy, value — fills ``H``, ``K``, ``V``.
+
+    :func:`q_function` (+ :func:`second_order_term` when ``second_order``), then the policy — ``gain`` in
+    ``EVALUATE`` mode, else :func:`policy` (:func:`lqr_gain` of the regularised Q-function, clamped when
+    ``bounded``) — then :func:`value_update` from the unregularised ``H``. False when the control solve fails
+    (``H`` then holds that step's Q-function, ``V`` is untouched).
+    ``P, grad, Hg, L, HZ`` are workspaces of ``(nh, nh+m)``, ``(n,)``, ``(m, nh+m)``, ``(m, m)``, ``(nh+m, nh)``.
+    """
+    q_function(V_next, M, C, noise, P, H)
+    if second_order:
+        second_order_term(V_next, M, F, grad, H)
+    if mode == EVALUATE:
+        for r in range(K.shape[0]):
+            for j in range(K.shape[1]):
+                K[r, j] = gain[r, j]
+    elif not policy(H, M, mu, lam, lo, hi, bounded, Hg, L, K):
+        return False
+    value_update(H, K, HZ, V)
+    return True
+
+
+@_jit
+def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
+          gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
+          F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray,
+          Ht: FloatArray, fixed_point_rtol: float = 0.0) -> int:  # pragma: no cover - compiled
+    """The backward recursion ``t = T−1 .. 0`` over :func:`lqr_step`; fills ``Kt (T,m,nh)``, ``Vt (T+1,nh,nh)``,
+    ``Ht (T,nh+m,nh+m)``.
+
+    ``M``, ``C``, ``noise`` hold either one stage (time-invariant: reused at every ``t``) or ``T``
+    (``noise`` ``(0, n, n)``: none). ``gains (T, m, nh)`` are evaluated in ``EVALUATE`` mode. ``lo, hi
+    (T, m)`` bound the control change ``v_t`` when ``bounded`` (``m = 1`` only); ``F (T, n, n+m, n+m)`` are
+    the dynamics' second derivatives when ``second_order``. Returns the step whose control Hessian was not
+    positive definite (or not finite), else ``−1``; ``Ht[t]`` is then that step's Q-function.
+
+    ``fixed_point_rtol > 0`` (time-invariant problems only) stops once ``V, G`` reach their fixed point
+    (max-norm change ``<= rtol·max|V|`` — never a squared norm, which overflows past ~1e154 — checked every
+    8 steps, never on non-finite values) and fills the remaining steps in closed form: the same gains, ``W``
+    growing by a constant per step.
+    """
+    nh = M.shape[1]
+    n = nh - 1
+    m = M.shape[2] - nh
+    S = M.shape[0]
+    noisy = noise.shape[0] > 0
+    empty = np.zeros((0, 0))
+    for a in range(nh):
+        for b in range(nh):
+            Vt[T, a, b] = V_T[a, b]
+    P = np.empty((nh, nh + m))
+    grad = np.empty(n)
+    Hg = np.empty((m, nh + m))
+    L = np.empty((m, m))
+    HZ = np.empty((nh + m, nh))
+    for t in range(T - 1, -1, -1):
+        s = 0 if S == 1 else t
+        ok = lqr_step(Vt[t + 1], M[s], C[s], noise[s] if noisy else empty, F[t] if second_order else F[0],
+                      second_order, mode, gains[t] if mode == EVALUATE else gains[0], mu, lam,
+                      lo[t, 0] if bounded else 0.0, hi[t, 0] if bounded else 0.0, bounded,
+                      Ht[t], Kt[t], Vt[t], P, grad, Hg, L, HZ)
+        if not ok:
+            return t
+        if fixed_point_rtol > 0.0 and (t & 7) == 0 and t < T - 1:
+            dmax = 0.0
+            vmax = 0.0
+            for a in range(nh):
+                for b in range(nh):
+                    if a == n and b == n:
+                        continue
+                    d = abs(Vt[t, a, b] - Vt[t + 1, a, b])
+                    if not d <= dmax:  # NaN propagates into dmax
+                        dmax = d
+                    vmax = max(vmax, abs(Vt[t, a, b]))
+            if dmax <= fixed_point_rtol * vmax and dmax < math.inf:
+                dW = Vt[t, n, n] - Vt[t + 1, n, n]
+                for t2 in range(t):
+                    Kt[t2] = Kt[t]
+                    Ht[t2] = Ht[t]
+                    Vt[t2] = Vt[t]
+                    Vt[t2, n, n] = Vt[t, n, n] + dW * (t - t2)
+                return -1
+    return -1
+
+
+# --------------------------------------------------------------------------- the DARE (2.2.15), compiled
+@_jit
+def _lu_solve(Mm: FloatArray, Bm: FloatArray) -> bool:  # pragma: no cover - compiled
     """Solve ``Mm X = Bm`` in place (``Bm ← X``) by Gaussian elimination with partial pivoting."""
     n = Mm.shape[0]
     for c in range(n):
@@ -272,13 +393,9 @@ def _lu_solve(Mm: FloatArray, Bm: FloatArray) -> bool:  # pragma: no cover
             return False
         if p != c:
             for j in range(n):
-                tmp = Mm[c, j]
-                Mm[c, j] = Mm[p, j]
-                Mm[p, j] = tmp
+                Mm[c, j], Mm[p, j] = Mm[p, j], Mm[c, j]
             for j in range(Bm.shape[1]):
-                tmp = Bm[c, j]
-                Bm[c, j] = Bm[p, j]
-                Bm[p, j] = tmp
+                Bm[c, j], Bm[p, j] = Bm[p, j], Bm[c, j]
         for r in range(c + 1, n):
             f = Mm[r, c] / Mm[c, c]
             if f != 0.0:
@@ -308,149 +425,74 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
     ``check_positive_definite``), the joint ``[[Q, P], [Pᵀ, R]]`` likewise, removes the cross term, runs
     structure-preserving doubling (Chu, Fan, Lin & Wang 2004; as ``solvers._dare_doubling``), and accepts
     ``V`` only if the relative residual of (2.2.15) is ``<= aim`` and the closed loop is certified stable
-    (``‖A_cl^(2^j)‖_F < ½``). Returns the number of doublings, or ``0`` when anything fails — the caller
+    (``‖A_cl^(2^j)‖_F < ½``). The policy of ``V`` is :func:`lqr_gain` of ``Q_uu = R + BᵀVB``,
+    ``Q_ux = BᵀVA + Pᵀ`` (2.7.24). Returns the number of doublings, or ``0`` when anything fails — the caller
     then runs the general path, which decides, refines or names the problem.
     """
     n = A.shape[0]
-    k = B.shape[1]
-    top = 0.0
-    for i in range(n):
-        for j in range(n):
-            top = max(top, abs(Q0[i, j]))
-        for j in range(k):
-            top = max(top, abs(P0[i, j]))
-    for i in range(k):
-        for j in range(k):
-            top = max(top, abs(R0[i, j]))
+    m = B.shape[1]
+    top = max(_max_abs(Q0), _max_abs(P0), _max_abs(R0))
     if not (top > 0.0 and top < math.inf):
         return 0
     scale = 2.0 ** (-math.frexp(top)[1])
-    Q = np.empty((n, n))
-    R = np.empty((k, k))
-    P = np.empty((n, k))
-    for i in range(n):
-        for j in range(n):
-            Q[i, j] = scale * (0.5 * Q0[i, j] + 0.5 * Q0[j, i])
-        for j in range(k):
-            P[i, j] = scale * P0[i, j]
-    for i in range(k):
-        for j in range(k):
-            R[i, j] = scale * (0.5 * R0[i, j] + 0.5 * R0[j, i])
-    L = np.empty((n + k, n + k))
-    qmax = 0.0
-    for i in range(n):
-        for j in range(n):
-            qmax = max(qmax, abs(Q[i, j]))
-    rmax = 0.0
-    for i in range(k):
-        for j in range(k):
-            rmax = max(rmax, abs(R[i, j]))
-    if not _chol(Q, 1e-10 * qmax, L[:n, :n]) and qmax > 0.0:
+    Q = scale * (0.5 * Q0 + 0.5 * Q0.T)
+    R = scale * (0.5 * R0 + 0.5 * R0.T)
+    P = scale * P0
+    L = np.empty((n + m, n + m))
+    qmax = _max_abs(Q)
+    rmax = _max_abs(R)
+    if not cholesky(Q, 1e-10 * qmax, L[:n, :n]) and qmax > 0.0:
         return 0
-    if not _chol(R, -1e-12 * rmax, L[:k, :k]):
+    if not cholesky(R, -1e-12 * rmax, L[:m, :m]):
         return 0
-    has_p = False
-    for i in range(n):
-        for j in range(k):
-            if P[i, j] != 0.0:
-                has_p = True
-    if has_p:
-        J = np.empty((n + k, n + k))
-        jmax = max(qmax, rmax)
-        for i in range(n):
-            for j in range(n):
-                J[i, j] = Q[i, j]
-            for j in range(k):
-                J[i, n + j] = P[i, j]
-                J[n + j, i] = P[i, j]
-                jmax = max(jmax, abs(P[i, j]))
-        for i in range(k):
-            for j in range(k):
-                J[n + i, n + j] = R[i, j]
-        if not _chol(J, 1e-10 * jmax, L):
+    pmax = _max_abs(P)
+    if pmax > 0.0:
+        J = np.empty((n + m, n + m))
+        J[:n, :n] = Q
+        J[:n, n:] = P
+        J[n:, :n] = P.T
+        J[n:, n:] = R
+        if not cholesky(J, 1e-10 * max(qmax, rmax, pmax), L):
             return 0
     # remove the cross term: u = v − R⁻¹Pᵀx  (A, Q) → (A − BR⁻¹Pᵀ, Q − PR⁻¹Pᵀ), G = BR⁻¹Bᵀ
-    Lr = np.empty((k, k))
-    _chol(R, 0.0, Lr)
-    RiPt = np.empty((k, n))
-    RiBt = np.empty((k, n))
-    _chol_solve(Lr, np.ascontiguousarray(P.T), RiPt)
-    _chol_solve(Lr, np.ascontiguousarray(B.T), RiBt)
-    Ak = A.copy()
-    Hk = Q.copy()
-    Gk = np.zeros((n, n))
-    for i in range(n):
-        for j in range(n):
-            sa = 0.0
-            sh = 0.0
-            sg = 0.0
-            for r in range(k):
-                sa += B[i, r] * RiPt[r, j]
-                sh += P[i, r] * RiPt[r, j]
-                sg += B[i, r] * RiBt[r, j]
-            Ak[i, j] -= sa
-            Hk[i, j] -= sh
-            Gk[i, j] = sg
-    a0 = 0.0
-    for i in range(n):
-        for j in range(n):
-            a0 += Ak[i, j] * Ak[i, j]
-    threshold = tol * tol * max(a0, 1.0)
+    Lr = np.empty((m, m))
+    cholesky(R, 0.0, Lr)
+    RiPt = np.empty((m, n))
+    RiBt = np.empty((m, n))
+    cholesky_solve(Lr, np.ascontiguousarray(P.T), RiPt)
+    cholesky_solve(Lr, np.ascontiguousarray(B.T), RiBt)
+    T1 = np.empty((n, n))
+    _matmul(B, RiPt, T1)
+    Ak = A - T1
+    _matmul(P, RiPt, T1)
+    Hk = Q - T1
+    Gk = np.empty((n, n))
+    _matmul(B, RiBt, Gk)
+    threshold = tol * tol * max(_sum_squares(Ak), 1.0)
     Mm = np.empty((n, n))
     X = np.empty((n, 2 * n))
-    T1 = np.empty((n, n))
+    T2 = np.empty((n, n))
+    An = np.empty((n, n))
     iters = 0
     for it in range(1, max_iter + 1):
         # X = (I + G H)⁻¹ [A, G]
+        _matmul(Gk, Hk, Mm)
         for i in range(n):
-            for j in range(n):
-                acc = 1.0 if i == j else 0.0
-                for r in range(n):
-                    acc += Gk[i, r] * Hk[r, j]
-                Mm[i, j] = acc
-                X[i, j] = Ak[i, j]
-                X[i, n + j] = Gk[i, j]
+            Mm[i, i] += 1.0
+        X[:, :n] = Ak
+        X[:, n:] = Gk
         if not _lu_solve(Mm, X):
             return 0
         # H ← H + Aᵀ H X₁ ;  G ← G + A X₂ Aᵀ ;  A ← A X₁
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += Hk[i, r] * X[r, j]
-                T1[i, j] = acc
-        Hn = Hk.copy()
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += Ak[r, i] * T1[r, j]
-                Hn[i, j] += acc
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += Ak[i, r] * X[r, n + j]
-                T1[i, j] = acc
-        Gn = Gk.copy()
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += T1[i, r] * Ak[j, r]
-                Gn[i, j] += acc
-        An = np.empty((n, n))
-        aa = 0.0
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += Ak[i, r] * X[r, j]
-                An[i, j] = acc
-                aa += acc * acc
-        Ak = An
-        Hk = Hn
-        Gk = Gn
+        _matmul(Hk, X[:, :n], T1)
+        _matmul_tn(Ak, T1, T2)
+        Hk += T2
+        _matmul(Ak, X[:, n:], T1)
+        _matmul(T1, Ak.T, T2)
+        Gk += T2
+        _matmul(Ak, X[:, :n], An)
+        Ak, An = An, Ak
+        aa = _sum_squares(Ak)
         if aa <= threshold:
             iters = it
             break
@@ -462,69 +504,32 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
         for j in range(n):
             V[i, j] = 0.5 * (Hk[i, j] + Hk[j, i])
     # certify: relative residual of (2.2.15) and a stable closed loop
-    VB = np.empty((n, k))
-    for i in range(n):
-        for j in range(k):
-            acc = 0.0
-            for r in range(n):
-                acc += V[i, r] * B[r, j]
-            VB[i, j] = acc
-    Quu = R.copy()
-    S = np.empty((k, n))
-    for i in range(k):
-        for j in range(k):
-            acc = 0.0
-            for r in range(n):
-                acc += B[r, i] * VB[r, j]
-            Quu[i, j] += acc
-        for j in range(n):
-            acc = P[j, i]
-            for r in range(n):
-                acc += VB[r, i] * A[r, j]
-            S[i, j] = acc
-    if not _chol(Quu, 0.0, Lr):
+    VB = np.empty((n, m))
+    _matmul(V, B, VB)
+    Quu = np.empty((m, m))
+    _matmul_tn(B, VB, Quu)
+    Quu += R
+    S = np.empty((m, n))
+    _matmul_tn(VB, A, S)
+    S += P.T
+    K = np.empty((m, n))
+    if not lqr_gain(Quu, S, Lr, K):
         return 0
-    K = np.empty((k, n))
-    _chol_solve(Lr, S, K)
-    for i in range(k):
-        for j in range(n):
-            K[i, j] = -K[i, j]
-    vmax = 0.0
-    for i in range(n):
-        for j in range(n):
-            vmax = max(vmax, abs(V[i, j]))
+    vmax = _max_abs(V)
     if not (vmax > 0.0 and vmax < math.inf):
         return 0
     VA = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for r in range(n):
-                acc += V[i, r] * A[r, j]
-            VA[i, j] = acc
-    fn = 0.0
-    vn = 0.0
-    for i in range(n):
-        for j in range(n):
-            acc = Q[i, j] - V[i, j]
-            for r in range(n):
-                acc += A[r, i] * VA[r, j]
-            for r in range(k):  # − Kᵀ Quu K = + Sᵀ K
-                acc += S[r, i] * K[r, j]
-            fn += (acc / vmax) ** 2
-            vn += (V[i, j] / vmax) ** 2
-    if not math.sqrt(fn) <= aim * math.sqrt(vn):
+    _matmul(V, A, VA)
+    _matmul_tn(A, VA, T1)  # AᵀVA
+    _matmul_tn(S, K, T2)  # − Kᵀ Quu K = + Sᵀ K
+    F = (Q - V + T1 + T2) / vmax
+    if not math.sqrt(_sum_squares(F)) <= aim * math.sqrt(_sum_squares(V / vmax)):
         return 0
     Acl = A.copy()
-    for i in range(n):
-        for j in range(n):
-            for r in range(k):
-                Acl[i, j] += B[i, r] * K[r, j]
+    _matmul(B, K, T1)
+    Acl += T1
     for _ in range(40):
-        nrm = 0.0
-        for i in range(n):
-            for j in range(n):
-                nrm += Acl[i, j] * Acl[i, j]
+        nrm = _sum_squares(Acl)
         if nrm < 0.25:
             for i in range(n):
                 for j in range(n):
@@ -532,12 +537,6 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
             return iters
         if not nrm <= 1e200:
             return 0
-        Sq = np.empty((n, n))
-        for i in range(n):
-            for j in range(n):
-                acc = 0.0
-                for r in range(n):
-                    acc += Acl[i, r] * Acl[r, j]
-                Sq[i, j] = acc
-        Acl = Sq
+        _matmul(Acl, Acl, T1)
+        Acl, T1 = T1, Acl
     return 0

@@ -24,7 +24,7 @@ import math
 import os
 import warnings
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Literal
 
@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqr_gym import _lazy
+from lqr_gym import riccati_kernel as _rk
 from lqr_gym.errors import (
     ArgumentTypeError,
     ConvergenceError,
@@ -42,11 +43,8 @@ from lqr_gym.errors import (
     SolverError,
 )
 from lqr_gym.problems import LQProblem
-from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
-from lqr_gym.riccati_kernel import dare as _dare_compiled
 from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
 
-_dposv = _lazy.Lapack("dposv")
 _dgesv = _lazy.Lapack("dgesv")
 _dgges = _lazy.Lapack("dgges")
 _dgetrf = _lazy.Lapack("dgetrf")
@@ -291,24 +289,35 @@ def _compiled_engine(engine: Engine | None) -> bool:
 
 
 # --------------------------------------------------------------------------- the backward pass
-def lqr_gain(Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
-    """The minimiser ``K̃_t = −Q_uu⁻¹ Q_ux̃`` of the Q-function (2.7.23)–(2.7.24), the one gain formula.
+# The per-step math (Q-function, gain, value update) is written once, in lqr_gym.riccati_kernel, with explicit
+# loops that numba compiles; the functions below are its readable NumPy-facing entry points and the loop that
+# runs user hooks between its pieces. Under the "python" engine the same functions run as plain Python.
+_NO_NOISE = np.zeros((0, 0))
 
-    ``Q_ux̃ = [Q_ux | q_u]`` ``(k, n+1)`` gives ``K̃ = [K_t | k_t]`` at once. Cholesky (a division for
-    ``k = 1``); ``None`` when ``Q_uu`` is not positive definite (or not finite), the caller's signal to
+
+def _engine_scope(compiled: bool) -> AbstractContextManager[None]:
+    """Run the kernels compiled, or (``compiled=False``) as their plain Python functions (numba not imported)."""
+    return nullcontext() if compiled else _lazy.plain_python()
+
+
+def _f64(a: ArrayLike) -> FloatArray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def lqr_gain(Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
+    """The minimiser ``K̃_t = −Q_uu⁻¹ Q_ux̃`` of the Q-function (2.7.23)–(2.7.24), by the one gain formula
+    :func:`lqr_gym.riccati_kernel.lqr_gain`.
+
+    ``Q_ux̃ = [Q_ux | q_u]`` ``(m, n+1)`` gives ``K̃ = [K_t | k_t]`` at once. Cholesky (a division for
+    ``m = 1``); ``None`` when ``Q_uu`` is not positive definite (or not finite), the caller's signal to
     regularise or to report the failure.
     """
-    if Quu.shape[0] == 1:
-        q = float(Quu[0, 0])
-        if not 0.0 < q < math.inf:
-            return None
-        out: FloatArray = Qux * (-1.0 / q)
-        return out
-    _, sol, info = _dposv(Quu, Qux)
-    if info != 0:
-        return None
-    out = -sol
-    return out
+    Qux = _f64(Qux)
+    m = Qux.shape[0]
+    K = np.empty(Qux.shape)
+    with _engine_scope(_compiled_engine(None)):
+        ok = _rk.lqr_gain(_f64(Quu), Qux, np.empty((m, m)), K)
+    return K if ok else None
 
 
 def stationary_gain(A: FloatArray, B: FloatArray, R: FloatArray, P: FloatArray,
@@ -329,90 +338,86 @@ def stationary_gain(A: FloatArray, B: FloatArray, R: FloatArray, P: FloatArray,
     return K, Quu
 
 
-def q_function(S_next: FloatArray, M_half: FloatArray, M_t: FloatArray, C: FloatArray,
+def q_function(V_next: FloatArray, M: FloatArray, C: FloatArray,
                noise_cov: FloatArray | None = None) -> FloatArray:
     """Hessian ``H̃_t = C̃_t + M̃_tᵀ Ṽ_{t+1} M̃_t`` of the Q-function on ``[x̃; u]`` (2.7.18)–(2.7.22).
 
-    ``S_next = 2Ṽ_{t+1}`` and ``M_half = M̃_t/2`` (the ½ folded into one factor), ``M_t = M̃_tᵀ``. Process
-    noise adds ``½ tr(V_{t+1} Σ_t)`` to the constant (2.5.8, half form).
+    :func:`lqr_gym.riccati_kernel.q_function`. ``V_next`` ``(n+1, n+1)``, ``M`` ``(n+1, n+1+m)``, ``C``
+    ``(n+1+m, n+1+m)``. Process noise ``Σ_t`` adds ``½ tr(V_{t+1} Σ_t)`` to the constant (2.5.8, half form).
     """
-    H: FloatArray = M_t.dot(S_next.dot(M_half))
-    H += C
-    if noise_cov is not None:
-        n = noise_cov.shape[0]
-        H[n, n] += 0.5 * float(np.vdot(S_next[:n, :n], noise_cov))
+    H = np.empty(C.shape)
+    _rk.q_function(V_next, M, C, _NO_NOISE if noise_cov is None else noise_cov, np.empty(M.shape), H)
     return H
 
 
-def value_update(H: FloatArray, K: FloatArray, *, minimiser: bool = False) -> FloatArray:
-    """``S_t = 2Ṽ_t`` of the policy ``u = K̃_t x̃`` from the Q-function: (2.7.15)–(2.7.17).
+def value_update(H: FloatArray, K: FloatArray) -> FloatArray:
+    """``Ṽ_t = [I; K̃]ᵀ H̃_t [I; K̃]``, the value of the policy ``u = K̃_t x̃`` (2.7.15)–(2.7.17).
 
-    ``Ṽ = H_xx + K̃ᵀH_ux + H_xuK̃ + K̃ᵀH_uuK̃`` for any ``K̃``; when ``K̃`` is the exact minimiser
-    (:func:`lqr_gain`) the last two terms cancel, ``Ṽ = H_xx + H_uxᵀK̃``. Returned as ``Ṽ + Ṽᵀ``, symmetric by
-    construction: an asymmetric rounding error would be amplified by unstable dynamics.
+    :func:`lqr_gym.riccati_kernel.value_update`: valid for any ``K̃``, symmetric by construction.
     """
-    m = K.shape[1]
-    if minimiser:
-        V = H[:m, :m] + H[m:, :m].T.dot(K)
-    else:
-        HZ = H[:, :m] + H[:, m:].dot(K)  # H [I; K̃]
-        V = HZ[:m] + K.T.dot(HZ[m:])
-    out: FloatArray = V + V.T
-    return out
+    nh = K.shape[1]
+    V = np.empty((nh, nh))
+    _rk.value_update(H, _f64(K), np.empty((H.shape[0], nh)), V)
+    return V
 
 
 def lqr_step(
     t: int,
-    S_next: FloatArray,
-    M_half: FloatArray,
-    M_t: FloatArray,
+    V_next: FloatArray,
+    M: FloatArray,
     C: FloatArray,
     noise_cov: FloatArray | None = None,
     *,
     gain: FloatArray | None = None,
     control_solver: ControlSolver | None = None,
-    reg: FloatArray | None = None,
+    mu: float = 0.0,
+    control_reg: float = 0.0,
+    bounds: tuple[float, float] | None = None,
+    second_order: FloatArray | None = None,
     correction: HessianCorrection | None = None,
 ) -> tuple[FloatArray | None, FloatArray, FloatArray]:
-    """One step of the backward recursion: Q-function, policy, value — ``(K̃_t, S_t, H̃_t)``.
+    """One step of the backward recursion: Q-function, policy, value — ``(K̃_t, Ṽ_t, H̃_t)``.
 
-    ``S_next = 2Ṽ_{t+1}``; the policy is ``gain`` when given (policy evaluation), else the minimiser of the
-    Q-function by :func:`lqr_gain` or by the ``control_solver`` hook (box QP), computed from ``H̃ + reg``
-    (Levenberg–Marquardt ``V + μI``; the value uses the unregularised ``H̃``). ``correction`` adds DDP's
-    second-order dynamics term to the ``[x, u]`` block. ``K̃_t`` is ``None`` when the control solve fails
-    (then ``S_t`` is meaningless).
+    The readable form of :func:`lqr_gym.riccati_kernel.lqr_step`, calling the same pieces, with the Python
+    hooks between them:
+
+    1. :func:`q_function` ``H̃_t = C̃_t + M̃_tᵀṼ_{t+1}M̃_t`` (2.7.18)–(2.7.22), noise trace (2.5.8);
+       DDP's second-order term ``Σ_i (V'_x)_i ∇²f_i`` (notes §2.5) from ``second_order`` ``(n, n+m, n+m)``
+       (compiled) and/or the ``correction`` hook ``(t, V'_x) -> (n+m, n+m)``, added to the ``[x, u]`` block;
+    2. the policy: ``gain`` when given (policy evaluation), else the minimiser (2.7.23) of the Q-function
+       regularised by ``mu`` (``V_{t+1} + μI``) and ``control_reg`` (``Q_uu + λI``) — by the ``control_solver``
+       hook ``(t, Q_uu, Q_ux̃)`` when given (it applies its own ``λ``), else :func:`lqr_gain`, clamped to
+       ``bounds = (lo, hi)`` for ``m = 1``;
+    3. :func:`value_update` ``Ṽ_t = [I; K̃]ᵀH̃[I; K̃]`` (2.7.15)–(2.7.17), from the unregularised ``H̃``.
+
+    ``K̃_t`` is ``None`` when the control solve fails (then ``Ṽ_t`` is ``V_next``, meaningless).
     """
-    H = q_function(S_next, M_half, M_t, C, noise_cov)
-    n = M_half.shape[0] - 1
-    m = n + 1
+    H = q_function(V_next, M, C, noise_cov)
+    nh = M.shape[0]
+    n = nh - 1
+    if second_order is not None:
+        _rk.second_order_term(V_next, M, _f64(second_order), np.empty(n), H)
     if correction is not None:
-        grad_next = S_next[:n, :].dot(M_half[:, n])  # ∇J_{t+1} at the predicted next state
-        idx = np.r_[0:n, m : H.shape[0]]
+        grad_next = V_next[:n].dot(M[:, n])  # V'_x: the value gradient at the predicted next state
+        idx = np.r_[0:n, nh : H.shape[0]]
         H[np.ix_(idx, idx)] += correction(t, grad_next)
+    m = H.shape[0] - nh
+    K: FloatArray | None
     if gain is not None:
-        return gain, value_update(H, gain), H
-    Hg = H if reg is None else H + reg
-    if control_solver is None:
-        K = lqr_gain(Hg[m:, m:], Hg[m:, :m])
+        K = gain
+    elif control_solver is not None:
+        Hg = np.empty((m, nh + m))
+        _rk.control_rows(H, M, float(mu), 0.0, Hg)
+        K = control_solver(t, Hg[:, nh:], Hg[:, :nh])
     else:
-        K = control_solver(t, Hg[m:, m:], Hg[m:, :m])
+        K = np.empty((m, nh))
+        lo, hi = bounds if bounds is not None else (0.0, 0.0)
+        if not _rk.policy(H, M, float(mu), float(control_reg), float(lo), float(hi), bounds is not None,
+                          np.empty((m, nh + m)), np.empty((m, m)), K):
+            K = None
     if K is None:
-        return None, S_next, H
-    return K, value_update(H, K, minimiser=control_solver is None and reg is None), H
-
-
-def _at_fixed_point(S: FloatArray, S_next: FloatArray, rtol: float) -> bool:
-    """``max|S − S_next| <= rtol·max|S|`` over the ``V``, ``G`` entries of ``S = 2Ṽ`` (``W`` keeps growing).
-
-    Max-norms, never squared ones: a squared norm overflows once entries pass ~1e154 (then ``inf <= inf``
-    passed) and underflows below ~1e-154; a non-finite ``S`` is never a fixed point.
-    """
-    d = np.abs(S - S_next)
-    d[-1, -1] = 0.0
-    a = np.abs(S)
-    a[-1, -1] = 0.0
-    dmax = float(d.max())
-    return dmax <= rtol * float(a.max()) and dmax < math.inf
+        return None, V_next, H
+    return K, value_update(H, K), H
 
 
 @dataclass(frozen=True)
@@ -432,13 +437,13 @@ class ScaledValue:
         return float(np.ldexp(0.5 * float(np.vdot(self.mantissa[t], second_moment)), int(self.exponent[t])))
 
 
-def _renormalise(S: FloatArray) -> tuple[FloatArray, int]:
-    """``S = 2^e·S̃`` with ``max|S̃|`` in ``[½, 1)`` (exact: a power-of-two scaling)."""
-    top = float(np.abs(S).max())
+def _renormalise(V: FloatArray) -> tuple[FloatArray, int]:
+    """``V = 2^e·Ṽ`` with ``max|Ṽ|`` in ``[½, 1)`` (exact: a power-of-two scaling)."""
+    top = float(np.abs(V).max())
     if top == 0.0 or not math.isfinite(top):
-        return S, 0
+        return V, 0
     e = math.frexp(top)[1]
-    return np.ldexp(S, -e), e
+    return np.ldexp(V, -e), e
 
 
 def backward_pass(
@@ -470,16 +475,19 @@ def backward_pass(
 ) -> BackwardPass:
     """The general backward recursion (2.7.15)–(2.7.24), the only copy of it in lqr_gym.
 
-    A loop ``t = T-1 .. 0`` over :func:`lqr_step`: form the Q-function of ``c_t + E[J_{t+1}]`` (with the
-    trace term of 2.5.8), choose ``K̃_t = [K_t, k_t]`` and propagate ``Ṽ_t``. With ``gains`` given it
-    *evaluates* that linear-affine policy instead of optimising (the value update is the general
-    (2.7.15)–(2.7.17), valid for any ``K, k``); otherwise it minimises (2.7.23), by :func:`lqr_gain` or by
-    ``control_solver``.
+    A loop ``t = T-1 .. 0`` over the one step :func:`lqr_step` (:func:`lqr_gym.riccati_kernel.lqr_step`): form
+    the Q-function of ``c_t + E[J_{t+1}]`` (with the trace term of 2.5.8), choose ``K̃_t = [K_t, k_t]`` and
+    propagate ``Ṽ_t``. With ``gains`` given it *evaluates* that linear-affine policy instead of optimising (the
+    value update is the general (2.7.15)–(2.7.17), valid for any ``K, k``); otherwise it minimises (2.7.23), by
+    :func:`lqr_gain` or by ``control_solver``.
+
+    Without Python hooks the loop is :func:`lqr_gym.riccati_kernel.sweep`; with them it is the Python loop
+    over :func:`lqr_step`, whose pieces are the same kernels.
 
     Parameters
     ----------
     A, B, c
-        ``(T, n, n)``, ``(T, n, k)``, ``(T, n)`` dynamics (2.3.5).
+        ``(T, n, n)``, ``(T, n, m)``, ``(T, n)`` dynamics (2.3.5).
     Q, P, R, gx, gu, const
         Half-form stage cost stacks (appendix).
     noise_cov
@@ -487,7 +495,7 @@ def backward_pass(
     Qf, gf, constf
         Half-form terminal cost.
     gains
-        Optional ``(T, k, n+1)`` stacked ``[K_t, k_t]`` to evaluate.
+        Optional ``(T, m, n+1)`` stacked ``[K_t, k_t]`` to evaluate.
     mu
         Levenberg–Marquardt regularisation of Tassa, Erez & Todorov (2012): the gains are computed from
         ``V_{t+1} + μI`` (so ``Quu + μBᵀB``, ``Qux + μBᵀA``); the value update uses the unregularised terms.
@@ -495,175 +503,101 @@ def backward_pass(
         ``(t, Quu, Qux̃) -> K̃_t`` or ``None`` on failure; e.g. the box-QP of Tassa, Mansard & Todorov (2014).
         The default is the unconstrained minimiser :func:`lqr_gain` (failure when ``Quu`` is not PD).
     hessian_correction
-        DDP's second-order dynamics term, added to the ``[x, u]`` block of the Q-function Hessian.
+        DDP's second-order dynamics term as a Python hook, added to the ``[x, u]`` block of the Q-function.
     lower, upper
-        ``(T, k)`` box on the control ``u_t`` of the recursion (iLQR: the change ``v_t = u_t − ū_t``): the
-        minimisation is the box QP of Tassa, Mansard & Todorov (2014), :func:`lqr_gym.boxqp.box_qp`
-        (for ``k = 1`` the clamp of the Newton point), with the feedback of a clamped control zeroed.
+        ``(T, m)`` box on the control ``u_t`` of the recursion (iLQR: the change ``v_t = u_t − ū_t``): the
+        minimisation is the box QP of Tassa, Mansard & Todorov (2014) — for ``m = 1`` the clamp of the Newton
+        point (compiled), else :func:`lqr_gym.boxqp.box_qp` — with the feedback of a clamped control zeroed.
     control_reg
         ``λ ≥ 0`` added to the diagonal of ``Q_uu`` for the control solve (the ``Q_uu + λI`` variant of
         Levenberg–Marquardt).
     second_order
-        ``(T, n, n+k, n+k)`` second derivatives ``∇²_{(x,u)} f_i`` of the dynamics (DDP, notes §2.5): adds
+        ``(T, n, n+m, n+m)`` second derivatives ``∇²_{(x,u)} f_i`` of the dynamics (DDP, notes §2.5): adds
         ``Σ_i (V'_x)_i ∇²f_i`` to the ``[x, u]`` block (``V'_x`` the value gradient at the predicted state).
     time_invariant
-        Promise that every stage quantity is constant in ``t``. With no gains, hooks or ``mu``, the
-        recursion stops once ``V, G`` reach their fixed point (relative change ``<= fixed_point_rtol``)
+        Promise that every stage quantity is constant in ``t``. With no gains, hooks, regularisation or box,
+        the recursion stops once ``V, G`` reach their fixed point (relative change ``<= fixed_point_rtol``)
         and fills the remaining steps in closed form (``W`` then grows by a constant per step).
     engine
-        ``"compiled"``: :func:`lqr_gym.riccati_kernel.sweep` (numba), for every call without user hooks (and
-        without the box QP of ``k > 1``); ``"python"``: the loop over :func:`lqr_step`; ``None`` (default):
-        ``$LQR_GYM_KERNELS`` if set, else :func:`default_engine` (``"compiled"`` unless changed). Calls with
-        hooks always run in Python.
+        ``"compiled"``: the kernels of :mod:`lqr_gym.riccati_kernel` run compiled (numba); ``"python"``: the
+        same kernels as plain Python (numba is not imported; kernels already compiled stay compiled);
+        ``None`` (default): ``$LQR_GYM_KERNELS`` if set, else :func:`default_engine` (``"compiled"`` unless
+        changed).
 
     Returns
     -------
     BackwardPass
-        Homogeneous stacks; ``failed_at`` set (and the remaining entries zero) if a control solve failed;
+        Homogeneous stacks; ``failed_at`` set (and the entries up to it zero) if a control solve failed;
         ``overflow_at`` set if a value left the float64 range. A policy *evaluation* that overflows is
         recomputed in block floating point (:class:`ScaledValue`): its values come back as ``±inf`` where
         they are beyond 1.8e308, never ``NaN``.
     """
     T, n, _ = A.shape
-    k = B.shape[2]
-    m = n + 1
-    compilable = control_solver is None and hessian_correction is None and (lower is None or k == 1)
-    if compilable and _compiled_engine(engine):
+    m = B.shape[2]
+    nh = n + 1
+    compiled = _compiled_engine(engine)
+    if control_solver is None and hessian_correction is None and (lower is None or m == 1):
         shortcut = (time_invariant and gains is None and not mu > 0.0 and lower is None and not control_reg > 0.0
                     and second_order is None)
         return _compiled_backward_pass(A, B, c, Q, P, R, gx, gu, const, noise_cov, Qf, gf, constf, gains, mu,
                                        time_invariant, lower, upper, control_reg, second_order,
-                                       fixed_point_rtol if shortcut else 0.0)
-    if control_solver is None and (lower is not None or control_reg > 0.0) and gains is None:
-        from lqr_gym.boxqp import control_solver as box_control_solver
+                                       fixed_point_rtol if shortcut else 0.0, compiled=compiled)
+    bounds: list[tuple[float, float] | None] = [None] * T
+    if control_solver is None and lower is not None and gains is None:
+        if m == 1:
+            assert upper is not None
+            bounds = list(zip(lower[:, 0].tolist(), upper[:, 0].tolist(), strict=True))
+        else:
+            from lqr_gym.boxqp import control_solver as box_control_solver
 
-        control_solver = box_control_solver(lower, upper, reg=control_reg)
-    if hessian_correction is None and second_order is not None:
-        hessian_correction = _second_order_hook(second_order)
-    # A time-invariant problem is packed once and the same matrices are reused at every t; Python lists of
-    # small contiguous arrays are much cheaper to index than slices of a stack.
-    steps = 1 if time_invariant else T
-    reps = T if time_invariant else 1
-    M = _homogeneous_dynamics(A[:steps], B[:steps], c[:steps])
-    C = _homogeneous_cost(Q[:steps], P[:steps], R[:steps], gx[:steps], gu[:steps], const[:steps])
-    Ml = list(0.5 * M) * reps
-    Mtl = list(np.ascontiguousarray(np.swapaxes(M, 1, 2))) * reps
-    Cl = list(C) * reps
-    noisy = noise_cov is not None and bool(np.any(noise_cov[:steps]))
-    Nl: list[FloatArray | None] = list(noise_cov[:steps]) * reps if noisy else [None] * T  # type: ignore[index]
-    regl: list[FloatArray | None] = [None] * T
-    if mu > 0.0:
-        N = M[:, :n, :]
-        regl = list(mu * np.einsum("tia,tib->tab", N, N)) * reps
-    gl: list[FloatArray | None] = [None] * T if gains is None else list(gains)
-    plain = gains is None and control_solver is None and hessian_correction is None and not mu > 0.0
-    shortcut = plain and time_invariant
-    S = 2.0 * _terminal_value(Qf, gf, constf)
-    Ss: list[FloatArray] = [S] * (T + 1)
-    Ks: list[FloatArray] = [np.zeros((k, m))] * T
-    Hs: list[FloatArray] = [np.zeros((m + k, m + k))] * T
+            control_solver = box_control_solver(lower, upper, reg=control_reg)
+    M, C, N = _pack(A, B, c, Q, P, R, gx, gu, const, noise_cov, time_invariant)
+    s = [0] * T if time_invariant else list(range(T))
+    V_T = _terminal_value(Qf, gf, constf)
+    Vt = np.zeros((T + 1, nh, nh))
+    Vt[T] = V_T
+    Kt = np.zeros((T, m, nh))
+    Ht = np.zeros((T, nh + m, nh + m))
     failed_at: int | None = None
-    converged_at: int | None = None
-    overflow_at: int | None = None
-    for t in range(T - 1, -1, -1):
-        K, S, H = lqr_step(t, S, Ml[t], Mtl[t], Cl[t], Nl[t], gain=gl[t], control_solver=control_solver,
-                           reg=regl[t], correction=hessian_correction)
-        if K is None:
-            failed_at = t
-            with np.errstate(invalid="ignore"):
-                if not np.isfinite(H).all():  # an overflow, not an indefinite Quu
-                    overflow_at = t
-            break
-        Ss[t], Ks[t], Hs[t] = S, K, H
-        if shortcut and (t & 7) == 0 and t < T - 1 and _at_fixed_point(S, Ss[t + 1], fixed_point_rtol):
-            converged_at = t
-            break
-    stop = failed_at if failed_at is not None else converged_at
-    lo = 0 if stop is None else stop + 1
-    Vt = np.zeros((T + 1, m, m))
-    Kt = np.zeros((T, k, m))
-    Hst = np.zeros((T, m + k, m + k))
-    Vt[lo:] = Ss[lo:]
-    if lo < T:
-        Kt[lo:] = Ks[lo:]
-        Hst[lo:] = Hs[lo:]
-    if converged_at is not None:
-        # V and G are at their fixed point: K̃ is constant and W grows by a constant per step.
-        t0 = converged_at
-        Kt[:lo] = Ks[t0]
-        Hst[:lo] = Hs[t0]
-        Vt[:lo] = Ss[t0]
-        dW2 = Ss[t0][n, n] - Ss[t0 + 1][n, n]
-        Vt[:lo, n, n] = Ss[t0][n, n] + dW2 * (t0 - np.arange(lo))
-    Vt *= 0.5  # the loop carried S = 2Ṽ
-    scaled: ScaledValue | None = None
-    with np.errstate(over="ignore", invalid="ignore"):
-        finite = bool(np.isfinite(Vt[lo:]).all())
-    if not finite and failed_at is None:
-        bad = np.flatnonzero(~np.isfinite(Vt).all(axis=(1, 2)))
-        overflow_at = int(bad.max())
-        if gains is not None and control_solver is None and hessian_correction is None:
-            scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
-            Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
-            overflow_at = None
-    dJ1, dJ2 = expected_change(Kt[:, :, n], Hst, m)
-    Quu = np.ascontiguousarray(Hst[:, m:, m:])
-    return BackwardPass(Kt=Kt, Vt=Vt, Quu=Quu, dJ1=dJ1, dJ2=dJ2, failed_at=failed_at, overflow_at=overflow_at,
-                        scaled=scaled)
+    with _engine_scope(compiled):
+        for t in range(T - 1, -1, -1):
+            K, V, H = lqr_step(t, Vt[t + 1], M[s[t]], C[s[t]], None if N is None else N[s[t]],
+                               gain=None if gains is None else gains[t], control_solver=control_solver, mu=mu,
+                               control_reg=control_reg, bounds=bounds[t],
+                               second_order=None if second_order is None else second_order[t],
+                               correction=hessian_correction)
+            Ht[t] = H
+            if K is None:
+                failed_at = t
+                break
+            Kt[t], Vt[t] = K, V
+    hooks = control_solver is not None or hessian_correction is not None
+    return _finish(Kt, Vt, Ht, failed_at, None if hooks else gains, M, C, N, V_T, s, compiled)
 
 
-def expected_change(ku: FloatArray, H: FloatArray, m: int) -> tuple[float, float]:
-    """``ΔJ₁ = Σ_t k_tᵀ q_u,t`` and ``ΔJ₂ = Σ_t k_tᵀ Q_uu,t k_t`` (Tassa, Erez & Todorov 2012)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        dJ1 = float(np.sum(ku * H[:, m:, m - 1]))
-        dJ2 = float(np.sum(ku * np.matmul(H[:, m:, m:], ku[:, :, None])[:, :, 0]))
-    return dJ1, dJ2
-
-
-def _second_order_hook(F: FloatArray) -> HessianCorrection:
-    """``(t, V'_x) ↦ Σ_i (V'_x)_i F[t, i]`` — the DDP term of notes §2.5 as a backward-pass hook."""
-    T, n, mk, _ = F.shape
-    Fl = list(F.reshape(T, n, mk * mk))
-
-    def correction(t: int, grad_next: FloatArray) -> FloatArray:
-        out: FloatArray = grad_next.dot(Fl[t]).reshape(mk, mk)
-        return out
-
-    return correction
-
-
-def _compiled_backward_pass(
-    A: FloatArray, B: FloatArray, c: FloatArray, Q: FloatArray, P: FloatArray, R: FloatArray, gx: FloatArray,
-    gu: FloatArray, const: FloatArray, noise_cov: FloatArray | None, Qf: FloatArray, gf: FloatArray,
-    constf: float, gains: FloatArray | None, mu: float, time_invariant: bool, lower: FloatArray | None,
-    upper: FloatArray | None, control_reg: float, second_order: FloatArray | None, fixed_point_rtol: float = 0.0,
-) -> BackwardPass:
-    """:func:`backward_pass` by the compiled :func:`lqr_gym.riccati_kernel.sweep` (same recursion)."""
-    T, n, _ = A.shape
-    k = B.shape[2]
-    m = n + 1
-    steps = 1 if time_invariant else T
+def _pack(A: FloatArray, B: FloatArray, c: FloatArray, Q: FloatArray, P: FloatArray, R: FloatArray,
+          gx: FloatArray, gu: FloatArray, const: FloatArray, noise_cov: FloatArray | None,
+          time_invariant: bool) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """``M̃ (S, n+1, n+1+m)``, ``C̃ (S, n+1+m, n+1+m)``, ``Σ (S, n, n)`` or ``None``: one stage (``S = 1``) when
+    ``time_invariant``, else ``S = T`` (2.3.6)–(2.3.7)."""
+    steps = 1 if time_invariant else A.shape[0]
     M = _homogeneous_dynamics(A[:steps], B[:steps], c[:steps])
     C = _homogeneous_cost(Q[:steps], P[:steps], R[:steps], gx[:steps], gu[:steps], const[:steps])
     noisy = noise_cov is not None and bool(np.any(noise_cov[:steps]))
-    N = np.array(noise_cov[:steps], dtype=np.float64) if noisy else np.zeros((0, n, n))  # type: ignore[index]
-    bounded = lower is not None and upper is not None
-    lo = np.ascontiguousarray(lower, dtype=np.float64) if bounded else np.zeros((1, 1))
-    hi = np.ascontiguousarray(upper, dtype=np.float64) if bounded else np.zeros((1, 1))
-    G = np.zeros((1, 1, 1)) if gains is None else np.ascontiguousarray(gains, dtype=np.float64)
-    F = np.zeros((1, 1, 1, 1)) if second_order is None else np.ascontiguousarray(second_order, dtype=np.float64)
-    Kt = np.zeros((T, k, m))
-    Vt = np.zeros((T + 1, m, m))
-    Ht = np.zeros((T, m + k, m + k))
-    with np.errstate(all="ignore"):
-        bad = sweep(M, C, N, _terminal_value(Qf, gf, constf), T, MINIMISE if gains is None else EVALUATE, G,
-                    float(mu), float(control_reg), lo, hi, bounded, F, second_order is not None, Kt, Vt, Ht,
-                    float(fixed_point_rtol))
-    failed_at = None if bad < 0 else int(bad)
+    N = np.array(noise_cov[:steps], dtype=np.float64) if noisy else None  # type: ignore[index]
+    return M, C, N
+
+
+def _finish(Kt: FloatArray, Vt: FloatArray, Ht: FloatArray, failed_at: int | None, gains: FloatArray | None,
+            M: FloatArray, C: FloatArray, N: FloatArray | None, V_T: FloatArray, s: list[int],
+            compiled: bool) -> BackwardPass:
+    """The :class:`BackwardPass` of a finished loop: failure and overflow reported, an overflowing policy
+    evaluation (``gains``) redone in block floating point, the expected change of cost."""
+    nh = Vt.shape[1]
     overflow_at: int | None = None
     scaled: ScaledValue | None = None
     if failed_at is not None:
-        if not np.isfinite(Ht[failed_at]).all():
+        if not np.isfinite(Ht[failed_at]).all():  # an overflow, not an indefinite Quu
             overflow_at = failed_at
         Kt[: failed_at + 1] = 0.0
         Vt[: failed_at + 1] = 0.0
@@ -671,47 +605,81 @@ def _compiled_backward_pass(
     elif not np.isfinite(Vt).all():
         overflow_at = int(np.flatnonzero(~np.isfinite(Vt).all(axis=(1, 2))).max())
         if gains is not None:  # a policy evaluation: exact values in block floating point, never NaN
-            Ml = list(0.5 * M) * (T if time_invariant else 1)
-            Mtl = list(np.ascontiguousarray(np.swapaxes(M, 1, 2))) * (T if time_invariant else 1)
-            Cl = list(C) * (T if time_invariant else 1)
-            Nl: list[FloatArray | None] = list(N) * (T if time_invariant else 1) if noisy else [None] * T
-            scaled = _evaluate_scaled(Ml, Mtl, Cl, Nl, gains, 2.0 * _terminal_value(Qf, gf, constf))
+            with _engine_scope(compiled):
+                scaled = _evaluate_scaled(M, C, N, s, gains, V_T)
             Vt = np.ldexp(scaled.mantissa, scaled.exponent[:, None, None])
             overflow_at = None
-    dJ1, dJ2 = expected_change(Kt[:, :, n], Ht, m)
-    return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, m:, m:]), dJ1=dJ1, dJ2=dJ2,
+    dJ1, dJ2 = expected_change(Kt[:, :, nh - 1], Ht, nh)
+    return BackwardPass(Kt=Kt, Vt=Vt, Quu=np.ascontiguousarray(Ht[:, nh:, nh:]), dJ1=dJ1, dJ2=dJ2,
                         failed_at=failed_at, overflow_at=overflow_at, scaled=scaled)
 
 
-def _evaluate_scaled(Ml: list[FloatArray], Mtl: list[FloatArray], Cl: list[FloatArray],
-                     Nl: list[FloatArray | None], gains: FloatArray, S_T: FloatArray) -> ScaledValue:
+def expected_change(ku: FloatArray, H: FloatArray, nh: int) -> tuple[float, float]:
+    """``ΔJ₁ = Σ_t k_tᵀ q_u,t`` and ``ΔJ₂ = Σ_t k_tᵀ Q_uu,t k_t`` (Tassa, Erez & Todorov 2012); ``nh = n + 1``."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        dJ1 = float(np.sum(ku * H[:, nh:, nh - 1]))
+        dJ2 = float(np.sum(ku * np.matmul(H[:, nh:, nh:], ku[:, :, None])[:, :, 0]))
+    return dJ1, dJ2
+
+
+def _compiled_backward_pass(
+    A: FloatArray, B: FloatArray, c: FloatArray, Q: FloatArray, P: FloatArray, R: FloatArray, gx: FloatArray,
+    gu: FloatArray, const: FloatArray, noise_cov: FloatArray | None, Qf: FloatArray, gf: FloatArray,
+    constf: float, gains: FloatArray | None, mu: float, time_invariant: bool, lower: FloatArray | None,
+    upper: FloatArray | None, control_reg: float, second_order: FloatArray | None, fixed_point_rtol: float = 0.0,
+    *, compiled: bool = True,
+) -> BackwardPass:
+    """:func:`backward_pass` without Python hooks: the loop :func:`lqr_gym.riccati_kernel.sweep`, compiled or
+    (``compiled=False``) as plain Python."""
+    T, n, _ = A.shape
+    m = B.shape[2]
+    nh = n + 1
+    M, C, N = _pack(A, B, c, Q, P, R, gx, gu, const, noise_cov, time_invariant)
+    bounded = lower is not None and upper is not None
+    lo = _f64(lower) if lower is not None and bounded else np.zeros((1, 1))
+    hi = _f64(upper) if upper is not None and bounded else np.zeros((1, 1))
+    G = np.zeros((1, m, nh)) if gains is None else _f64(gains)
+    F = np.zeros((1, n, n + m, n + m)) if second_order is None else _f64(second_order)
+    Kt = np.zeros((T, m, nh))
+    Vt = np.zeros((T + 1, nh, nh))
+    Ht = np.zeros((T, nh + m, nh + m))
+    V_T = _terminal_value(Qf, gf, constf)
+    with np.errstate(all="ignore"), _engine_scope(compiled):
+        bad = _rk.sweep(M, C, np.zeros((0, n, n)) if N is None else N, V_T, T,
+                        _rk.MINIMISE if gains is None else _rk.EVALUATE, G, float(mu), float(control_reg), lo, hi,
+                        bounded, F, second_order is not None, Kt, Vt, Ht, float(fixed_point_rtol))
+    s = [0] * T if time_invariant else list(range(T))
+    return _finish(Kt, Vt, Ht, None if bad < 0 else int(bad), gains, M, C, N, V_T, s, compiled)
+
+
+def _evaluate_scaled(M: FloatArray, C: FloatArray, N: FloatArray | None, s: list[int], gains: FloatArray,
+                     V_T: FloatArray) -> ScaledValue:
     """Policy evaluation by :func:`lqr_step` in block floating point, for values beyond float64.
 
-    The value is carried as ``S_t = 2^{e}·S̃_t`` with ``S̃_t`` renormalised after every step (exact powers of
+    The value is carried as ``Ṽ_t = 2^{e}·V̂_t`` with ``V̂_t`` renormalised after every step (exact powers of
     two), so the recursion is the same as in :func:`backward_pass` with the stage cost scaled by ``2^{-e}``.
 
     Raises
     ------
     NumericalOverflowError
-        When even one step with ``max|S̃| < 1`` overflows: the dynamics entries themselves are too large.
+        When even one step with ``max|V̂| < 1`` overflows: the dynamics entries themselves are too large.
     """
-    T = len(Ml)
-    S, e = _renormalise(S_T)
-    mant = np.empty((T + 1, *S.shape))
+    T = len(s)
+    V, e = _renormalise(V_T)
+    mant = np.empty((T + 1, *V.shape))
     expo = np.empty(T + 1, dtype=np.int64)
-    mant[T], expo[T] = S, e
+    mant[T], expo[T] = V, e
     for t in range(T - 1, -1, -1):
-        C = np.ldexp(Cl[t], -e)
-        _, S, _ = lqr_step(t, S, Ml[t], Mtl[t], C, Nl[t], gain=gains[t])
-        if not np.isfinite(S).all():
+        _, V, _ = lqr_step(t, V, M[s[t]], np.ldexp(C[s[t]], -e), None if N is None else N[s[t]], gain=gains[t])
+        if not np.isfinite(V).all():
             raise NumericalOverflowError(
                 f"policy evaluation: one Riccati step overflows float64 at t={t} even with a normalised "
                 "value: the entries of A, B, c or K are too large; rescale the state or the control"
             )
-        S, de = _renormalise(S)
+        V, de = _renormalise(V)
         e += de
-        mant[t], expo[t] = S, e
-    return ScaledValue(mantissa=0.5 * mant, exponent=expo)
+        mant[t], expo[t] = V, e
+    return ScaledValue(mantissa=mant, exponent=expo)
 
 
 _NineArrays = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
@@ -1241,7 +1209,7 @@ def solve_dare(
             P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
             if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
                 V_fast = np.empty((n, n))
-                it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
+                it_fast = _rk.dare(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
                 if it_fast > 0 and np.isfinite(V_fast).all():
                     return V_fast, int(it_fast)
     return _solve_dare_general(A_arr, B_arr, Q, R, P, method, tol, max_iter)
