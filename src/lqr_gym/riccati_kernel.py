@@ -60,7 +60,11 @@ MINIMISE = 0
 EVALUATE = 1
 """Mode of :func:`sweep` / :func:`lqr_step`: evaluate the given gains."""
 
-_jit = njit(cache=True, nogil=True)
+_jit = njit(cache=True, nogil=True, inline="always", _nrt=False)
+"""The small kernels: inlined into their callers by numba (a call between compiled functions costs as much as a
+step's arithmetic for small n), and free of reference counting (they allocate nothing; inlined into
+:func:`_sweep_loop`, which allocates nothing either, their array arguments cost no atomic increments — with
+them, a pendulum step took twice as long)."""
 
 
 # --------------------------------------------------------------------------- linear algebra of small matrices
@@ -122,6 +126,14 @@ def _matmul_tn(A: FloatArray, B: FloatArray, out: FloatArray) -> None:  # pragma
 
 
 @_jit
+def _store(A: FloatArray, out: FloatArray, t: int) -> None:  # pragma: no cover - compiled
+    """``out[t] = A`` (explicit loops: cheaper than a slice assignment for small matrices)."""
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            out[t, i, j] = A[i, j]
+
+
+@_jit
 def _max_abs(A: FloatArray) -> float:  # pragma: no cover - compiled
     top = 0.0
     for i in range(A.shape[0]):
@@ -140,76 +152,86 @@ def _sum_squares(A: FloatArray) -> float:  # pragma: no cover - compiled
 
 
 # --------------------------------------------------------------------------- one step of the backward pass
+# The stage matrices are passed as stacks with the stage index ``s`` (``M[s]`` is ``M̃_t``), not as per-step
+# views: creating a view costs reference counting at every step, a large share of a step for small n.
 @_jit
-def q_function(V: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, P: FloatArray,
+def q_function(V: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, s: int, P: FloatArray,
                H: FloatArray) -> None:  # pragma: no cover - compiled
     """``H = C̃_t + M̃_tᵀ Ṽ_{t+1} M̃_t``, the Q-function's Hessian on ``[x̃; u]`` (2.7.18)–(2.7.22).
 
-    ``V`` ``(nh, nh)`` is ``Ṽ_{t+1}``, ``M`` ``(nh, nh+m)``, ``C`` ``(nh+m, nh+m)``; ``P`` ``(nh, nh+m)`` is
-    workspace. ``noise`` ``(n, n)`` is ``Σ_t`` (``(0, 0)``: none): it adds ``½ tr(V_{t+1} Σ_t)`` to the
-    constant of the Q-function, ``tr(V Σ)`` in the corner of ``H`` (2.5.8).
+    ``V`` ``(nh, nh)`` is ``Ṽ_{t+1}``; ``M[s]`` ``(nh, nh+m)`` and ``C[s]`` ``(nh+m, nh+m)`` are the stage's
+    dynamics and cost; ``P`` ``(nh, nh+m)`` is workspace. ``noise[s]`` ``(n, n)`` is ``Σ_t`` (an empty
+    stack: none): it adds ``½ tr(V_{t+1} Σ_t)`` to the constant of the Q-function, ``tr(V Σ)`` in the corner
+    of ``H`` (2.5.8).
     """
-    nh = M.shape[0]
+    nh = M.shape[1]
+    nm = M.shape[2]
     n = nh - 1
-    _matmul(V, M, P)
-    for i in range(M.shape[1]):
-        for j in range(i, M.shape[1]):
-            acc = C[i, j]
+    for a in range(nh):  # P = Ṽ M̃
+        for j in range(nm):
+            acc = 0.0
+            for b in range(nh):
+                acc += V[a, b] * M[s, b, j]
+            P[a, j] = acc
+    for i in range(nm):  # H = C̃ + M̃ᵀ P, symmetric
+        for j in range(i, nm):
+            acc = C[s, i, j]
             for a in range(nh):
-                acc += M[a, i] * P[a, j]
+                acc += M[s, a, i] * P[a, j]
             H[i, j] = acc
             H[j, i] = acc
     if noise.shape[0] > 0:
         tr = 0.0
         for a in range(n):
             for b in range(n):
-                tr += V[a, b] * noise[a, b]
+                tr += V[a, b] * noise[s, a, b]
         H[n, n] += tr
 
 
 @_jit
-def second_order_term(V: FloatArray, M: FloatArray, F: FloatArray, grad: FloatArray,
+def second_order_term(V: FloatArray, M: FloatArray, s: int, F: FloatArray, t: int, grad: FloatArray,
                       H: FloatArray) -> None:  # pragma: no cover - compiled
     """DDP's second-order dynamics term (notes §2.5): ``H_[x,u] += Σ_i (V'_x)_i ∇²_{(x,u)} f_i``.
 
-    ``V'_x = V_{t+1}[:n] M̃[:, n]`` is the value gradient at the predicted next state, ``F`` ``(n, n+m, n+m)``
-    the dynamics' second derivatives, ``grad`` ``(n,)`` workspace.
+    ``V'_x = V_{t+1}[:n] M̃[:, n]`` is the value gradient at the predicted next state, ``F[t]``
+    ``(n, n+m, n+m)`` the dynamics' second derivatives, ``grad`` ``(n,)`` workspace.
     """
-    nh = M.shape[0]
+    nh = M.shape[1]
     n = nh - 1
     for a in range(n):
         acc = 0.0
         for b in range(nh):
-            acc += V[a, b] * M[b, n]
+            acc += V[a, b] * M[s, b, n]
         grad[a] = acc
-    nm = F.shape[1]
+    nm = F.shape[2]
     for p in range(nm):
         ip = p if p < n else p + 1
         for q in range(nm):
             iq = q if q < n else q + 1
             acc = 0.0
             for a in range(n):
-                acc += grad[a] * F[a, p, q]
+                acc += grad[a] * F[t, a, p, q]
             H[ip, iq] += acc
 
 
 @_jit
-def control_rows(H: FloatArray, M: FloatArray, mu: float, lam: float, Hg: FloatArray) -> None:  # pragma: no cover
-    """The control rows ``[Q_ux̃ | Q_uu]`` of ``H`` that the gain is computed from, regularised.
+def control_rows(H: FloatArray, M: FloatArray, s: int, mu: float, lam: float,
+                 Hg: FloatArray) -> None:  # pragma: no cover - compiled
+    """The control rows ``Hg = [Q_ux̃ | Q_uu]`` ``(m, nh+m)`` of ``H`` that the gain is computed from, regularised.
 
     ``μ > 0`` adds ``μ BᵀN`` with ``N = M̃[:n]`` — the Q-function of ``V_{t+1} + μI`` (Tassa, Erez & Todorov
     2012, their recommended variant: the value update keeps the unregularised ``H``); ``λ > 0`` adds ``λI``
-    to ``Q_uu`` (classic Levenberg–Marquardt). ``Hg`` is ``(m, nh+m)``.
+    to ``Q_uu`` (classic Levenberg–Marquardt).
     """
-    nh = M.shape[0]
+    nh = M.shape[1]
     n = nh - 1
     for r in range(Hg.shape[0]):
-        for j in range(M.shape[1]):
+        for j in range(M.shape[2]):
             acc = H[nh + r, j]
             if mu > 0.0:
                 reg = 0.0
                 for a in range(n):
-                    reg += M[a, nh + r] * M[a, j]
+                    reg += M[s, a, nh + r] * M[s, a, j]
                 acc += mu * reg
             if j == nh + r:
                 acc += lam
@@ -217,41 +239,43 @@ def control_rows(H: FloatArray, M: FloatArray, mu: float, lam: float, Hg: FloatA
 
 
 @_jit
-def lqr_gain(Quu: FloatArray, Qux: FloatArray, L: FloatArray, K: FloatArray) -> bool:  # pragma: no cover
+def lqr_gain(Hg: FloatArray, L: FloatArray, K: FloatArray) -> bool:  # pragma: no cover - compiled
     """The one gain formula: ``K̃_t = −Q_uu⁻¹ Q_ux̃`` (2.7.23)–(2.7.24), the minimiser of the Q-function.
 
-    ``Q_ux̃ = [Q_ux | q_u]`` ``(m, nh)`` gives ``K̃ = [K_t | k_t]`` at once. Cholesky ``Q_uu = L Lᵀ`` (``L``
-    ``(m, m)`` workspace) and two triangular solves; a division for ``m = 1``. False when ``Q_uu`` is not
-    positive definite (or not finite): the caller's signal to regularise or to report the failure.
+    ``Hg = [Q_ux̃ | Q_uu]`` ``(m, nh+m)`` with ``Q_ux̃ = [Q_ux | q_u]``, so ``K̃ = [K_t | k_t]`` ``(m, nh)`` comes
+    at once. Cholesky ``Q_uu = L Lᵀ`` (``L`` ``(m, m)`` workspace) and two triangular solves; a division for
+    ``m = 1``. False when ``Q_uu`` is not positive definite (or not finite): the caller's signal to
+    regularise or to report the failure.
     """
-    m = Quu.shape[0]
+    m = Hg.shape[0]
+    nh = Hg.shape[1] - m
     if m == 1:
-        q = Quu[0, 0]
+        q = Hg[0, nh]
         if not (q > 0.0 and q < math.inf):
             return False
-        for j in range(Qux.shape[1]):
-            K[0, j] = -Qux[0, j] / q
+        for j in range(nh):
+            K[0, j] = -Hg[0, j] / q
         return True
-    if not cholesky(Quu, 0.0, L):
+    if not cholesky(Hg[:, nh:], 0.0, L):
         return False
-    cholesky_solve(L, Qux, K)
+    cholesky_solve(L, Hg[:, :nh], K)
     for i in range(m):
-        for j in range(Qux.shape[1]):
+        for j in range(nh):
             K[i, j] = -K[i, j]
     return True
 
 
 @_jit
-def policy(H: FloatArray, M: FloatArray, mu: float, lam: float, lo: float, hi: float, bounded: bool,
+def policy(H: FloatArray, M: FloatArray, s: int, mu: float, lam: float, lo: float, hi: float, bounded: bool,
            Hg: FloatArray, L: FloatArray, K: FloatArray) -> bool:  # pragma: no cover - compiled
-    """The minimising policy ``K̃_t`` of the (regularised, :func:`control_rows`) Q-function by :func:`lqr_gain`.
+    """The minimising policy ``K̃_t``: :func:`lqr_gain` of the regularised Q-function (:func:`control_rows`).
 
     ``bounded`` (``m = 1`` only) is the box ``lo ≤ v_t ≤ hi`` of Tassa, Mansard & Todorov (2014): for a scalar
     control the box QP is the clamp of the Newton point, with the feedback of a clamped control zeroed.
     """
-    nh = M.shape[0]
-    control_rows(H, M, mu, lam, Hg)
-    if not lqr_gain(Hg[:, nh:], Hg[:, :nh], L, K):
+    nh = M.shape[1]
+    control_rows(H, M, s, mu, lam, Hg)
+    if not lqr_gain(Hg, L, K):
         return False
     if bounded:
         v = K[0, nh - 1]
@@ -270,13 +294,13 @@ def value_update(H: FloatArray, K: FloatArray, HZ: FloatArray, V: FloatArray) ->
     ``V`` is symmetric by construction (an asymmetric rounding error would be amplified by unstable dynamics).
     """
     m, nh = K.shape
-    for i in range(nh + m):
+    for i in range(nh + m):  # HZ = H [I; K̃]
         for j in range(nh):
             acc = H[i, j]
             for r in range(m):
                 acc += H[i, nh + r] * K[r, j]
             HZ[i, j] = acc
-    for i in range(nh):
+    for i in range(nh):  # V = [I; K̃]ᵀ HZ, symmetrised
         for j in range(i, nh):
             a1 = HZ[i, j]
             a2 = HZ[j, i]
@@ -289,32 +313,80 @@ def value_update(H: FloatArray, K: FloatArray, HZ: FloatArray, V: FloatArray) ->
 
 
 @_jit
-def lqr_step(V_next: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, F: FloatArray,
-             second_order: bool, mode: int, gain: FloatArray, mu: float, lam: float, lo: float, hi: float,
+def lqr_step(V_next: FloatArray, M: FloatArray, C: FloatArray, noise: FloatArray, s: int, t: int, F: FloatArray,
+             second_order: bool, mode: int, gains: FloatArray, mu: float, lam: float, lo: float, hi: float,
              bounded: bool, H: FloatArray, K: FloatArray, V: FloatArray, P: FloatArray, grad: FloatArray,
              Hg: FloatArray, L: FloatArray, HZ: FloatArray) -> bool:  # pragma: no cover - compiled
-    """One step of the backward recursion: Q-function, policy, value — fills ``H``, ``K``, ``V``.
+    """One step of the backward recursion at time ``t`` (stage ``s`` of the stacks): fills ``H``, ``K``, ``V``.
 
-    :func:`q_function` (+ :func:`second_order_term` when ``second_order``), then the policy — ``gain`` in
-    ``EVALUATE`` mode, else :func:`policy` (:func:`lqr_gain` of the regularised Q-function, clamped when
-    ``bounded``) — then :func:`value_update` from the unregularised ``H``. False when the control solve fails
-    (``H`` then holds that step's Q-function, ``V`` is untouched).
-    ``P, grad, Hg, L, HZ`` are workspaces of ``(nh, nh+m)``, ``(n,)``, ``(m, nh+m)``, ``(m, m)``, ``(nh+m, nh)``.
+    :func:`q_function` (+ :func:`second_order_term` of ``F[t]`` when ``second_order``), then the policy —
+    ``gains[t]`` in ``EVALUATE`` mode, else :func:`policy` (:func:`lqr_gain` of the regularised Q-function,
+    clamped to ``[lo, hi]`` when ``bounded``) — then :func:`value_update` from the unregularised ``H``. False
+    when the control solve fails (``H`` then holds that step's Q-function, ``V`` is untouched). ``V`` may be
+    ``V_next`` (updated in place). ``P, grad, Hg, L, HZ`` are workspaces of ``(nh, nh+m)``, ``(n,)``,
+    ``(m, nh+m)``, ``(m, m)``, ``(nh+m, nh)``.
     """
-    q_function(V_next, M, C, noise, P, H)
+    q_function(V_next, M, C, noise, s, P, H)
     if second_order:
-        second_order_term(V_next, M, F, grad, H)
+        second_order_term(V_next, M, s, F, t, grad, H)
     if mode == EVALUATE:
         for r in range(K.shape[0]):
             for j in range(K.shape[1]):
-                K[r, j] = gain[r, j]
-    elif not policy(H, M, mu, lam, lo, hi, bounded, Hg, L, K):
+                K[r, j] = gains[t, r, j]
+    elif not policy(H, M, s, mu, lam, lo, hi, bounded, Hg, L, K):
         return False
     value_update(H, K, HZ, V)
     return True
 
 
-@_jit
+@njit(cache=True, nogil=True, _nrt=False)
+def _sweep_loop(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
+                gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
+                F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray, Ht: FloatArray,
+                fixed_point_rtol: float, V: FloatArray, H: FloatArray, K: FloatArray, P: FloatArray,
+                grad: FloatArray, Hg: FloatArray, L: FloatArray, HZ: FloatArray) -> int:  # pragma: no cover
+    """The loop of :func:`sweep` over :func:`lqr_step`, on the workspaces :func:`sweep` allocated."""
+    nh = M.shape[1]
+    n = nh - 1
+    S = M.shape[0]
+    for a in range(nh):
+        for b in range(nh):
+            V[a, b] = V_T[a, b]
+            Vt[T, a, b] = V_T[a, b]
+    for t in range(T - 1, -1, -1):
+        ok = lqr_step(V, M, C, noise, 0 if S == 1 else t, t, F, second_order, mode, gains, mu, lam,
+                      lo[t, 0] if bounded else 0.0, hi[t, 0] if bounded else 0.0, bounded,
+                      H, K, V, P, grad, Hg, L, HZ)
+        _store(H, Ht, t)
+        if not ok:
+            return t
+        _store(K, Kt, t)
+        _store(V, Vt, t)
+        if fixed_point_rtol > 0.0 and (t & 7) == 0 and t < T - 1:
+            dmax = 0.0
+            vmax = 0.0
+            for a in range(nh):
+                for b in range(nh):
+                    if a == n and b == n:
+                        continue
+                    d = abs(V[a, b] - Vt[t + 1, a, b])
+                    if not d <= dmax:  # NaN propagates into dmax
+                        dmax = d
+                    vmax = max(vmax, abs(V[a, b]))
+            if dmax <= fixed_point_rtol * vmax and dmax < math.inf:
+                dW = V[n, n] - Vt[t + 1, n, n]
+                for t2 in range(t):
+                    _store(K, Kt, t2)
+                    _store(H, Ht, t2)
+                    _store(V, Vt, t2)
+                    Vt[t2, n, n] = V[n, n] + dW * (t - t2)
+                return -1
+    return -1
+
+
+
+
+@njit(cache=True, nogil=True)
 def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: int, mode: int,
           gains: FloatArray, mu: float, lam: float, lo: FloatArray, hi: FloatArray, bounded: bool,
           F: FloatArray, second_order: bool, Kt: FloatArray, Vt: FloatArray,
@@ -336,45 +408,17 @@ def sweep(M: FloatArray, C: FloatArray, noise: FloatArray, V_T: FloatArray, T: i
     nh = M.shape[1]
     n = nh - 1
     m = M.shape[2] - nh
-    S = M.shape[0]
-    noisy = noise.shape[0] > 0
-    empty = np.zeros((0, 0))
-    for a in range(nh):
-        for b in range(nh):
-            Vt[T, a, b] = V_T[a, b]
+    # the step works on buffers of its own (no aliasing with the output stacks: faster code)
+    V = np.empty((nh, nh))
+    H = np.empty((nh + m, nh + m))
+    K = np.empty((m, nh))
     P = np.empty((nh, nh + m))
     grad = np.empty(n)
     Hg = np.empty((m, nh + m))
     L = np.empty((m, m))
     HZ = np.empty((nh + m, nh))
-    for t in range(T - 1, -1, -1):
-        s = 0 if S == 1 else t
-        ok = lqr_step(Vt[t + 1], M[s], C[s], noise[s] if noisy else empty, F[t] if second_order else F[0],
-                      second_order, mode, gains[t] if mode == EVALUATE else gains[0], mu, lam,
-                      lo[t, 0] if bounded else 0.0, hi[t, 0] if bounded else 0.0, bounded,
-                      Ht[t], Kt[t], Vt[t], P, grad, Hg, L, HZ)
-        if not ok:
-            return t
-        if fixed_point_rtol > 0.0 and (t & 7) == 0 and t < T - 1:
-            dmax = 0.0
-            vmax = 0.0
-            for a in range(nh):
-                for b in range(nh):
-                    if a == n and b == n:
-                        continue
-                    d = abs(Vt[t, a, b] - Vt[t + 1, a, b])
-                    if not d <= dmax:  # NaN propagates into dmax
-                        dmax = d
-                    vmax = max(vmax, abs(Vt[t, a, b]))
-            if dmax <= fixed_point_rtol * vmax and dmax < math.inf:
-                dW = Vt[t, n, n] - Vt[t + 1, n, n]
-                for t2 in range(t):
-                    Kt[t2] = Kt[t]
-                    Ht[t2] = Ht[t]
-                    Vt[t2] = Vt[t]
-                    Vt[t2, n, n] = Vt[t, n, n] + dW * (t - t2)
-                return -1
-    return -1
+    return _sweep_loop(M, C, noise, V_T, T, mode, gains, mu, lam, lo, hi, bounded, F, second_order, Kt, Vt, Ht,
+                       fixed_point_rtol, V, H, K, P, grad, Hg, L, HZ)
 
 
 # --------------------------------------------------------------------------- the DARE (2.2.15), compiled
@@ -513,7 +557,10 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
     _matmul_tn(VB, A, S)
     S += P.T
     K = np.empty((m, n))
-    if not lqr_gain(Quu, S, Lr, K):
+    Hg = np.empty((m, n + m))  # [Q_ux | Q_uu]
+    Hg[:, :n] = S
+    Hg[:, n:] = Quu
+    if not lqr_gain(Hg, Lr, K):
         return 0
     vmax = _max_abs(V)
     if not (vmax > 0.0 and vmax < math.inf):

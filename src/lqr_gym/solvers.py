@@ -292,7 +292,7 @@ def _compiled_engine(engine: Engine | None) -> bool:
 # The per-step math (Q-function, gain, value update) is written once, in lqr_gym.riccati_kernel, with explicit
 # loops that numba compiles; the functions below are its readable NumPy-facing entry points and the loop that
 # runs user hooks between its pieces. Under the "python" engine the same functions run as plain Python.
-_NO_NOISE = np.zeros((0, 0))
+_NO_NOISE = np.zeros((0, 0, 0))
 
 
 def _engine_scope(compiled: bool) -> AbstractContextManager[None]:
@@ -312,11 +312,10 @@ def lqr_gain(Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
     ``m = 1``); ``None`` when ``Q_uu`` is not positive definite (or not finite), the caller's signal to
     regularise or to report the failure.
     """
-    Qux = _f64(Qux)
-    m = Qux.shape[0]
-    K = np.empty(Qux.shape)
+    m, nh = np.shape(Qux)
+    K = np.empty((m, nh))
     with _engine_scope(_compiled_engine(None)):
-        ok = _rk.lqr_gain(_f64(Quu), Qux, np.empty((m, m)), K)
+        ok = _rk.lqr_gain(np.hstack((Qux, Quu)).astype(np.float64), np.empty((m, m)), K)
     return K if ok else None
 
 
@@ -346,7 +345,8 @@ def q_function(V_next: FloatArray, M: FloatArray, C: FloatArray,
     ``(n+1+m, n+1+m)``. Process noise ``Σ_t`` adds ``½ tr(V_{t+1} Σ_t)`` to the constant (2.5.8, half form).
     """
     H = np.empty(C.shape)
-    _rk.q_function(V_next, M, C, _NO_NOISE if noise_cov is None else noise_cov, np.empty(M.shape), H)
+    noise = _NO_NOISE if noise_cov is None else _f64(noise_cov)[None]
+    _rk.q_function(_f64(V_next), _f64(M)[None], _f64(C)[None], noise, 0, np.empty(M.shape), H)
     return H
 
 
@@ -395,8 +395,9 @@ def lqr_step(
     H = q_function(V_next, M, C, noise_cov)
     nh = M.shape[0]
     n = nh - 1
+    Ms = _f64(M)[None]  # the kernels take stacks and a stage index
     if second_order is not None:
-        _rk.second_order_term(V_next, M, _f64(second_order), np.empty(n), H)
+        _rk.second_order_term(_f64(V_next), Ms, 0, _f64(second_order)[None], 0, np.empty(n), H)
     if correction is not None:
         grad_next = V_next[:n].dot(M[:, n])  # V'_x: the value gradient at the predicted next state
         idx = np.r_[0:n, nh : H.shape[0]]
@@ -407,12 +408,12 @@ def lqr_step(
         K = gain
     elif control_solver is not None:
         Hg = np.empty((m, nh + m))
-        _rk.control_rows(H, M, float(mu), 0.0, Hg)
+        _rk.control_rows(H, Ms, 0, float(mu), 0.0, Hg)
         K = control_solver(t, Hg[:, nh:], Hg[:, :nh])
     else:
         K = np.empty((m, nh))
         lo, hi = bounds if bounds is not None else (0.0, 0.0)
-        if not _rk.policy(H, M, float(mu), float(control_reg), float(lo), float(hi), bounds is not None,
+        if not _rk.policy(H, Ms, 0, float(mu), float(control_reg), float(lo), float(hi), bounds is not None,
                           np.empty((m, nh + m)), np.empty((m, m)), K):
             K = None
     if K is None:
