@@ -105,23 +105,12 @@ def cholesky_solve(L: FloatArray, Bm: FloatArray, X: FloatArray) -> None:  # pra
 
 @_jit
 def _matmul(A: FloatArray, B: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
-    """``out = A B``."""
+    """``out = A B`` (``A.T`` for ``AᵀB``: a transposed view)."""
     for i in range(A.shape[0]):
         for j in range(B.shape[1]):
             acc = 0.0
             for r in range(A.shape[1]):
                 acc += A[i, r] * B[r, j]
-            out[i, j] = acc
-
-
-@_jit
-def _matmul_tn(A: FloatArray, B: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
-    """``out = Aᵀ B``."""
-    for i in range(A.shape[1]):
-        for j in range(B.shape[1]):
-            acc = 0.0
-            for r in range(A.shape[0]):
-                acc += A[r, i] * B[r, j]
             out[i, j] = acc
 
 
@@ -529,7 +518,7 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
             return 0
         # H ← H + Aᵀ H X₁ ;  G ← G + A X₂ Aᵀ ;  A ← A X₁
         _matmul(Hk, X[:, :n], T1)
-        _matmul_tn(Ak, T1, T2)
+        _matmul(Ak.T, T1, T2)
         Hk += T2
         _matmul(Ak, X[:, n:], T1)
         _matmul(T1, Ak.T, T2)
@@ -551,10 +540,10 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
     VB = np.empty((n, m))
     _matmul(V, B, VB)
     Quu = np.empty((m, m))
-    _matmul_tn(B, VB, Quu)
+    _matmul(B.T, VB, Quu)
     Quu += R
     S = np.empty((m, n))
-    _matmul_tn(VB, A, S)
+    _matmul(VB.T, A, S)
     S += P.T
     K = np.empty((m, n))
     Hg = np.empty((m, n + m))  # [Q_ux | Q_uu]
@@ -567,8 +556,8 @@ def dare(A: FloatArray, B: FloatArray, Q0: FloatArray, R0: FloatArray, P0: Float
         return 0
     VA = np.empty((n, n))
     _matmul(V, A, VA)
-    _matmul_tn(A, VA, T1)  # AᵀVA
-    _matmul_tn(S, K, T2)  # − Kᵀ Quu K = + Sᵀ K
+    _matmul(A.T, VA, T1)  # AᵀVA
+    _matmul(S.T, K, T2)  # − Kᵀ Quu K = + Sᵀ K
     F = (Q - V + T1 + T2) / vmax
     if not math.sqrt(_sum_squares(F)) <= aim * math.sqrt(_sum_squares(V / vmax)):
         return 0

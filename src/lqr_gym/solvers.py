@@ -1058,19 +1058,30 @@ def _dare_doubling(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P
 
 def _dare_value_iteration(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, P: FloatArray,
                           tol: float, max_iter: int) -> tuple[FloatArray, int]:
-    """Apply (2.2.14) from ``V = Q`` until the relative change is below ``tol`` (2.2.15)."""
-    V = Q.copy()
+    """Apply (2.2.14) from ``V = Q`` until the relative change is below ``tol`` (2.2.15).
+
+    Each iteration is one :func:`lqr_step` of the time-invariant problem (no affine terms): the Riccati step
+    (2.2.14) is the backward pass's step (2.7.15)–(2.7.24) on the homogeneous packing.
+    """
+    n, m = B.shape
+    M = _homogeneous_dynamics(A[None], B[None], np.zeros((1, n)))[0]
+    C = _homogeneous_cost(Q[None], P[None], R[None], np.zeros((1, n)), np.zeros((1, m)), np.zeros(1))[0]
+    Vh = np.zeros((n + 1, n + 1))
+    Vh[:n, :n] = Q
+    V = Q
     delta = np.inf
-    for it in range(1, max_iter + 1):
-        K, Quu = stationary_gain(A, B, R, P, V)
-        V_next = Q + A.T @ V @ A - K.T @ Quu @ K  # (2.2.14): Sᵀ Quu⁻¹ S = Kᵀ Quu K
-        V_next = 0.5 * (V_next + V_next.T)
-        delta = np.abs(V_next - V).max()
-        V = V_next
-        if not np.isfinite(delta):
-            break
-        if delta <= tol * max(np.abs(V).max(), 1e-300):
-            return V, it
+    with _engine_scope(_compiled_engine(None)):
+        for it in range(1, max_iter + 1):
+            K, Vh_next, _ = lqr_step(0, Vh, M, C)
+            if K is None:
+                raise SolverError("R + BᵀVB is not positive definite: V is not a PSD value matrix")
+            V_next = Vh_next[:n, :n]
+            delta = np.abs(V_next - V).max()
+            V, Vh = V_next, Vh_next
+            if not np.isfinite(delta):
+                break
+            if delta <= tol * max(np.abs(V).max(), 1e-300):
+                return np.ascontiguousarray(V), it
     raise ConvergenceError(
         f"value iteration did not reach the DARE fixed point (2.2.15) in max_iter={max_iter} iterations "
         f"(last relative change {delta / max(np.abs(V).max(), 1e-300):.3g} > tol={tol:g})"
