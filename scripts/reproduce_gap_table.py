@@ -37,6 +37,7 @@ import numpy as np
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.rl.compare import CompareConfig, ResultStore, atomic_write_text, plan_units, run_compare, validate_config
 from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, summarize, write_outputs
+from lqr_gym.rl.units import check_unit_result
 
 ALGOS = ["ppo", "sac", "td3", "a2c", "ars"]
 #: Tasks in priority order, grouped (tables are refreshed after each group), with their number of seeds.
@@ -164,8 +165,8 @@ def write_tables(done: list[tuple[str, int]], args: argparse.Namespace, wall: fl
         cfg = _config([(task, n)], args)
         resolved, out = validate_config(cfg)
         units += plan_units(cfg, resolved, out)
-    store = ResultStore(Path(args.out))
-    results = {u.key: r for u in units if (r := store.load(u)) is not None}
+    store = ResultStore(Path(args.out), check=check_unit_result)
+    results = {u.key: r for u in units if (r := store.load(u.unit_path, u.config_hash)) is not None}
     summary = summarize(units, results)
     cfg_all = _config(done, args)
     write_outputs(Path(args.out), cfg_all, summary, units, results, failed=failed, wall_time=wall)
