@@ -37,16 +37,16 @@ class Cost(ABC):
     ----------
     n
         State dimension.
-    k
+    m
         Control dimension.
     """
 
     n: int
-    k: int
+    m: int
 
     @abstractmethod
     def stage(self, x: ArrayLike, u: ArrayLike, t: ArrayLike = 0) -> FloatArray:
-        """Stage cost ``c_t(x, u)``, vectorised over leading dimensions of ``x (..., n)``, ``u (..., k)``
+        """Stage cost ``c_t(x, u)``, vectorised over leading dimensions of ``x (..., n)``, ``u (..., m)``
         (and of ``t``, an int or int array broadcasting against them). Returns an array of shape ``(...)``."""
 
     @abstractmethod
@@ -64,12 +64,12 @@ class Cost(ABC):
         X
             States ``(T, n)`` (``x_0 .. x_{T-1}``, *not* including ``x_T``).
         U
-            Controls ``(T, k)``.
+            Controls ``(T, m)``.
 
         Returns
         -------
         lx, lu, lxx, lux, luu
-            ``(T, n)``, ``(T, k)``, ``(T, n, n)``, ``(T, k, n)``, ``(T, k, k)``.
+            ``(T, n)``, ``(T, m)``, ``(T, n, n)``, ``(T, m, n)``, ``(T, m, m)``.
         """
 
     @abstractmethod
@@ -77,11 +77,11 @@ class Cost(ABC):
         """Gradient ``(n,)`` and Hessian ``(n, n)`` of ``c_T`` at ``x (n,)``."""
 
     def total(self, X: ArrayLike, U: ArrayLike) -> float:
-        """Total cost ``Σ_{t<T} c_t(X[t], U[t]) + c_T(X[T])`` of a trajectory ``X (T+1, n)``, ``U (T, k)``."""
+        """Total cost ``Σ_{t<T} c_t(X[t], U[t]) + c_T(X[T])`` of a trajectory ``X (T+1, n)``, ``U (T, m)``."""
         Xa = np.asarray(X, dtype=np.float64)
         Ua = np.asarray(U, dtype=np.float64)
         if Xa.ndim != 2 or Ua.ndim != 2 or Xa.shape[0] != Ua.shape[0] + 1:
-            raise InvalidArgumentError("X, U", f"expected (T+1, n) and (T, k), got {Xa.shape}, {Ua.shape}")
+            raise InvalidArgumentError("X, U", f"expected (T+1, n) and (T, m), got {Xa.shape}, {Ua.shape}")
         T = Ua.shape[0]
         return float(np.sum(self.stage(Xa[:-1], Ua, np.arange(T))) + self.terminal(Xa[-1]))
 
@@ -116,7 +116,7 @@ class QuadraticCost(Cost):
         notes §2.1: e.g. not caring where the cart is). A non-symmetric ``Q`` is replaced by its symmetric
         part, which gives the same cost.
     R
-        Control weight ``(k, k)`` (or diagonal, or a scalar when ``k = 1``), positive definite.
+        Control weight ``(m, m)`` (or diagonal, or a scalar when ``m = 1``), positive definite.
     Qf
         Terminal weight ``(n, n)``, PSD; ``None`` means zero.
     x_goal
@@ -149,7 +149,7 @@ class QuadraticCost(Cost):
         if any(i >= n for i in idx) or len(set(idx)) != len(idx):
             raise InvalidArgumentError("wrap", f"expected distinct indices in [0, {n}), got {idx}")
         self.n = n
-        self.k = Ra.shape[0]
+        self.m = Ra.shape[0]
         self.Q, self.R, self.Qf, self.x_goal, self.wrap = Qa, Ra, Qfa, goal, idx
         for arr in (self.Q, self.R, self.Qf, self.x_goal):
             arr.flags.writeable = False
@@ -167,10 +167,10 @@ class QuadraticCost(Cost):
 
     def _u(self, u: ArrayLike) -> FloatArray:
         ua = np.asarray(u, dtype=np.float64)
-        if ua.ndim == 0 and self.k == 1:
+        if ua.ndim == 0 and self.m == 1:
             ua = ua.reshape(1)
-        if ua.ndim == 0 or ua.shape[-1] != self.k:
-            raise InvalidArgumentError("u", f"expected shape (..., {self.k}), got {ua.shape}")
+        if ua.ndim == 0 or ua.shape[-1] != self.m:
+            raise InvalidArgumentError("u", f"expected shape (..., {self.m}), got {ua.shape}")
         return ua
 
     def stage(self, x: ArrayLike, u: ArrayLike, t: ArrayLike = 0) -> FloatArray:
@@ -195,14 +195,14 @@ class QuadraticCost(Cost):
         Ua = self._u(U)
         if d.ndim != 2 or Ua.ndim != 2 or d.shape[0] != Ua.shape[0]:
             raise InvalidArgumentError(
-                "X, U", f"expected (T, {self.n}) and (T, {self.k}), got {np.shape(X)} and {np.shape(U)}"
+                "X, U", f"expected (T, {self.n}) and (T, {self.m}), got {np.shape(X)} and {np.shape(U)}"
             )
         T = d.shape[0]
         lx = 2.0 * d @ self.Q
         lu = 2.0 * Ua @ self.R
         lxx = np.broadcast_to(2.0 * self.Q, (T, self.n, self.n)).copy()
-        lux = np.zeros((T, self.k, self.n))
-        luu = np.broadcast_to(2.0 * self.R, (T, self.k, self.k)).copy()
+        lux = np.zeros((T, self.m, self.n))
+        luu = np.broadcast_to(2.0 * self.R, (T, self.m, self.m)).copy()
         return lx, lu, lxx, lux, luu
 
     def terminal_derivatives(self, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -235,7 +235,7 @@ class LQCost(Cost):
         if not isinstance(problem, LQProblem):
             raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
         self.problem = problem
-        self.n, self.k = problem.n, problem.k
+        self.n, self.m = problem.n, problem.m
         self.t0 = as_int("t0", t0, minimum=0)
         if self.t0 >= problem.horizon:
             raise InvalidArgumentError("t0", f"must be < horizon T={problem.horizon}, got {self.t0}")
@@ -270,9 +270,9 @@ class LQCost(Cost):
         Xa = np.asarray(X, dtype=np.float64)
         Ua = np.asarray(U, dtype=np.float64)
         T = Xa.shape[0]
-        if Xa.ndim != 2 or Ua.shape != (T, self.k) or Xa.shape[1] != self.n or self.t0 + T > p.horizon:
+        if Xa.ndim != 2 or Ua.shape != (T, self.m) or Xa.shape[1] != self.n or self.t0 + T > p.horizon:
             raise InvalidArgumentError(
-                "X, U", f"expected (T, {self.n}) and (T, {self.k}) with t0 + T <= {p.horizon}, got "
+                "X, U", f"expected (T, {self.n}) and (T, {self.m}) with t0 + T <= {p.horizon}, got "
                 f"{Xa.shape}, {Ua.shape}"
             )
         sl = slice(self.t0, self.t0 + T)
@@ -287,7 +287,7 @@ class LQCost(Cost):
         return self.problem.Qf @ xa + self.problem.gf, np.array(self.problem.Qf)
 
     def __repr__(self) -> str:
-        return f"LQCost(n={self.n}, k={self.k}, T={self.problem.horizon}, t0={self.t0})"
+        return f"LQCost(n={self.n}, m={self.m}, T={self.problem.horizon}, t0={self.t0})"
 
 
 def swingup_cost() -> QuadraticCost:

@@ -72,7 +72,7 @@ def _stack(name: str, value: Any, T: int | None, shape: tuple[int, ...]) -> tupl
 
 
 def _dynamics_dims(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray, int, int]:
-    """``A`` (``(n, n)`` or a stack), ``B`` (``(n, k)`` or a stack) as arrays, with ``n, k >= 1``."""
+    """``A`` (``(n, n)`` or a stack), ``B`` (``(n, m)`` or a stack) as arrays, with ``n, m >= 1``."""
     A_arr = as_finite_array("A", A, ndim=(2, 3))
     B_arr = as_finite_array("B", B, ndim=(2, 3))
     if A_arr.shape[-1] != A_arr.shape[-2]:
@@ -82,10 +82,10 @@ def _dynamics_dims(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray, 
         raise InvalidArgumentError("A", "state dimension must be at least 1")
     if B_arr.shape[-2] != n:
         raise InvalidArgumentError("B", f"must have n={n} rows to match A, got shape {B_arr.shape}")
-    k = B_arr.shape[-1]
-    if k < 1:
+    m = B_arr.shape[-1]
+    if m < 1:
         raise InvalidArgumentError("B", "control dimension must be at least 1")
-    return A_arr, B_arr, n, k
+    return A_arr, B_arr, n, m
 
 
 def _broadcast(arr: FloatArray, was_stack: bool, T: int) -> FloatArray:
@@ -105,10 +105,10 @@ class LQProblem:
     Attributes
     ----------
     A, B, c
-        Dynamics ``(T, n, n)``, ``(T, n, k)``, offsets ``(T, n)`` of (2.3.5).
+        Dynamics ``(T, n, n)``, ``(T, n, m)``, offsets ``(T, n)`` of (2.3.5).
     Q, P, R, gx, gu, const
-        Stage-cost Hessian blocks ``(T, n, n)``, ``(T, n, k)``, ``(T, k, k)``, gradients ``(T, n)``,
-        ``(T, k)`` and constants ``(T,)``, half form (notes §2.7).
+        Stage-cost Hessian blocks ``(T, n, n)``, ``(T, n, m)``, ``(T, m, m)``, gradients ``(T, n)``,
+        ``(T, m)`` and constants ``(T,)``, half form (notes §2.7).
     Qf, gf, constf
         Terminal cost on ``x_T`` (half form).
     noise_cov
@@ -148,7 +148,7 @@ class LQProblem:
         return int(self.A.shape[1])
 
     @property
-    def k(self) -> int:
+    def m(self) -> int:
         """Control dimension."""
         return int(self.B.shape[2])
 
@@ -192,14 +192,14 @@ class LQProblem:
         Parameters
         ----------
         A, B
-            Dynamics ``(n, n)`` / ``(n, k)`` or stacks ``(T, n, n)`` / ``(T, n, k)``.
+            Dynamics ``(n, n)`` / ``(n, m)`` or stacks ``(T, n, n)`` / ``(T, n, m)``.
         Q, R
             State and control cost weights; ``Q`` PSD, ``R`` PD (together with ``P``: the stage Hessian
             ``[[Q, P], [Pᵀ, R]]`` must be PSD).
         horizon
             ``T >= 1``; required unless some argument is a stack that fixes it.
         P
-            Cross term ``(n, k)`` (default 0), as in the appendix.
+            Cross term ``(n, m)`` (default 0), as in the appendix.
         gx, gu, const
             Linear and constant cost terms (default 0); see the module docstring for their scaling.
         offset
@@ -225,18 +225,18 @@ class LQProblem:
             raise InvalidArgumentError("cost_form", f"must be 'standard' or 'half', got {cost_form!r}")
         T = None if horizon is None else as_int("horizon", horizon, minimum=1)
 
-        A_arr, B_arr, n, k = _dynamics_dims(A, B)
+        A_arr, B_arr, n, m = _dynamics_dims(A, B)
 
         # Fix T from the first stack we see, then check every other argument against it.
         stacks: dict[str, tuple[FloatArray, bool]] = {}
         specs: list[tuple[str, Any, tuple[int, ...], Any]] = [
             ("A", A_arr, (n, n), None),
-            ("B", B_arr, (n, k), None),
+            ("B", B_arr, (n, m), None),
             ("Q", Q, (n, n), None),
-            ("R", R, (k, k), None),
-            ("P", P, (n, k), np.zeros((n, k))),
+            ("R", R, (m, m), None),
+            ("P", P, (n, m), np.zeros((n, m))),
             ("gx", gx, (n,), np.zeros(n)),
-            ("gu", gu, (k,), np.zeros(k)),
+            ("gu", gu, (m,), np.zeros(m)),
             ("const", const, (), np.zeros(())),
             ("offset", offset, (n,), np.zeros(n)),
             ("noise_cov", noise_cov, (n, n), np.zeros((n, n))),
@@ -257,8 +257,8 @@ class LQProblem:
         if T < 1:
             raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
         # The stacks below hold T entries each: refuse a size the machine cannot hold, before allocating.
-        check_allocation("horizon", T * (3 * n * n + 2 * n * k + 2 * k * k + 3 * n + 2 * k + 1),
-                         f"the problem's {T}-step stacks (n={n}, k={k})")
+        check_allocation("horizon", T * (3 * n * n + 2 * n * m + 2 * m * m + 3 * n + 2 * m + 1),
+                         f"the problem's {T}-step stacks (n={n}, m={m})")
         # Second pass: stacks found before T was known must match it.
         for name, (arr, was_stack) in stacks.items():
             if was_stack and arr.shape[0] != T:
@@ -326,7 +326,7 @@ class LQProblem:
 
     # ------------------------------------------------------------------ costs
     def stage_cost(self, t: int, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
-        """Stage cost ``c_t(x, u)`` for one ``(n,)`` / ``(k,)`` pair or batches ``(N, n)`` / ``(N, k)``."""
+        """Stage cost ``c_t(x, u)`` for one ``(n,)`` / ``(m,)`` pair or batches ``(N, n)`` / ``(N, m)``."""
         xa = np.asarray(x, dtype=np.float64)
         ua = np.asarray(u, dtype=np.float64)
         quad = 0.5 * np.einsum("...i,ij,...j->...", xa, self.Q[t], xa)
@@ -375,8 +375,8 @@ class LQProblem:
         cs = as_finite_array("cost_scale", cost_scale)
         if s.shape != (self.n,):
             raise InvalidArgumentError("state_scale", f"expected shape ({self.n},), got {s.shape}")
-        if d.shape != (self.k,):
-            raise InvalidArgumentError("action_scale", f"expected shape ({self.k},), got {d.shape}")
+        if d.shape != (self.m,):
+            raise InvalidArgumentError("action_scale", f"expected shape ({self.m},), got {d.shape}")
         if cs.shape != ():
             raise InvalidArgumentError("cost_scale", f"expected a scalar, got shape {cs.shape}")
         for name, v in (("state_scale", s), ("action_scale", d), ("cost_scale", cs)):

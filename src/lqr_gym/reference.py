@@ -111,7 +111,7 @@ class Reference:
     x
         ``(T+1, n)`` nominal states ``x*_0 .. x*_T`` (``x*_T`` is the terminal target).
     u
-        ``(T, k)`` nominal controls ``u*_0 .. u*_{T-1}``.
+        ``(T, m)`` nominal controls ``u*_0 .. u*_{T-1}``.
     dt
         Time step (s), for plotting.
     wrap
@@ -162,7 +162,7 @@ class Reference:
         return int(self.x.shape[1])
 
     @property
-    def k(self) -> int:
+    def m(self) -> int:
         """Control dimension."""
         return int(self.u.shape[1])
 
@@ -199,25 +199,25 @@ class Reference:
         if s == 0:
             return self
         xh = np.zeros(self.n) if x_hold is None else as_finite_array("x_hold", x_hold)
-        uh = np.zeros(self.k) if u_hold is None else as_finite_array("u_hold", u_hold)
-        if xh.shape != (self.n,) or uh.shape != (self.k,):
-            raise InvalidArgumentError("x_hold", f"expected shapes ({self.n},) and ({self.k},)")
+        uh = np.zeros(self.m) if u_hold is None else as_finite_array("u_hold", u_hold)
+        if xh.shape != (self.n,) or uh.shape != (self.m,):
+            raise InvalidArgumentError("x_hold", f"expected shapes ({self.n},) and ({self.m},)")
         x = np.vstack([self.x, np.broadcast_to(xh, (s, self.n))])
-        u = np.vstack([self.u, np.broadcast_to(uh, (s, self.k))])
+        u = np.vstack([self.u, np.broadcast_to(uh, (s, self.m))])
         meta = dict(self.meta, hold_steps=s, demo_horizon=self.horizon)
         return Reference(x, u, dt=self.dt, wrap=self.wrap, name=self.name, meta=meta)
 
 
 # --------------------------------------------------------------------------- the tracking cost
-def _weights(Q: ArrayLike, R: ArrayLike, Qf: ArrayLike | None, n: int, k: int) -> tuple[FloatArray, ...]:
+def _weights(Q: ArrayLike, R: ArrayLike, Qf: ArrayLike | None, n: int, m: int) -> tuple[FloatArray, ...]:
     Qa = as_finite_array("Q", Q)
     Ra = as_finite_array("R", R)
-    if Ra.ndim == 0 and k == 1:
+    if Ra.ndim == 0 and m == 1:
         Ra = Ra.reshape(1, 1)
     if Qa.shape != (n, n):
         raise InvalidArgumentError("Q", f"expected shape ({n}, {n}), got {Qa.shape}")
-    if Ra.shape != (k, k):
-        raise InvalidArgumentError("R", f"expected shape ({k}, {k}), got {Ra.shape}")
+    if Ra.shape != (m, m):
+        raise InvalidArgumentError("R", f"expected shape ({m}, {m}), got {Ra.shape}")
     Qfa = np.zeros((n, n)) if Qf is None else as_finite_array("Qf", Qf)
     if Qfa.shape != (n, n):
         raise InvalidArgumentError("Qf", f"expected shape ({n}, {n}), got {Qfa.shape}")
@@ -252,16 +252,16 @@ def tracking_cost_terms(
     Parameters
     ----------
     Q, R, Qf
-        Weights ``(n, n)`` PSD, ``(k, k)`` PD (a scalar when ``k = 1``), ``(n, n)`` PSD (default 0).
+        Weights ``(n, n)`` PSD, ``(m, m)`` PD (a scalar when ``m = 1``), ``(n, n)`` PSD (default 0).
     x_ref, u_ref
-        ``(T+1, n)`` and ``(T, k)``.
+        ``(T+1, n)`` and ``(T, m)``.
     cost
         ``"2.3.8"`` / ``"deviation"`` or ``"2.3.9"`` / ``"control"``.
 
     Returns
     -------
     dict
-        ``gx (T, n)``, ``gu (T, k)``, ``const (T,)``, ``gf (n,)``, ``constf`` — keyword arguments for
+        ``gx (T, n)``, ``gu (T, m)``, ``const (T,)``, ``gf (n,)``, ``constf`` — keyword arguments for
         :meth:`lqr_gym.problems.LQProblem.create` (standard form).
     """
     form = normalise_cost_form(cost)
@@ -304,8 +304,8 @@ class TrackingCost(Cost):
             raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
         self.reference = reference
         self.form: TrackingCostForm = normalise_cost_form(cost)
-        self.n, self.k = reference.n, reference.k
-        self.Q, self.R, self.Qf = _weights(Q, R, Qf, self.n, self.k)
+        self.n, self.m = reference.n, reference.m
+        self.Q, self.R, self.Qf = _weights(Q, R, Qf, self.n, self.m)
         self._u_nom = reference.u if self.form == "2.3.8" else np.zeros_like(reference.u)
 
     def _e(self, u: ArrayLike, t: ArrayLike) -> FloatArray:
@@ -331,14 +331,14 @@ class TrackingCost(Cost):
         Xa = np.asarray(X, dtype=np.float64)
         Ua = np.asarray(U, dtype=np.float64)
         if Xa.ndim != 2 or Ua.ndim != 2 or Xa.shape[0] != Ua.shape[0] or Xa.shape[0] > self.reference.horizon:
-            raise InvalidArgumentError("X, U", f"expected (T, {self.n}) and (T, {self.k}) with T <= "
+            raise InvalidArgumentError("X, U", f"expected (T, {self.n}) and (T, {self.m}) with T <= "
                                        f"{self.reference.horizon}, got {Xa.shape} and {Ua.shape}")
         T = Xa.shape[0]
         t = np.arange(T)
         d = self.reference.deviation(Xa, t)
         e = self._e(Ua, t)
         return (2.0 * d @ self.Q, 2.0 * e @ self.R, np.broadcast_to(2.0 * self.Q, (T, self.n, self.n)).copy(),
-                np.zeros((T, self.k, self.n)), np.broadcast_to(2.0 * self.R, (T, self.k, self.k)).copy())
+                np.zeros((T, self.m, self.n)), np.broadcast_to(2.0 * self.R, (T, self.m, self.m)).copy())
 
     def terminal_derivatives(self, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``l_x = 2Q_f d_T``, ``l_xx = 2Q_f``."""
@@ -473,9 +473,9 @@ class SwingUpDemo:
 
 
 def nominal_model() -> PendulumModel:
-    """The demo's nominal pendulum: ``PendulumModel(g=10, l=1, m=1, dt=0.05, friction=0)``."""
+    """The demo's nominal pendulum: ``PendulumModel(g=10, l=1, mass=1, dt=0.05, friction=0)``."""
     s = DEMO_SPEC
-    return PendulumModel(g=s["g"], l=s["l"], m=s["m"], dt=s["dt"], friction=s["friction"])
+    return PendulumModel(g=s["g"], l=s["l"], mass=s["m"], dt=s["dt"], friction=s["friction"])
 
 
 def cache_dir() -> Path:

@@ -224,22 +224,22 @@ def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> flo
 
 
 def as_bounds(
-    lower: Any, upper: Any, k: int, *, names: tuple[str, str] = ("lower", "upper")
+    lower: Any, upper: Any, m: int, *, names: tuple[str, str] = ("lower", "upper")
 ) -> tuple[FloatArray, FloatArray]:
-    """The one check of box limits ``lower ≤ u ≤ upper`` on a ``k``-vector (control limits, box-QP bounds).
+    """The one check of box limits ``lower ≤ u ≤ upper`` on an ``m``-vector (control limits, box-QP bounds).
 
-    Each limit is ``None`` (unbounded: ``∓inf``), a scalar or ``(k,)`` real numbers; NaN is refused, ``±inf``
+    Each limit is ``None`` (unbounded: ``∓inf``), a scalar or ``(m,)`` real numbers; NaN is refused, ``±inf``
     allowed, and ``lower ≤ upper`` elementwise. ``names`` are the argument names the errors use.
 
     Returns
     -------
     lower, upper
-        ``(k,)`` float64 arrays.
+        ``(m,)`` float64 arrays.
     """
     out: list[FloatArray] = []
     for name, value, default in ((names[0], lower, -np.inf), (names[1], upper, np.inf)):
         if value is None:
-            out.append(np.full(k, default))
+            out.append(np.full(m, default))
             continue
         if isinstance(value, (str, bytes)):
             raise ArgumentTypeError(name, f"expected real numbers, got {value!r}")
@@ -248,9 +248,9 @@ def as_bounds(
         except (TypeError, ValueError):
             raise ArgumentTypeError(name, f"expected real numbers, got {value!r}") from None
         if arr.ndim == 0:
-            arr = np.full(k, float(arr))
-        if arr.shape != (k,):
-            raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {arr.shape}")
+            arr = np.full(m, float(arr))
+        if arr.shape != (m,):
+            raise InvalidArgumentError(name, f"expected a scalar or shape ({m},), got {arr.shape}")
         if np.isnan(arr).any():
             raise InvalidArgumentError(name, "contains NaN")
         out.append(arr)
@@ -264,27 +264,27 @@ def as_bounds(
 
 
 def control_bounds(
-    lower: Any, upper: Any, k: int
+    lower: Any, upper: Any, m: int
 ) -> tuple[FloatArray | None, FloatArray | None]:
     """:func:`as_bounds` for control limits, with ``(None, None)`` when no limit is finite (an unconstrained solve)."""
-    lo, hi = as_bounds(lower, upper, k)
+    lo, hi = as_bounds(lower, upper, m)
     if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
         return None, None
     return lo, hi
 
 
-def as_action_bound(value: Any, k: int, name: str = "action_bound") -> FloatArray:
+def as_action_bound(value: Any, m: int, name: str = "action_bound") -> FloatArray:
     """The one check of an env's symmetric action bound ``b``: the Box is ``[−b, b]`` in ``float32``.
 
-    ``value`` is a scalar or ``(k,)``; each entry must lie in ``[MIN_ACTION_BOUND, MAX_FLOAT32]``
-    (so the ``float32`` Box has a normal, non-zero width and finite edges). Returns ``(k,)`` float64 values
+    ``value`` is a scalar or ``(m,)``; each entry must lie in ``[MIN_ACTION_BOUND, MAX_FLOAT32]``
+    (so the ``float32`` Box has a normal, non-zero width and finite edges). Returns ``(m,)`` float64 values
     rounded to ``float32``, so the Box and the env's clipping agree exactly.
     """
     b = as_finite_array(name, value, ndim=(0, 1))
     if b.ndim == 0:
-        b = np.full(k, float(b))
-    if b.shape != (k,):
-        raise InvalidArgumentError(name, f"expected a scalar or shape ({k},), got {b.shape}")
+        b = np.full(m, float(b))
+    if b.shape != (m,):
+        raise InvalidArgumentError(name, f"expected a scalar or shape ({m},), got {b.shape}")
     if np.any(b <= 0.0):
         raise InvalidArgumentError(name, f"must be positive, got {b.tolist()}")
     if np.any(b < MIN_ACTION_BOUND):

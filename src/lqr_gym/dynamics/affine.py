@@ -25,7 +25,7 @@ class AffineModel(DynamicsModel):
     Parameters
     ----------
     A, B
-        ``(n, n)`` and ``(n, k)``.
+        ``(n, n)`` and ``(n, m)``.
     c
         ``(n,)`` offset (default 0).
     dt
@@ -39,11 +39,11 @@ class AffineModel(DynamicsModel):
             raise InvalidArgumentError("A", f"must be square, got shape {self.A.shape}")
         self.B = as_finite_array("B", B, ndim=2)
         if self.B.shape[0] != n or self.B.shape[1] < 1:
-            raise InvalidArgumentError("B", f"expected shape ({n}, k), got {self.B.shape}")
+            raise InvalidArgumentError("B", f"expected shape ({n}, m), got {self.B.shape}")
         self.c = np.zeros(n) if c is None else as_finite_array("c", c, ndim=1)
         if self.c.shape != (n,):
             raise InvalidArgumentError("c", f"expected shape ({n},), got {self.c.shape}")
-        self.n, self.k = n, self.B.shape[1]
+        self.n, self.m = n, self.B.shape[1]
         self.dt = as_positive_float("dt", dt)
 
     def params(self) -> dict[str, Any]:
@@ -61,11 +61,11 @@ class AffineModel(DynamicsModel):
         xa, _ = self._xu(x, u)
         lead = xa.shape[:-1]
         return (np.broadcast_to(self.A, (*lead, self.n, self.n)).copy(),
-                np.broadcast_to(self.B, (*lead, self.n, self.k)).copy())
+                np.broadcast_to(self.B, (*lead, self.n, self.m)).copy())
 
     def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """All zero."""
         xa, _ = self._xu(x, u)
         lead = xa.shape[:-1]
-        n, k = self.n, self.k
-        return np.zeros((*lead, n, n, n)), np.zeros((*lead, n, n, k)), np.zeros((*lead, n, k, k))
+        n, m = self.n, self.m
+        return np.zeros((*lead, n, n, n)), np.zeros((*lead, n, n, m)), np.zeros((*lead, n, m, m))

@@ -77,7 +77,7 @@ class DynamicsModel(ABC):
     ----------
     n
         State dimension.
-    k
+    m
         Control dimension.
     dt
         Time step Δt of the discretisation, in seconds.
@@ -90,7 +90,7 @@ class DynamicsModel(ABC):
     """
 
     n: int
-    k: int
+    m: int
     dt: float
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -185,7 +185,7 @@ class DynamicsModel(ABC):
         """:meth:`step` of a built-in model through its compiled kernel, any batch shape."""
         from lqr_gym.dynamics.kernels import model_step, step_many
 
-        if (type(x) is np.ndarray and type(u) is np.ndarray and x.shape == (self.n,) and u.shape == (self.k,)
+        if (type(x) is np.ndarray and type(u) is np.ndarray and x.shape == (self.n,) and u.shape == (self.m,)
                 and x.dtype == np.float64 and u.dtype == np.float64 and x.flags.c_contiguous
                 and u.flags.c_contiguous):  # one state (an env step): no batch handling
             out1 = np.empty(self.n)
@@ -195,7 +195,7 @@ class DynamicsModel(ABC):
         lead = xa.shape[:-1]
         X = np.ascontiguousarray(xa.reshape(-1, self.n))
         out = np.empty_like(X)
-        step_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.k)), out)
+        step_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.m)), out)
         return out.reshape(*lead, self.n)
 
     def _kernel_jacobians(self, kind: int, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -206,9 +206,9 @@ class DynamicsModel(ABC):
         lead = xa.shape[:-1]
         X = np.ascontiguousarray(xa.reshape(-1, self.n))
         A = np.empty((X.shape[0], self.n, self.n))
-        B = np.empty((X.shape[0], self.n, self.k))
-        jacobians_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.k)), A, B)
-        return A.reshape(*lead, self.n, self.n), B.reshape(*lead, self.n, self.k)
+        B = np.empty((X.shape[0], self.n, self.m))
+        jacobians_many(kind, self._kernel_params(), X, np.ascontiguousarray(ua.reshape(-1, self.m)), A, B)
+        return A.reshape(*lead, self.n, self.n), B.reshape(*lead, self.n, self.m)
 
     def kernel(self) -> tuple[int, FloatArray] | None:
         """``(kind, params)`` of the compiled kernel that computes :meth:`step` and :meth:`jacobians`, or
@@ -229,20 +229,20 @@ class DynamicsModel(ABC):
 
     # ------------------------------------------------------------------ helpers for subclasses
     def _xu(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """``x, u`` as float64 arrays with trailing sizes ``n`` and ``k`` (leading dims broadcast)."""
+        """``x, u`` as float64 arrays with trailing sizes ``n`` and ``m`` (leading dims broadcast)."""
         xa = np.asarray(x, dtype=np.float64)
         ua = np.asarray(u, dtype=np.float64)
         if xa.ndim == 0 or xa.shape[-1] != self.n:
             raise InvalidArgumentError("x", f"expected shape (..., {self.n}), got {xa.shape}")
-        if ua.ndim == 0 or ua.shape[-1] != self.k:
-            raise InvalidArgumentError("u", f"expected shape (..., {self.k}), got {ua.shape}")
+        if ua.ndim == 0 or ua.shape[-1] != self.m:
+            raise InvalidArgumentError("u", f"expected shape (..., {self.m}), got {ua.shape}")
         try:
             lead = np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
         except ValueError:
             raise InvalidArgumentError(
                 "x, u", f"leading dimensions do not broadcast: {xa.shape} and {ua.shape}"
             ) from None
-        return (np.broadcast_to(xa, (*lead, self.n)), np.broadcast_to(ua, (*lead, self.k)))
+        return (np.broadcast_to(xa, (*lead, self.n)), np.broadcast_to(ua, (*lead, self.m)))
 
     # ------------------------------------------------------------------ interface
     @abstractmethod
@@ -254,7 +254,7 @@ class DynamicsModel(ABC):
         x
             States, shape ``(..., n)``.
         u
-            Controls, shape ``(..., k)``; leading dimensions broadcast against those of ``x``.
+            Controls, shape ``(..., m)``; leading dimensions broadcast against those of ``x``.
 
         Returns
         -------
@@ -271,12 +271,12 @@ class DynamicsModel(ABC):
         x
             States, shape ``(T, n)`` (any leading dimensions work).
         u
-            Controls, shape ``(T, k)``.
+            Controls, shape ``(T, m)``.
 
         Returns
         -------
         A, B
-            ``(T, n, n)`` with ``A[t, i, a] = ∂f_i/∂x_a`` and ``(T, n, k)`` with ``B[t, i, b] = ∂f_i/∂u_b``.
+            ``(T, n, n)`` with ``A[t, i, a] = ∂f_i/∂x_a`` and ``(T, n, m)`` with ``B[t, i, b] = ∂f_i/∂u_b``.
         """
 
     @abstractmethod
@@ -286,8 +286,8 @@ class DynamicsModel(ABC):
         Returns
         -------
         fxx, fxu, fuu
-            ``(T, n, n, n)`` with ``fxx[t, i, a, b] = ∂²f_i/∂x_a∂x_b``, ``(T, n, n, k)`` with
-            ``fxu[t, i, a, b] = ∂²f_i/∂x_a∂u_b`` and ``(T, n, k, k)`` with
+            ``(T, n, n, n)`` with ``fxx[t, i, a, b] = ∂²f_i/∂x_a∂x_b``, ``(T, n, n, m)`` with
+            ``fxu[t, i, a, b] = ∂²f_i/∂x_a∂u_b`` and ``(T, n, m, m)`` with
             ``fuu[t, i, a, b] = ∂²f_i/∂u_a∂u_b``.
         """
 
@@ -299,7 +299,7 @@ class DynamicsModel(ABC):
         x0
             Initial state ``(n,)`` (or a batch ``(..., n)``).
         U
-            Controls ``(T, k)`` (or ``(T, ..., k)`` for a batch).
+            Controls ``(T, m)`` (or ``(T, ..., m)`` for a batch).
 
         Returns
         -------
@@ -312,8 +312,8 @@ class DynamicsModel(ABC):
         Ua = np.asarray(U, dtype=np.float64)
         if x.ndim == 0 or x.shape[-1] != self.n:
             raise InvalidArgumentError("x0", f"expected shape ({self.n},), got {x.shape}")
-        if Ua.ndim < 2 or Ua.shape[-1] != self.k:
-            raise InvalidArgumentError("U", f"expected shape (T, {self.k}), got {Ua.shape}")
+        if Ua.ndim < 2 or Ua.shape[-1] != self.m:
+            raise InvalidArgumentError("U", f"expected shape (T, {self.m}), got {Ua.shape}")
         try:
             lead = np.broadcast_shapes(x.shape[:-1], Ua.shape[1:-1])
         except ValueError:
@@ -322,9 +322,9 @@ class DynamicsModel(ABC):
             ) from None
         T = Ua.shape[0]
         x_flat = np.broadcast_to(x, (*lead, self.n)).reshape(-1, self.n)
-        U_flat = np.broadcast_to(Ua, (T, *lead, self.k)).reshape(T, -1, self.k)
+        U_flat = np.broadcast_to(Ua, (T, *lead, self.m)).reshape(T, -1, self.m)
         X, _ = simulate(self, x_flat, None, U_flat)
         return X.reshape(T + 1, *lead, self.n)
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(n={self.n}, k={self.k}, dt={self.dt})"
+        return f"{type(self).__name__}(n={self.n}, m={self.m}, dt={self.dt})"

@@ -64,7 +64,7 @@ class CartPoleModel(DynamicsModel):
     """
 
     n = 4
-    k = 1
+    m = 1
 
     def __init__(
         self,
@@ -122,7 +122,7 @@ class CartPoleModel(DynamicsModel):
     def _solve(Mm: FloatArray, b: FloatArray) -> FloatArray:
         """Solve the 2×2 systems ``Mm y = b`` in closed form.
 
-        ``Mm`` is ``(..., 2, 2)``, ``b`` is ``(..., 2)`` or ``(..., 2, m)``.
+        ``Mm`` is ``(..., 2, 2)``, ``b`` is ``(..., 2)`` or ``(..., 2, r)`` (``r`` right-hand sides).
         """
         det = Mm[..., 0, 0] * Mm[..., 1, 1] - Mm[..., 0, 1] * Mm[..., 1, 0]
         if b.ndim == Mm.ndim - 1:

@@ -166,7 +166,7 @@ def model_step(kind: int, x: FloatArray, u: FloatArray, p: FloatArray, out: Floa
 
 @_jit
 def step_many(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, out: FloatArray) -> None:  # pragma: no cover
-    """``out[i] = f(X[i], U[i])`` for ``(N, n)`` states and ``(N, k)`` controls."""
+    """``out[i] = f(X[i], U[i])`` for ``(N, n)`` states and ``(N, m)`` controls."""
     for i in range(X.shape[0]):
         model_step(kind, X[i], U[i], p, out[i])
 
@@ -194,18 +194,18 @@ def rollout_many(kind: int, p: FloatArray, x0: FloatArray, KT: FloatArray, b: Fl
                  hi: FloatArray, Xs: FloatArray, Us: FloatArray) -> None:  # pragma: no cover
     """The closed loop ``u_t = clip(K_t x_t + b_t, lo, hi)``, ``x_{t+1} = f(x_t, u_t)`` for a batch.
 
-    ``x0 (N, n)``, ``KT (T, n, k)`` (``K_tᵀ``, shared by the batch), ``b (T, N, k)``; fills ``Xs (T+1, N, n)``
-    and ``Us (T, N, k)``. Infinite bounds clip nothing; NaN propagates (the caller rejects the rollout).
+    ``x0 (N, n)``, ``KT (T, n, m)`` (``K_tᵀ``, shared by the batch), ``b (T, N, m)``; fills ``Xs (T+1, N, n)``
+    and ``Us (T, N, m)``. Infinite bounds clip nothing; NaN propagates (the caller rejects the rollout).
     """
     T = b.shape[0]
     N = x0.shape[0]
     n = x0.shape[1]
-    k = b.shape[2]
+    m = b.shape[2]
     for i in range(N):
         for a in range(n):
             Xs[0, i, a] = x0[i, a]
         for t in range(T):
-            for j in range(k):
+            for j in range(m):
                 v = b[t, i, j]
                 for a in range(n):
                     v += Xs[t, i, a] * KT[t, a, j]

@@ -1,7 +1,7 @@
 """The notes' three ways to linearise dynamics about a trajectory (notes §2.4, step 2), for ANY dynamics.
 
 Given a trajectory ``(x_t, u_t)``, ``t = 0..T-1``, each function returns ``A_t = ∂f/∂x`` and
-``B_t = ∂f/∂u`` at every point, as arrays ``A (T, n, n)`` and ``B (T, n, k)``:
+``B_t = ∂f/∂u`` at every point, as arrays ``A (T, n, n)`` and ``B (T, n, m)``:
 
 (a) analytical, via automatic differentiation — :func:`linearize_autodiff` (``torch.func``);
 (b) numerical, via central finite differences — :func:`linearize_finite_differences`;
@@ -12,8 +12,8 @@ Given a trajectory ``(x_t, u_t)``, ``t = 0..T-1``, each function returns ``A_t =
 (Jacobians by one of the three methods, second derivatives by central differences of the Jacobians), so
 iLQR/DDP can run on any dynamics.
 
-User step functions take ONE state ``(n,)`` and ONE control ``(k,)`` and return the next state ``(n,)``.
-Pass ``vectorized=True`` if yours also maps batches ``(..., n), (..., k) -> (..., n)``: every function then
+User step functions take ONE state ``(n,)`` and ONE control ``(m,)`` and return the next state ``(n,)``.
+Pass ``vectorized=True`` if yours also maps batches ``(..., n), (..., m) -> (..., n)``: every function then
 evaluates all perturbed points in a single call. A step that returns NaN or inf from finite inputs is
 refused with an :class:`~lqr_gym.errors.InvalidArgumentError` naming the function and the time step.
 """
@@ -48,7 +48,7 @@ def _name(f: object) -> str:
 
 
 def _trajectory(x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, bool]:
-    """``x, u`` as ``(T, n)``, ``(T, k)`` float arrays (a single point ``(n,), (k,)`` becomes ``T = 1``)."""
+    """``x, u`` as ``(T, n)``, ``(T, m)`` float arrays (a single point ``(n,), (m,)`` becomes ``T = 1``)."""
     X = as_finite_array("x", x, ndim=(1, 2))
     U = as_finite_array("u", u, ndim=(1, 2))
     single = X.ndim == 1
@@ -62,7 +62,7 @@ def _trajectory(x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, boo
 
 
 def _evaluate(step: StepFn, X: FloatArray, U: FloatArray, *, vectorized: bool, n: int | None = None) -> FloatArray:
-    """Evaluate ``step`` at every point of ``X (T, S, n)``, ``U (T, S, k)``; returns ``(T, S, n_out)``.
+    """Evaluate ``step`` at every point of ``X (T, S, n)``, ``U (T, S, m)``; returns ``(T, S, n_out)``.
 
     Raises :class:`InvalidArgumentError` naming ``step`` and the (first) time step ``t`` where the output is
     NaN/inf or has the wrong shape.
@@ -123,35 +123,35 @@ def linearize_finite_differences(
     """Numerical linearisation by central differences (notes §2.4, step 2b).
 
     ``A[t, :, a] = (f(x_t + ε e_a, u_t) − f(x_t − ε e_a, u_t)) / 2ε`` and likewise for ``B`` (error
-    ``O(ε²)`` plus rounding ``O(machine-ε / ε)``). All ``2(n+k)`` perturbed points of all ``T`` time steps
+    ``O(ε²)`` plus rounding ``O(machine-ε / ε)``). All ``2(n+m)`` perturbed points of all ``T`` time steps
     are evaluated together (in one call when ``vectorized``).
 
     Parameters
     ----------
     step
-        The dynamics ``f(x (n,), u (k,)) -> (n,)`` (NumPy).
+        The dynamics ``f(x (n,), u (m,)) -> (n,)`` (NumPy).
     x, u
-        Trajectory ``(T, n)``, ``(T, k)`` (or one point ``(n,)``, ``(k,)``, giving ``(n, n)``, ``(n, k)``).
+        Trajectory ``(T, n)``, ``(T, m)`` (or one point ``(n,)``, ``(m,)``, giving ``(n, n)``, ``(n, m)``).
     eps
         Absolute perturbation ε, default ``1e-6``.
     vectorized
-        Whether ``step`` accepts batches ``(..., n), (..., k)``.
+        Whether ``step`` accepts batches ``(..., n), (..., m)``.
 
     Returns
     -------
     A, B
-        ``(T, n, n)`` and ``(T, n, k)``.
+        ``(T, n, n)`` and ``(T, n, m)``.
     """
     X, U, single = _trajectory(x, u)
     h = as_positive_float("eps", eps)
     n = X.shape[1]
-    k = U.shape[1]
-    m = n + k
-    E = np.concatenate([np.eye(m), -np.eye(m)]) * h  # (2m, m)
+    m = U.shape[1]
+    nz = n + m
+    E = np.concatenate([np.eye(nz), -np.eye(nz)]) * h  # (2·nz, nz)
     Xp = X[:, None, :] + E[None, :, :n]
     Up = U[:, None, :] + E[None, :, n:]
-    Y = _evaluate(step, Xp, Up, vectorized=vectorized, n=n)  # (T, 2m, n)
-    J = (Y[:, :m] - Y[:, m:]) / (2.0 * h)  # (T, m, n): J[t, a, i] = ∂f_i/∂z_a
+    Y = _evaluate(step, Xp, Up, vectorized=vectorized, n=n)  # (T, 2·nz, n)
+    J = (Y[:, :nz] - Y[:, nz:]) / (2.0 * h)  # (T, nz, n): J[t, a, i] = ∂f_i/∂z_a
     J = np.swapaxes(J, 1, 2)
     return _reshape_out(np.ascontiguousarray(J[:, :, :n]), np.ascontiguousarray(J[:, :, n:]), single)
 
@@ -178,11 +178,11 @@ def linearize_statistical(
     Parameters
     ----------
     step
-        The dynamics ``f(x (n,), u (k,)) -> (n,)`` (NumPy).
+        The dynamics ``f(x (n,), u (m,)) -> (n,)`` (NumPy).
     x, u
-        Trajectory ``(T, n)``, ``(T, k)`` (or one point).
+        Trajectory ``(T, n)``, ``(T, m)`` (or one point).
     n_samples
-        Samples per time step (rounded up to even; at least ``n + k + 1``). Default ``max(4(n+k), 20)``.
+        Samples per time step (rounded up to even; at least ``n + m + 1``). Default ``max(4(n+m), 20)``.
     scale
         Standard deviation of the deviations: a scalar or one value per coordinate of ``(x, u)``.
     rng
@@ -193,29 +193,29 @@ def linearize_statistical(
     Returns
     -------
     A, B
-        ``(T, n, n)`` and ``(T, n, k)``.
+        ``(T, n, n)`` and ``(T, n, m)``.
     """
     X, U, single = _trajectory(x, u)
     T, n = X.shape
-    k = U.shape[1]
-    m = n + k
-    S = max(4 * m, 20) if n_samples is None else as_int("n_samples", n_samples, minimum=m + 1)
+    m = U.shape[1]
+    nz = n + m
+    S = max(4 * nz, 20) if n_samples is None else as_int("n_samples", n_samples, minimum=nz + 1)
     S += S % 2
     sc = as_finite_array("scale", scale, ndim=(0, 1))
-    sc = np.broadcast_to(sc, (m,)) if sc.ndim == 0 or sc.shape == (m,) else None  # type: ignore[assignment]
+    sc = np.broadcast_to(sc, (nz,)) if sc.ndim == 0 or sc.shape == (nz,) else None  # type: ignore[assignment]
     if sc is None or np.any(sc <= 0):
-        raise InvalidArgumentError("scale", f"expected a positive scalar or {m} positive values, got {scale!r}")
+        raise InvalidArgumentError("scale", f"expected a positive scalar or {nz} positive values, got {scale!r}")
     if not isinstance(rng, np.random.Generator):
         if rng is not None:
             rng = as_int("rng", rng, minimum=0)
         rng = np.random.default_rng(rng)
-    Z = rng.standard_normal((T, S // 2, m))
-    Z = np.concatenate([Z, -Z], axis=1)  # antithetic pairs, standardised deviations (T, S, m)
+    Z = rng.standard_normal((T, S // 2, nz))
+    Z = np.concatenate([Z, -Z], axis=1)  # antithetic pairs, standardised deviations (T, S, nz)
     D = Z * sc
     Y = _evaluate(step, X[:, None, :] + D[..., :n], U[:, None, :] + D[..., n:], vectorized=vectorized, n=n)
-    design = np.concatenate([Z, np.ones((T, S, 1))], axis=2)  # (T, S, m+1)
-    coef = np.stack([np.linalg.lstsq(design[t], Y[t], rcond=None)[0] for t in range(T)])  # (T, m+1, n)
-    J = np.swapaxes(coef[:, :m, :], 1, 2) / sc  # (T, n, m)
+    design = np.concatenate([Z, np.ones((T, S, 1))], axis=2)  # (T, S, nz+1)
+    coef = np.stack([np.linalg.lstsq(design[t], Y[t], rcond=None)[0] for t in range(T)])  # (T, nz+1, n)
+    J = np.swapaxes(coef[:, :nz, :], 1, 2) / sc  # (T, n, nz)
     return _reshape_out(np.ascontiguousarray(J[:, :, :n]), np.ascontiguousarray(J[:, :, n:]), single)
 
 
@@ -229,7 +229,7 @@ def _torch() -> Any:
 
 
 def _torch_eval(step_torch: StepFn, X: FloatArray, U: FloatArray) -> FloatArray:
-    """Evaluate a single-point torch step at every row of ``X (N, n)``, ``U (N, k)`` (vmap, else a loop)."""
+    """Evaluate a single-point torch step at every row of ``X (N, n)``, ``U (N, m)`` (vmap, else a loop)."""
     torch = _torch()
     Xt = torch.tensor(np.array(X, dtype=np.float64))
     Ut = torch.tensor(np.array(U, dtype=np.float64))
@@ -251,15 +251,15 @@ def linearize_autodiff(step_torch: StepFn, x: ArrayLike, u: ArrayLike) -> tuple[
     Parameters
     ----------
     step_torch
-        The dynamics written with torch operations: ``f(x: Tensor (n,), u: Tensor (k,)) -> Tensor (n,)``
+        The dynamics written with torch operations: ``f(x: Tensor (n,), u: Tensor (m,)) -> Tensor (n,)``
         (float64 tensors are passed).
     x, u
-        Trajectory ``(T, n)``, ``(T, k)`` (or one point).
+        Trajectory ``(T, n)``, ``(T, m)`` (or one point).
 
     Returns
     -------
     A, B
-        ``(T, n, n)`` and ``(T, n, k)`` as float64 NumPy arrays.
+        ``(T, n, n)`` and ``(T, n, m)`` as float64 NumPy arrays.
     """
     torch = _torch()
     X, U, single = _trajectory(x, u)
@@ -297,9 +297,9 @@ class FunctionDynamics(DynamicsModel):
     Parameters
     ----------
     step
-        ``f(x (n,), u (k,)) -> (n,)``: NumPy for ``"finite_differences"`` and ``"statistical"``; written
+        ``f(x (n,), u (m,)) -> (n,)``: NumPy for ``"finite_differences"`` and ``"statistical"``; written
         with torch operations for ``"autodiff"`` (the model then evaluates it through torch too).
-    n, k
+    n, m
         State and control dimensions.
     dt
         Time step of the discretisation (informational, seconds).
@@ -307,7 +307,7 @@ class FunctionDynamics(DynamicsModel):
         How :meth:`jacobians` linearises (notes §2.4 step 2): ``"finite_differences"`` (default),
         ``"autodiff"`` or ``"statistical"``.
     vectorized
-        Whether a NumPy ``step`` accepts batches ``(..., n), (..., k)`` (faster).
+        Whether a NumPy ``step`` accepts batches ``(..., n), (..., m)`` (faster).
     eps
         Finite-difference step for ``"finite_differences"`` Jacobians.
     hessian_eps
@@ -330,7 +330,7 @@ class FunctionDynamics(DynamicsModel):
         self,
         step: StepFn,
         n: int,
-        k: int,
+        m: int,
         dt: float,
         method: LinearizeMethod = "finite_differences",
         *,
@@ -349,7 +349,7 @@ class FunctionDynamics(DynamicsModel):
             )
         self.step_fn = step
         self.n = as_int("n", n, minimum=1)
-        self.k = as_int("k", k, minimum=1)
+        self.m = as_int("m", m, minimum=1)
         self.dt = as_positive_float("dt", dt)
         self.method: LinearizeMethod = method
         self.vectorized = bool(vectorized)
@@ -363,7 +363,7 @@ class FunctionDynamics(DynamicsModel):
 
     # ------------------------------------------------------------------ evaluation
     def _eval_flat(self, X: FloatArray, U: FloatArray) -> FloatArray:
-        """Evaluate at ``X (N, n)``, ``U (N, k)`` (rows are time steps for error messages)."""
+        """Evaluate at ``X (N, n)``, ``U (N, m)`` (rows are time steps for error messages)."""
         if self.method == "autodiff":
             Y = _torch_eval(self.step_fn, X, U)
             if Y.shape != X.shape:
@@ -375,11 +375,11 @@ class FunctionDynamics(DynamicsModel):
         return _evaluate(self.step_fn, X[:, None], U[:, None], vectorized=self.vectorized, n=self.n)[:, 0]
 
     def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
-        """``f(x, u)`` for ``x (..., n)``, ``u (..., k)``; NaN/inf outputs from finite inputs are refused."""
+        """``f(x, u)`` for ``x (..., n)``, ``u (..., m)``; NaN/inf outputs from finite inputs are refused."""
         xa, ua = self._xu(x, u)
         lead = xa.shape[:-1]
         Xf = xa.reshape(-1, self.n)
-        Uf = ua.reshape(-1, self.k)
+        Uf = ua.reshape(-1, self.m)
         if not (np.all(np.isfinite(Xf)) and np.all(np.isfinite(Uf))):
             raise InvalidArgumentError("x, u", "contain NaN or inf")
         return self._eval_flat(Xf, Uf).reshape(*lead, self.n)
@@ -388,8 +388,8 @@ class FunctionDynamics(DynamicsModel):
         """As :meth:`DynamicsModel.rollout`; a NaN/inf from the user's function names the rollout step."""
         x = as_finite_array("x0", x0, ndim=1)
         Ua = as_finite_array("U", U, ndim=2)
-        if x.shape != (self.n,) or Ua.shape[1] != self.k:
-            raise InvalidArgumentError("x0, U", f"expected ({self.n},) and (T, {self.k}), got {x.shape}, {Ua.shape}")
+        if x.shape != (self.n,) or Ua.shape[1] != self.m:
+            raise InvalidArgumentError("x0, U", f"expected ({self.n},) and (T, {self.m}), got {x.shape}, {Ua.shape}")
         return super().rollout(x, Ua)  # the one rollout; it names the time step of a refusal
 
     # ------------------------------------------------------------------ derivatives
@@ -403,15 +403,15 @@ class FunctionDynamics(DynamicsModel):
         return linearize_finite_differences(self.step_fn, X, U, self.eps, vectorized=self.vectorized)
 
     def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """``A (..., n, n)``, ``B (..., n, k)`` by the model's ``method`` (notes §2.4 step 2)."""
+        """``A (..., n, n)``, ``B (..., n, m)`` by the model's ``method`` (notes §2.4 step 2)."""
         xa, ua = self._xu(x, u)
         lead = xa.shape[:-1]
         A, B = self._jac_flat(
             np.ascontiguousarray(xa.reshape(-1, self.n)),
-            np.ascontiguousarray(ua.reshape(-1, self.k)),
+            np.ascontiguousarray(ua.reshape(-1, self.m)),
             self.method,
         )
-        return A.reshape(*lead, self.n, self.n), B.reshape(*lead, self.n, self.k)
+        return A.reshape(*lead, self.n, self.n), B.reshape(*lead, self.n, self.m)
 
     def hessians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Second derivatives by central differences (step ``hessian_eps``) of the Jacobians.
@@ -425,23 +425,23 @@ class FunctionDynamics(DynamicsModel):
         """
         xa, ua = self._xu(x, u)
         lead = xa.shape[:-1]
-        n, k = self.n, self.k
+        n, m = self.n, self.m
         X = xa.reshape(-1, n)
-        U = ua.reshape(-1, k)
+        U = ua.reshape(-1, m)
         N = X.shape[0]
-        m = n + k
+        nz = n + m
         h = self.hessian_eps
-        E = np.concatenate([np.eye(m), -np.eye(m)]) * h  # (2m, m)
+        E = np.concatenate([np.eye(nz), -np.eye(nz)]) * h  # (2·nz, nz)
         Xp = (X[:, None, :] + E[None, :, :n]).reshape(-1, n)
-        Up = (U[:, None, :] + E[None, :, n:]).reshape(-1, k)
+        Up = (U[:, None, :] + E[None, :, n:]).reshape(-1, m)
         if self.method == "autodiff":
             A, B = linearize_autodiff(self.step_fn, Xp, Up)
         else:  # central differences with the same step: a plain second difference of f
             A, B = linearize_finite_differences(self.step_fn, Xp, Up, h, vectorized=self.vectorized)
-        A = A.reshape(N, 2 * m, n, n)
-        B = B.reshape(N, 2 * m, n, k)
-        dA = (A[:, :m] - A[:, m:]) / (2 * h)  # (N, m, n, n): dA[t, c, i, a] = ∂A[i, a]/∂z_c
-        dB = (B[:, :m] - B[:, m:]) / (2 * h)  # (N, m, n, k)
+        A = A.reshape(N, 2 * nz, n, n)
+        B = B.reshape(N, 2 * nz, n, m)
+        dA = (A[:, :nz] - A[:, nz:]) / (2 * h)  # (N, nz, n, n): dA[t, c, i, a] = ∂A[i, a]/∂z_c
+        dB = (B[:, :nz] - B[:, nz:]) / (2 * h)  # (N, nz, n, m)
         fxx = np.transpose(dA[:, :n], (0, 2, 3, 1))  # (N, i, a, b)
         fxx = 0.5 * (fxx + np.swapaxes(fxx, 2, 3))
         fxu_a = np.transpose(dA[:, n:], (0, 2, 3, 1))  # ∂A[i,a]/∂u_b -> (N, i, a, b)
@@ -449,7 +449,7 @@ class FunctionDynamics(DynamicsModel):
         fxu = 0.5 * (fxu_a + fxu_b)
         fuu = np.transpose(dB[:, n:], (0, 2, 3, 1))
         fuu = 0.5 * (fuu + np.swapaxes(fuu, 2, 3))
-        return fxx.reshape(*lead, n, n, n), fxu.reshape(*lead, n, n, k), fuu.reshape(*lead, n, k, k)
+        return fxx.reshape(*lead, n, n, n), fxu.reshape(*lead, n, n, m), fuu.reshape(*lead, n, m, m)
 
     def __repr__(self) -> str:
-        return f"FunctionDynamics({_name(self.step_fn)}, n={self.n}, k={self.k}, dt={self.dt}, method={self.method!r})"
+        return f"FunctionDynamics({_name(self.step_fn)}, n={self.n}, m={self.m}, dt={self.dt}, method={self.method!r})"

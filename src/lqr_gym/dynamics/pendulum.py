@@ -6,6 +6,7 @@ gravity pushes it), control ``u = (τ,)`` the torque at the pivot.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -44,8 +45,9 @@ class PendulumModel(DynamicsModel):
         Gravitational acceleration (m/s²), default 10.
     l
         Rod length (m), default 1.
-    m
-        Bob mass (kg), default 1.
+    mass
+        Bob mass ``m`` (kg), default 1. Called ``m`` in earlier versions; ``m`` is now the control
+        dimension. Agent files storing ``"m"`` still load (:meth:`from_params`).
     dt
         Time step Δt (s), default 0.05.
     friction
@@ -53,20 +55,27 @@ class PendulumModel(DynamicsModel):
     """
 
     n = 2
-    k = 1
+    m = 1
 
     def __init__(
-        self, g: float = 10.0, l: float = 1.0, m: float = 1.0, dt: float = 0.05, friction: float = 0.0
+        self, g: float = 10.0, l: float = 1.0, mass: float = 1.0, dt: float = 0.05, friction: float = 0.0
     ) -> None:
         self.g = as_positive_float("g", g, allow_zero=True)
         self.l = as_positive_float("l", l)
-        self.m = as_positive_float("m", m)
+        self.mass = as_positive_float("mass", mass)
         self.dt = as_positive_float("dt", dt)
         self.friction = as_positive_float("friction", friction, allow_zero=True)
 
     def params(self) -> dict[str, Any]:
         """The constructor arguments (JSON-safe floats); :meth:`from_params` rebuilds the model."""
-        return {"g": self.g, "l": self.l, "m": self.m, "dt": self.dt, "friction": self.friction}
+        return {"g": self.g, "l": self.l, "mass": self.mass, "dt": self.dt, "friction": self.friction}
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> PendulumModel:
+        """Rebuild from :meth:`params`; the key ``"m"`` of files from earlier versions is read as ``"mass"``."""
+        if isinstance(params, Mapping) and "m" in params and "mass" not in params:
+            params = {("mass" if key == "m" else key): value for key, value in params.items()}
+        return super().from_params(params)
 
     # ------------------------------------------------------------------ physics
     @property
@@ -77,7 +86,7 @@ class PendulumModel(DynamicsModel):
     @property
     def inertia(self) -> float:
         """``m l²``."""
-        return self.m * self.l**2
+        return self.mass * self.l**2
 
     # ------------------------------------------------------------------ DynamicsModel
     _kernel_kind = PENDULUM
@@ -112,4 +121,4 @@ class PendulumModel(DynamicsModel):
         return fxx, fxu, fuu
 
     def __repr__(self) -> str:
-        return f"PendulumModel(g={self.g}, l={self.l}, m={self.m}, dt={self.dt}, friction={self.friction})"
+        return f"PendulumModel(g={self.g}, l={self.l}, mass={self.mass}, dt={self.dt}, friction={self.friction})"

@@ -41,35 +41,35 @@ def simulate(
     x0
         ``(N, n)`` initial states.
     KT
-        ``(T, n, k)`` transposed feedback gains ``K_tᵀ`` shared by the batch, or ``None`` (open loop).
+        ``(T, n, m)`` transposed feedback gains ``K_tᵀ`` shared by the batch, or ``None`` (open loop).
     b
-        ``(T, N, k)`` feedforward terms (the controls themselves when ``KT`` is ``None``).
+        ``(T, N, m)`` feedforward terms (the controls themselves when ``KT`` is ``None``).
     lower, upper
-        ``(k,)`` control limits (``None``: unbounded).
+        ``(m,)`` control limits (``None``: unbounded).
 
     Returns
     -------
     Xs, Us
-        ``(T+1, N, n)`` states and ``(T, N, k)`` applied controls. Not checked for NaN/inf: a diverged
+        ``(T+1, N, n)`` states and ``(T, N, m)`` applied controls. Not checked for NaN/inf: a diverged
         rollout is the caller's to reject. A model that raises :class:`InvalidArgumentError` (e.g. a
         :class:`~lqr_gym.dynamics.FunctionDynamics` refusing a NaN) raises it here, argument ``"step"``,
         with the time step named.
     """
-    T, N, k = b.shape
+    T, N, m = b.shape
     n = x0.shape[1]
     kernel = model.kernel()
     if kernel is not None:
         kind, params = kernel
-        lo = np.full(k, -np.inf) if lower is None else np.ascontiguousarray(lower, dtype=np.float64)
-        hi = np.full(k, np.inf) if upper is None else np.ascontiguousarray(upper, dtype=np.float64)
-        Kc = np.zeros((T, n, k)) if KT is None else np.ascontiguousarray(KT, dtype=np.float64)
+        lo = np.full(m, -np.inf) if lower is None else np.ascontiguousarray(lower, dtype=np.float64)
+        hi = np.full(m, np.inf) if upper is None else np.ascontiguousarray(upper, dtype=np.float64)
+        Kc = np.zeros((T, n, m)) if KT is None else np.ascontiguousarray(KT, dtype=np.float64)
         Xs = np.empty((T + 1, N, n))
-        Us = np.empty((T, N, k))
+        Us = np.empty((T, N, m))
         rollout_many(kind, params, np.ascontiguousarray(x0, dtype=np.float64), Kc,
                      np.ascontiguousarray(b, dtype=np.float64), lo, hi, Xs, Us)
         return Xs, Us
     Xs = np.empty((T + 1, N, n))
-    Us = np.empty((T, N, k))
+    Us = np.empty((T, N, m))
     x = np.array(x0, dtype=np.float64)
     Xs[0] = x
     step = model.step

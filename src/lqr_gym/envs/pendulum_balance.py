@@ -101,7 +101,7 @@ class PendulumBalanceEnv(NonlinearControlEnv):
     ) -> None:
         std = as_positive_float("x0_std", x0_std, allow_zero=True)
         super().__init__(
-            PendulumModel(g=g, l=l, m=m, dt=dt, friction=friction),
+            PendulumModel(g=g, l=l, mass=m, dt=dt, friction=friction),
             QuadraticCost(Q=np.diag([1.0, 0.1]), R=[[0.01]], Qf=np.diag([100.0, 10.0]), wrap=(0,)),
             horizon=horizon,
             x0_mean=[0.0, 0.0],

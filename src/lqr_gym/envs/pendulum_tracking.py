@@ -176,11 +176,11 @@ class PendulumTrackingEnv(ObservationMapMixin, EpisodeEnv):
         self.x0_std: FloatArray = _std2("x0_std", x0_std)
         """``(σ_θ, σ_θ̇)`` of the initial perturbation."""
         s = DEMO_SPEC
-        self.nominal_model = PendulumModel(g=s["g"], l=s["l"], m=s["m"], dt=s["dt"], friction=s["friction"])
+        self.nominal_model = PendulumModel(g=s["g"], l=s["l"], mass=s["m"], dt=s["dt"], friction=s["friction"])
         """The demo's (and the agents') model: ``g = 10``, ``l = 1``, ``m = 1``, no friction."""
         self.model = self.nominal_model
         """Alias of :attr:`nominal_model`: the model agents plan with."""
-        self.true_model = PendulumModel(g=s["g"], l=s["l"] * self.length_scale, m=s["m"] * self.mass_scale,
+        self.true_model = PendulumModel(g=s["g"], l=s["l"] * self.length_scale, mass=s["m"] * self.mass_scale,
                                         dt=s["dt"], friction=self.friction)
         """The simulated pendulum (mismatched)."""
         self.reference: Reference = swingup_reference(as_int("hold_steps", hold_steps, minimum=0))
