@@ -81,9 +81,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 ControlSolver = Callable[[int, FloatArray, FloatArray], "FloatArray | None"]
-"""``(t, Quu (k,k), Qux̃ (k, n+1)) -> K̃_t (k, n+1)`` or ``None`` to signal failure at ``t``."""
+"""``(t, Quu (m,m), Qux̃ (m, n+1)) -> K̃_t (m, n+1)`` or ``None`` to signal failure at ``t``."""
 HessianCorrection = Callable[[int, FloatArray], FloatArray]
-"""``(t, ∇J_{t+1} at the predicted next state (n,)) -> (n+k, n+k)`` added to the ``[x, u]`` Hessian (DDP)."""
+"""``(t, ∇J_{t+1} at the predicted next state (n,)) -> (n+m, n+m)`` added to the ``[x, u]`` Hessian (DDP)."""
 
 
 # --------------------------------------------------------------------------- results
@@ -94,11 +94,11 @@ class BackwardPass:
     Attributes
     ----------
     Kt
-        ``(T, k, n+1)`` stacked ``[K_t, k_t]``.
+        ``(T, m, n+1)`` stacked ``[K_t, k_t]``.
     Vt
         ``(T+1, n+1, n+1)`` stacked ``Ṽ_t``.
     Quu
-        ``(T, k, k)`` the (unregularised) control Hessians, kept for iLQR's expected improvement.
+        ``(T, m, m)`` the (unregularised) control Hessians, kept for iLQR's expected improvement.
     dJ1, dJ2
         ``Σ_t k_tᵀ q_u,t`` and ``Σ_t k_tᵀ Q_uu,t k_t``: the expected change of cost for a step ``α`` is
         ``α dJ1 + ½ α² dJ2`` (Tassa, Erez & Todorov 2012).
@@ -134,7 +134,7 @@ class LQSolution:
     Attributes
     ----------
     K, k
-        ``(T, k, n)`` feedback and ``(T, k)`` feedforward: ``u_t = K_t x_t + k_t`` (2.7.24).
+        ``(T, m, n)`` feedback and ``(T, m)`` feedforward: ``u_t = K_t x_t + k_t`` (2.7.24).
     V, G, W
         ``(T+1, n, n)``, ``(T+1, n)``, ``(T+1,)``: ``J_t(x) = ½ xᵀV_t x + G_tᵀx + W_t`` (2.7.2); index ``T`` is
         the terminal cost. In the chapter-2.2 (standard) convention the value matrix is ``V_t / 2``.
@@ -203,10 +203,10 @@ class StationaryLQR:
 
 # --------------------------------------------------------------------------- packing
 def _homogeneous_dynamics(A: FloatArray, B: FloatArray, c: FloatArray) -> FloatArray:
-    """``M_t = [[A_t, c_t, B_t], [0, 1, 0]]`` of shape ``(T, n+1, n+1+k)`` — (2.3.7) with the control appended."""
+    """``M_t = [[A_t, c_t, B_t], [0, 1, 0]]`` of shape ``(T, n+1, n+1+m)`` — (2.3.7) with the control appended."""
     T, n, _ = A.shape
-    k = B.shape[2]
-    M = np.zeros((T, n + 1, n + 1 + k))
+    m = B.shape[2]
+    M = np.zeros((T, n + 1, n + 1 + m))
     M[:, :n, :n] = A
     M[:, :n, n] = c
     M[:, :n, n + 1 :] = B
@@ -219,8 +219,8 @@ def _homogeneous_cost(
 ) -> FloatArray:
     """Stage Hessian on ``[x, 1, u]``: ``½ z̃ᵀ C̃ z̃ = c_t(x, u)`` in half form (appendix cost, with 2.3.11's Q̃)."""
     T, n, _ = Q.shape
-    k = R.shape[2]
-    C = np.zeros((T, n + 1 + k, n + 1 + k))
+    m = R.shape[2]
+    C = np.zeros((T, n + 1 + m, n + 1 + m))
     C[:, :n, :n] = Q
     C[:, :n, n] = gx
     C[:, n, :n] = gx
@@ -766,18 +766,18 @@ def solve_lqr(problem: LQProblem) -> LQSolution:
 
 
 def _check_gains(problem: LQProblem, K: ArrayLike, k: ArrayLike | None) -> FloatArray:
-    T, n, kk = problem.horizon, problem.n, problem.k
+    T, n, m = problem.horizon, problem.n, problem.m
     K_arr = as_finite_array("K", K, ndim=(2, 3))
     if K_arr.ndim == 2:
         K_arr = np.broadcast_to(K_arr, (T, *K_arr.shape))
-    if K_arr.shape != (T, kk, n):
-        raise InvalidArgumentError("K", f"expected shape ({kk}, {n}) or ({T}, {kk}, {n}), got {K_arr.shape}")
-    k_arr = np.zeros((T, kk)) if k is None else as_finite_array("k", k, ndim=(1, 2))
+    if K_arr.shape != (T, m, n):
+        raise InvalidArgumentError("K", f"expected shape ({m}, {n}) or ({T}, {m}, {n}), got {K_arr.shape}")
+    k_arr = np.zeros((T, m)) if k is None else as_finite_array("k", k, ndim=(1, 2))
     if k_arr.ndim == 1:
         k_arr = np.broadcast_to(k_arr, (T, *k_arr.shape))
-    if k_arr.shape != (T, kk):
-        raise InvalidArgumentError("k", f"expected shape ({kk},) or ({T}, {kk}), got {k_arr.shape}")
-    gains = np.empty((T, kk, n + 1))
+    if k_arr.shape != (T, m):
+        raise InvalidArgumentError("k", f"expected shape ({m},) or ({T}, {m}), got {k_arr.shape}")
+    gains = np.empty((T, m, n + 1))
     gains[:, :, :n] = K_arr
     gains[:, :, n] = k_arr
     return gains
@@ -787,7 +787,8 @@ def evaluate_linear_policy(problem: LQProblem, K: ArrayLike, k: ArrayLike | None
     """Exact value of ANY linear-affine policy ``u_t = K_t x_t + k_t`` on ``problem``.
 
     The same backward pass with the gains fixed: (2.7.15)–(2.7.17) hold for any ``K, k``, and the trace
-    term (2.5.8) adds the noise. ``K`` may be ``(k, n)`` (stationary) or ``(T, k, n)``; ``k`` likewise.
+    term (2.5.8) adds the noise. ``K`` may be ``(m, n)`` (stationary) or ``(T, m, n)``; ``k`` likewise
+    ``(m,)`` or ``(T, m)``.
     The returned ``K, k`` are the ones evaluated. A destabilising policy whose value passes 1.8e308 gets
     ``±inf`` value entries (never ``NaN``) and its exact values in block floating point
     (:attr:`LQSolution.scaled`), so :func:`expected_cost` is ``+inf`` for it.
@@ -868,18 +869,18 @@ def expected_cost(
 
 # --------------------------------------------------------------------------- infinite horizon
 def _system_arrays(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """``A (n, n)``, ``B (n, k)`` validated as :meth:`LQProblem.create` does (finite, square, matching)."""
+    """``A (n, n)``, ``B (n, m)`` validated as :meth:`LQProblem.create` does (finite, square, matching)."""
     A_arr = as_finite_array("A", A, ndim=2)
     if A_arr.shape[0] != A_arr.shape[1] or A_arr.shape[0] < 1:
         raise InvalidArgumentError("A", f"must be square with n >= 1, got shape {A_arr.shape}")
     B_arr = as_finite_array("B", B, ndim=2)
     n = A_arr.shape[0]
     if B_arr.shape[0] != n or B_arr.shape[1] < 1:
-        raise InvalidArgumentError("B", f"expected shape ({n}, k) with k >= 1 to match A, got {B_arr.shape}")
+        raise InvalidArgumentError("B", f"expected shape ({n}, m) with m >= 1 to match A, got {B_arr.shape}")
     return A_arr, B_arr
 
 
-def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
+def _weight_arrays(n: int, m: int, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
                    *, check_definiteness: bool = True) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Cost weights validated as :meth:`LQProblem.create` does: ``Q`` symmetrised and PSD, ``R`` symmetrised
     and positive definite, the joint ``[[Q, P], [Pᵀ, R]]`` PSD. ``R`` singular is refused: the Riccati
@@ -888,19 +889,19 @@ def _weight_arrays(n: int, k: int, Q: ArrayLike, R: ArrayLike, P: ArrayLike | No
     if Q_arr.shape != (n, n):
         raise InvalidArgumentError("Q", f"expected shape ({n}, {n}), got {Q_arr.shape}")
     R_arr = as_finite_array("R", R, ndim=2)
-    if R_arr.shape != (k, k):
-        raise InvalidArgumentError("R", f"expected shape ({k}, {k}), got {R_arr.shape}")
+    if R_arr.shape != (m, m):
+        raise InvalidArgumentError("R", f"expected shape ({m}, {m}), got {R_arr.shape}")
     Q_arr = symmetric_part(Q_arr)
     R_arr = symmetric_part(R_arr)
     if check_definiteness:
         check_psd("Q", Q_arr)
         check_positive_definite("R", R_arr)
     if P is None:
-        P_arr = np.zeros((n, k))
+        P_arr = np.zeros((n, m))
     else:
         P_arr = as_finite_array("P", P, ndim=2)
-        if P_arr.shape != (n, k):
-            raise InvalidArgumentError("P", f"expected shape ({n}, {k}), got {P_arr.shape}")
+        if P_arr.shape != (n, m):
+            raise InvalidArgumentError("P", f"expected shape ({n}, {m}), got {P_arr.shape}")
         if check_definiteness and np.any(P_arr):
             check_psd("P", np.block([[Q_arr, P_arr], [P_arr.T, R_arr]]))
     return Q_arr, R_arr, P_arr
@@ -964,8 +965,8 @@ def dare_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, V: Arr
     overflows nor underflows at extreme weights; ``+inf`` if it is not finite.
     """
     A_arr, B_arr = _system_arrays(A, B)
-    n, k = B_arr.shape
-    Q_arr, R_arr, P_arr = _weight_arrays(n, k, Q, R, P)
+    n, m = B_arr.shape
+    Q_arr, R_arr, P_arr = _weight_arrays(n, m, Q, R, P)
     V_arr = as_finite_array("V", V, ndim=2)
     if V_arr.shape != (n, n):
         raise InvalidArgumentError("V", f"expected shape ({n}, {n}), got {V_arr.shape}")
@@ -1230,7 +1231,7 @@ def solve_dare(
         unit circle), or no method reaches the residual.
     """
     A_arr, B_arr = _system_arrays(A, B)
-    n, k = B_arr.shape
+    n, m = B_arr.shape
     if (method in ("auto", "doubling") and n <= _COMPILED_DARE_MAX_N and type(tol) is float and 0.0 < tol < 1.0
             and (max_iter is None or (type(max_iter) is int and max_iter >= 1))):
         if _compiled_engine(None):
@@ -1238,8 +1239,8 @@ def solve_dare(
             # it cannot certify goes on to the general path, which decides, refines or names the problem
             Q_f = as_finite_array("Q", Q, ndim=2)
             R_f = as_finite_array("R", R, ndim=2)
-            P_f = np.zeros((n, k)) if P is None else as_finite_array("P", P, ndim=2)
-            if Q_f.shape == (n, n) and R_f.shape == (k, k) and P_f.shape == (n, k):
+            P_f = np.zeros((n, m)) if P is None else as_finite_array("P", P, ndim=2)
+            if Q_f.shape == (n, n) and R_f.shape == (m, m) and P_f.shape == (n, m):
                 V_fast = np.empty((n, n))
                 it_fast = _dare_compiled(A_arr, B_arr, Q_f, R_f, P_f, tol, max_iter or 100, _DARE_AIM, V_fast)
                 if it_fast > 0 and np.isfinite(V_fast).all():
@@ -1250,8 +1251,8 @@ def solve_dare(
 def _solve_dare_general(A_arr: FloatArray, B_arr: FloatArray, Q: ArrayLike, R: ArrayLike, P: ArrayLike | None,
                         method: DareMethod, tol: float, max_iter: int | None) -> tuple[FloatArray, int]:
     """:func:`solve_dare` past its compiled fast path: validation, doubling / Schur / scipy, checks, refinement."""
-    n, k = B_arr.shape
-    Q_in, R_in, P_in = _weight_arrays(n, k, Q, R, P)
+    n, m = B_arr.shape
+    Q_in, R_in, P_in = _weight_arrays(n, m, Q, R, P)
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)):
         raise ArgumentTypeError("tol", f"expected a real number, got {tol!r}")
     if not 0.0 < float(tol) < 1.0:
@@ -1383,9 +1384,9 @@ def stationary_lqr(problem: LQProblem, *, method: DareMethod = "auto", tol: floa
     Acl = A + B.dot(K)
     n = problem.n
     G = _dgesv(np.eye(n) - Acl.T, gx + K.T.dot(gu) + Acl.T.dot(V.dot(c)))[2]
-    kff = lqr_gain(Quu, (gu + B.T.dot(V.dot(c) + G))[:, None])
-    assert kff is not None  # Quu is PD: stationary_gain checked it
-    k = kff[:, 0]
+    k_col = lqr_gain(Quu, (gu + B.T.dot(V.dot(c) + G))[:, None])
+    assert k_col is not None  # Quu is PD: stationary_gain checked it
+    k = k_col[:, 0]
     # Average cost per step: one step of (2.7.17) plus the noise trace, at the fixed point.
     # With x_ss the stationary mean, the per-step cost equals the value increment W_t − W_{t+1}.
     x_next_free = c + B @ k
