@@ -20,12 +20,12 @@ def broken_motor_matrices(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.
     ``A₂ = blockdiag(A, A)``, ``B₂ = [[B, 0], [0, 0]]``: pendulum 2's rows of ``B₂`` are zero, so its
     unstable mode cannot be reached (PBH test fails) and no infinite-horizon solution exists.
     """
-    n, k = B.shape
+    n, m = B.shape
     A2 = np.zeros((2 * n, 2 * n))
     A2[:n, :n] = A
     A2[n:, n:] = A
-    B2 = np.zeros((2 * n, 2 * k))
-    B2[:n, :k] = B
+    B2 = np.zeros((2 * n, 2 * m))
+    B2[:n, :m] = B
     return A2, B2
 
 

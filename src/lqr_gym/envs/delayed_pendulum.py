@@ -17,12 +17,12 @@ __all__ = ["DelayedPendulumEnv", "DelayedPendulumVectorEnv", "delayed_matrices"]
 
 def delayed_matrices(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The latency model (2.4.1): state ``[x_t; u_{t−1}]``, ``Ã = [[A, B], [0, 0]]``, ``B̃ = [[0], [I]]``."""
-    n, k = B.shape
-    Ad = np.zeros((n + k, n + k))
+    n, m = B.shape
+    Ad = np.zeros((n + m, n + m))
     Ad[:n, :n] = A
     Ad[:n, n:] = B
-    Bd = np.zeros((n + k, k))
-    Bd[n:, :] = np.eye(k)
+    Bd = np.zeros((n + m, m))
+    Bd[n:, :] = np.eye(m)
     return Ad, Bd
 
 

@@ -16,10 +16,10 @@ Episode
 
 Actions
 -------
-The action Box is ``float32``, symmetric, ``[−b, b]`` with ``b = action_bound`` (scalar or ``(k,)``, each
+The action Box is ``float32``, symmetric, ``[−b, b]`` with ``b = action_bound`` (scalar or ``(m,)``, each
 entry in ``[MIN_ACTION_BOUND, 3.4e38]``, :func:`~lqr_gym.validation.as_action_bound`; stored rounded to
-``float32`` so the Box and the clipping agree exactly). An action must hold ``k`` finite real numbers
-(shape ``(k,)``, or a scalar when ``k = 1``): NaN, inf, complex, string, object, bool or wrongly shaped
+``float32`` so the Box and the clipping agree exactly). An action must hold ``m`` finite real numbers
+(shape ``(m,)``, or a scalar when ``m = 1``): NaN, inf, complex, string, object, bool or wrongly shaped
 actions raise :class:`~lqr_gym.errors.InvalidArgumentError` / :class:`~lqr_gym.errors.ArgumentTypeError`
 naming ``action``, and the env does not move. Finite actions outside the Box are clipped to it and counted.
 
@@ -102,7 +102,7 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
 
     # ------------------------------------------------------------------ construction
     def _init_episode(
-        self, *, horizon: Any, observe_time: Any, action_bound: ArrayLike, k: int, render_mode: str | None
+        self, *, horizon: Any, observe_time: Any, action_bound: ArrayLike, m: int, render_mode: str | None
     ) -> None:
         """Validate and store the shared arguments; build the action Box. The episode starts "over"."""
         modes = self.metadata["render_modes"]
@@ -111,11 +111,11 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
         self.render_mode = render_mode
         self.observe_time = as_bool("observe_time", observe_time)
         self._T = as_horizon(horizon)
-        bound = as_action_bound(action_bound, k)
+        bound = as_action_bound(action_bound, m)
         self._bound_array: FloatArray = bound
-        """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
+        """Clipping bound ``b`` of each control, ``(m,)`` float64 (float32-representable)."""
         self._bounds: list[float] = bound.tolist()
-        self._action_shape: tuple[int, ...] = (k,)
+        self._action_shape: tuple[int, ...] = (m,)
         self.action_space = spaces.Box(low=-bound.astype(np.float32), high=bound.astype(np.float32), dtype=np.float32)
         self._t = self._T  # "episode over" until the first reset
         self._n_clipped = 0
@@ -182,7 +182,7 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
             raise ResetNeeded("the episode is over (or has not started): call reset() before step()")
 
     def _read_action(self, action: Any) -> list[float]:
-        """The validating slow path: any array-like action as a list of ``k`` finite floats."""
+        """The validating slow path: any array-like action as a list of ``m`` finite floats."""
         arr = as_finite_array("action", action)  # refuses NaN/inf, complex, bools, strings, objects
         shape = self._action_shape
         if arr.shape != shape and not (arr.shape == () and shape == (1,)):

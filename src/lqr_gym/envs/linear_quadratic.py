@@ -27,7 +27,7 @@ Conventions shared by every linear env
   and kept whatever the kwargs — ``horizon``, ``x0_cov``, ``Q``, ... change the problem, not the units, so
   every configuration has bit-identical observation and action Boxes and a model trained on one (e.g. the
   zoo's 20-step training episodes) loads for another (SB3 and :mod:`lqr_gym.rl.sb3_io` compare the spaces).
-  Only kwargs that pick another system of the family (``RandomLQR-v0``'s ``n, k, system_seed,
+  Only kwargs that pick another system of the family (``RandomLQR-v0``'s ``n, m, system_seed,
   spectral_radius``; ``LinearTracking-v0``'s ``cost`` form and ``profile``) have their own units, those of
   their default configuration. ``LinearQuadratic-v0`` with ``units="rl"`` has no defaults: its units come
   from the given system and so depend on its kwargs, ``horizon`` included. ``region=b`` overrides ``b``.
@@ -184,18 +184,18 @@ _NOISE_BLOCK_VALUES = 4096
 """Process noise is pre-drawn in blocks of ``max(1, min(T, 4096 // n))`` steps (same in single and vector envs)."""
 
 
-def _kernel_values_per_step(n: int, k: int) -> int:
+def _kernel_values_per_step(n: int, m: int) -> int:
     """Float64 values a linear env precomputes per time step: the solution (``V, G, W, K, k``), the
     kernel's ``G1``/``GV`` step matrices and its value copies (the problem's own stacks come on top)."""
-    p = 2 * n + 1 + k
-    return 2 * (n + p + k) * p + 2 * (n * n + n + 1) + k * n + k + 4 * n * n + 3 * n * k + k * k
+    p = 2 * n + 1 + m
+    return 2 * (n + p + m) * p + 2 * (n * n + n + 1) + m * n + m + 4 * n * n + 3 * n * m + m * m
 
 
 def _check_kernel_size(problem: LQProblem) -> None:
     """Refuse (naming ``horizon``) a configuration whose per-step precomputation exceeds the memory budget."""
     check_allocation(
-        "horizon", (problem.horizon + 1) * _kernel_values_per_step(problem.n, problem.k),
-        f"the per-step gains and step matrices of T={problem.horizon} steps (n={problem.n}, k={problem.k})",
+        "horizon", (problem.horizon + 1) * _kernel_values_per_step(problem.n, problem.m),
+        f"the per-step gains and step matrices of T={problem.horizon} steps (n={problem.n}, m={problem.m})",
     )
 
 
@@ -212,17 +212,17 @@ class _Kernel:
 
     with ``L_t L_tᵀ = Σ_t``, ``C_t`` half the homogeneous cost Hessian (zero on the noise block) and ``D_t``
     the optimal advantage's factor (``u − K_t x − k_t`` is linear in ``z``). ``G1[t] = [[A c B L], [C], [D]]``
-    (``(n+p+k, p)``) gives all three in one product for the single env; ``GV[t] = [[A c B L], [C₁ 0], [D]]``
-    (``(n+m+k, p)``, ``m = n+1+k``, ``C₁`` the non-zero rows of ``C``) does the same for a feature-major batch
+    (``(n+p+m, p)``) gives all three in one product for the single env; ``GV[t] = [[A c B L], [C₁ 0], [D]]``
+    (``(n+nz+m, p)``, ``nz = n+1+m``, ``C₁`` the non-zero rows of ``C``) does the same for a feature-major batch
     ``Zt`` (p, N) in the vector env. Stacks have ``T`` entries (the gains vary with ``t``).
     """
 
     T: int
     n: int
-    k: int
+    m: int
     p: int
-    G1: FloatArray  # (T, n+p+k, p)
-    GV: FloatArray  # (T, n+m+k, p)
+    G1: FloatArray  # (T, n+p+m, p)
+    GV: FloatArray  # (T, n+nz+m, p)
     F: FloatArray  # (n+1, n+1)
     has_terminal: bool
     noisy: bool
@@ -237,41 +237,41 @@ class _Kernel:
 
     @classmethod
     def build(cls, problem: LQProblem, solution: LQSolution, region: FloatArray) -> _Kernel:
-        T, n, k = problem.horizon, problem.n, problem.k
+        T, n, m = problem.horizon, problem.n, problem.m
         S = 1 if problem.time_invariant else T
         noisy = problem.is_stochastic
-        m = n + 1 + k
-        p = m + (n if noisy else 0)
-        Mh = _homogeneous_dynamics(problem.A[:S], problem.B[:S], problem.c[:S])  # (S, n+1, m), [x,1,u]
+        nz = n + 1 + m
+        p = nz + (n if noisy else 0)
+        Mh = _homogeneous_dynamics(problem.A[:S], problem.B[:S], problem.c[:S])  # (S, n+1, nz), [x,1,u]
         Ch = _homogeneous_cost(
             problem.Q[:S], problem.P[:S], problem.R[:S], problem.gx[:S], problem.gu[:S], problem.const[:S]
         )
         Mfull = np.zeros((S, p, p))
-        Mfull[:, : n + 1, :m] = Mh
+        Mfull[:, : n + 1, :nz] = Mh
         if noisy:
-            Mfull[:, :n, m:] = psd_factor(problem.noise_cov[:S])
+            Mfull[:, :n, nz:] = psd_factor(problem.noise_cov[:S])
         C = np.zeros((S, p, p))
-        C[:, :m, :m] = 0.5 * Ch
+        C[:, :nz, :nz] = 0.5 * Ch
         # Optimal advantage rows: √½ Lₕᵀ (u − K x − k), Lₕ the Cholesky factor of Quu = R + BᵀV'B.
-        Quu = problem.R + np.swapaxes(problem.B, 1, 2) @ solution.V[1:] @ problem.B  # (T, k, k)
+        Quu = problem.R + np.swapaxes(problem.B, 1, 2) @ solution.V[1:] @ problem.B  # (T, m, m)
         Lh = np.linalg.cholesky(0.5 * (Quu + np.swapaxes(Quu, 1, 2)))
-        Dz = np.zeros((T, k, p))
+        Dz = np.zeros((T, m, p))
         Dz[:, :, :n] = -solution.K
         Dz[:, :, n] = -solution.k
-        Dz[:, :, n + 1 : m] = np.eye(k)
+        Dz[:, :, n + 1 : nz] = np.eye(m)
         D = math.sqrt(0.5) * np.swapaxes(Lh, 1, 2) @ Dz
-        G1 = np.empty((T, n + p + k, p))
+        G1 = np.empty((T, n + p + m, p))
         G1[:, :n] = Mfull[:, :n, :]
         G1[:, n : n + p] = C
         G1[:, n + p :] = D
-        GV = np.empty((T, n + m + k, p))
+        GV = np.empty((T, n + nz + m, p))
         GV[:, :n] = Mfull[:, :n, :]
-        GV[:, n : n + m] = C[:, :m, :]
-        GV[:, n + m :] = D
+        GV[:, n : n + nz] = C[:, :nz, :]
+        GV[:, n + nz :] = D
         F = 0.5 * _terminal_value(problem.Qf, problem.gf, problem.constf)
         L0 = psd_factor(problem.x0_cov) if np.any(problem.x0_cov) else None
         return cls(
-            T=T, n=n, k=k, p=p, G1=G1, GV=GV, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
+            T=T, n=n, m=m, p=p, G1=G1, GV=GV, F=np.ascontiguousarray(F), has_terminal=bool(np.any(F)),
             noisy=noisy, block=max(1, min(T, _NOISE_BLOCK_VALUES // n)), x0_mean=np.array(problem.x0_mean),
             L0=L0, time_invariant=problem.time_invariant, V=np.array(solution.V), Gv=np.array(solution.G),
             Wv=np.array(solution.W), region=np.array(region, dtype=np.float64),
@@ -364,7 +364,7 @@ class LinearQuadraticEnv(EpisodeEnv):
 
     ## Action Space
 
-    ``Box(-b, b, (k,), float32)``: the control ``u`` in the system's own units, clipped to the bound
+    ``Box(-b, b, (m,), float32)``: the control ``u`` in the system's own units, clipped to the bound
     ``b = action_bound`` (default 1). Clipped actions are counted in ``info``.
 
     ## Observation Space
@@ -402,7 +402,7 @@ class LinearQuadraticEnv(EpisodeEnv):
       when everything is time-invariant.
     * ``x0_mean`` (default 0), ``x0_cov`` (default ``I``): the initial distribution.
     * ``action_bound``: ``b >=`` :data:`~lqr_gym.validation.MIN_ACTION_BOUND` (float32's smallest normal
-      number), scalar or ``(k,)``, default 1.
+      number), scalar or ``(m,)``, default 1.
     * ``observe_time``: append ``t/T`` to the observation (default ``False``).
     * ``render_mode``: ``None`` or ``"rgb_array"``.
     * ``units``: ``"physical"`` (default here: the matrices' own units) or ``"rl"`` (automatic RL scale of
@@ -510,7 +510,7 @@ class LinearQuadraticEnv(EpisodeEnv):
     def _units_key(self) -> tuple[tuple[str, Any], ...]:
         """Kwargs that select a different system of the task family, with its own units (default none).
 
-        A task whose kwargs can change the state or action dimension (``RandomLQR-v0``'s ``n``, ``k``,
+        A task whose kwargs can change the state or action dimension (``RandomLQR-v0``'s ``n``, ``m``,
         ``system_seed``) returns them here (set on ``self`` before ``super().__init__``): its units are those
         of the default configuration with these kwargs.
         """
@@ -521,10 +521,10 @@ class LinearQuadraticEnv(EpisodeEnv):
                region: float | None = None) -> None:
         """Build the env from its problem in PHYSICAL units (subclasses call it through ``__init__``)."""
         self._init_episode(horizon=problem.horizon, observe_time=observe_time, action_bound=action_bound,
-                           k=problem.k, render_mode=render_mode)
+                           m=problem.m, render_mode=render_mode)
         _check_kernel_size(problem)
         self.action_bound: FloatArray = self._bound_array
-        """Clipping bound ``b`` of each control, ``(k,)`` float64 (float32-representable)."""
+        """Clipping bound ``b`` of each control, ``(m,)`` float64 (float32-representable)."""
         self.units: str = as_units(units)
         """``"rl"`` or ``"physical"``: the unit system of observations, actions and rewards."""
         self._renderer: Any = None
@@ -535,16 +535,16 @@ class LinearQuadraticEnv(EpisodeEnv):
         if units_of_task is None:
             rl, b_own = rl_scales(problem, sol_phys), None
         else:
-            rl, b_own = units_of_task.scales.check(problem.n, problem.k, "problem"), units_of_task.region_halfwidth
+            rl, b_own = units_of_task.scales.check(problem.n, problem.m, "problem"), units_of_task.region_halfwidth
         self.rl_scales: Scales = rl
         """The RL scales: the task's units (:meth:`task_units`) for a registered task, else
         :func:`lqr_gym.envs.scaling.rl_scales` of the given system (whatever ``units`` is)."""
         if scales is not None:
             if self.units != "rl":
                 raise InvalidArgumentError("scales", "explicit scales replace the RL ones: use units='rl'")
-            env_scales = as_scales(scales, problem.n, problem.k)
+            env_scales = as_scales(scales, problem.n, problem.m)
         else:
-            env_scales = self.rl_scales if self.units == "rl" else Scales.ones(problem.n, problem.k)
+            env_scales = self.rl_scales if self.units == "rl" else Scales.ones(problem.n, problem.m)
         self.scales: Scales = env_scales
         """Env units in physical ones: ``x_phys = state ⊙ x_env``, ``u_phys = action ⊙ u_env``, ``cost_phys =
         cost · cost_env`` (all ones in physical units)."""
@@ -604,8 +604,8 @@ class LinearQuadraticEnv(EpisodeEnv):
         self._np_region_check = kern.n > 8
         self._n = kern.n
         self._n1 = kern.n + 1
-        self._m = kern.n + 1 + kern.k
-        self._k1 = kern.k == 1
+        self._nz = kern.n + 1 + kern.m
+        self._m1 = kern.m == 1
         self._p = kern.n + kern.p
         self._b0 = self._bounds[0]
         self._noisy = kern.noisy
@@ -676,7 +676,7 @@ class LinearQuadraticEnv(EpisodeEnv):
             u = self._read_action(action)
         z = self._z
         clipped = False
-        if self._k1:
+        if self._m1:
             u0 = u[0]
             if not -math.inf < u0 < math.inf:  # False for NaN too
                 raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
@@ -695,18 +695,18 @@ class LinearQuadraticEnv(EpisodeEnv):
                     u[i], clipped = b, True
                 elif ui < -b:
                     u[i], clipped = -b, True
-            z[self._n1 : self._m] = u
+            z[self._n1 : self._nz] = u
         if self._noisy:
             j = t % self._block
             if j == 0 and t > 0:
                 self._eps = self._kernel.noise_block(self.np_random, t)
-            z[self._m :] = self._eps[j]
+            z[self._nz :] = self._eps[j]
         n = self._n
         p = self._p
         w = self._G[t].dot(z)
         x = w[:n]
         stage = float(z.dot(w[n:p]))
-        if self._k1:
+        if self._m1:
             e = float(w[p])
             excess = e * e
         else:
@@ -775,7 +775,7 @@ class LinearQuadraticEnv(EpisodeEnv):
 
     def _draw(self, pg: Any, surf: Any) -> None:
         x = self._z[: self._n]
-        u = self._z[self._n1 : self._m] / self.action_bound if self._t > 0 else np.zeros(self._kernel.k)
+        u = self._z[self._n1 : self._nz] / self.action_bound if self._t > 0 else np.zeros(self._kernel.m)
         if self.pendulum_angles:
             from lqr_gym.envs.rendering import draw_pendulum
 
@@ -799,7 +799,7 @@ class LinearQuadraticEnv(EpisodeEnv):
 
     def __repr__(self) -> str:
         p = self.problem
-        return f"{type(self).__name__}(n={p.n}, k={p.k}, horizon={p.horizon})"
+        return f"{type(self).__name__}(n={p.n}, m={p.m}, horizon={p.horizon})"
 
 
 # --------------------------------------------------------------------------- the vector env
@@ -849,7 +849,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             raise ArgumentTypeError("env_class", f"expected a LinearQuadraticEnv subclass, got {cls!r}")
         template = cls(**kwargs)
         kt = template._kernel
-        per_env = 3 * kt.p + 4 * kt.n + 2 * kt.k + 8 + (kt.block * kt.n if kt.noisy else 0)
+        per_env = 3 * kt.p + 4 * kt.n + 2 * kt.m + 8 + (kt.block * kt.n if kt.noisy else 0)
         check_allocation("num_envs", N * per_env, f"the state, buffers and noise blocks of {N} sub-envs")
         self.template_env_class = cls
         self.num_envs = N
@@ -878,22 +878,22 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self._kernel = kern
         self._T = kern.T
         self._n = kern.n
-        self._k = kern.k
-        self._m = kern.n + 1 + kern.k
+        self._m = kern.m
+        self._nz = kern.n + 1 + kern.m
         self._lo = -self.action_bound
         self._hi = self.action_bound
         self._hi0 = float(self.action_bound.min())
         p = kern.p
         # Feature-major state: Zt (p, N) is the packed [x; 1; u; e] of every sub-env; one product with
-        # GV gives [x_next; C z] for all of them in W (n+m, N).
+        # GV gives [x_next; C z] for all of them in W (n+nz, N).
         self._Zt = np.zeros((p, N))
         self._Zt[kern.n] = 1.0
-        self._W = np.empty((kern.n + self._m + kern.k, N))
+        self._W = np.empty((kern.n + self._nz + kern.m, N))
         self._region_col = np.ascontiguousarray(kern.region[:, None])
         self._absbuf = np.empty((kern.n, N))
         self._gtbuf = np.empty((kern.n, N), dtype=np.bool_)
-        self._tmp = np.empty((self._m, N))
-        self._ones = np.ones(self._m)
+        self._tmp = np.empty((self._nz, N))
+        self._ones = np.ones(self._nz)
         self._true = np.ones(N, dtype=np.bool_)
         self._eps = np.zeros((kern.block if kern.noisy else 0, kern.n, N))  # noise blocks, (B, n, N)
         self._rngs: list[np.random.Generator | None] = [None] * N
@@ -1040,15 +1040,15 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         return obs, {}
 
     def _load_actions(self, actions: Any) -> NDArray[np.bool_] | None:
-        """Validate the ``(N, k)`` actions, clip them and write them into the packed state's ``u`` rows.
+        """Validate the ``(N, m)`` actions, clip them and write them into the packed state's ``u`` rows.
 
         Returns the per-env clip flags, or ``None`` when nothing was clipped (the fast path).
         """
-        N, k, n = self.num_envs, self._k, self._n
-        rows = self._Zt[n + 1 : n + 1 + k]
-        if type(actions) is np.ndarray and actions.shape == (N, k) and actions.dtype.kind == "f":
-            if k <= 8:
-                for i in range(k):
+        N, m, n = self.num_envs, self._m, self._n
+        rows = self._Zt[n + 1 : n + 1 + m]
+        if type(actions) is np.ndarray and actions.shape == (N, m) and actions.dtype.kind == "f":
+            if m <= 8:
+                for i in range(m):
                     rows[i] = actions[:, i]
             else:
                 rows[:] = actions.T
@@ -1059,10 +1059,10 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             U = np.asarray(actions, dtype=np.float64)
         else:
             U = as_finite_array("actions", actions)
-            if U.shape == (N,) and k == 1:
+            if U.shape == (N,) and m == 1:
                 U = U.reshape(N, 1)
-            if U.shape != (N, k):
-                raise InvalidArgumentError("actions", f"expected shape ({N}, {k}), got {U.shape}")
+            if U.shape != (N, m):
+                raise InvalidArgumentError("actions", f"expected shape ({N}, {m}), got {U.shape}")
         if not np.isfinite(U).all():
             raise InvalidArgumentError("actions", "contains NaN or inf")
         Uc = np.minimum(np.maximum(U, self._lo), self._hi)
@@ -1078,7 +1078,7 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
             raise ResetNeeded("call reset() before step()")
         clip_flags = self._load_actions(actions)
         kern = self._kernel
-        N, n, m, T = self.num_envs, self._n, self._m, self._T
+        N, n, nz, T = self.num_envs, self._n, self._nz, self._T
         Zt = self._Zt
         ts = self._ts
         resetting = self._any_autoreset
@@ -1100,29 +1100,29 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
                     j = self._t_sync % B
                     if j == 0 and self._t_sync > 0:
                         self._refill_noise(range(N))
-                    Zt[m:] = self._eps[j]
+                    Zt[nz:] = self._eps[j]
                 else:
                     live = ts < T
                     due = np.flatnonzero(live & (ts % B == 0) & (ts > 0))
                     if due.size:
                         self._refill_noise(due)
-                    Zt[m:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
+                    Zt[nz:] = self._eps[np.where(live, ts, 0) % B, :, np.arange(N)].T
             W = self._W
             if synced:
                 np.dot(kern.GV[self._t_sync], Zt, out=W)
             elif kern.time_invariant:
                 # Sub-envs at different times (after an exit, a partial reset, or while some reset): shared
                 # dynamics and cost rows, each sub-env's own optimal-advantage rows D_t.
-                np.dot(kern.GV[0, : n + m], Zt, out=W[: n + m])
-                D_t = kern.GV[np.minimum(ts, T - 1), n + m :]  # (N, k, p)
-                W[n + m :] = np.einsum("nkp,pn->kn", D_t, Zt)
+                np.dot(kern.GV[0, : n + nz], Zt, out=W[: n + nz])
+                D_t = kern.GV[np.minimum(ts, T - 1), n + nz :]  # (N, m, p)
+                W[n + nz :] = np.einsum("nkp,pn->kn", D_t, Zt)
             else:
-                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+m+k, p): every matrix is the sub-env's own
+                GV = kern.GV[np.minimum(ts, T - 1)]  # (N, n+nz+m, p): every matrix is the sub-env's own
                 W[:] = np.matmul(GV, Zt.T[:, :, None])[:, :, 0].T
-            np.multiply(W[n : n + m], Zt[:m], out=self._tmp)
+            np.multiply(W[n : n + nz], Zt[:nz], out=self._tmp)
             stage = self._ones.dot(self._tmp)
-            D = W[n + m :]
-            excess = np.einsum("ij,ij->j", D, D) if self._k > 1 else D[0] * D[0]
+            D = W[n + nz :]
+            excess = np.einsum("ij,ij->j", D, D) if self._m > 1 else D[0] * D[0]
             Zt[:n] = W[:n]  # rows of resetting sub-envs hold garbage until _reset_rows rewrites them
             np.abs(W[:n], out=self._absbuf)
             np.greater(self._absbuf, self._region_col, out=self._gtbuf)

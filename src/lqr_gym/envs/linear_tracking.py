@@ -55,9 +55,9 @@ def linear_tracking_problem(
     """
     if not isinstance(reference, Reference):
         raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
-    if (reference.n, reference.k) != (2, 1):
-        raise InvalidArgumentError("reference", f"expected a (θ, θ̇) / τ reference, got n={reference.n}, "
-                                   f"k={reference.k}")
+    if (reference.n, reference.m) != (2, 1):  # the control dimension; ``m`` alone is the bob mass here
+        raise InvalidArgumentError("reference", f"expected a (θ, θ̇) / τ reference, got {reference.n} states "
+                                   f"and {reference.m} controls")
     A, B = pendulum_matrices(g, l, m, dt)
     d = pendulum_defaults(2, Q, R, reference.x[0] if x0_mean is None else x0_mean, x0_cov)
     terms = tracking_cost_terms(d["Q"], d["R"], reference.x, reference.u, Qf=Qf, cost=cost)

@@ -99,11 +99,11 @@ class NonlinearControlEnv(ObservationMapMixin, EpisodeEnv):
             raise ArgumentTypeError("model", f"expected a DynamicsModel, got {type(model).__name__}")
         if not isinstance(cost, Cost):
             raise ArgumentTypeError("cost", f"expected a Cost, got {type(cost).__name__}")
-        if (cost.n, cost.k) != (model.n, model.k):
-            raise InvalidArgumentError("cost", f"has (n, k)={(cost.n, cost.k)}, model has {(model.n, model.k)}")
-        n, k = model.n, model.k
+        if (cost.n, cost.m) != (model.n, model.m):
+            raise InvalidArgumentError("cost", f"has (n, m)={(cost.n, cost.m)}, model has {(model.n, model.m)}")
+        n, m = model.n, model.m
         self._init_episode(
-            horizon=horizon, observe_time=observe_time, render_mode=render_mode, k=k,
+            horizon=horizon, observe_time=observe_time, render_mode=render_mode, m=m,
             action_bound=as_positive_float("action_bound", action_bound),
         )
         self.model = model
@@ -149,7 +149,7 @@ class NonlinearControlEnv(ObservationMapMixin, EpisodeEnv):
         self.exit_penalty_rate, self.exit_penalty_terminal = self._max_costs()
 
         self.state: FloatArray = self._wrap(self.x0_mean.copy())
-        self.last_u: FloatArray = np.zeros(k)
+        self.last_u: FloatArray = np.zeros(m)
         self._renderer: Renderer | None = None
 
     # ------------------------------------------------------------------ helpers
@@ -176,7 +176,7 @@ class NonlinearControlEnv(ObservationMapMixin, EpisodeEnv):
             return 0.0, 0.0
         goal = np.asarray(cost.x_goal, dtype=np.float64)
         h = np.where(np.isinf(self.state_bound), np.pi, self.state_bound + np.abs(goal))
-        b = np.full(self.model.k, self.action_bound)
+        b = np.full(self.model.m, self.action_bound)
         stage = float(h @ np.abs(cost.Q) @ h + b @ np.abs(cost.R) @ b)
         terminal = float(h @ np.abs(cost.Qf) @ h)
         return stage, terminal
@@ -232,7 +232,7 @@ class NonlinearControlEnv(ObservationMapMixin, EpisodeEnv):
             x0 = self._clamp(self.x0_mean + self._x0_sqrt @ self.np_random.standard_normal(n))
         self.state = self._wrap(np.array(x0, dtype=np.float64))
         self._begin_episode()
-        self.last_u = np.zeros(self.model.k)
+        self.last_u = np.zeros(self.model.m)
         if self.render_mode == "human":
             self.render()
         return self._obs(), {}

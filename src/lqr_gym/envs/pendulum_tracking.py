@@ -201,7 +201,7 @@ class PendulumTrackingEnv(ObservationMapMixin, EpisodeEnv):
             self.cost = TrackingCost(self.reference, self.tracking_Q, self.tracking_R, self.tracking_Qf,
                                      cost=self.tracking_cost_form)
         self._init_episode(horizon=self.reference.horizon, observe_time=observe_time,
-                           action_bound=as_scalar("action_bound", action_bound), k=1, render_mode=render_mode)
+                           action_bound=as_scalar("action_bound", action_bound), m=1, render_mode=render_mode)
         self.action_bound: FloatArray = self._bound_array
         """Torque limit ``(1,)`` (float32-representable)."""
         self.x0_mean: FloatArray = np.array(self.reference.x[0])

@@ -1,7 +1,8 @@
-"""``RandomLQR-v0``: a seeded random stabilisable LQ system of any size ``(n, k)``."""
+"""``RandomLQR-v0``: a seeded random stabilisable LQ system of any size ``(n, m)``."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -20,18 +21,18 @@ _MAX_DRAWS = 100
 
 
 def random_stabilisable_system(
-    n: int, k: int, system_seed: int, spectral_radius: float = 1.05
+    n: int, m: int, system_seed: int, spectral_radius: float = 1.05
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Draw ``A`` (Gaussian, rescaled to ``spectral_radius``) and ``B`` (Gaussian, ``/√n``) from ``system_seed``.
 
     Redraws from the same generator until :func:`lqr_gym.solvers.check_stabilisable` passes (almost surely
-    the first draw), so the system is a deterministic function of ``(n, k, system_seed, spectral_radius)``.
+    the first draw), so the system is a deterministic function of ``(n, m, system_seed, spectral_radius)``.
     """
     rng = np.random.default_rng(system_seed)
     for _ in range(_MAX_DRAWS):
         A = rng.standard_normal((n, n))
         rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-        B = rng.standard_normal((n, k)) / np.sqrt(n)
+        B = rng.standard_normal((n, m)) / np.sqrt(n)
         if rho < 1e-8:
             continue
         A *= spectral_radius / rho
@@ -64,7 +65,7 @@ class RandomLQREnv(LinearQuadraticEnv):
     ## Description
 
     ``x_{t+1} = A x_t + B u_t`` with ``A`` a Gaussian ``n × n`` matrix rescaled to spectral radius
-    ``spectral_radius`` (default 1.05: open-loop unstable) and ``B`` Gaussian ``n × k`` (scaled ``1/√n``),
+    ``spectral_radius`` (default 1.05: open-loop unstable) and ``B`` Gaussian ``n × m`` (scaled ``1/√n``),
     both drawn from ``numpy.random.default_rng(system_seed)`` at construction — the system does not depend
     on ``reset``'s seed, which only draws initial states. Draws are repeated (deterministically, from the same
     generator) until the PBH test of :func:`lqr_gym.solvers.check_stabilisable` passes, so the infinite-horizon
@@ -77,7 +78,7 @@ class RandomLQREnv(LinearQuadraticEnv):
     scale ``u_scale = scales.action``, so the Box allows ``|u_phys| ≤ u_scale`` (numbers under Units); actions
     outside are clipped to ``±action_bound`` and counted in ``info``.
 
-    With ``units="physical"``: ``Box(-1, 1, (k,), float32)``, clipped to ``±action_bound``.
+    With ``units="physical"``: ``Box(-1, 1, (m,), float32)``, clipped to ``±action_bound``.
 
     ## Observation Space
 
@@ -112,21 +113,22 @@ class RandomLQREnv(LinearQuadraticEnv):
 
     ## Arguments
 
-    ``gym.make("lqr_gym/RandomLQR-v0", n=4, k=2, system_seed=0, spectral_radius=1.05, horizon=200,
-    x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``.
+    ``gym.make("lqr_gym/RandomLQR-v0", n=4, m=2, system_seed=0, spectral_radius=1.05, horizon=200,
+    x0_mean=None, x0_cov=None, action_bound=1.0, observe_time=False)``. ``m`` was called ``k`` in earlier
+    versions; ``k=`` is still accepted, with a ``DeprecationWarning``.
 
     ## Units
 
     ``units="rl"`` (default): observations ``(x)`` divided by the state scale ``s``, actions in ``[−1, 1]`` times
     ``u_scale``, costs divided by ``c`` (``env.unwrapped.scales``; automatic rule of
-    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the system ``(n, k,
+    :func:`lqr_gym.envs.scaling.rl_scales` applied once to the default configuration of the system ``(n, m,
     system_seed, spectral_radius)``). These are **the task's units**: other kwargs (``horizon``, ``x0_cov``, ``Q``,
     ...) change the problem, not the units, the region or the Boxes, so a model trained on one configuration loads
     for another; an env warns when its own configuration's bound ``exit_probability_bound`` exceeds 10⁻⁹
     (:mod:`lqr_gym.envs.linear_quadratic`). Numbers of the default configuration (read from ``env.unwrapped``; a
     test checks them to the printed precision): ``scales.state`` = (0.0538, 0.0538, 0.0538, 0.0691),
     ``scales.action`` = (0.276, 0.355), ``scales.cost`` = 5.39, ``optimal_cost`` = 1.93 (J* in physical units:
-    10.42), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 3.4e-10. For the defaults n=4, k=2,
+    10.42), ``region_halfwidth`` = 6.5, ``exit_probability_bound`` = 3.4e-10. For the defaults n=4, m=2,
     system_seed=0 (other systems of the family have their own units). ``units="physical"`` gives the task in the
     physical units described above (same region, ``env.unwrapped.physical_problem``); ``scales=Scales(...)`` and
     ``region=b`` override.
@@ -143,7 +145,7 @@ class RandomLQREnv(LinearQuadraticEnv):
         self,
         *,
         n: int = 4,
-        k: int = 2,
+        m: int = 2,
         system_seed: int = 0,
         spectral_radius: float = 1.05,
         horizon: int = 200,
@@ -155,22 +157,28 @@ class RandomLQREnv(LinearQuadraticEnv):
         units: str = "rl",
         scales: Scales | None = None,
         region: float | None = None,
+        k: int | None = None,
     ) -> None:
         n = as_int("n", n, minimum=1)
-        k = as_int("k", k, minimum=1)
+        if k is not None:  # the control dimension's name before the (T, n, m) rename; configs may still use it
+            warnings.warn("RandomLQR-v0's `k` (number of controls) is now `m`", DeprecationWarning, stacklevel=2)
+            if m != 2 and m != k:
+                raise InvalidArgumentError("k", f"is the old name of m: give one of them, got m={m!r}, k={k!r}")
+            m = k
+        m = as_int("m", m, minimum=1)
         seed = as_int("system_seed", system_seed, minimum=0)
         rho = as_scalar("spectral_radius", spectral_radius, minimum=0.0, strict=True)
         T = as_horizon(horizon)
-        A, B = random_stabilisable_system(n, k, seed, rho)
-        unit = LQProblem.create(A, B, np.eye(n), np.eye(k), horizon=T)
+        A, B = random_stabilisable_system(n, m, seed, rho)
+        unit = LQProblem.create(A, B, np.eye(n), np.eye(m), horizon=T)
         scale = 0.05 / unit_start_action_gain(unit)
         self.system_seed = seed
         """Seed that fixed ``A`` and ``B``."""
-        self._system_kwargs = (("n", n), ("k", k), ("system_seed", seed), ("spectral_radius", rho))
+        self._system_kwargs = (("n", n), ("m", m), ("system_seed", seed), ("spectral_radius", rho))
         self.start_scale = scale
         """The initial spread ``s``."""
         problem = LQProblem.create(
-            A, B, np.eye(n) / scale**2, np.eye(k) / scale**2, horizon=T,
+            A, B, np.eye(n) / scale**2, np.eye(m) / scale**2, horizon=T,
             x0_mean=np.zeros(n) if x0_mean is None else x0_mean,
             x0_cov=scale**2 * np.eye(n) if x0_cov is None else x0_cov,
         )
@@ -181,7 +189,7 @@ class RandomLQREnv(LinearQuadraticEnv):
 
 
     def _units_key(self) -> tuple[tuple[str, Any], ...]:
-        """``n``, ``k``, ``system_seed``, ``spectral_radius`` pick the system: each has its own units."""
+        """``n``, ``m``, ``system_seed``, ``spectral_radius`` pick the system: each has its own units."""
         return self._system_kwargs
 
 

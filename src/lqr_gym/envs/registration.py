@@ -73,7 +73,7 @@ TASKS: tuple[TaskInfo, ...] = (
              "Dean et al. 2017 / Recht 2018 graph-Laplacian benchmark"),
     TaskInfo("RandomLQR-v0", f"{_L}.random_lqr:RandomLQREnv",
              _vec("random_lqr", "RandomLQREnv"), True,
-             "seeded random stabilisable system of any (n, k)"),
+             "seeded random stabilisable system of any (n, m)"),
     TaskInfo("LinearTracking-v0", f"{_L}.linear_tracking:LinearTrackingEnv",
              _vec("linear_tracking", "LinearTrackingEnv"), True,
              "linear pendulum following a reference (2.3.6)-(2.3.11)"),

@@ -26,7 +26,7 @@ those moments:
   pendulum, which starts at rest and is never driven) gets the median of the other scales (1 if all are
   0), so random actions and the region are still sensible on it;
 * **action scale** ``u_scale_j = max_t (|E u_{t,j}| + z_a · std u_{t,j})`` with ``z_a`` chosen so that the
-  union bound ``Σ_t Σ_j P(|u_{t,j}| ≥ u_scale_j) ≤ 2 T k Φ(−z_a) = 0.5·10⁻⁹`` (:func:`action_z`): the
+  union bound ``Σ_t Σ_j P(|u_{t,j}| ≥ u_scale_j) ≤ 2 T m Φ(−z_a) = 0.5·10⁻⁹`` (:func:`action_z`): the
   optimal action never reaches the action Box ``[−1, 1]`` except with probability ``≤ 0.5·10⁻⁹`` (its
   standard deviation is about ``1/z_a ≈ 0.14`` in env units). The maximum is also taken over the stationary (DARE)
   policy's closed loop over the same horizon when there is one (:func:`reference_policies`): it is not the
@@ -111,7 +111,7 @@ class Scales:
     state
         ``(n,)`` ``s > 0``: ``x_phys = s ⊙ x_env``.
     action
-        ``(k,)`` ``u_scale > 0``: ``u_phys = u_scale ⊙ u_env``.
+        ``(m,)`` ``u_scale > 0``: ``u_phys = u_scale ⊙ u_env``.
     cost
         ``c > 0``: ``cost_phys = c · cost_env`` (rewards, values and ``J*`` alike).
     """
@@ -137,20 +137,20 @@ class Scales:
         object.__setattr__(self, "cost", float(c))
 
     @classmethod
-    def ones(cls, n: int, k: int) -> Scales:
+    def ones(cls, n: int, m: int) -> Scales:
         """The identity change of units (``units="physical"``)."""
-        return cls(np.ones(n), np.ones(k), 1.0)
+        return cls(np.ones(n), np.ones(m), 1.0)
 
     @property
     def is_identity(self) -> bool:
         """True when every scale is 1."""
         return bool(np.all(self.state == 1.0) and np.all(self.action == 1.0) and self.cost == 1.0)
 
-    def check(self, n: int, k: int, argument: str = "scales") -> Scales:
-        """Return ``self`` if its sizes are ``(n, k)``, else raise naming ``argument``."""
-        if self.state.shape != (n,) or self.action.shape != (k,):
+    def check(self, n: int, m: int, argument: str = "scales") -> Scales:
+        """Return ``self`` if its sizes are ``(n, m)``, else raise naming ``argument``."""
+        if self.state.shape != (n,) or self.action.shape != (m,):
             raise InvalidArgumentError(
-                argument, f"expected state ({n},) and action ({k},) scales, got {self.state.shape}, "
+                argument, f"expected state ({n},) and action ({m},) scales, got {self.state.shape}, "
                 f"{self.action.shape}"
             )
         return self
@@ -164,11 +164,11 @@ class Scales:
         return np.asarray(x, dtype=np.float64) / self.state
 
     def action_to_physical(self, u: ArrayLike) -> FloatArray:
-        """``u_phys = u_scale ⊙ u_env`` for ``(..., k)``."""
+        """``u_phys = u_scale ⊙ u_env`` for ``(..., m)``."""
         return np.asarray(u, dtype=np.float64) * self.action
 
     def action_from_physical(self, u: ArrayLike) -> FloatArray:
-        """``u_env = u_phys / u_scale`` for ``(..., k)``."""
+        """``u_env = u_phys / u_scale`` for ``(..., m)``."""
         return np.asarray(u, dtype=np.float64) / self.action
 
     def cost_to_physical(self, cost: ArrayLike) -> Any:
@@ -189,11 +189,11 @@ class Scales:
         return f"Scales(state={self.state.tolist()}, action={self.action.tolist()}, cost={self.cost:.6g})"
 
 
-def as_scales(value: Any, n: int, k: int) -> Scales:
+def as_scales(value: Any, n: int, m: int) -> Scales:
     """Validate an explicit ``scales=`` argument (a :class:`Scales`)."""
     if not isinstance(value, Scales):
         raise ArgumentTypeError("scales", f"expected a Scales or None, got {type(value).__name__}")
-    return value.check(n, k)
+    return value.check(n, m)
 
 
 # --------------------------------------------------------------------------- the optimal closed loop
@@ -206,7 +206,7 @@ class ClosedLoopMoments:
     x_mean, x_cov
         ``(T+1, n)``, ``(T+1, n, n)``: ``x_t ~ N(x_mean[t], x_cov[t])``, ``t = 0..T``.
     u_mean, u_cov
-        ``(T, k)``, ``(T, k, k)``: ``u_t ~ N(u_mean[t], u_cov[t])``.
+        ``(T, m)``, ``(T, m, m)``: ``u_t ~ N(u_mean[t], u_cov[t])``.
     stage_cost
         ``(T,)`` ``E[c_t(x_t, u_t)]``.
     terminal_cost
@@ -236,17 +236,17 @@ def closed_loop_moments(problem: LQProblem, K: ArrayLike, k: ArrayLike) -> Close
     and ``u_t ~ N(K_tμ_t + k_t, K_tΣ_tK_tᵀ)``; the expected costs use (2.5.7) on the joint ``(x_t, u_t)``.
     Monte-Carlo free, ``O(T n³)``.
     """
-    T, n, kk = problem.horizon, problem.n, problem.k
-    Ks = np.broadcast_to(as_finite_array("K", K), (T, kk, n))
-    ks = np.broadcast_to(as_finite_array("k", k), (T, kk))
+    T, n, m = problem.horizon, problem.n, problem.m
+    Ks = np.broadcast_to(as_finite_array("K", K), (T, m, n))
+    ks = np.broadcast_to(as_finite_array("k", k), (T, m))
     xm = np.empty((T + 1, n))
     xc = np.empty((T + 1, n, n))
-    um = np.empty((T, kk))
-    uc = np.empty((T, kk, kk))
+    um = np.empty((T, m))
+    uc = np.empty((T, m, m))
     cost = np.empty(T)
     xm[0] = problem.x0_mean
     xc[0] = problem.x0_cov
-    H = np.zeros((n + kk, n + kk))
+    H = np.zeros((n + m, n + m))
     for t in range(T):
         Kt, mu, S = Ks[t], xm[t], xc[t]
         um[t] = Kt @ mu + ks[t]
@@ -274,14 +274,14 @@ def _two_sided_tail(mean: FloatArray, std: FloatArray, bound: FloatArray) -> Flo
     out = np.asarray((np.abs(mean) > bound).astype(np.float64))
     pos = std > 0.0
     if np.any(pos):
-        m, s, b = mean[pos], std[pos], bound[pos]
-        out[pos] = ndtr((-b - m) / s) + ndtr((m - b) / s)
+        mu, s, b = mean[pos], std[pos], bound[pos]
+        out[pos] = ndtr((-b - mu) / s) + ndtr((mu - b) / s)
     return out
 
 
-def action_z(horizon: int, k: int, total: float = ACTION_TAIL) -> float:
-    """``z_a`` with ``2 T k Φ(−z_a) = total``: the per-action tail that makes the union bound ``total``."""
-    return float(-ndtri(total / (2.0 * horizon * k)))
+def action_z(horizon: int, m: int, total: float = ACTION_TAIL) -> float:
+    """``z_a`` with ``2 T m Φ(−z_a) = total``: the per-action tail that makes the union bound ``total``."""
+    return float(-ndtri(total / (2.0 * horizon * m)))
 
 
 def region_union_bound(moments: ClosedLoopMoments, region: ArrayLike) -> float:
@@ -358,11 +358,11 @@ def rl_scales(problem: LQProblem, solution: LQSolution | None = None) -> Scales:
     mom = policies[0]
     var_x = np.maximum(np.diagonal(mom.x_cov, axis1=1, axis2=2), 0.0)
     s = _positive_fallback(np.sqrt(np.max(mom.x_mean**2 + var_x, axis=0)))
-    z = action_z(problem.horizon, problem.k)
-    a_raw = np.zeros(problem.k)
-    for m in policies:
-        std_u = np.sqrt(np.maximum(np.diagonal(m.u_cov, axis1=1, axis2=2), 0.0))
-        a_raw = np.maximum(a_raw, np.max(np.abs(m.u_mean) + z * std_u, axis=0))
+    z = action_z(problem.horizon, problem.m)
+    a_raw = np.zeros(problem.m)
+    for mom in policies:
+        std_u = np.sqrt(np.maximum(np.diagonal(mom.u_cov, axis1=1, axis2=2), 0.0))
+        a_raw = np.maximum(a_raw, np.max(np.abs(mom.u_mean) + z * std_u, axis=0))
     a = _positive_fallback(a_raw)
     per_step = np.array(mom.stage_cost)
     per_step[-1] += mom.terminal_cost
@@ -395,7 +395,7 @@ def divergence_region(
     policies = reference_policies(problem, solution)
 
     def bound(b: float) -> float:
-        return max(region_union_bound(m, b * s) for m in policies)
+        return max(region_union_bound(mom, b * s) for mom in policies)
 
     lo, hi = 0.0, MIN_REGION
     while bound(hi) > total:

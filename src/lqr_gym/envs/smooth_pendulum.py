@@ -27,16 +27,16 @@ def smooth_problem_matrices(
     to ``R̃`` and the cross term ``2 x̃ᵀP̃u`` with ``P̃ = [0; −S]`` (notes §2.4: penalise changes in control,
     the previous control stored in the state).
     """
-    n, k = B.shape
-    At = np.zeros((n + k, n + k))
+    n, m = B.shape
+    At = np.zeros((n + m, n + m))
     At[:n, :n] = A
-    Bt = np.zeros((n + k, k))
+    Bt = np.zeros((n + m, m))
     Bt[:n] = B
-    Bt[n:] = np.eye(k)
-    Qt = np.zeros((n + k, n + k))
+    Bt[n:] = np.eye(m)
+    Qt = np.zeros((n + m, n + m))
     Qt[:n, :n] = Q
     Qt[n:, n:] = S
-    Pt = np.zeros((n + k, k))
+    Pt = np.zeros((n + m, m))
     Pt[n:] = -S
     return At, Bt, Qt, R + S, Pt
 
