@@ -1,11 +1,11 @@
 """The agent interface: SB3's ``PolicyPredictor`` protocol, the time-index plumbing and safe save/load.
 
 Every lqr_gym agent subclasses :class:`BaseAgent` and only implements :meth:`BaseAgent._act`, a batched
-``(x (N, n), t (N,) or None) -> u (N, k)`` map. The base does everything else, once:
+``(x (N, n), t (N,) or None) -> u (N, m)`` map. The base does everything else, once:
 
 * **Shapes.** :meth:`~BaseAgent.predict` takes one observation ``(n,)`` or a batch ``(n_envs, n)``
   (``n + 1`` entries when the env appends ``t/T``, ``observe_time=True``; the feature is dropped) and returns
-  ``(k,)`` or ``(n_envs, k)`` actions in the agent's fixed ``action_dtype``. Anything else — wrong width,
+  ``(m,)`` or ``(n_envs, m)`` actions in the agent's fixed ``action_dtype``. Anything else — wrong width,
   3-D arrays, NaN/inf, dict observations — raises :class:`~lqr_gym.errors.InvalidArgumentError` (or
   :class:`~lqr_gym.errors.ArgumentTypeError`) naming ``observation``.
 * **Time.** Time-varying agents (``horizon`` is an int) keep one step counter per env in the recurrent
@@ -293,7 +293,7 @@ class BaseAgent(abc.ABC):
     observation_dim
         ``n``: length of the state the policy acts on (without the ``t/T`` feature).
     action_dim
-        ``k``.
+        ``m``.
     horizon
         ``T`` for a time-varying policy (valid time indices ``0 .. T-1``), ``None`` for a stationary one.
     observe_time
@@ -363,7 +363,7 @@ class BaseAgent(abc.ABC):
     # ------------------------------------------------------------------ the policy
     @abc.abstractmethod
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
-        """``(N, k)`` actions for ``x`` ``(N, n)`` at time indices ``t`` ``(N,)`` (``None``: stationary)."""
+        """``(N, m)`` actions for ``x`` ``(N, n)`` at time indices ``t`` ``(N,)`` (``None``: stationary)."""
 
     def predict(
         self,
@@ -390,7 +390,7 @@ class BaseAgent(abc.ABC):
         Returns
         -------
         (action, state)
-            ``(k,)`` or ``(n_envs, k)`` in ``action_dtype``; ``(t + 1,)`` if time-varying, else ``None``.
+            ``(m,)`` or ``(n_envs, m)`` in ``action_dtype``; ``(t + 1,)`` if time-varying, else ``None``.
 
         Raises
         ------
@@ -633,9 +633,9 @@ class LinearFeedbackAgent(BaseAgent):
     Parameters
     ----------
     K
-        ``(k, n)`` for a stationary policy or ``(T, k, n)`` for a time-varying one.
+        ``(m, n)`` for a stationary policy or ``(T, m, n)`` for a time-varying one.
     k
-        Feedforward ``(k,)`` or ``(T, k)``; default zero. If either ``K`` or ``k`` is a stack, the policy is
+        Feedforward ``(m,)`` or ``(T, m)``; default zero. If either ``K`` or ``k`` is a stack, the policy is
         time-varying with that ``T`` (the other is repeated).
     problem
         Optional LQ problem the policy is for; enables :meth:`expected_cost` without an argument and is
@@ -654,15 +654,15 @@ class LinearFeedbackAgent(BaseAgent):
         action_dtype: DTypeLike = np.float64,
     ) -> None:
         K_arr = as_finite_array("K", K, ndim=(2, 3))
-        kd, n = K_arr.shape[-2:]
-        if kd < 1 or n < 1:
+        m, n = K_arr.shape[-2:]
+        if m < 1 or n < 1:
             raise InvalidArgumentError(
-                "K", f"expected shape (k, n) or (T, k, n) with k, n >= 1, got {K_arr.shape}"
+                "K", f"expected shape (m, n) or (T, m, n) with m, n >= 1, got {K_arr.shape}"
             )
-        k_arr = np.zeros(kd) if k is None else as_finite_array("k", k, ndim=(1, 2))
-        if k_arr.shape[-1] != kd:
+        k_arr = np.zeros(m) if k is None else as_finite_array("k", k, ndim=(1, 2))
+        if k_arr.shape[-1] != m:
             raise InvalidArgumentError(
-                "k", f"expected shape ({kd},) or (T, {kd}) to match K, got {k_arr.shape}"
+                "k", f"expected shape ({m},) or (T, {m}) to match K, got {k_arr.shape}"
             )
         T: int | None = None
         if K_arr.ndim == 3:
@@ -674,20 +674,20 @@ class LinearFeedbackAgent(BaseAgent):
         if T is not None:
             if T < 1:
                 raise InvalidArgumentError("K", "a time-varying policy needs at least one time step")
-            K_arr = np.array(np.broadcast_to(K_arr, (T, kd, n)))
-            k_arr = np.array(np.broadcast_to(k_arr, (T, kd)))
+            K_arr = np.array(np.broadcast_to(K_arr, (T, m, n)))
+            k_arr = np.array(np.broadcast_to(k_arr, (T, m)))
         if problem is not None:
             if not isinstance(problem, LQProblem):
                 raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
-            if (problem.n, problem.k) != (n, kd):
+            if (problem.n, problem.m) != (n, m):
                 raise InvalidArgumentError(
-                    "problem", f"has (n, k) = ({problem.n}, {problem.k}) but the gains are for ({n}, {kd})"
+                    "problem", f"has (n, m) = ({problem.n}, {problem.m}) but the gains are for ({n}, {m})"
                 )
             if T is not None and problem.horizon != T:
                 raise InvalidArgumentError(
                     "problem", f"has horizon {problem.horizon} but the time-varying gains have T={T}"
                 )
-        super().__init__(observation_dim=n, action_dim=kd, horizon=T, observe_time=observe_time,
+        super().__init__(observation_dim=n, action_dim=m, horizon=T, observe_time=observe_time,
                          action_dtype=action_dtype)
         K_arr.setflags(write=False)
         k_arr.setflags(write=False)
@@ -809,4 +809,4 @@ class LinearFeedbackAgent(BaseAgent):
 
     def __repr__(self) -> str:
         kind = "stationary" if self.horizon is None else f"T={self.horizon}"
-        return f"{type(self).__name__}(n={self.observation_dim}, k={self.action_dim}, {kind})"
+        return f"{type(self).__name__}(n={self.observation_dim}, m={self.action_dim}, {kind})"

@@ -38,7 +38,7 @@ reinforcement learning: the view from continuous control", §"Model-based RL"):
    **Time-varying tasks** (``TimeVaryingPendulum-v0``): one *stationary* model is fitted to all steps — the
    least-squares average of the ``A_t, B_t`` seen — so the CE policy is only as good as a time-invariant
    approximation of the task; its gap does not go to zero with more data. (A per-step fit would need
-   ``n + k + 1`` whole episodes per time index and cannot use the short rollouts of step 1.)
+   ``n + m + 1`` whole episodes per time index and cannot use the short rollouts of step 1.)
 3. **Solve.** The LQR of the estimate with the task's KNOWN cost (``Q, P, R, g_x, g_u``, terminal terms and
    horizon of ``env.unwrapped.problem``) through the package's one solver: :func:`lqr_gym.solvers.solve_lqr`
    (default, the finite-horizon optimum of the estimate, (2.2.11)/(2.7.15)–(2.7.24)) or, with
@@ -117,13 +117,13 @@ def least_squares_model(
     onto the PSD cone. ``rank < p`` means the data do not determine the model (too few or degenerate
     samples); the minimum-norm solution is returned then.
     """
-    n, k = x.shape[1], u.shape[1]
+    n, m = x.shape[1], u.shape[1]
     cols = [x, u] + ([np.ones((x.shape[0], 1))] if fit_offset else [])
     Z = np.hstack(cols)
     theta, _, rank, _ = np.linalg.lstsq(Z, x_next, rcond=None)
     A = np.ascontiguousarray(theta[:n].T)
-    B = np.ascontiguousarray(theta[n:n + k].T)
-    c = np.ascontiguousarray(theta[n + k]) if fit_offset else np.zeros(n)
+    B = np.ascontiguousarray(theta[n:n + m].T)
+    c = np.ascontiguousarray(theta[n + m]) if fit_offset else np.zeros(n)
     E = x_next - Z @ theta
     p = Z.shape[1]
     S = E.T @ E / max(x.shape[0] - p, 1)
@@ -262,7 +262,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         ot = env_observe_time if observe_time is None else observe_time
         dt = env_dtype if action_dtype is None else action_dtype
         T = None if self.infinite_horizon else problem.horizon
-        K0 = np.zeros((problem.k, problem.n)) if T is None else np.zeros((T, problem.k, problem.n))
+        K0 = np.zeros((problem.m, problem.n)) if T is None else np.zeros((T, problem.m, problem.n))
         super().__init__(K0, None, problem=problem, observe_time=ot, action_dtype=dt)
         self.problem: LQProblem = problem
         if env is not None:
@@ -275,13 +275,13 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         return cls(env, **kwargs)
 
     def set_env(self, env: Any) -> None:
-        """Attach the env :meth:`learn` collects from; its problem must have this agent's ``(n, k, T)``."""
+        """Attach the env :meth:`learn` collects from; its problem must have this agent's ``(n, m, T)``."""
         p = read_env(env).problem
-        if isinstance(p, LQProblem) and (p.n, p.k, p.horizon) != (self.problem.n, self.problem.k,
+        if isinstance(p, LQProblem) and (p.n, p.m, p.horizon) != (self.problem.n, self.problem.m,
                                                                    self.problem.horizon):
             raise InvalidArgumentError(
-                "env", f"has (n, k, T) = ({p.n}, {p.k}, {p.horizon}), the agent was built for "
-                f"({self.problem.n}, {self.problem.k}, {self.problem.horizon})"
+                "env", f"has (n, m, T) = ({p.n}, {p.m}, {p.horizon}), the agent was built for "
+                f"({self.problem.n}, {self.problem.m}, {self.problem.horizon})"
             )
         if hasattr(env, "obs_rms"):
             raise InvalidArgumentError(
@@ -318,10 +318,10 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         return low, high
 
     def transitions(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The kept transitions ``(x, u, x_next)``, ``(N, n)``, ``(N, k)``, ``(N, n)``: the data of the fit."""
-        n, k = self.observation_dim, self.action_dim
-        D = np.asarray(self._data, dtype=np.float64).reshape(-1, 2 * n + k)
-        return D[:, :n].copy(), D[:, n:n + k].copy(), D[:, n + k:].copy()
+        """The kept transitions ``(x, u, x_next)``, ``(N, n)``, ``(N, m)``, ``(N, n)``: the data of the fit."""
+        n, m = self.observation_dim, self.action_dim
+        D = np.asarray(self._data, dtype=np.float64).reshape(-1, 2 * n + m)
+        return D[:, :n].copy(), D[:, n:n + m].copy(), D[:, n + m:].copy()
 
     def _state(self, obs: Any) -> FloatArray:
         return np.asarray(obs, dtype=np.float64)[..., : self.observation_dim]
@@ -389,23 +389,23 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     def _collect_vec(self, n_steps: int, centre: FloatArray, sigma: FloatArray, low: FloatArray,
                      high: FloatArray) -> None:
         venv = self.env
-        m = int(venv.num_envs)
+        n_envs = int(venv.num_envs)
         box = self._restart_box()
         ro = self._rollout
         if ro is None:
             if self.seed is not None and not self.num_timesteps:
                 venv.seed(self.seed)
-            ro = {"x": self._state(venv.reset()), "len": np.zeros(m, dtype=np.int64)}
+            ro = {"x": self._state(venv.reset()), "len": np.zeros(n_envs, dtype=np.int64)}
         taken = 0
         while taken < n_steps:
-            u = np.clip(centre + sigma * self.rng.standard_normal((m, self.action_dim)), low, high)
+            u = np.clip(centre + sigma * self.rng.standard_normal((n_envs, self.action_dim)), low, high)
             u = u.astype(venv.action_space.dtype).astype(np.float64)
             obs, _, dones, infos = venv.step(u.astype(venv.action_space.dtype))
-            taken += m
-            self.num_timesteps += m
+            taken += n_envs
+            self.num_timesteps += n_envs
             obs = self._state(obs).copy()
             ro["len"] += 1
-            for i in range(m):
+            for i in range(n_envs):
                 x_next = obs[i]
                 keep = True
                 if dones[i]:
@@ -428,13 +428,13 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     # ------------------------------------------------------------------ fit + solve
     def _fit(self) -> tuple[bool, str]:
         """Fit the model to all data and build the estimated problem; ``(ok, message)``."""
-        n, k = self.observation_dim, self.action_dim
-        D = np.asarray(self._data).reshape(-1, 2 * n + k)
-        p = n + k + int(self.fit_offset)
+        n, m = self.observation_dim, self.action_dim
+        D = np.asarray(self._data).reshape(-1, 2 * n + m)
+        p = n + m + int(self.fit_offset)
         if D.shape[0] == 0:
-            A, B, c, S, rank = np.zeros((n, n)), np.zeros((n, k)), np.zeros(n), np.zeros((n, n)), 0
+            A, B, c, S, rank = np.zeros((n, n)), np.zeros((n, m)), np.zeros(n), np.zeros((n, n)), 0
         else:
-            A, B, c, S, rank = least_squares_model(D[:, :n], D[:, n:n + k], D[:, n + k:],
+            A, B, c, S, rank = least_squares_model(D[:, :n], D[:, n:n + m], D[:, n + m:],
                                                    fit_offset=self.fit_offset)
         self.A_hat, self.B_hat, self.c_hat, self.noise_cov_hat = A, B, c, S
         self.samples_used = int(D.shape[0])
@@ -626,8 +626,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         history = _meta(metadata, "fit_history", list)
         agent.fit_history = [dict(h) for h in history if isinstance(h, dict)]
         if fitted:
-            n, k = problem.n, problem.k
-            shapes = {"A_hat": (n, n), "B_hat": (n, k), "c_hat": (n,), "noise_cov_hat": (n, n)}
+            n, m = problem.n, problem.m
+            shapes = {"A_hat": (n, n), "B_hat": (n, m), "c_hat": (n,), "noise_cov_hat": (n, n)}
             for name, shape in shapes.items():
                 if arrays[name].shape != shape:
                     raise InvalidArgumentError(name, f"expected shape {shape}, got {arrays[name].shape}")
@@ -643,7 +643,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     def __repr__(self) -> str:
         kind = "stationary" if self.infinite_horizon else f"T={self.horizon}"
         state = "unfitted" if self.A_hat is None else f"{self.samples_used} samples"
-        return f"{type(self).__name__}(n={self.observation_dim}, k={self.action_dim}, {kind}, {state})"
+        return f"{type(self).__name__}(n={self.observation_dim}, m={self.action_dim}, {kind}, {state})"
 
 
 class CertaintyEquivalentModel(CertaintyEquivalentAgent):

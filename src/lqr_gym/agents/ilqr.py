@@ -74,7 +74,7 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class Plan:
-    """One env's current plan: nominal ``X (H+1, n)``, ``U (H, k)`` and gains for global times ``t0 .. t0+H-1``."""
+    """One env's current plan: nominal ``X (H+1, n)``, ``U (H, m)`` and gains for global times ``t0 .. t0+H-1``."""
 
     t0: int
     X: FloatArray
@@ -137,7 +137,7 @@ class ILQRAgent(BaseAgent):
     x0_mean
         Start of the nominal plan (default: ``plan``'s, else required).
     action_bound
-        Symmetric control limit (scalar or ``(k,)``); ``None`` for none.
+        Symmetric control limit (scalar or ``(m,)``); ``None`` for none.
     angle_indices
         State coordinates that are angles (deviations from the plan are wrapped). Default: the cost's
         ``wrap``.
@@ -195,10 +195,10 @@ class ILQRAgent(BaseAgent):
                 raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
             if model is None and cost is None:
                 model, cost = lq_model_and_cost(problem)
-            elif model is None or cost is None or (model.n, model.k) != (problem.n, problem.k):
+            elif model is None or cost is None or (model.n, model.m) != (problem.n, problem.m):
                 raise InvalidArgumentError(
                     "problem", "give the problem alone (the model and cost are built from it), or a model and "
-                    f"cost of its (n, k) = ({problem.n}, {problem.k})"
+                    f"cost of its (n, m) = ({problem.n}, {problem.m})"
                 )
             if as_int("horizon", horizon, minimum=1) != problem.horizon:
                 raise InvalidArgumentError("horizon", f"is {horizon} but the problem's horizon is {problem.horizon}")
@@ -212,7 +212,7 @@ class ILQRAgent(BaseAgent):
         if model is None and plan is None:
             raise InvalidArgumentError("plan", "a plan-only agent (no model) needs a plan")
         n = model.n if model is not None else plan.X.shape[1]  # type: ignore[union-attr]
-        k = model.k if model is not None else plan.U.shape[1]  # type: ignore[union-attr]
+        m = model.m if model is not None else plan.U.shape[1]  # type: ignore[union-attr]
         if not isinstance(mpc, (bool, np.bool_)):
             raise ArgumentTypeError("mpc", f"expected a bool, got {mpc!r}")
         self.mpc = bool(mpc)
@@ -236,7 +236,7 @@ class ILQRAgent(BaseAgent):
             bound = as_finite_array("action_bound", action_bound, ndim=(0, 1))
             if np.any(bound < 0):
                 raise InvalidArgumentError("action_bound", f"must be >= 0, got {bound}")
-            self.lower, self.upper = control_bounds(-bound, bound, k)
+            self.lower, self.upper = control_bounds(-bound, bound, m)
         if angle_indices is None:
             angle_indices = tuple(getattr(cost, "wrap", ()))
         self.angle_indices = tuple(as_int("angle_indices", i, minimum=0) for i in angle_indices)
@@ -248,7 +248,7 @@ class ILQRAgent(BaseAgent):
         if obs_map.n != n:
             raise InvalidArgumentError("observation_map", f"is for n={obs_map.n} states, the model has n={n}")
         self.observation_map = obs_map
-        super().__init__(observation_dim=obs_map.obs_dim, action_dim=k, horizon=T, observe_time=observe_time,
+        super().__init__(observation_dim=obs_map.obs_dim, action_dim=m, horizon=T, observe_time=observe_time,
                          action_dtype=action_dtype)
         self.model = model
         self.cost = cost
@@ -271,9 +271,9 @@ class ILQRAgent(BaseAgent):
                     start = plan.start
                     plan = replace(ilqr(model, cost, x0, plan.U, lower=self.lower, upper=self.upper,
                                         options=opts), start=start)
-        if plan.U.shape != (T, k) or plan.X.shape != (T + 1, n):
+        if plan.U.shape != (T, m) or plan.X.shape != (T + 1, n):
             raise InvalidArgumentError(
-                "plan", f"expected X ({T + 1}, {n}) and U ({T}, {k}), got {plan.X.shape} and {plan.U.shape}"
+                "plan", f"expected X ({T + 1}, {n}) and U ({T}, {m}), got {plan.X.shape} and {plan.U.shape}"
             )
         self.nominal: Plan = Plan.from_result(plan, 0)
         self.x0_mean = np.array(plan.X[0]) if x0_mean is None else as_finite_array("x0_mean", x0_mean, ndim=1)
@@ -578,7 +578,7 @@ class ILQRAgent(BaseAgent):
     def __repr__(self) -> str:
         mode = f", mpc every {self.replan_every}" if self.mpc else ""
         task = ", LQ problem" if self.problem is not None else ""
-        return (f"{type(self).__name__}(n={self.observation_map.n}, k={self.action_dim}, T={self.horizon}, "
+        return (f"{type(self).__name__}(n={self.observation_map.n}, m={self.action_dim}, T={self.horizon}, "
                 f"plan cost={self.nominal.cost:.6g}{task}{mode})")
 
 

@@ -281,4 +281,4 @@ class LQRAgent(LinearFeedbackAgent):
 
     def __repr__(self) -> str:
         kind = f"stationary ({self.method})" if self.infinite_horizon else f"finite horizon T={self.horizon}"
-        return f"LQRAgent(n={self.observation_dim}, k={self.action_dim}, {kind})"
+        return f"LQRAgent(n={self.observation_dim}, m={self.action_dim}, {kind})"

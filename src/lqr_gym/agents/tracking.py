@@ -71,13 +71,13 @@ def linearize_along(model: DynamicsModel, reference: Reference) -> tuple[FloatAr
     Returns
     -------
     A, B, c
-        ``(T, n, n)``, ``(T, n, k)``, ``(T, n)``.
+        ``(T, n, n)``, ``(T, n, m)``, ``(T, n)``.
     """
     if not isinstance(model, DynamicsModel):
         raise ArgumentTypeError("model", f"expected a DynamicsModel, got {type(model).__name__}")
-    if (model.n, model.k) != (reference.n, reference.k):
+    if (model.n, model.m) != (reference.n, reference.m):
         raise InvalidArgumentError(
-            "model", f"has (n, k) = ({model.n}, {model.k}) but the reference has ({reference.n}, {reference.k})"
+            "model", f"has (n, m) = ({model.n}, {model.m}) but the reference has ({reference.n}, {reference.m})"
         )
     X, U = reference.x[:-1], reference.u
     A, B = model.jacobians(X, U)
@@ -111,7 +111,7 @@ def tracking_problem(
     Parameters
     ----------
     A, B, c
-        The (affine) model along the horizon: ``(n, n)``/``(T, n, n)``, ``(n, k)``/``(T, n, k)``,
+        The (affine) model along the horizon: ``(n, n)``/``(T, n, n)``, ``(n, m)``/``(T, n, m)``,
         ``(n,)``/``(T, n)`` or ``None``.
     reference
         ``(x*, u*)`` with horizon ``T``.
@@ -125,7 +125,7 @@ def tracking_problem(
     Returns
     -------
     problem, shift
-        The LQ problem in ``(x, ũ)`` and ``s (T, k)``; the policy on ``u`` is ``u = K x + k + s``.
+        The LQ problem in ``(x, ũ)`` and ``s (T, m)``; the policy on ``u`` is ``u = K x + k + s``.
     """
     form = normalise_cost_form(cost)
     T = reference.horizon
@@ -137,15 +137,15 @@ def tracking_problem(
         B_arr = np.broadcast_to(B_arr, (T, *B_arr.shape))
     if A_arr.shape[0] != T or B_arr.shape[0] != T:
         raise InvalidArgumentError("A", f"expected stacks of T={T} (the reference's horizon) matrices")
-    n, k = reference.n, reference.k
-    if A_arr.shape[1:] != (n, n) or B_arr.shape[1:] != (n, k):
-        raise InvalidArgumentError("B", f"A, B must be ({n}, {n}) and ({n}, {k}) to match the reference")
+    n, m = reference.n, reference.m
+    if A_arr.shape[1:] != (n, n) or B_arr.shape[1:] != (n, m):
+        raise InvalidArgumentError("B", f"A, B must be ({n}, {n}) and ({n}, {m}) to match the reference")
     c_arr = np.zeros((T, n)) if c is None else np.broadcast_to(as_finite_array("c", c, ndim=(1, 2)), (T, n))
-    shift = np.array(reference.u) if form == "2.3.8" else np.zeros((T, k))
-    terms = tracking_cost_terms(Q, R, reference.x, np.zeros((T, k)), Qf=Qf, cost="2.3.8")
+    shift = np.array(reference.u) if form == "2.3.8" else np.zeros((T, m))
+    terms = tracking_cost_terms(Q, R, reference.x, np.zeros((T, m)), Qf=Qf, cost="2.3.8")
     offset = c_arr + np.einsum("tij,tj->ti", B_arr, shift)
     problem = LQProblem.create(
-        A_arr, B_arr, Q, np.asarray(R, dtype=np.float64).reshape(k, k), horizon=T, gx=terms["gx"],
+        A_arr, B_arr, Q, np.asarray(R, dtype=np.float64).reshape(m, m), horizon=T, gx=terms["gx"],
         const=terms["const"], offset=offset, Qf=Qf, gf=terms["gf"], constf=float(terms["constf"]),
         noise_cov=noise_cov, x0_mean=x0_mean, x0_cov=x0_cov,
     )
@@ -211,7 +211,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
     Parameters
     ----------
     K, k
-        ``(T, k, n)`` feedback and ``(T, k)`` feedforward on ``u`` (``k_t = k̃_t + s_t``).
+        ``(T, m, n)`` feedback and ``(T, m)`` feedforward on ``u`` (``k_t = k̃_t + s_t``).
     x_ref
         ``(T+1, n)`` reference states (used for the angle branch; ``(T, n)`` is accepted too).
     wrap
@@ -405,7 +405,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
                    observation_map=_map_from_metadata(metadata), **common)
 
     def __repr__(self) -> str:
-        return (f"TrackingLQRAgent(n={self.observation_map.n}, k={self.action_dim}, T={self.horizon}, "
+        return (f"TrackingLQRAgent(n={self.observation_map.n}, m={self.action_dim}, T={self.horizon}, "
                 f"cost={self.cost_form}, wrap={self.wrap})")
 
 
@@ -416,7 +416,7 @@ class ReplayAgent(LinearFeedbackAgent):
     Parameters
     ----------
     u_ref
-        ``(T, k)`` controls to replay.
+        ``(T, m)`` controls to replay.
     observation_dim
         Width of an observation without ``t/T`` (they are read, for shape checks, and ignored): ``n`` on a
         linear task, ``observation_map.obs_dim`` on a nonlinear one (``3`` on ``PendulumTracking-v0``).
@@ -438,13 +438,13 @@ class ReplayAgent(LinearFeedbackAgent):
         U = as_finite_array("u_ref", u_ref, ndim=2)
         n = as_int("observation_dim", observation_dim, minimum=1)
         if U.shape[0] < 1 or U.shape[1] < 1:
-            raise InvalidArgumentError("u_ref", f"expected shape (T, k) with T, k >= 1, got {U.shape}")
+            raise InvalidArgumentError("u_ref", f"expected shape (T, m) with T, m >= 1, got {U.shape}")
         super().__init__(np.zeros((U.shape[0], U.shape[1], n)), U, problem=problem, observe_time=observe_time,
                          action_dtype=action_dtype)
 
     @property
     def u_ref(self) -> FloatArray:
-        """The replayed controls ``(T, k)``."""
+        """The replayed controls ``(T, m)``."""
         return self.k
 
     @classmethod
@@ -492,8 +492,8 @@ class ReplayAgent(LinearFeedbackAgent):
         problem = cls._load_problem(arrays, metadata)
         cls._check_keys(arrays, ("u_ref",), problem is not None)
         n = _meta(metadata, "observation_dim", int)
-        io.check_declared_size("observation_dim", n, arrays["u_ref"].size)  # the zero gains (T, k, n)
+        io.check_declared_size("observation_dim", n, arrays["u_ref"].size)  # the zero gains (T, m, n)
         return cls(arrays["u_ref"], observation_dim=n, problem=problem, **common)
 
     def __repr__(self) -> str:
-        return f"ReplayAgent(n={self.observation_dim}, k={self.action_dim}, T={self.horizon})"
+        return f"ReplayAgent(n={self.observation_dim}, m={self.action_dim}, T={self.horizon})"
