@@ -114,7 +114,7 @@ def is_loaded(module_name: str) -> bool:
 class Lapack:
     """A ``scipy.linalg.lapack`` routine (``Lapack("dposv")``), looked up on its first call.
 
-    Importing scipy.linalg costs ~0.2 s, which a small problem's solve (``k = 1``: no LAPACK call at all)
+    Importing scipy.linalg costs ~0.2 s, which a small problem's solve (``m = 1``: no LAPACK call at all)
     need not pay.
     """
 

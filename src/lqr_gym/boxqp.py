@@ -62,9 +62,9 @@ class BoxQPResult:
     Attributes
     ----------
     x
-        ``(k,)`` the minimiser (on failure, the last iterate).
+        ``(m,)`` the minimiser (on failure, the last iterate).
     free
-        ``(k,)`` boolean: dimensions *not* clamped at the solution (a dimension at a bound whose gradient
+        ``(m,)`` boolean: dimensions *not* clamped at the solution (a dimension at a bound whose gradient
         pushes it outward is clamped).
     chol
         Lower Cholesky factor of ``H[free][:, free]`` (``(0, 0)`` when all dims are clamped, ``None`` on
@@ -136,11 +136,11 @@ def box_qp(
     Parameters
     ----------
     H
-        ``(k, k)`` symmetric Hessian; its free block must be positive definite.
+        ``(m, m)`` symmetric Hessian; its free block must be positive definite.
     g
-        ``(k,)`` gradient at ``x = 0``.
+        ``(m,)`` gradient at ``x = 0``.
     lo, hi
-        ``(k,)`` bounds, ``-inf``/``inf`` allowed; ``lo ≤ hi`` elementwise.
+        ``(m,)`` bounds, ``-inf``/``inf`` allowed; ``lo ≤ hi`` elementwise.
     x0
         Warm start (projected onto the box); default the box point nearest 0.
     check
@@ -153,25 +153,25 @@ def box_qp(
     if check:
         Ha = as_finite_array("H", H, ndim=2)
         ga = as_finite_array("g", g, ndim=1)
-        k = ga.shape[0]
-        if Ha.shape != (k, k):
-            raise InvalidArgumentError("H", f"expected shape ({k}, {k}) to match g, got {Ha.shape}")
+        m = ga.shape[0]
+        if Ha.shape != (m, m):
+            raise InvalidArgumentError("H", f"expected shape ({m}, {m}) to match g, got {Ha.shape}")
         Ha = 0.5 * (Ha + Ha.T)
-        loa, hia = as_bounds(lo, hi, k, names=("lo", "hi"))
+        loa, hia = as_bounds(lo, hi, m, names=("lo", "hi"))
     else:
         Ha = np.asarray(H, dtype=np.float64)
         ga = np.asarray(g, dtype=np.float64)
         loa = np.asarray(lo, dtype=np.float64)
         hia = np.asarray(hi, dtype=np.float64)
-        k = ga.shape[0]
-    start = np.zeros(k) if x0 is None else np.asarray(x0, dtype=np.float64)
+        m = ga.shape[0]
+    start = np.zeros(m) if x0 is None else np.asarray(x0, dtype=np.float64)
     x = np.minimum(np.maximum(start, loa), hia)
 
     if np.all(loa == -np.inf) and np.all(hia == np.inf):  # no bounds at all: one Newton step (status 3)
         L = _cholesky(Ha)
         if L is None:
-            return BoxQPResult(x, np.ones(k, dtype=bool), None, BoxQPStatus.HESSIAN_NOT_PD, 0)
-        return BoxQPResult(-_cho_solve(L, ga), np.ones(k, dtype=bool), L, BoxQPStatus.UNCONSTRAINED, 1)
+            return BoxQPResult(x, np.ones(m, dtype=bool), None, BoxQPStatus.HESSIAN_NOT_PD, 0)
+        return BoxQPResult(-_cho_solve(L, ga), np.ones(m, dtype=bool), L, BoxQPStatus.UNCONSTRAINED, 1)
 
     value = float(x.dot(ga) + 0.5 * x.dot(Ha.dot(x)))
     status = BoxQPStatus.MAX_ITER
@@ -196,7 +196,7 @@ def box_qp(
         # Newton step on the free set with the clamped dims held at their bounds.
         clamped_x = np.where(free, 0.0, x)
         grad_clamped = ga + Ha.dot(clamped_x)
-        search = np.zeros(k)
+        search = np.zeros(m)
         assert L is not None
         search[free] = -_cho_solve(L, grad_clamped[free]) - x[free]
         sdotg = float(search.dot(grad))
@@ -241,20 +241,20 @@ def control_solver(
 
     Minimises the control part of the Q-function at step ``t``, ``½ vᵀ(Q_uu + λI)v + vᵀq_u`` over
     ``lower[t] ≤ v ≤ upper[t]`` (Tassa, Mansard & Todorov 2014), or without bounds in closed form (2.7.23).
-    Receives ``Q_uu (k, k)`` and ``Q_ux̃ = [Q_ux | q_u] (k, n+1)``; returns ``K̃_t = [K_t | k_t]`` with the
+    Receives ``Q_uu (m, m)`` and ``Q_ux̃ = [Q_ux | q_u] (m, n+1)``; returns ``K̃_t = [K_t | k_t]`` with the
     feedback rows of clamped dimensions zeroed, or ``None`` when the (free block of the) regularised
     ``Q_uu`` is not positive definite, which makes iLQR raise its regularisation ``μ``.
 
     Parameters
     ----------
     lower, upper
-        ``(T, k)`` bounds on the control *change* ``v_t = u_t − ū_t``, i.e. ``u_lo − ū_t`` and
+        ``(T, m)`` bounds on the control *change* ``v_t = u_t − ū_t``, i.e. ``u_lo − ū_t`` and
         ``u_hi − ū_t`` (so the hook is a closure over the nominal controls). ``None``: unconstrained.
     reg
         Control regularisation ``λ ≥ 0`` added to the diagonal of ``Q_uu`` (the ``Q_uu + μI`` variant of
         Levenberg–Marquardt; the state variant ``V + μI`` is :func:`backward_pass`'s own ``mu``).
     warm_start
-        ``(T, k)`` starting points for the QPs, e.g. the previous iteration's ``k_t`` (default: ``0``).
+        ``(T, m)`` starting points for the QPs, e.g. the previous iteration's ``k_t`` (default: ``0``).
     """
     lam = float(reg)
     if (lower is None) != (upper is None):
@@ -264,14 +264,14 @@ def control_solver(
         assert lower is not None and upper is not None
         lo_l: Sequence[FloatArray] = list(lower)
         hi_l: Sequence[FloatArray] = list(upper)
-        k = lower.shape[1]
-        if k == 1:
+        m = lower.shape[1]
+        if m == 1:
             lo_f = lower[:, 0].tolist()
             hi_f = upper[:, 0].tolist()
     warm: Sequence[FloatArray] | None = None if warm_start is None else list(warm_start)
 
     def solve_scalar(t: int, Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
-        # k = 1: the box QP is a clamp of the 1-D Newton point (exactly the projected-Newton answer).
+        # m = 1: the box QP is a clamp of the 1-D Newton point (exactly the projected-Newton answer).
         q = Quu[0, 0] + lam
         if not q > 0.0:
             return None
@@ -301,7 +301,7 @@ def control_solver(
 
     scalar = (lower.shape[1] == 1) if bounded else False  # type: ignore[union-attr]
     if not bounded:
-        # unconstrained k = 1 uses the same scalar code with no clamp
+        # unconstrained m = 1 uses the same scalar code with no clamp
         def solve_unbounded(t: int, Quu: FloatArray, Qux: FloatArray) -> FloatArray | None:
             if Quu.shape[0] == 1:
                 return solve_scalar(t, Quu, Qux)

@@ -1,9 +1,9 @@
 """Compiled iLQR iterations for a built-in model with a :class:`~lqr_gym.costs.QuadraticCost` (numba, cached).
 
-An iLQR iteration on the swing-up (n = 2, k = 1, T = 100) is a few thousand flops; through NumPy it is a few
+An iLQR iteration on the swing-up (n = 2, m = 1, T = 100) is a few thousand flops; through NumPy it is a few
 hundred small calls. :func:`lqr_gym.optimizers.ilqr` therefore runs the two halves of an iteration as two compiled
 calls when the model has a compiled kernel (:meth:`DynamicsModel.kernel`) and the cost is a
-:class:`~lqr_gym.costs.QuadraticCost` (and no DDP term, and ``k = 1`` or no control limits):
+:class:`~lqr_gym.costs.QuadraticCost` (and no DDP term, and ``m = 1`` or no control limits):
 
 * :func:`backward` — steps 2–4 of notes §2.4: the Jacobians of the model's kernel, the quadratic cost's
   derivatives (``l_x = 2Qd``, ``l_u = 2Ru``, ``l_xx = 2Q``, ``l_uu = 2R``, ``d`` with the angles wrapped), the
@@ -78,26 +78,26 @@ def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArr
     """Linearise, quadratise and solve the LQ subproblem about ``(X, U)``; returns ``failed_at`` or ``−1``.
 
     Deviation coordinates (``c_t = 0``), half-form cost expansion, bounds ``lo − ū_t ≤ v_t ≤ hi − ū_t``.
-    Fills ``Kt (T, k, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does, and ``stats`` with
+    Fills ``Kt (T, m, n+1)``, ``Vt``, ``Ht`` as :func:`lqr_gym.riccati_kernel.sweep` does, and ``stats`` with
     ``[ΔJ₁, ΔJ₂, gradient norm]`` (:func:`lqr_gym.solvers.expected_change`, :func:`lqr_gym.optimizers.gradient_norm`).
     """
-    T, k = U.shape
+    T, m = U.shape
     n = X.shape[1]
-    m = n + 1
-    M = np.zeros((T, m, m + k))
-    C = np.zeros((T, m + k, m + k))
+    nh = n + 1
+    M = np.zeros((T, nh, nh + m))
+    C = np.zeros((T, nh + m, nh + m))
     A = np.empty((n, n))
-    B = np.empty((n, k))
+    B = np.empty((n, m))
     d = np.empty(n)
-    lov = np.empty((T, k))
-    hiv = np.empty((T, k))
+    lov = np.empty((T, m))
+    hiv = np.empty((T, m))
     for t in range(T):
         model_jacobian(kind, X[t], U[t], p, A, B)
         for i in range(n):
             for j in range(n):
                 M[t, i, j] = A[i, j]
-            for j in range(k):
-                M[t, i, m + j] = B[i, j]
+            for j in range(m):
+                M[t, i, nh + j] = B[i, j]
         M[t, n, n] = 1.0
         _difference(X[t], goal, wrap, d)
         for i in range(n):
@@ -108,17 +108,17 @@ def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArr
             C[t, i, i] += state_damping
             C[t, i, n] = g
             C[t, n, i] = g
-        for i in range(k):
+        for i in range(m):
             g = 0.0
-            for j in range(k):
-                C[t, m + i, m + j] = 2.0 * R[i, j]
+            for j in range(m):
+                C[t, nh + i, nh + j] = 2.0 * R[i, j]
                 g += 2.0 * R[i, j] * U[t, j]
-            C[t, m + i, m + i] += control_damping
-            C[t, m + i, n] = g
-            C[t, n, m + i] = g
+            C[t, nh + i, nh + i] += control_damping
+            C[t, nh + i, n] = g
+            C[t, n, nh + i] = g
             lov[t, i] = lo[i] - U[t, i]
             hiv[t, i] = hi[i] - U[t, i]
-    VT = np.zeros((m, m))
+    VT = np.zeros((nh, nh))
     _difference(X[T], goal, wrap, d)
     for i in range(n):
         g = 0.0
@@ -136,11 +136,11 @@ def backward(kind: int, p: FloatArray, X: FloatArray, U: FloatArray, Q: FloatArr
     gsum = 0.0
     for t in range(T):
         gmax = 0.0
-        for i in range(k):
+        for i in range(m):
             ki = Kt[t, i, n]
-            dJ1 += ki * Ht[t, m + i, n]
-            for j in range(k):
-                dJ2 += ki * Ht[t, m + i, m + j] * Kt[t, j, n]
+            dJ1 += ki * Ht[t, nh + i, n]
+            for j in range(m):
+                dJ2 += ki * Ht[t, nh + i, nh + j] * Kt[t, j, n]
             g = abs(ki) / (abs(U[t, i]) + 1.0)
             if g > gmax:
                 gmax = g
@@ -159,13 +159,13 @@ def line_search(kind: int, p: FloatArray, x0: FloatArray, X: FloatArray, U: Floa
     """Simulate ``u_t = clip(ū_t + α k_t + K_t (x_t − x̄_t))`` for ``α`` in ``alphas`` (largest first) and
     return the index of the first accepted step (``−1``: none). ``Xn, Un`` hold its trajectory and ``out`` its
     ``[cost, expected, actual, ratio]``. Acceptance as :func:`lqr_gym.optimizers.line_search`."""
-    T, k = U.shape
+    T, m = U.shape
     n = X.shape[1]
     # u_t = K_t x_t + b_t(α) with b_t(α) = ū_t + α k_t − K_t x̄_t, simulated by the one rollout kernel
-    KT = np.empty((T, n, k))
-    base = np.empty((T, k))
+    KT = np.empty((T, n, m))
+    base = np.empty((T, m))
     for t in range(T):
-        for r in range(k):
+        for r in range(m):
             v = U[t, r]
             for a in range(n):
                 KT[t, a, r] = Kt[t, r, a]
@@ -173,13 +173,13 @@ def line_search(kind: int, p: FloatArray, x0: FloatArray, X: FloatArray, U: Floa
             base[t, r] = v
     x0b = np.empty((1, n))
     x0b[0] = x0
-    b = np.empty((T, 1, k))
+    b = np.empty((T, 1, m))
     Xs = np.empty((T + 1, 1, n))
-    Us = np.empty((T, 1, k))
+    Us = np.empty((T, 1, m))
     for j in range(alphas.shape[0]):
         alpha = alphas[j]
         for t in range(T):
-            for r in range(k):
+            for r in range(m):
                 b[t, 0, r] = base[t, r] + alpha * Kt[t, r, n]
         rollout_many(kind, p, x0b, KT, b, lo, hi, Xs, Us)
         Xn[:] = Xs[:, 0]

@@ -242,9 +242,9 @@ class ILQRResult:
     Attributes
     ----------
     X, U
-        ``(T+1, n)`` states and ``(T, k)`` controls of the nominal trajectory (a true model rollout).
+        ``(T+1, n)`` states and ``(T, m)`` controls of the nominal trajectory (a true model rollout).
     K, k
-        ``(T, k, n)`` feedback and ``(T, k)`` feedforward of the final backward pass about ``(X, U)``.
+        ``(T, m, n)`` feedback and ``(T, m)`` feedforward of the final backward pass about ``(X, U)``.
     cost
         Total cost of ``(X, U)``.
     converged
@@ -304,14 +304,14 @@ def linearize_dynamics(model: DynamicsModel, X: FloatArray, U: FloatArray) -> tu
 
 
 def second_order_dynamics(model: DynamicsModel, X: FloatArray, U: FloatArray) -> FloatArray:
-    """Stacked second derivatives ``F[t, i] = ∇²_{(x,u)} f_i (x̄_t, ū_t)`` of shape ``(T, n, n+k, n+k)``.
+    """Stacked second derivatives ``F[t, i] = ∇²_{(x,u)} f_i (x̄_t, ū_t)`` of shape ``(T, n, n+m, n+m)``.
 
     DDP's extra Q-function term (notes §2.5) is ``Σ_i (V'_x)_i F[t, i]``.
     """
     fxx, fxu, fuu = model.hessians(X, U)
     T, n = X.shape
-    k = U.shape[1]
-    F = np.empty((T, n, n + k, n + k))
+    m = U.shape[1]
+    F = np.empty((T, n, n + m, n + m))
     F[:, :, :n, :n] = fxx
     F[:, :, :n, n:] = fxu
     F[:, :, n:, :n] = np.swapaxes(np.asarray(fxu), 2, 3)
@@ -351,15 +351,15 @@ def quadratize_cost(
     Returns
     -------
     lx, lu, lxx, lxu, luu, lfx, lfxx
-        ``(T, n)``, ``(T, k)``, ``(T, n, n)``, ``(T, n, k)``, ``(T, k, k)``, terminal ``(n,)``, ``(n, n)``.
+        ``(T, n)``, ``(T, m)``, ``(T, n, n)``, ``(T, n, m)``, ``(T, m, m)``, terminal ``(n,)``, ``(n, n)``.
     """
     T, n = U.shape[0], X.shape[1]
     lx, lu, lxx, lux, luu = cost.stage_derivatives(X[:-1], U)
     lfx, lfxx = cost.terminal_derivatives(X[-1])
     lxu = np.swapaxes(np.asarray(lux), 1, 2)
     if hessian_fix != "none" and not isinstance(cost, QuadraticCost):
-        k = U.shape[1]
-        H = np.empty((T, n + k, n + k))
+        m = U.shape[1]
+        H = np.empty((T, n + m, n + m))
         H[:, :n, :n] = lxx
         H[:, :n, n:] = lxu
         H[:, n:, :n] = lux
@@ -378,7 +378,7 @@ def quadratize_cost(
 
 
 def trajectory_cost(cost: Cost, X: FloatArray, U: FloatArray, t0: int = 0) -> FloatArray:
-    """Total costs of a batch of trajectories ``X (T+1, ..., n)``, ``U (T, ..., k)`` → ``(...)``.
+    """Total costs of a batch of trajectories ``X (T+1, ..., n)``, ``U (T, ..., m)`` → ``(...)``.
 
     ``Σ_{t<T} c_{t0+t}(x_t, u_t) + c_T(x_T)``; a non-finite total (a diverged rollout) is ``+∞``.
     """
@@ -394,9 +394,9 @@ def expected_improvement(dJ1: float, dJ2: float, alpha: float) -> float:
     return -(alpha * dJ1 + 0.5 * alpha * alpha * dJ2)
 
 
-def gradient_norm(kff: FloatArray, U: FloatArray) -> float:
+def gradient_norm(k: FloatArray, U: FloatArray) -> float:
     """Tassa's stopping measure ``mean_t max_i |k_t,i| / (|ū_t,i| + 1)`` of the feedforward update."""
-    return float(np.mean(np.max(np.abs(kff) / (np.abs(U) + 1.0), axis=1)))
+    return float(np.mean(np.max(np.abs(k) / (np.abs(U) + 1.0), axis=1)))
 
 
 def increase_mu(mu: float, delta: float, options: ILQROptions) -> tuple[float, float]:
@@ -418,7 +418,7 @@ def closed_loop_rollout(
     X: FloatArray,
     U: FloatArray,
     K: FloatArray,
-    kff: FloatArray,
+    k: FloatArray,
     alphas: Sequence[float],
     lower: FloatArray | None = None,
     upper: FloatArray | None = None,
@@ -432,16 +432,16 @@ def closed_loop_rollout(
     Returns
     -------
     Xs, Us
-        ``(T+1, A, n)`` and ``(T, A, k)`` for the ``A = len(alphas)`` step sizes. A model that raises
+        ``(T+1, A, n)`` and ``(T, A, m)`` for the ``A = len(alphas)`` step sizes. A model that raises
         :class:`InvalidArgumentError` (e.g. a :class:`~lqr_gym.dynamics.FunctionDynamics` refusing a
         NaN) is re-run one ``α`` at a time; the failing rollouts are filled with NaN.
     """
-    T, k = U.shape
+    T, m = U.shape
     n = X.shape[1]
     a = np.asarray(alphas, dtype=np.float64)
     na = a.shape[0]
     base = U - np.matmul(K, X[:-1, :, None])[:, :, 0]  # b[t, α] = ū_t − K_t x̄_t + α k_t
-    b = base[:, None, :] + a[None, :, None] * kff[:, None, :]
+    b = base[:, None, :] + a[None, :, None] * k[:, None, :]
     KT = np.ascontiguousarray(np.swapaxes(K, 1, 2))
     x0s = np.broadcast_to(x0, (na, n))
     try:
@@ -449,7 +449,7 @@ def closed_loop_rollout(
     except InvalidArgumentError:
         pass
     Xs = np.full((T + 1, na, n), np.nan)
-    Us = np.full((T, na, k), np.nan)
+    Us = np.full((T, na, m), np.nan)
     Xs[0] = x0
     for j in range(na if na > 1 else 0):
         try:
@@ -500,7 +500,7 @@ def policy_rollout(
     X: FloatArray,
     U: FloatArray,
     K: FloatArray,
-    kff: FloatArray | None = None,
+    k: FloatArray | None = None,
     lower: FloatArray | None = None,
     upper: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
@@ -508,11 +508,11 @@ def policy_rollout(
 
     The usual warm start when the initial state changes (a new episode, a receding-horizon replan):
     the *closed-loop* controls of the old plan stay near its trajectory where its open-loop controls
-    would drift off. :func:`closed_loop_rollout` with ``α = 1``. Returns ``X (T+1, n)``, ``U (T, k)``.
+    would drift off. :func:`closed_loop_rollout` with ``α = 1``. Returns ``X (T+1, n)``, ``U (T, m)``.
     """
     x = as_finite_array("x0", x0, ndim=1)
-    kf = np.zeros_like(U) if kff is None else kff
-    Xs, Us = closed_loop_rollout(model, x, X, U, K, kf, (1.0,), lower, upper)
+    k = np.zeros_like(U) if k is None else k
+    Xs, Us = closed_loop_rollout(model, x, X, U, K, k, (1.0,), lower, upper)
     return Xs[:, 0], Us[:, 0]
 
 
@@ -535,7 +535,7 @@ def line_search(
     U: FloatArray,
     J: float,
     K: FloatArray,
-    kff: FloatArray,
+    k: FloatArray,
     dJ1: float,
     dJ2: float,
     options: ILQROptions,
@@ -562,7 +562,7 @@ def line_search(
     for batch in (alphas[:1], alphas[1:]):
         if not batch:
             continue
-        Xs, Us = closed_loop_rollout(model, x0, X, U, K, kff, batch, lower, upper)
+        Xs, Us = closed_loop_rollout(model, x0, X, U, K, k, batch, lower, upper)
         Js = trajectory_cost(cost, Xs, Us, t0)
         done += len(batch)
         for j, alpha in enumerate(batch):
@@ -585,10 +585,10 @@ def _check_inputs(
         raise ArgumentTypeError("model", f"expected a lqr_gym DynamicsModel, got {type(model).__name__}")
     if not isinstance(cost, Cost):
         raise ArgumentTypeError("cost", f"expected a lqr_gym Cost, got {type(cost).__name__}")
-    n, k = model.n, model.k
-    if (cost.n, cost.k) != (n, k):
+    n, m = model.n, model.m
+    if (cost.n, cost.m) != (n, m):
         raise InvalidArgumentError(
-            "cost", f"has (n, k)=({cost.n}, {cost.k}) but the model has ({n}, {k})"
+            "cost", f"has (n, m)=({cost.n}, {cost.m}) but the model has ({n}, {m})"
         )
     x = as_finite_array("x0", x0, ndim=1)
     if x.shape != (n,):
@@ -597,13 +597,13 @@ def _check_inputs(
         if horizon is None:
             raise InvalidArgumentError("horizon", "give an initial control sequence U0 or a horizon")
         T = as_int("horizon", horizon, minimum=1)
-        U = np.zeros((T, k))
+        U = np.zeros((T, m))
     else:
         U = as_finite_array("U0", U0, ndim=(1, 2))
-        if U.ndim == 1 and k == 1:
+        if U.ndim == 1 and m == 1:
             U = U[:, None]
-        if U.ndim != 2 or U.shape[1] != k:
-            raise InvalidArgumentError("U0", f"expected shape (T, {k}), got {U.shape}")
+        if U.ndim != 2 or U.shape[1] != m:
+            raise InvalidArgumentError("U0", f"expected shape (T, {m}), got {U.shape}")
         if U.shape[0] < 1:
             raise InvalidArgumentError("U0", "needs at least one time step")
         if horizon is not None and as_int("horizon", horizon, minimum=1) != U.shape[0]:
@@ -649,11 +649,11 @@ def ilqr(
     x0
         Initial state ``(n,)``.
     U0
-        Initial control sequence ``(T, k)`` (clipped into the limits); default zeros over ``horizon``.
+        Initial control sequence ``(T, m)`` (clipped into the limits); default zeros over ``horizon``.
     horizon
         ``T`` when ``U0`` is not given.
     lower, upper
-        Control limits (scalar or ``(k,)``; ``None`` for none) — enforced by the box QP in the backward
+        Control limits (scalar or ``(m,)``; ``None`` for none) — enforced by the box QP in the backward
         pass (Tassa, Mansard & Todorov 2014) and by clipping in the rollout.
     options
         :class:`ILQROptions`; keyword ``overrides`` replace single fields (``ilqr(..., max_iter=50)``).
@@ -680,7 +680,7 @@ def ilqr(
             raise InvalidArgumentError("options", f"unknown iLQR option(s): {sorted(unknown)}")
         opts = replace(opts, **overrides)
     x, U = _check_inputs(model, cost, x0, U0, horizon)
-    lo, hi = control_bounds(lower, upper, model.k)
+    lo, hi = control_bounds(lower, upper, model.m)
     if lo is not None and hi is not None:
         U = np.clip(U, lo, hi)
     t_start = time.perf_counter()
@@ -768,11 +768,11 @@ def lq_backward_pass(
     """
     opts = options if options is not None else ILQROptions()
     T, n = approx.lx.shape
-    k = U.shape[1]
+    m = U.shape[1]
     reg_u = mu if opts.regularization == "control" else 0.0
     bounded = lower is not None and upper is not None
     solver = None
-    if bounded and k > 1:  # the projected-Newton box QP (the compiled pass clamps k = 1 itself)
+    if bounded and m > 1:  # the projected-Newton box QP (the compiled pass clamps m = 1 itself)
         solver = make_control_solver(lower - U, upper - U, reg=reg_u, warm_start=warm_start)  # type: ignore[operator]
     return backward_pass(
         approx.A, approx.B, np.zeros((T, n)), approx.lxx, approx.lxu, approx.luu, approx.lx, approx.lu,
@@ -790,15 +790,15 @@ class _FastPath:
     """The compiled iteration (:mod:`lqr_gym.fast_ilqr`) for a built-in model with a QuadraticCost."""
 
     def __init__(self, kind: int, params: FloatArray, cost: QuadraticCost, opts: ILQROptions,
-                 lo: FloatArray | None, hi: FloatArray | None, k: int) -> None:
+                 lo: FloatArray | None, hi: FloatArray | None, m: int) -> None:
         self.kind, self.params, self.opts = kind, params, opts
         self.Q, self.R, self.Qf = (np.ascontiguousarray(a, dtype=np.float64) for a in (cost.Q, cost.R, cost.Qf))
         self.goal = np.ascontiguousarray(cost.x_goal, dtype=np.float64)
         self.wrap = np.zeros(cost.n)
         self.wrap[list(cost.wrap)] = 1.0
         self.bounded = lo is not None and hi is not None
-        self.lo = np.full(k, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
-        self.hi = np.full(k, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
+        self.lo = np.full(m, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
+        self.hi = np.full(m, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
         self.alphas = np.asarray(opts.alphas, dtype=np.float64)
         self.c1, self.c2 = float(opts.c1), float(opts.c2)
         self.state_damping, self.control_damping = float(opts.state_damping), float(opts.control_damping)
@@ -814,16 +814,16 @@ class _FastPath:
         for name in ("stage", "terminal", "stage_derivatives", "terminal_derivatives", "difference"):
             if getattr(type(cost), name) is not getattr(QuadraticCost, name):  # a subclass changed the cost
                 return None
-        if lo is not None and model.k > 1:  # the box QP of k > 1 runs in Python
+        if lo is not None and model.m > 1:  # the box QP of m > 1 runs in Python
             return None
-        return cls(kernel[0], kernel[1], cost, opts, lo, hi, model.k)
+        return cls(kernel[0], kernel[1], cost, opts, lo, hi, model.m)
 
     def backward(self, X: FloatArray, U: FloatArray, mu: float) -> BackwardPass:
-        T, k = U.shape
-        m = X.shape[1] + 1
-        Kt = np.zeros((T, k, m))
-        Vt = np.zeros((T + 1, m, m))
-        Ht = np.zeros((T, m + k, m + k))
+        T, m = U.shape
+        nh = X.shape[1] + 1
+        Kt = np.zeros((T, m, nh))
+        Vt = np.zeros((T + 1, nh, nh))
+        Ht = np.zeros((T, nh + m, nh + m))
         o = self.opts
         state_mu = mu if o.regularization == "state" else 0.0
         control_mu = mu if o.regularization == "control" else 0.0
@@ -832,10 +832,10 @@ class _FastPath:
                                  self.state_damping, self.control_damping, float(state_mu), float(control_mu),
                                  self.lo, self.hi, self.bounded, Kt, Vt, Ht, stats)
         if bad >= 0:
-            return BackwardPass(Kt=np.zeros_like(Kt), Vt=np.zeros_like(Vt), Quu=np.zeros((T, k, k)), dJ1=0.0,
+            return BackwardPass(Kt=np.zeros_like(Kt), Vt=np.zeros_like(Vt), Quu=np.zeros((T, m, m)), dJ1=0.0,
                                 dJ2=0.0, failed_at=int(bad))
         self.grad_norm = float(stats[2])
-        return BackwardPass(Kt=Kt, Vt=Vt, Quu=Ht[:, m:, m:], dJ1=float(stats[0]), dJ2=float(stats[1]))
+        return BackwardPass(Kt=Kt, Vt=Vt, Quu=Ht[:, nh:, nh:], dJ1=float(stats[0]), dJ2=float(stats[1]))
 
     def cost(self, X: FloatArray, U: FloatArray) -> float:
         """The trajectory cost (``+inf`` if not finite), compiled."""
@@ -877,7 +877,7 @@ def _optimise(
     t_start: float,
     fast: _FastPath | None = None,
 ) -> ILQRResult:
-    T, k = U.shape
+    T, m = U.shape
     n = X.shape[1]
     J_initial = J
     mu, delta = opts.mu_init, 1.0
@@ -905,9 +905,9 @@ def _optimise(
         if not bp.ok:
             reason, converged, bp = "mu_max", False, None
             break
-        kff = bp.Kt[:, :, n]
-        warm = kff
-        gnorm = fast.grad_norm if fast is not None else gradient_norm(kff, U)
+        k = bp.Kt[:, :, n]
+        warm = k
+        gnorm = fast.grad_norm if fast is not None else gradient_norm(k, U)
         if finishing:
             break
         if gnorm < opts.tol_grad:
@@ -920,7 +920,7 @@ def _optimise(
         if fast is not None:
             step = fast.line_search(x0, X, U, J, bp)
         else:
-            step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], kff, bp.dJ1, bp.dJ2, opts,
+            step, _ = line_search(model, cost, x0, X, U, J, bp.Kt[:, :, :n], k, bp.dJ1, bp.dJ2, opts,
                                   lo, hi, t0)
         mu_used = mu
         expected = actual = ratio = math.nan
@@ -953,13 +953,13 @@ def _optimise(
             reason, converged = "mu_max", False
             break
     if bp is None:
-        Kfb = np.zeros((T, k, n))
-        kff = np.zeros((T, k))
+        Kfb = np.zeros((T, m, n))
+        k = np.zeros((T, m))
     else:
         Kfb = np.ascontiguousarray(bp.Kt[:, :, :n])
-        kff = np.ascontiguousarray(bp.Kt[:, :, n])
+        k = np.ascontiguousarray(bp.Kt[:, :, n])
     return ILQRResult(
-        X=X, U=U, K=Kfb, k=kff, cost=J, converged=converged, reason=reason, iterations=len(log),
+        X=X, U=U, K=Kfb, k=k, cost=J, converged=converged, reason=reason, iterations=len(log),
         log=tuple(log), initial_cost=J_initial, solve_time=time.perf_counter() - t_start,
         costs=tuple(costs),
     )
@@ -994,14 +994,14 @@ def linearized_problem(
     x0_mean, x0_cov
         Initial distribution stored in the problem.
     """
-    n, k = model.n, model.k
+    n, m = model.n, model.m
     T = as_int("horizon", horizon, minimum=1)
     goal = getattr(cost, "x_goal", None)
     xb = (np.zeros(n) if goal is None else np.asarray(goal, dtype=np.float64)) if x_eq is None else \
         as_finite_array("x_eq", x_eq, ndim=1)
-    ub = np.zeros(k) if u_eq is None else as_finite_array("u_eq", u_eq, ndim=1)
-    if xb.shape != (n,) or ub.shape != (k,):
-        raise InvalidArgumentError("x_eq, u_eq", f"expected ({n},) and ({k},), got {xb.shape}, {ub.shape}")
+    ub = np.zeros(m) if u_eq is None else as_finite_array("u_eq", u_eq, ndim=1)
+    if xb.shape != (n,) or ub.shape != (m,):
+        raise InvalidArgumentError("x_eq, u_eq", f"expected ({n},) and ({m},), got {xb.shape}, {ub.shape}")
     A, B = linearize_dynamics(model, xb[None], ub[None])
     A0, B0 = A[0], B[0]
     offset = np.asarray(model.step(xb, ub), dtype=np.float64) - A0 @ xb - B0 @ ub
@@ -1050,7 +1050,7 @@ def lq_model_and_cost(problem: LQProblem, t0: int = 0) -> tuple[AffineModel, LQC
 # --------------------------------------------------------------------------- initial guesses
 def initial_control_sequences(
     horizon: int,
-    k: int,
+    m: int,
     lower: ArrayLike | None = None,
     upper: ArrayLike | None = None,
     *,
@@ -1070,8 +1070,8 @@ def initial_control_sequences(
 
     Parameters
     ----------
-    horizon, k
-        Sequence shape ``(T, k)``.
+    horizon, m
+        Sequence shape ``(T, m)``.
     lower, upper
         Control limits; the amplitude is ``min(|lower|, |upper|)`` per dimension (or ``scale``).
     dt
@@ -1082,16 +1082,16 @@ def initial_control_sequences(
         Amplitude when there are no finite limits (default 1).
     """
     T = as_int("horizon", horizon, minimum=1)
-    kk = as_int("k", k, minimum=1)
-    lo, hi = control_bounds(lower, upper, kk)
+    m = as_int("m", m, minimum=1)
+    lo, hi = control_bounds(lower, upper, m)
     if lo is not None and hi is not None:
         amp = np.minimum(np.abs(lo), np.abs(hi))
         amp = np.where(np.isfinite(amp), amp, 1.0 if scale is None else scale)
     else:
-        amp = np.full(kk, 1.0 if scale is None else float(scale))
+        amp = np.full(m, 1.0 if scale is None else float(scale))
     t = np.arange(T) * dt
-    out: dict[str, FloatArray] = {"zeros": np.zeros((T, kk))}
-    out["const+"] = np.broadcast_to(amp, (T, kk)).copy()
+    out: dict[str, FloatArray] = {"zeros": np.zeros((T, m))}
+    out["const+"] = np.broadcast_to(amp, (T, m)).copy()
     out["const-"] = -out["const+"]
     for period in (1.0, 2.0, 3.0):
         wave = np.sign(np.sin(2.0 * np.pi * t / period) + 1e-12)[:, None] * amp
@@ -1101,8 +1101,8 @@ def initial_control_sequences(
     width = max(1, T // 10)
     kernel = np.ones(width) / width
     for i in range(n_random):
-        noise = rng.normal(size=(T + width - 1, kk))
-        smooth = np.stack([np.convolve(noise[:, j], kernel, mode="valid") for j in range(kk)], axis=1)
+        noise = rng.normal(size=(T + width - 1, m))
+        smooth = np.stack([np.convolve(noise[:, j], kernel, mode="valid") for j in range(m)], axis=1)
         smooth /= max(float(np.abs(smooth).max()), 1e-12)
         out[f"random{i}"] = 0.5 * smooth * amp
     if lo is not None and hi is not None:
@@ -1145,11 +1145,11 @@ def solve_multistart(
     opts = options if options is not None else ILQROptions()
     if overrides:
         opts = replace(opts, **overrides)
-    n_k = model.k
+    m = model.m
     if starts is None:
         if horizon is None:
             raise InvalidArgumentError("horizon", "needed when no starts are given")
-        starts = initial_control_sequences(horizon, n_k, lower, upper, dt=float(getattr(model, "dt", 0.05)))
+        starts = initial_control_sequences(horizon, m, lower, upper, dt=float(getattr(model, "dt", 0.05)))
     named = dict(starts) if isinstance(starts, dict) else {f"start{i}": s for i, s in enumerate(starts)}
     if not named:
         raise InvalidArgumentError("starts", "need at least one initial control sequence")
