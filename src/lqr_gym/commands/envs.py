@@ -15,7 +15,7 @@ __all__ = ["add_parser", "describe", "run"]
 
 
 def describe(env_id: str) -> dict[str, Any]:
-    """``n``, ``k`` and ``horizon`` of a registered task, read from a default instance.
+    """``n``, ``m`` and ``horizon`` of a registered task, read from a default instance.
 
     For LQ tasks from ``env.unwrapped.problem``, with the env's units: ``J*`` (``optimal_cost``), the
     half-width of the divergence region and the union bound on the optimal policy leaving it or clipping
@@ -30,7 +30,7 @@ def describe(env_id: str) -> dict[str, Any]:
             bound = getattr(base, "exit_probability_bound", None)
             j_star = getattr(base, "optimal_cost", None)
             return {
-                "n": problem.n, "k": problem.k, "horizon": problem.horizon, "units": getattr(base, "units", None),
+                "n": problem.n, "m": problem.m, "horizon": problem.horizon, "units": getattr(base, "units", None),
                 "J_star": None if j_star is None else float(j_star),
                 "region": None if region is None else float(max(region)),
                 "exit_probability_bound": None if bound is None else float(bound),
@@ -41,7 +41,7 @@ def describe(env_id: str) -> dict[str, Any]:
         if n is not None and getattr(base, "observe_time", False):
             n -= 1
         horizon = getattr(base, "horizon", None)
-        return {"n": n, "k": act_shape[0], "horizon": None if horizon is None else int(horizon)}
+        return {"n": n, "m": act_shape[0], "horizon": None if horizon is None else int(horizon)}
     finally:
         env.close()
 
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             row.update(describe(task.id))
         except Exception as exc:  # one broken task must not hide the others
-            row.update(n=None, k=None, horizon=None, error=f"{type(exc).__name__}: {exc}")
+            row.update(n=None, m=None, horizon=None, error=f"{type(exc).__name__}: {exc}")
         rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     table = Table(title="lqr_gym tasks", box=box.SIMPLE_HEAD, title_justify="left")
     table.add_column("id", no_wrap=True)
     table.add_column("n", justify="right")
-    table.add_column("k", justify="right")
+    table.add_column("m", justify="right")
     table.add_column("T", justify="right")
     table.add_column("optimum", no_wrap=True)
     table.add_column("units", no_wrap=True)
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     for row in rows:
         optimum = "exact J*" if row["exact_optimum"] else "baseline"
         j_star, region, bound = row.get("J_star"), row.get("region"), row.get("exit_probability_bound")
-        cells = [row["id"], cell(row["n"]), cell(row["k"]), cell(row["horizon"]), optimum, cell(row.get("units")),
+        cells = [row["id"], cell(row["n"]), cell(row["m"]), cell(row["horizon"]), optimum, cell(row.get("units")),
                  "–" if j_star is None else f"{j_star:.4g}", "–" if region is None else f"{region:g}",
                  "–" if bound is None else f"{bound:.1e}"]
         if "error" in row:
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``envs``."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
-        "envs", help="list the tasks", description="List the registered lqr_gym tasks: sizes n, k, horizon T "
+        "envs", help="list the tasks", description="List the registered lqr_gym tasks: sizes n, m, horizon T "
         "and whether the optimum is exact.",
     )
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -33,7 +33,7 @@ def _eig_list(eig: np.ndarray) -> list[Any]:
 def solve_summary(env: Any, *, infinite_horizon: bool = False, method: DareMethod | None = None) -> dict[str, Any]:
     """Everything ``solve`` prints, as plain Python values.
 
-    Keys: ``horizon, n, k, infinite_horizon, K, k_ff, V0, G0, W0, eigenvalues, spectral_radius, J`` (the
+    Keys: ``horizon, n, m, infinite_horizon, K, k_ff, V0, G0, W0, eigenvalues, spectral_radius, J`` (the
     agent's analytic expected cost over the task's horizon) and ``J_star`` (the finite-horizon optimum);
     stationary solves add ``average_cost`` and ``dare_iterations``.
     """
@@ -45,7 +45,7 @@ def solve_summary(env: Any, *, infinite_horizon: bool = False, method: DareMetho
     out: dict[str, Any] = {
         "horizon": problem.horizon,
         "n": problem.n,
-        "k": problem.k,
+        "m": problem.m,
         "infinite_horizon": infinite_horizon,
         "K": K.tolist(),
         "k_ff": k.tolist(),
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     inf = args.infinite_horizon
-    T, n, k = summary["horizon"], summary["n"], summary["k"]
+    T, n, m = summary["horizon"], summary["n"], summary["m"]
     kind = "stationary LQR (DARE, 2.2.15)" if inf else "finite-horizon LQR (2.2.11)"
     table = Table(box=box.SIMPLE, show_header=False, pad_edge=False)
     table.add_column(style="bold", no_wrap=True)
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         table.add_row("J* = E[J_0(x_0)]", fmt(summary["J_star"]))
     out = console()
-    out.print(f"[bold]{env_id}[/bold] — {kind}, n={n}, k={k}, T={T}")
+    out.print(f"[bold]{env_id}[/bold] — {kind}, n={n}, m={m}, T={T}")
     out.print(table)
     out.print("u = K x + k;  J_t(x) = ½ xᵀV_t x + G_tᵀx + W_t (half form)", style="dim")
     out.print("J* is analytic — over the env's x0 distribution and noise — not simulated", style="dim")

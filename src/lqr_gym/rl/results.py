@@ -157,11 +157,11 @@ def _t_interval(values: Sequence[float]) -> tuple[float, float]:
     from scipy import stats
 
     arr = np.asarray(values, dtype=float)
-    m = float(arr.mean())
+    mean = float(arr.mean())
     if arr.size < 2:
-        return m, m
+        return mean, mean
     half = float(stats.t.ppf(0.975, arr.size - 1) * arr.std(ddof=1) / math.sqrt(arr.size))
-    return m - half, m + half
+    return mean - half, mean + half
 
 
 def _paired(

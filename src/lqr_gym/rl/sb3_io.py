@@ -488,10 +488,10 @@ class ObsNormalization:
                 raise UnsafeModelError("agent", f"{where}: {name} must be a positive finite number, got {v!r}")
             return float(v)
 
-        m, s = array("mean", mean), array("var", var)
-        if m.shape != s.shape or np.any(s < 0):
-            raise UnsafeModelError("agent", f"{where}: mean {m.shape} and var {s.shape} must match, var >= 0")
-        return cls(m, s, number("clip_obs", clip_obs), number("epsilon", epsilon))
+        mu, s = array("mean", mean), array("var", var)
+        if mu.shape != s.shape or np.any(s < 0):
+            raise UnsafeModelError("agent", f"{where}: mean {mu.shape} and var {s.shape} must match, var >= 0")
+        return cls(mu, s, number("clip_obs", clip_obs), number("epsilon", epsilon))
 
 
 class _Record:

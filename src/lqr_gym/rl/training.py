@@ -81,8 +81,8 @@ class EvalProtocol:
     ) -> Any:
         """Score ``agent`` with :func:`lqr_gym.evaluation.evaluate` (``evaluator``: batched or SB3's).
 
-        Episode ``i`` is reset with seed ``seed + i`` by both evaluators, so the first ``m`` episodes of any
-        evaluation are the same ``m`` initial states. ``reporter("eval", done, n)`` is called as episodes
+        Episode ``i`` is reset with seed ``seed + i`` by both evaluators, so the first ``j`` episodes of any
+        evaluation are the same ``j`` initial states. ``reporter("eval", done, n)`` is called as episodes
         finish.
         """
         from lqr_gym.evaluation import evaluate
@@ -411,7 +411,7 @@ def linear_policy_gains(policy: NormalizedPolicy) -> tuple[NDArray[np.float64], 
     net = getattr(policy.model.policy, "action_net", None)
     if type(policy.model.policy).__name__ != "ARSLinearPolicy" or net is None:
         return None
-    layers = [m for m in net if isinstance(m, torch.nn.Linear)]
+    layers = [layer for layer in net if isinstance(layer, torch.nn.Linear)]
     if len(layers) != 1 or len(net) != 1:
         return None
     W = layers[0].weight.detach().cpu().numpy().astype(np.float64)
@@ -442,7 +442,7 @@ def exact_linear_policy_cost(policy: NormalizedPolicy, env: Any) -> float | None
     if gains is None or not isinstance(problem, LQProblem):
         return None
     K, k = gains
-    if K.shape != (problem.k, problem.n):  # e.g. observe_time appends t/T: not a function of x alone
+    if K.shape != (problem.m, problem.n):  # e.g. observe_time appends t/T: not a function of x alone
         return None
     value = expected_cost(problem, evaluate_linear_policy(problem, K, k))
     return float(value) if np.isfinite(value) else None

@@ -231,13 +231,13 @@ def _literal(key: str, text: str, node: ast.AST) -> Any:
         return tuple(_literal(key, text, e) for e in node.elts)
     if isinstance(node, ast.Dict):
         out: dict[Any, Any] = {}
-        for k, v in zip(node.keys, node.values, strict=True):
-            if k is None:  # {**x}
+        for k_node, v_node in zip(node.keys, node.values, strict=True):
+            if k_node is None:  # {**x}
                 break
-            kk = _literal(key, text, k)
-            if not isinstance(kk, (str, int, float, bool)):
+            dict_key = _literal(key, text, k_node)
+            if not isinstance(dict_key, (str, int, float, bool)):
                 break
-            out[kk] = _literal(key, text, v)
+            out[dict_key] = _literal(key, text, v_node)
         else:
             return out
     if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict"
