@@ -262,7 +262,7 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
     out: dict[str, Any] = {"task": task, "horizon": T, "action_bound": bound}
     ms_multi, multi = median_ms(
         lambda: solve_multistart(model, cost, x0, horizon=T, lower=-bound, upper=bound), runs)
-    start = initial_control_sequences(T, model.k, -bound, bound, dt=model.dt)[multi.start]
+    start = initial_control_sequences(T, model.m, -bound, bound, dt=model.dt)[multi.start]
     ms_single, single = median_ms(lambda: ilqr(model, cost, x0, start, lower=-bound, upper=bound), runs)
     # DDP from a small perturbation of the iLQR optimum (from the portfolio it ends in a worse basin):
     # how fast DDP's second-order steps converge, and that it returns to the same optimum

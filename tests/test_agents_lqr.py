@@ -195,12 +195,12 @@ def test_action_dtype_is_consistent() -> None:
 # --------------------------------------------------------------------------- LQR quantities
 def test_scalar_one_step_closed_form() -> None:
     """T = 1: u = −b qf a x/(r + b² qf), J* = (q + a² qf r/(r + b² qf)) E[x0²] (standard form)."""
-    a, b, q, r, qf, m, s2 = 1.3, 0.7, 2.0, 0.5, 3.0, 0.4, 0.25
-    problem = LQProblem.create([[a]], [[b]], [[q]], [[r]], horizon=1, Qf=[[qf]], x0_mean=[m], x0_cov=[[s2]])
+    a, b, q, r, qf, mu0, s2 = 1.3, 0.7, 2.0, 0.5, 3.0, 0.4, 0.25
+    problem = LQProblem.create([[a]], [[b]], [[q]], [[r]], horizon=1, Qf=[[qf]], x0_mean=[mu0], x0_cov=[[s2]])
     agent = LQRAgent.from_problem(problem)
     u, _ = agent.predict(np.array([1.0]))
     assert u[0] == pytest.approx(-b * qf * a / (r + b * b * qf), rel=1e-13)
-    assert agent.expected_cost() == pytest.approx((q + a * a * qf * r / (r + b * b * qf)) * (m * m + s2), rel=1e-13)
+    assert agent.expected_cost() == pytest.approx((q + a * a * qf * r / (r + b * b * qf)) * (mu0 * mu0 + s2), rel=1e-13)
 
 
 @pytest.mark.parametrize("make", [pendulum, affine_noisy], ids=["pendulum", "affine-noisy"])

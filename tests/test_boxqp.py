@@ -1,7 +1,7 @@
 """Tests of the projected-Newton box QP and the control-limited backward-pass hook (:mod:`lqr_gym.boxqp`).
 
 References, none of which uses the code under test: ``scipy.optimize.minimize`` (L-BFGS-B with bounds, run
-to tight tolerances), a brute-force dense grid over the box for ``k <= 2``, and the closed-form 1-D clamp.
+to tight tolerances), a brute-force dense grid over the box for ``m <= 2``, and the closed-form 1-D clamp.
 """
 
 from __future__ import annotations
@@ -37,30 +37,30 @@ def _lbfgsb_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray)
     return np.asarray(res.x)
 
 
-def _random_case(rng: np.random.Generator, k: int) -> tuple[np.ndarray, ...]:
-    M = rng.normal(size=(k, k))
-    H = M @ M.T + 0.05 * np.eye(k)
-    g = rng.normal(size=k) * rng.uniform(0.1, 5.0)
-    lo = -rng.uniform(0.0, 1.5, size=k)
-    hi = rng.uniform(0.0, 1.5, size=k)
-    lo[rng.uniform(size=k) < 0.15] = -np.inf
-    hi[rng.uniform(size=k) < 0.15] = np.inf
+def _random_case(rng: np.random.Generator, m: int) -> tuple[np.ndarray, ...]:
+    M = rng.normal(size=(m, m))
+    H = M @ M.T + 0.05 * np.eye(m)
+    g = rng.normal(size=m) * rng.uniform(0.1, 5.0)
+    lo = -rng.uniform(0.0, 1.5, size=m)
+    hi = rng.uniform(0.0, 1.5, size=m)
+    lo[rng.uniform(size=m) < 0.15] = -np.inf
+    hi[rng.uniform(size=m) < 0.15] = np.inf
     return H, g, lo, hi
 
 
-@pytest.mark.parametrize("k", [1, 2, 3, 5])
-def test_box_qp_matches_scipy_on_random_cases(k: int) -> None:
-    rng = np.random.default_rng(100 + k)
+@pytest.mark.parametrize("m", [1, 2, 3, 5])
+def test_box_qp_matches_scipy_on_random_cases(m: int) -> None:
+    rng = np.random.default_rng(100 + m)
     n_active = 0
     for _ in range(40):
-        H, g, lo, hi = _random_case(rng, k)
+        H, g, lo, hi = _random_case(rng, m)
         res = box_qp(H, g, lo, hi)
         ref = _scipy_box_qp(H, g, lo, hi)
         assert res.ok
         assert np.all(res.x >= lo) and np.all(res.x <= hi)
         assert _objective(H, g, res.x) <= _objective(H, g, ref) + 1e-10 * (1 + abs(_objective(H, g, ref)))
         np.testing.assert_allclose(res.x, ref, atol=1e-7)
-        if k <= 2:
+        if m <= 2:
             ref2 = _lbfgsb_box_qp(H, g, lo, hi)
             assert _objective(H, g, res.x) <= _objective(H, g, ref2) + 1e-9 * (1 + abs(_objective(H, g, ref2)))
         n_active += int(np.sum(~res.free))
@@ -126,15 +126,15 @@ def test_box_qp_refuses_bad_input() -> None:
 
 @settings(max_examples=60, deadline=None)
 @given(
-    k=st.integers(1, 4),
+    m=st.integers(1, 4),
     seed=st.integers(0, 2**31 - 1),
     warm=st.booleans(),
 )
-def test_box_qp_kkt_conditions(k: int, seed: int, warm: bool) -> None:
+def test_box_qp_kkt_conditions(m: int, seed: int, warm: bool) -> None:
     """Optimality without a reference: projected gradient zero (KKT of the box QP)."""
     rng = np.random.default_rng(seed)
-    H, g, lo, hi = _random_case(rng, k)
-    x0 = rng.uniform(-2, 2, size=k) if warm else None
+    H, g, lo, hi = _random_case(rng, m)
+    x0 = rng.uniform(-2, 2, size=m) if warm else None
     res = box_qp(H, g, lo, hi, x0)
     grad = H @ res.x + g
     at_lo = res.x <= lo
@@ -147,21 +147,21 @@ def test_box_qp_kkt_conditions(k: int, seed: int, warm: bool) -> None:
 
 
 # --------------------------------------------------------------------------- the backward-pass hook
-@pytest.mark.parametrize("k", [1, 2, 3])
-def test_control_solver_gains_zero_clamped_rows(k: int) -> None:
-    rng = np.random.default_rng(7 + k)
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_control_solver_gains_zero_clamped_rows(m: int) -> None:
+    rng = np.random.default_rng(7 + m)
     n = 3
     T = 4
     for _ in range(20):
-        M = rng.normal(size=(k, k))
-        Quu = M @ M.T + 0.1 * np.eye(k)
-        Qux = rng.normal(size=(k, n + 1)) * 3.0
-        lo = -rng.uniform(0.0, 1.0, size=(T, k))
-        hi = rng.uniform(0.0, 1.0, size=(T, k))
+        M = rng.normal(size=(m, m))
+        Quu = M @ M.T + 0.1 * np.eye(m)
+        Qux = rng.normal(size=(m, n + 1)) * 3.0
+        lo = -rng.uniform(0.0, 1.0, size=(T, m))
+        hi = rng.uniform(0.0, 1.0, size=(T, m))
         solver = control_solver(lo, hi)
         t = int(rng.integers(T))
         Kt = solver(t, Quu, Qux)
-        assert Kt is not None and Kt.shape == (k, n + 1)
+        assert Kt is not None and Kt.shape == (m, n + 1)
         ref = _scipy_box_qp(Quu, Qux[:, n], lo[t], hi[t])
         np.testing.assert_allclose(Kt[:, n], ref, atol=1e-6)
         res = box_qp(Quu, Qux[:, n], lo[t], hi[t])
@@ -207,7 +207,7 @@ def test_control_solver_regularisation_and_failure() -> None:
 
 
 def test_box_constrained_backward_pass_on_a_tiny_problem_matches_brute_force() -> None:
-    """T = 1, n = 1, k = 2: the constrained minimiser of the one-stage Q-function, by grid search."""
+    """T = 1, n = 1, m = 2: the constrained minimiser of the one-stage Q-function, by grid search."""
     A = np.array([[[1.1]]])
     B = np.array([[[0.5, -0.3]]])
     Q = np.array([[[2.0]]])

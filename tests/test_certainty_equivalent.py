@@ -189,7 +189,7 @@ def test_unstabilisable_estimate_warns_and_doubles_the_data_up_to_the_budget() -
 
 
 def test_unidentifiable_tiny_budget_on_broken_motor_pendulums() -> None:
-    env = _make("BrokenMotorPendulums-v0")  # n + k = 6 regressors
+    env = _make("BrokenMotorPendulums-v0")  # n + m = 6 regressors
     agent = CertaintyEquivalentAgent(env, seed=0, initial_timesteps=2)
     with pytest.warns(NotStabilisableEstimateWarning, match="not identifiable"):
         agent.learn(4)

@@ -65,7 +65,7 @@ def test_envs_lists_registered_tasks_with_their_sizes(capsys: pytest.CaptureFixt
         assert "error" not in row, row
         problem = getattr(gym.make(env_id).unwrapped, "problem", None)
         if problem is not None:
-            assert (row["n"], row["k"], row["horizon"]) == (problem.n, problem.k, problem.horizon)
+            assert (row["n"], row["m"], row["horizon"]) == (problem.n, problem.m, problem.horizon)
     assert (rows[PEND]["n"], rows[PEND]["k"], rows[PEND]["horizon"]) == (2, 1, 200)
 
 

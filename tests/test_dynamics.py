@@ -68,10 +68,10 @@ def torch_derivatives(f, x: np.ndarray, u: np.ndarray):
     ut = torch.tensor(u, dtype=torch.float64)
     A, B = torch.autograd.functional.jacobian(f, (xt, ut))
     H = torch.autograd.functional.hessian  # noqa: F841 - per output component below
-    n, k = len(x), len(u)
+    n, m = len(x), len(u)
     fxx = np.zeros((n, n, n))
-    fxu = np.zeros((n, n, k))
-    fuu = np.zeros((n, k, k))
+    fxu = np.zeros((n, n, m))
+    fuu = np.zeros((n, m, m))
     for i in range(n):
         (hxx, hxu), (_, huu) = torch.autograd.functional.hessian(lambda a, b, i=i: f(a, b)[i], (xt, ut))
         fxx[i], fxu[i], fuu[i] = hxx.numpy(), hxu.numpy(), huu.numpy()
@@ -79,15 +79,15 @@ def torch_derivatives(f, x: np.ndarray, u: np.ndarray):
 
 
 def fd_jacobians(step, x, u, eps=1e-6):
-    n, k = len(x), len(u)
+    n, m = len(x), len(u)
     A = np.zeros((n, n))
-    B = np.zeros((n, k))
+    B = np.zeros((n, m))
     for a in range(n):
         e = np.zeros(n)
         e[a] = eps
         A[:, a] = (step(x + e, u) - step(x - e, u)) / (2 * eps)
-    for b in range(k):
-        e = np.zeros(k)
+    for b in range(m):
+        e = np.zeros(m)
         e[b] = eps
         B[:, b] = (step(x, u + e) - step(x, u - e)) / (2 * eps)
     return A, B
@@ -95,38 +95,38 @@ def fd_jacobians(step, x, u, eps=1e-6):
 
 def fd_second(step, x, u, h=1e-4):
     """Second derivatives of ``step`` by central second differences over z = (x, u)."""
-    n, k = len(x), len(u)
-    m = n + k
+    n, m = len(x), len(u)
+    nz = n + m
     z = np.concatenate([x, u])
 
     def f(zz):
         return step(zz[:n], zz[n:])
 
-    H = np.zeros((n, m, m))
-    for a in range(m):
-        for b in range(m):
-            ea = np.zeros(m)
-            eb = np.zeros(m)
+    H = np.zeros((n, nz, nz))
+    for a in range(nz):
+        for b in range(nz):
+            ea = np.zeros(nz)
+            eb = np.zeros(nz)
             ea[a] = h
             eb[b] = h
             H[:, a, b] = (f(z + ea + eb) - f(z + ea - eb) - f(z - ea + eb) + f(z - ea - eb)) / (4 * h * h)
     return H[:, :n, :n], H[:, :n, n:], H[:, n:, n:]
 
 
-PENDULUMS = [PendulumModel(), PendulumModel(g=9.81, l=0.7, m=1.3, dt=0.02, friction=0.4)]
+PENDULUMS = [PendulumModel(), PendulumModel(g=9.81, l=0.7, mass=1.3, dt=0.02, friction=0.4)]
 CARTPOLES = [CartPoleModel(), CartPoleModel(m_cart=0.7, m_pole=0.3, half_length=0.3, g=9.81, dt=0.02)]
 
 
 def torch_version(model: DynamicsModel):
     if isinstance(model, PendulumModel):
-        return torch_pendulum(model.g, model.l, model.m, model.dt, model.friction)
+        return torch_pendulum(model.g, model.l, model.mass, model.dt, model.friction)
     assert isinstance(model, CartPoleModel)
     return torch_cartpole(model.m_cart, model.m_pole, model.half_length, model.g, model.dt)
 
 
 def random_points(model: DynamicsModel, T: int = 6):
     X = RNG.normal(size=(T, model.n)) * 2.0
-    U = RNG.normal(size=(T, model.k)) * 5.0
+    U = RNG.normal(size=(T, model.m)) * 5.0
     return X, U
 
 
@@ -150,7 +150,8 @@ def test_pendulum_jacobian_at_upright_equals_linear_pendulum_env(params):
     assert importlib.util.find_spec("lqr_gym.envs.linear_pendulum") is not None
     env = gym.make("lqr_gym/LinearPendulum-v0", units="physical", **params)
     problem = env.unwrapped.problem
-    A, B = PendulumModel(**params).jacobians(np.zeros(2), np.zeros(1))
+    model_params = {("mass" if key == "m" else key): value for key, value in params.items()}  # env kwarg m
+    A, B = PendulumModel(**model_params).jacobians(np.zeros(2), np.zeros(1))
     if not params:
         assert_array_equal(A, problem.A[0])
         assert_array_equal(B, problem.B[0])
@@ -160,10 +161,10 @@ def test_pendulum_jacobian_at_upright_equals_linear_pendulum_env(params):
 
 
 def test_pendulum_step_closed_form():
-    m = PendulumModel(g=9.0, l=2.0, m=0.5, dt=0.1, friction=0.2)
+    model = PendulumModel(g=9.0, l=2.0, mass=0.5, dt=0.1, friction=0.2)
     th, om, tau = 0.7, -1.3, 0.9
     acc = 9.0 / 2.0 * math.sin(th) + (tau - 0.2 * om) / (0.5 * 4.0)
-    assert_allclose(m.step([th, om], [tau]), [th + 0.1 * om + 0.005 * acc, om + 0.1 * acc], rtol=1e-15)
+    assert_allclose(model.step([th, om], [tau]), [th + 0.1 * om + 0.005 * acc, om + 0.1 * acc], rtol=1e-15)
 
 
 # ---------------------------------------------------------------------- cart-pole vs Gymnasium
@@ -185,9 +186,9 @@ def test_cartpole_accelerations_match_gymnasium_cartpole():
 
 
 def test_cartpole_rest_and_hanging_are_equilibria():
-    m = CartPoleModel()
+    model = CartPoleModel()
     for x in ([0.3, 0.0, 0.0, 0.0], [-1.0, 0.0, math.pi, 0.0]):
-        assert_allclose(m.step(x, [0.0]), x, atol=1e-15)
+        assert_allclose(model.step(x, [0.0]), x, atol=1e-15)
 
 
 # ---------------------------------------------------------------------- analytic derivatives
@@ -195,7 +196,7 @@ def test_cartpole_rest_and_hanging_are_equilibria():
 def test_jacobians_match_finite_differences_and_autodiff(model: DynamicsModel):
     X, U = random_points(model)
     A, B = model.jacobians(X, U)
-    assert A.shape == (len(X), model.n, model.n) and B.shape == (len(X), model.n, model.k)
+    assert A.shape == (len(X), model.n, model.n) and B.shape == (len(X), model.n, model.m)
     f = torch_version(model)
     for t in range(len(X)):
         Af, Bf = fd_jacobians(model.step, X[t], U[t])
@@ -210,8 +211,8 @@ def test_jacobians_match_finite_differences_and_autodiff(model: DynamicsModel):
 def test_hessians_match_finite_differences_and_autodiff(model: DynamicsModel):
     X, U = random_points(model, T=4)
     fxx, fxu, fuu = model.hessians(X, U)
-    n, k = model.n, model.k
-    assert fxx.shape == (4, n, n, n) and fxu.shape == (4, n, n, k) and fuu.shape == (4, n, k, k)
+    n, m = model.n, model.m
+    assert fxx.shape == (4, n, n, n) and fxu.shape == (4, n, n, m) and fuu.shape == (4, n, m, m)
     assert_allclose(fxx, np.swapaxes(fxx, 2, 3), atol=1e-14)
     f = torch_version(model)
     for t in range(len(X)):
@@ -228,7 +229,7 @@ def test_hessians_match_finite_differences_and_autodiff(model: DynamicsModel):
 @pytest.mark.parametrize("model", [PENDULUMS[1], CARTPOLES[0]], ids=repr)
 def test_step_is_vectorised_over_leading_dims(model: DynamicsModel):
     X = RNG.normal(size=(3, 5, model.n))
-    U = RNG.normal(size=(3, 5, model.k))
+    U = RNG.normal(size=(3, 5, model.m))
     Y = model.step(X, U)
     A, B = model.jacobians(X, U)
     fxx, _, _ = model.hessians(X, U)
@@ -240,20 +241,20 @@ def test_step_is_vectorised_over_leading_dims(model: DynamicsModel):
             assert_array_equal(B[i, j], model.jacobians(X[i, j], U[i, j])[1])
             assert_array_equal(fxx[i, j], model.hessians(X[i, j], U[i, j])[0])
     # broadcasting one control over many states
-    assert_array_equal(model.step(X[0], U[0, 0]), model.step(X[0], np.broadcast_to(U[0, 0], (5, model.k))))
+    assert_array_equal(model.step(X[0], U[0, 0]), model.step(X[0], np.broadcast_to(U[0, 0], (5, model.m))))
 
 
 def test_rollout():
-    m = CartPoleModel()
+    model = CartPoleModel()
     U = RNG.normal(size=(7, 1))
-    X = m.rollout([0.0, 0.0, 0.2, 0.0], U)
+    X = model.rollout([0.0, 0.0, 0.2, 0.0], U)
     assert X.shape == (8, 4)
     x = np.array([0.0, 0.0, 0.2, 0.0])
     for t in range(7):
-        x = m.step(x, U[t])
+        x = model.step(x, U[t])
         assert_array_equal(X[t + 1], x)
     with pytest.raises(InvalidArgumentError, match="U"):
-        m.rollout(np.zeros(4), np.zeros((7, 2)))
+        model.rollout(np.zeros(4), np.zeros((7, 2)))
 
 
 def test_model_parameters_are_validated():
@@ -307,8 +308,8 @@ def test_statistical_linearisation_is_exact_for_quadratic_dynamics_and_seeded():
 
 
 def test_single_point_linearisation_shapes():
-    m = PendulumModel()
-    A, B = linearize_finite_differences(m.step, np.array([0.1, 0.2]), np.array([0.3]))
+    model = PendulumModel()
+    A, B = linearize_finite_differences(model.step, np.array([0.1, 0.2]), np.array([0.3]))
     assert A.shape == (2, 2) and B.shape == (2, 1)
 
 
@@ -457,7 +458,7 @@ def _reference_step(model: PendulumModel | CartPoleModel, x: np.ndarray, u: np.n
     dt = model.dt
     if isinstance(model, PendulumModel):
         th, om = x
-        acc = model.g / model.l * np.sin(th) + (u[0] - model.friction * om) / (model.m * model.l**2)
+        acc = model.g / model.l * np.sin(th) + (u[0] - model.friction * om) / (model.mass * model.l**2)
         return np.array([th + dt * om + 0.5 * dt**2 * acc, om + dt * acc])
     xc, vc, th, om = x
     mp, lh, M = model.m_pole, model.half_length, model.m_cart + model.m_pole
@@ -468,7 +469,7 @@ def _reference_step(model: PendulumModel | CartPoleModel, x: np.ndarray, u: np.n
                      om + dt * ath])
 
 
-@pytest.mark.parametrize("model", [PendulumModel(friction=0.3), CartPoleModel(), PendulumModel(g=9.81, l=0.7, m=1.3,
+@pytest.mark.parametrize("model", [PendulumModel(friction=0.3), CartPoleModel(), PendulumModel(g=9.81, l=0.7, mass=1.3,
                                    dt=0.02), CartPoleModel(m_cart=2.0, m_pole=0.3, half_length=0.8, dt=0.01)],
                          ids=["pendulum", "cartpole", "pendulum-params", "cartpole-params"])
 def test_compiled_step_and_rollout_match_an_independent_reference(model: PendulumModel | CartPoleModel) -> None:
@@ -478,7 +479,7 @@ def test_compiled_step_and_rollout_match_an_independent_reference(model: Pendulu
 
     rng = np.random.default_rng(3)
     X = rng.uniform(-4, 4, (20, model.n))
-    U = rng.uniform(-5, 5, (20, model.k))
+    U = rng.uniform(-5, 5, (20, model.m))
     ref = np.array([_reference_step(model, x, u) for x, u in zip(X, U, strict=True)])
     np.testing.assert_allclose(model.step(X, U), ref, rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(model.step(X.reshape(4, 5, -1), U.reshape(4, 5, -1)), ref.reshape(4, 5, -1),
@@ -487,9 +488,9 @@ def test_compiled_step_and_rollout_match_an_independent_reference(model: Pendulu
     assert model.kernel() is not None
     plain = FunctionDynamics(lambda x, u: np.array([_reference_step(model, xi, ui) for xi, ui in
                                                     zip(np.atleast_2d(x), np.atleast_2d(u), strict=True)]).reshape(
-                                 np.shape(x)), model.n, model.k, model.dt)
+                                 np.shape(x)), model.n, model.m, model.dt)
     assert plain.kernel() is None
-    Useq = rng.uniform(-2, 2, (30, 3, model.k))
+    Useq = rng.uniform(-2, 2, (30, 3, model.m))
     batch = model.rollout(X[:3], Useq)  # compiled, a batch of 3 starts
     for i in range(3):
         np.testing.assert_allclose(batch[:, i], plain.rollout(X[i], Useq[:, i]), rtol=1e-10, atol=1e-10)
@@ -500,10 +501,10 @@ def test_a_subclass_that_changes_the_physics_gets_no_kernel() -> None:
         def step(self, x, u):  # type: ignore[no-untyped-def]
             return super().step(x, 2 * np.asarray(u))
 
-    m = Heavier()
-    assert m.kernel() is None and PendulumModel().kernel() is not None
+    model = Heavier()
+    assert model.kernel() is None and PendulumModel().kernel() is not None
     U = np.full((5, 1), 0.3)
-    X = m.rollout([0.1, 0.0], U)
+    X = model.rollout([0.1, 0.0], U)
     x = np.array([0.1, 0.0])
     for t in range(5):
         x = PendulumModel().step(x, 2 * U[t])

@@ -82,5 +82,5 @@ def test_docstring_numbers_match_the_env(task) -> None:
         for p, v in zip(printed, values, strict=True):
             assert _matches(p, float(v)), f"{task.name}: docstring says {key} = {p}, the env has {v:.6g}"
     # the RL action Box is [-1, 1] and the observation Box is the region ±b, as the docstring says
-    np.testing.assert_array_equal(env.action_space.high, np.ones(env.problem.k, dtype=np.float32))
+    np.testing.assert_array_equal(env.action_space.high, np.ones(env.problem.m, dtype=np.float32))
     np.testing.assert_array_equal(env.observation_space.high[: env.problem.n], env.region_halfwidth)

@@ -181,14 +181,14 @@ def test_step_before_reset_is_refused() -> None:
 def test_reward_and_dynamics_match_the_standard_form_matrices() -> None:
     """A time-varying, affine, cross-term LQ problem through LinearQuadratic-v0, checked by hand."""
     rng = np.random.default_rng(5)
-    T, n, k = 6, 3, 2
+    T, n, m = 6, 3, 2
     A = rng.standard_normal((T, n, n)) * 0.5
-    B = rng.standard_normal((T, n, k))
+    B = rng.standard_normal((T, n, m))
     M = rng.standard_normal((n, n))
     Q = M @ M.T
     R = np.diag([1.0, 2.0])
-    P = 0.1 * rng.standard_normal((n, k))
-    gx, gu, const = rng.standard_normal(n), rng.standard_normal(k), 0.7
+    P = 0.1 * rng.standard_normal((n, m))
+    gx, gu, const = rng.standard_normal(n), rng.standard_normal(m), 0.7
     offset = rng.standard_normal(n)
     Qf = np.eye(n) * 3.0
     gf, constf = rng.standard_normal(n), 1.5
@@ -197,7 +197,7 @@ def test_reward_and_dynamics_match_the_standard_form_matrices() -> None:
     x, _ = env.reset(seed=0)
     total = 0.0
     for t in range(T):
-        u = rng.uniform(-1, 1, k).astype(np.float32)
+        u = rng.uniform(-1, 1, m).astype(np.float32)
         uu = u.astype(np.float64)
         x_next, r, _, trunc, info = env.step(u)
         c = x @ Q @ x + 2 * x @ P @ uu + uu @ R @ uu + 2 * gx @ x + 2 * gu @ uu + const
@@ -315,7 +315,7 @@ def test_broken_motor_is_not_stabilisable_but_has_a_finite_horizon_optimum() -> 
 
 
 def test_random_lqr_system_is_fixed_by_system_seed_not_by_reset() -> None:
-    a, b = RandomLQREnv(n=5, k=2, system_seed=3), RandomLQREnv(n=5, k=2, system_seed=3)
+    a, b = RandomLQREnv(n=5, m=2, system_seed=3), RandomLQREnv(n=5, m=2, system_seed=3)
     np.testing.assert_array_equal(a.problem.A, b.problem.A)
     np.testing.assert_array_equal(a.problem.B, b.problem.B)
     a.reset(seed=0)
@@ -323,11 +323,11 @@ def test_random_lqr_system_is_fixed_by_system_seed_not_by_reset() -> None:
     assert not np.array_equal(a.state, b.state)
     a.reset(seed=99)
     np.testing.assert_array_equal(a.problem.A, b.problem.A)
-    c = RandomLQREnv(n=5, k=2, system_seed=4)
+    c = RandomLQREnv(n=5, m=2, system_seed=4)
     assert not np.allclose(a.problem.A, c.problem.A)
-    for n, k in [(1, 1), (6, 1), (2, 4)]:
-        e = gym.make("lqr_gym/RandomLQR-v0", n=n, k=k, system_seed=1).unwrapped
-        assert (e.problem.n, e.problem.k) == (n, k)
+    for n, m in [(1, 1), (6, 1), (2, 4)]:
+        e = gym.make("lqr_gym/RandomLQR-v0", n=n, m=m, system_seed=1).unwrapped
+        assert (e.problem.n, e.problem.m) == (n, m)
         np.testing.assert_allclose(np.abs(np.linalg.eigvals(e.problem.A[0])).max(), 1.05)
         solvers.check_stabilisable(e.problem.A[0], e.problem.B[0])
         solvers.stationary_lqr(e.problem)
@@ -465,7 +465,7 @@ def _compare_vector_with_sync(env_id: str, kwargs: dict, N: int, steps: int, see
             o_v, _ = vec.reset(options={"reset_mask": mask.copy()})
             np.testing.assert_allclose(o_v, o_s, rtol=1e-12, atol=1e-14 * PENDULUM_X0_STD)
             np.testing.assert_array_equal(vec.unwrapped.t, [e.unwrapped.t for e in sync.envs])
-        a = o_s[:, : p.n] @ K.T + 0.1 * rng.standard_normal((N, p.k))
+        a = o_s[:, : p.n] @ K.T + 0.1 * rng.standard_normal((N, p.m))
         a[0, :] = 10.0  # sub-env 0 is clipped every step
         a = a.astype(np.float32)
         out_s = sync.step(a)
@@ -630,7 +630,7 @@ def test_the_optimum_never_saturates(env_id: str) -> None:
     venv = gym.make_vec(env_id, num_envs=256)
     un = venv.unwrapped
     p = un.problem
-    z = -stats.norm.ppf(0.25e-9 / (p.horizon * p.k))  # union bound over t, j: P(any |u| >= 1) <= 0.5e-9
+    z = -stats.norm.ppf(0.25e-9 / (p.horizon * p.m))  # union bound over t, j: P(any |u| >= 1) <= 0.5e-9
     assert _optimal_action_envelope(p, nsig=z) <= un.action_bound.min() * (1 + 1e-9)
     sol = solvers.solve_lqr(p)
     obs, _ = venv.reset(seed=0)
@@ -709,7 +709,7 @@ def test_linear_pendulum_is_the_jacobian_of_the_nonlinear_pendulum() -> None:
 
 
 def test_env_class_argument_of_the_generic_vector_env() -> None:
-    vec = LinearQuadraticVectorEnv(2, env_class=RandomLQREnv, n=3, k=1)
+    vec = LinearQuadraticVectorEnv(2, env_class=RandomLQREnv, n=3, m=1)
     assert vec.single_observation_space.shape == (3,)
     with pytest.raises(TypeError):
         LinearQuadraticVectorEnv(2, env_class=dict)  # type: ignore[arg-type]

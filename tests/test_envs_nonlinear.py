@@ -203,9 +203,9 @@ def test_reward_is_minus_the_documented_cost_and_truncation(name):
 def test_swingup_defaults_are_the_design_benchmark():
     env = make("PendulumSwingUp-v0")
     u = env.unwrapped
-    m = u.model
-    assert isinstance(m, PendulumModel)
-    assert (m.g, m.l, m.m, m.dt, m.friction) == (10.0, 1.0, 1.0, 0.05, 0.0)
+    model = u.model
+    assert isinstance(model, PendulumModel)
+    assert (model.g, model.l, model.mass, model.dt, model.friction) == (10.0, 1.0, 1.0, 0.05, 0.0)
     assert u.horizon == 100 and u.action_bound == 3.0
     assert_array_equal(u.x0_mean, [np.pi, 0.0])
     assert_allclose(u.x0_cov, 0.01**2 * np.eye(2))
@@ -437,34 +437,34 @@ def test_angle_observation_round_trip_jacobians_and_json():
     from lqr_gym.observations import AngleObservation
 
     rng = np.random.default_rng(0)
-    m = AngleObservation(4, (2,))
-    assert m.obs_dim == 5 and not m.is_identity
+    obs_map = AngleObservation(4, (2,))
+    assert obs_map.obs_dim == 5 and not obs_map.is_identity
     X = rng.uniform(-10, 10, size=(7, 3, 4))
     X[..., 2] = wrap_angle(X[..., 2])
-    Z = m.observation_from_state(X)
+    Z = obs_map.observation_from_state(X)
     assert Z.shape == (7, 3, 5)
     assert_allclose(Z[..., [0, 1, 4]], X[..., [0, 1, 3]], rtol=0, atol=0)
     assert_allclose(Z[..., 2], np.cos(X[..., 2]))
     assert_allclose(Z[..., 3], np.sin(X[..., 2]))
-    assert_allclose(m.state_from_observation(Z), X, rtol=0, atol=1e-12)
+    assert_allclose(obs_map.state_from_observation(Z), X, rtol=0, atol=1e-12)
     # only the direction of (cos, sin) matters; −π maps to π (the house's (−π, π])
-    assert m.state_from_observation(3.0 * Z[0, 0])[2] == pytest.approx(X[0, 0, 2])
+    assert obs_map.state_from_observation(3.0 * Z[0, 0])[2] == pytest.approx(X[0, 0, 2])
     assert AngleObservation(2, (0,)).state_from_observation([-1.0, -0.0, 0.0])[0] == np.pi
     # Jacobians against central differences; E D = I
     x = X[0, 0]
     h = 1e-6
-    D_fd = np.stack([(m.observation_from_state(x + h * e) - m.observation_from_state(x - h * e)) / (2 * h)
+    D_fd = np.stack([(obs_map.observation_from_state(x + h * e) - obs_map.observation_from_state(x - h * e)) / (2 * h)
                      for e in np.eye(4)], axis=1)
-    assert_allclose(m.observation_jacobian(x), D_fd, atol=1e-8)
-    z = m.observation_from_state(x)
-    E_fd = np.stack([(m.state_from_observation(z + h * e) - m.state_from_observation(z - h * e)) / (2 * h)
+    assert_allclose(obs_map.observation_jacobian(x), D_fd, atol=1e-8)
+    z = obs_map.observation_from_state(x)
+    E_fd = np.stack([(obs_map.state_from_observation(z + h * e) - obs_map.state_from_observation(z - h * e)) / (2 * h)
                      for e in np.eye(5)], axis=1)
-    assert_allclose(m.state_jacobian(x), E_fd, atol=1e-6)
-    assert_allclose(m.state_jacobian(x) @ m.observation_jacobian(x), np.eye(4), atol=1e-14)
-    assert AngleObservation.from_json(m.to_json()) == m
+    assert_allclose(obs_map.state_jacobian(x), E_fd, atol=1e-6)
+    assert_allclose(obs_map.state_jacobian(x) @ obs_map.observation_jacobian(x), np.eye(4), atol=1e-14)
+    assert AngleObservation.from_json(obs_map.to_json()) == obs_map
     import json
 
-    assert json.loads(json.dumps(m.to_json())) == {"n": 4, "angles": [2]}
+    assert json.loads(json.dumps(obs_map.to_json())) == {"n": 4, "angles": [2]}
     for bad in ({"n": 4}, {"n": 4, "angles": [4]}, {"n": True, "angles": []}, {"n": 2, "angles": ["0"]},
                 {"n": 2, "angles": [0, 0]}, [2, [0]], None):
         with pytest.raises(InvalidArgumentError, match="observation"):
@@ -488,13 +488,13 @@ def test_lifted_problem_has_the_same_optimum():
         u = make(name).unwrapped
         p = linearized_problem(u.model, u.cost, 30, x0_mean=u.x0_mean, x0_cov=u.x0_cov)
         for x_bar in (np.zeros(u.model.n), rng.normal(size=u.model.n)):  # also off the upright point
-            m = AngleObservation(u.model.n, u.angle_indices)
-            lifted = m.lift_problem(p, x_bar)
-            assert lifted.n == m.obs_dim and lifted.time_invariant
+            obs_map = AngleObservation(u.model.n, u.angle_indices)
+            lifted = obs_map.lift_problem(p, x_bar)
+            assert lifted.n == obs_map.obs_dim and lifted.time_invariant
             sx, sz = solve_lqr(p), solve_lqr(lifted)
             assert expected_cost(lifted, sz) == pytest.approx(expected_cost(p, sx), rel=1e-9, abs=1e-12)
-            D = m.observation_jacobian(x_bar)
-            zb = m.observation_from_state(x_bar)
+            D = obs_map.observation_jacobian(x_bar)
+            zb = obs_map.observation_from_state(x_bar)
             for _ in range(3):
                 x = rng.normal(size=u.model.n)
                 z = zb + D @ (x - x_bar)  # a point of the lifted problem's reachable set
@@ -533,8 +533,8 @@ def test_observe_time(name):
 def test_lqr_of_the_linearisation_balances_without_saturating(name):
     env = make(name)
     u = env.unwrapped
-    m, c = u.model, u.cost
-    A, B = m.jacobians(np.zeros(m.n), np.zeros(m.k))
+    model, c = u.model, u.cost
+    A, B = model.jacobians(np.zeros(model.n), np.zeros(model.m))
     problem = LQProblem.create(A, B, c.Q, c.R, horizon=u.horizon, Qf=c.Qf)
     sol = solve_lqr(problem)
     worst = 0.0

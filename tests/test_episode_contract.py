@@ -94,8 +94,8 @@ def test_reset_options_contract(env_id: str) -> None:
 def test_bad_actions_are_refused_naming_action(env_id: str) -> None:
     env = gym.make(env_id)
     env.reset(seed=0)
-    k = env.action_space.shape[0]
-    for bad in (np.full(k, np.nan), np.full(k, np.inf), np.full(k, 1j), "a", np.zeros(k + 1), np.ones(k, bool)):
+    m = env.action_space.shape[0]
+    for bad in (np.full(m, np.nan), np.full(m, np.inf), np.full(m, 1j), "a", np.zeros(m + 1), np.ones(m, bool)):
         with pytest.raises((InvalidArgumentError, ArgumentTypeError), match=r"^action"):
             env.step(bad)
     assert env.unwrapped.t == 0  # nothing happened
@@ -131,7 +131,7 @@ def test_huge_horizon_is_refused_with_a_clear_limit(env_id: str, kwargs: dict, h
 def test_per_step_memory_budget_is_checked_before_allocating() -> None:
     # within MAX_HORIZON, but a large system's per-step matrices would need far more than the budget
     with pytest.raises(InvalidArgumentError, match=r"^horizon: would need"):
-        gym.make("lqr_gym/RandomLQR-v0", n=200, k=100, horizon=MAX_HORIZON)
+        gym.make("lqr_gym/RandomLQR-v0", n=200, m=100, horizon=MAX_HORIZON)
 
 
 @pytest.mark.parametrize("num_envs", [10**9, MAX_NUM_ENVS + 1])

@@ -56,19 +56,19 @@ class LinearModel(DynamicsModel):
 
     def __init__(self, A: np.ndarray, B: np.ndarray, dt: float = 0.05) -> None:
         self.A, self.B = np.asarray(A, float), np.asarray(B, float)
-        self.n, self.k, self.dt = self.A.shape[0], self.B.shape[1], dt
+        self.n, self.m, self.dt = self.A.shape[0], self.B.shape[1], dt
 
     def step(self, x, u):  # type: ignore[no-untyped-def]
         return np.asarray(x) @ self.A.T + np.asarray(u) @ self.B.T
 
     def jacobians(self, x, u):  # type: ignore[no-untyped-def]
         T = np.asarray(x).shape[0]
-        return np.broadcast_to(self.A, (T, self.n, self.n)).copy(), np.broadcast_to(self.B, (T, self.n, self.k)).copy()
+        return np.broadcast_to(self.A, (T, self.n, self.n)).copy(), np.broadcast_to(self.B, (T, self.n, self.m)).copy()
 
     def hessians(self, x, u):  # type: ignore[no-untyped-def]
         T = np.asarray(x).shape[0]
-        n, k = self.n, self.k
-        return np.zeros((T, n, n, n)), np.zeros((T, n, n, k)), np.zeros((T, n, k, k))
+        n, m = self.n, self.m
+        return np.zeros((T, n, n, n)), np.zeros((T, n, n, m)), np.zeros((T, n, m, m))
 
 
 class FragileLinearModel(LinearModel):
@@ -89,7 +89,7 @@ class CrossTermCost(Cost):
 
     def __init__(self, Q: np.ndarray, P: np.ndarray, R: np.ndarray, Qf: np.ndarray) -> None:
         self.Q, self.P, self.R, self.Qf = Q, P, R, Qf
-        self.n, self.k = P.shape
+        self.n, self.m = P.shape
 
     def stage(self, x, u, t=0):  # type: ignore[no-untyped-def]
         x, u = np.asarray(x), np.asarray(u)
@@ -161,12 +161,12 @@ def test_ilqr_on_the_full_linear_pendulum_horizon(linear_pendulum: LQProblem) ->
 
 def test_cross_term_cost_matches_lqr() -> None:
     rng = np.random.default_rng(0)
-    n, k, T = 3, 2, 30
+    n, m, T = 3, 2, 30
     A = np.eye(n) + 0.1 * rng.normal(size=(n, n))
-    B = rng.normal(size=(n, k))
+    B = rng.normal(size=(n, m))
     Q = np.diag([1.0, 0.5, 2.0])
     R = np.diag([0.3, 0.7])
-    P = 0.1 * rng.normal(size=(n, k))  # small enough that [[Q, P], [Pᵀ, R]] is PD
+    P = 0.1 * rng.normal(size=(n, m))  # small enough that [[Q, P], [Pᵀ, R]] is PD
     Qf = np.eye(n) * 3
     problem = LQProblem.create(A, B, Q, R, P=P, Qf=Qf, horizon=T)
     x0 = rng.normal(size=n)
@@ -471,7 +471,7 @@ def test_float_step_is_the_models_own_step() -> None:
     """float_step (kept for callers stepping one state on floats) is model.step, for any model."""
     rng = np.random.default_rng(1)
     models: list[DynamicsModel] = [
-        PendulumModel(), PendulumModel(g=9.81, l=0.7, m=1.3, dt=0.02, friction=0.3),
+        PendulumModel(), PendulumModel(g=9.81, l=0.7, mass=1.3, dt=0.02, friction=0.3),
         CartPoleModel(), CartPoleModel(m_cart=2.0, m_pole=0.3, half_length=0.8, g=9.81, dt=0.01),
         FunctionDynamics(lambda x, u: 0.9 * x + u[0], 2, 1, 0.1),
     ]
@@ -484,7 +484,7 @@ def test_float_step_is_the_models_own_step() -> None:
     for model in models:
         fstep = float_step(model)
         X = rng.uniform(-7, 7, size=(20, model.n))
-        U = rng.uniform(-10, 10, size=(20, model.k))
+        U = rng.uniform(-10, 10, size=(20, model.m))
         got = np.array([fstep(X[i].tolist(), U[i].tolist()) for i in range(20)])
         np.testing.assert_allclose(got, model.step(X, U), rtol=1e-14, atol=1e-14)
 
@@ -764,7 +764,7 @@ def test_ddp_second_order_terms_give_the_exact_hessian() -> None:
 class CosineCost(Cost):
     """``w(1 − cos θ) + 0.1θ̇² + 0.01u²``, terminal ``10w(1 − cos θ) + 10θ̇²``: ``l_θθ = w cos θ < 0`` near hanging."""
 
-    n, k = 2, 1
+    n, m = 2, 1
 
     def __init__(self, w: float = 5.0) -> None:
         self.w = w

@@ -24,7 +24,7 @@ class DraggedMass(DynamicsModel):
     """A user model (defined outside lqr_gym): a unit mass with linear drag, Euler step ``dt``."""
 
     n = 2
-    k = 1
+    m = 1
 
     def __init__(self, drag: float = 0.3, dt: float = 0.1) -> None:
         self.drag, self.dt = float(drag), float(dt)
@@ -90,7 +90,7 @@ def test_save_load_keeps_the_model_and_mpc(env_id: str, tmp_path: Path) -> None:
                                _actions_along_episode(agent, env_id, 3, 5), atol=1e-9)
 
 
-@pytest.mark.parametrize("model", [PendulumModel(g=9.0, l=0.8, m=1.3, dt=0.02, friction=0.1),
+@pytest.mark.parametrize("model", [PendulumModel(g=9.0, l=0.8, mass=1.3, dt=0.02, friction=0.1),
                                    CartPoleModel(m_cart=2.0, m_pole=0.2, half_length=0.4, g=9.7, dt=0.01),
                                    AffineModel([[1.0, 0.1], [0.0, 1.0]], [[0.0], [0.1]], c=[0.01, -0.02], dt=0.1),
                                    DraggedMass(drag=0.5, dt=0.05)])
@@ -100,7 +100,7 @@ def test_params_round_trip_through_json(model: DynamicsModel) -> None:
     clone = DynamicsModel.from_json(spec)
     assert type(clone) is type(model) and clone is not model
     rng = np.random.default_rng(0)
-    X, U = rng.normal(size=(7, model.n)), rng.normal(size=(7, model.k))
+    X, U = rng.normal(size=(7, model.n)), rng.normal(size=(7, model.m))
     np.testing.assert_array_equal(clone.step(X, U), model.step(X, U))
     for a, b in zip(clone.jacobians(X, U), model.jacobians(X, U), strict=True):
         np.testing.assert_array_equal(a, b)

@@ -65,7 +65,7 @@ def assert_refused(exc_info: pytest.ExceptionInfo[BaseException], argument: str)
 # ----------------------------------------------------------------------------------- accepted input
 def test_base_problem_is_valid_and_shapes_are_stacks() -> None:
     p = create()
-    assert (p.horizon, p.n, p.k) == (T, N, K)
+    assert (p.horizon, p.n, p.m) == (T, N, K)
     assert p.time_invariant
     assert p.is_affine and p.is_stochastic
     assert p.A.shape == (T, N, N) and p.B.shape == (T, N, K) and p.c.shape == (T, N)
@@ -207,8 +207,8 @@ def test_non_symmetric_weights_give_the_solution_of_their_symmetric_part() -> No
     from lqr_gym.solvers import expected_cost, solve_lqr
 
     rng = np.random.default_rng(5)
-    n, k = 3, 2
-    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, k))
+    n, m = 3, 2
+    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
     Q_ns = np.diag([1.0, 2.0, 0.5]) + np.triu(rng.normal(size=(n, n)), 1)
     R_ns = np.array([[1.0, 0.9], [-0.5, 1.0]])
     Qf_ns = np.eye(n) + np.tril(rng.normal(size=(n, n)), -1)

@@ -1,6 +1,6 @@
 """Hypothesis property tests of the LQ core on random stabilisable systems.
 
-Hypothesis draws a seed and the sizes (n in 1..5, k in 1..3, and a few structural switches); the matrices
+Hypothesis draws a seed and the sizes (n in 1..5, m in 1..3, and a few structural switches); the matrices
 are built with NumPy from that seed, so every failing example is reproducible from the printed seed.
 Stabilisability is decided independently of the package (PBH rank test written here) and systems that
 fail it are discarded with ``assume``.
@@ -52,7 +52,7 @@ class System:
         return self.A.shape[0]
 
     @property
-    def k(self) -> int:
+    def m(self) -> int:
         return self.B.shape[1]
 
 
@@ -71,37 +71,37 @@ def pbh_stabilisable(A: np.ndarray, B: np.ndarray, margin: float = 1e-6) -> bool
 def systems(draw: st.DrawFn) -> System:
     seed = draw(st.integers(min_value=0, max_value=2**32 - 1), label="seed")
     n = draw(st.integers(min_value=1, max_value=5), label="n")
-    k = draw(st.integers(min_value=1, max_value=3), label="k")
+    m = draw(st.integers(min_value=1, max_value=3), label="m")
     radius = draw(st.floats(min_value=0.3, max_value=1.6), label="spectral radius of A")
     uncontrollable = draw(st.booleans(), label="with a stable uncontrollable part") and n >= 2
     cross = draw(st.booleans(), label="with a cross term P")
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(n, n))
     A *= radius / max(abs(np.linalg.eigvals(A)).max(), 1e-12)
-    B = rng.normal(size=(n, k))
+    B = rng.normal(size=(n, m))
     if uncontrollable:
-        m = int(rng.integers(1, n))  # dimension of the unreachable, stable block
-        Au = rng.normal(size=(m, m))
+        nb = int(rng.integers(1, n))  # nb: dimension of the unreachable, stable block
+        Au = rng.normal(size=(nb, nb))
         Au *= 0.9 / max(abs(np.linalg.eigvals(Au)).max(), 1e-12)
         A_blk = np.zeros((n, n))
-        A_blk[: n - m, : n - m] = A[: n - m, : n - m]
-        A_blk[: n - m, n - m :] = rng.normal(size=(n - m, m))
-        A_blk[n - m :, n - m :] = Au
-        B_blk = np.vstack([B[: n - m], np.zeros((m, k))])
+        A_blk[: n - nb, : n - nb] = A[: n - nb, : n - nb]
+        A_blk[: n - nb, n - nb :] = rng.normal(size=(n - nb, nb))
+        A_blk[n - nb :, n - nb :] = Au
+        B_blk = np.vstack([B[: n - nb], np.zeros((nb, m))])
         Tm, _ = np.linalg.qr(rng.normal(size=(n, n)))  # orthogonal change of coordinates
         A, B = Tm @ A_blk @ Tm.T, Tm @ B_blk
     # joint stage Hessian [[Q, P], [Pᵀ, R]] positive definite (so Q ≻ 0: (Q, A) detectable)
-    L = rng.normal(size=(n + k, n + k))
-    H = L @ L.T / (n + k) + 0.1 * np.eye(n + k)
+    L = rng.normal(size=(n + m, n + m))
+    H = L @ L.T / (n + m) + 0.1 * np.eye(n + m)
     Q, R = H[:n, :n], H[n:, n:]
     P = H[:n, n:] if cross else None
     assume(pbh_stabilisable(A, B))
     # keep value iteration's linear convergence bounded: closed loop of the optimum not too close to |λ| = 1
     V = scipy.linalg.solve_discrete_are(A, B, Q, R, s=P)
-    Pm = np.zeros((n, k)) if P is None else P
+    Pm = np.zeros((n, m)) if P is None else P
     K = -np.linalg.solve(R + B.T @ V @ B, Pm.T + B.T @ V @ A)
     assume(max(abs(np.linalg.eigvals(A + B @ K))) < 0.995)
-    event(f"n={n}, k={k}")
+    event(f"n={n}, m={m}")
     event("stable A" if radius < 1 else "unstable A")
     event("uncontrollable part" if uncontrollable else "controllable")
     return System(seed=seed, A=A, B=B, Q=Q, R=R, P=P)
@@ -113,7 +113,7 @@ def rel(a: np.ndarray, b: np.ndarray) -> float:
 
 def closed_loop_residual(sys: System, V: np.ndarray) -> float:
     """Relative residual of (2.2.15) in the closed-loop form V = Q + PK + KᵀPᵀ + KᵀRK + (A+BK)ᵀV(A+BK)."""
-    Pm = np.zeros((sys.n, sys.k)) if sys.P is None else sys.P
+    Pm = np.zeros((sys.n, sys.m)) if sys.P is None else sys.P
     K = -np.linalg.solve(sys.R + sys.B.T @ V @ sys.B, Pm.T + sys.B.T @ V @ sys.A)
     Acl = sys.A + sys.B @ K
     rhs = sys.Q + Pm @ K + K.T @ Pm.T + K.T @ sys.R @ K + Acl.T @ V @ Acl
@@ -151,13 +151,13 @@ def finite_problems(draw: st.DrawFn) -> tuple[System, LQProblem, int]:
     T = draw(st.integers(min_value=1, max_value=20), label="horizon")
     extra_seed = draw(st.integers(min_value=0, max_value=2**32 - 1), label="seed of the affine/noise terms")
     rng = np.random.default_rng(extra_seed)
-    n, k = sys.n, sys.k
+    n, m = sys.n, sys.m
     Ls = 0.3 * rng.normal(size=(n, n))
     L0 = 0.5 * rng.normal(size=(n, n))
     Lf = rng.normal(size=(n, n))
     problem = LQProblem.create(
         sys.A, sys.B, sys.Q, sys.R, P=sys.P, horizon=T,
-        gx=rng.normal(size=n), gu=rng.normal(size=k), const=1.0, offset=0.5 * rng.normal(size=n),
+        gx=rng.normal(size=n), gu=rng.normal(size=m), const=1.0, offset=0.5 * rng.normal(size=n),
         noise_cov=Ls @ Ls.T, Qf=Lf @ Lf.T, gf=rng.normal(size=n),
         x0_mean=rng.normal(size=n), x0_cov=L0 @ L0.T,
     )
@@ -209,26 +209,26 @@ def test_finite_horizon_values_are_symmetric_psd(data: tuple[System, LQProblem, 
 @given(
     seed=st.integers(min_value=0, max_value=2**32 - 1),
     n=st.integers(min_value=2, max_value=5),
-    k=st.integers(min_value=1, max_value=3),
+    m=st.integers(min_value=1, max_value=3),
     radius_u=st.floats(min_value=0.3, max_value=1.6),
 )
-def test_check_stabilisable_agrees_with_an_independent_pbh_test(seed: int, n: int, k: int,
+def test_check_stabilisable_agrees_with_an_independent_pbh_test(seed: int, n: int, m: int,
                                                                 radius_u: float) -> None:
     """Block-triangular systems whose unreachable block is stable or not: refused iff PBH says so."""
     from lqr_gym.errors import NotStabilisableError
     from lqr_gym.solvers import check_stabilisable
 
     rng = np.random.default_rng(seed)
-    m = int(rng.integers(1, n))
-    Au = rng.normal(size=(m, m))
+    nb = int(rng.integers(1, n))
+    Au = rng.normal(size=(nb, nb))
     eig_u = np.linalg.eigvals(Au)
     Au *= radius_u / max(abs(eig_u).max(), 1e-12)
     assume(np.all(np.abs(np.abs(np.linalg.eigvals(Au)) - 1.0) > 1e-3))  # no borderline |λ| ≈ 1
     A = np.zeros((n, n))
-    A[: n - m, : n - m] = 1.5 * rng.normal(size=(n - m, n - m))
-    A[: n - m, n - m :] = rng.normal(size=(n - m, m))
-    A[n - m :, n - m :] = Au
-    B = np.vstack([rng.normal(size=(n - m, k)), np.zeros((m, k))])
+    A[: n - nb, : n - nb] = 1.5 * rng.normal(size=(n - nb, n - nb))
+    A[: n - nb, n - nb :] = rng.normal(size=(n - nb, nb))
+    A[n - nb :, n - nb :] = Au
+    B = np.vstack([rng.normal(size=(n - nb, m)), np.zeros((nb, m))])
     Tm, _ = np.linalg.qr(rng.normal(size=(n, n)))
     A, B = Tm @ A @ Tm.T, Tm @ B
     unstable_unreachable = bool(np.any(np.abs(np.linalg.eigvals(Au)) > 1.0))
@@ -293,7 +293,7 @@ def test_dare_is_invariant_under_joint_weight_scaling(sys: System, log_scale: fl
 
 # ======================================================================================= DARE accuracy (issue #10)
 def _random_dare(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Hard random DARE instances, built with NumPy from ``seed`` (n in 2..8, k in 1..3).
+    """Hard random DARE instances, built with NumPy from ``seed`` (n in 2..8, m in 1..3).
 
     ``scaled``: cheap control, ``Q·s, R/s`` with ``s`` in 1e5..1e6 (scipy ~1e-12, the old solver 6e-4);
     ``near_uncontrollable``: the largest (unstable) mode is reached only through a component of size
@@ -302,14 +302,14 @@ def _random_dare(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """
     rng = np.random.default_rng(seed)
     n = int(rng.integers(2, 9))
-    k = int(rng.integers(1, min(n, 3) + 1))
+    m = int(rng.integers(1, min(n, 3) + 1))
     A = rng.normal(size=(n, n))
     A *= rng.uniform(0.5, 1.3) / max(abs(np.linalg.eigvals(A)))
-    B = rng.normal(size=(n, k))
+    B = rng.normal(size=(n, m))
     L = rng.normal(size=(n, n))
     Q = L @ L.T
-    Lr = rng.normal(size=(k, k))
-    R = Lr @ Lr.T + 0.1 * np.eye(k)
+    Lr = rng.normal(size=(m, m))
+    R = Lr @ Lr.T + 0.1 * np.eye(m)
     if kind in ("singular_Q", "scaled_singular"):
         Lq = rng.normal(size=(n, int(rng.integers(1, n))))
         Q = Lq @ Lq.T
@@ -322,7 +322,7 @@ def _random_dare(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
         A = A * 1.2 / abs(w[i])
         v = np.real(vl[:, i])
         v /= np.linalg.norm(v)
-        B = B - np.outer(v, v @ B) + 10.0 ** rng.uniform(-3.0, -2.0) * np.outer(v, rng.normal(size=k))
+        B = B - np.outer(v, v @ B) + 10.0 ** rng.uniform(-3.0, -2.0) * np.outer(v, rng.normal(size=m))
     if kind == "oscillator":
         blocks = []
         for _ in range(n // 2):

@@ -60,11 +60,11 @@ def union_bound(problem, region) -> float:
     total = 0.0
     for mu, S in zip(M, C, strict=True):
         sd = np.sqrt(np.maximum(np.diag(S), 0.0))
-        for m, s, b in zip(mu, sd, region, strict=True):
+        for mj, s, b in zip(mu, sd, region, strict=True):
             if s == 0.0:
-                total += float(abs(m) > b)
+                total += float(abs(mj) > b)
             else:
-                total += stats.norm.sf((b - m) / s) + stats.norm.cdf((-b - m) / s)
+                total += stats.norm.sf((b - mj) / s) + stats.norm.cdf((-b - mj) / s)
     return total
 
 
@@ -73,14 +73,14 @@ def clip_bound(problem, bound, K=None, k=None) -> float:
     if K is None:
         sol = solvers.solve_lqr(problem)
         K, k = sol.K, sol.k
-    K = np.broadcast_to(K, (problem.horizon, problem.k, problem.n))
-    k = np.broadcast_to(k, (problem.horizon, problem.k))
+    K = np.broadcast_to(K, (problem.horizon, problem.m, problem.n))
+    k = np.broadcast_to(k, (problem.horizon, problem.m))
     M, C = moments(problem, K, k)
     total = 0.0
     for t in range(problem.horizon):
         mu, sd = K[t] @ M[t] + k[t], np.sqrt(np.maximum(np.diag(K[t] @ C[t] @ K[t].T), 0.0))
-        for m, s, b in zip(mu, sd, np.broadcast_to(bound, mu.shape), strict=True):
-            total += float(abs(m) >= b) if s == 0.0 else stats.norm.sf((b - m) / s) + stats.norm.cdf((-b - m) / s)
+        for mj, s, b in zip(mu, sd, np.broadcast_to(bound, mu.shape), strict=True):
+            total += float(abs(mj) >= b) if s == 0.0 else stats.norm.sf((b - mj) / s) + stats.norm.cdf((-b - mj) / s)
     return total
 
 
@@ -148,8 +148,8 @@ def test_rl_scale_makes_the_task_order_one(env_id: str) -> None:
     env = make(env_id)
     un = env.unwrapped
     assert 1.0 <= un.optimal_cost <= 100.0 + 1e-9
-    assert env.action_space.low.tolist() == [-1.0] * un.problem.k
-    assert env.action_space.high.tolist() == [1.0] * un.problem.k
+    assert env.action_space.low.tolist() == [-1.0] * un.problem.m
+    assert env.action_space.high.tolist() == [1.0] * un.problem.m
     p, sol = un.problem, un.optimal_solution
     _M, C = moments(p, sol.K, sol.k)
     u_sd = np.array([np.sqrt(np.maximum(np.diag(sol.K[t] @ C[t] @ sol.K[t].T), 0.0)) for t in range(p.horizon)])
@@ -163,7 +163,7 @@ def test_rl_scale_makes_the_task_order_one(env_id: str) -> None:
         obs, _ = env.reset(seed=1)
         big = [np.abs(obs).max()]
         for t in range(5):
-            a = (sol.K[t] @ obs[: p.n] + sol.k[t]) if policy == "optimal" else rng.uniform(-1, 1, p.k)
+            a = (sol.K[t] @ obs[: p.n] + sol.k[t]) if policy == "optimal" else rng.uniform(-1, 1, p.m)
             obs, r, term, trunc, info = env.step(a.astype(np.float32))
             big.append(np.abs(obs).max())
             # per-step rewards O(1) for the optimum, bounded for a random policy (an exit adds J*_τ(x_τ))
@@ -368,7 +368,7 @@ def test_terminated_episodes_still_give_the_exact_gap() -> None:
         x0 = un.state
         total, exc = 0.0, 0.0
         while True:
-            _obs, r, term, trunc, info = env.step(np.ones(un.problem.k, dtype=np.float32))
+            _obs, r, term, trunc, info = env.step(np.ones(un.problem.m, dtype=np.float32))
             total -= float(r)
             exc += info["excess_cost"]
             if term or trunc:
@@ -380,14 +380,14 @@ def test_terminated_episodes_still_give_the_exact_gap() -> None:
 @st.composite
 def stabilisable_systems(draw):
     n = draw(st.integers(1, 3))
-    k = draw(st.integers(1, 2))
+    m = draw(st.integers(1, 2))
     seed = draw(st.integers(0, 2**31 - 1))
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((n, n))
     A *= draw(st.floats(0.5, 1.3)) / max(np.abs(np.linalg.eigvals(A)).max(), 1e-3)
-    B = rng.standard_normal((n, k))
+    B = rng.standard_normal((n, m))
     M = rng.standard_normal((n, n))
-    return A, B, M @ M.T + 0.1 * np.eye(n), np.eye(k) * draw(st.floats(0.1, 10.0)), seed
+    return A, B, M @ M.T + 0.1 * np.eye(n), np.eye(m) * draw(st.floats(0.1, 10.0)), seed
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -498,8 +498,8 @@ def test_the_stationary_lqr_policy_fits_the_units_too(env_id: str) -> None:
     if not p.time_invariant or "BrokenMotor" in env_id:
         return  # no stationary policy (time-varying, or not stabilisable)
     st = solvers.stationary_lqr(p)
-    K = np.broadcast_to(st.K, (p.horizon, p.k, p.n))
-    k = np.broadcast_to(st.k, (p.horizon, p.k))
+    K = np.broadcast_to(st.K, (p.horizon, p.m, p.n))
+    k = np.broadcast_to(st.k, (p.horizon, p.m))
     assert clip_bound(p, un.action_bound, K, k) <= 0.5e-9
     M, C = moments(p, K, k)
     total = 0.0

@@ -73,7 +73,7 @@ def rel(a: Any, b: Any) -> float:
 # ======================================================================================= references
 def riccati_loop(As: list[np.ndarray], Bs: list[np.ndarray], Qs: list[np.ndarray], Rs: list[np.ndarray],
                  Qf: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Plain per-step loop of (2.2.11) / (2.3.4), standard form: returns ``K (T,k,n)``, ``V (T+1,n,n)``.
+    """Plain per-step loop of (2.2.11) / (2.3.4), standard form: returns ``K (T,m,n)``, ``V (T+1,n,n)``.
 
     ``V_T = Qf`` (zero in the notes' chapter 2.2, so that ``K_{T−1} = 0``, ``V_{T−1} = Q`` as in (2.2.4)).
     """
@@ -151,16 +151,16 @@ def direct_recursion(h: Half, gains: tuple[np.ndarray, np.ndarray] | None = None
     return {key: np.array(val) for key, val in out.items()}
 
 
-def random_cost(rng: np.random.Generator, n: int, k: int, scale: float = 1.0) -> dict[str, Any]:
+def random_cost(rng: np.random.Generator, n: int, m: int, scale: float = 1.0) -> dict[str, Any]:
     """A random standard-form cost whose homogeneous matrix [[Q,P,gx],[Pᵀ,R,gu],[gxᵀ,guᵀ,const]] is PSD."""
-    L = rng.normal(size=(n + k + 1, n + k + 1)) * scale
+    L = rng.normal(size=(n + m + 1, n + m + 1)) * scale
     H = L @ L.T
-    H[n : n + k, n : n + k] += 0.5 * np.eye(k)
-    return {"Q": H[:n, :n], "P": H[:n, n : n + k], "R": H[n : n + k, n : n + k], "gx": H[:n, n + k],
-            "gu": H[n : n + k, n + k], "const": float(H[n + k, n + k])}
+    H[n : n + m, n : n + m] += 0.5 * np.eye(m)
+    return {"Q": H[:n, :n], "P": H[:n, n : n + m], "R": H[n : n + m, n : n + m], "gx": H[:n, n + m],
+            "gu": H[n : n + m, n + m], "const": float(H[n + m, n + m])}
 
 
-def random_affine_kwargs(rng: np.random.Generator, n: int, k: int, T: int, *, time_varying: bool,
+def random_affine_kwargs(rng: np.random.Generator, n: int, m: int, T: int, *, time_varying: bool,
                          noise: bool = True, cross: bool = True) -> dict[str, Any]:
     """Standard-form kwargs of a random affine (maybe noisy, time-varying) problem with a terminal cost."""
     def one_A() -> np.ndarray:
@@ -169,8 +169,8 @@ def random_affine_kwargs(rng: np.random.Generator, n: int, k: int, T: int, *, ti
 
     steps = T if time_varying else 1
     As = [one_A() for _ in range(steps)]
-    Bs = [rng.normal(size=(n, k)) for _ in range(steps)]
-    costs = [random_cost(rng, n, k, 0.7) for _ in range(steps)]
+    Bs = [rng.normal(size=(n, m)) for _ in range(steps)]
+    costs = [random_cost(rng, n, m, 0.7) for _ in range(steps)]
     offs = [0.3 * rng.normal(size=n) for _ in range(steps)]
     sig = []
     for _ in range(steps):
@@ -480,11 +480,11 @@ def test_time_invariant_shortcut_is_exact(label: str, T: int) -> None:
         assert_solution_matches(full, d, tol=1e-10)
 
 
-@pytest.mark.parametrize("k", [1, 2])
-def test_time_invariant_shortcut_at_every_horizon_near_convergence(k: int) -> None:
+@pytest.mark.parametrize("m", [1, 2])
+def test_time_invariant_shortcut_at_every_horizon_near_convergence(m: int) -> None:
     """Off-by-one guard: horizons around the step where the fixed point is reached give the full loop's answer."""
     rng = np.random.default_rng(61)
-    kw = random_affine_kwargs(rng, 2, k, 1, time_varying=False)
+    kw = random_affine_kwargs(rng, 2, m, 1, time_varying=False)
     kw["A"] = 0.3 * kw["A"]  # fast convergence: the shortcut triggers after a few dozen steps
     base = make(kw)
     for T in range(20, 61):
@@ -540,9 +540,9 @@ def test_noise_keeps_gains_and_shifts_value_by_the_trace_terms(time_varying: boo
 
 
 # ======================================================================================= affine
-@pytest.mark.parametrize("k", [1, 2])
+@pytest.mark.parametrize("m", [1, 2])
 @pytest.mark.parametrize("time_varying", [False, True], ids=["time-invariant", "time-varying"])
-def test_affine_equals_homogeneous_augmented_problem(time_varying: bool, k: int) -> None:
+def test_affine_equals_homogeneous_augmented_problem(time_varying: bool, m: int) -> None:
     """(2.3.7): x̃ = [x; 1], Ã = [[A, c], [0, 1]], B̃ = [B; 0]; cost with the linear terms in the corner.
 
     The affine problem's ``[K, k]`` must equal the augmented problem's ``K̃``, and its ``V, G, W`` the blocks
@@ -550,13 +550,13 @@ def test_affine_equals_homogeneous_augmented_problem(time_varying: bool, k: int)
     """
     T, n = 20, 3
     rng = np.random.default_rng(9)
-    kw = random_affine_kwargs(rng, n, k, T, time_varying=time_varying)
+    kw = random_affine_kwargs(rng, n, m, T, time_varying=time_varying)
     h = half_of(kw)
 
     def aug(t: int) -> dict[str, np.ndarray]:
         At = np.zeros((n + 1, n + 1))
         At[:n, :n], At[:n, n], At[n, n] = h.A[t], h.c[t], 1.0
-        Bt = np.vstack([h.B[t], np.zeros((1, k))])
+        Bt = np.vstack([h.B[t], np.zeros((1, m))])
         Qt = np.zeros((n + 1, n + 1))
         Qt[:n, :n], Qt[:n, n], Qt[n, :n], Qt[n, n] = h.Q[t], h.gx[t], h.gx[t], 2 * h.const[t]
         Pt = np.vstack([h.P[t], h.gu[t][None, :]])
@@ -665,28 +665,28 @@ def test_evaluate_optimal_gains_reproduces_solve_lqr() -> None:
 def test_evaluate_random_gains_equals_deterministic_rollout() -> None:
     """From a fixed x0 without noise, J_0(x0) of any linear-affine policy is exactly the rollout's cost."""
     rng = np.random.default_rng(12)
-    T, n, k = 15, 3, 2
-    kw = random_affine_kwargs(rng, n, k, T, time_varying=True, noise=False)
+    T, n, m = 15, 3, 2
+    kw = random_affine_kwargs(rng, n, m, T, time_varying=True, noise=False)
     kw["x0_cov"] = np.zeros((n, n))
     problem = make(kw)
-    K = 0.3 * rng.normal(size=(T, k, n))
-    kff = rng.normal(size=(T, k))
-    ev = evaluate_linear_policy(problem, K, kff)
+    K = 0.3 * rng.normal(size=(T, m, n))
+    k = rng.normal(size=(T, m))
+    ev = evaluate_linear_policy(problem, K, k)
     x0 = np.asarray(kw["x0_mean"])
-    total = float(rollout_costs(kw, K, kff, x0[None, :], rng=None)[0])
+    total = float(rollout_costs(kw, K, k, x0[None, :], rng=None)[0])
     assert float(ev.value(0, x0)) == pytest.approx(total, rel=1e-10)
     assert expected_cost(problem, ev) == pytest.approx(total, rel=1e-10)
     # every intermediate J_t too: the rollout from x_t of the remaining steps
     x = x0.copy()
     for t in range(T):
-        x = kw["A"][t] @ x + kw["B"][t] @ (K[t] @ x + kff[t]) + kw["offset"][t]
+        x = kw["A"][t] @ x + kw["B"][t] @ (K[t] @ x + k[t]) + kw["offset"][t]
     Qf, gf = kw["Qf"], kw["gf"]
     assert float(ev.value(T, x)) == pytest.approx(x @ Qf @ x + 2 * gf @ x + kw["constf"], rel=1e-12)
     # the independent direct recursion with these gains
-    assert_solution_matches(ev, direct_recursion(half_of(kw), gains=(K, kff)), tol=1e-10)
-    # stationary (k, n) gains are broadcast over time
-    ev2 = evaluate_linear_policy(problem, K[0], kff[0])
-    total2 = float(rollout_costs(kw, np.broadcast_to(K[0], K.shape), np.broadcast_to(kff[0], kff.shape),
+    assert_solution_matches(ev, direct_recursion(half_of(kw), gains=(K, k)), tol=1e-10)
+    # stationary (m, n) gains are broadcast over time
+    ev2 = evaluate_linear_policy(problem, K[0], k[0])
+    total2 = float(rollout_costs(kw, np.broadcast_to(K[0], K.shape), np.broadcast_to(k[0], k.shape),
                                  x0[None, :], rng=None)[0])
     assert expected_cost(problem, ev2) == pytest.approx(total2, rel=1e-10)
     # a non-optimal policy costs more than the optimum from the same x0
@@ -699,18 +699,18 @@ def mc_mean_and_halfwidth(costs: np.ndarray) -> tuple[float, float]:
 
 def test_evaluate_random_gains_matches_monte_carlo_with_noise() -> None:
     rng = np.random.default_rng(13)
-    T, n, k = 20, 3, 2
-    kw = random_affine_kwargs(rng, n, k, T, time_varying=False)
+    T, n, m = 20, 3, 2
+    kw = random_affine_kwargs(rng, n, m, T, time_varying=False)
     problem = make(kw)
     opt = solve_lqr(problem)
     K = opt.K + 0.2 * rng.normal(size=opt.K.shape)
-    kff = opt.k + 0.3 * rng.normal(size=opt.k.shape)
-    ev = evaluate_linear_policy(problem, K, kff)
+    k = opt.k + 0.3 * rng.normal(size=opt.k.shape)
+    ev = evaluate_linear_policy(problem, K, k)
     J = expected_cost(problem, ev)
-    assert J == pytest.approx(moment_expected_cost(kw, K, kff), rel=1e-10)
+    assert J == pytest.approx(moment_expected_cost(kw, K, k), rel=1e-10)
     N = 20000
     x0 = rng.multivariate_normal(kw["x0_mean"], kw["x0_cov"], size=N)
-    mean, hw = mc_mean_and_halfwidth(rollout_costs(kw, K, kff, x0, rng))
+    mean, hw = mc_mean_and_halfwidth(rollout_costs(kw, K, k, x0, rng))
     assert hw < 0.02 * abs(J)  # the check has power
     assert abs(mean - J) <= hw, (mean, J, hw)
 
@@ -728,8 +728,8 @@ def test_evaluate_linear_policy_refuses_bad_gains() -> None:
 def test_expected_cost_closed_form_moments_and_monte_carlo() -> None:
     """E[J_0] = ½μᵀV₀μ + ½tr(V₀S) + G₀ᵀμ + W₀ (2.5.7) for a stochastic affine problem, three ways."""
     rng = np.random.default_rng(14)
-    T, n, k = 25, 3, 2
-    kw = random_affine_kwargs(rng, n, k, T, time_varying=True)
+    T, n, m = 25, 3, 2
+    kw = random_affine_kwargs(rng, n, m, T, time_varying=True)
     problem = make(kw)
     sol = solve_lqr(problem)
     J = expected_cost(problem, sol)
@@ -753,8 +753,8 @@ def test_expected_cost_closed_form_moments_and_monte_carlo() -> None:
 def test_stationary_affine_average_cost_and_limits() -> None:
     """average_cost = long-run cost per step; k∞, G∞ = limits of the finite-horizon k_0, G_0."""
     rng = np.random.default_rng(15)
-    n, k = 3, 2
-    kw = random_affine_kwargs(rng, n, k, 1, time_varying=False)
+    n, m = 3, 2
+    kw = random_affine_kwargs(rng, n, m, 1, time_varying=False)
     kw["Qf"] = np.zeros((n, n))
     kw["gf"] = np.zeros(n)
     problem = make(kw)
@@ -1137,24 +1137,24 @@ def test_overflow_is_not_reported_as_quu_not_positive_definite() -> None:
 
 # ======================================================================================= compiled = Python path
 @pytest.mark.parametrize(
-    ("option", "k"),
-    [(o, k) for o in ("plain", "gains", "noise", "mu", "control_reg", "second_order") for k in (1, 2)]
-    + [("box", 1)],  # the box QP of k > 1 always runs in Python (projected Newton)
+    ("option", "m"),
+    [(o, m) for o in ("plain", "gains", "noise", "mu", "control_reg", "second_order") for m in (1, 2)]
+    + [("box", 1)],  # the box QP of m > 1 always runs in Python (projected Newton)
 )
-def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: int) -> None:
+def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, m: int) -> None:
     """The compiled sweep (riccati_kernel) against the loop over lqr_step that user hooks run through."""
     from lqr_gym.boxqp import control_solver
     from lqr_gym.solvers import lqr_gain
 
-    rng = np.random.default_rng(11 + k)
+    rng = np.random.default_rng(11 + m)
     T, n = 25, 3
     A = 0.9 * np.eye(n) + 0.2 * rng.normal(size=(T, n, n))
-    B = rng.normal(size=(T, n, k))
+    B = rng.normal(size=(T, n, m))
     c = 0.1 * rng.normal(size=(T, n))
-    L = rng.normal(size=(T, n + k, n + k))
-    H = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(n + k)
+    L = rng.normal(size=(T, n + m, n + m))
+    H = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(n + m)
     Q, P, R = H[:, :n, :n], H[:, :n, n:], H[:, n:, n:]
-    gx, gu, const = rng.normal(size=(T, n)), rng.normal(size=(T, k)), rng.normal(size=T)
+    gx, gu, const = rng.normal(size=(T, n)), rng.normal(size=(T, m)), rng.normal(size=T)
     Lf = rng.normal(size=(n, n))
     gf = rng.normal(size=n)
     args = (A, B, c, Q, P, R, gx, gu, const)
@@ -1162,8 +1162,8 @@ def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: 
     kw: dict[str, Any] = {}
     python: dict[str, Any] = {"control_solver": lambda t, Quu, Qux: lqr_gain(Quu, Qux)}
     if option == "gains":
-        kw["gains"] = rng.normal(size=(T, k, n + 1))
-        python = {"hessian_correction": lambda t, g: np.zeros((n + k, n + k))}
+        kw["gains"] = rng.normal(size=(T, m, n + 1))
+        python = {"hessian_correction": lambda t, g: np.zeros((n + m, n + m))}
     elif option == "noise":
         Ln = 0.3 * rng.normal(size=(T, n, n))
         noise = Ln @ np.swapaxes(Ln, 1, 2)
@@ -1177,7 +1177,7 @@ def test_compiled_backward_pass_equals_the_python_lqr_step_loop(option: str, k: 
         kw.update(lower=lo, upper=hi)
         python = {"control_solver": control_solver(lo, hi)}
     elif option == "second_order":
-        F = 0.1 * rng.normal(size=(T, n, n + k, n + k))
+        F = 0.1 * rng.normal(size=(T, n, n + m, n + m))
         kw["second_order"] = F + np.swapaxes(F, 2, 3)
         python["hessian_correction"] = None
     compiled = backward_pass(*args, noise, Lf @ Lf.T, gf, 0.5, engine="compiled", **kw)

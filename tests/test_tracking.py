@@ -272,9 +272,9 @@ def test_demo_files_are_validated_and_the_cache_is_used(tmp_path: Path, monkeypa
 def test_pendulum_tracking_env_dynamics_costs_and_noise() -> None:
     env = gym.make(PT, mass_scale=1.3, length_scale=0.9, friction=0.2, noise_std=0.0, x0_std=0.0)
     base = env.unwrapped
-    m = base.true_model
-    assert (m.m, m.l, m.friction) == pytest.approx((1.3, 0.9, 0.2))
-    assert (base.nominal_model.m, base.nominal_model.l, base.nominal_model.friction) == (1.0, 1.0, 0.0)
+    true = base.true_model
+    assert (true.mass, true.l, true.friction) == pytest.approx((1.3, 0.9, 0.2))
+    assert (base.nominal_model.mass, base.nominal_model.l, base.nominal_model.friction) == (1.0, 1.0, 0.0)
     assert isinstance(base.cost, TrackingCost)
     obs, _ = env.reset()
     np.testing.assert_allclose(obs, [-1.0, 0.0, 0.0], atol=1e-15)  # [cos θ, sin θ, θ̇] at θ = π
@@ -284,7 +284,7 @@ def test_pendulum_tracking_env_dynamics_costs_and_noise() -> None:
         u = rng.uniform(-7, 7, size=1).astype(np.float32)
         uc = np.clip(u.astype(np.float64), -6, 6)
         obs, r, term, trunc, info = env.step(u)
-        np.testing.assert_allclose(base.state, m.step(x, uc), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(base.state, true.step(x, uc), rtol=1e-13, atol=1e-13)
         d = x - base.x_ref[t]
         d[0] = wrap_angle(d[0])
         e = uc - base.u_ref[t]
