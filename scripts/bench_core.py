@@ -75,10 +75,10 @@ def bench_backward(repeat: int) -> dict[str, Any]:
 
 
 def random_stabilisable(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    k = max(1, n // 3)
+    m = max(1, n // 3)
     A = rng.standard_normal((n, n)) * (1.05 / np.sqrt(n))
-    B = rng.standard_normal((n, k))
-    return A, B, np.eye(n), np.eye(k)
+    B = rng.standard_normal((n, m))
+    return A, B, np.eye(n), np.eye(m)
 
 
 def bench_dare(sizes: list[int], repeat: int) -> list[dict[str, Any]]:

@@ -123,7 +123,7 @@ def plain_ilqr(
         d[angle] = math.pi - (math.pi - d[angle]) % (2 * math.pi)
         return d
 
-    def rollout(W: np.ndarray, X_ref: np.ndarray | None = None, K: Any = None, kk: Any = None,
+    def rollout(W: np.ndarray, X_ref: np.ndarray | None = None, K: Any = None, k: Any = None,
                 alpha: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
         X = np.zeros((T + 1, n))
         X[0] = x0
@@ -132,7 +132,7 @@ def plain_ilqr(
         for t in range(T):
             if X_ref is not None:
                 dx = X[t] - X_ref[t]
-                Wn[t] = W[t] + alpha * kk[t] + K[t] @ dx
+                Wn[t] = W[t] + alpha * k[t] + K[t] @ dx
             u = umax * np.tanh(Wn[t])
             d = wrap(X[t])
             J += d @ Q @ d + u @ R @ u

@@ -102,8 +102,8 @@ def model_from_zoo(algo: str, env: Any, seed: int) -> tuple[Any, dict[str, Any]]
     noise_type = hp.pop("noise_type", None)
     noise_std = hp.pop("noise_std", None)
     if noise_type == "normal":
-        k = env.action_space.shape[0]
-        hp["action_noise"] = NormalActionNoise(np.zeros(k), noise_std * np.ones(k))
+        m = env.action_space.shape[0]
+        hp["action_noise"] = NormalActionNoise(np.zeros(m), noise_std * np.ones(m))
     if algo == "td3" and hp.get("learning_starts", 100) > TD3_LEARNING_STARTS_CAP:
         hp["learning_starts"] = TD3_LEARNING_STARTS_CAP
         used["learning_starts (capped)"] = TD3_LEARNING_STARTS_CAP
