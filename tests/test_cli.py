@@ -66,7 +66,7 @@ def test_envs_lists_registered_tasks_with_their_sizes(capsys: pytest.CaptureFixt
         problem = getattr(gym.make(env_id).unwrapped, "problem", None)
         if problem is not None:
             assert (row["n"], row["m"], row["horizon"]) == (problem.n, problem.m, problem.horizon)
-    assert (rows[PEND]["n"], rows[PEND]["k"], rows[PEND]["horizon"]) == (2, 1, 200)
+    assert (rows[PEND]["n"], rows[PEND]["m"], rows[PEND]["horizon"]) == (2, 1, 200)
 
 
 # --------------------------------------------------------------------------- solve
@@ -78,7 +78,7 @@ def test_solve_prints_gains_and_j_star(capsys: pytest.CaptureFixture[str]) -> No
     code, out, _ = run(["solve", "LinearPendulum-v0", "--json", "--env-kwargs", "horizon=40"], capsys)
     data = json.loads(out)
     problem = gym.make(PEND, horizon=40).unwrapped.problem  # type: ignore[attr-defined]
-    assert data["env_id"] == PEND and data["horizon"] == 40
+    assert data["env_id"] == PEND and data["horizon"] == 40 and (data["n"], data["m"]) == (2, 1)
     assert data["J_star"] == pytest.approx(j_star(horizon=40), rel=1e-12)
     np.testing.assert_allclose(data["K"], solve_lqr(problem).K[0], rtol=1e-12)
     assert max(abs(complex(*e) if isinstance(e, list) else e) for e in data["eigenvalues"]) == pytest.approx(

@@ -333,6 +333,18 @@ def test_random_lqr_system_is_fixed_by_system_seed_not_by_reset() -> None:
         solvers.stationary_lqr(e.problem)
 
 
+def test_random_lqr_still_takes_the_old_name_k_of_its_control_dimension() -> None:
+    """Configs written before the (T, n, m) rename pass ``k=``: same system, with a DeprecationWarning."""
+    new = gym.make("lqr_gym/RandomLQR-v0", n=3, m=2, system_seed=5).unwrapped
+    with pytest.warns(DeprecationWarning, match="now `m`"):
+        old = gym.make("lqr_gym/RandomLQR-v0", n=3, k=2, system_seed=5).unwrapped
+    np.testing.assert_array_equal(old.problem.A, new.problem.A)
+    np.testing.assert_array_equal(old.problem.B, new.problem.B)
+    assert old.problem.m == 2 and old.action_space.shape == (2,)
+    with pytest.warns(DeprecationWarning), pytest.raises(InvalidArgumentError, match="old name of m"):
+        RandomLQREnv(n=3, m=3, k=2)
+
+
 def test_default_linear_quadratic_env_is_the_linear_pendulum() -> None:
     a = gym.make("lqr_gym/LinearQuadratic-v0").unwrapped.problem  # the user's (physical) units by default
     b = gym.make("lqr_gym/LinearPendulum-v0").unwrapped.physical_problem

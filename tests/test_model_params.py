@@ -174,3 +174,28 @@ def test_legacy_bare_names_of_the_built_in_models_still_load() -> None:
     old = {"class": "PendulumModel", "params": {"g": 10.0, "l": 1.0, "m": 1.0, "dt": 0.05, "friction": 0.0}}
     assert type(DynamicsModel.from_json(old)) is PendulumModel
     assert model_class("CartPoleModel") is CartPoleModel
+
+
+def test_agent_files_that_store_the_pendulum_mass_as_m_still_load(tmp_path: Path) -> None:
+    """Before the (T, n, m) rename the pendulum's mass was the parameter ``"m"``; such files keep their mass."""
+    from lqr_gym.agents import io
+
+    model = PendulumModel(g=9.5, l=0.9, mass=1.3, dt=0.05, friction=0.1)
+    assert model.params() == {"g": 9.5, "l": 0.9, "mass": 1.3, "dt": 0.05, "friction": 0.1} and model.m == 1
+    cost = QuadraticCost(np.diag([1.0, 0.1]), 0.01 * np.eye(1), Qf=10 * np.eye(2), wrap=(0,))
+    agent = ILQRAgent(model, cost, 15, x0_mean=[np.pi, 0.0], mpc=True, mpc_max_iter=2, max_iter=5)
+    arrays, header, _ = io.read_agent_file(agent.save(tmp_path / "new"))
+    metadata = json.loads(json.dumps(header["metadata"]))
+    params = metadata["params"]["model"]["params"]
+    params["m"] = params.pop("mass")  # the file an earlier version wrote
+    old = io.write_agent_file(tmp_path / "old", arrays, cls_name=header["class"], metadata=metadata,
+                              version=header["lqr_gym_version"])
+    loaded = ILQRAgent.load(old)
+    assert isinstance(loaded.model, PendulumModel) and loaded.mpc
+    assert loaded.model.mass == 1.3 and loaded.model.m == 1  # the stored number keeps its meaning
+    assert loaded.model.params() == model.params()
+    x, u = np.array([0.4, -0.3]), np.array([0.7])
+    np.testing.assert_array_equal(loaded.model.step(x, u), model.step(x, u))
+    assert PendulumModel.from_params({"m": 2.0}).mass == 2.0
+    with pytest.raises(ModelSerializationError, match="does not take"):
+        PendulumModel.from_params({"m": 2.0, "mass": 2.0})
