@@ -1,0 +1,139 @@
+"""The best a stationary linear policy can do on each exact task: the floor under ARS's linear policies.
+
+ARS (and any learner whose policy is linear in the observation) cannot beat the best policy of its class.
+On a finite-horizon task without terminal cost the optimum ``u_t = K_t x_t + k_t`` is time-varying (its gains
+relax near the end), so that best is NOT ``J*``. This script computes it exactly, per task of the gap table
+(``scripts/reproduce_gap_table.py``'s configurations, RL units):
+
+* **DARE gain**: ``u = K_∞ x`` (+ the stationary affine offset), the classic baseline;
+* **best stationary linear policy on the observation**: ``u = W·obs + b`` with ``obs = x`` (env units), plus
+  the feature ``t/T`` where the gap table sets ``observe_time=True`` — so ``u_t = K x_t + b + w t/T``.
+  Its cost is exact (:func:`lqr_gym.solvers.evaluate_linear_policy`, nothing simulated) and minimised over
+  ``(K, b, w)`` by L-BFGS-B from the ``t = 0`` optimal gain (log-cost objective, numerical gradient).
+
+Both costs are the LQ problem's expected cost, i.e. without the divergence region and the action clip; the
+last column re-scores the best policy by rolling it out in the env (batched evaluator, ``info["excess_cost"]``,
+which does include both) as a cross-check. Writes ``results/linear_policy_floor.json`` and ``.md``.
+
+Usage::
+
+    .venv/bin/python scripts/linear_policy_floor.py [--episodes 2000] [--tasks T ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy.optimize import minimize
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import lqr_gym  # noqa: F401  (registers the tasks)
+from lqr_gym.agents import LinearFeedbackAgent
+from lqr_gym.evaluation import evaluate
+from lqr_gym.solvers import evaluate_linear_policy, expected_cost, stationary_lqr
+from reproduce_gap_table import GROUPS, TASK_ENV_KWARGS
+
+EXACT = [t for group in GROUPS[:-1] for t, _ in group]
+
+
+def _policy(theta: np.ndarray, n: int, m: int, T: int, timed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(K (m, n), k (T, m))`` of ``u_t = K x_t + b + w t/T`` from the flat parameters."""
+    K = theta[: m * n].reshape(m, n)
+    b = theta[m * n : m * n + m]
+    k = np.broadcast_to(b, (T, m)).copy()
+    if timed:
+        w = theta[m * n + m :]
+        k += np.outer(np.arange(T) / T, w)
+    return K, k
+
+
+def best_stationary(problem: Any, timed: bool) -> tuple[float, np.ndarray, np.ndarray]:
+    """Exact cost and gains of the best ``u_t = K x_t + b (+ w t/T)``."""
+    n, m, T = problem.n, problem.m, problem.horizon
+    from lqr_gym.solvers import solve_lqr
+
+    opt = solve_lqr(problem)
+    theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0),
+                             np.zeros(m if timed else 0)])
+
+    def cost(theta: np.ndarray) -> float:
+        K, k = _policy(theta, n, m, T, timed)
+        j = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+        return float(np.log(j)) if np.isfinite(j) and j > 0 else 1e3
+
+    res = minimize(cost, theta0, method="L-BFGS-B", options={"maxiter": 2000, "maxfun": 200000, "ftol": 1e-15,
+                                                              "gtol": 1e-12})
+    K, k = _policy(res.x, n, m, T, timed)
+    return float(np.exp(res.fun)), K, k
+
+
+def run_task(task: str, episodes: int) -> dict[str, Any]:
+    kwargs = TASK_ENV_KWARGS.get(task, {})
+    env = gym.make(f"lqr_gym/{task}", **kwargs)
+    u: Any = env.unwrapped  # a lqr_gym linear env (problem, optimal_cost)
+    problem = u.problem
+    timed = bool(kwargs.get("observe_time", False))
+    j_star = float(u.optimal_cost)
+    out: dict[str, Any] = {"task": task, "env_kwargs": kwargs, "J_star": j_star, "n": problem.n, "m": problem.m,
+                           "horizon": problem.horizon, "observe_time": timed}
+    try:
+        st = stationary_lqr(problem)
+        j_dare = expected_cost(problem, evaluate_linear_policy(problem, st.K, st.k))
+        out["dare_gap"] = j_dare / j_star - 1
+    except Exception as exc:  # a time-varying task has no DARE gain: say so
+        out["dare_gap"], out["dare_note"] = None, f"{type(exc).__name__}: {exc}"
+    t0 = time.perf_counter()
+    j_best, K, k = best_stationary(problem, timed)
+    out["best_linear_gap"] = j_best / j_star - 1
+    out["best_linear_K"], out["best_linear_k0"] = K.tolist(), k[0].tolist()
+    out["optimise_seconds"] = round(time.perf_counter() - t0, 2)
+    agent = LinearFeedbackAgent(K, k, problem=problem, observe_time=timed)
+    res = evaluate(agent, f"lqr_gym/{task}", n_episodes=episodes, seed=1000003, env_kwargs=kwargs)
+    gap = res.excess_gap(j_star)
+    out["rollout_exact_gap"] = None if gap is None else gap.value
+    out["rollout_exact_gap_ci"] = None if gap is None else [gap.ci_low, gap.ci_high]
+    out["rollout_episodes"] = episodes
+    env.close()
+    return out
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:+.2f}%"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=2000)
+    ap.add_argument("--tasks", nargs="+", default=EXACT)
+    ap.add_argument("--out", default="results/linear_policy_floor")
+    args = ap.parse_args(argv)
+    rows = []
+    for task in args.tasks:
+        row = run_task(task, args.episodes)
+        rows.append(row)
+        print(f"{task}: DARE {_pct(row['dare_gap'])}, best stationary linear {_pct(row['best_linear_gap'])}, "
+              f"rollout {_pct(row['rollout_exact_gap'])}", flush=True)
+    lines = ["| task | observation | DARE gain gap | best stationary linear policy gap | same, re-scored by "
+             f"{args.episodes} rollouts (exact gap, 95% CI) |", "|---|---|---:|---:|---:|"]
+    for r in rows:
+        ci = r["rollout_exact_gap_ci"]
+        lines.append(f"| {r['task']} | x{', t/T' if r['observe_time'] else ''} | {_pct(r['dare_gap'])} | "
+                     f"{_pct(r['best_linear_gap'])} | {_pct(r['rollout_exact_gap'])}"
+                     f"{'' if ci is None else f' [{_pct(ci[0])}, {_pct(ci[1])}]'} |")
+    Path(args.out + ".json").write_text(json.dumps({"rows": rows, "created": time.strftime("%Y-%m-%d %H:%M")},
+                                                   indent=1) + "\n", encoding="utf-8")
+    Path(args.out + ".md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
