@@ -24,8 +24,9 @@ import json  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+from typing import Any, cast  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
@@ -34,6 +35,7 @@ import scipy.linalg  # noqa: E402
 
 import lqr_gym  # noqa: E402
 from lqr_gym import solvers  # noqa: E402
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "bench_core.json"
 
@@ -62,7 +64,7 @@ def plain_riccati_loop(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarra
 
 def bench_backward(repeat: int) -> dict[str, Any]:
     env = gym.make("lqr_gym/LinearPendulum-v0", horizon=1000)
-    problem = env.unwrapped.problem  # type: ignore[attr-defined]
+    problem = cast(LinearQuadraticEnv, env.unwrapped).problem
     A, B = problem.A[0], problem.B[0]
     Q, R = problem.Q[0] / 2, problem.R[0] / 2  # back to the chapter-2.2 (standard) form
     ours = best_time(lambda: solvers.solve_lqr(problem), number=20, repeat=repeat)
@@ -74,7 +76,7 @@ def bench_backward(repeat: int) -> dict[str, Any]:
             "met": base / ours >= 100, "max_rel_gain_difference": err}
 
 
-def random_stabilisable(n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+def random_stabilisable(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     m = max(1, n // 3)
     A = rng.standard_normal((n, n)) * (1.05 / np.sqrt(n))
     B = rng.standard_normal((n, m))
@@ -85,15 +87,14 @@ def bench_dare(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
     rng = np.random.default_rng(0)
     rows = []
     env = gym.make("lqr_gym/LinearPendulum-v0")
-    p = env.unwrapped.problem  # type: ignore[attr-defined]
+    p = cast(LinearQuadraticEnv, env.unwrapped).problem
     systems = [("LinearPendulum-v0 (n=2)", (p.A[0], p.B[0], p.Q[0] / 2, p.R[0] / 2))]
     systems += [(f"random n={n}", random_stabilisable(n, rng)) for n in sizes]
     for name, (A, B, Q, R) in systems:
         n = A.shape[0]
         number = 200 if n <= 10 else (20 if n <= 50 else 2)
-        ours = best_time(lambda A=A, B=B, Q=Q, R=R: solvers.solve_dare(A, B, Q, R), number=number, repeat=repeat)
-        ref = best_time(lambda A=A, B=B, Q=Q, R=R: scipy.linalg.solve_discrete_are(A, B, Q, R), number=number,
-                        repeat=repeat)
+        ours = best_time(partial(solvers.solve_dare, A, B, Q, R), number=number, repeat=repeat)
+        ref = best_time(partial(scipy.linalg.solve_discrete_are, A, B, Q, R), number=number, repeat=repeat)
         V, _ = solvers.solve_dare(A, B, Q, R)
         residual = solvers.dare_residual(A, B, Q, R, V)
         ratio = ref / ours
@@ -169,7 +170,9 @@ def bench_vector(num_envs: int, repeat: int, *, workload: str = "lqr") -> dict[s
     base_env = gym.vector.SyncVectorEnv([lambda: gym.make("Pendulum-v1") for _ in range(num_envs)])
     results = {}
     for label, venv in (("ours", ours_env), ("base", base_env)):
-        zero = np.zeros(venv.action_space.shape, dtype=venv.action_space.dtype)
+        space = venv.action_space
+        assert isinstance(space, gym.spaces.Box), "both vector envs have Box action spaces"
+        zero = np.zeros(space.shape, dtype=space.dtype)
         actions, opts = None, None
         if label == "ours" and workload == "lqr":
             actions, x0 = _lqr_actions(venv, seed=0)
@@ -216,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s]
     solvers.load_kernels()  # the compiled engine from the first call on (engine="auto" would start in Python)
-    warm = solvers.solve_lqr(gym.make("lqr_gym/LinearPendulum-v0").unwrapped.problem)  # load the cached kernels
+    warm_env = cast(LinearQuadraticEnv, gym.make("lqr_gym/LinearPendulum-v0").unwrapped)
+    warm = solvers.solve_lqr(warm_env.problem)  # load the cached kernels
     del warm
     load_before = os.getloadavg()
     rows = [bench_backward(args.repeat)]

@@ -39,7 +39,7 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+from typing import Any, cast  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
@@ -47,6 +47,8 @@ from scipy.optimize import minimize  # noqa: E402
 
 import lqr_gym  # noqa: E402
 from lqr_gym.agents.ilqr import ILQRAgent  # noqa: E402
+from lqr_gym.costs import QuadraticCost  # noqa: E402
+from lqr_gym.envs.nonlinear import NonlinearControlEnv  # noqa: E402
 from lqr_gym.optimizers import ILQRResult, ddp, ilqr, initial_control_sequences, solve_multistart  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,7 +165,8 @@ def plain_ilqr(
             luus.append(R2 * du * du)
         d = wrap(X[T])
         Vx, Vxx = Qf2 @ d, Qf2
-        Ks, ks = [None] * T, [None] * T
+        Ks: list[np.ndarray | None] = [None] * T
+        ks: list[np.ndarray | None] = [None] * T
         for t in range(T - 1, -1, -1):
             A, B = As[t], Bs[t]
             Qx = lxs[t] + A.T @ Vx
@@ -257,8 +260,9 @@ def median_ms(fn: Callable[[], ILQRResult], runs: int) -> tuple[float, ILQRResul
 
 def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[..., Any]]) -> dict[str, Any]:
     env = gym.make(f"lqr_gym/{task}")
-    base = env.unwrapped
+    base = cast(NonlinearControlEnv, env.unwrapped)
     model, cost, T, bound, x0 = base.model, base.cost, base.horizon, base.action_bound, base.x0_mean
+    assert isinstance(cost, QuadraticCost), "the plain baseline reads Q, R, Qf and the wrapped angle off the cost"
     out: dict[str, Any] = {"task": task, "horizon": T, "action_bound": bound}
     ms_multi, multi = median_ms(
         lambda: solve_multistart(model, cost, x0, horizon=T, lower=-bound, upper=bound), runs)
@@ -299,7 +303,7 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
 def mpc_bench(solution: ILQRResult, seeds: int, sigma: float) -> dict[str, Any]:
     """Mean cost over seeds of replay / closed-loop plan / MPC under process noise x' = f(x, u) + N(0, σ²I)."""
     env = gym.make("lqr_gym/PendulumSwingUp-v0")
-    base = env.unwrapped
+    base = cast(NonlinearControlEnv, env.unwrapped)
     model, cost, obs_map = base.model, base.cost, base.observation_map
     x0 = np.array([np.pi, 0.0])
 
@@ -381,7 +385,8 @@ def main() -> None:
     if args.quick:
         args.runs, args.starts, args.mpc_seeds = 2, 3, 2
     load_before = os.getloadavg()
-    warm = gym.make("lqr_gym/PendulumSwingUp-v0").unwrapped  # compile / load the cached kernels first
+    # compile / load the cached kernels first
+    warm = cast(NonlinearControlEnv, gym.make("lqr_gym/PendulumSwingUp-v0").unwrapped)
     solve_multistart(warm.model, warm.cost, warm.x0_mean, horizon=warm.horizon, lower=-3.0, upper=3.0)
     swing = task_bench("PendulumSwingUp-v0", args.runs, pendulum_plain())
     cart = task_bench("CartPoleSwingUp-v0", max(1, args.runs // 2), cartpole_plain())
@@ -389,11 +394,9 @@ def main() -> None:
     lb_unwrapped = lbfgsb_swingup(args.starts, wrap_angle=False)
     lb_unwrapped_seed1 = lbfgsb_swingup(args.starts, wrap_angle=False, seed=1)
     # the unwrapped-θ problem (where the 632.19 reference appears to come from), solved by iLQR too
-    from lqr_gym.costs import QuadraticCost
-
     unwrapped_cost = QuadraticCost(Q=np.diag([1.0, 0.1]), R=[[0.01]], Qf=np.diag([100.0, 10.0]))
-    env = gym.make("lqr_gym/PendulumSwingUp-v0")
-    ilqr_unwrapped = solve_multistart(env.unwrapped.model, unwrapped_cost, np.array([np.pi, 0.0]), horizon=100,
+    swing_base = cast(NonlinearControlEnv, gym.make("lqr_gym/PendulumSwingUp-v0").unwrapped)
+    ilqr_unwrapped = solve_multistart(swing_base.model, unwrapped_cost, np.array([np.pi, 0.0]), horizon=100,
                                       lower=-3.0, upper=3.0)
     polish = lbfgsb(swing["_result"].U[:, 0])
     mpc = mpc_bench(swing["_result"], args.mpc_seeds, 0.01)

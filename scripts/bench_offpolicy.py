@@ -49,7 +49,8 @@ def main() -> None:
     class Clock(BaseCallback):
         def __init__(self, start_at: int) -> None:
             super().__init__()
-            self.start_at, self.t0 = start_at, None
+            self.start_at = start_at
+            self.t0: float | None = None
 
         def _on_step(self) -> bool:
             if self.t0 is None and self.num_timesteps >= self.start_at:
@@ -67,6 +68,7 @@ def main() -> None:
                         batch_size=256, policy_kwargs={"net_arch": net}, verbose=0)
             clock = Clock(100)
             model.learn(total_timesteps=100 + args.steps, callback=clock)
+            assert clock.t0 is not None, "learn() ran past learning_starts, so the clock started"
             dt = time.perf_counter() - clock.t0
             sps = (model.num_timesteps - clock.n0) / dt
             utd = (n_envs if gs == -1 else gs) / (tf * n_envs)

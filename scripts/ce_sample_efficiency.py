@@ -27,7 +27,7 @@ import subprocess
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -35,6 +35,7 @@ import numpy as np
 import lqr_gym
 from lqr_gym.agents import CertaintyEquivalentAgent
 from lqr_gym.agents.certainty_equivalent import NotStabilisableEstimateWarning
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv
 from lqr_gym.rl.zoo import load_zoo_entry
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr
 
@@ -59,7 +60,7 @@ def run_task(env_id: str, budgets: list[int], seeds: int) -> dict[str, Any]:
     entry = load_zoo_entry("ce", gym_id)
     settings = {k: entry.hyperparams[k] for k in _AGENT_KEYS if k in entry.hyperparams}
     env = gym.make(gym_id)
-    p = env.unwrapped.problem
+    p = cast(LinearQuadraticEnv, env.unwrapped).problem
     j_star = float(expected_cost(p, solve_lqr(p)))
     rows = []
     for n in budgets:

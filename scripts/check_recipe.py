@@ -50,7 +50,8 @@ def main() -> None:
     class Points(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.next, self.gaps = budget // args.points, []
+            self.next = budget // args.points
+            self.gaps: list[float] = []
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next and self.next < budget:

@@ -21,13 +21,14 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 
 import lqr_gym  # noqa: F401
 from lqr_gym.agents.base import LinearFeedbackAgent
+from lqr_gym.envs.linear_quadratic import LinearQuadraticEnv
 from lqr_gym.evaluation import evaluate
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr
 
@@ -38,7 +39,7 @@ TASKS = ("lqr_gym/LinearPendulum-v0", "lqr_gym/StochasticPendulum-v0", "lqr_gym/
 def measure(task: str, episodes: int, repeats: int, perturbation: float) -> dict[str, Any]:
     """Half-widths of both intervals over ``repeats`` evaluations of the perturbed-gain policy on ``task``."""
     env = gym.make(task)
-    problem = env.unwrapped.problem  # type: ignore[attr-defined]
+    problem = cast(LinearQuadraticEnv, env.unwrapped).problem
     sol = solve_lqr(problem)
     J_star = float(getattr(env.unwrapped, "optimal_cost", expected_cost(problem, sol)))
     K = (1.0 + perturbation) * sol.K

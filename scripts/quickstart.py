@@ -25,9 +25,10 @@ print(f"Monte Carlo J, evaluate_policy     {costs.mean():.4f} ± {1.96 * costs.s
 # Any policy's gap, from the optimal advantage the env reports in info["excess_cost"] at every step:
 # here the optimal gain made 5% too strong. Its exact cost is known too, to check the estimate against.
 K, k = agent.K, agent.k
-near_optimal = LinearFeedbackAgent(1.05 * K, k, problem=env.unwrapped.problem)
+near_optimal = LinearFeedbackAgent(1.05 * K, k, problem=agent.problem)  # the env's LQProblem
 result = evaluate(near_optimal, "lqr_gym/LinearPendulum-v0", n_episodes=1000, seed=0)  # batched, seeded
 exact, mc = result.excess_gap(j_star), result.gap(j_star)
+assert exact is not None, "an exact LQ task reports info['excess_cost'] at every step"
 print(f"gap of u = 1.05·K_t x, exact       {100 * exact.value:+.3f}%  [{100 * exact.ci_low:+.3f}%, "
       f"{100 * exact.ci_high:+.3f}%]  (Σ info['excess_cost'] / J*)")
 print(f"gap of u = 1.05·K_t x, Monte Carlo {100 * mc.value:+.3f}%  [{100 * mc.ci_low:+.3f}%, {100 * mc.ci_high:+.3f}%]")

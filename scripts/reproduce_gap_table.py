@@ -105,7 +105,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         if not rl:
             lines.append(f"| {name} | {jstar} | — | — | — | not run |")
             continue
-        best = min(rl, key=lambda r: _headline(r) if _headline(r) is not None else np.inf)
+        best = min(rl, key=lambda r: h if (h := _headline(r)) is not None else np.inf)
         g = _headline(best)
         assert g is not None
         target = TARGET_BEST if ts.reference_exact else 0.10

@@ -71,7 +71,7 @@ def _net(trial: optuna.Trial, choices: tuple[str, ...] = ("tiny", "small", "medi
     return {"tiny": [32], "small": [64, 64], "medium": [128, 128]}[trial.suggest_categorical("net_arch", choices)]
 
 
-_NORMALIZE = {
+_NORMALIZE: dict[str, str | bool] = {
     "none": False,
     "reward": "dict(norm_obs=False, norm_reward=True)",
     "obs_reward": "dict(norm_obs=True, norm_reward=True)",
