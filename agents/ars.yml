@@ -3,7 +3,7 @@
 # RL units (issue #8): observations O(0.1-1), actions in [-1, 1], optimal gains ~0.1 (LinearPendulum-v0:
 # K ~ [-0.137, -0.057]), so parameter noise and steps are ~0.05 and ~0.01; raw observations (no VecNormalize).
 #
-# `default` = one shared recipe for every linear task, from scripts/tune.py on LinearPendulum-v0 (scripts/tune_linear.sh;
+# `first `default` (session 2) = one shared recipe for every linear task, from scripts/tune.py on LinearPendulum-v0 (scripts/tune_linear.sh;
 # study 'ars_LinearPendulum-v0_50000' in results/tune/studies.db, Optuna TPE + MedianPruner, objective = exact gap
 # = mean episode sum of info["excess_cost"] / J* over 10 fixed episodes): 50,000 steps per trial, 15 trials (7
 # complete, 8 pruned), 2026-12-16, commit 35cb599. Best complete trial #9: exact gap 0.126 (12.6%); its
@@ -16,16 +16,31 @@
 # seeds in the gap table's first run); SmoothPendulum-v0 18%, 53%, 2780% (one seed never finds the sharp gain on
 # the stored command); Laplacian-v0 176% (seed 0: 4 directions are too few for its 9 gains and the steps too
 # small; 8 directions / 8 episodes / 2e5 steps reached 343%, results/tune/check_ars_8x4_200k.jsonl — not solved).
+# (session 2 `default`: n_timesteps 1e5, n_delta 4, n_top 1, delta_std lin_0.046, learning_rate lin_0.0133,
+# zero_policy True, n_eval_episodes 4.)
+# Session 3 (2026-12-16): the recipe above reached only ~15 ARS iterations in its 1e5 steps (2 x 4 directions x 4
+# episodes x 200 steps = 6,400 steps per iteration). A sweep with scripts/check_recipe.py (3 seeds each, exact gap
+# at 8-10 checkpoints; raw lines in results/tune/check_ars_sweep3.jsonl)
+# compared, at 2e5 steps (final exact gap per seed 0, 1, 2):
+#   8 directions / top 8 / 1 episode / constant steps 0.03, 0.02:    LinearPendulum 17.5%, 7.8%, 6.1%; Laplacian 12.1%, 11.1%, 19.9%
+#   8 directions / top 4 / 2 episodes / linear decay lin_0.05, lin_0.02: LinearPendulum 1.9%, 5.6%, 0.2%;  Laplacian 22.6%, 12.9%, 12.5%
+#   4 directions / top 2 / 1 episode / linear decay lin_0.046, lin_0.0133: LinearPendulum 0.8%, 6.4%, 6.7%; Laplacian 30.1%, 17.0%, 24.3%
+# and at 5e5 steps 8/4/2/linear decay: Laplacian 7.4%, 8.7%, 7.5% (8/8/1, lin_0.03 both: 10.9%, 21.9%, 22.8%),
+# SmoothPendulum 22.5%, 30.9% (seeds 0, 1; the sweep was stopped there). The best STATIONARY linear policy (the
+# class ARS's LinearPolicy searches) is exactly +5.46% on Laplacian-v0 (scripts/linear_policy_floor.py), so
+# 7-9% there is 2-3 points from its floor.
+# `default` is now 8 directions, top 4, 2 episodes per candidate, linearly decaying noise and step, 5e5 steps
+# (~78 iterations; ~70-130 s per run here). Not re-tuned by Optuna: hand-chosen from the sweep above.
 default: &ars-default
   n_envs: 1
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 5e5
   policy: 'LinearPolicy'
-  n_delta: 4
-  n_top: 1
-  delta_std: lin_0.046
-  learning_rate: lin_0.0133
+  n_delta: 8
+  n_top: 4
+  delta_std: lin_0.05
+  learning_rate: lin_0.02
   zero_policy: True
-  n_eval_episodes: 4
+  n_eval_episodes: 2
 
 # LinearPendulum-v0: the task the recipe was tuned on (the same entry).
 lqr_gym/LinearPendulum-v0:
