@@ -230,20 +230,21 @@ class AngleObservation:
 class ObservationMapMixin:
     """``observation_from_state`` / ``state_from_observation`` for an env with an :class:`AngleObservation`.
 
-    The env sets ``observation_map`` and ``observe_time``; a trailing ``t/T`` entry (``observe_time=True``) is
-    dropped before mapping an observation back to a state.
+    The env sets ``observation_map`` and ``extra_features``; the trailing extra features (``t/T`` with
+    ``observe_time=True``) are dropped before mapping an observation back to a state.
     """
 
     observation_map: AngleObservation
-    observe_time: bool
+    extra_features: int
 
     def observation_from_state(self, x: ArrayLike) -> FloatArray:
         """``φ(x)``: states ``(..., n)`` to observations (without ``t/T``); see :attr:`observation_map`."""
         return self.observation_map.observation_from_state(x)
 
     def state_from_observation(self, obs: ArrayLike) -> FloatArray:
-        """``ψ(obs)``: observations (a trailing ``t/T`` is dropped when ``observe_time``) to states, angles wrapped."""
+        """``ψ(obs)``: observations (the trailing ``extra_features`` entries, e.g. ``t/T``, dropped) to states,
+        angles wrapped."""
         z = np.asarray(obs, dtype=np.float64)
-        if self.observe_time:
-            z = z[..., :-1]
+        if self.extra_features:
+            z = z[..., : z.shape[-1] - self.extra_features]
         return self.observation_map.state_from_observation(z)

@@ -4,7 +4,8 @@ Every lqr_gym agent subclasses :class:`BaseAgent` and only implements :meth:`Bas
 ``(x (N, n), t (N,) or None) -> u (N, k)`` map. The base does everything else, once:
 
 * **Shapes.** :meth:`~BaseAgent.predict` takes one observation ``(n,)`` or a batch ``(n_envs, n)``
-  (``n + 1`` entries when the env appends ``t/T``, ``observe_time=True``; the feature is dropped) and returns
+  (``n + e`` entries when the env appends ``e = extra_features`` entries after the state — ``t/T`` with
+  ``observe_time=True``, ``LinearTracking-v0``'s reference with ``observe_reference=True`` — which are dropped) and returns
   ``(k,)`` or ``(n_envs, k)`` actions in the agent's fixed ``action_dtype``. Anything else — wrong width,
   3-D arrays, NaN/inf, dict observations — raises :class:`~lqr_gym.errors.InvalidArgumentError` (or
   :class:`~lqr_gym.errors.ArgumentTypeError`) naming ``observation``.
@@ -96,6 +97,9 @@ class EnvInfo:
         ``env.unwrapped.problem`` (the LQ problem) or ``None`` for envs without one (nonlinear tasks).
     observe_time
         Whether observations carry ``t/T`` as their last entry.
+    extra_features
+        How many observation entries follow the state (the task's features, then ``t/T``; ``env.unwrapped.
+        extra_features``, or ``1`` with ``observe_time`` for an env that does not say).
     action_dtype
         The action space's dtype if it is float32/float64, else float64.
     action_bound
@@ -109,6 +113,14 @@ class EnvInfo:
     action_dtype: np.dtype[Any]
     action_bound: Any
     unwrapped: Any
+    extra_features: int = 0
+
+    @property
+    def agent_kwargs(self) -> dict[str, Any]:
+        """How an agent must read this env's observations and write its actions: ``observe_time``,
+        ``extra_features`` and ``action_dtype``, the keywords every agent constructor takes."""
+        return {"observe_time": self.observe_time, "extra_features": self.extra_features,
+                "action_dtype": self.action_dtype}
 
 
 class TransformedObservationError(InvalidArgumentError):
@@ -240,20 +252,25 @@ def read_env(env: Any) -> EnvInfo:
             dtype = np.dtype(np.float64)
     base = getattr(env, "unwrapped", None)
     if base is not None and (hasattr(base, "problem") or hasattr(base, "observe_time")):
+        observe_time = bool(getattr(base, "observe_time", False))
         return EnvInfo(
             problem=getattr(base, "problem", None),
-            observe_time=bool(getattr(base, "observe_time", False)),
+            observe_time=observe_time,
             action_dtype=dtype,
             action_bound=getattr(base, "action_bound", None),
             unwrapped=base,
+            extra_features=int(getattr(base, "extra_features", int(observe_time))),
         )
     if hasattr(env, "get_attr") or hasattr(base, "get_attr"):  # a vector env: ask its first sub-env
+        observe_time = bool(env_attribute(env, "observe_time"))
+        extra = env_attribute(env, "extra_features")
         return EnvInfo(
             problem=env_attribute(env, "problem"),
-            observe_time=bool(env_attribute(env, "observe_time")),
+            observe_time=observe_time,
             action_dtype=dtype,
             action_bound=env_attribute(env, "action_bound"),
             unwrapped=None,
+            extra_features=int(observe_time) if extra is None else int(extra),
         )
     return EnvInfo(problem=None, observe_time=False, action_dtype=dtype, action_bound=None, unwrapped=base)
 
@@ -297,9 +314,13 @@ class BaseAgent(abc.ABC):
     horizon
         ``T`` for a time-varying policy (valid time indices ``0 .. T-1``), ``None`` for a stationary one.
     observe_time
-        Expect observations of length ``n + 1`` whose last entry is ``t/T`` (it is dropped).
+        The observations' last entry is ``t/T`` (shorthand for ``extra_features=1`` when that is not given).
     action_dtype
         ``float32`` or ``float64``: the dtype of every action :meth:`predict` returns.
+    extra_features
+        ``e``: observations hold ``n + e`` entries, the state then ``e`` entries the agent drops (the env's
+        ``env.unwrapped.extra_features``: a task's own features such as ``LinearTracking-v0``'s reference,
+        then ``t/T``). Default ``1`` with ``observe_time``, else ``0``; at least ``1`` with ``observe_time``.
     """
 
     _REGISTRY: ClassVar[dict[str, type[BaseAgent]]] = {}
@@ -332,6 +353,7 @@ class BaseAgent(abc.ABC):
         horizon: int | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> None:
         self.observation_dim = as_int("observation_dim", observation_dim, minimum=1)
         self.action_dim = as_int("action_dim", action_dim, minimum=1)
@@ -339,13 +361,18 @@ class BaseAgent(abc.ABC):
         if not isinstance(observe_time, (bool, np.bool_)):
             raise ArgumentTypeError("observe_time", f"expected a bool, got {observe_time!r}")
         self.observe_time = bool(observe_time)
+        self.extra_features: int = (
+            int(self.observe_time) if extra_features is None
+            else as_int("extra_features", extra_features, minimum=int(self.observe_time))
+        )
+        """Observation entries after the state (dropped): ``t/T``, a task's reference, ..."""
         self.action_dtype = _action_dtype(action_dtype)
 
     # ------------------------------------------------------------------ properties
     @property
     def observation_width(self) -> int:
-        """Length of one observation ``predict`` accepts: ``n`` (+1 with ``observe_time``)."""
-        return self.observation_dim + int(self.observe_time)
+        """Length of one observation ``predict`` accepts: ``n + extra_features``."""
+        return self.observation_dim + self.extra_features
 
     @property
     def is_time_varying(self) -> bool:
@@ -377,7 +404,7 @@ class BaseAgent(abc.ABC):
         Parameters
         ----------
         observation
-            ``(n,)`` or ``(n_envs, n)`` (``n + 1`` with ``observe_time``).
+            ``(n,)`` or ``(n_envs, n)`` (``n + extra_features`` entries, e.g. ``n + 1`` with ``observe_time``).
         state
             ``None`` (every env at ``t = 0``) or the state returned by the previous call: ``(t,)``,
             ``t`` an integer array ``(n_envs,)``. Ignored by stationary agents.
@@ -444,16 +471,20 @@ class BaseAgent(abc.ABC):
             obs = as_finite_array("observation", observation, ndim=(1, 2))
             if obs.shape[-1] != w or obs.shape[0] == 0:
                 hint = ""
-                if obs.shape[-1] == w + 1 and not self.observe_time:
-                    hint = " — does the env append t/T (observe_time=True)? Build the agent with from_env(env)"
-                elif obs.shape[-1] == w - 1 and self.observe_time:
+                if obs.shape[-1] > w:
+                    hint = (" — does the env append t/T (observe_time=True) or other features (e.g. "
+                            "observe_reference=True)? Build the agent with from_env(env)")
+                elif obs.shape[-1] < w and self.extra_features == 1 and self.observe_time:
                     hint = " — the agent expects the t/T feature (observe_time=True); the env does not append it"
+                elif obs.shape[-1] < w and self.extra_features:
+                    hint = (f" — the agent expects {self.extra_features} entries after the state "
+                            "(env.unwrapped.extra_features); the env does not append them")
                 raise InvalidArgumentError(
                     "observation", f"expected shape ({w},) or (n_envs, {w}), got {obs.shape}{hint}"
                 )
         batched = obs.ndim == 2
         x = obs.reshape(-1, w)
-        if self.observe_time:
+        if self.extra_features:
             x = x[:, : self.observation_dim]
         return x, batched
 
@@ -528,7 +559,8 @@ class BaseAgent(abc.ABC):
     def _from_state(
         cls: type[_A], arrays: dict[str, NDArray[Any]], metadata: dict[str, Any], **common: Any
     ) -> _A:
-        """Rebuild an agent from saved arrays and metadata (``common``: ``observe_time``, ``action_dtype``).
+        """Rebuild an agent from saved arrays and metadata (``common``: ``observe_time``, ``extra_features``,
+        ``action_dtype``).
 
         Must validate through the constructor (shapes, consistency) and raise an lqr_gym error if invalid.
         """
@@ -547,7 +579,8 @@ class BaseAgent(abc.ABC):
             want = np.int64 if name in self._integer_arrays else np.float64
             arrays[name] = np.asarray(arr, dtype=want)
         metadata = {
-            "agent": {"observe_time": self.observe_time, "action_dtype": self.action_dtype.name},
+            "agent": {"observe_time": self.observe_time, "extra_features": self.extra_features,
+                      "action_dtype": self.action_dtype.name},
             "params": self._state_metadata(),
         }
         json.dumps(metadata)  # fail early, before touching the file system
@@ -599,10 +632,16 @@ class BaseAgent(abc.ABC):
             raise InvalidArgumentError("path", f"{where}: header metadata lacks 'agent'/'params' objects")
         observe_time = agent_meta.get("observe_time")
         action_dtype = agent_meta.get("action_dtype")
-        if not isinstance(observe_time, bool) or action_dtype not in _ACTION_DTYPES:
-            raise InvalidArgumentError("path", f"{where}: bad observe_time/action_dtype in the header")
+        # Files written before extra_features existed: t/T was the only possible extra entry.
+        extra = agent_meta.get("extra_features", int(observe_time) if isinstance(observe_time, bool) else None)
+        if (
+            not isinstance(observe_time, bool) or action_dtype not in _ACTION_DTYPES
+            or isinstance(extra, bool) or not isinstance(extra, int) or extra < int(observe_time)
+        ):
+            raise InvalidArgumentError("path", f"{where}: bad observe_time/extra_features/action_dtype in the header")
         try:
-            agent = target._from_state(arrays, params, observe_time=observe_time, action_dtype=action_dtype)
+            agent = target._from_state(arrays, params, observe_time=observe_time, extra_features=extra,
+                                       action_dtype=action_dtype)
         except ModelSerializationError as exc:  # e.g. an unknown model class: keep the specific type
             raise ModelSerializationError("path", f"{where} is not a loadable {name} file: {exc}") from None
         except (LQRGymError, ValueError, TypeError, KeyError, IndexError) as exc:
@@ -640,7 +679,7 @@ class LinearFeedbackAgent(BaseAgent):
     problem
         Optional LQ problem the policy is for; enables :meth:`expected_cost` without an argument and is
         saved with the agent.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         See :class:`BaseAgent`.
     """
 
@@ -652,6 +691,7 @@ class LinearFeedbackAgent(BaseAgent):
         problem: LQProblem | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> None:
         K_arr = as_finite_array("K", K, ndim=(2, 3))
         kd, n = K_arr.shape[-2:]
@@ -688,7 +728,7 @@ class LinearFeedbackAgent(BaseAgent):
                     "problem", f"has horizon {problem.horizon} but the time-varying gains have T={T}"
                 )
         super().__init__(observation_dim=n, action_dim=kd, horizon=T, observe_time=observe_time,
-                         action_dtype=action_dtype)
+                         action_dtype=action_dtype, extra_features=extra_features)
         K_arr.setflags(write=False)
         k_arr.setflags(write=False)
         self.K: FloatArray = K_arr

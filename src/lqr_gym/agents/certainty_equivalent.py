@@ -167,7 +167,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         Seed of the excitation inputs (and of the first ``reset`` of a Gymnasium env).
     verbose
         1: print each fit (samples, rank, stabilisable, ``‖Â−A‖``-free diagnostics) as SB3 does.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         Override what is read from the env (see :class:`~lqr_gym.agents.base.BaseAgent`).
 
     Attributes
@@ -203,13 +203,14 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         verbose: int = 0,
         observe_time: bool | None = None,
         action_dtype: DTypeLike | None = None,
+        extra_features: int | None = None,
     ) -> None:
-        env_observe_time, env_dtype = False, np.dtype(np.float64)
+        env_observe_time, env_dtype, env_extra = False, np.dtype(np.float64), 0
         if env is not None:
             info = read_env(env)
             if problem is None:
                 problem = info.problem
-            env_observe_time, env_dtype = info.observe_time, info.action_dtype
+            env_observe_time, env_dtype, env_extra = info.observe_time, info.action_dtype, info.extra_features
         if not isinstance(problem, LQProblem):
             raise InvalidArgumentError(
                 "env", "has no LQ problem (env.unwrapped.problem): certainty equivalence needs the task's "
@@ -260,10 +261,12 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         self._rollout: dict[str, Any] | None = None
         self._logger: Any = None
         ot = env_observe_time if observe_time is None else observe_time
+        # The env's layout unless observe_time is overridden (then extra_features follows it, or is given).
+        ef = (env_extra if observe_time is None else None) if extra_features is None else extra_features
         dt = env_dtype if action_dtype is None else action_dtype
         T = None if self.infinite_horizon else problem.horizon
         K0 = np.zeros((problem.k, problem.n)) if T is None else np.zeros((T, problem.k, problem.n))
-        super().__init__(K0, None, problem=problem, observe_time=ot, action_dtype=dt)
+        super().__init__(K0, None, problem=problem, observe_time=ot, action_dtype=dt, extra_features=ef)
         self.problem: LQProblem = problem
         if env is not None:
             self.set_env(env)
@@ -489,7 +492,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             fin = solve_lqr(est)
             K, k = np.asarray(fin.K), np.asarray(fin.k)
         LinearFeedbackAgent.__init__(self, K, k, problem=self.problem, observe_time=self.observe_time,
-                                     action_dtype=self.action_dtype)
+                                     action_dtype=self.action_dtype, extra_features=self.extra_features)
 
     def learn(
         self,

@@ -157,7 +157,7 @@ class ILQRAgent(BaseAgent):
     observation_map
         How observations encode the state (:class:`~lqr_gym.observations.AngleObservation`,
         ``env.unwrapped.observation_map``); default: the observation is the state.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         See :class:`~lqr_gym.agents.base.BaseAgent`.
     problem
         An :class:`~lqr_gym.problems.LQProblem` (a linear task): with ``model = cost = None`` the agent plans
@@ -187,6 +187,7 @@ class ILQRAgent(BaseAgent):
         observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
         problem: LQProblem | None = None,
         **solver_options: Any,
     ) -> None:
@@ -249,7 +250,7 @@ class ILQRAgent(BaseAgent):
             raise InvalidArgumentError("observation_map", f"is for n={obs_map.n} states, the model has n={n}")
         self.observation_map = obs_map
         super().__init__(observation_dim=obs_map.obs_dim, action_dim=k, horizon=T, observe_time=observe_time,
-                         action_dtype=action_dtype)
+                         action_dtype=action_dtype, extra_features=extra_features)
         self.model = model
         self.cost = cost
         if plan is None:
@@ -322,7 +323,7 @@ class ILQRAgent(BaseAgent):
 
         model, cost, horizon = attr("model"), attr("cost"), attr("horizon")
         common: dict[str, Any] = {"mpc": mpc, "replan_every": replan_every, "mpc_max_iter": mpc_max_iter,
-                  "observe_time": info.observe_time, "action_dtype": info.action_dtype}
+                                  **info.agent_kwargs}
         if not isinstance(model, DynamicsModel) or not isinstance(cost, Cost) or horizon is None:
             problem = info.problem
             if not isinstance(problem, LQProblem):
@@ -486,7 +487,7 @@ class ILQRAgent(BaseAgent):
         p = self.nominal
         feedforward = p.U + p.k - np.einsum("tij,tj->ti", p.K, p.X[:-1])
         return LinearFeedbackAgent(p.K, feedforward, problem=self.problem, observe_time=self.observe_time,
-                                   action_dtype=self.action_dtype)
+                                   action_dtype=self.action_dtype, extra_features=self.extra_features)
 
     # ------------------------------------------------------------------ save / load
     def _state_arrays(self) -> dict[str, NDArray[Any]]:

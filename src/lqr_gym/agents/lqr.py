@@ -118,7 +118,7 @@ class LQRAgent(LinearFeedbackAgent):
         DARE solver for ``infinite_horizon=True``: any :data:`lqr_gym.solvers.DareMethod`, default
         ``"doubling"`` (:data:`DEFAULT_DARE_METHOD`: quadratically convergent and accurate on the badly scaled
         pendulum weights, where the unbalanced Schur solve loses digits). ``method`` records the one used.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         See :class:`~lqr_gym.agents.base.BaseAgent`; :meth:`from_env` reads them from the env.
 
     Attributes
@@ -137,6 +137,7 @@ class LQRAgent(LinearFeedbackAgent):
         method: DareMethod | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> None:
         if not isinstance(problem, LQProblem):
             raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
@@ -160,7 +161,7 @@ class LQRAgent(LinearFeedbackAgent):
         else:
             self.solution = solve_lqr(problem)
         super().__init__(self.solution.K, self.solution.k, problem=problem, observe_time=observe_time,
-                         action_dtype=action_dtype)
+                         action_dtype=action_dtype, extra_features=extra_features)
         self.problem: LQProblem = problem
         sol = self.solution
         self._policy_value: LQSolution | None = sol if isinstance(sol, LQSolution) else None
@@ -175,10 +176,11 @@ class LQRAgent(LinearFeedbackAgent):
         method: DareMethod | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> LQRAgent:
         """Build from a problem (same parameters as the constructor)."""
         return cls(problem, infinite_horizon=infinite_horizon, method=method, observe_time=observe_time,
-                   action_dtype=action_dtype)
+                   action_dtype=action_dtype, extra_features=extra_features)
 
     @classmethod
     def from_env(
@@ -186,8 +188,8 @@ class LQRAgent(LinearFeedbackAgent):
     ) -> LQRAgent:
         """Build from ``env.unwrapped.problem`` (an env, a wrapped env, a vector env or an SB3 ``VecEnv``).
 
-        ``observe_time`` and the action dtype are read from the env, so ``predict`` accepts its observations
-        as they are.
+        ``observe_time``, ``extra_features`` and the action dtype are read from the env, so ``predict`` accepts
+        its observations as they are.
 
         Raises
         ------
@@ -205,8 +207,7 @@ class LQRAgent(LinearFeedbackAgent):
                 "env", "has no LQ problem (env.unwrapped.problem) and no model/cost to linearise; LQRAgent "
                 "needs a linear-quadratic task or a nonlinear one near its goal (e.g. PendulumBalance-v0)"
             )
-        return cls(problem, infinite_horizon=infinite_horizon, method=method,
-                   observe_time=info.observe_time, action_dtype=info.action_dtype)
+        return cls(problem, infinite_horizon=infinite_horizon, method=method, **info.agent_kwargs)
 
     # ------------------------------------------------------------------ analytic quantities
     @property

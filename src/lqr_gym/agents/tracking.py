@@ -222,7 +222,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         The env's LQ problem on a linear task (enables the analytic :meth:`expected_cost`), else ``None``.
     observation_map
         How observations encode the state (``env.unwrapped.observation_map``); default: they are the state.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         See :class:`~lqr_gym.agents.base.BaseAgent`.
 
     Attributes
@@ -245,9 +245,11 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> None:
         K_arr = as_finite_array("K", K, ndim=3)
-        super().__init__(K_arr, k, problem=problem, observe_time=observe_time, action_dtype=action_dtype)
+        super().__init__(K_arr, k, problem=problem, observe_time=observe_time, action_dtype=action_dtype,
+                         extra_features=extra_features)
         T = self.horizon
         assert T is not None
         n = self.observation_dim  # the state dimension of the gains
@@ -281,6 +283,7 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> TrackingLQRAgent:
         """Tracking LQR for the affine system ``x' = A_t x + B_t u + c_t`` (exact for a linear plant).
 
@@ -291,7 +294,8 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         lq, shift = tracking_problem(A, B, c, reference, Q, R, Qf, cost=cost)
         sol = solve_lqr(lq)
         agent = cls(sol.K, sol.k + shift, reference.x, wrap=reference.wrap, cost=cost, problem=problem,
-                    observation_map=observation_map, observe_time=observe_time, action_dtype=action_dtype)
+                    observation_map=observation_map, observe_time=observe_time, action_dtype=action_dtype,
+                    extra_features=extra_features)
         agent.tracking_lq = lq
         agent.solution = sol
         return agent
@@ -309,13 +313,15 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         observation_map: AngleObservation | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> TrackingLQRAgent:
         """Tracking LQR for a nonlinear model, linearised along the reference (:func:`linearize_along`)."""
         if not isinstance(reference, Reference):
             raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
         A, B, c = linearize_along(model, reference)
         return cls.from_linear(A, B, c, reference, Q, R, Qf, cost=cost, observation_map=observation_map,
-                               observe_time=observe_time, action_dtype=action_dtype)
+                               observe_time=observe_time, action_dtype=action_dtype,
+                               extra_features=extra_features)
 
     @classmethod
     def from_env(
@@ -363,13 +369,11 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         obs_map = _env_observation_map(env, base, ref.n)
         if isinstance(problem, LQProblem):
             return cls.from_linear(problem.A, problem.B, problem.c, ref, Qw, Rw, Qfw, cost=form, problem=problem,
-                                   observation_map=obs_map, observe_time=info.observe_time,
-                                   action_dtype=info.action_dtype)
+                                   observation_map=obs_map, **info.agent_kwargs)
         model = env_attribute(env, "nominal_model", base)
         if not isinstance(model, DynamicsModel):
             raise InvalidArgumentError("env", "has neither an LQ problem nor a nominal_model to linearise")
-        return cls.from_model(model, ref, Qw, Rw, Qfw, cost=form, observation_map=obs_map,
-                              observe_time=info.observe_time, action_dtype=info.action_dtype)
+        return cls.from_model(model, ref, Qw, Rw, Qfw, cost=form, observation_map=obs_map, **info.agent_kwargs)
 
     # ------------------------------------------------------------------ the policy
     def _act(self, x: FloatArray, t: IntArray | None) -> FloatArray:
@@ -418,11 +422,12 @@ class ReplayAgent(LinearFeedbackAgent):
     u_ref
         ``(T, k)`` controls to replay.
     observation_dim
-        Width of an observation without ``t/T`` (they are read, for shape checks, and ignored): ``n`` on a
+        Width of an observation without its extra features such as ``t/T`` (they are read, for shape checks,
+        and ignored): ``n`` on a
         linear task, ``observation_map.obs_dim`` on a nonlinear one (``3`` on ``PendulumTracking-v0``).
     problem
         The env's LQ problem on a linear task (then :meth:`expected_cost` is exact), else ``None``.
-    observe_time, action_dtype
+    observe_time, action_dtype, extra_features
         See :class:`~lqr_gym.agents.base.BaseAgent`.
     """
 
@@ -434,13 +439,14 @@ class ReplayAgent(LinearFeedbackAgent):
         problem: LQProblem | None = None,
         observe_time: bool = False,
         action_dtype: DTypeLike = np.float64,
+        extra_features: int | None = None,
     ) -> None:
         U = as_finite_array("u_ref", u_ref, ndim=2)
         n = as_int("observation_dim", observation_dim, minimum=1)
         if U.shape[0] < 1 or U.shape[1] < 1:
             raise InvalidArgumentError("u_ref", f"expected shape (T, k) with T, k >= 1, got {U.shape}")
         super().__init__(np.zeros((U.shape[0], U.shape[1], n)), U, problem=problem, observe_time=observe_time,
-                         action_dtype=action_dtype)
+                         action_dtype=action_dtype, extra_features=extra_features)
 
     @property
     def u_ref(self) -> FloatArray:
@@ -449,7 +455,7 @@ class ReplayAgent(LinearFeedbackAgent):
 
     @classmethod
     def from_reference(cls, reference: Reference, **kwargs: Any) -> ReplayAgent:
-        """Replay ``reference.u`` (``kwargs``: ``problem``, ``observe_time``, ``action_dtype``)."""
+        """Replay ``reference.u`` (``kwargs``: ``problem``, ``observe_time``, ``extra_features``, ``action_dtype``)."""
         if not isinstance(reference, Reference):
             raise ArgumentTypeError("reference", f"expected a Reference, got {type(reference).__name__}")
         return cls(reference.u, observation_dim=reference.n, **kwargs)
@@ -465,8 +471,7 @@ class ReplayAgent(LinearFeedbackAgent):
         problem = info.problem if isinstance(info.problem, LQProblem) else None
         obs_map = _env_observation_map(env, info.unwrapped, ref.n)
         width = ref.n if obs_map is None else obs_map.obs_dim
-        return cls(ref.u, observation_dim=width, problem=problem, observe_time=info.observe_time,
-                   action_dtype=info.action_dtype)
+        return cls(ref.u, observation_dim=width, problem=problem, **info.agent_kwargs)
 
     _time_axis_arrays = {"u_ref": 2}  # noqa: RUF012  (a read-only class table, as in the base)
 

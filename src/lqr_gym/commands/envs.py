@@ -38,8 +38,8 @@ def describe(env_id: str) -> dict[str, Any]:
         obs_shape = getattr(env.observation_space, "shape", None) or (None,)
         act_shape = getattr(env.action_space, "shape", None) or (None,)
         n = obs_shape[0]
-        if n is not None and getattr(base, "observe_time", False):
-            n -= 1
+        if n is not None:  # entries after the state: t/T (observe_time), a task's features
+            n -= int(getattr(base, "extra_features", int(bool(getattr(base, "observe_time", False)))))
         horizon = getattr(base, "horizon", None)
         return {"n": n, "k": act_shape[0], "horizon": None if horizon is None else int(horizon)}
     finally:

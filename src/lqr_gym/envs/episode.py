@@ -13,6 +13,10 @@ Episode
 * ``step`` before the first ``reset`` or after the episode ended raises
   :class:`gymnasium.error.ResetNeeded`.
 * ``observe_time=True`` appends ``t/T ∈ [0, 1]`` to the observation (the Box gets the entry ``[0, 1]``).
+* Observation layout: ``[state part, extra features]``. ``env.unwrapped.extra_features`` counts the entries
+  after the state part — a task's own known per-step features (``LinearTracking-v0``'s
+  ``observe_reference=True``: the reference ``x*_t, u*_t``), then ``t/T`` with ``observe_time`` — which the
+  analytic agents drop (:attr:`lqr_gym.agents.base.BaseAgent.extra_features`).
 
 Actions
 -------
@@ -99,6 +103,8 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
     _t: int
     _n_clipped: int
     observe_time: bool
+    extra_features: int
+    """Observation entries after the state part (task features, then ``t/T``); set by :meth:`_observation_box`."""
 
     # ------------------------------------------------------------------ construction
     def _init_episode(
@@ -120,12 +126,18 @@ class EpisodeEnv(RendererOwner, gym.Env[FloatArray, NDArray[np.floating[Any]]]):
         self._t = self._T  # "episode over" until the first reset
         self._n_clipped = 0
 
-    def _observation_box(self, high: ArrayLike) -> spaces.Space[FloatArray]:
-        """The ``float64`` observation Box ``[−high, high]``, plus ``[0, 1]`` for ``t/T`` with ``observe_time``."""
-        h = np.asarray(high, dtype=np.float64)
+    def _observation_box(
+        self, high: ArrayLike, features_high: ArrayLike = ()
+    ) -> spaces.Space[FloatArray]:
+        """The ``float64`` observation Box ``[−high, high]`` of the state part, then ``[−features_high,
+        features_high]`` of the task's extra features (if any), then ``[0, 1]`` for ``t/T`` with
+        ``observe_time``; sets :attr:`extra_features` to the number of entries after the state part."""
+        f = np.asarray(features_high, dtype=np.float64).reshape(-1)
+        h = np.concatenate([np.asarray(high, dtype=np.float64).reshape(-1), f])
         low = -h
         if self.observe_time:
             low, h = np.append(low, 0.0), np.append(h, 1.0)
+        self.extra_features = f.size + int(self.observe_time)
         return spaces.Box(low=low, high=h, dtype=np.float64)
 
     # ------------------------------------------------------------------ public state

@@ -370,7 +370,9 @@ class LinearQuadraticEnv(EpisodeEnv):
     ## Observation Space
 
     ``Box(-region, region, (n,), float64)``: the state ``x`` (exactly ``env.unwrapped.state``, clipped into
-    the Box only at an exit); with ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``.
+    the Box only at an exit); with ``observe_time=True`` one more entry ``t/T ∈ [0, 1]``. A subclass may
+    observe known per-step features between the two (``LinearTracking-v0``'s ``observe_reference``);
+    ``env.unwrapped.extra_features`` counts the entries after the state.
 
     ## Rewards
 
@@ -597,7 +599,7 @@ class LinearQuadraticEnv(EpisodeEnv):
                    else "Pass region=b ")
                 + "if this configuration needs other ones."
             )
-        self.observation_space = self._observation_box(region_env)
+        self._observe_features()
         # Per-step list (indexing a list is far cheaper than slicing a stack on the hot path).
         self._G: list[FloatArray] = list(kern.G1)
         self._region_list: list[float] = region_env.tolist()
@@ -624,12 +626,45 @@ class LinearQuadraticEnv(EpisodeEnv):
     def state(self, value: ArrayLike) -> None:
         self._z[: self._n] = self._kernel.check_x0(value, "state")
 
+    def _observe_features(self, table: ArrayLike | None = None, high: ArrayLike | None = None) -> None:
+        """Set the observation ``[x_t, table[t], t/T]`` and its Box (the state part's is the divergence region).
+
+        ``table`` ``(T+1, f)`` holds known per-step features observed after the state (a subclass's, e.g. the
+        tracking reference), bounded by ``|table[t]| ≤ high`` ``(f,)``; ``t/T`` (``observe_time``) is one
+        more column. The whole feature block of step ``t`` is the row ``features[t]``, so the single and the
+        vector env read the same numbers. ``_setup`` calls it without a table; a subclass calls it again.
+        """
+        T = self._T
+        cols: list[FloatArray] = []
+        bound: FloatArray = np.zeros(0)
+        if table is not None:
+            tab = np.asarray(table, dtype=np.float64)
+            bound = np.asarray(high, dtype=np.float64).reshape(-1)
+            if tab.ndim != 2 or tab.shape[0] != T + 1 or bound.shape != (tab.shape[1],):
+                raise InvalidArgumentError("table", f"expected ({T + 1}, f) features and (f,) bounds, got "
+                                           f"{tab.shape} and {bound.shape}")
+            cols.append(tab)
+        if self.observe_time:
+            cols.append((np.arange(T + 1) / T)[:, None])  # bit-identical to t / T
+        self.observation_space = self._observation_box(self.region, bound)
+        features = np.hstack(cols) if cols else np.zeros((T + 1, 0))
+        features.setflags(write=False)
+        self._features: FloatArray = features
+
+    @property
+    def observed_features(self) -> FloatArray:
+        """``(T+1, extra_features)`` read-only: the entries observed after the state at each step ``t = 0..T``
+        (a task's features, then ``t/T``). A policy ``u = K_x x + K_f f_t + k`` on the observation is thus the
+        time-varying affine policy ``u = K_x x + (K_f f_t + k)`` of the problem."""
+        return self._features
+
     def _observation(self, x: FloatArray, t: int) -> FloatArray:
-        if not self.observe_time:
+        if not self.extra_features:
             return x
-        obs = np.empty(self._n1)
-        obs[: self._n] = x
-        obs[self._n] = t / self._T
+        n = self._n
+        obs = np.empty(n + self.extra_features)
+        obs[:n] = x
+        obs[n:] = self._features[t]
         return obs
 
     # ------------------------------------------------------------------ gym API
@@ -866,6 +901,10 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
         self.optimal_solution: LQSolution = template.optimal_solution
         self.optimal_cost: float = template.optimal_cost
         self.observe_time: bool = template.observe_time
+        self.extra_features: int = template.extra_features
+        self._features = template._features
+        self.observed_features: FloatArray = template.observed_features
+        """The single env's :attr:`LinearQuadraticEnv.observed_features` (shared by every sub-env)."""
         self.action_bound: FloatArray = template.action_bound
         self.render_mode = template.render_mode
         self._template = template
@@ -943,19 +982,16 @@ class LinearQuadraticVectorEnv(VectorEnv[FloatArray, FloatArray, NDArray[Any]]):
 
     # ------------------------------------------------------------------ helpers
     def _observations(self, Xt: FloatArray) -> FloatArray:
-        """``(N, n[+1])`` C-ordered observations from the feature-major states ``Xt`` (n, N)."""
+        """``(N, n + extra_features)`` C-ordered observations from the feature-major states ``Xt`` (n, N)."""
         n = self._n
-        obs = np.empty((self.num_envs, n + 1 if self.observe_time else n))
+        obs = np.empty((self.num_envs, n + self.extra_features))
         if n <= 16:
             for i in range(n):  # n strided 1-D copies beat one transposing 2-D copy for small n
                 obs[:, i] = Xt[i]
         else:
             obs[:, :n] = Xt.T
-        if self.observe_time:
-            if self._t_sync >= 0:
-                obs[:, n] = self._t_sync / self._T
-            else:
-                np.divide(self._ts, self._T, out=obs[:, n])
+        if self.extra_features:  # the single env's feature rows (LinearQuadraticEnv._observe_features)
+            obs[:, n:] = self._features[self._t_sync] if self._t_sync >= 0 else self._features[self._ts]
         return obs
 
     def _reset_rows(self, rows: NDArray[np.intp], x0: FloatArray | None) -> None:

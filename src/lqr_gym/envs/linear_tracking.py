@@ -28,7 +28,7 @@ from lqr_gym.reference import (
     normalise_cost_form,
     tracking_cost_terms,
 )
-from lqr_gym.validation import as_finite_array, as_horizon
+from lqr_gym.validation import as_bool, as_finite_array, as_horizon
 
 __all__ = ["LinearTrackingEnv", "LinearTrackingVectorEnv", "linear_tracking_problem"]
 
@@ -106,6 +106,19 @@ class LinearTrackingEnv(LinearQuadraticEnv):
     needs to know where on the reference it is). The reference itself is ``env.unwrapped.reference`` (``x_ref, u_ref
     = ...``).
 
+    With ``observe_reference=True`` the observation also shows the target, as RL tracking tasks usually do:
+    ``[x_t (2), x*_t (2), u*_t (1)]`` float64, then ``t/T`` last if ``observe_time=True`` too (6 entries) — all
+    in env units (``x*_t`` divided by ``s``, ``u*_t`` by ``u_scale``: the rows of ``env.unwrapped.reference``).
+    At ``t = T`` (the final observation) the entries are ``x*_T`` and the last control ``u*_{T-1}``. The Box
+    bounds ``x*`` by the region's half-width ``b`` and ``u*`` by ``action_bound`` (widened to the reference's
+    own largest ``|x*_i|``, ``|u*|`` for a reference outside them; the default one is inside: ``|x*| ≤ 1``,
+    ``|u*| ≤ 0.994``), so every configuration of the default reference has the same Box
+    ``[−2, 2]⁴ × [−1, 1]``. The dynamics, costs, ``J*`` and ``info["excess_cost"]`` do not change; the optimum
+    is then (almost exactly) linear in the observation: the stationary gain ``K`` and a feedforward linear in
+    ``(x*_t, u*_t)`` come within ~1e-6 of ``J*`` on the default task, whereas from ``(x, t/T)`` a learned
+    policy must learn ``k_t`` as an arbitrary function of time. The analytic agents built ``from_env`` drop the
+    reference entries (``env.unwrapped.extra_features`` counts the entries after the state).
+
     ## Rewards
 
     In the default RL units ``r_t = −c_t(x_t, u_t)/c`` with ``c = scales.cost``: the physical cost below divided by
@@ -137,13 +150,16 @@ class LinearTrackingEnv(LinearQuadraticEnv):
 
     ``gym.make("lqr_gym/LinearTracking-v0", cost="2.3.8", reference=None, profile="raised_cosine",
     amplitude=0.06, period=4.0, horizon=200, g=10.0, l=1.0, m=1.0, dt=0.05, Q=None, R=None, Qf=None,
-    x0_mean=None, x0_cov=None, noise_cov=None, action_bound=1.0, observe_time=False)``
+    x0_mean=None, x0_cov=None, noise_cov=None, action_bound=1.0, observe_time=False, observe_reference=False)``
 
     * ``reference``: a :class:`~lqr_gym.reference.Reference` or a pair ``(x_ref (T+1, 2), u_ref (T, 1))``;
       then ``profile``/``amplitude``/``period``/``horizon`` must be left at their defaults.
     * ``profile``: ``"raised_cosine"``, ``"sine"`` or ``"smooth_step"`` (:func:`~lqr_gym.reference.angle_profile`);
       ``amplitude=0`` gives the zero reference, i.e. ``LinearPendulum-v0`` (same ``Q, R, T``).
     * ``noise_cov``: optional process noise ``Σ`` (2.5.2); the optimum stays exact (trace term (2.5.8)).
+    * ``observe_time``: append ``t/T`` to the observation.
+    * ``observe_reference``: observe the reference ``(x*_t, u*_t)`` after the state (Observation Space); a
+      bool (anything else raises :class:`~lqr_gym.errors.ArgumentTypeError` naming ``observe_reference``).
 
     ## Units
 
@@ -178,8 +194,10 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         period: float = 4.0,
         horizon: int | None = None,
         noise_cov: ArrayLike | None = None,
+        observe_reference: bool = False,
         **kwargs: Any,
     ) -> None:
+        show_reference = as_bool("observe_reference", observe_reference)
         form: TrackingCostForm = normalise_cost_form(cost)
         p = PendulumParams.from_kwargs(type(self).__name__, kwargs)
         g, l, m, dt = p.g, p.l, p.m, p.dt
@@ -220,6 +238,14 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         """Control weight ``R`` (standard form, env units: ``D R D / c``)."""
         self.tracking_Qf = None if p.Qf is None else S @ np.array(as_finite_array("Qf", p.Qf)) @ S / sc.cost
         """Terminal weight on ``x_T − x*_T`` or ``None`` (env units)."""
+        self.observe_reference: bool = show_reference
+        """Whether observations carry ``(x*_t, u*_t)`` after the state (Observation Space)."""
+        if show_reference:
+            x_ref, u_ref = self.reference.x, self.reference.u
+            table = np.hstack([x_ref, np.vstack([u_ref, u_ref[-1:]])])  # at t = T: x*_T and the last u*
+            high = np.concatenate([np.maximum(self.region, np.abs(x_ref).max(axis=0)),
+                                   np.maximum(self.action_bound, np.abs(u_ref).max(axis=0))])
+            self._observe_features(table, high)
 
     @property
     def x_ref(self) -> np.ndarray:
@@ -256,6 +282,7 @@ class LinearTrackingVectorEnv(LinearQuadraticVectorEnv):
         self.reference: Reference = template.reference
         """The shared reference ``(x*, u*)``."""
         self.tracking_cost_form: TrackingCostForm = template.tracking_cost_form
+        self.observe_reference: bool = template.observe_reference
         self.tracking_Q = template.tracking_Q
         self.tracking_R = template.tracking_R
         self.tracking_Qf = template.tracking_Qf

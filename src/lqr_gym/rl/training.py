@@ -428,7 +428,9 @@ def exact_linear_policy_cost(policy: NormalizedPolicy, env: Any) -> float | None
 
     :func:`lqr_gym.solvers.evaluate_linear_policy` gives the exact value of ``u = Kx + k`` (2.7.15)–(2.7.17)
     and :func:`lqr_gym.solvers.expected_cost` its expectation over the task's initial distribution (2.5.7) —
-    no Monte Carlo noise. Ignores action clipping (reported costs assume the bound is not reached).
+    no Monte Carlo noise. Observations with entries after the state (``env.unwrapped.observed_features``:
+    ``t/T``, a tracking reference) make it the time-varying affine policy ``u = K_x x + (K_f f_t + k)``.
+    Ignores action clipping (reported costs assume the bound is not reached).
     """
     from lqr_gym.agents.base import LinearFeedbackAgent
     from lqr_gym.problems import LQProblem
@@ -442,9 +444,16 @@ def exact_linear_policy_cost(policy: NormalizedPolicy, env: Any) -> float | None
     if gains is None or not isinstance(problem, LQProblem):
         return None
     K, k = gains
-    if K.shape != (problem.k, problem.n):  # e.g. observe_time appends t/T: not a function of x alone
-        return None
-    value = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+    n = problem.n
+    if K.shape == (problem.k, n):
+        value = expected_cost(problem, evaluate_linear_policy(problem, K, k))
+    else:
+        # Entries after the state (t/T, a tracking reference) are known per step: u = K_x x + K_f f_t + k is
+        # the time-varying affine policy with feedforward K_f f_t + k.
+        features = getattr(getattr(env, "unwrapped", env), "observed_features", None)
+        if not isinstance(features, np.ndarray) or K.shape != (problem.k, n + features.shape[1]):
+            return None
+        value = expected_cost(problem, evaluate_linear_policy(problem, K[:, :n], features[:-1] @ K[:, n:].T + k))
     return float(value) if np.isfinite(value) else None
 
 
