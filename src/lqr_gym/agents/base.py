@@ -5,9 +5,9 @@ Every lqr_gym agent subclasses :class:`BaseAgent` and only implements :meth:`Bas
 
 * **Shapes.** :meth:`~BaseAgent.predict` takes one observation ``(n,)`` or a batch ``(n_envs, n)``
   (``n + e`` entries when the env appends ``e = extra_features`` entries after the state — ``t/T`` with
-  ``observe_time=True``, ``LinearTracking-v0``'s reference with ``observe_reference=True`` — which are dropped) and returns
-  ``(k,)`` or ``(n_envs, k)`` actions in the agent's fixed ``action_dtype``. Anything else — wrong width,
-  3-D arrays, NaN/inf, dict observations — raises :class:`~lqr_gym.errors.InvalidArgumentError` (or
+  ``observe_time=True``, ``LinearTracking-v0``'s reference with ``observe_reference=True`` — which are
+  dropped) and returns ``(k,)`` or ``(n_envs, k)`` actions in the agent's fixed ``action_dtype``. Anything
+  else — wrong width, 3-D arrays, NaN/inf, dict observations — raises :class:`~lqr_gym.errors.InvalidArgumentError` (or
   :class:`~lqr_gym.errors.ArgumentTypeError`) naming ``observation``.
 * **Time.** Time-varying agents (``horizon`` is an int) keep one step counter per env in the recurrent
   ``state`` that SB3's ``evaluate_policy`` already threads through ``predict``: the returned state is the

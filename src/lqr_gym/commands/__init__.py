@@ -43,6 +43,7 @@ __all__ = [
 
 NAMESPACE = "lqr_gym"
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_JSON_BOOLS = {"true": True, "false": False}
 _BAREWORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 
@@ -55,8 +56,9 @@ def parse_env_kwargs(pairs: Sequence[str] | None) -> dict[str, Any]:
     """Parse ``["horizon=500", "noise_cov=[[0.01, 0], [0, 0.01]]", ...]`` into a dict.
 
     Values are Python literals read with :func:`ast.literal_eval` (ints, floats, ``True``/``None``, strings,
-    nested lists for matrices) — never ``eval``. A bare word that is not a literal (``render_mode=human``)
-    is taken as a string.
+    nested lists for matrices) — never ``eval``. JSON's bare ``true``/``false`` are the bools (as in
+    ``observe_reference=true``); any other bare word that is not a literal (``render_mode=human``) is taken
+    as a string.
 
     Raises
     ------
@@ -79,7 +81,7 @@ def parse_env_kwargs(pairs: Sequence[str] | None) -> dict[str, Any]:
             value = ast.literal_eval(text)
         except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
             if _BAREWORD.match(text):
-                value = text
+                value = _JSON_BOOLS.get(text, text)
             else:
                 raise CLIError(
                     f"--env-kwargs: cannot read the value of {key!r}: {text!r} is not a Python literal "

@@ -110,10 +110,12 @@ class LinearTrackingEnv(LinearQuadraticEnv):
     ``[x_t (2), x*_t (2), u*_t (1)]`` float64, then ``t/T`` last if ``observe_time=True`` too (6 entries) — all
     in env units (``x*_t`` divided by ``s``, ``u*_t`` by ``u_scale``: the rows of ``env.unwrapped.reference``).
     At ``t = T`` (the final observation) the entries are ``x*_T`` and the last control ``u*_{T-1}``. The Box
-    bounds ``x*`` by the region's half-width ``b`` and ``u*`` by ``action_bound`` (widened to the reference's
-    own largest ``|x*_i|``, ``|u*|`` for a reference outside them; the default one is inside: ``|x*| ≤ 1``,
-    ``|u*| ≤ 0.994``), so every configuration of the default reference has the same Box
-    ``[−2, 2]⁴ × [−1, 1]``. The dynamics, costs, ``J*`` and ``info["excess_cost"]`` do not change; the optimum
+    bounds the reference entries by the region's half-width ``b`` in RL coordinates, as the state's: ``|x*_i| ≤
+    region_i`` and ``|u*| ≤ b·u_scale_rl/u_scale`` (``b`` in RL units), each widened to the reference's own
+    largest ``|x*_i|``, ``|u*|`` for a reference outside them. The default references are inside (``|x*_i| ≤
+    1``; ``|u*| < 1`` with ``cost="2.3.8"``, ``≈ 1.82`` with ``"2.3.9"``, whose action scale is its optimum's
+    smaller torque), so every configuration of a task variant (any ``horizon``) has the same Box, in RL units
+    ``[−2, 2]⁵`` (plus ``[0, 1]``). The dynamics, costs, ``J*`` and ``info["excess_cost"]`` do not change; the optimum
     is then (almost exactly) linear in the observation: the stationary gain ``K`` and a feedforward linear in
     ``(x*_t, u*_t)`` come within ~1e-6 of ``J*`` on the default task, whereas from ``(x, t/T)`` a learned
     policy must learn ``k_t`` as an arbitrary function of time. The analytic agents built ``from_env`` drop the
@@ -243,8 +245,11 @@ class LinearTrackingEnv(LinearQuadraticEnv):
         if show_reference:
             x_ref, u_ref = self.reference.x, self.reference.u
             table = np.hstack([x_ref, np.vstack([u_ref, u_ref[-1:]])])  # at t = T: x*_T and the last u*
+            # x* in the region's Box, u* in b RL action units (b: the region's half-width in RL coordinates,
+            # as the region itself): fixed per task, so every horizon has the same Box.
+            u_high = self.region_halfwidth * self.rl_scales.action / sc.action
             high = np.concatenate([np.maximum(self.region, np.abs(x_ref).max(axis=0)),
-                                   np.maximum(self.action_bound, np.abs(u_ref).max(axis=0))])
+                                   np.maximum(u_high, np.abs(u_ref).max(axis=0))])
             self._observe_features(table, high)
 
     @property
