@@ -123,7 +123,7 @@ def plain_ilqr(
         d[angle] = math.pi - (math.pi - d[angle]) % (2 * math.pi)
         return d
 
-    def rollout(W: np.ndarray, X_ref: np.ndarray | None = None, K: Any = None, kk: Any = None,
+    def rollout(W: np.ndarray, X_ref: np.ndarray | None = None, K: Any = None, k: Any = None,
                 alpha: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
         X = np.zeros((T + 1, n))
         X[0] = x0
@@ -132,7 +132,7 @@ def plain_ilqr(
         for t in range(T):
             if X_ref is not None:
                 dx = X[t] - X_ref[t]
-                Wn[t] = W[t] + alpha * kk[t] + K[t] @ dx
+                Wn[t] = W[t] + alpha * k[t] + K[t] @ dx
             u = umax * np.tanh(Wn[t])
             d = wrap(X[t])
             J += d @ Q @ d + u @ R @ u
@@ -262,7 +262,7 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
     out: dict[str, Any] = {"task": task, "horizon": T, "action_bound": bound}
     ms_multi, multi = median_ms(
         lambda: solve_multistart(model, cost, x0, horizon=T, lower=-bound, upper=bound), runs)
-    start = initial_control_sequences(T, model.k, -bound, bound, dt=model.dt)[multi.start]
+    start = initial_control_sequences(T, model.m, -bound, bound, dt=model.dt)[multi.start]
     ms_single, single = median_ms(lambda: ilqr(model, cost, x0, start, lower=-bound, upper=bound), runs)
     # DDP from a small perturbation of the iLQR optimum (from the portfolio it ends in a worse basin):
     # how fast DDP's second-order steps converge, and that it returns to the same optimum

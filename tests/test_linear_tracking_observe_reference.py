@@ -56,7 +56,7 @@ def expected_observation(un: Any, kw: dict[str, Any]) -> NDArray[np.float64]:
 def test_observation_is_state_then_reference_then_time(kw: dict[str, Any]) -> None:
     env = gym.make(LT, **kw)
     un = env.unwrapped
-    n, m = un.problem.n, un.problem.k
+    n, m = un.problem.n, un.problem.m
     width = n + n + m + int(kw.get("observe_time", False))
     space = env.observation_space
     assert space.shape == (width,) and space.dtype == np.float64

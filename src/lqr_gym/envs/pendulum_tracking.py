@@ -176,11 +176,11 @@ class PendulumTrackingEnv(ObservationMapMixin, EpisodeEnv):
         self.x0_std: FloatArray = _std2("x0_std", x0_std)
         """``(σ_θ, σ_θ̇)`` of the initial perturbation."""
         s = DEMO_SPEC
-        self.nominal_model = PendulumModel(g=s["g"], l=s["l"], m=s["m"], dt=s["dt"], friction=s["friction"])
+        self.nominal_model = PendulumModel(g=s["g"], l=s["l"], mass=s["m"], dt=s["dt"], friction=s["friction"])
         """The demo's (and the agents') model: ``g = 10``, ``l = 1``, ``m = 1``, no friction."""
         self.model = self.nominal_model
         """Alias of :attr:`nominal_model`: the model agents plan with."""
-        self.true_model = PendulumModel(g=s["g"], l=s["l"] * self.length_scale, m=s["m"] * self.mass_scale,
+        self.true_model = PendulumModel(g=s["g"], l=s["l"] * self.length_scale, mass=s["m"] * self.mass_scale,
                                         dt=s["dt"], friction=self.friction)
         """The simulated pendulum (mismatched)."""
         self.reference: Reference = swingup_reference(as_int("hold_steps", hold_steps, minimum=0))
@@ -201,7 +201,7 @@ class PendulumTrackingEnv(ObservationMapMixin, EpisodeEnv):
             self.cost = TrackingCost(self.reference, self.tracking_Q, self.tracking_R, self.tracking_Qf,
                                      cost=self.tracking_cost_form)
         self._init_episode(horizon=self.reference.horizon, observe_time=observe_time,
-                           action_bound=as_scalar("action_bound", action_bound), k=1, render_mode=render_mode)
+                           action_bound=as_scalar("action_bound", action_bound), m=1, render_mode=render_mode)
         self.action_bound: FloatArray = self._bound_array
         """Torque limit ``(1,)`` (float32-representable)."""
         self.x0_mean: FloatArray = np.array(self.reference.x[0])
