@@ -6,10 +6,12 @@ relax near the end), so that best is NOT ``J*``. This script computes it exactly
 (``scripts/reproduce_gap_table.py``'s configurations, RL units):
 
 * **DARE gain**: ``u = K_∞ x`` (+ the stationary affine offset), the classic baseline;
-* **best stationary linear policy on the observation**: ``u = W·obs + b`` with ``obs = x`` (env units), plus
-  the feature ``t/T`` where the gap table sets ``observe_time=True`` — so ``u_t = K x_t + b + w t/T``.
+* **best stationary linear policy on the observation**: ``u = W·obs + b`` with ``obs = [x, f_t]``: the state
+  (env units) and the features the gap table's configuration appends (``env.unwrapped.observed_features``:
+  ``t/T`` with ``observe_time=True``, the reference ``x*_t, u*_t`` with ``observe_reference=True``) — so
+  ``u_t = K x_t + (b + W f_t)``, a time-varying affine policy of the problem.
   Its cost is exact (:func:`lqr_gym.solvers.evaluate_linear_policy`, nothing simulated) and minimised over
-  ``(K, b, w)`` by L-BFGS-B from the ``t = 0`` optimal gain (log-cost objective, numerical gradient).
+  ``(K, b, W)`` by L-BFGS-B from the ``t = 0`` optimal gain (log-cost objective, numerical gradient).
 
 Both costs are the LQ problem's expected cost, i.e. without the divergence region and the action clip; the
 last column re-scores the best policy by rolling it out in the env (batched evaluator, ``info["excess_cost"]``,
@@ -44,34 +46,33 @@ from reproduce_gap_table import GROUPS, TASK_ENV_KWARGS
 EXACT = [t for group in GROUPS[:-1] for t, _ in group]
 
 
-def _policy(theta: np.ndarray, n: int, m: int, T: int, timed: bool) -> tuple[np.ndarray, np.ndarray]:
-    """``(K (m, n), k (T, m))`` of ``u_t = K x_t + b + w t/T`` from the flat parameters."""
+def _policy(theta: np.ndarray, n: int, m: int, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(K (m, n), k (T, m))`` of ``u_t = K x_t + b + W f_t`` from the flat parameters (``F`` = the observed
+    features ``f_t``, ``(T, e)``)."""
+    e = F.shape[1]
     K = theta[: m * n].reshape(m, n)
     b = theta[m * n : m * n + m]
-    k = np.broadcast_to(b, (T, m)).copy()
-    if timed:
-        w = theta[m * n + m :]
-        k += np.outer(np.arange(T) / T, w)
-    return K, k
+    W = theta[m * n + m :].reshape(m, e)
+    return K, b + F @ W.T
 
 
-def best_stationary(problem: Any, timed: bool) -> tuple[float, np.ndarray, np.ndarray]:
-    """Exact cost and gains of the best ``u_t = K x_t + b (+ w t/T)``."""
-    n, m, T = problem.n, problem.m, problem.horizon
+def best_stationary(problem: Any, F: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Exact cost and gains of the best ``u_t = K x_t + b + W f_t`` (``F`` rows ``f_t``, ``t < T``)."""
+    n, m = problem.n, problem.m
     from lqr_gym.solvers import solve_lqr
 
     opt = solve_lqr(problem)
     theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0),
-                             np.zeros(m if timed else 0)])
+                             np.zeros(m * F.shape[1])])
 
     def cost(theta: np.ndarray) -> float:
-        K, k = _policy(theta, n, m, T, timed)
+        K, k = _policy(theta, n, m, F)
         j = expected_cost(problem, evaluate_linear_policy(problem, K, k))
         return float(np.log(j)) if np.isfinite(j) and j > 0 else 1e3
 
     res = minimize(cost, theta0, method="L-BFGS-B", options={"maxiter": 2000, "maxfun": 200000, "ftol": 1e-15,
                                                               "gtol": 1e-12})
-    K, k = _policy(res.x, n, m, T, timed)
+    K, k = _policy(res.x, n, m, F)
     return float(np.exp(res.fun)), K, k
 
 
@@ -81,9 +82,11 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
     u: Any = env.unwrapped  # a lqr_gym linear env (problem, optimal_cost)
     problem = u.problem
     timed = bool(kwargs.get("observe_time", False))
+    features = np.asarray(u.observed_features)[: problem.horizon]  # f_t observed after the state, t < T
     j_star = float(u.optimal_cost)
     out: dict[str, Any] = {"task": task, "env_kwargs": kwargs, "J_star": j_star, "n": problem.n, "m": problem.m,
-                           "horizon": problem.horizon, "observe_time": timed}
+                           "horizon": problem.horizon, "observe_time": timed,
+                           "extra_features": int(features.shape[1])}
     try:
         st = stationary_lqr(problem)
         j_dare = expected_cost(problem, evaluate_linear_policy(problem, st.K, st.k))
@@ -91,11 +94,12 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
     except Exception as exc:  # a time-varying task has no DARE gain: say so
         out["dare_gap"], out["dare_note"] = None, f"{type(exc).__name__}: {exc}"
     t0 = time.perf_counter()
-    j_best, K, k = best_stationary(problem, timed)
+    j_best, K, k = best_stationary(problem, features)
     out["best_linear_gap"] = j_best / j_star - 1
     out["best_linear_K"], out["best_linear_k0"] = K.tolist(), k[0].tolist()
     out["optimise_seconds"] = round(time.perf_counter() - t0, 2)
-    agent = LinearFeedbackAgent(K, k, problem=problem, observe_time=timed)
+    agent = LinearFeedbackAgent(K, k, problem=problem, observe_time=timed,
+                                extra_features=int(features.shape[1]))
     res = evaluate(agent, f"lqr_gym/{task}", n_episodes=episodes, seed=1000003, env_kwargs=kwargs)
     gap = res.excess_gap(j_star)
     out["rollout_exact_gap"] = None if gap is None else gap.value
@@ -106,7 +110,12 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
 
 
 def _pct(x: float | None) -> str:
-    return "—" if x is None else f"{100 * x:+.2f}%"
+    """Percent; ``0`` below 1e-10 (round-off of two equal costs), two significant digits below 0.01%."""
+    if x is None:
+        return "—"
+    if abs(x) < 1e-10:
+        return "0"
+    return f"{100 * x:+.1e}%" if abs(x) < 1e-4 else f"{100 * x:+.2f}%"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
              f"{args.episodes} rollouts (exact gap, 95% CI) |", "|---|---|---:|---:|---:|"]
     for r in rows:
         ci = r["rollout_exact_gap_ci"]
-        lines.append(f"| {r['task']} | x{', t/T' if r['observe_time'] else ''} | {_pct(r['dare_gap'])} | "
+        obs = "x" + (", x*_t, u*_t" if r["env_kwargs"].get("observe_reference") else "")
+        obs += ", t/T" if r["observe_time"] else ""
+        lines.append(f"| {r['task']} | {obs} | {_pct(r['dare_gap'])} | "
                      f"{_pct(r['best_linear_gap'])} | {_pct(r['rollout_exact_gap'])}"
                      f"{'' if ci is None else f' [{_pct(ci[0])}, {_pct(ci[1])}]'} |")
     Path(args.out + ".json").write_text(json.dumps({"rows": rows, "created": time.strftime("%Y-%m-%d %H:%M")},

@@ -50,8 +50,11 @@ GROUPS: list[list[tuple[str, int]]] = [
 ]
 TASK_ENV_KWARGS: dict[str, dict[str, Any]] = {
     # The optimum is time-varying: observing t/T lets a stationary learned policy represent it (fair).
-    "LinearTracking-v0": {"observe_time": True},
     "TimeVaryingPendulum-v0": {"observe_time": True},
+    # The optimum's feedforward follows the reference: observing the target (x*_t, u*_t), as RL tracking tasks
+    # do, makes the optimum almost exactly linear in the observation (+4e-6, scripts/linear_policy_floor.py);
+    # with (x, t/T) the best linear policy is +1457% and RL sat at ~3e4% (session 2's table).
+    "LinearTracking-v0": {"observe_reference": True},
     # The generic LQ task defaults to the pendulum in physical units; in RL units it is LinearPendulum-v0.
     "LinearQuadratic-v0": {"units": "rl"},
 }
