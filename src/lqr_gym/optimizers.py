@@ -1038,13 +1038,12 @@ def lq_model_and_cost(problem: LQProblem, t0: int = 0) -> tuple[AffineModel, LQC
     """
     if not isinstance(problem, LQProblem):
         raise ArgumentTypeError("problem", f"expected an LQProblem, got {type(problem).__name__}")
-    A, B, c = problem.A, problem.B, problem.c
-    if not (np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0])):
+    if not problem.constant_in_time("A", "B", "c"):
         raise InvalidArgumentError(
             "problem", "iLQR/DDP models are time-invariant (step(x, u) has no t): the dynamics A_t, B_t, c_t "
             "of this problem vary in time; use solve_lqr, which handles them exactly"
         )
-    return AffineModel(A[0], B[0], c[0]), LQCost(problem, t0)
+    return AffineModel(problem.A[0], problem.B[0], problem.c[0]), LQCost(problem, t0)
 
 
 # --------------------------------------------------------------------------- initial guesses

@@ -31,8 +31,8 @@ A non-symmetric ``Q`` (or ``R``, ``Q_f``) is replaced by its symmetric part: ``x
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,6 +44,7 @@ from lqr_gym.validation import (
     as_psd_matrix,
     as_scalar,
     as_shaped_array,
+    as_stage_or_stack,
     check_allocation,
     check_positive_definite,
     check_psd,
@@ -56,19 +57,65 @@ FloatArray = NDArray[np.float64]
 CostForm = Literal["standard", "half"]
 
 
-def _stack(name: str, value: Any, T: int | None, shape: tuple[int, ...]) -> tuple[FloatArray, bool]:
-    """Read ``value`` as one array of ``shape`` or a stack ``(T, *shape)``; return ``(stack, was_stack)``."""
-    arr = as_finite_array(name, value)
-    if arr.shape == shape:
-        return arr, False
-    if arr.ndim == len(shape) + 1 and arr.shape[1:] == shape:
-        if T is not None and arr.shape[0] != T:
-            raise InvalidArgumentError(
-                name, f"a time-varying stack must have horizon T={T} entries, got {arr.shape[0]}"
-            )
-        return arr, True
-    want = f"{shape}" if T is None else f"{shape} or ({T}, {', '.join(map(str, shape))})"
-    raise InvalidArgumentError(name, f"expected shape {want}, got {arr.shape}")
+_STAGE_FIELDS = ("A", "B", "c", "Q", "P", "R", "gx", "gu", "const", "noise_cov")
+"""The per-step fields of :class:`LQProblem` (time axis first)."""
+
+
+def _one_stage(arr: NDArray[Any]) -> bool:
+    """Whether the stack ``arr`` is ONE stage broadcast over the horizon: stride zero along its time axis."""
+    return arr.strides[0] == 0
+
+
+def _read_only(arr: ArrayLike) -> FloatArray:
+    """``arr`` as a contiguous float64 array, marked read-only."""
+    out = np.ascontiguousarray(arr, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def _broadcast_stage(stage: ArrayLike, T: int) -> FloatArray:
+    """A read-only ``(T, *stage.shape)`` view of one stage (a copy of it), with stride zero along ``t``.
+
+    ``O(stage)`` memory whatever ``T``: this is how a time-invariant quantity is stored.
+    """
+    one = np.array(stage, dtype=np.float64)
+    one.setflags(write=False)
+    return np.broadcast_to(one, (T, *one.shape))
+
+
+def _stagewise(arr: FloatArray, f: Any) -> FloatArray:
+    """``f`` applied to a stage stack, on its one stage when it is a broadcast one (then broadcast again).
+
+    ``f`` maps a ``(S, ...)`` array to a ``(S, ...)`` array, stage by stage (any ``S``).
+    """
+    if _one_stage(arr):
+        return _broadcast_stage(f(arr[:1])[0], arr.shape[0])
+    return _read_only(f(arr))
+
+
+class _Stage(NamedTuple):
+    """One stage quantity while :meth:`LQProblem.create` works on it.
+
+    ``value`` is ``(1, *shape)`` when the caller gave one matrix (time-invariant) and ``(T, *shape)`` when they
+    gave a stack (``stacked``): every check and conversion runs on the distinct stages only.
+    """
+
+    value: FloatArray
+    stacked: bool
+
+    def with_value(self, value: FloatArray) -> _Stage:
+        """The same kind of quantity (one stage or a stack) with new values."""
+        return _Stage(value, self.stacked)
+
+    def field(self, T: int) -> FloatArray:
+        """The problem's ``(T, *shape)`` field: the stack itself, or the one stage broadcast (zero stride)."""
+        return _read_only(self.value) if self.stacked else _broadcast_stage(self.value[0], T)
+
+
+def _check_cost_form(cost_form: Any) -> None:
+    """``cost_form`` must be ``"standard"`` or ``"half"``."""
+    if cost_form not in ("standard", "half"):
+        raise InvalidArgumentError("cost_form", f"must be 'standard' or 'half', got {cost_form!r}")
 
 
 def _dynamics_dims(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray, int, int]:
@@ -88,19 +135,128 @@ def _dynamics_dims(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray, 
     return A_arr, B_arr, n, m
 
 
-def _broadcast(arr: FloatArray, was_stack: bool, T: int) -> FloatArray:
-    if was_stack:
-        return arr
-    out = np.broadcast_to(arr, (T, *arr.shape))
-    return out
+def _stage_specs(n: int, m: int) -> list[tuple[str, tuple[int, ...], Any]]:
+    """``(argument, shape of one stage, default)`` of every stage argument of :meth:`LQProblem.create`, in the
+    order they are checked (``None``: required)."""
+    return [
+        ("A", (n, n), None),
+        ("B", (n, m), None),
+        ("Q", (n, n), None),
+        ("R", (m, m), None),
+        ("P", (n, m), np.zeros((n, m))),
+        ("gx", (n,), np.zeros(n)),
+        ("gu", (m,), np.zeros(m)),
+        ("const", (), np.zeros(())),
+        ("offset", (n,), np.zeros(n)),
+        ("noise_cov", (n, n), np.zeros((n, n))),
+    ]
+
+
+def _read_stage(name: str, value: Any, T: int | None, shape: tuple[int, ...], default: Any) -> _Stage:
+    """One stage argument (:func:`~lqr_gym.validation.as_stage_or_stack`) as a :class:`_Stage`."""
+    arr, stacked = as_stage_or_stack(name, value, shape, T, default=default)
+    return _Stage(arr if stacked else arr[None], stacked)
+
+
+def _read_stages(values: dict[str, Any], n: int, m: int, T: int | None) -> tuple[dict[str, _Stage], int]:
+    """Every stage argument read by :func:`_read_stage`, and the horizon.
+
+    The first stack fixes ``T`` when ``horizon`` was not given, and every other argument is checked against it.
+    A time-varying problem's stacks are checked against the memory budget (:func:`check_allocation`) before
+    anything is computed from them; a time-invariant one stores one stage of each, whatever ``T``.
+    """
+    stages: dict[str, _Stage] = {}
+    for name, shape, default in _stage_specs(n, m):
+        stage = _read_stage(name, values[name], T, shape, default)
+        if stage.stacked and T is None:
+            T = stage.value.shape[0]
+        stages[name] = stage
+    if T is None:
+        raise InvalidArgumentError(
+            "horizon", "is required when every matrix is time-invariant (give horizon=T >= 1)"
+        )
+    if T < 1:
+        raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
+    if any(stage.stacked for stage in stages.values()):
+        # The computations below hold T entries per stacked quantity: refuse what the machine cannot hold.
+        check_allocation("horizon", T * (3 * n * n + 2 * n * m + 2 * m * m + 3 * n + 2 * m + 1),
+                         f"the problem's {T}-step stacks (n={n}, m={m})")
+    for name, stage in stages.items():  # stacks read before T was known must match it
+        if stage.stacked and stage.value.shape[0] != T:
+            raise InvalidArgumentError(
+                name, f"a time-varying stack must have horizon T={T} entries, got {stage.value.shape[0]}"
+            )
+    return stages, T
+
+
+def _joint_hessian(Q: FloatArray, P: FloatArray, R: FloatArray) -> FloatArray:
+    """The stage Hessians ``[[Q_t, P_t], [P_tᵀ, R_t]]`` (stacks of one stage or ``T``, broadcast together)."""
+    S = max(Q.shape[0], P.shape[0], R.shape[0])
+    Qb, Pb, Rb = (np.broadcast_to(X, (S, *X.shape[1:])) for X in (Q, P, R))
+    return np.concatenate(
+        [np.concatenate([Qb, Pb], axis=2), np.concatenate([np.swapaxes(Pb, 1, 2), Rb], axis=2)], axis=1
+    )
+
+
+def _check_stage_costs(stages: dict[str, _Stage]) -> dict[str, _Stage]:
+    """Symmetrise ``Q``, ``R``, ``noise_cov`` and check definiteness: ``Q`` PSD, ``R`` PD, the joint stage
+    Hessian PSD when ``P`` is non-zero (the cost must be convex), ``noise_cov`` PSD. Returns the stages with
+    the symmetric parts in place (``xᵀQx`` only sees them)."""
+    Qs = symmetric_part(stages["Q"].value)
+    Rs = symmetric_part(stages["R"].value)
+    check_psd("Q", Qs)
+    check_positive_definite("R", Rs)
+    P = stages["P"].value
+    if np.any(P):
+        check_psd("P", _joint_hessian(Qs, P, Rs))
+    check_psd("noise_cov", stages["noise_cov"].value)
+    return {**stages, "Q": stages["Q"].with_value(Qs), "R": stages["R"].with_value(Rs),
+            "noise_cov": stages["noise_cov"].with_value(symmetric_part(stages["noise_cov"].value))}
+
+
+def _read_terminal_and_start(
+    n: int, Qf: ArrayLike | None, gf: ArrayLike | None, constf: Any, x0_mean: ArrayLike | None,
+    x0_cov: ArrayLike | None,
+) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray]:
+    """The terminal cost ``(Q_f, g_f, const_f)`` (``Q_f`` symmetrised, PSD) and the initial distribution
+    ``(mean, cov)`` (``cov`` symmetrised, PSD); ``None`` gives zeros."""
+    Qf_arr = as_psd_matrix("Qf", Qf, n)
+    gf_arr = as_shaped_array("gf", gf, (n,), default=np.zeros(n))
+    constf_value = as_scalar("constf", constf)
+    mean = as_shaped_array("x0_mean", x0_mean, (n,), default=np.zeros(n))
+    cov = as_psd_matrix("x0_cov", x0_cov, n)
+    return Qf_arr, gf_arr, constf_value, mean, cov
+
+
+def _to_half_form(cost_form: CostForm, stages: dict[str, _Stage], Qf: FloatArray,
+                  gf: FloatArray) -> tuple[dict[str, _Stage], FloatArray, FloatArray]:
+    """The cost in the internal half form (module docstring): ``Q, P, R, g_x, g_u, Q_f, g_f`` doubled for
+    ``cost_form="standard"``, kept for ``"half"``; a doubled entry that overflows float64 is refused."""
+    scale = 2.0 if cost_form == "standard" else 1.0
+    # Convert to the half form first, then check finiteness: 2·Q overflows for Q ≳ 9e307.
+    half = {name: scale * stages[name].value for name in ("Q", "P", "R", "gx", "gu")}
+    half.update(Qf=scale * Qf, gf=scale * gf)
+    for name, arr in half.items():
+        if not np.isfinite(arr).all():
+            raise InvalidArgumentError(
+                name, f"overflows float64 in the half form used internally (2·{name} for cost_form="
+                "'standard'); scale the cost down (gains do not change when every cost term is scaled)"
+            )
+    out = dict(stages)
+    for name in ("Q", "P", "R", "gx", "gu"):
+        out[name] = stages[name].with_value(half[name])
+    return out, half["Qf"], half["gf"]
 
 
 @dataclass(frozen=True, eq=False)
 class LQProblem:
     """A validated finite-horizon LQ problem in the internal half-form (see module docstring).
 
-    Arrays are read-only stacks over time. Build one with :meth:`create`, which validates everything;
-    the raw constructor trusts its arguments.
+    Arrays are read-only stacks over time. A quantity given once is stored as that one stage broadcast over
+    the horizon (:func:`numpy.broadcast_to`: a view with stride zero along ``t``), so a time-invariant problem
+    costs ``O(n²)`` memory whatever ``T``; code that needs contiguous data takes one stage (``A[0]``) when
+    :attr:`time_invariant` instead of copying the stack. Build one with :meth:`create`, which validates
+    everything; the raw constructor trusts its arguments.
 
     Attributes
     ----------
@@ -115,8 +271,6 @@ class LQProblem:
         Process-noise covariance ``Σ_t`` ``(T, n, n)`` of (2.5.2).
     x0_mean, x0_cov
         Initial-state distribution ``N(x0_mean, x0_cov)``.
-    time_invariant
-        True when every stage quantity is the same at every ``t`` (enables infinite-horizon solves).
     """
 
     A: FloatArray
@@ -134,7 +288,6 @@ class LQProblem:
     noise_cov: FloatArray
     x0_mean: FloatArray
     x0_cov: FloatArray
-    time_invariant: bool = field(default=False)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -153,14 +306,64 @@ class LQProblem:
         return int(self.B.shape[2])
 
     @property
+    def time_invariant(self) -> bool:
+        """True when every stage quantity is one stage broadcast over the horizon — as :meth:`create` stores
+        a quantity given once — and so the same at every ``t`` (enables infinite-horizon solves).
+
+        Derived from the arrays (stride zero along ``t``), so it cannot disagree with them; a problem whose
+        stacks were given in full is time-varying even if they repeat one stage (see :meth:`constant_in_time`).
+        """
+        return all(_one_stage(getattr(self, name)) for name in _STAGE_FIELDS)
+
+    def constant_in_time(self, *names: str) -> bool:
+        """Whether the named stage quantities (``"A"``, ``"c"``, ``"Q"``, ...; default all) are the same at every
+        ``t``: immediate for a broadcast stage, a comparison of the values for a stack given in full."""
+        for name in names or _STAGE_FIELDS:
+            if name not in _STAGE_FIELDS:
+                raise InvalidArgumentError("names", f"{name!r} is not a stage quantity (one of {_STAGE_FIELDS})")
+            arr = getattr(self, name)
+            if not (_one_stage(arr) or bool(np.all(arr == arr[:1]))):
+                return False
+        return True
+
+    def _distinct(self, name: str) -> FloatArray:
+        """The distinct stages of a field: its one stage ``(1, ...)`` when broadcast, else the whole stack."""
+        arr: FloatArray = getattr(self, name)
+        return arr[:1] if _one_stage(arr) else arr
+
+    @property
     def is_affine(self) -> bool:
         """True when any offset, linear cost term or initial mean makes the problem affine."""
-        return bool(np.any(self.c) or np.any(self.gx) or np.any(self.gu) or np.any(self.gf))
+        return bool(np.any(self._distinct("c")) or np.any(self._distinct("gx")) or np.any(self._distinct("gu"))
+                    or np.any(self.gf))
 
     @property
     def is_stochastic(self) -> bool:
         """True when the process noise is non-zero at some ``t``."""
-        return bool(np.any(self.noise_cov))
+        return bool(np.any(self._distinct("noise_cov")))
+
+    # ------------------------------------------------------------ copies
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and :mod:`copy` state: ONE stage of each broadcast quantity, not ``T`` copies (NumPy would
+        write a broadcast view out in full, and the copy would no longer be time-invariant)."""
+        state = dict(self.__dict__)
+        once = [name for name in _STAGE_FIELDS if _one_stage(state[name])]
+        for name in once:
+            state[name] = np.array(state[name][0])
+        state["_horizon"] = self.horizon
+        state["_broadcast"] = once
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`__getstate__`: broadcast the stored stages again, every array read-only."""
+        state = dict(state)
+        state.pop("time_invariant", None)  # a stored field before it was derived from the arrays
+        T = state.pop("_horizon", None)
+        once = set(state.pop("_broadcast", ()))
+        for name, value in state.items():
+            if isinstance(value, np.ndarray):
+                value = _broadcast_stage(value, int(T)) if name in once else _read_only(value)
+            object.__setattr__(self, name, value)
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -187,7 +390,10 @@ class LQProblem:
     ) -> LQProblem:
         """Validate and build a problem.
 
-        Every matrix may be given once (time-invariant) or as a stack of ``T`` matrices (time-varying).
+        Every matrix may be given once (time-invariant) or as a stack of ``T`` matrices (time-varying). A
+        matrix given once is stored once, broadcast over the horizon: a time-invariant problem costs ``O(n²)``
+        memory whatever ``T`` (what needs per-step storage, such as :func:`lqr_gym.solvers.solve_lqr`'s
+        ``K_t, V_t``, checks its own budget).
 
         Parameters
         ----------
@@ -221,107 +427,20 @@ class LQProblem:
         ArgumentTypeError
             (a ``TypeError``) for non-numeric input.
         """
-        if cost_form not in ("standard", "half"):
-            raise InvalidArgumentError("cost_form", f"must be 'standard' or 'half', got {cost_form!r}")
+        _check_cost_form(cost_form)
         T = None if horizon is None else as_int("horizon", horizon, minimum=1)
-
         A_arr, B_arr, n, m = _dynamics_dims(A, B)
-
-        # Fix T from the first stack we see, then check every other argument against it.
-        stacks: dict[str, tuple[FloatArray, bool]] = {}
-        specs: list[tuple[str, Any, tuple[int, ...], Any]] = [
-            ("A", A_arr, (n, n), None),
-            ("B", B_arr, (n, m), None),
-            ("Q", Q, (n, n), None),
-            ("R", R, (m, m), None),
-            ("P", P, (n, m), np.zeros((n, m))),
-            ("gx", gx, (n,), np.zeros(n)),
-            ("gu", gu, (m,), np.zeros(m)),
-            ("const", const, (), np.zeros(())),
-            ("offset", offset, (n,), np.zeros(n)),
-            ("noise_cov", noise_cov, (n, n), np.zeros((n, n))),
-        ]
-        for name, value, shape, default in specs:
-            if value is None:
-                if default is None:
-                    raise InvalidArgumentError(name, "is required")
-                value = default
-            arr, was_stack = _stack(name, value, T, shape)
-            if was_stack and T is None:
-                T = arr.shape[0]
-            stacks[name] = (arr, was_stack)
-        if T is None:
-            raise InvalidArgumentError(
-                "horizon", "is required when every matrix is time-invariant (give horizon=T >= 1)"
-            )
-        if T < 1:
-            raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
-        # The stacks below hold T entries each: refuse a size the machine cannot hold, before allocating.
-        check_allocation("horizon", T * (3 * n * n + 2 * n * m + 2 * m * m + 3 * n + 2 * m + 1),
-                         f"the problem's {T}-step stacks (n={n}, m={m})")
-        # Second pass: stacks found before T was known must match it.
-        for name, (arr, was_stack) in stacks.items():
-            if was_stack and arr.shape[0] != T:
-                raise InvalidArgumentError(
-                    name, f"a time-varying stack must have horizon T={T} entries, got {arr.shape[0]}"
-                )
-        time_invariant = not any(was for _, was in stacks.values())
-        S = {name: _broadcast(arr, was, T) for name, (arr, was) in stacks.items()}
-
-        Qs = symmetric_part(S["Q"])
-        Rs = symmetric_part(S["R"])
-        check_psd("Q", Qs)
-        check_positive_definite("R", Rs)
-        H = np.concatenate(
-            [
-                np.concatenate([Qs, S["P"]], axis=2),
-                np.concatenate([np.swapaxes(S["P"], 1, 2), Rs], axis=2),
-            ],
-            axis=1,
-        )
-        if np.any(S["P"]):
-            check_psd("P", H)  # the joint stage Hessian must be convex
-        check_psd("noise_cov", S["noise_cov"])
-
-        Qf_arr = as_psd_matrix("Qf", Qf, n)
-        gf_arr = as_shaped_array("gf", gf, (n,), default=np.zeros(n))
-        constf_value = as_scalar("constf", constf)
-        m0 = as_shaped_array("x0_mean", x0_mean, (n,), default=np.zeros(n))
-        S0 = as_psd_matrix("x0_cov", x0_cov, n)
-
-        scale = 2.0 if cost_form == "standard" else 1.0
-        # Convert to the half form first, then check finiteness: 2·Q overflows for Q ≳ 9e307.
-        half = {"Q": scale * Qs, "P": scale * S["P"], "R": scale * Rs, "gx": scale * S["gx"],
-                "gu": scale * S["gu"], "Qf": scale * Qf_arr, "gf": scale * gf_arr}
-        for name, arr in half.items():
-            if not np.isfinite(arr).all():
-                raise InvalidArgumentError(
-                    name, f"overflows float64 in the half form used internally (2·{name} for cost_form="
-                    "'standard'); scale the cost down (gains do not change when every cost term is scaled)"
-                )
-
-        def ro(x: FloatArray) -> FloatArray:
-            x = np.ascontiguousarray(x)
-            x.setflags(write=False)
-            return x
-
+        values = {"A": A_arr, "B": B_arr, "Q": Q, "R": R, "P": P, "gx": gx, "gu": gu, "const": const,
+                  "offset": offset, "noise_cov": noise_cov}
+        stages, T = _read_stages(values, n, m, T)
+        stages = _check_stage_costs(stages)
+        Qf_arr, gf_arr, constf_value, mean, cov = _read_terminal_and_start(n, Qf, gf, constf, x0_mean, x0_cov)
+        stages, Qf_half, gf_half = _to_half_form(cost_form, stages, Qf_arr, gf_arr)
+        f = {name: stage.field(T) for name, stage in stages.items()}
         return cls(
-            A=ro(S["A"]),
-            B=ro(S["B"]),
-            c=ro(S["offset"]),
-            Q=ro(half["Q"]),
-            P=ro(half["P"]),
-            R=ro(half["R"]),
-            gx=ro(half["gx"]),
-            gu=ro(half["gu"]),
-            const=ro(np.array(S["const"], dtype=np.float64)),
-            Qf=ro(half["Qf"]),
-            gf=ro(half["gf"]),
-            constf=constf_value,
-            noise_cov=ro(symmetric_part(S["noise_cov"])),
-            x0_mean=ro(m0),
-            x0_cov=ro(S0),
-            time_invariant=time_invariant,
+            A=f["A"], B=f["B"], c=f["offset"], Q=f["Q"], P=f["P"], R=f["R"], gx=f["gx"], gu=f["gu"],
+            const=f["const"], Qf=_read_only(Qf_half), gf=_read_only(gf_half), constf=constf_value,
+            noise_cov=f["noise_cov"], x0_mean=_read_only(mean), x0_cov=_read_only(cov),
         )
 
     # ------------------------------------------------------------------ costs
@@ -384,27 +503,21 @@ class LQProblem:
                 raise InvalidArgumentError(name, f"must be > 0, got {v}")
         c = float(cs)
         si = 1.0 / s
-
-        def ro(x: Any) -> FloatArray:
-            out = np.ascontiguousarray(x, dtype=np.float64)
-            out.setflags(write=False)
-            return out
-
+        # Stage by stage, on the one stage of a broadcast quantity (a time-invariant problem stays O(n²)).
         return LQProblem(
-            A=ro(si[:, None] * self.A * s),
-            B=ro(si[:, None] * self.B * d),
-            c=ro(self.c * si),
-            Q=ro(s[:, None] * self.Q * s / c),
-            P=ro(s[:, None] * self.P * d / c),
-            R=ro(d[:, None] * self.R * d / c),
-            gx=ro(self.gx * s / c),
-            gu=ro(self.gu * d / c),
-            const=ro(self.const / c),
-            Qf=ro(s[:, None] * self.Qf * s / c),
-            gf=ro(self.gf * s / c),
+            A=_stagewise(self.A, lambda A: si[:, None] * A * s),
+            B=_stagewise(self.B, lambda B: si[:, None] * B * d),
+            c=_stagewise(self.c, lambda off: off * si),
+            Q=_stagewise(self.Q, lambda Q: s[:, None] * Q * s / c),
+            P=_stagewise(self.P, lambda P: s[:, None] * P * d / c),
+            R=_stagewise(self.R, lambda R: d[:, None] * R * d / c),
+            gx=_stagewise(self.gx, lambda gx: gx * s / c),
+            gu=_stagewise(self.gu, lambda gu: gu * d / c),
+            const=_stagewise(self.const, lambda const: const / c),
+            Qf=_read_only(s[:, None] * self.Qf * s / c),
+            gf=_read_only(self.gf * s / c),
             constf=float(self.constf / c),
-            noise_cov=ro(si[:, None] * self.noise_cov * si),
-            x0_mean=ro(self.x0_mean * si),
-            x0_cov=ro(si[:, None] * self.x0_cov * si),
-            time_invariant=self.time_invariant,
+            noise_cov=_stagewise(self.noise_cov, lambda N: si[:, None] * N * si),
+            x0_mean=_read_only(self.x0_mean * si),
+            x0_cov=_read_only(si[:, None] * self.x0_cov * si),
         )

@@ -44,7 +44,14 @@ from lqr_gym.errors import (
 from lqr_gym.problems import LQProblem
 from lqr_gym.riccati_kernel import EVALUATE, MINIMISE, sweep
 from lqr_gym.riccati_kernel import dare as _dare_compiled
-from lqr_gym.validation import as_finite_array, as_int, check_positive_definite, check_psd, symmetric_part
+from lqr_gym.validation import (
+    as_finite_array,
+    as_int,
+    check_allocation,
+    check_positive_definite,
+    check_psd,
+    symmetric_part,
+)
 
 _dposv = _lazy.Lapack("dposv")
 _dgesv = _lazy.Lapack("dgesv")
@@ -719,10 +726,33 @@ _NineArrays = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, 
 
 
 def _problem_arrays(problem: LQProblem) -> _NineArrays:
+    """The stage stacks :func:`backward_pass` takes, as the problem stores them (never copied).
+
+    A time-invariant problem's stacks are one stage broadcast over ``T`` (zero stride in ``t``): called with
+    ``time_invariant=True``, the backward pass packs that one stage and reuses it at every ``t``.
+    """
     return (
         problem.A, problem.B, problem.c, problem.Q, problem.P, problem.R,
         problem.gx, problem.gu, problem.const,
     )
+
+
+def _check_solution_size(problem: LQProblem, *, gains: bool = False) -> None:
+    """Refuse (naming ``horizon``) a solve whose per-step results exceed the memory budget, before allocating.
+
+    The backward pass stores ``K̃_t``, ``Ṽ_t`` and the Q-function Hessians of every step (and, for a
+    time-varying problem, the packed per-step dynamics and costs; with ``gains``, the gains to evaluate):
+    ``O(T)`` memory even for a time-invariant problem, whose own definition is ``O(n²)``.
+    """
+    T, n, m = problem.horizon, problem.n, problem.m
+    p = n + 1
+    per_step = m * p + p * p + 2 * (p + m) ** 2 + m * m
+    if not problem.time_invariant:
+        per_step += p * (p + m) + (p + m) ** 2 + n * n
+    if gains:
+        per_step += 2 * m * p
+    check_allocation("horizon", (T + 1) * per_step,
+                     f"the per-step solution (K_t, k_t, V_t, G_t, W_t) of horizon T={T} (n={n}, m={m})")
 
 
 # --------------------------------------------------------------------------- finite horizon
@@ -744,8 +774,13 @@ def solve_lqr(problem: LQProblem) -> LQSolution:
     NumericalOverflowError
         When the optimal value passes the float64 range (≈1.8e308; e.g. an unstabilisable mode over a very
         long horizon) or one Riccati step overflows: no finite answer exists to return.
+    InvalidArgumentError
+        Naming ``horizon``, when the ``T`` per-step gains and values would exceed
+        :data:`lqr_gym.validation.MAX_ALLOCATION_BYTES` (a time-invariant problem itself is ``O(n²)`` at any
+        ``T``; use :func:`stationary_lqr` for the infinite-horizon policy).
     """
     problem = _check_problem(problem)
+    _check_solution_size(problem)
     bp = backward_pass(
         *_problem_arrays(problem),
         problem.noise_cov,
@@ -797,8 +832,11 @@ def evaluate_linear_policy(problem: LQProblem, K: ArrayLike, k: ArrayLike | None
     ------
     NumericalOverflowError
         When one Riccati step overflows even with a normalised value (entries of ``A, B, K`` ≳ 1e150).
+    InvalidArgumentError
+        Naming ``horizon``, when the per-step values would exceed :data:`lqr_gym.validation.MAX_ALLOCATION_BYTES`.
     """
     problem = _check_problem(problem)
+    _check_solution_size(problem, gains=True)
     gains = _check_gains(problem, K, k)
     bp = backward_pass(
         *_problem_arrays(problem),
@@ -807,6 +845,7 @@ def evaluate_linear_policy(problem: LQProblem, K: ArrayLike, k: ArrayLike | None
         problem.gf,
         problem.constf,
         gains=gains,
+        time_invariant=problem.time_invariant,  # one packed stage reused at every t; the gains still vary
     )
     return LQSolution.from_backward(bp)
 

@@ -29,6 +29,7 @@ __all__ = [
     "as_psd_matrix",
     "as_scalar",
     "as_shaped_array",
+    "as_stage_or_stack",
     "check_allocation",
     "check_positive_definite",
     "check_psd",
@@ -334,6 +335,31 @@ def as_shaped_array(name: str, value: Any, shape: tuple[int, ...], *, default: A
     if arr.shape != shape:
         raise InvalidArgumentError(name, f"expected shape {shape}, got {arr.shape}")
     return arr
+
+
+def as_stage_or_stack(
+    name: str, value: Any, shape: tuple[int, ...], T: int | None, *, default: Any = None
+) -> tuple[FloatArray, bool]:
+    """One array of ``shape`` (time-invariant) or a stack ``(T, *shape)`` (time-varying): ``(array, stacked)``.
+
+    :func:`as_finite_array` rules; ``None`` gives ``default`` (or is refused when there is none). While ``T``
+    is ``None`` (not known yet) a stack of any length is accepted; the caller checks it later.
+    """
+    if value is None:
+        if default is None:
+            raise InvalidArgumentError(name, "is required")
+        value = default
+    arr = as_finite_array(name, value)
+    if arr.shape == shape:
+        return arr, False
+    if arr.ndim == len(shape) + 1 and arr.shape[1:] == shape:
+        if T is not None and arr.shape[0] != T:
+            raise InvalidArgumentError(
+                name, f"a time-varying stack must have horizon T={T} entries, got {arr.shape[0]}"
+            )
+        return arr, True
+    want = f"{shape}" if T is None else f"{shape} or ({T}, {', '.join(map(str, shape))})"
+    raise InvalidArgumentError(name, f"expected shape {want}, got {arr.shape}")
 
 
 def as_psd_matrix(name: str, value: Any, n: int) -> FloatArray:

@@ -685,7 +685,7 @@ def _outside(x: FloatArray, box: tuple[FloatArray, FloatArray]) -> bool:
 
 
 def _cost_time_invariant(p: LQProblem) -> bool:
-    return all(bool(np.all(getattr(p, f) == getattr(p, f)[:1])) for f in ("Q", "P", "R", "gx", "gu", "const"))
+    return p.constant_in_time("Q", "P", "R", "gx", "gu", "const")
 
 
 def _init_callback(callback: Any, model: CertaintyEquivalentAgent) -> Any:

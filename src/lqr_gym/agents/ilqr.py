@@ -110,8 +110,7 @@ def _cost_arrays(cost: Cost | None) -> dict[str, FloatArray]:
 
 def _time_invariant_dynamics(problem: LQProblem) -> bool:
     """Whether ``A_t, B_t, c_t`` are constant in ``t`` (what :func:`lqr_gym.optimizers.lq_model_and_cost` needs)."""
-    A, B, c = problem.A, problem.B, problem.c
-    return bool(np.all(A == A[0]) and np.all(B == B[0]) and np.all(c == c[0]))
+    return problem.constant_in_time("A", "B", "c")
 
 
 def _env_name(env: Any, base: Any) -> str:

@@ -129,12 +129,10 @@ def tracking_problem(
     """
     form = normalise_cost_form(cost)
     T = reference.horizon
-    A_arr = as_finite_array("A", A, ndim=(2, 3))
-    B_arr = as_finite_array("B", B, ndim=(2, 3))
-    if A_arr.ndim == 2:
-        A_arr = np.broadcast_to(A_arr, (T, *A_arr.shape))
-    if B_arr.ndim == 2:
-        B_arr = np.broadcast_to(B_arr, (T, *B_arr.shape))
+    A_in = as_finite_array("A", A, ndim=(2, 3))  # one matrix stays one matrix in the problem (O(n²) memory)
+    B_in = as_finite_array("B", B, ndim=(2, 3))
+    A_arr = A_in if A_in.ndim == 3 else np.broadcast_to(A_in, (T, *A_in.shape))
+    B_arr = B_in if B_in.ndim == 3 else np.broadcast_to(B_in, (T, *B_in.shape))
     if A_arr.shape[0] != T or B_arr.shape[0] != T:
         raise InvalidArgumentError("A", f"expected stacks of T={T} (the reference's horizon) matrices")
     n, m = reference.n, reference.m
@@ -145,7 +143,7 @@ def tracking_problem(
     terms = tracking_cost_terms(Q, R, reference.x, np.zeros((T, m)), Qf=Qf, cost="2.3.8")
     offset = c_arr + np.einsum("tij,tj->ti", B_arr, shift)
     problem = LQProblem.create(
-        A_arr, B_arr, Q, np.asarray(R, dtype=np.float64).reshape(m, m), horizon=T, gx=terms["gx"],
+        A_in, B_in, Q, np.asarray(R, dtype=np.float64).reshape(m, m), horizon=T, gx=terms["gx"],
         const=terms["const"], offset=offset, Qf=Qf, gf=terms["gf"], constf=float(terms["constf"]),
         noise_cov=noise_cov, x0_mean=x0_mean, x0_cov=x0_cov,
     )
@@ -362,7 +360,10 @@ class TrackingLQRAgent(LinearFeedbackAgent):
         problem = info.problem
         obs_map = _env_observation_map(env, base, ref.n)
         if isinstance(problem, LQProblem):
-            return cls.from_linear(problem.A, problem.B, problem.c, ref, Qw, Rw, Qfw, cost=form, problem=problem,
+            # one stage of what is constant in t: the tracking problem then stores it once, too
+            A, B, c = (getattr(problem, f)[0] if problem.constant_in_time(f) else getattr(problem, f)
+                       for f in ("A", "B", "c"))
+            return cls.from_linear(A, B, c, ref, Qw, Rw, Qfw, cost=form, problem=problem,
                                    observation_map=obs_map, observe_time=info.observe_time,
                                    action_dtype=info.action_dtype)
         model = env_attribute(env, "nominal_model", base)
