@@ -158,6 +158,24 @@ def _read_stage(name: str, value: Any, T: int | None, shape: tuple[int, ...], de
     return _Stage(arr if stacked else arr[None], stacked)
 
 
+def _resolved_horizon(T: int | None) -> int:
+    """The horizon, given or fixed by a stack: refused when nothing fixed it, or below 1."""
+    if T is None:
+        raise InvalidArgumentError(
+            "horizon", "is required when every matrix is time-invariant (give horizon=T >= 1)"
+        )
+    if T < 1:
+        raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
+    return T
+
+
+def _check_stack_budget(T: int, n: int, m: int) -> None:
+    """Refuse (naming ``horizon``) a time-varying problem whose ``T``-step stacks exceed the memory budget:
+    the checks and conversions of :meth:`LQProblem.create` hold ``T`` entries per stacked quantity."""
+    check_allocation("horizon", T * (3 * n * n + 2 * n * m + 2 * m * m + 3 * n + 2 * m + 1),
+                     f"the problem's {T}-step stacks (n={n}, m={m})")
+
+
 def _read_stages(values: dict[str, Any], n: int, m: int, T: int | None) -> tuple[dict[str, _Stage], int]:
     """Every stage argument read by :func:`_read_stage`, and the horizon.
 
@@ -171,16 +189,9 @@ def _read_stages(values: dict[str, Any], n: int, m: int, T: int | None) -> tuple
         if stage.stacked and T is None:
             T = stage.value.shape[0]
         stages[name] = stage
-    if T is None:
-        raise InvalidArgumentError(
-            "horizon", "is required when every matrix is time-invariant (give horizon=T >= 1)"
-        )
-    if T < 1:
-        raise InvalidArgumentError("horizon", f"must be >= 1, got {T}")
+    T = _resolved_horizon(T)
     if any(stage.stacked for stage in stages.values()):
-        # The computations below hold T entries per stacked quantity: refuse what the machine cannot hold.
-        check_allocation("horizon", T * (3 * n * n + 2 * n * m + 2 * m * m + 3 * n + 2 * m + 1),
-                         f"the problem's {T}-step stacks (n={n}, m={m})")
+        _check_stack_budget(T, n, m)
     for name, stage in stages.items():  # stacks read before T was known must match it
         if stage.stacked and stage.value.shape[0] != T:
             raise InvalidArgumentError(
