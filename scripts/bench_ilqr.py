@@ -258,7 +258,8 @@ def median_ms(fn: Callable[[], ILQRResult], runs: int) -> tuple[float, ILQRResul
     return 1e3 * statistics.median(times), res
 
 
-def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[..., Any]]) -> dict[str, Any]:
+def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[..., Any]],
+               perturbation: float) -> dict[str, Any]:
     env = gym.make(f"lqr_gym/{task}")
     base = cast(NonlinearControlEnv, env.unwrapped)
     model, cost, T, bound, x0 = base.model, base.cost, base.horizon, base.action_bound, base.x0_mean
@@ -269,8 +270,11 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
     start = initial_control_sequences(T, model.m, -bound, bound, dt=model.dt)[multi.start]
     ms_single, single = median_ms(lambda: ilqr(model, cost, x0, start, lower=-bound, upper=bound), runs)
     # DDP from a small perturbation of the iLQR optimum (from the portfolio it ends in a worse basin):
-    # how fast DDP's second-order steps converge, and that it returns to the same optimum
-    U_near = np.clip(multi.U + 1e-3 * np.random.default_rng(0).normal(size=multi.U.shape), -bound, bound)
+    # how fast DDP's second-order steps converge, and that it returns to the same optimum. The perturbation
+    # must stay in the optimum's basin: on the cart-pole (T = 150) 1e-3 already takes the open-loop cost from
+    # 548 to 2290, and iLQR and DDP alike then converge to another stationary point (~1052-1055, five extra
+    # pole turns; projected gradient 1e-6 there); 1e-5 returns to the optimum.
+    U_near = np.clip(multi.U + perturbation * np.random.default_rng(0).normal(size=multi.U.shape), -bound, bound)
     ms_ddp, ddp_res = median_ms(lambda: ddp(model, cost, x0, U_near, lower=-bound, upper=bound), runs)
     _, ilqr_near = median_ms(lambda: ilqr(model, cost, x0, U_near, lower=-bound, upper=bound), 1)
     per_iter = [ms_single / single.iterations]
@@ -290,7 +294,7 @@ def task_bench(task: str, runs: int, plain: tuple[Callable[..., Any], Callable[.
         "reason": multi.reason, "final_theta": theta_T, "final_theta_dot": float(multi.X[-1, angle + 1]),
         "multistart_iterations": multi.iterations, "multistart_ms_median": ms_multi,
         "single_iterations": single.iterations, "single_ms_median": ms_single, "ms_per_iter": ms_it,
-        "ddp_cost_near_optimum": ddp_res.cost, "ddp_iterations": ddp_res.iterations,
+        "ddp_perturbation": perturbation, "ddp_cost_near_optimum": ddp_res.cost, "ddp_iterations": ddp_res.iterations,
         "ddp_ms_per_iter": ms_ddp / max(ddp_res.iterations, 1), "ilqr_iterations_near_optimum": ilqr_near.iterations,
         "plain_cost": baseline["cost"], "plain_iterations": baseline["iterations"],
         "plain_ms_per_iter": baseline["ms_per_iter"],
@@ -388,8 +392,8 @@ def main() -> None:
     # compile / load the cached kernels first
     warm = cast(NonlinearControlEnv, gym.make("lqr_gym/PendulumSwingUp-v0").unwrapped)
     solve_multistart(warm.model, warm.cost, warm.x0_mean, horizon=warm.horizon, lower=-3.0, upper=3.0)
-    swing = task_bench("PendulumSwingUp-v0", args.runs, pendulum_plain())
-    cart = task_bench("CartPoleSwingUp-v0", max(1, args.runs // 2), cartpole_plain())
+    swing = task_bench("PendulumSwingUp-v0", args.runs, pendulum_plain(), perturbation=1e-3)
+    cart = task_bench("CartPoleSwingUp-v0", max(1, args.runs // 2), cartpole_plain(), perturbation=1e-5)
     lb_wrapped = lbfgsb_swingup(args.starts, wrap_angle=True)
     lb_unwrapped = lbfgsb_swingup(args.starts, wrap_angle=False)
     lb_unwrapped_seed1 = lbfgsb_swingup(args.starts, wrap_angle=False, seed=1)
@@ -420,7 +424,7 @@ def main() -> None:
         ("  plain NumPy iLQR (tanh)", f"{swing['plain_cost']:.1f} in {swing['plain_iterations']} it, "
          f"{swing['plain_ms_per_iter']:.2f} ms/it", "measured in this run"),
         ("  speed-up per iteration", f"{swing['speedup_per_iter']:.1f}x", "target ≥ 50x"),
-        ("  DDP from the optimum + 1e-3 noise", f"{swing['ddp_cost_near_optimum']:.3f} in "
+        (f"  DDP from the optimum + {swing['ddp_perturbation']:.0e} noise", f"{swing['ddp_cost_near_optimum']:.3f} in "
          f"{swing['ddp_iterations']} it", f"{swing['ddp_ms_per_iter']:.2f} ms/it "
          f"(iLQR: {swing['ilqr_iterations_near_optimum']} it)"),
         ("cart-pole swing-up cost", f"{cart['ilqr_cost']:.3f}", f"start {cart['winning_start']}, "
@@ -433,6 +437,9 @@ def main() -> None:
         ("  plain NumPy iLQR (tanh)", f"{cart['plain_cost']:.1f} in {cart['plain_iterations']} it, "
          f"{cart['plain_ms_per_iter']:.2f} ms/it", ""),
         ("  speed-up per iteration", f"{cart['speedup_per_iter']:.1f}x", ""),
+        (f"  DDP from the optimum + {cart['ddp_perturbation']:.0e} noise", f"{cart['ddp_cost_near_optimum']:.3f} in "
+         f"{cart['ddp_iterations']} it", f"{cart['ddp_ms_per_iter']:.2f} ms/it "
+         f"(iLQR: {cart['ilqr_iterations_near_optimum']} it)"),
         ("MPC under noise σ=0.01 (mean cost)", f"replay {mpc['replay']['mean']:.1f}, closed loop "
          f"{mpc['closed_loop']['mean']:.1f}", f"MPC/1 {mpc['mpc_every_1']['mean']:.1f}, "
          f"MPC/5 {mpc['mpc_every_5']['mean']:.1f}"),
