@@ -192,22 +192,14 @@ def test_cli_env_kwargs_read_json_bools() -> None:
 # --------------------------------------------------------------------------- the analytic agents
 @pytest.mark.parametrize("kw", VARIANTS, ids=IDS)
 @pytest.mark.parametrize("cls", [LQRAgent, TrackingLQRAgent, ILQRAgent])
-def test_analytic_agents_reproduce_the_optimum_exactly(kw: dict[str, Any], cls: Any) -> None:
+def test_analytic_agents_reproduce_the_optimum_exactly(kw: dict[str, Any], cls: Any, assert_zero_excess: Any) -> None:
     env = gym.make(LT, **kw)
     agent = cls.from_env(env)
     J = env.unwrapped.optimal_cost
     assert agent.extra_features == env.unwrapped.extra_features
     assert agent.observation_width == env.observation_space.shape[0]
     assert agent.expected_cost() == pytest.approx(J, rel=1e-9)
-    for ep in range(2):
-        obs, _ = env.reset(seed=ep)
-        state, start, done = None, np.array([True]), False
-        while not done:
-            a, state = agent.predict(obs, state=state, episode_start=start)
-            start = np.array([False])
-            obs, _, term, trunc, info = env.step(a)
-            assert 0.0 <= info["excess_cost"] <= 1e-12 * J
-            done = term or trunc
+    assert_zero_excess(env, agent, 2, J)
 
 
 def test_agents_from_vector_envs_and_the_batched_evaluator() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import inspect
 import math
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -293,20 +294,11 @@ def test_exit_terminates_with_the_optimal_cost_to_go_and_clipped_observation() -
 
 # =========================================================================== excess_cost
 @pytest.mark.parametrize("env_id", EXACT_IDS)
-def test_excess_cost_is_zero_for_the_lqr_agent(env_id: str) -> None:
+def test_excess_cost_is_zero_for_the_lqr_agent(env_id: str, assert_zero_excess: Any) -> None:
     env = make(env_id)
     agent = LQRAgent.from_env(env)
     J = env.unwrapped.optimal_cost
-    for ep in range(3):
-        obs, _ = env.reset(seed=ep)
-        state, start = None, np.array([True])
-        done = False
-        while not done:
-            a, state = agent.predict(obs, state=state, episode_start=start)
-            start = np.array([False])
-            obs, _, term, trunc, info = env.step(a)
-            assert 0.0 <= info["excess_cost"] <= 1e-12 * J
-            done = term or trunc
+    assert_zero_excess(env, agent, 3, J)
 
 
 DETERMINISTIC = [i for i in EXACT_IDS if i not in ("lqr_gym/StochasticPendulum-v0", "lqr_gym/Laplacian-v0")]

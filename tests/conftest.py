@@ -1,0 +1,29 @@
+"""Shared test helpers (fixtures)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+
+def _assert_zero_excess(env: Any, agent: Any, episodes: int, J: float) -> None:
+    """Roll ``agent`` through ``episodes`` seeded episodes of ``env``; every step's ``info["excess_cost"]`` (the
+    optimal advantage of the applied action) must be ``0 <= excess <= 1e-12·J*``."""
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=ep)
+        state, start, done = None, np.array([True]), False
+        while not done:
+            a, state = agent.predict(obs, state=state, episode_start=start)
+            start = np.array([False])
+            obs, _, term, trunc, info = env.step(a)
+            assert 0.0 <= info["excess_cost"] <= 1e-12 * J
+            done = term or trunc
+
+
+@pytest.fixture
+def assert_zero_excess() -> Callable[[Any, Any, int, float], None]:
+    """``assert_zero_excess(env, agent, episodes, J)``: an optimal agent's every action has zero excess cost."""
+    return _assert_zero_excess
