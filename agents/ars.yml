@@ -45,3 +45,10 @@ default: &ars-default
 # LinearPendulum-v0: the task the recipe was tuned on (the same entry).
 lqr_gym/LinearPendulum-v0:
   <<: *ars-default
+
+# AffinePendulum-v0: the optimum is affine (u = Kx + k, k != 0: the offset c of (2.3.1)), and sb3-contrib's
+# LinearPolicy has no bias by default (with_bias=False): the best bias-free linear policy is +164.7% there
+# against +1.96% with a bias (scripts/linear_policy_floor.py; the default recipe's 3 seeds: +167% to +1056%).
+lqr_gym/AffinePendulum-v0:
+  <<: *ars-default
+  policy_kwargs: "dict(with_bias=True)"

@@ -6,6 +6,7 @@ relax near the end), so that best is NOT ``J*``. This script computes it exactly
 (``scripts/reproduce_gap_table.py``'s configurations, RL units):
 
 * **DARE gain**: ``u = K_∞ x`` (+ the stationary affine offset), the classic baseline;
+* **the same without the bias** ``b`` — sb3-contrib's ``LinearPolicy`` has ``with_bias=False`` by default;
 * **best stationary linear policy on the observation**: ``u = W·obs + b`` with ``obs = [x, f_t]``: the state
   (env units) and the features the gap table's configuration appends (``env.unwrapped.observed_features``:
   ``t/T`` with ``observe_time=True``, the reference ``x*_t, u*_t`` with ``observe_reference=True``) — so
@@ -46,33 +47,35 @@ from reproduce_gap_table import GROUPS, TASK_ENV_KWARGS
 EXACT = [t for group in GROUPS[:-1] for t, _ in group]
 
 
-def _policy(theta: np.ndarray, n: int, m: int, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _policy(theta: np.ndarray, n: int, m: int, F: np.ndarray, bias: bool) -> tuple[np.ndarray, np.ndarray]:
     """``(K (m, n), k (T, m))`` of ``u_t = K x_t + b + W f_t`` from the flat parameters (``F`` = the observed
-    features ``f_t``, ``(T, e)``)."""
+    features ``f_t``, ``(T, e)``; ``b = 0`` without ``bias``)."""
     e = F.shape[1]
     K = theta[: m * n].reshape(m, n)
-    b = theta[m * n : m * n + m]
-    W = theta[m * n + m :].reshape(m, e)
+    nb = m if bias else 0
+    b = theta[m * n : m * n + nb] if bias else np.zeros(m)
+    W = theta[m * n + nb :].reshape(m, e)
     return K, b + F @ W.T
 
 
-def best_stationary(problem: Any, F: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """Exact cost and gains of the best ``u_t = K x_t + b + W f_t`` (``F`` rows ``f_t``, ``t < T``)."""
+def best_stationary(problem: Any, F: np.ndarray, bias: bool = True) -> tuple[float, np.ndarray, np.ndarray]:
+    """Exact cost and gains of the best ``u_t = K x_t + b + W f_t`` (``F`` rows ``f_t``, ``t < T``; ``b = 0``
+    without ``bias``: sb3-contrib's ``LinearPolicy`` default, ``with_bias=False``)."""
     n, m = problem.n, problem.m
     from lqr_gym.solvers import solve_lqr
 
     opt = solve_lqr(problem)
-    theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0),
+    theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0)[: m if bias else 0],
                              np.zeros(m * F.shape[1])])
 
     def cost(theta: np.ndarray) -> float:
-        K, k = _policy(theta, n, m, F)
+        K, k = _policy(theta, n, m, F, bias)
         j = expected_cost(problem, evaluate_linear_policy(problem, K, k))
         return float(np.log(j)) if np.isfinite(j) and j > 0 else 1e3
 
     res = minimize(cost, theta0, method="L-BFGS-B", options={"maxiter": 2000, "maxfun": 200000, "ftol": 1e-15,
                                                               "gtol": 1e-12})
-    K, k = _policy(res.x, n, m, F)
+    K, k = _policy(res.x, n, m, F, bias)
     return float(np.exp(res.fun)), K, k
 
 
@@ -98,6 +101,8 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
     out["best_linear_gap"] = j_best / j_star - 1
     out["best_linear_K"], out["best_linear_k0"] = K.tolist(), k[0].tolist()
     out["optimise_seconds"] = round(time.perf_counter() - t0, 2)
+    j_nobias, _, _ = best_stationary(problem, features, bias=False)
+    out["best_linear_no_bias_gap"] = j_nobias / j_star - 1
     agent = LinearFeedbackAgent(K, k, problem=problem, observe_time=timed,
                                 extra_features=int(features.shape[1]))
     res = evaluate(agent, f"lqr_gym/{task}", n_episodes=episodes, seed=1000003, env_kwargs=kwargs)
@@ -131,14 +136,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{task}: DARE {_pct(row['dare_gap'])}, best stationary linear {_pct(row['best_linear_gap'])}, "
               f"rollout {_pct(row['rollout_exact_gap'])}", flush=True)
     lines = ["| task | observation | DARE gain gap | best stationary linear policy gap | same, re-scored by "
-             f"{args.episodes} rollouts (exact gap, 95% CI) |", "|---|---|---:|---:|---:|"]
+             f"{args.episodes} rollouts (exact gap, 95% CI) | best without bias (`with_bias=False`) |",
+             "|---|---|---:|---:|---:|---:|"]
     for r in rows:
         ci = r["rollout_exact_gap_ci"]
         obs = "x" + (", x*_t, u*_t" if r["env_kwargs"].get("observe_reference") else "")
         obs += ", t/T" if r["observe_time"] else ""
         lines.append(f"| {r['task']} | {obs} | {_pct(r['dare_gap'])} | "
                      f"{_pct(r['best_linear_gap'])} | {_pct(r['rollout_exact_gap'])}"
-                     f"{'' if ci is None else f' [{_pct(ci[0])}, {_pct(ci[1])}]'} |")
+                     f"{'' if ci is None else f' [{_pct(ci[0])}, {_pct(ci[1])}]'} | "
+                     f"{_pct(r['best_linear_no_bias_gap'])} |")
     Path(args.out + ".json").write_text(json.dumps({"rows": rows, "created": time.strftime("%Y-%m-%d %H:%M")},
                                                    indent=1) + "\n", encoding="utf-8")
     Path(args.out + ".md").write_text("\n".join(lines) + "\n", encoding="utf-8")
