@@ -40,8 +40,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.agents import LinearFeedbackAgent
+from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.evaluation import evaluate
-from lqr_gym.solvers import evaluate_linear_policy, expected_cost, stationary_lqr
+from lqr_gym.solvers import evaluate_linear_policy, expected_cost, solve_lqr, stationary_lqr
 from reproduce_gap_table import GROUPS, TASK_ENV_KWARGS
 
 EXACT = [t for group in GROUPS[:-1] for t, _ in group]
@@ -62,8 +63,6 @@ def best_stationary(problem: Any, F: np.ndarray, bias: bool = True) -> tuple[flo
     """Exact cost and gains of the best ``u_t = K x_t + b + W f_t`` (``F`` rows ``f_t``, ``t < T``; ``b = 0``
     without ``bias``: sb3-contrib's ``LinearPolicy`` default, ``with_bias=False``)."""
     n, m = problem.n, problem.m
-    from lqr_gym.solvers import solve_lqr
-
     opt = solve_lqr(problem)
     theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0)[: m if bias else 0],
                              np.zeros(m * F.shape[1])])
@@ -94,7 +93,7 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
         st = stationary_lqr(problem)
         j_dare = expected_cost(problem, evaluate_linear_policy(problem, st.K, st.k))
         out["dare_gap"] = j_dare / j_star - 1
-    except Exception as exc:  # a time-varying task has no DARE gain: say so
+    except InvalidArgumentError as exc:  # time-varying, or not stabilisable: no DARE gain
         out["dare_gap"], out["dare_note"] = None, f"{type(exc).__name__}: {exc}"
     t0 = time.perf_counter()
     j_best, K, k = best_stationary(problem, features)
