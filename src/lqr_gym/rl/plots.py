@@ -73,7 +73,7 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
                 lo, hi = ax.get_ylim()
                 ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, 50.0 * ts.J_star))
         ax.grid(True, alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="best", framealpha=0.6)
     _save(fig, path, dpi)
 
 
@@ -140,7 +140,7 @@ def _draw_sample_efficiency(ax: Any, title: str, data: dict[str, Any]) -> None:
     ax.set_xlabel("environment steps")
     ax.set_ylabel("gap (J − J*)/J*, mean and 95% CI over seeds")
     ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="best", framealpha=0.6)
 
 
 def plot_sample_efficiency(summary: Any, path: str | Path, *, dpi: int = 110) -> bool:
