@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import ast
 import difflib
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -160,7 +161,10 @@ class _Out:
     def __init__(self) -> None:
         from rich.console import Console
 
-        self._console = Console(file=sys.stdout, highlight=False, soft_wrap=False)
+        # Piped output (a file, `less`, the README) has no terminal width: rich would fall back to 80 columns
+        # and elide the wide tables' cells with "…"; give it room unless the user set COLUMNS.
+        piped = not sys.stdout.isatty() and "COLUMNS" not in os.environ
+        self._console = Console(file=sys.stdout, highlight=False, soft_wrap=False, width=160 if piped else None)
 
     def print(self, *objects: Any, **kwargs: Any) -> None:
         c = self._console
