@@ -705,13 +705,10 @@ class LinearQuadraticEnv(EpisodeEnv):
         t = self._t
         if t >= self._T:
             raise ResetNeeded("the episode is over (or has not started): call reset() before step()")
-        if type(action) is np.ndarray and action.shape == self._action_shape and action.dtype.kind == "f":
-            u = action.tolist()
-        else:
-            u = self._read_action(action)
+        u = self._action_list(action)
         z = self._z
-        clipped = False
-        if self._m1:
+        if self._m1:  # scalar fast path of _clip (the per-step cost of every 1-control task)
+            clipped = False
             u0 = u[0]
             if not -math.inf < u0 < math.inf:  # False for NaN too
                 raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
@@ -720,16 +717,11 @@ class LinearQuadraticEnv(EpisodeEnv):
                 u0, clipped = b, True
             elif u0 < -b:
                 u0, clipped = -b, True
+            if clipped:
+                self._n_clipped += 1
             z[self._n1] = u0
         else:
-            for i, ui in enumerate(u):
-                if not -math.inf < ui < math.inf:
-                    raise InvalidArgumentError("action", f"contains NaN or inf: {u}")
-                b = self._bounds[i]
-                if ui > b:
-                    u[i], clipped = b, True
-                elif ui < -b:
-                    u[i], clipped = -b, True
+            clipped = self._clip(u)
             z[self._n1 : self._nz] = u
         if self._noisy:
             j = t % self._block
@@ -772,8 +764,6 @@ class LinearQuadraticEnv(EpisodeEnv):
         if exited:
             self._t = self._T  # the episode is over
             x = np.clip(x, -self._kernel.region, self._kernel.region)
-        if clipped:
-            self._n_clipped += 1
         cost = stage + terminal + exit_cost
         info = {
             "stage_cost": stage, "terminal_cost": terminal, "exit_cost": exit_cost, "cost": cost,
