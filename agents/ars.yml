@@ -29,18 +29,27 @@
 # SmoothPendulum 22.5%, 30.9% (seeds 0, 1; the sweep was stopped there). The best STATIONARY linear policy (the
 # class ARS's LinearPolicy searches) is exactly +5.46% on Laplacian-v0 (scripts/linear_policy_floor.py), so
 # 7-9% there is 2-3 points from its floor.
-# `default` is now 8 directions, top 4, 2 episodes per candidate, linearly decaying noise and step, 5e5 steps
-# (~78 iterations; ~70-130 s per run here). Not re-tuned by Optuna: hand-chosen from the sweep above.
+# Session 3's `default` was 8 directions, top 4, 2 episodes per candidate, linearly decaying noise and step, 5e5
+# steps (~78 iterations); the gap table's ARS column of session 3 ran it (LinearPendulum-v0 4.4-16.9% over 5 seeds).
+# Session 4 (2026-12-16): 4 episodes per candidate and 1e6 steps (the same ~78 iterations, each candidate scored on
+# twice the episodes, so the update direction is less noisy): LinearPendulum-v0 1.3%, 0.03%, 6.1% (seeds 0-2,
+# results/tune/check_ars_4eps_1e6.jsonl; their exact gaps at 5e5 steps were 9.9%, 8.2%, 13.9%: with the step
+# decaying linearly to 0 the iterate settles only near the end). Hand-chosen, not re-tuned by Optuna;
+# ~150-250 s per run here.
 default: &ars-default
   n_envs: 1
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 1e6
   policy: 'LinearPolicy'
   n_delta: 8
   n_top: 4
   delta_std: lin_0.05
   learning_rate: lin_0.02
   zero_policy: True
-  n_eval_episodes: 2
+  n_eval_episodes: 4
+
+# Session 3's recipe (5e5 steps, 2 episodes per candidate) is kept for the nonlinear tasks at the end of this
+# file (their ARS units were not rerun in session 4): a linear policy in the observation cannot swing up, and on
+# the balance tasks the exit penalty dominates every failed policy's cost (README, "How far is RL from optimal?").
 
 # LinearPendulum-v0: the task the recipe was tuned on (the same entry).
 lqr_gym/LinearPendulum-v0:
@@ -52,3 +61,19 @@ lqr_gym/LinearPendulum-v0:
 lqr_gym/AffinePendulum-v0:
   <<: *ars-default
   policy_kwargs: "dict(with_bias=True)"
+
+# Nonlinear tasks: session 3's recipe (see above), not tuned for them.
+lqr_gym/PendulumBalance-v0:
+  <<: *ars-default
+  n_timesteps: !!float 5e5
+  n_eval_episodes: 2
+
+lqr_gym/CartPoleBalance-v0:
+  <<: *ars-default
+  n_timesteps: !!float 5e5
+  n_eval_episodes: 2
+
+lqr_gym/PendulumSwingUp-v0:
+  <<: *ars-default
+  n_timesteps: !!float 5e5
+  n_eval_episodes: 2

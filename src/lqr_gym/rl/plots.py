@@ -31,50 +31,73 @@ def _seed_grid(curves: list[dict[str, Any]], n: int = 60) -> tuple[np.ndarray, n
     return grid, ys
 
 
+def _seeds_note(counts: list[int]) -> str:
+    if not counts:
+        return ""
+    lo, hi = min(counts), max(counts)
+    n = f"{lo}" if lo == hi else f"{lo}-{hi}"
+    return f"{n} seed{'s' * (hi > 1)}"
+
+
 def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> None:
     """One panel per task: each algorithm's mean cost over seeds (geometric mean), min–max band, ``J*``.
 
-    Written atomically (rendered to memory, then :func:`~lqr_gym.rl.store.atomic_write_bytes`).
+    One colour per algorithm across panels and one legend for the figure. Written atomically (rendered to
+    memory, then :func:`~lqr_gym.rl.store.atomic_write_bytes`).
     """
     tasks = summary.tasks
     fig, axes = _panels(len(tasks))
     for ax, ts in zip(axes.flat, tasks, strict=False):
         drew = False
-        for algo, curves in ts.curves.items():
+        seeds: list[int] = []
+        finals: list[float] = []
+        for i, (algo, curves) in enumerate(ts.curves.items()):
             grid_ys = _seed_grid(curves)
             if grid_ys is None:
                 continue
             grid, ys = grid_ys
             centre = np.exp(np.log(ys).mean(axis=0))
-            n_seeds = ys.shape[0]
-            (line,) = ax.plot(grid, centre, label=f"{algo.upper()} ({n_seeds} seed{'s' * (n_seeds > 1)})")
+            seeds.append(ys.shape[0])
+            finals.append(float(centre[-1]))
+            colour = _colour(algo, i)
+            ax.plot(grid, centre, color=colour, label=algo.upper())
             if ys.shape[0] > 1:
-                ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.25)
+                ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=colour, alpha=0.25)
             drew = True
         if ts.J_star is not None:
-            kind = "exact optimum" if ts.reference_exact else f"best analytic: {ts.reference_label}"
+            kind = "exact optimum" if ts.reference_exact else "best analytic agent"
             ax.axhline(ts.J_star, color="black", linestyle="--", linewidth=1.2, label=f"J* ({kind})")
             ax.axhline(1.1 * ts.J_star, color="grey", linestyle=":", linewidth=1.0, label="1.1 J*")
         if ts.reference_curve_cost is not None:
             ax.axhline(ts.reference_curve_cost, color="black", linestyle=":", linewidth=1.0,
-                       label=f"{ts.reference_label} on the curve's episodes")
+                       label="reference agent on the curve's episodes")
         greys = iter(["dimgray", "darkgray", "silver", "gainsboro"])
         for r in ts.rows:
             if r.kind == "analytic" and r.agent != ts.reference_agent and r.mean_cost is not None:
                 ax.axhline(r.mean_cost, linestyle="-.", linewidth=1.0, color=next(greys, "grey"), label=r.label)
-        ax.set_title(ts.title.split("/", 1)[-1], fontsize=9)
+        title = ts.title.split("/", 1)[-1]
+        notes = [n for n in (f"J* = {ts.J_star:.4g}" if ts.J_star is not None else "",
+                             "" if ts.reference_exact else f"reference {ts.reference_label}",
+                             _seeds_note(seeds)) if n]
+        ax.set_title(title + ("\n" + "; ".join(notes) if notes else ""), fontsize=9)
         ax.set_xlabel("training timesteps")
         ax.set_ylabel("evaluation cost (mean episode cost)")
         positive = ts.J_star is None or ts.J_star > 0
         if drew and positive:
             ax.set_yscale("log")
             if ts.J_star is not None:
-                # Keep the neighbourhood of J* readable: diverging early policies leave through the top.
+                # Keep the neighbourhood of J* readable: diverging early policies leave through the top, but
+                # every algorithm's final cost stays in view (on tasks where all of them end far above J*).
                 lo, hi = ax.get_ylim()
-                ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, 50.0 * ts.J_star))
+                top = max([50.0 * ts.J_star, *(3.0 * f for f in finals if np.isfinite(f))])
+                ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, top))
+        if drew:  # budgets span 5e3 (SAC) to 1e6 (ARS) steps: log x, linear near the untrained t = 0 point
+            first = [float(p["timesteps"]) for cs in ts.curves.values() for c in cs for p in c["points"]
+                     if float(p["timesteps"]) > 0]
+            ax.set_xscale("symlog", linthresh=min(first) if first else 1.0)
+            ax.set_xlim(left=0.0)
         ax.grid(True, alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="best", framealpha=0.6)
-    _save(fig, path, dpi)
+    _save(fig, path, dpi, legend_rows=_shared_legend(fig, axes))
 
 
 def _pyplot() -> Any:
@@ -97,8 +120,43 @@ def _panels(n_tasks: int) -> tuple[Any, Any]:
     return fig, axes
 
 
-def _save(fig: Any, path: str | Path, dpi: int) -> None:
-    fig.tight_layout()
+#: One colour per algorithm in every panel and figure, so one legend serves a whole figure.
+_ALGO_COLOURS = {"ppo": "tab:blue", "sac": "tab:orange", "td3": "tab:green", "a2c": "tab:red", "ars": "tab:purple",
+                 "ce": "tab:brown", "dqn": "tab:pink", "ddpg": "tab:olive", "tqc": "tab:cyan", "trpo": "tab:gray"}
+
+
+def _colour(algo: str, fallback_index: int) -> str:
+    return _ALGO_COLOURS.get(algo.lower(), f"C{fallback_index % 10}")
+
+
+def _shared_legend(fig: Any, axes: Any) -> int:
+    """One legend for the whole figure, below the panels: every distinct label of every panel, once.
+
+    Returns the number of legend rows (for the space reserved under the panels).
+    """
+    handles: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    if not handles:
+        return 0
+    # the algorithms first (in the zoo's order), then the reference lines and estimator styles
+    order = [a.upper() for a in _ALGO_COLOURS]
+    labels = sorted(handles, key=lambda lab: (order.index(lab) if lab in order else len(order), 0))
+    handles = {lab: handles[lab] for lab in labels}
+    cols = min(len(handles), 4)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=cols, fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, 0.0))
+    return (len(handles) + cols - 1) // cols
+
+
+def _save(fig: Any, path: str | Path, dpi: int, *, legend_rows: int = 0) -> None:
+    if legend_rows:
+        height = fig.get_figheight()
+        fig.set_figheight(height + 0.22 * legend_rows + 0.1)
+        fig.tight_layout(rect=(0.0, (0.22 * legend_rows + 0.1) / fig.get_figheight(), 1.0, 1.0))
+    else:
+        fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     _pyplot().close(fig)
@@ -108,9 +166,14 @@ def _save(fig: Any, path: str | Path, dpi: int) -> None:
 _GAP_FLOOR = 1e-6  # log axes: gaps at or below this (the optimum has gap 0) are drawn on the floor
 
 
+#: Line style of a sample-efficiency curve by its estimator (solid: exact gap; dotted: Monte Carlo gap).
+_ESTIMATOR_STYLE = {"exact": "-", "mc": ":"}
+
+
 def _draw_sample_efficiency(ax: Any, title: str, data: dict[str, Any]) -> None:
     lowest = np.inf
-    for algo, curve in data["algos"].items():
+    seeds: list[int] = []
+    for i, (algo, curve) in enumerate(data["algos"].items()):
         t = np.asarray(curve["timesteps"], dtype=float)
         mean = np.asarray([np.nan if v is None else v for v in curve["gap_mean"]], dtype=float)
         lo = np.asarray([np.nan if v is None else v for v in curve["gap_ci_low"]], dtype=float)
@@ -118,12 +181,16 @@ def _draw_sample_efficiency(ax: Any, title: str, data: dict[str, Any]) -> None:
         keep = (t > 0) & np.isfinite(mean)  # log x: the untrained t = 0 point is in the JSON only
         if not keep.any():
             continue
-        n_seeds = curve["n_seeds"]
-        est = "exact gap" if all(e == "exact" for e in np.asarray(curve["estimator"])[keep]) else "MC gap"
-        (line,) = ax.plot(t[keep], np.maximum(mean[keep], _GAP_FLOOR), marker="o", markersize=3,
-                          label=f"{algo.upper()} ({n_seeds} seed{'s' * (n_seeds > 1)}, {est})")
+        seeds.append(int(curve["n_seeds"]))
+        est = "exact" if all(e == "exact" for e in np.asarray(curve["estimator"])[keep]) else "mc"
+        colour = _colour(algo, i)
+        ax.plot(t[keep], np.maximum(mean[keep], _GAP_FLOOR), marker="o", markersize=3, color=colour,
+                linestyle=_ESTIMATOR_STYLE[est], label=algo.upper())
         ax.fill_between(t[keep], np.maximum(lo[keep], _GAP_FLOOR), np.maximum(hi[keep], _GAP_FLOOR),
-                        color=line.get_color(), alpha=0.2)
+                        color=colour, alpha=0.2)
+        # legend proxies for the estimator (the shared legend keeps one of each label)
+        ax.plot([], [], color="black", linestyle=_ESTIMATOR_STYLE[est],
+                label="exact gap (Σ excess cost / J*)" if est == "exact" else "Monte Carlo gap (J − J*)/J*")
         lowest = min(lowest, float(np.nanmin(np.maximum(mean[keep], _GAP_FLOOR))))
     greys = iter(["dimgray", "darkgray", "silver"])
     for agent, gap in data.get("analytic_gaps", {}).items():
@@ -131,23 +198,23 @@ def _draw_sample_efficiency(ax: Any, title: str, data: dict[str, Any]) -> None:
             ax.axhline(gap, linestyle="-.", linewidth=1.0, color=next(greys, "grey"), label=f"{agent} (analytic)")
             lowest = min(lowest, gap)
     floor = _GAP_FLOOR if not np.isfinite(lowest) else max(_GAP_FLOOR, 0.3 * lowest)
-    ax.axhline(floor, color="black", linestyle="--", linewidth=1.2,
-               label=f"optimum: gap 0 (J* = {data['J_star']:.4g}, exact), drawn at the floor")
+    ax.axhline(floor, color="black", linestyle="--", linewidth=1.2, label="optimum: gap 0, drawn at the floor")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_ylim(bottom=0.8 * floor)
-    ax.set_title(title, fontsize=9)
+    notes = [f"J* = {data['J_star']:.4g} (exact)", _seeds_note(seeds)]
+    ax.set_title(f"{title}\n" + "; ".join(n for n in notes if n), fontsize=9)
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("gap (J − J*)/J*, mean and 95% CI over seeds")
+    ax.set_ylabel("gap, mean and 95% CI over seeds")
     ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best", framealpha=0.6)
 
 
 def plot_sample_efficiency(summary: Any, path: str | Path, *, dpi: int = 110) -> bool:
     """Gap against environment steps on log–log axes, one panel per task with an exact optimum.
 
-    One line per algorithm: the mean over seeds of each checkpoint's gap (the exact gap, mean episode
-    excess cost / J*, where the checkpoint recorded it), shaded by its 95% interval (Student t over seeds;
+    One line per algorithm, one colour per algorithm in every panel and one legend for the figure: the mean
+    over seeds of each checkpoint's gap (the exact gap, mean episode excess cost / J*, where the checkpoint
+    recorded it: solid; else the Monte Carlo gap: dotted), shaded by its 95% interval (Student t over seeds;
     one seed: over episodes); the optimum (gap 0) as the floor line, the other analytic agents' exact gaps
     as dash-dot lines. Reads ``summary.tasks[i].sample_efficiency`` (see
     :func:`lqr_gym.rl.results.sample_efficiency_curve`). Written atomically.
@@ -163,5 +230,5 @@ def plot_sample_efficiency(summary: Any, path: str | Path, *, dpi: int = 110) ->
     fig, axes = _panels(len(tasks))
     for ax, ts in zip(axes.flat, tasks, strict=False):
         _draw_sample_efficiency(ax, ts.title.split("/", 1)[-1], ts.sample_efficiency)
-    _save(fig, path, dpi)
+    _save(fig, path, dpi, legend_rows=_shared_legend(fig, axes))
     return True
