@@ -11,6 +11,8 @@ default: &ce-default
   exploration_std: 0.3      # sigma_u as a fraction of the action Box's half-width (RL units: ~2x the optimal action's std)
   rollout_length: 50        # excitation rollouts restart every 50 steps (an unstable open loop grows without bound)
   restart_fraction: 0.5     # ... and once the state is beyond half the observation Box, before it can exit the region
+  fit_every: 500            # also fit + solve every 500 steps: the learning curve (10 points) is the CE policy of the
+                            # first t samples (the data, hence the final fit, are the same; session 4)
 # No env_kwargs here: the CE policy is solved for the training env's horizon and cost, which must be the task's.
 
 # Noise-free tasks: least squares recovers (A, B[, c]) to machine precision from n + k (+1) transitions; the budget
@@ -18,9 +20,11 @@ default: &ce-default
 lqr_gym/LinearPendulum-v0:
   <<: *ce-default
   n_timesteps: 500
+  fit_every: 50
 lqr_gym/AffinePendulum-v0:
   <<: *ce-default
   n_timesteps: 500
+  fit_every: 50
 
 # Time-varying dynamics: CE fits ONE stationary model (see the agent's docstring). Short rollouts fit the dynamics
 # of the first steps (in physical units this was 2e-4 vs 79x J* for 50-step rollouts). In RL units the restart box
@@ -29,6 +33,7 @@ lqr_gym/AffinePendulum-v0:
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *ce-default
   n_timesteps: 2000
+  fit_every: 200
   rollout_length: 10
 
 # Noisy, marginally unstable (Dean et al. / Recht), weak actuator (B ~ 0.18 I in RL units): no excitation setting

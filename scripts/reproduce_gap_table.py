@@ -37,9 +37,13 @@ import numpy as np
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.rl.compare import CompareConfig, ResultStore, atomic_write_text, plan_units, run_compare, validate_config
 from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, summarize, write_outputs
+from lqr_gym.rl.tasks import task_info
 from lqr_gym.rl.units import check_unit_result
 
 ALGOS = ["ppo", "sac", "td3", "a2c", "ars"]
+#: The model-based reference (issue #9 §4): certainty equivalence, on the exact (LQ) tasks only. It is reported
+#: beside the model-free baselines, never as "the best RL baseline" (it is given the task's cost and model class).
+MODEL_BASED = ["ce"]
 #: Tasks in priority order, grouped (tables are refreshed after each group), with their number of seeds.
 GROUPS: list[list[tuple[str, int]]] = [
     [("LinearPendulum-v0", 5), ("Laplacian-v0", 5)],
@@ -96,12 +100,15 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         "| task | J* | best RL baseline | exact gap [95% CI] | MC gap | within 5%? |",
         "|---|---:|---|---:|---:|:---:|",
     ]
+    columns = ALGOS + MODEL_BASED
     per_algo: list[str] = [
-        "| task | " + " | ".join(a.upper() for a in ALGOS) + " |",
-        "|---|" + "---:|" * len(ALGOS),
+        "| task | " + " | ".join(a.upper() for a in ALGOS) + " | " + " | ".join(
+            f"{a.upper()} (model-based)" for a in MODEL_BASED) + " |",
+        "|---|" + "---:|" * len(columns),
     ]
     for ts in summary.tasks:
-        rl = [r for r in ts.rows if r.kind == "rl" and _headline(r) is not None]
+        everything = [r for r in ts.rows if r.kind == "rl" and _headline(r) is not None]
+        rl = [r for r in everything if r.agent not in MODEL_BASED]
         name = ts.title.split("/", 1)[-1]
         ref = "" if ts.reference_exact else f" ({ts.reference_label}, not exact)"
         jstar = "—" if ts.J_star is None else f"{ts.J_star:.4g}{ref}"
@@ -118,8 +125,8 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
             f"| {_pct(best.excess_gap)}{_ci(best)} | {_pct(best.gap)} | {ok} |"
         )
         cells = []
-        by_algo = {r.agent: r for r in rl}
-        for a in ALGOS:
+        by_algo = {r.agent: r for r in everything}
+        for a in columns:
             r = by_algo.get(a)
             if r is None:
                 cells.append("—")
@@ -127,7 +134,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
             h = _headline(r)
             seeds = _seed_gaps(results, units, ts.task, a, ts.J_star)
             spread = (f" (seeds {_pct(min(seeds))}…{_pct(max(seeds))})" if len(seeds) > 1 else "")
-            mark = " ✓" if (h is not None and ts.reference_exact and h <= TARGET_EACH) else ""
+            mark = " ✓" if (h is not None and ts.reference_exact and h <= TARGET_EACH and a in ALGOS) else ""
             cells.append(f"{_pct(h)}{_ci(r)}{spread}{mark}")
         per_algo.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += [
@@ -138,7 +145,8 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         f"episode costs ({episodes} evaluation episodes, the same for every agent). Non-exact tasks use the "
         "MC gap against their reference (iLQR/LQR) and a 10% target.",
         "",
-        "Every algorithm (exact gap, mean over seeds [95% CI] (seed range); ✓ = within 20% of J*):",
+        "Every algorithm (exact gap, mean over seeds [95% CI] (seed range); ✓ = within 20% of J*; CE = certainty "
+        "equivalence, model-based, on the LQ tasks only, not counted as an RL baseline):",
         "",
         *per_algo,
         "",
@@ -152,8 +160,10 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
 def _config(tasks: list[tuple[str, int]], args: argparse.Namespace, seeds: int | None = None) -> CompareConfig:
     n = max(s for _, s in tasks) if seeds is None else seeds
     names = [t for t, _ in tasks]
+    exact = [t for t in names if (info := task_info(f"lqr_gym/{t}")) is not None and info.exact_optimum]
     return CompareConfig(
-        tasks=names, algos=ALGOS, task_algos={}, seeds=list(range(1 if args.quick else n)),
+        tasks=names, algos=ALGOS, task_algos={t: ALGOS + MODEL_BASED for t in exact},
+        seeds=list(range(1 if args.quick else n)),
         task_env_kwargs={t: TASK_ENV_KWARGS[t] for t in names if t in TASK_ENV_KWARGS},
         episodes=10 if args.quick else args.episodes, out=args.out, jobs=args.jobs,
         timesteps=2000 if args.quick else None,

@@ -309,7 +309,10 @@ def test_train_model_and_zoo_entry_through_a_vec_env() -> None:
     model = trained.model
     assert isinstance(model, CertaintyEquivalentModel)
     assert trained.timesteps == model.num_timesteps == 2000
-    assert [p.timesteps for p in trained.curve] == [0, 2000]
+    # the zoo entry fits every 500 steps; the curve (every 1000 steps) scores the fits at 1000 and 2000
+    assert entry.hyperparams["fit_every"] == 500
+    assert [p.timesteps for p in trained.curve] == [0, 1000, 2000]
+    assert [h["timesteps"] for h in model.fit_history] == [500, 1000, 1500, 2000]
     env = _make("Laplacian-v0")
     p = env.unwrapped.problem
     err = np.hstack([model.A_hat, model.B_hat]) - np.hstack([p.A[0], p.B[0]])
@@ -317,6 +320,32 @@ def test_train_model_and_zoo_entry_through_a_vec_env() -> None:
     exact = exact_linear_policy_cost(trained.policy, env)
     assert exact == pytest.approx(model.expected_cost())
     assert _gap(env, model) < 0.05
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_fit_every_keeps_the_data_and_its_curve_points_are_the_prefix_fits(n_envs: int) -> None:
+    """``fit_every`` adds intermediate fits without changing the data: the final gains equal one-shot learning's,
+    and each learning-curve point is the policy a fresh agent reaches with that many steps (its data prefix)."""
+    from lqr_gym.rl.training import EvalProtocol, train_model
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    env_id = "lqr_gym/Laplacian-v0"
+    base = {"n_timesteps": 600, "n_envs": n_envs, "rollout_length": 40, "fit_every": None}
+    one_shot = train_model(load_zoo_entry("ce", env_id, overrides=base), seed=3,
+                           protocol=EvalProtocol(env_id, n_episodes=4), curve_points=3, curve_episodes=4)
+    staged = train_model(load_zoo_entry("ce", env_id, overrides={**base, "fit_every": 200}), seed=3,
+                         protocol=EvalProtocol(env_id, n_episodes=4), curve_points=3, curve_episodes=4)
+    np.testing.assert_array_equal(staged.model.K, one_shot.model.K)
+    for a, b in zip(staged.model.transitions(), one_shot.model.transitions(), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert [h["timesteps"] for h in staged.model.fit_history] == [200, 400, 600]
+    assert [p.timesteps for p in one_shot.curve] == [0, 600]  # no intermediate policy without fit_every
+    assert [p.timesteps for p in staged.curve] == [0, 200, 400, 600]
+    for point in staged.curve[1:]:
+        fresh = train_model(load_zoo_entry("ce", env_id, overrides={**base, "n_timesteps": point.timesteps}),
+                            seed=3, protocol=EvalProtocol(env_id, n_episodes=4), curve_points=1, curve_episodes=4)
+        assert point.mean_cost == pytest.approx(fresh.curve[-1].mean_cost, rel=1e-12)
+    assert len({p.mean_cost for p in staged.curve}) == len(staged.curve)  # each fit is a different policy
 
 
 # --------------------------------------------------------------------------- refusals
@@ -333,6 +362,9 @@ def test_bad_inputs_are_refused() -> None:
             CertaintyEquivalentAgent(env, restart_fraction=bad)
     with pytest.raises(ArgumentTypeError, match="fit_offset"):
         CertaintyEquivalentAgent(env, fit_offset="yes")  # type: ignore[arg-type]
+    for bad_every in (0, -5):
+        with pytest.raises(InvalidArgumentError, match="fit_every"):
+            CertaintyEquivalentAgent(env, fit_every=bad_every)
     with pytest.raises(InvalidArgumentError, match="total_timesteps"):
         CertaintyEquivalentAgent(env).learn(0)
     with pytest.raises(InvalidArgumentError, match="policy"):

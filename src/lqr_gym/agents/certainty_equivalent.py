@@ -159,6 +159,12 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
     initial_timesteps
         Samples for the first fit (default: the whole ``learn`` budget). With fewer, the agent stops as
         soon as the estimate is stabilisable, doubling its data otherwise.
+    fit_every
+        Also fit and solve after every ``fit_every`` env steps of :meth:`learn` (and call its callback then),
+        so a learning curve shows the CE policy of the first ``t`` samples; default ``None``: one fit at the
+        end. The data, and so the final fit, are the same either way, and each intermediate policy is the one
+        a fresh agent reaches with that budget. With ``infinite_horizon``, an intermediate estimate that is not
+        stabilisable keeps the previous policy (no warning).
     fit_offset
         Fit the offset ``ĉ``; default (``None``) where ``problem.is_affine``.
     infinite_horizon
@@ -197,6 +203,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         rollout_length: int | None = DEFAULT_ROLLOUT_LENGTH,
         restart_fraction: float | None = DEFAULT_RESTART_FRACTION,
         initial_timesteps: int | None = None,
+        fit_every: int | None = None,
         fit_offset: bool | None = None,
         infinite_horizon: bool = False,
         seed: int | None = None,
@@ -232,6 +239,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             self.restart_fraction = frac
         self.initial_timesteps = None if initial_timesteps is None else as_int(
             "initial_timesteps", initial_timesteps, minimum=1)
+        self.fit_every = None if fit_every is None else as_int("fit_every", fit_every, minimum=1)
         if fit_offset is not None and not isinstance(fit_offset, (bool, np.bool_)):
             raise ArgumentTypeError("fit_offset", f"expected a bool or None, got {fit_offset!r}")
         self.fit_offset = bool(problem.is_affine) if fit_offset is None else bool(fit_offset)
@@ -511,8 +519,9 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             Budget of env steps. All are used unless ``initial_timesteps`` is smaller (then: that many,
             doubled while the estimate is not stabilisable).
         callback
-            An SB3 callback (or list of them), called at the start (untrained policy), once after the
-            final fit, and at the end — there are no gradient steps in between.
+            An SB3 callback (or list of them), called at the start (untrained policy), after every
+            ``fit_every`` steps' fit (if set), once after the final fit, and at the end — there are no
+            gradient steps in between.
         log_interval, tb_log_name, progress_bar
             Accepted for SB3 compatibility; unused.
         reset_num_timesteps
@@ -539,6 +548,8 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         if cb is not None:
             cb.on_training_start(locals(), globals())
         target = min(budget, self.initial_timesteps or budget)
+        if self.fit_every is not None:
+            self._fit_along(start + target, cb)
         while True:
             self._collect(start + target - self.num_timesteps)
             ok, message = self._fit()
@@ -563,6 +574,21 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             cb.on_step()
             cb.on_training_end()
         return self
+
+    def _fit_along(self, until: int, cb: Any) -> None:
+        """Collect towards ``until`` env steps, fitting + solving every ``fit_every`` steps (learning curve).
+
+        Collection continues the same rollouts and random stream, so the data equal one-shot collection's.
+        """
+        assert self.fit_every is not None
+        while self.num_timesteps + self.fit_every < until:
+            self._collect(self.fit_every)
+            ok, _ = self._fit()
+            if ok or not self.infinite_horizon:  # as at the end of learn(): a finite-horizon solve needs no
+                self._solve()                    # stabilisability (a fresh agent with this budget does the same)
+            if cb is not None:
+                cb.update_locals(locals())
+                cb.on_step()
 
     # ------------------------------------------------------------------ save / load
     def save(  # type: ignore[override]  # SB3's save also takes file objects (returns None then)
@@ -593,7 +619,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
         meta.update(
             fitted=self.A_hat is not None, exploration_std=self.exploration_std,
             rollout_length=self.rollout_length, restart_fraction=self.restart_fraction,
-            initial_timesteps=self.initial_timesteps,
+            initial_timesteps=self.initial_timesteps, fit_every=self.fit_every,
             fit_offset=self.fit_offset, infinite_horizon=self.infinite_horizon, seed=self.seed,
             num_timesteps=int(self.num_timesteps), samples_used=int(self.samples_used),
             stabilisable=self.stabilisable, fit_history=self.fit_history,
@@ -617,6 +643,7 @@ class CertaintyEquivalentAgent(LinearFeedbackAgent):
             restart_fraction=(_meta(metadata, "restart_fraction", (float, int, type(None)))
                               if "restart_fraction" in metadata else None),
             initial_timesteps=_meta(metadata, "initial_timesteps", (int, type(None))),
+            fit_every=_meta(metadata, "fit_every", (int, type(None))) if "fit_every" in metadata else None,
             fit_offset=_meta(metadata, "fit_offset", bool),
             infinite_horizon=_meta(metadata, "infinite_horizon", bool),
             seed=_meta(metadata, "seed", (int, type(None))),
@@ -666,6 +693,7 @@ class CertaintyEquivalentModel(CertaintyEquivalentAgent):
         rollout_length: int | None = DEFAULT_ROLLOUT_LENGTH,
         restart_fraction: float | None = DEFAULT_RESTART_FRACTION,
         initial_timesteps: int | None = None,
+        fit_every: int | None = None,
         fit_offset: bool | None = None,
         infinite_horizon: bool = False,
         seed: int | None = None,
@@ -678,7 +706,7 @@ class CertaintyEquivalentModel(CertaintyEquivalentAgent):
                                                  f"(linear-affine feedback), got {policy!r}")
         super().__init__(env, exploration_std=exploration_std, rollout_length=rollout_length,
                          restart_fraction=restart_fraction,
-                         initial_timesteps=initial_timesteps, fit_offset=fit_offset,
+                         initial_timesteps=initial_timesteps, fit_every=fit_every, fit_offset=fit_offset,
                          infinite_horizon=infinite_horizon, seed=seed, verbose=verbose)
 
 
