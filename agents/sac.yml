@@ -14,7 +14,50 @@
 # between its checkpoints. This entry, checked with scripts/check_recipe.py (results/tune/check_sac_default64.jsonl):
 # exact gap 0.68 and 1.27 on two seeds after 5,000 steps (122 steps/s). Validation on the other exact tasks:
 # results/gap_table/gap_table.md.
+# Session 4 (2026-12-16): SB3's automatic entropy targets -dim(A), which keeps the policy's std near 0.1-0.2 in
+# RL units, several times the optimal actions (|u*| ~ 0.02-0.05 on LinearPendulum-v0); the critic then learns the
+# Q-function of a very noisy policy, and in the 20k-step check above SAC collapsed after ~10k steps. A lower target
+# entropy (-3 per action dimension) fixed it (scripts/check_recipe.py, 20,000 steps, exact gap on 20 episodes at
+# 2.5k-step checkpoints; raw lines in results/tune/check_sac_target_entropy.jsonl and check_offpolicy_noise.jsonl):
+#   LinearPendulum-v0, target -3: final 2.8%, 15.7% (seeds 0, 1; at 5k steps 32%, 10%; at 10k 4.5%, 20%)
+#                      target -5: final 3.4%, 5.0%  (seeds 0, 1; noisier in between: up to 87% at 15k)
+#                      target -1 (SB3's default, check_sac_20k.jsonl): 1,028%, 1,091%
+#   AffinePendulum-v0, target -3: 16.5% (seed 0);  Laplacian-v0 (m = 3), target -9: 72% (seed 0; 295% at 2.5k)
+# Tanh instead of ReLU networks was worse (11x J* at 20k; check_offpolicy_tanh.jsonl).
+# `default` is now that recipe: target entropy -3 per action dimension (the tasks with m > 1 have their own
+# entries below: rl-zoo3's target_entropy is one number), 20,000 steps (~110-190 steps/s here with a second job
+# on the other core: ~2-3 min per run). Hand-chosen from these 6 runs, not re-tuned by Optuna.
 default: &sac-default
+  n_timesteps: 20000
+  policy: 'MlpPolicy'
+  learning_rate: !!float 1e-3
+  buffer_size: 100000
+  learning_starts: 100
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  target_entropy: -3.0
+  policy_kwargs: "dict(net_arch=[64, 64])"
+
+# m = 3: -3 per action dimension.
+lqr_gym/Laplacian-v0:
+  <<: *sac-default
+  target_entropy: -9.0
+
+# m = 2.
+lqr_gym/BrokenMotorPendulums-v0:
+  <<: *sac-default
+  target_entropy: -6.0
+
+lqr_gym/RandomLQR-v0:
+  <<: *sac-default
+  target_entropy: -6.0
+
+# Nonlinear tasks: session 3's default (SB3's target entropy -dim(A), 5,000 steps), untuned for them. Their
+# actions are physical torques and forces with optimal values across the whole Box, where SB3's target fits.
+lqr_gym/PendulumBalance-v0: &sac-session3
   n_timesteps: 5000
   policy: 'MlpPolicy'
   learning_rate: !!float 1e-3
@@ -26,3 +69,9 @@ default: &sac-default
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[64, 64])"
+
+lqr_gym/CartPoleBalance-v0:
+  <<: *sac-session3
+
+lqr_gym/PendulumSwingUp-v0:
+  <<: *sac-session3
