@@ -35,7 +35,8 @@
 # twice the episodes, so the update direction is less noisy): LinearPendulum-v0 1.3%, 0.03%, 6.1% (seeds 0-2,
 # results/tune/check_ars_4eps_1e6.jsonl; their exact gaps at 5e5 steps were 9.9%, 8.2%, 13.9%: with the step
 # decaying linearly to 0 the iterate settles only near the end). Hand-chosen, not re-tuned by Optuna;
-# ~150-250 s per run here.
+# ~110-230 s per run here. In the gap table (results/gap_table/gap_table.md, 500 episodes): LinearPendulum-v0
+# +5.7% (5 seeds, +0.04% to +10.1%), within 20% on 8 of the 11 exact tasks.
 default: &ars-default
   n_envs: 1
   n_timesteps: !!float 1e6

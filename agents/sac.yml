@@ -26,7 +26,9 @@
 # Tanh instead of ReLU networks was worse (11x J* at 20k; check_offpolicy_tanh.jsonl).
 # `default` is now that recipe: target entropy -3 per action dimension (the tasks with m > 1 have their own
 # entries below: rl-zoo3's target_entropy is one number), 20,000 steps (~110-190 steps/s here with a second job
-# on the other core: ~2-3 min per run). Hand-chosen from these 6 runs, not re-tuned by Optuna.
+# on the other core: ~2-3 min per run). Hand-chosen from these 6 runs, not re-tuned by Optuna. In the gap table
+# (results/gap_table/gap_table.md, 500 episodes): LinearPendulum-v0 +15.6% (5 seeds, +5.4% to +31.3%), within
+# 20% on 4 of the 11 exact tasks; Laplacian-v0 +77.5%.
 default: &sac-default
   n_timesteps: 20000
   policy: 'MlpPolicy'

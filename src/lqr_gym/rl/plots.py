@@ -144,7 +144,7 @@ def _shared_legend(fig: Any, axes: Any) -> int:
     order = [a.upper() for a in _ALGO_COLOURS]
     labels = sorted(handles, key=lambda lab: (order.index(lab) if lab in order else len(order), 0))
     handles = {lab: handles[lab] for lab in labels}
-    cols = min(len(handles), 4)
+    cols = min(len(handles), {1: 2, 2: 3}.get(axes.shape[1], 4))  # as many as the panels' width holds
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=cols, fontsize=8,
                frameon=False, bbox_to_anchor=(0.5, 0.0))
     return (len(handles) + cols - 1) // cols
