@@ -92,9 +92,9 @@ def plot_learning_curves(summary: Any, path: str | Path, *, dpi: int = 110) -> N
                 top = max([50.0 * ts.J_star, *(3.0 * f for f in finals if np.isfinite(f))])
                 ax.set_ylim(max(lo, 0.5 * ts.J_star), min(hi, top))
         if drew:  # budgets span 5e3 (SAC) to 1e6 (ARS) steps: log x, linear near the untrained t = 0 point
-            first = [float(p["timesteps"]) for cs in ts.curves.values() for c in cs for p in c["points"]
+            steps = [float(p["timesteps"]) for cs in ts.curves.values() for c in cs for p in c["points"]
                      if float(p["timesteps"]) > 0]
-            ax.set_xscale("symlog", linthresh=min(first) if first else 1.0)
+            ax.set_xscale("symlog", linthresh=min(steps) if steps else 1.0)
             ax.set_xlim(left=0.0)
         ax.grid(True, alpha=0.3, which="both")
     _save(fig, path, dpi, legend_rows=_shared_legend(fig, axes))
@@ -141,9 +141,8 @@ def _shared_legend(fig: Any, axes: Any) -> int:
     if not handles:
         return 0
     # the algorithms first (in the zoo's order), then the reference lines and estimator styles
-    order = [a.upper() for a in _ALGO_COLOURS]
-    labels = sorted(handles, key=lambda lab: (order.index(lab) if lab in order else len(order), 0))
-    handles = {lab: handles[lab] for lab in labels}
+    rank = {a.upper(): i for i, a in enumerate(_ALGO_COLOURS)}
+    handles = dict(sorted(handles.items(), key=lambda item: rank.get(item[0], len(rank))))  # stable sort
     cols = min(len(handles), {1: 2, 2: 3}.get(axes.shape[1], 4))  # as many as the panels' width holds
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=cols, fontsize=8,
                frameon=False, bbox_to_anchor=(0.5, 0.0))
@@ -151,12 +150,9 @@ def _shared_legend(fig: Any, axes: Any) -> int:
 
 
 def _save(fig: Any, path: str | Path, dpi: int, *, legend_rows: int = 0) -> None:
-    if legend_rows:
-        height = fig.get_figheight()
-        fig.set_figheight(height + 0.22 * legend_rows + 0.1)
-        fig.tight_layout(rect=(0.0, (0.22 * legend_rows + 0.1) / fig.get_figheight(), 1.0, 1.0))
-    else:
-        fig.tight_layout()
+    legend_height = 0.22 * legend_rows + 0.1 if legend_rows else 0.0  # inches under the panels
+    fig.set_figheight(fig.get_figheight() + legend_height)
+    fig.tight_layout(rect=(0.0, legend_height / fig.get_figheight(), 1.0, 1.0))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     _pyplot().close(fig)
