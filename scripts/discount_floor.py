@@ -66,7 +66,8 @@ def discounted(problem: LQProblem, gamma: float, horizon: int) -> LQProblem:
 
     def weighted(x: np.ndarray) -> np.ndarray:
         s = stage(x)
-        s = np.broadcast_to(s, (horizon, *s.shape)) if s.ndim == np.asarray(x).ndim - 1 else s
+        if horizon != T:  # the one stage, repeated over the long horizon
+            s = np.broadcast_to(s, (horizon, *s.shape))
         return w.reshape((-1,) + (1,) * (s.ndim - 1)) * s
 
     dyn = {k: stage(getattr(problem, k)) for k in ("A", "B", "c", "noise_cov")}

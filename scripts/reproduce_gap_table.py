@@ -37,7 +37,7 @@ import numpy as np
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.rl.compare import CompareConfig, ResultStore, atomic_write_text, plan_units, run_compare, validate_config
 from lqr_gym.rl.results import AgentRow, Summary, markdown_tables, summarize, write_outputs
-from lqr_gym.rl.tasks import task_info
+from lqr_gym.rl.tasks import has_exact_optimum
 from lqr_gym.rl.units import check_unit_result
 
 ALGOS = ["ppo", "sac", "td3", "a2c", "ars"]
@@ -160,7 +160,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
 def _config(tasks: list[tuple[str, int]], args: argparse.Namespace, seeds: int | None = None) -> CompareConfig:
     n = max(s for _, s in tasks) if seeds is None else seeds
     names = [t for t, _ in tasks]
-    exact = [t for t in names if (info := task_info(f"lqr_gym/{t}")) is not None and info.exact_optimum]
+    exact = [t for t in names if has_exact_optimum(f"lqr_gym/{t}")]
     return CompareConfig(
         tasks=names, algos=ALGOS, task_algos={t: ALGOS + MODEL_BASED for t in exact},
         seeds=list(range(1 if args.quick else n)),
