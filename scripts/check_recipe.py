@@ -34,6 +34,9 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=4)
     ap.add_argument("--eval-episodes", type=int, default=20)
     ap.add_argument("--env-kwargs", default="{}")
+    ap.add_argument("--reference-cost", type=float, default=None,
+                    help="J_ref of a task without an exact optimum (e.g. its iLQR cost in the gap table): the "
+                         "gap is then the Monte Carlo (mean episode cost - J_ref) / J_ref")
     args = ap.parse_args()
     import gymnasium as gym
 
@@ -41,7 +44,7 @@ def main() -> None:
     env_kwargs = json.loads(args.env_kwargs)
     hp = json.loads(args.hp)
     probe = gym.make(env_id, **env_kwargs)
-    j_star = optimal_cost(probe)
+    j_star = optimal_cost(probe) if args.reference_cost is None else args.reference_cost
     probe.close()
     entry = ZooEntry(args.algo, env_id, {"policy": "MlpPolicy", **hp,
                                          **({"env_kwargs": env_kwargs} if env_kwargs else {})}, "check_recipe")

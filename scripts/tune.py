@@ -83,13 +83,19 @@ def _normalize(trial: optuna.Trial) -> str | bool:
     return _NORMALIZE[trial.suggest_categorical("normalize", list(_NORMALIZE))]
 
 
-def _actor_critic_net(trial: optuna.Trial) -> str:
-    """A linear actor (the optimum is linear: ``u = Kx``) with an MLP critic, or a shared-size MLP.
+def _actor_critic_net(trial: optuna.Trial, choices: tuple[str, ...] = ("small", "medium")) -> str:
+    """An MLP actor and critic of the same size, or (``"linear"``) a linear actor with an MLP critic.
+
+    The optimum is linear (``u = Kx``), but PPO with a linear actor stalls far from it: on LinearPendulum-v0
+    four PPO variants with a linear actor (rates 1e-4 to 1e-3, rollouts of 256–1024 steps) ended at 17–26× J*
+    after 10⁵ steps (``results/tune/check_ppo_actor.jsonl``; session 2's linear-actor recipe stays at 16–19×
+    with 2·10⁵ steps, ``check_ppo_2e5_lin.jsonl``), while a [64, 64] actor reached 0.36× J* after 6·10⁴ steps
+    and < 1% after 10⁵ in the multi-seed study; so the default space leaves the linear actor out.
 
     The initial log-std (sampled beside it, in [−6, −2]) matters most: in RL units the optimal actions are
     ~0.02 (gains ≈ 0.1 on O(0.1–1) observations), so SB3's σ = 1 buries them in noise.
     """
-    choice = trial.suggest_categorical("actor", ["linear", "small", "medium"])
+    choice = trial.suggest_categorical("actor", list(choices))
     return {"linear": "dict(pi=[], vf=[64, 64])", "small": "[64, 64]", "medium": "[128, 128]"}[choice]
 
 
@@ -238,11 +244,12 @@ class TrialReporter(BaseCallback):
     """Score the policy every ``eval_freq`` steps, report the gap to the trial, stop if it should be pruned."""
 
     def __init__(self, trial: optuna.Trial, score: Callable[[Any], tuple[float, str]], eval_freq: int,
-                 budget: int) -> None:
+                 budget: int, first_step: int = 0) -> None:
         super().__init__(verbose=0)
         self.budget = budget
         self.trial, self.score, self.eval_freq = trial, score, max(int(eval_freq), 1)
-        self.next, self.step, self.last_gap, self.kind, self.pruned = self.eval_freq, 0, math.inf, "exact", False
+        self.next, self.step, self.last_gap = self.eval_freq, first_step, math.inf
+        self.kind, self.pruned = "exact", False
 
     def _on_step(self) -> bool:
         # intermediate reports only: the last one would be the final score, and a pruner must not stop a
@@ -260,8 +267,13 @@ class TrialReporter(BaseCallback):
 
 
 def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
-                   seed: int) -> Callable[[optuna.Trial], float]:
-    """The Optuna objective: final exact-gap estimate after ``budget`` steps (intermediate reports prune)."""
+                   seeds: tuple[int, ...]) -> Callable[[optuna.Trial], float]:
+    """The Optuna objective: the mean over ``seeds`` of the final exact-gap estimate after ``budget`` steps.
+
+    The seeds train one after the other; seed ``i``'s ``k``-th intermediate gap is reported at step
+    ``i * n_evaluations + k``, so the median pruner compares every trial's same seed at the same point of its
+    budget, and a recipe that works for one seed only can be stopped on the next.
+    """
     import gymnasium as gym
 
     probe = gym.make(env_id)
@@ -279,31 +291,41 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
         def score(model: Any) -> tuple[float, str]:
             return gap_estimate(NormalizedPolicy.from_model(model), env_id, {}, eval_episodes, j_star)
 
-        with single_threaded_torch():
-            from stable_baselines3.common.utils import set_random_seed
+        gaps: list[float] = []
+        rates: list[float] = []
+        kind = "exact"
+        for index, seed in enumerate(seeds):
+            with single_threaded_torch():
+                from stable_baselines3.common.utils import set_random_seed
 
-            set_random_seed(seed)
-            env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
-                                    normalize_kwargs=entry.normalize_kwargs())
-            cls = algorithm_class(algo)
-            model = cls(entry.policy, env, seed=seed, verbose=0,
-                        **model_kwargs(entry, int(np.prod(env.action_space.shape))))
-            reporter = TrialReporter(trial, score, budget // max(n_evaluations, 1), budget)
-            start = time.perf_counter()
-            try:
-                model.learn(total_timesteps=budget, callback=reporter)
-            except (AssertionError, ValueError) as exc:  # NaN losses etc.: a bad region of the space
-                trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
-                return math.inf
-            finally:
-                env.close()
-            trial.set_user_attr("steps_per_s", model.num_timesteps / max(time.perf_counter() - start, 1e-9))
-            if reporter.pruned:
-                raise optuna.TrialPruned()
-            gap, kind = score(model)
+                set_random_seed(seed)
+                env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
+                                        normalize_kwargs=entry.normalize_kwargs())
+                cls = algorithm_class(algo)
+                model = cls(entry.policy, env, seed=seed, verbose=0,
+                            **model_kwargs(entry, int(np.prod(env.action_space.shape))))
+                reporter = TrialReporter(trial, score, budget // max(n_evaluations, 1), budget,
+                                         first_step=index * n_evaluations)
+                start = time.perf_counter()
+                try:
+                    model.learn(total_timesteps=budget, callback=reporter)
+                except (AssertionError, ValueError) as exc:  # NaN losses etc.: a bad region of the space
+                    trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
+                    return math.inf
+                finally:
+                    env.close()
+                rates.append(model.num_timesteps / max(time.perf_counter() - start, 1e-9))
+                if reporter.pruned:
+                    trial.set_user_attr("seed_gaps", gaps)
+                    raise optuna.TrialPruned()
+                gap, kind = score(model)
+                gaps.append(gap)
+        trial.set_user_attr("steps_per_s", float(np.mean(rates)))
+        trial.set_user_attr("seed_gaps", gaps)
+        trial.set_user_attr("seeds", list(seeds))
         trial.set_user_attr("objective", kind)
         trial.set_user_attr("timesteps", int(model.num_timesteps))
-        return gap
+        return float(np.mean(gaps))
 
     return objective
 
@@ -337,12 +359,16 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
     hp = dict(best.user_attrs["hyperparams"])
     record["best"] = {"number": best.number, "gap": best.value, "objective": best.user_attrs.get("objective"),
                       "params": best.params, "hyperparams": hp,
-                      "steps_per_s": best.user_attrs.get("steps_per_s")}
+                      "steps_per_s": best.user_attrs.get("steps_per_s"),
+                      "seeds": best.user_attrs.get("seeds"), "seed_gaps": best.user_attrs.get("seed_gaps")}
     header = [
         f"# {algo} on {env_id}, tuned by scripts/tune.py ({record['date']}, commit {record['git_commit']})",
         f"# study {study.study_name!r} in {storage}: {record['n_trials']} trials ({record['n_complete']} complete, "
         f"{record['n_pruned']} pruned), {budget} steps per trial, MedianPruner",
-        f"# best trial #{best.number}: {best.user_attrs.get('objective')} gap {best.value:.4g} ("
+        f"# best trial #{best.number}: {best.user_attrs.get('objective')} gap {best.value:.4g}"
+        + (f" (mean over training seeds {best.user_attrs['seeds']}: "
+              f"{[round(g, 4) for g in best.user_attrs.get('seed_gaps') or ()]})"
+           if len(best.user_attrs.get("seeds") or ()) > 1 else "") + " ("
         + ("mean episode sum of excess_cost / J*" if best.user_attrs.get("objective") == "exact"
            else "(mean episode cost - J*) / J*: the task reports no excess_cost")
         + " over the tuning episodes)",
@@ -362,7 +388,10 @@ def main() -> None:
     ap.add_argument("--n-evaluations", type=int, default=5, help="intermediate reports per trial (pruning)")
     ap.add_argument("--eval-episodes", type=int, default=10, help="episodes per gap estimate")
     ap.add_argument("--n-startup-trials", type=int, default=5, help="trials before the pruner/TPE kick in")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0],
+                    help="training seeds per trial (objective: their mean gap; the study's name records how many)")
+    ap.add_argument("--sampler-seed", type=int, default=None,
+                    help="TPE's seed (default: the first training seed); give each process of a shared study its own")
     ap.add_argument("--base", choices=("default", "task"), default="default",
                     help="entry whose unsampled keys a trial keeps: the file's 'default' (RL units; no horizon "
                          "curricula of the old physical-unit entries) or the task's own entry")
@@ -379,9 +408,11 @@ def main() -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     slug = f"{args.algo}_{env_id.split('/')[-1]}"
     storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
+    name = f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
+    sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
-        study_name=f"{slug}_{budget}", storage=storage, load_if_exists=True, direction="minimize",
-        sampler=optuna.samplers.TPESampler(seed=args.seed, n_startup_trials=args.n_startup_trials),
+        study_name=name, storage=storage, load_if_exists=True, direction="minimize",
+        sampler=optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=args.n_startup_trials),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=args.n_startup_trials,
                                            n_warmup_steps=max(args.n_evaluations // 3, 0)),
     )
@@ -391,8 +422,11 @@ def main() -> None:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if remaining:
         study.optimize(
-            make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes, args.seed),
+            make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes,
+                           tuple(args.seeds)),
             n_trials=remaining, show_progress_bar=not args.no_progress, catch=(RuntimeError,),
+            # the total over every process sharing the study, not per process
+            callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],
         )
     record = write_best(study, args.algo, env_id, budget, storage, out_dir / f"{slug}.yml")
     best = record.get("best")
