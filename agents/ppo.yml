@@ -7,18 +7,26 @@
 # gaps of 12-60).
 #
 # `default` = one shared recipe for every linear task, tuned on LinearPendulum-v0 by scripts/tune.py (session 5,
-# 2026-12-16): study 'ppo_LinearPendulum-v0_100000_2seeds' in results/tune/studies.db, Optuna TPE +
-# MedianPruner, objective = mean over training seeds 100 and 101 (not the gap table's 0-4) of the exact gap =
-# mean episode sum of info["excess_cost"] / J* over 10 fixed episodes; 100,000 steps per trial, 24 trials
-# (19 complete, 3 pruned, 2 interrupted when the study was stopped). Best trial #11: exact gap 0.0072 (0.57%,
-# 0.86% on the two seeds), ~4,600 steps/s here. #11 was one of three configurations enqueued by hand from a
-# check (a [64, 64] actor at lr 1e-3 reached 0.36x J* after 6e4 steps, seed 0; this adds the linear decay);
-# TPE's own best, #17, reached 1.2% with lr 2e-4, n_steps 64, 10 epochs at a third of the speed.
+# 2026-12-16) in two Optuna studies (results/tune/studies.db; TPE + MedianPruner; 100,000 steps per trial;
+# objective = mean over training seeds 100 and 101 — not the gap table's 0-4 — of the exact gap = mean episode
+# sum of info["excess_cost"] / J*):
+# 1. 'ppo_LinearPendulum-v0_100000_2seeds', 10 episodes per estimate: 24 trials (19 complete, 3 pruned, 2
+#    interrupted). Best #11: 0.0072 (0.57%, 0.86%). Too few episodes: this recipe's policies leave the region
+#    from a few percent of the starts (episode costs ~25x J*), which 10 episodes rarely draw; in the gap table
+#    (500 episodes) its first run read +24% to +281% on seeds 0-4.
+# 2. 'ppo_LinearPendulum-v0_100000_2seeds_100eps', 100 episodes per estimate: 30 trials (10 complete, 20
+#    pruned), the first four enqueued from study 1's best. Best #0 = study 1's #11 again: 0.88 (10.8% and
+#    165% on the two seeds); TPE found nothing better (next: 0.89, 1.02, 1.10). So PPO is unreliable here:
+#    one seed in two converges. results/tune/ppo_LinearPendulum-v0.{yml,json} hold study 2's best trial.
+# #11 was one of three configurations enqueued by hand from a check (a [64, 64] actor at lr 1e-3 reached 0.36x
+# J* after 6e4 steps on seed 0); the study added the linear decay. ~4,600 steps/s here.
 # The change that mattered is the actor: session 2's recipe had a linear actor u = Wx (the optimum is linear),
-# and with it every PPO variant stalled at 16-21x J* (results/tune/check_ppo_2e5_lin.jsonl,
-# check_ppo_actor.jsonl): its gain drifted the wrong way while the episodes ended at the region's edge.
-# results/tune/ppo_LinearPendulum-v0.{yml,json} hold the raw best trial. Validation on the other exact tasks:
-# results/gap_table/gap_table.md. No VecNormalize (none of the top 6 trials used it).
+# and with it every PPO variant stalled at 16-26x J* (results/tune/check_ppo_2e5_lin.jsonl,
+# check_ppo_actor.jsonl): it learned ~50x slower in action space than an MLP actor at the same rate, while the
+# episodes ended at the region's edge after ~13 steps. 3x the budget does not help the MLP actor either
+# (check_ppo_mlp_3e5.jsonl: 0.33x J* at 5e4 steps, 2-6x after; 100 episodes per point).
+# Validation on the other exact tasks: results/gap_table/gap_table.md. No VecNormalize (none of the top 6
+# trials used it; observation normalisation made it worse, check_ppo_mlp_normobs.jsonl: 13.6x).
 default: &ppo-default
   n_envs: 8
   n_timesteps: 100000

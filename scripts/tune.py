@@ -408,7 +408,8 @@ def main() -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     slug = f"{args.algo}_{env_id.split('/')[-1]}"
     storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
-    name = f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
+    name = (f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
+            + (f"_{args.eval_episodes}eps" if args.eval_episodes != 10 else ""))
     sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
         study_name=name, storage=storage, load_if_exists=True, direction="minimize",

@@ -1,6 +1,6 @@
-# ppo on lqr_gym/LinearPendulum-v0, tuned by scripts/tune.py (2026-12-16T21:59:52+00:00, commit a8d5135)
-# study 'ppo_LinearPendulum-v0_100000_2seeds' in sqlite:///results/tune/studies.db: 24 trials (19 complete, 3 pruned), 100000 steps per trial, MedianPruner
-# best trial #11: exact gap 0.007166 (mean over training seeds [100, 101]: [0.0057, 0.0086]) (mean episode sum of excess_cost / J* over the tuning episodes)
+# ppo on lqr_gym/LinearPendulum-v0, tuned by scripts/tune.py (2026-12-16T22:26:48+00:00, commit f0227c5)
+# study 'ppo_LinearPendulum-v0_100000_2seeds_100eps' in sqlite:///results/tune/studies.db: 30 trials (10 complete, 20 pruned), 100000 steps per trial, MedianPruner
+# best trial #0: exact gap 0.8813 (mean over training seeds [100, 101]: [0.1084, 1.6543]) (mean episode sum of excess_cost / J* over the tuning episodes)
 lqr_gym/LinearPendulum-v0:
   n_envs: 8
   n_timesteps: 100000
