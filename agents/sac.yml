@@ -79,7 +79,7 @@ lqr_gym/CartPoleBalance-v0:
 # x0_std = 2 rad around hanging in the training env only (env_kwargs shape training; every score is taken on
 # the benchmark's start). From the benchmark start alone SAC never learned to pump (+350% over iLQR after 20k
 # steps, check_swingup_sac_fixedstart.jsonl), nor with the time observed (SAC +328%, TD3 +213%,
-# check_swingup_observe_time.jsonl); with exploring starts it stayed at +120% to +370% for 40k steps and
+# check_swingup_observe_time.jsonl); with exploring starts it stayed at +218% to +374% for 40k steps and
 # reached +16.9% over iLQR at 50k (seed 0, 20 episodes; check_swingup_exploring_starts{,_50k}.jsonl).
 # 80,000 steps (~140 steps/s here: ~10 min per seed) for margin. Hand-chosen from these 5 runs, not tuned.
 lqr_gym/PendulumSwingUp-v0:

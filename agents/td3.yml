@@ -1,29 +1,36 @@
 # TD3 hyperparameters for lqr_gym tasks, in rl-zoo3's format. RL units (issue #8): observations O(0.1-1), actions
-# in [-1, 1], optimal actions ~0.02 on LinearPendulum-v0, hence exploration noise sigma ~0.03.
+# in [-1, 1], optimal actions ~0.02 on LinearPendulum-v0.
 #
 # Affordable on 2 cores (scripts/bench_offpolicy.py, results/bench_offpolicy.json, load ~7 on 2 cores): TD3 runs
 # at 24 steps/s with 256x256 networks, ~60 with [64, 64] at one update per env step, ~220 at one update per 4
-# env steps; this entry (train_freq 4, gradient_steps 2: 0.5 updates per env step) trained at ~400 steps/s.
+# env steps; this entry (train_freq 4, gradient_steps 1: 0.25 updates per env step) trained at ~525 steps/s.
 #
-# `default` = one shared recipe for every linear task, tuned on LinearPendulum-v0 by scripts/tune.py
-# (scripts/tune_linear.sh; study 'td3_LinearPendulum-v0_5000' in results/tune/studies.db, Optuna TPE +
-# MedianPruner, objective = exact gap = mean episode sum of info["excess_cost"] / J* over 10 fixed episodes):
-# 5,000 steps per trial, 19 trials (13 complete, 6 pruned), 2026-12-16, commit 35cb599. Best trial #18: exact
-# gap 2.14 (214%) at the end; its checkpoints read 5.9, 0.13, 0.33, 1.6 — TD3's score swings between
-# evaluations, so one trial's final value is a noisy objective. (SB3's defaults with [64, 64] and noise 0.03,
-# one update per env step: 5.5 on seed 0, results/tune/check_td3_default64.jsonl.) Raw best trial:
-# results/tune/td3_LinearPendulum-v0.{yml,json}. Validation: results/gap_table/gap_table.md.
+# `default` = one shared recipe for every task, tuned on LinearPendulum-v0 by scripts/tune.py (session 5,
+# 2026-12-16): study 'td3_LinearPendulum-v0_20000_2seeds_100eps' in results/tune/studies.db, Optuna TPE +
+# MedianPruner, objective = mean over training seeds 100 and 101 (not the gap table's 0-4) of the exact gap =
+# mean episode sum of info["excess_cost"] / J* over 100 fixed episodes; 20,000 steps per trial, 22 trials (14
+# complete, 6 pruned, 2 interrupted when the study was stopped for time). Best trial #12: 0.193 (28.6% and
+# 10.1% on the two seeds); next best 0.58, 0.98. The change that mattered is the new search dimension, SB3's
+# target-policy smoothing noise (default 0.2, clip 0.5, ~10x the optimal actions: the critic's targets average
+# Q over actions far from the policy's). Enqueued pair, same settings otherwise: noise 0.02 -> 0.58, noise 0.2
+# -> 12.1 (trials #0, #1); the previous default at 20k steps -> 12.7 (#2). The top 5 trials have target
+# noises of 0.016-0.022 (clip 2.5x; the 6th 0.05), while their exploration noise ranges 0.03-0.23.
+# The previous default (session 2: 5,000 steps, one seed, 10 episodes; best trial 2.14) read +150% to +4,100%
+# (seed means) on the exact tasks. Raw best trial: results/tune/td3_LinearPendulum-v0.{yml,json}.
+# Validation: results/gap_table/gap_table.md.
 default: &td3-default
-  n_timesteps: 5000
+  n_timesteps: 20000
   policy: 'MlpPolicy'
-  learning_rate: lin_0.002189
+  learning_rate: !!float 2.468e-3
   buffer_size: 100000
   learning_starts: 100
-  batch_size: 64
-  gamma: 0.99977
+  batch_size: 256
+  gamma: 0.98875
   noise_type: 'normal'
-  noise_std: 0.0296
+  noise_std: 0.2253
   train_freq: 4
-  gradient_steps: 2
-  tau: 0.0253
+  gradient_steps: 1
+  tau: 0.0075
+  target_policy_noise: 0.01796
+  target_noise_clip: 0.04491
   policy_kwargs: "dict(net_arch=[64, 64])"

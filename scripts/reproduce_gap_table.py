@@ -153,8 +153,41 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         f"Run time of the last invocation: {wall_time / 60:.1f} min wall, `--jobs 2` on a shared 2-core "
         "machine (`scripts/reproduce_gap_table.py`, resumable).",
         "",
+        *unit_time_lines(units, results),
     ]
     return "\n".join(lines)
+
+
+def _secs(t: float) -> str:
+    return f"{t:.0f} s" if t >= 10 else f"{t:.1f} s"
+
+
+def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> list[str]:
+    """Per algorithm: finished units, median and range of their training time, and the table's summed unit time.
+
+    The times are those the units recorded when they ran (this machine, usually beside a second job), so
+    their sum estimates a full rerun from scratch: about half of it in wall time with ``--jobs 2``.
+    """
+    train: dict[str, list[float]] = {}
+    total = 0.0
+    for u in units:
+        r = results.get(u.key)
+        if r is None or r.get("kind") != "rl":
+            continue
+        t = float(r.get("train_wall_time_s") or 0.0)
+        train.setdefault(str(r["agent"]), []).append(t)
+        total += t + float(r.get("eval_wall_time_s") or 0.0)
+    if not train:
+        return []
+    lines = ["| algorithm | units | training time per unit: median (range) |", "|---|---:|---:|"]
+    for a in [*ALGOS, *MODEL_BASED]:
+        if a in train:
+            ts = train[a]
+            lines.append(f"| {a.upper()} | {len(ts)} | {_secs(float(np.median(ts)))} "
+                         f"({_secs(min(ts))}–{_secs(max(ts))}) |")
+    lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes, i.e. "
+              f"≈ {total / 120:.0f} min of wall time for a rerun from scratch with `--jobs 2`.", ""]
+    return lines
 
 
 def _config(tasks: list[tuple[str, int]], args: argparse.Namespace, seeds: int | None = None) -> CompareConfig:

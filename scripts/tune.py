@@ -170,6 +170,11 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     hp = _off_policy_common(trial)
     hp["noise_type"] = "normal"
     hp["noise_std"] = trial.suggest_float("exploration_std", 0.003, 0.3, log=True)
+    # SB3's target-policy smoothing noise (0.2, clipped at 0.5) is ~10x the optimal actions in RL units, so
+    # the critic's targets average Q over actions far from the policy's; sampled here with the clip at 2.5x
+    target_noise = trial.suggest_float("target_policy_noise", 0.005, 0.2, log=True)
+    hp["target_policy_noise"] = round(target_noise, 5)
+    hp["target_noise_clip"] = round(2.5 * target_noise, 5)
     hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
     return hp
 
