@@ -2,31 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
 import lqr_gym  # noqa: F401
-
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+from conftest import script_module
 
 
 @pytest.fixture(scope="module")
 def floor():  # type: ignore[no-untyped-def]
-    sys.path.insert(0, str(SCRIPTS))
-    try:
-        spec = importlib.util.spec_from_file_location("discount_floor", SCRIPTS / "discount_floor.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        sys.path.remove(str(SCRIPTS))
+    yield from script_module("discount_floor")
 
 
 @pytest.mark.parametrize("gamma", [0.9, 0.99, 0.999])

@@ -2,31 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import optuna
 import pytest
 
 import lqr_gym  # noqa: F401
+from conftest import script_module
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 ENV = "lqr_gym/LinearPendulum-v0"
 
 
 @pytest.fixture(scope="module")
 def tune():  # type: ignore[no-untyped-def]
-    sys.path.insert(0, str(SCRIPTS))
-    try:
-        spec = importlib.util.spec_from_file_location("tune", SCRIPTS / "tune.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        sys.path.remove(str(SCRIPTS))
+    yield from script_module("tune")
 
 
 def _one_trial(tune, seeds: tuple[int, ...]) -> optuna.trial.FrozenTrial:  # type: ignore[no-untyped-def]
