@@ -1,4 +1,4 @@
-"""Tune an RL baseline's zoo entry with Optuna on the low-variance exact-gap objective (issue #9 §1, skeleton).
+"""Tune an RL baseline's zoo entry with Optuna on the low-variance exact-gap objective (issue #9 §1).
 
 One study per (algorithm, task), stored in SQLite under ``--out-dir`` so it resumes across sessions (rerun the
 same command: finished trials are kept and only the missing ones run) and so several processes — or machines
@@ -9,8 +9,9 @@ command once per process). Each trial:
    spaces below, in the spirit of rl-zoo3's ``hyperparams_opt.py``: log-uniform rates, ``1 − γ`` on a log
    scale, powers of two for batch sizes; tailored to these tasks: small networks, an initial log-std for
    PPO/A2C because the optimum is deterministic, a linear policy for ARS);
-2. trains with the same env/model construction as ``lqr-gym compare`` (:mod:`lqr_gym.rl.training`:
-   ``make_training_env``, ``model_kwargs``, single-threaded torch, seeded);
+2. trains, once per ``--seeds`` entry (the objective is the seeds' mean gap; seed ``i``'s reports go to
+   pruning steps ``i * n_evaluations + k``), with the same env/model construction as ``lqr-gym compare``
+   (:mod:`lqr_gym.rl.training`: ``make_training_env``, ``model_kwargs``, single-threaded torch, seeded);
 3. every ``budget / n_evaluations`` steps scores the policy on ``--eval-episodes`` fixed-seed episodes and
    reports the **exact-gap estimate** — the mean episode sum of ``info["excess_cost"]`` (the optimal advantage
    of every action taken, ≥ 0, added by the RL-ready tasks) divided by ``J*`` (``env.unwrapped.optimal_cost``)
@@ -90,7 +91,8 @@ def _actor_critic_net(trial: optuna.Trial, choices: tuple[str, ...] = ("small", 
     four PPO variants with a linear actor (rates 1e-4 to 1e-3, rollouts of 256–1024 steps) ended at 17–26× J*
     after 10⁵ steps (``results/tune/check_ppo_actor.jsonl``; session 2's linear-actor recipe stays at 16–19×
     with 2·10⁵ steps, ``check_ppo_2e5_lin.jsonl``), while a [64, 64] actor reached 0.36× J* after 6·10⁴ steps
-    and < 1% after 10⁵ in the multi-seed study; so the default space leaves the linear actor out.
+    (seed 0) and +10.8% on one of the 100-episode study's two seeds; so the default space leaves the linear
+    actor out.
 
     The initial log-std (sampled beside it, in [−6, −2]) matters most: in RL units the optimal actions are
     ~0.02 (gains ≈ 0.1 on O(0.1–1) observations), so SB3's σ = 1 buries them in noise.
