@@ -82,6 +82,8 @@ lqr_gym/CartPoleBalance-v0:
 # check_swingup_observe_time.jsonl); with exploring starts it stayed at +218% to +374% for 40k steps and
 # reached +16.9% over iLQR at 50k (seed 0, 20 episodes; check_swingup_exploring_starts{,_50k}.jsonl).
 # 80,000 steps (~140 steps/s here: ~10 min per seed) for margin. Hand-chosen from these 5 runs, not tuned.
+# Outcome: +7.9%, +5.5%, +272% over iLQR in the gap table (seeds 0-2); +134%, +41% on seeds 3, 4
+# (check_swingup_sac_80k_seeds34.jsonl). Unreliable: 2 of 5 seeds within 10%.
 lqr_gym/PendulumSwingUp-v0:
   <<: *sac-session3
   n_timesteps: 80000
