@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -15,16 +15,16 @@ import pytest
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
-def script_module(name: str) -> Iterator[ModuleType]:
-    """Import ``scripts/<name>.py`` as a module, with ``scripts/`` on ``sys.path`` while it is in use (scripts
-    import their siblings); a generator for module-scoped fixtures: ``yield from script_module("tune")``."""
+def load_script(name: str) -> ModuleType:
+    """Import ``scripts/<name>.py`` as a module, with ``scripts/`` on ``sys.path`` while it imports (scripts
+    import their siblings)."""
     sys.path.insert(0, str(SCRIPTS))
     try:
         spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-        yield module
+        return module
     finally:
         sys.path.remove(str(SCRIPTS))
 

@@ -8,12 +8,12 @@ import pytest
 from scipy.linalg import solve_discrete_are
 
 import lqr_gym  # noqa: F401
-from conftest import script_module
+from conftest import load_script
 
 
 @pytest.fixture(scope="module")
 def floor():  # type: ignore[no-untyped-def]
-    yield from script_module("discount_floor")
+    return load_script("discount_floor")
 
 
 @pytest.mark.parametrize("gamma", [0.9, 0.99, 0.999])

@@ -3,13 +3,14 @@ covers every equation the docstrings cite, and the packaging metadata is present
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from conftest import load_script
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -71,14 +72,6 @@ def test_every_cited_section_has_a_heading() -> None:
 
 
 # --------------------------------------------------------------------------- the API reference
-def _load_build_script() -> object:
-    spec = importlib.util.spec_from_file_location("build_docs", BUILD)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.slow
 def test_api_reference_builds_without_warnings(tmp_path: Path) -> None:
     """The same command as `make docs`, in a fresh interpreter (so import-time warnings are seen too)."""
@@ -87,7 +80,7 @@ def test_api_reference_builds_without_warnings(tmp_path: Path) -> None:
                           timeout=600, check=False, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == "", proc.stderr
-    build_docs = _load_build_script()
+    build_docs = load_script("build_docs")
     for name in build_docs.modules():  # type: ignore[attr-defined]
         page = out / (name.replace(".", "/") + ".html")
         assert page.is_file(), f"no page for {name}"
@@ -101,7 +94,7 @@ def test_a_warning_fails_the_build(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         '"""A module that warns on import."""\nimport warnings\nwarnings.warn("deprecated thing", UserWarning)\n'
     )
     monkeypatch.syspath_prepend(str(tmp_path))
-    build_docs = _load_build_script()
+    build_docs = load_script("build_docs")
     with pytest.raises((UserWarning, RuntimeError)) as info:
         build_docs.build(tmp_path / "out", ["noisy_module_for_docs"])  # type: ignore[attr-defined]
     chain = [info.value, info.value.__cause__]

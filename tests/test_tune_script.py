@@ -7,14 +7,14 @@ import optuna
 import pytest
 
 import lqr_gym  # noqa: F401
-from conftest import script_module
+from conftest import load_script
 
 ENV = "lqr_gym/LinearPendulum-v0"
 
 
 @pytest.fixture(scope="module")
 def tune():  # type: ignore[no-untyped-def]
-    yield from script_module("tune")
+    return load_script("tune")
 
 
 def _one_trial(tune, seeds: tuple[int, ...]) -> optuna.trial.FrozenTrial:  # type: ignore[no-untyped-def]
