@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import json
 import math
 import subprocess
@@ -181,15 +182,23 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     return hp
 
 
-def sample_ars(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
-    """ARS with a linear policy (the optimum is linear): directions, top fraction, step size and noise."""
+def sample_ars(trial: optuna.Trial, n_envs: int, action_scale: float = 1.0) -> dict[str, Any]:
+    """ARS with a linear policy (the optimum is linear near the target): directions, top fraction, step and noise.
+
+    The parameter noise and step size are ranges in units of ``action_scale`` (the action bound: 1 on the
+    RL-unit tasks, 10 N·m / 10 N on the balance tasks, whose LQR gains are ~20), each constant or decayed
+    linearly to 0 (session 4: with a constant step the last iterate wanders).
+    """
     del n_envs
     n_delta = trial.suggest_categorical("n_delta", [4, 8, 16, 32])
+    delta_std = action_scale * trial.suggest_float("delta_std", 1e-2, 3.0, log=True)
+    lr = action_scale * trial.suggest_float("learning_rate", 1e-3, 3.0, log=True)
+    decay = trial.suggest_categorical("schedule", ["constant", "linear"]) == "linear"
     return {
         "n_delta": n_delta,
         "n_top": max(1, round(n_delta * trial.suggest_float("top_frac", 0.1, 1.0))),
-        "delta_std": trial.suggest_float("delta_std", 1e-2, 3.0, log=True),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-3, 3.0, log=True),
+        "delta_std": f"lin_{delta_std:.4g}" if decay else delta_std,
+        "learning_rate": f"lin_{lr:.4g}" if decay else lr,
         "n_eval_episodes": trial.suggest_categorical("n_eval_episodes", [1, 2, 4]),
         "zero_policy": True,
         "normalize": trial.suggest_categorical("normalize", [False, "dict(norm_obs=True, norm_reward=False)"]),
@@ -213,12 +222,12 @@ def optimal_cost(env: Any) -> float:
     return float(expected_cost(base.problem, solve_lqr(base.problem)))
 
 
-def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int,
-                 j_star: float) -> tuple[float, str]:
-    """``(gap, kind)``: mean episode ``Σ info["excess_cost"]`` / J* (``"exact"``), else the Monte Carlo gap.
+def episode_costs(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int
+                  ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Each tuning episode's cost and, if the task reports it, its ``Σ info["excess_cost"]`` (else ``None``).
 
-    ``n_episodes`` lockstep episodes, sub-env ``i`` seeded ``EVAL_SEED + i`` (the same episodes for every trial).
-    A diverging policy gives ``inf`` (Optuna records it; the median pruner treats it as worst).
+    ``n_episodes`` lockstep episodes, sub-env ``i`` seeded ``EVAL_SEED + i``: the same episodes for every trial
+    and for a reference agent (``--reference-agent``), so their costs are paired.
     """
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -243,8 +252,37 @@ def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episode
             running &= ~dones
             starts = dones
     venv.close()
-    gap = float(excess.mean() / j_star) if exact else float((cost.mean() - j_star) / j_star)
-    return (gap if math.isfinite(gap) else math.inf), ("exact" if exact else "monte_carlo")
+    return cost, (excess if exact else None)
+
+
+def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int,
+                 j_star: float) -> tuple[float, str]:
+    """``(gap, kind)``: mean episode ``Σ info["excess_cost"]`` / J* (``"exact"``), else the Monte Carlo gap.
+
+    Over the :func:`episode_costs` episodes. A diverging policy gives ``inf`` (Optuna records it; the median
+    pruner treats it as worst).
+    """
+    cost, excess = episode_costs(policy, env_id, env_kwargs, n_episodes)
+    with np.errstate(all="ignore"):
+        gap = float(excess.mean() / j_star) if excess is not None else float((cost.mean() - j_star) / j_star)
+    return (gap if math.isfinite(gap) else math.inf), ("exact" if excess is not None else "monte_carlo")
+
+
+def reference_cost(agent_name: str, env_id: str, n_episodes: int) -> float:
+    """Mean cost of the named analytic agent (e.g. ``ilqr``) on the tuning episodes: a paired ``J_ref``.
+
+    On a task without an exact optimum the Monte Carlo gap of a trial against this mean has no start-state
+    noise in ``J_ref`` (both see the same ``n_episodes`` starts), unlike a reference measured elsewhere.
+    """
+    import gymnasium as gym
+
+    from lqr_gym.agents.registry import get_agent
+
+    probe = gym.make(env_id)
+    agent = get_agent(agent_name).build(probe)
+    cost, _ = episode_costs(agent, env_id, {}, n_episodes)
+    probe.close()
+    return float(cost.mean())
 
 
 class TrialReporter(BaseCallback):
@@ -274,21 +312,34 @@ class TrialReporter(BaseCallback):
 
 
 def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
-                   seeds: tuple[int, ...]) -> Callable[[optuna.Trial], float]:
+                   seeds: tuple[int, ...], reference_cost: float | None = None) -> Callable[[optuna.Trial], float]:
     """The Optuna objective: the mean over ``seeds`` of the final exact-gap estimate after ``budget`` steps.
 
     The seeds train one after the other; seed ``i``'s ``k``-th intermediate gap is reported at step
     ``i * n_evaluations + k``, so the median pruner compares every trial's same seed at the same point of its
-    budget, and a recipe that works for one seed only can be stopped on the next.
+    budget, and a recipe that works for one seed only can be stopped on the next. ``reference_cost`` replaces
+    ``J*`` on a task without an exact optimum (e.g. its iLQR cost): the score is then the Monte Carlo gap
+    ``(mean episode cost − J_ref) / J_ref``.
     """
     import gymnasium as gym
 
-    probe = gym.make(env_id)
-    j_star = optimal_cost(probe)
-    probe.close()
+    if reference_cost is None:
+        probe = gym.make(env_id)
+        j_star = optimal_cost(probe)
+        probe.close()
+    else:
+        j_star = float(reference_cost)
+
+    sample = SAMPLERS[algo]
+    if algo == "ars":
+        probe = gym.make(env_id)
+        space = probe.action_space
+        assert isinstance(space, gym.spaces.Box), f"ARS tunes continuous actions only, {env_id} has {space}"
+        sample = functools.partial(sample_ars, action_scale=float(np.max(np.abs(space.high))))
+        probe.close()
 
     def objective(trial: optuna.Trial) -> float:
-        sampled = SAMPLERS[algo](trial, base.n_envs)
+        sampled = sample(trial, base.n_envs)
         hp = {**dict(base.hyperparams), **sampled, "n_timesteps": budget}
         if not hp.get("normalize", True):
             del hp["normalize"]
@@ -331,6 +382,7 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
         trial.set_user_attr("seed_gaps", gaps)
         trial.set_user_attr("seeds", list(seeds))
         trial.set_user_attr("objective", kind)
+        trial.set_user_attr("j_ref", j_star)
         trial.set_user_attr("timesteps", int(model.num_timesteps))
         return float(np.mean(gaps))
 
@@ -377,7 +429,8 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
               f"{[round(g, 4) for g in best.user_attrs.get('seed_gaps') or ()]})"
            if len(best.user_attrs.get("seeds") or ()) > 1 else "") + " ("
         + ("mean episode sum of excess_cost / J*" if best.user_attrs.get("objective") == "exact"
-           else "(mean episode cost - J*) / J*: the task reports no excess_cost")
+           else f"(mean episode cost - J_ref) / J_ref, J_ref = {best.user_attrs.get('j_ref', float('nan')):.4g}: "
+                "the task reports no excess_cost")
         + " over the tuning episodes)",
     ]
     body = yaml.safe_dump({env_id: hp}, sort_keys=False, default_flow_style=False)
@@ -402,10 +455,20 @@ def main() -> None:
     ap.add_argument("--base", choices=("default", "task"), default="default",
                     help="entry whose unsampled keys a trial keeps: the file's 'default' (RL units; no horizon "
                          "curricula of the old physical-unit entries) or the task's own entry")
+    ap.add_argument("--reference-cost", type=float, default=None,
+                    help="J_ref of a task without an exact optimum (its iLQR cost in the gap table): trials are "
+                         "scored by the Monte Carlo gap (mean episode cost - J_ref) / J_ref")
+    ap.add_argument("--reference-agent", default=None,
+                    help="named analytic agent (e.g. ilqr) whose mean cost on the tuning episodes is J_ref (paired; "
+                         "for tasks without an exact optimum; excludes --reference-cost)")
     ap.add_argument("--out-dir", default="results/tune")
     ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args()
+    if args.reference_cost is not None and not (math.isfinite(args.reference_cost) and args.reference_cost > 0):
+        ap.error(f"--reference-cost must be a finite positive cost, got {args.reference_cost!r}")
+    if args.reference_cost is not None and args.reference_agent is not None:
+        ap.error("give --reference-cost or --reference-agent, not both")
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
     base = load_zoo_entry(args.algo, env_id if args.base == "task" else "default")
@@ -424,6 +487,10 @@ def main() -> None:
         pruner=optuna.pruners.MedianPruner(n_startup_trials=args.n_startup_trials,
                                            n_warmup_steps=max(args.n_evaluations // 3, 0)),
     )
+    j_ref = args.reference_cost
+    if args.reference_agent is not None:
+        j_ref = reference_cost(args.reference_agent, env_id, args.eval_episodes)
+        print(f"J_ref = {j_ref:.6g}: mean cost of {args.reference_agent} on the {args.eval_episodes} tuning episodes")
     done = sum(t.state.is_finished() for t in study.trials)
     remaining = max(args.n_trials - done, 0)
     print(f"study {study.study_name} ({storage}): {done} finished trials, running {remaining} more")
@@ -431,7 +498,7 @@ def main() -> None:
     if remaining:
         study.optimize(
             make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes,
-                           tuple(args.seeds)),
+                           tuple(args.seeds), j_ref),
             n_trials=remaining, show_progress_bar=not args.no_progress, catch=(RuntimeError,),
             # the total over every process sharing the study, not per process
             callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],

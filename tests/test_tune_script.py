@@ -46,3 +46,38 @@ def test_multi_seed_trial_is_the_mean_of_its_seeds_and_each_seed_is_its_own_run(
     alone = _one_trial(tune, (1,))
     assert alone.value == pytest.approx(gaps[1])
     assert sorted(alone.intermediate_values) == [0]
+
+
+def test_reference_agent_cost_is_paired_with_the_trials_episodes(tune) -> None:  # type: ignore[no-untyped-def]
+    import gymnasium as gym
+
+    from lqr_gym.agents.registry import get_agent
+
+    # on an LQ task the finite-horizon LQR's mean cost over the tuning episodes estimates the analytic J*
+    n = 200
+    probe = gym.make(ENV)
+    j_star = tune.optimal_cost(probe)
+    lqr = get_agent("lqr").build(probe)
+    cost, excess = tune.episode_costs(lqr, ENV, {}, n)
+    assert excess is not None and np.allclose(excess, 0.0, atol=1e-9)  # the optimum takes no excess cost
+    assert abs(cost.mean() - j_star) < 4 * cost.std(ddof=1) / np.sqrt(n)
+    # the reference is measured on the same episodes as a trial: the same policy scores exactly zero against it
+    j_ref = tune.reference_cost("lqr", "lqr_gym/PendulumBalance-v0", 20)
+    balance = gym.make("lqr_gym/PendulumBalance-v0")
+    gap, kind = tune.gap_estimate(get_agent("lqr").build(balance), "lqr_gym/PendulumBalance-v0", {}, 20, j_ref)
+    assert kind == "monte_carlo" and gap == pytest.approx(0.0, abs=1e-12)
+    # ... and a reference measured on other episodes differs (start-state noise is what pairing removes)
+    assert tune.reference_cost("lqr", "lqr_gym/PendulumBalance-v0", 21) != pytest.approx(j_ref, rel=1e-6)
+
+
+def test_reference_options_are_exclusive_and_checked() -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "tune.py"
+    for extra, message in ((["--reference-cost", "1", "--reference-agent", "ilqr"], "not both"),
+                           (["--reference-cost", "-1"], "--reference-cost must be a finite positive cost")):
+        run = subprocess.run([sys.executable, str(script), "--algo", "ars", "--env", "PendulumBalance-v0", *extra],
+                             capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2 and message in run.stderr
