@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The Optuna studies behind the zoo's tuned entries (issue #9 §1), one line per study as it was run. Resumable:
+# finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
+# only runs the missing trials. Run a line once per process to share a study (give each its own
+# --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
+# (studies: ppo a2c td3 ars-balance ars-cartpole; results/tune/README.md lists what each found).
+set -eu
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
+SEED=${SAMPLER_SEED:-1}
+tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
+linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
+balance=(--timesteps 200000 --n-evaluations 4 --eval-episodes 50 --seeds 100 101 --reference-agent ilqr)
+for study in "$@"; do
+  case $study in
+    ppo) tune --algo ppo "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
+    a2c) tune --algo a2c "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
+    td3) tune --algo td3 "${linear[@]}" --n-trials 24 --timesteps 20000 --n-startup-trials 5 ;;
+    ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
+    ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
+    *) echo "unknown study '$study' (ppo a2c td3 ars-balance ars-cartpole)" >&2; exit 2 ;;
+  esac
+done
