@@ -37,20 +37,30 @@
 # decaying linearly to 0 the iterate settles only near the end). Hand-chosen, not re-tuned by Optuna;
 # ~110-230 s per run here. In the gap table (results/gap_table/gap_table.md, 500 episodes): LinearPendulum-v0
 # +5.7% (5 seeds, +0.04% to +10.1%), within 20% on 8 of the 11 exact tasks.
+# (session 4 `default`: n_timesteps 1e6, n_delta 8, n_top 4, delta_std lin_0.05, learning_rate lin_0.02,
+# n_eval_episodes 4.)
+# Session 6 (2026-12-23): `default` is the best trial of a multi-seed Optuna study, 'ars_LinearPendulum-v0_
+# 300000_2seeds_100eps' in results/tune/studies.db (scripts/tune_zoo.sh ars): 3e5 steps per trial, training
+# seeds 100 and 101 (the table uses 0-4), exact gap over 100 episodes, TPE + median pruner, noise and step
+# constant or decayed linearly; 24 trials (16 complete, 8 pruned), 2 processes. Best trial #12: exact gap
+# 0.0206 (+2.7% and +1.4%). Its first trial, enqueued by hand, was the session-4 recipe at this budget: 0.062
+# (+8.9%, +3.6%). Same directions, top and episodes; 2.5x the noise and a third of the step, so a third of
+# the budget suffices (~95 iterations). ~2,900 steps/s here while a second job ran. Raw best trial:
+# results/tune/ars_LinearPendulum-v0.{yml,json} (session 2's study: ars_LinearPendulum-v0_50000.{yml,json}).
 default: &ars-default
   n_envs: 1
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 3e5
   policy: 'LinearPolicy'
   n_delta: 8
   n_top: 4
-  delta_std: lin_0.05
-  learning_rate: lin_0.02
+  delta_std: lin_0.1272
+  learning_rate: lin_0.006603
   zero_policy: True
   n_eval_episodes: 4
 
-# Session 3's recipe (5e5 steps, 2 episodes per candidate) is kept for the nonlinear tasks at the end of this
-# file (their ARS units were not rerun in session 4): a linear policy in the observation cannot swing up, and on
-# the balance tasks the exit penalty dominates every failed policy's cost (README, "How far is RL from optimal?").
+# Session 3's recipe (5e5 steps, 2 episodes per candidate, noise lin_0.05, step lin_0.02) is kept for
+# CartPoleBalance-v0 and PendulumSwingUp-v0 at the end of this file, pinned there: a linear policy in the
+# observation cannot swing up, and on the cart-pole local search from zero is trapped (below).
 
 # LinearPendulum-v0: the task the recipe was tuned on (the same entry).
 lqr_gym/LinearPendulum-v0:
@@ -63,18 +73,41 @@ lqr_gym/AffinePendulum-v0:
   <<: *ars-default
   policy_kwargs: "dict(with_bias=True)"
 
-# Nonlinear tasks: session 3's recipe (see above), not tuned for them.
+# PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
+# results/tune/studies.db (scripts/tune_zoo.sh ars-balance): 2e5 steps per trial, training seeds 100 and 101,
+# Monte Carlo gap over 50 episodes against iLQR's mean cost on the same episodes (tune.py --reference-agent
+# ilqr, J_ref = 0.0512), the search space in units of the 10 N·m action bound. 20 trials (13 complete, 7
+# pruned); the best, #2, is the enqueued hand guess (noise lin_2, step lin_1): +9.1% and +7.4% over iLQR
+# (mean 0.082). The next best were 0.28 and 0.48; 8 of the 20 never stabilised (> 1e4 x J_ref). The old
+# entry (the linear tasks' noise 0.05 / step 0.02) moved the ~20 N·m/rad gain too slowly: +8.1e5%.
+# Raw best trial: results/tune/ars_PendulumBalance-v0.{yml,json}. NOT reliable across seeds: the gap
+# table's seeds 0-2 never balance (mean cost 1,160-1,440, i.e. ~2e4 x iLQR; the old entry's ~500-1,000), and
+# a rerun of seeds 100 and 0 (results/tune/check_ars_balance_seeds.jsonl) reproduced +9.1% and failed on 0:
+# the recipe balances on 2 of 5 seeds.
 lqr_gym/PendulumBalance-v0:
   <<: *ars-default
-  n_timesteps: !!float 5e5
+  n_timesteps: 200000
+  n_delta: 8
+  n_top: 4
+  delta_std: lin_2
+  learning_rate: lin_1
   n_eval_episodes: 2
 
+# CartPoleBalance-v0: session 3's recipe, not tuned. The session-6 study (same protocol as PendulumBalance-v0,
+# 'ars_CartPoleBalance-v0_200000_2seeds_50eps', stopped after 11 trials) found no stabilising recipe: best
+# 1.4e4 x J_ref. scripts/balance_gain_barrier.py shows why: 5-30% of the LQR gain pushes the cart off the
+# track (every episode exits, 7-8x the zero policy's cost) before 40-50% catches the pole, so local search
+# from the zero policy is pushed back to zero.
 lqr_gym/CartPoleBalance-v0:
   <<: *ars-default
   n_timesteps: !!float 5e5
+  delta_std: lin_0.05
+  learning_rate: lin_0.02
   n_eval_episodes: 2
 
 lqr_gym/PendulumSwingUp-v0:
   <<: *ars-default
   n_timesteps: !!float 5e5
+  delta_std: lin_0.05
+  learning_rate: lin_0.02
   n_eval_episodes: 2
