@@ -66,6 +66,23 @@ default: &ars-default
 lqr_gym/LinearPendulum-v0:
   <<: *ars-default
 
+# Laplacian-v0 and RandomLQR-v0 (9 and 8 gains; LinearPendulum-v0 has 2): session 4's recipe (1e6 steps, noise
+# lin_0.05, step lin_0.02), kept per task because the session-6 default's 3e5 steps are too few for them. This
+# was noticed in the gap table (Laplacian +9.8% -> +66.1%, RandomLQR +7.1% -> +23.5%, seed means; commit
+# 221443c) and then checked on the tuning seeds 100, 101, which the table never uses, with 100 episodes
+# (results/tune/check_ars_multigain_{new3e5,old1e6}.jsonl): Laplacian 67%, 84% with the default against 9.4%
+# and 8.7% with this recipe; RandomLQR 14.6%, 20.1% with the default (this recipe's run on those seeds was
+# stopped for time; its gap-table seeds are +1.0% to +10.1%). BrokenMotorPendulums-v0 (8
+# gains, but two decoupled copies of LinearPendulum-v0) improved with the default (+9.6% -> +2.1%).
+lqr_gym/Laplacian-v0: &ars-session4
+  <<: *ars-default
+  n_timesteps: !!float 1e6
+  delta_std: lin_0.05
+  learning_rate: lin_0.02
+
+lqr_gym/RandomLQR-v0:
+  <<: *ars-session4
+
 # AffinePendulum-v0: the optimum is affine (u = Kx + k, k != 0: the offset c of (2.3.1)), and sb3-contrib's
 # LinearPolicy has no bias by default (with_bias=False): the best bias-free linear policy is +164.7% there
 # against +1.96% with a bias (scripts/linear_policy_floor.py; the default recipe's 3 seeds: +167% to +1056%).
