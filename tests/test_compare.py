@@ -348,7 +348,10 @@ def test_sample_efficiency_curves(serial: compare_mod.CompareRun, tmp_path: Path
             last = u["curve"][-1]
             first = np.asarray(u["excess_costs"][: u["config"]["curve_episodes"]])
             assert last["timesteps"] == u["timesteps"]
-            assert last["excess_mean"] == pytest.approx(first.mean(), rel=1e-9, abs=1e-12)
+            # the same policy on the same starts, but the checkpoint evaluates curve_episodes envs in one batch and
+            # the final evaluation all of them: float32 network outputs round differently per batch shape (seen:
+            # 1.5e-9 relative on a fresh clone), while a different policy would differ by far more than 1e-7
+            assert last["excess_mean"] == pytest.approx(first.mean(), rel=1e-7, abs=1e-12)
             assert last["excess_ci_low"] <= last["excess_mean"] <= last["excess_ci_high"]
     assert se["analytic_gaps"]["lqr_stationary"] == pytest.approx(
         next(r["excess_gap"] for r in task["rows"] if r["agent"] == "lqr_stationary"), rel=1e-12)
