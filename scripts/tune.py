@@ -312,31 +312,24 @@ class TrialReporter(BaseCallback):
 
 
 def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
-                   seeds: tuple[int, ...], reference_cost: float | None = None) -> Callable[[optuna.Trial], float]:
+                   seeds: tuple[int, ...], j_ref: float | None = None) -> Callable[[optuna.Trial], float]:
     """The Optuna objective: the mean over ``seeds`` of the final exact-gap estimate after ``budget`` steps.
 
     The seeds train one after the other; seed ``i``'s ``k``-th intermediate gap is reported at step
     ``i * n_evaluations + k``, so the median pruner compares every trial's same seed at the same point of its
-    budget, and a recipe that works for one seed only can be stopped on the next. ``reference_cost`` replaces
+    budget, and a recipe that works for one seed only can be stopped on the next. ``j_ref`` replaces
     ``J*`` on a task without an exact optimum (e.g. its iLQR cost): the score is then the Monte Carlo gap
     ``(mean episode cost − J_ref) / J_ref``.
     """
     import gymnasium as gym
 
-    if reference_cost is None:
-        probe = gym.make(env_id)
-        j_star = optimal_cost(probe)
-        probe.close()
-    else:
-        j_star = float(reference_cost)
-
+    probe = gym.make(env_id)
+    j_star = optimal_cost(probe) if j_ref is None else float(j_ref)
+    space = probe.action_space
+    probe.close()
     sample = SAMPLERS[algo]
-    if algo == "ars":
-        probe = gym.make(env_id)
-        space = probe.action_space
-        assert isinstance(space, gym.spaces.Box), f"ARS tunes continuous actions only, {env_id} has {space}"
+    if algo == "ars" and isinstance(space, gym.spaces.Box):
         sample = functools.partial(sample_ars, action_scale=float(np.max(np.abs(space.high))))
-        probe.close()
 
     def objective(trial: optuna.Trial) -> float:
         sampled = sample(trial, base.n_envs)
