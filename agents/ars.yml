@@ -113,7 +113,7 @@ lqr_gym/PendulumBalance-v0:
 # CartPoleBalance-v0: session 3's recipe, not tuned. The session-6 study (same protocol as PendulumBalance-v0,
 # 'ars_CartPoleBalance-v0_200000_2seeds_50eps', stopped after 11 trials) found no stabilising recipe: best
 # 1.4e4 x J_ref. scripts/balance_gain_barrier.py shows why: 5-30% of the LQR gain pushes the cart off the
-# track (98-100% of the episodes exit, 6-8x the zero policy's cost) before 40-50% catches the pole, so local search
+# track (every episode exits, 6-8x the zero policy's cost) before 50% catches the pole, so local search
 # from the zero policy is pushed back to zero.
 lqr_gym/CartPoleBalance-v0:
   <<: *ars-default

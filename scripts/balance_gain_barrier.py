@@ -27,34 +27,43 @@ import numpy as np
 
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.agents.registry import get_agent
+from lqr_gym.evaluation import evaluate
 
 TASKS = ("lqr_gym/PendulumBalance-v0", "lqr_gym/CartPoleBalance-v0")
 SCALES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)
 SEED = 4_000_037
 
 
+class ScaledPolicy:
+    """``u = clip(s · agent(obs))``: an SB3 ``PolicyPredictor`` wrapping an lqr_gym agent (its time index too)."""
+
+    def __init__(self, agent: Any, scale: float, bound: np.ndarray) -> None:
+        self.agent, self.scale, self.bound = agent, float(scale), bound
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        action, state = self.agent.predict(observation, state=state, episode_start=episode_start,
+                                           deterministic=deterministic)
+        return np.clip(self.scale * action, -self.bound, self.bound), state
+
+
 def scaled_law_costs(env_id: str, scale: float, episodes: int) -> dict[str, Any]:
-    """Mean cost, exit fraction and mean episode length of ``scale`` × the LQR law on ``episodes`` episodes."""
+    """Mean cost, exit fraction and mean episode length of ``scale`` × the LQR law on ``episodes`` episodes.
+
+    Scored by :func:`lqr_gym.evaluation.evaluate` (the gap table's evaluator; episode ``i`` seeded
+    ``SEED + i``), which passes the agent its time index, so step ``t`` uses ``K_t``. An exit is an episode the
+    task terminates (``terminated=True``), else one that ends before the horizon.
+    """
     env = gym.make(env_id)
     agent = get_agent("lqr").build(env)  # the cart's position has no cost: no stabilising DARE solution there
     bound = np.asarray(env.action_space.high)  # type: ignore[attr-defined]
-    costs, exits, lengths = [], 0, []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=SEED + episode)
-        cost, steps = 0.0, 0
-        while True:
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(np.clip(scale * action, -bound, bound))
-            cost -= float(reward)
-            steps += 1
-            if terminated or truncated:
-                exits += int(terminated)
-                break
-        costs.append(cost)
-        lengths.append(steps)
+    horizon = int(env.unwrapped.horizon)  # type: ignore[attr-defined]
     env.close()
-    return {"scale": scale, "mean_cost": float(np.mean(costs)), "exit_fraction": exits / episodes,
-            "mean_length": float(np.mean(lengths))}
+    result = evaluate(ScaledPolicy(agent, scale, bound), env_id, n_episodes=episodes, seed=SEED)
+    lengths = np.asarray(result.lengths)
+    exits = result.terminated if result.terminated is not None else lengths < horizon
+    return {"scale": scale, "mean_cost": float(result.mean_cost), "exit_fraction": float(np.mean(exits)),
+            "mean_length": float(lengths.mean())}
 
 
 def main() -> None:

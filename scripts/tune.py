@@ -268,7 +268,7 @@ def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episode
     return (gap if math.isfinite(gap) else math.inf), ("exact" if excess is not None else "monte_carlo")
 
 
-def reference_cost(agent_name: str, env_id: str, n_episodes: int) -> float:
+def reference_cost(agent_name: str, env_id: str, n_episodes: int, env_kwargs: dict[str, Any] | None = None) -> float:
     """Mean cost of the named analytic agent (e.g. ``ilqr``) on the tuning episodes: a paired ``J_ref``.
 
     On a task without an exact optimum the Monte Carlo gap of a trial against this mean has no start-state
@@ -278,9 +278,10 @@ def reference_cost(agent_name: str, env_id: str, n_episodes: int) -> float:
 
     from lqr_gym.agents.registry import get_agent
 
-    probe = gym.make(env_id)
+    env_kwargs = dict(env_kwargs or {})
+    probe = gym.make(env_id, **env_kwargs)
     agent = get_agent(agent_name).build(probe)
-    cost, _ = episode_costs(agent, env_id, {}, n_episodes)
+    cost, _ = episode_costs(agent, env_id, env_kwargs, n_episodes)
     probe.close()
     return float(cost.mean())
 
@@ -312,18 +313,21 @@ class TrialReporter(BaseCallback):
 
 
 def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
-                   seeds: tuple[int, ...], j_ref: float | None = None) -> Callable[[optuna.Trial], float]:
+                   seeds: tuple[int, ...], j_ref: float | None = None,
+                   env_kwargs: dict[str, Any] | None = None) -> Callable[[optuna.Trial], float]:
     """The Optuna objective: the mean over ``seeds`` of the final exact-gap estimate after ``budget`` steps.
 
     The seeds train one after the other; seed ``i``'s ``k``-th intermediate gap is reported at step
     ``i * n_evaluations + k``, so the median pruner compares every trial's same seed at the same point of its
     budget, and a recipe that works for one seed only can be stopped on the next. ``j_ref`` replaces
     ``J*`` on a task without an exact optimum (e.g. its iLQR cost): the score is then the Monte Carlo gap
-    ``(mean episode cost − J_ref) / J_ref``.
+    ``(mean episode cost − J_ref) / J_ref``. ``env_kwargs`` are the task's own keyword arguments (e.g. the gap
+    table's ``observe_time=True``), used for training and scoring alike.
     """
     import gymnasium as gym
 
-    probe = gym.make(env_id)
+    env_kwargs = dict(env_kwargs or {})
+    probe = gym.make(env_id, **env_kwargs)
     j_star = optimal_cost(probe) if j_ref is None else float(j_ref)
     space = probe.action_space
     probe.close()
@@ -340,7 +344,7 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
         trial.set_user_attr("hyperparams", hp)
 
         def score(model: Any) -> tuple[float, str]:
-            return gap_estimate(NormalizedPolicy.from_model(model), env_id, {}, eval_episodes, j_star)
+            return gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, eval_episodes, j_star)
 
         gaps: list[float] = []
         rates: list[float] = []
@@ -350,7 +354,8 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
                 from stable_baselines3.common.utils import set_random_seed
 
                 set_random_seed(seed)
-                env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
+                env = make_training_env(env_id, env_kwargs={**env_kwargs, **entry.train_env_kwargs},
+                                        n_envs=entry.n_envs, seed=seed,
                                         normalize_kwargs=entry.normalize_kwargs())
                 cls = algorithm_class(algo)
                 model = cls(entry.policy, env, seed=seed, verbose=0,
@@ -391,13 +396,18 @@ def _git_commit() -> str | None:
         return None
 
 
-def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage: str, out: Path) -> dict[str, Any]:
-    """The best trial as an rl-zoo3 YAML entry (provenance in comments) and a JSON record beside it."""
+def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage: str, out: Path,
+               env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The best trial as an rl-zoo3 YAML entry (provenance in comments) and a JSON record beside it.
+
+    ``env_kwargs`` (the task's keyword arguments the study trained and scored with) go into the record and the
+    header: rl-zoo3 takes them on its command line (``--env-kwargs``), not in the entry.
+    """
     states = [t.state for t in study.trials]
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE and t.value is not None]
     record: dict[str, Any] = {
         "algo": algo, "env_id": env_id, "study": study.study_name, "storage": storage,
-        "budget_timesteps_per_trial": budget, "n_trials": len(study.trials),
+        "env_kwargs": dict(env_kwargs or {}), "budget_timesteps_per_trial": budget, "n_trials": len(study.trials),
         "n_complete": states.count(optuna.trial.TrialState.COMPLETE),
         "n_pruned": states.count(optuna.trial.TrialState.PRUNED),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -416,7 +426,9 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
     header = [
         f"# {algo} on {env_id}, tuned by scripts/tune.py ({record['date']}, commit {record['git_commit']})",
         f"# study {study.study_name!r} in {storage}: {record['n_trials']} trials ({record['n_complete']} complete, "
-        f"{record['n_pruned']} pruned), {budget} steps per trial, MedianPruner",
+        f"{record['n_pruned']} pruned), {budget} steps per trial, MedianPruner"
+        + (f"; task kwargs {record['env_kwargs']} (rl-zoo3: --env-kwargs "
+           + " ".join(f"{k}:{v!r}" for k, v in record["env_kwargs"].items()) + ")" if record["env_kwargs"] else ""),
         f"# best trial #{best.number}: {best.user_attrs.get('objective')} gap {best.value:.4g}"
         + (f" (mean over training seeds {best.user_attrs['seeds']}: "
               f"{[round(g, 4) for g in best.user_attrs.get('seed_gaps') or ()]})"
@@ -430,6 +442,26 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
     out.write_text("\n".join(header) + "\n" + body, encoding="utf-8")
     out.with_suffix(".json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     return record
+
+
+def parse_env_kwargs(pairs: list[str]) -> dict[str, Any]:
+    """``["observe_time=True", "x0_std=0.5"]`` → ``{"observe_time": True, "x0_std": 0.5}`` (values as YAML scalars).
+
+    Raises
+    ------
+    ValueError
+        If an item has no ``=``, an empty key, or a key given twice.
+    """
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--env-kwargs: expected KEY=VALUE, got {pair!r}")
+        if key in out:
+            raise ValueError(f"--env-kwargs: {key!r} given twice")
+        out[key] = yaml.safe_load(value) if value.strip() else None
+    return out
 
 
 def main() -> None:
@@ -454,6 +486,9 @@ def main() -> None:
     ap.add_argument("--reference-agent", default=None,
                     help="named analytic agent (e.g. ilqr) whose mean cost on the tuning episodes is J_ref (paired; "
                          "for tasks without an exact optimum; excludes --reference-cost)")
+    ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="the task's keyword arguments, as the gap table passes them (e.g. observe_time=True); "
+                         "values are YAML scalars; the study's name records them")
     ap.add_argument("--out-dir", default="results/tune")
     ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
     ap.add_argument("--no-progress", action="store_true")
@@ -464,15 +499,21 @@ def main() -> None:
         ap.error("give --reference-cost or --reference-agent, not both")
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
+    try:
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        ap.error(str(exc))
     base = load_zoo_entry(args.algo, env_id if args.base == "task" else "default")
     base = ZooEntry(args.algo, env_id, dict(base.hyperparams), base.source)
     budget = int(args.timesteps or base.n_timesteps)
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     slug = f"{args.algo}_{env_id.split('/')[-1]}"
+    kwargs_tag = "".join(f"_{k}" if v is True else f"_{k}={v}" for k, v in env_kwargs.items())
     storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
     name = (f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
-            + (f"_{args.eval_episodes}eps" if args.eval_episodes != 10 else ""))
+            + (f"_{args.eval_episodes}eps" if args.eval_episodes != 10 else "")
+            + kwargs_tag)
     sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
         study_name=name, storage=storage, load_if_exists=True, direction="minimize",
@@ -482,7 +523,7 @@ def main() -> None:
     )
     j_ref = args.reference_cost
     if args.reference_agent is not None:
-        j_ref = reference_cost(args.reference_agent, env_id, args.eval_episodes)
+        j_ref = reference_cost(args.reference_agent, env_id, args.eval_episodes, env_kwargs)
         print(f"J_ref = {j_ref:.6g}: mean cost of {args.reference_agent} on the {args.eval_episodes} tuning episodes")
     done = sum(t.state.is_finished() for t in study.trials)
     remaining = max(args.n_trials - done, 0)
@@ -491,17 +532,18 @@ def main() -> None:
     if remaining:
         study.optimize(
             make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes,
-                           tuple(args.seeds), j_ref),
+                           tuple(args.seeds), j_ref, env_kwargs),
             n_trials=remaining, show_progress_bar=not args.no_progress, catch=(RuntimeError,),
             # the total over every process sharing the study, not per process
             callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],
         )
-    record = write_best(study, args.algo, env_id, budget, storage, out_dir / f"{slug}.yml")
+    out = out_dir / f"{slug}{kwargs_tag}.yml"
+    record = write_best(study, args.algo, env_id, budget, storage, out, env_kwargs)
     best = record.get("best")
     if best is None:
         print("no complete trial yet")
     else:
-        print(f"best trial #{best['number']}: {best['objective']} gap {best['gap']:.4g} -> {out_dir / (slug + '.yml')}")
+        print(f"best trial #{best['number']}: {best['objective']} gap {best['gap']:.4g} -> {out}")
 
 
 if __name__ == "__main__":

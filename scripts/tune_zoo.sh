@@ -3,7 +3,7 @@
 # finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
 # only runs the missing trials. Run a line once per process to share a study (give each its own
 # --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
-# (studies: ppo a2c td3 ars ars-balance ars-cartpole; results/tune/README.md lists what each found).
+# (studies: ppo a2c td3 ars ars-delayed ars-timevarying ars-balance ars-cartpole; results/tune/README.md lists what each found).
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -11,6 +11,7 @@ export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 SEED=${SAMPLER_SEED:-1}
 tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
 linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
+three=(--n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 300000 --n-startup-trials 5)
 balance=(--timesteps 200000 --n-evaluations 4 --eval-episodes 50 --seeds 100 101 --reference-agent ilqr)
 for study in "$@"; do
   case $study in
@@ -18,8 +19,10 @@ for study in "$@"; do
     a2c) tune --algo a2c "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
     td3) tune --algo td3 "${linear[@]}" --n-trials 24 --timesteps 20000 --n-startup-trials 5 ;;
     ars) tune --algo ars "${linear[@]}" --n-trials 24 --timesteps 300000 --n-startup-trials 5 ;;
+    ars-delayed) tune --algo ars --env DelayedPendulum-v0 "${three[@]}" --n-trials 24 ;;
+    ars-timevarying) tune --algo ars --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${three[@]}" --n-trials 24 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
-    *) echo "unknown study '$study' (ppo a2c td3 ars ars-balance ars-cartpole)" >&2; exit 2 ;;
+    *) echo "unknown study '$study' (ppo a2c td3 ars ars-delayed ars-timevarying ars-balance ars-cartpole)" >&2; exit 2 ;;
   esac
 done

@@ -81,3 +81,40 @@ def test_reference_options_are_exclusive_and_checked() -> None:
         run = subprocess.run([sys.executable, str(script), "--algo", "ars", "--env", "PendulumBalance-v0", *extra],
                              capture_output=True, text=True, timeout=120)
         assert run.returncode == 2 and message in run.stderr
+
+
+def test_env_kwargs_reach_training_and_scoring(tune, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from lqr_gym.rl.zoo import ZooEntry, load_zoo_entry
+
+    assert tune.parse_env_kwargs(["observe_time=True", "x0_std=0.5"]) == {"observe_time": True, "x0_std": 0.5}
+    for bad, message in ((["observe_time"], "expected KEY=VALUE"), (["=1"], "expected KEY=VALUE"),
+                         (["a=1", "a=2"], "given twice")):
+        with pytest.raises(ValueError, match=message):
+            tune.parse_env_kwargs(bad)
+    # observe_time=True widens the observation by t/T: the training env and every scored episode get it
+    seen: dict[str, list[tuple[int, ...]]] = {"train": [], "score": []}
+    make_training_env, episode_costs = tune.make_training_env, tune.episode_costs
+
+    def training_env(*args, **kwargs):  # type: ignore[no-untyped-def]
+        venv = make_training_env(*args, **kwargs)
+        seen["train"].append(venv.observation_space.shape)
+        return venv
+
+    def costs(policy, env_id, env_kwargs, n):  # type: ignore[no-untyped-def]
+        seen["score"].append((3,) if env_kwargs.get("observe_time") else (2,))
+        return episode_costs(policy, env_id, env_kwargs, n)
+
+    monkeypatch.setattr(tune, "make_training_env", training_env)
+    monkeypatch.setattr(tune, "episode_costs", costs)
+    env = "lqr_gym/TimeVaryingPendulum-v0"
+    base = load_zoo_entry("ars", "default")
+    base = ZooEntry("ars", env, dict(base.hyperparams), base.source)
+    objective = tune.make_objective("ars", env, base, 400, 1, 2, (0,), env_kwargs={"observe_time": True})
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    study.enqueue_trial({"n_delta": 4, "delta_std": 0.05, "learning_rate": 0.01, "schedule": "constant",
+                         "top_frac": 0.5, "n_eval_episodes": 1, "normalize": False})
+    study.optimize(objective, n_trials=1)
+    trial = study.trials[0]
+    assert trial.state == optuna.trial.TrialState.COMPLETE, trial.user_attrs.get("error")
+    assert np.isfinite(trial.value)
+    assert seen["train"] == [(3,)] and seen["score"] and set(seen["score"]) == {(3,)}
