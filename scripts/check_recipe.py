@@ -20,6 +20,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401
+from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs
 from tune import gap_estimate, optimal_cost
@@ -79,7 +80,7 @@ def main() -> None:
             final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
         print(json.dumps({"algo": args.algo, "env": env_id, "seed": seed, "hp": hp,
                           "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
-                          "steps_per_s": round(budget / wall, 1)}), flush=True)
+                          "steps_per_s": round(budget / wall, 1), "environment": environment_info()}), flush=True)
 
 
 if __name__ == "__main__":

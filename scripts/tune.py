@@ -49,6 +49,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401  (registers the tasks)
+from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs
 
@@ -411,6 +412,7 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
         "n_complete": states.count(optuna.trial.TrialState.COMPLETE),
         "n_pruned": states.count(optuna.trial.TrialState.PRUNED),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "environment": environment_info(),  # of the process writing the record
         "git_commit": _git_commit(),
     }
     if not complete:

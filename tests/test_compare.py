@@ -103,6 +103,27 @@ def test_outputs_written(serial: compare_mod.CompareRun) -> None:
     assert curves["ppo"][0]["points"][0]["timesteps"] == 0
 
 
+def test_every_result_records_its_machine_and_package_versions(serial: compare_mod.CompareRun) -> None:
+    import platform
+
+    import numpy
+    import stable_baselines3
+    import torch
+
+    doc = json.loads((serial.out / "results.json").read_text())
+    unit = json.loads((serial.out / "units/LinearPendulum-v0/ppo/seed0.json").read_text())
+    for env in (doc["environment"], unit["environment"], doc["units"]["LinearPendulum-v0/ars/seed1"]["environment"]):
+        # independent of importlib.metadata: the modules' own version strings and the interpreter's
+        assert env["packages"]["numpy"] == numpy.__version__
+        assert env["packages"]["torch"] == torch.__version__
+        assert env["packages"]["stable-baselines3"] == stable_baselines3.__version__
+        assert env["python"] == platform.python_version() and env["cpu_count"] == os.cpu_count()
+    assert unit["environment"]["threads"]["torch"] == 1  # trained and evaluated with one torch thread
+    md = (serial.out / "results.md").read_text()
+    # the footer counts the RL units per machine line: 2 algorithms x 2 seeds, all from this process
+    assert f"- 4 units: {unit['environment']['cpu']}; Python {platform.python_version()}; numpy " in md
+
+
 def test_resume_skips_finished_units(serial: compare_mod.CompareRun, zoo: Path,
                                      monkeypatch: pytest.MonkeyPatch) -> None:
     out = serial.out

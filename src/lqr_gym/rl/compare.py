@@ -40,6 +40,7 @@ from typing import Any
 from lqr_gym.rl.backends import run_pool, run_ray, run_serial
 from lqr_gym.rl.config import CompareConfig, cost_estimate, parse_seeds, plan_units, validate_config
 from lqr_gym.rl.progress import Progress
+from lqr_gym.rl.provenance import environment_counts
 from lqr_gym.rl.store import OutDirLock, ResultStore, UnitFileWarning, atomic_write_bytes, atomic_write_text
 from lqr_gym.rl.tasks import ANALYTIC_AGENTS, analytic_agents_for, resolve_task, task_slug
 from lqr_gym.rl.units import (
@@ -194,6 +195,8 @@ def run_compare(
             out_console.print(f"[yellow]recomputed[/yellow] {key}: {why}")
         for key, err in failed.items():
             out_console.print(f"[red]failed[/red] {key}: {err}")
+        for line, n in environment_counts(results.values()):
+            out_console.print(f"RL units ({n}) trained on: {line}", style="dim", soft_wrap=True)
         out_console.print(f"results: {out / 'results.json'}, {out / 'results.csv'}, "
                           f"{out / 'learning_curves.png'}")
     return CompareRun(config, out, units, results, skipped, failed, summary, wall, recomputed)

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from lqr_gym.rl.plots import plot_learning_curves, plot_sample_efficiency
+from lqr_gym.rl.provenance import environment_counts, environment_info
 from lqr_gym.rl.store import atomic_write_text
 from lqr_gym.rl.tasks import task_info
 
@@ -564,6 +565,8 @@ def write_outputs(
         "format_version": 1,
         "lqr_gym_version": __version__,
         "written_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        # the machine and package versions that aggregated the table (each unit records its own)
+        "environment": environment_info(),
         "wall_time_s": wall_time,
         "config": cfg,
         "tasks": [
@@ -590,6 +593,11 @@ def write_outputs(
     }
     atomic_write_text(out / "results.json", json.dumps(doc, indent=1) + "\n")
     atomic_write_text(out / "results.csv", _csv_text(summary.rows()))
-    atomic_write_text(out / "results.md", markdown_tables(summary))
+    machines = [f"- {n} unit{'s' if n != 1 else ''}: {line}"
+                for line, n in environment_counts(results[u.key] for u in units if u.key in results)]
+    footer = ("\nRL units by machine and package versions (`environment` in each unit file; RL numbers are "
+              "deterministic on one machine, not across machines):\n\n" + "\n".join(machines) + "\n"
+              if machines else "")
+    atomic_write_text(out / "results.md", markdown_tables(summary) + footer)
     plot_learning_curves(summary, out / "learning_curves.png")
     plot_sample_efficiency(summary, out / "sample_efficiency.png")

@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.store import canonical_json
 from lqr_gym.rl.tasks import ANALYTIC_AGENTS, task_info, task_slug
 from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry
@@ -164,6 +165,8 @@ def execute_unit(spec: UnitSpec, reporter: UnitReporter | None = None) -> UnitOu
         "seed": spec.seed,
         "config_hash": spec.config_hash,
         "config": spec.config(),
+        # informational (not in config_hash): which machine and package versions produced the numbers
+        "environment": environment_info(),
     }
 
     def report(phase: str, done: int, total: int) -> None:
@@ -246,6 +249,7 @@ def _execute_rl(
     start = time.perf_counter()
     with single_threaded_torch():
         res = protocol.evaluate(trained.policy, reporter=report)
+        environment = environment_info()  # torch's thread count as training and evaluation ran
     eval_time = time.perf_counter() - start
     exact = None
     try:
@@ -273,6 +277,7 @@ def _execute_rl(
             "hyperparams": dict(spec.hyperparams),
             "zoo_source": spec.zoo_source,
             "model": spec.model_path,
+            "environment": environment,
         },
         {spec.model_path: buf.getvalue()},
     )
