@@ -49,6 +49,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401  (registers the tasks)
+from lqr_gym.evaluation import evaluate
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs
@@ -227,33 +228,14 @@ def episode_costs(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episod
                   ) -> tuple[np.ndarray, np.ndarray | None]:
     """Each tuning episode's cost and, if the task reports it, its ``Σ info["excess_cost"]`` (else ``None``).
 
-    ``n_episodes`` lockstep episodes, sub-env ``i`` seeded ``EVAL_SEED + i``: the same episodes for every trial
-    and for a reference agent (``--reference-agent``), so their costs are paired.
+    :func:`lqr_gym.evaluation.evaluate` (the gap table's batched evaluator) on ``n_episodes >= 2`` episodes,
+    episode ``i`` seeded ``EVAL_SEED + i``: the same episodes for every trial and for a reference agent
+    (``--reference-agent``), so their costs are paired. (Until session 7 this was a loop of its own over a
+    ``DummyVecEnv`` with the same seeds: the same excess costs to ~1e-15, episode costs to ~5e-8, since SB3's
+    vector env rounds rewards to float32.)
     """
-    import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    venv = DummyVecEnv([lambda: gym.make(env_id, **env_kwargs) for _ in range(n_episodes)])
-    venv.seed(EVAL_SEED)
-    obs = venv.reset()
-    excess, cost = np.zeros(n_episodes), np.zeros(n_episodes)
-    running = np.ones(n_episodes, dtype=bool)
-    exact = True
-    state, starts = None, np.ones(n_episodes, dtype=bool)
-    with np.errstate(all="ignore"):
-        while running.any():
-            action, state = policy.predict(obs, state=state, episode_start=starts, deterministic=True)
-            obs, rewards, dones, infos = venv.step(action)
-            for i in np.flatnonzero(running):
-                cost[i] -= rewards[i]
-                if "excess_cost" in infos[i]:
-                    excess[i] += infos[i]["excess_cost"]
-                else:
-                    exact = False
-            running &= ~dones
-            starts = dones
-    venv.close()
-    return cost, (excess if exact else None)
+    result = evaluate(policy, env_id, env_kwargs=env_kwargs, n_episodes=n_episodes, seed=EVAL_SEED)
+    return np.asarray(result.costs), (None if result.excess_costs is None else np.asarray(result.excess_costs))
 
 
 def gap_estimate(policy: Any, env_id: str, env_kwargs: dict[str, Any], n_episodes: int,
@@ -497,6 +479,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.reference_cost is not None and not (math.isfinite(args.reference_cost) and args.reference_cost > 0):
         ap.error(f"--reference-cost must be a finite positive cost, got {args.reference_cost!r}")
+    if args.eval_episodes < 2:
+        ap.error(f"--eval-episodes must be at least 2 (a gap estimate needs a spread), got {args.eval_episodes}")
     if args.reference_cost is not None and args.reference_agent is not None:
         ap.error("give --reference-cost or --reference-agent, not both")
 

@@ -118,3 +118,30 @@ def test_env_kwargs_reach_training_and_scoring(tune, monkeypatch) -> None:  # ty
     assert trial.state == optuna.trial.TrialState.COMPLETE, trial.user_attrs.get("error")
     assert np.isfinite(trial.value)
     assert seen["train"] == [(3,)] and seen["score"] and set(seen["score"]) == {(3,)}
+
+
+def test_tuning_episodes_are_the_seeded_episodes_a_hand_rollout_sees(tune) -> None:  # type: ignore[no-untyped-def]
+    import gymnasium as gym
+
+    from lqr_gym.agents.registry import get_agent
+
+    env = gym.make(ENV)
+    near = get_agent("lqr").build(env)
+
+    class Detuned:  # 1.1 x the optimal law: a policy with a real excess cost on every episode
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):  # type: ignore[no-untyped-def]
+            action, state = near.predict(obs, state=state, episode_start=episode_start)
+            return 1.1 * action, state
+
+    cost, excess = tune.episode_costs(Detuned(), ENV, {}, 3)
+    assert excess is not None
+    for i in range(3):  # episode i is reset with EVAL_SEED + i, the optimal law's time index restarting at 0
+        obs, _ = env.reset(seed=tune.EVAL_SEED + i)
+        c = e = 0.0
+        state, done, start = None, False, True
+        while not done:
+            action, state = Detuned().predict(obs, state=state, episode_start=np.array(start))
+            obs, reward, terminated, truncated, info = env.step(action)
+            c, e, start, done = c - float(reward), e + info["excess_cost"], False, terminated or truncated
+        assert cost[i] == pytest.approx(c, rel=1e-12) and excess[i] == pytest.approx(e, rel=1e-9)
+        assert e > 0
