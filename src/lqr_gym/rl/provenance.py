@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import platform
+import sys
 from collections.abc import Iterable, Mapping
 from functools import lru_cache
 from importlib import metadata
@@ -64,8 +65,6 @@ def environment_info() -> dict[str, Any]:
     ``threads`` holds the thread-count environment variables (``OMP_NUM_THREADS`` etc., ``None`` if unset)
     and, if torch is already imported, ``torch.get_num_threads()``: read at call time, since training sets it.
     """
-    import sys
-
     threads: dict[str, Any] = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                                                "OPENBLAS_NUM_THREADS")}
     torch = sys.modules.get("torch")
@@ -78,8 +77,8 @@ def environment_info() -> dict[str, Any]:
 
 
 def describe(info: Mapping[str, Any] | None) -> str:
-    """One line for a report: CPU, Python and the RL stack's versions, e.g. ``"AMD EPYC 7B13; Python 3.11.9;
-    torch 2.13.0, stable-baselines3 2.7.0, ..."``; ``"not recorded"`` for ``None`` (results older than this)."""
+    """One line for a report: CPU, Python and the stack's versions (without lqr_gym's own), e.g. ``"AMD EPYC;
+    Python 3.11.7; numpy 2.4.6, scipy 1.17.1, ..."``; ``"not recorded"`` for ``None`` (older results)."""
     if not info:
         return "not recorded"
     packages = info.get("packages") or {}
