@@ -71,8 +71,8 @@ lqr_gym/LinearPendulum-v0:
 # was noticed in the gap table (Laplacian +9.8% -> +66.1%, RandomLQR +7.1% -> +23.5%, seed means; commit
 # 221443c) and then checked on the tuning seeds 100, 101, which the table never uses, with 100 episodes
 # (results/tune/check_ars_multigain_{new3e5,old1e6}.jsonl): Laplacian 67%, 84% with the default against 9.4%
-# and 8.7% with this recipe; RandomLQR 14.6%, 20.1% with the default (this recipe's run on those seeds was
-# stopped for time; its gap-table seeds are +1.0% to +10.1%). BrokenMotorPendulums-v0 (8
+# and 8.7% with this recipe; RandomLQR 14.6%, 20.1% with the default against 14.6%, 11.5% with this recipe
+# (session 7; weak evidence: two seeds, one a tie; its gap-table seeds are +1.0% to +10.1%). BrokenMotorPendulums-v0 (8
 # gains, but two decoupled copies of LinearPendulum-v0) improved with the default (+9.6% -> +2.1%).
 lqr_gym/Laplacian-v0: &ars-session4
   <<: *ars-default
