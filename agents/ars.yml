@@ -90,6 +90,25 @@ lqr_gym/AffinePendulum-v0:
   <<: *ars-default
   policy_kwargs: "dict(with_bias=True)"
 
+# TimeVaryingPendulum-v0 and DelayedPendulum-v0 (session 7, 2026-12-23): per-task Optuna studies with THREE
+# tuning seeds (100, 101, 102; the gap table uses 0-2), 3e5 steps per trial, exact gap over 100 episodes, TPE +
+# median pruner, the default's search space (scripts/tune_zoo.sh ars-timevarying / ars-delayed; TimeVarying with
+# the gap table's observe_time=True, tune.py --env-kwargs). Trial #0 of each was the default, enqueued: 0.0757
+# (TimeVarying) and 0.0485 (Delayed). After 4-5 random trials (all 12x-200x J*: the space is wide), the default
+# with noise 0.2 / 0.08 / step 0.012 / 0.0035 / 16 directions, then noise 0.05, were enqueued by hand. Noise
+# 0.08 and 0.05 beat 0.1272 on both tasks; nothing TPE sampled came close. Raw records:
+# results/tune/ars_TimeVaryingPendulum-v0_observe_time.{yml,json}, results/tune/ars_DelayedPendulum-v0.{yml,json}.
+# TimeVarying: 18 trials (13 complete, 4 pruned, 1 interrupted); best #16 (noise lin_0.05): 0.0302
+#   (seeds +3.3%, +4.4%, +1.4%); noise lin_0.08 (#12) read 0.0322.
+lqr_gym/TimeVaryingPendulum-v0:
+  <<: *ars-default
+  delta_std: lin_0.05
+
+# Delayed: best #9 (noise lin_0.08): 0.0114 (seeds +0.6%, +0.3%, +2.5%); noise lin_0.05 (#13) read 0.0357.
+lqr_gym/DelayedPendulum-v0:
+  <<: *ars-default
+  delta_std: lin_0.08
+
 # PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
 # results/tune/studies.db (scripts/tune_zoo.sh ars-balance): 2e5 steps per trial, training seeds 100 and 101,
 # Monte Carlo gap over 50 episodes against iLQR's mean cost on the same episodes (tune.py --reference-agent
