@@ -109,6 +109,19 @@ lqr_gym/DelayedPendulum-v0:
   <<: *ars-default
   delta_std: lin_0.08
 
+# SmoothPendulum-v0 (session 7): the same protocol (scripts/tune_zoo.sh ars-smooth), 8 trials, stopped for
+# time after 6 finished (5 complete, 1 pruned, 2 interrupted). Its optimum is ~6x sharper than LinearPendulum-
+# v0's along the stiffest gain direction (scripts/gain_sensitivity.py), and the noise was enqueued by hand
+# in decreasing steps: lin_0.1272 (the default) 0.430, lin_0.08 0.230, lin_0.05 0.113 (best, #2: seeds
+# +8.5%, +6.5%, +18.7%), lin_0.03 18.7 (2 of 3 seeds never left the zero policy's cost), lin_0.02 pruned (28x).
+# The one sampled (random start-up) trial that completed: 24x. Raw record: results/tune/ars_SmoothPendulum-v0.{yml,json}.
+# NOT ADOPTED: in the gap table (seeds 0-2) lin_0.05 read +10.0%, +13.8% and +2,858% (seed 0 never left the
+# zero policy's cost, 28.9x J*, in 3e5 steps; seeds 1 and 2 left it only after 6e4-9e4 steps), mean +962%
+# against the default's +57% (+43.6% to +67.5%). The zero policy sits on a plateau that small noise crosses
+# late or never, as lin_0.03 showed on 2 of 3 tuning seeds. So SmoothPendulum-v0 keeps the default; choosing
+# that after seeing the table's seeds is a selection on them (over all 6 seeds: the default ~41-68% on each,
+# lin_0.05 6.5-18.7% on 5 and a failure on 1).
+
 # PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
 # results/tune/studies.db (scripts/tune_zoo.sh ars-balance): 2e5 steps per trial, training seeds 100 and 101,
 # Monte Carlo gap over 50 episodes against iLQR's mean cost on the same episodes (tune.py --reference-agent
