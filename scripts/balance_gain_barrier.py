@@ -52,18 +52,16 @@ def scaled_law_costs(env_id: str, scale: float, episodes: int) -> dict[str, Any]
 
     Scored by :func:`lqr_gym.evaluation.evaluate` (the gap table's evaluator; episode ``i`` seeded
     ``SEED + i``), which passes the agent its time index, so step ``t`` uses ``K_t``. An exit is an episode the
-    task terminates (``terminated=True``), else one that ends before the horizon.
+    task terminates (``terminated=True``, which both evaluators record).
     """
     env = gym.make(env_id)
     agent = get_agent("lqr").build(env)  # the cart's position has no cost: no stabilising DARE solution there
     bound = np.asarray(env.action_space.high)  # type: ignore[attr-defined]
-    horizon = int(env.unwrapped.horizon)  # type: ignore[attr-defined]
     env.close()
     result = evaluate(ScaledPolicy(agent, scale, bound), env_id, n_episodes=episodes, seed=SEED)
-    lengths = np.asarray(result.lengths)
-    exits = result.terminated if result.terminated is not None else lengths < horizon
-    return {"scale": scale, "mean_cost": float(result.mean_cost), "exit_fraction": float(np.mean(exits)),
-            "mean_length": float(lengths.mean())}
+    assert result.terminated is not None  # set by evaluate's batched and sb3 paths alike
+    return {"scale": scale, "mean_cost": float(result.mean_cost), "exit_fraction": float(np.mean(result.terminated)),
+            "mean_length": float(np.mean(result.lengths))}
 
 
 def main() -> None:
