@@ -69,12 +69,12 @@ def run_task(task: str) -> dict[str, Any]:
     gap = gap_function(problem, j_star, K.shape, k)
     H = hessian(gap, K.ravel())
     eig, vec = np.linalg.eigh(H)
-    stiff = vec[:, -1]
-    return {"task": task, "n_gains": int(K.size), "best_linear_gap": j_best / j_star - 1,
+    floor = j_best / j_star - 1
+    return {"task": task, "n_gains": int(K.size), "best_linear_gap": floor,
             "best_linear_K": K.tolist(), "hessian": H.tolist(), "eig_min": float(eig[0]), "eig_max": float(eig[-1]),
             "condition": float(eig[-1] / eig[0]) if eig[0] > 0 else None,
-            "probe": PROBE, "gap_at_probe_stiff": gap(K.ravel() + PROBE * stiff) - (j_best / j_star - 1),
-            "gap_at_probe_soft": gap(K.ravel() + PROBE * vec[:, 0]) - (j_best / j_star - 1)}
+            "probe": PROBE, "gap_at_probe_stiff": gap(K.ravel() + PROBE * vec[:, -1]) - floor,
+            "gap_at_probe_soft": gap(K.ravel() + PROBE * vec[:, 0]) - floor}
 
 
 def main(argv: list[str] | None = None) -> int:
