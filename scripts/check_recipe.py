@@ -20,6 +20,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401
+from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs
@@ -34,7 +35,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--points", type=int, default=4)
     ap.add_argument("--eval-episodes", type=int, default=20)
-    ap.add_argument("--env-kwargs", default="{}")
+    ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="the task's keyword arguments, as in tune.py and `lqr-gym compare` (e.g. "
+                         "observe_time=True; Python literals, or one JSON object)")
     ap.add_argument("--reference-cost", type=float, default=None,
                     help="J_ref of a task without an exact optimum (e.g. its iLQR cost in the gap table): the "
                          "gap is then the Monte Carlo (mean episode cost - J_ref) / J_ref")
@@ -42,7 +45,10 @@ def main() -> None:
     import gymnasium as gym
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
-    env_kwargs = json.loads(args.env_kwargs)
+    try:
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        ap.error(str(exc))
     hp = json.loads(args.hp)
     probe = gym.make(env_id, **env_kwargs)
     j_star = optimal_cost(probe) if args.reference_cost is None else args.reference_cost
@@ -78,7 +84,8 @@ def main() -> None:
             model.learn(total_timesteps=budget, callback=cb)
             wall = time.perf_counter() - t0
             final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
-        print(json.dumps({"algo": args.algo, "env": env_id, "seed": seed, "hp": hp,
+        print(json.dumps({"algo": args.algo, "env": env_id, "env_kwargs": env_kwargs,
+                          "observation_shape": list(model.observation_space.shape), "seed": seed, "hp": hp,
                           "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
                           "steps_per_s": round(budget / wall, 1), "environment": environment_info()}), flush=True)
 

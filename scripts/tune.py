@@ -49,6 +49,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401  (registers the tasks)
+from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.evaluation import evaluate
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
@@ -428,26 +429,6 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
     return record
 
 
-def parse_env_kwargs(pairs: list[str]) -> dict[str, Any]:
-    """``["observe_time=True", "x0_std=0.5"]`` → ``{"observe_time": True, "x0_std": 0.5}`` (values as YAML scalars).
-
-    Raises
-    ------
-    ValueError
-        If an item has no ``=``, an empty key, or a key given twice.
-    """
-    out: dict[str, Any] = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ValueError(f"--env-kwargs: expected KEY=VALUE, got {pair!r}")
-        if key in out:
-            raise ValueError(f"--env-kwargs: {key!r} given twice")
-        out[key] = yaml.safe_load(value) if value.strip() else None
-    return out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
@@ -472,7 +453,8 @@ def main() -> None:
                          "for tasks without an exact optimum; excludes --reference-cost)")
     ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
                     help="the task's keyword arguments, as the gap table passes them (e.g. observe_time=True); "
-                         "values are YAML scalars; the study's name records them")
+                         "values are Python literals, or one JSON object, read by the parser `lqr-gym compare` uses; "
+                         "the study's name records them")
     ap.add_argument("--out-dir", default="results/tune")
     ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
     ap.add_argument("--no-progress", action="store_true")

@@ -84,10 +84,13 @@ def test_reference_options_are_exclusive_and_checked() -> None:
 
 
 def test_env_kwargs_reach_training_and_scoring(tune, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from lqr_gym.commands.compare import parse_env_kwargs
     from lqr_gym.rl.zoo import ZooEntry, load_zoo_entry
 
+    # one parser for tune.py, check_recipe.py and `lqr-gym compare` / `train`
+    assert tune.parse_env_kwargs is parse_env_kwargs
     assert tune.parse_env_kwargs(["observe_time=True", "x0_std=0.5"]) == {"observe_time": True, "x0_std": 0.5}
-    for bad, message in ((["observe_time"], "expected KEY=VALUE"), (["=1"], "expected KEY=VALUE"),
+    for bad, message in ((["observe_time"], "expected key=value"), (["=1"], "not a valid keyword name"),
                          (["a=1", "a=2"], "given twice")):
         with pytest.raises(ValueError, match=message):
             tune.parse_env_kwargs(bad)
@@ -145,3 +148,28 @@ def test_tuning_episodes_are_the_seeded_episodes_a_hand_rollout_sees(tune) -> No
             c, e, start, done = c - float(reward), e + info["excess_cost"], False, terminated or truncated
         assert cost[i] == pytest.approx(c, rel=1e-12) and excess[i] == pytest.approx(e, rel=1e-9)
         assert e > 0
+
+
+def test_check_recipe_takes_the_task_kwargs_as_tune_does() -> None:
+    """``check_recipe.py --env-kwargs observe_time=True`` trains and scores on the widened observation."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "check_recipe.py"
+    base = [sys.executable, str(script), "--algo", "a2c", "--env", "TimeVaryingPendulum-v0"]
+    bad = subprocess.run([*base, "--hp", "{}", "--env-kwargs", "observe_time"], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 2 and "expected key=value" in bad.stderr
+    hp = {"n_timesteps": 64, "n_steps": 8, "policy_kwargs": "dict(net_arch=[8])"}
+    run = subprocess.run([*base, "--hp", json.dumps(hp), "--env-kwargs", "observe_time=True", "--points", "2",
+                          "--eval-episodes", "2"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    line = json.loads(run.stdout.strip().splitlines()[-1])
+    assert line["env"] == "lqr_gym/TimeVaryingPendulum-v0" and np.isfinite(line["final_gap"])
+    assert line["env_kwargs"] == {"observe_time": True} and line["observation_shape"] == [3]  # x and t/T
+    plain = subprocess.run([*base, "--hp", json.dumps(hp), "--points", "2", "--eval-episodes", "2"],
+                           capture_output=True, text=True, timeout=300)
+    assert plain.returncode == 0, plain.stderr
+    assert json.loads(plain.stdout.strip().splitlines()[-1])["observation_shape"] == [2]
