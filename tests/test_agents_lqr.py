@@ -52,6 +52,7 @@ def time_varying(horizon: int = 12) -> LQProblem:
 
 
 # --------------------------------------------------------------------------- predict: shapes and time
+@pytest.mark.filterwarnings("ignore::lqr_gym.errors.StatelessPredictWarning")  # deliberate t = 0 probes
 def test_single_and_batched_observations_give_matching_actions() -> None:
     agent = LQRAgent.from_problem(pendulum())
     xs = np.array([[0.1, -0.2], [0.3, 0.0], [-0.05, 0.4]])
@@ -158,6 +159,7 @@ def test_wrong_observations_are_refused(obs: Any) -> None:
     assert info.value.argument == "observation"
 
 
+@pytest.mark.filterwarnings("ignore::lqr_gym.errors.StatelessPredictWarning")  # deliberate t = 0 probes
 def test_observation_types_are_refused() -> None:
     agent = LQRAgent.from_problem(pendulum())
     for bad in ({"x": np.zeros(2)}, "0.1 0.2", None):
@@ -183,6 +185,7 @@ def test_bad_state_is_refused(state: Any, episode_start: Any, argument: str) -> 
     assert info.value.argument == argument
 
 
+@pytest.mark.filterwarnings("ignore::lqr_gym.errors.StatelessPredictWarning")  # deliberate t = 0 probes
 def test_action_dtype_is_consistent() -> None:
     agent = LQRAgent.from_problem(pendulum(), action_dtype=np.float32)
     for obs in (np.zeros(2), np.zeros((4, 2)), np.zeros(2, dtype=np.float32), [0.0, 1.0]):
@@ -493,3 +496,45 @@ def test_read_env_reads_gymnasium_and_sb3_vector_envs() -> None:
         assert info.problem is not None
         np.testing.assert_array_equal(info.problem.A, single.A)
         assert info.observe_time is False
+
+
+# --------------------------------------------------------------------------- the state=None trap
+def test_a_loop_that_drops_the_state_is_warned_once_and_passing_it_back_never_is(tmp_path: Path) -> None:
+    """``predict(obs)`` in a loop acts as ``t = 0`` every step (the session-7 barrier bug): warned, once."""
+    import warnings
+
+    from lqr_gym.errors import StatelessPredictWarning
+
+    problem = time_varying()
+    agent = LQRAgent.from_problem(problem)
+    K = solve_lqr(problem).K
+    x = np.array([0.3, -0.1])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        u0, _ = agent.predict(x)  # one probe of t = 0: fine
+        assert not caught
+        for _ in range(4):
+            u, _ = agent.predict(x)  # the bug: the returned state is dropped
+            np.testing.assert_allclose(u, K[0] @ x, rtol=1e-13)  # always K_0, which is why it must warn
+    assert [w.category for w in caught] == [StatelessPredictWarning]  # once per agent, not per call
+    assert "state=None" in str(caught[0].message) and caught[0].filename == __file__  # points at the caller
+    np.testing.assert_array_equal(u0, u)
+
+    # the state passed back (as evaluate_policy does), an explicit initial state, or episode_start: no warning
+    for fresh in (LQRAgent.from_problem(problem), LQRAgent.load(agent.save(tmp_path / "tv"))):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", StatelessPredictWarning)
+            state = None
+            for t in range(problem.horizon):
+                u, state = fresh.predict(x, state)
+                np.testing.assert_allclose(u, K[t] @ x, rtol=1e-13)
+            for _ in range(3):
+                fresh.predict(x, fresh.initial_state())
+                fresh.predict(x, None, episode_start=True)
+            fresh.predict(x)  # a None after stateful calls is a first call again
+    # a stationary agent has no time index to lose
+    stationary = LQRAgent.from_problem(pendulum(), infinite_horizon=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StatelessPredictWarning)
+        for _ in range(3):
+            stationary.predict(x)

@@ -138,6 +138,7 @@ def test_episode_start_per_env_in_a_batch(agents: list[Any]) -> None:
 
 
 # --------------------------------------------------------------------------- huge observations
+@pytest.mark.filterwarnings("ignore::lqr_gym.errors.StatelessPredictWarning")  # deliberate t = 0 probes
 @pytest.mark.parametrize("obs", [[1e300, 1e300], [-1e300, 1e300], [[0.1, 0.1], [1e300, 1e300]], [1e308, 1e308]])
 def test_predict_never_returns_an_infinite_action(agents: list[Any], obs: Any) -> None:
     """Refused exactly when ``K x + k`` (an independent float64 matmul) is not finite in the action dtype."""

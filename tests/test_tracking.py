@@ -390,6 +390,7 @@ def test_model_mismatch_degrades_replay_far_faster_than_tracking() -> None:
 
 
 # =========================================================================== agents
+@pytest.mark.filterwarnings("ignore::lqr_gym.errors.StatelessPredictWarning")  # deliberate t = 0 probes
 def test_agents_predict_batches_keep_time_and_wrap_angles() -> None:
     env = gym.make(PT)
     trk = TrackingLQRAgent.from_env(env)

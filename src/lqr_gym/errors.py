@@ -23,6 +23,7 @@ __all__ = [
     "NumericalAccuracyWarning",
     "NumericalOverflowError",
     "SolverError",
+    "StatelessPredictWarning",
 ]
 
 
@@ -127,4 +128,15 @@ class NumericalAccuracyWarning(UserWarning):
 
     E.g. :func:`lqr_gym.solvers.solve_dare` when no method, even with Newton refinement, reaches a relative
     residual of 1e-10: the message states the residual that was reached.
+    """
+
+
+class StatelessPredictWarning(UserWarning):
+    """A time-varying agent's ``predict`` was called again with ``state=None``: it acted as at ``t = 0`` again.
+
+    SB3's ``predict(obs)`` without a state means "the first step", so a loop that never passes the returned
+    state back applies the first gain ``K_0`` at every step and scores the wrong policy without any error.
+    Issued once per agent, on the second consecutive call without ``state`` and ``episode_start``. Pass the
+    state ``predict`` returns (as ``evaluate_policy`` and :func:`lqr_gym.evaluation.evaluate` do), or
+    ``agent.initial_state(n_envs)`` to ask for ``t = 0`` explicitly.
     """

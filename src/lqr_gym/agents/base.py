@@ -44,6 +44,7 @@ import abc
 import json
 import math
 import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,7 +54,13 @@ import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from lqr_gym.agents import io
-from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError, LQRGymError, ModelSerializationError
+from lqr_gym.errors import (
+    ArgumentTypeError,
+    InvalidArgumentError,
+    LQRGymError,
+    ModelSerializationError,
+    StatelessPredictWarning,
+)
 from lqr_gym.problems import LQProblem
 from lqr_gym.solvers import LQSolution, evaluate_linear_policy, expected_cost
 from lqr_gym.validation import as_finite_array, as_int
@@ -433,7 +440,10 @@ class BaseAgent(abc.ABC):
         """
         del deterministic
         x, batched = self._read_observation(observation)
-        t = self._time_index(state, episode_start, x.shape[0]) if self.horizon is not None else None
+        t = None
+        if self.horizon is not None:
+            t = self._time_index(state, episode_start, x.shape[0])
+            self._note_stateless_call(state is None and episode_start is None)
         u = np.asarray(self._act(x, t), dtype=np.float64)
         if u.shape != (x.shape[0], self.action_dim):  # pragma: no cover - a subclass bug
             raise RuntimeError(f"{type(self).__name__}._act returned shape {u.shape}, "
@@ -448,6 +458,19 @@ class BaseAgent(abc.ABC):
         if not batched:
             action = action[0]
         return action, (None if t is None else (t + 1,))
+
+    def _note_stateless_call(self, stateless: bool) -> None:
+        """Warn once (:class:`~lqr_gym.errors.StatelessPredictWarning`) on a second stateless call in a row."""
+        calls = getattr(self, "_stateless_calls", 0) + 1 if stateless else 0
+        self._stateless_calls = calls
+        if calls == 2 and not getattr(self, "_warned_stateless", False):
+            self._warned_stateless = True
+            warnings.warn(
+                f"{type(self).__name__} is time-varying (horizon {self.horizon}) and predict() was called "
+                "twice in a row with state=None: each such call acts as at t = 0 (the first gain). Pass back "
+                "the state predict() returns, as evaluate_policy does, or agent.initial_state(n_envs) to "
+                "ask for t = 0 explicitly", StatelessPredictWarning, stacklevel=3,
+            )
 
     def initial_state(self, n_envs: int = 1) -> AgentState | None:
         """The state ``predict`` starts from: ``(zeros(n_envs),)``, or ``None`` for a stationary agent."""
