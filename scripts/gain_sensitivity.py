@@ -8,7 +8,12 @@ best stationary linear policy (``scripts/linear_policy_floor.py``). With the sam
 
 * ``H`` by central second differences of the exact gap in the entries of ``K`` (bias and feature weights
   held at their optimum), its extreme eigenvalues and condition number;
-* the gap of a gain error of 0.01 along ``H``'s stiffest direction (exact, not the quadratic model).
+* the gap of a gain error of 0.01 along ``H``'s stiffest direction (exact, not the quadratic model);
+* the same in **all of ARS's parameters**: the gains, the bias where the task's ARS recipe has one
+  (``with_bias=True`` in ``agents/ars.yml``: AffinePendulum-v0) and the weights of the observed features
+  (``t/T``, a reference), at the best policy of that class. ARS moves every parameter by the same noise, so
+  this Hessian's condition number is what its random search has to cross (on AffinePendulum-v0 the bias is
+  the stiff direction: the gains alone look benign).
 
 Writes ``results/gain_sensitivity.json`` and ``.md``. Usage::
 
@@ -29,7 +34,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import lqr_gym  # noqa: F401  (registers the tasks)
-from linear_policy_floor import EXACT, best_stationary
+from linear_policy_floor import EXACT, _policy, best_stationary, best_stationary_parameters
+from lqr_gym.rl.zoo import load_zoo_entry, model_kwargs
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost
 from reproduce_gap_table import TASK_ENV_KWARGS
 
@@ -44,6 +50,33 @@ def gap_function(problem: Any, j_star: float, shape: tuple[int, int], k: np.ndar
         return float(expected_cost(problem, evaluate_linear_policy(problem, theta.reshape(shape), k)) / j_star - 1)
 
     return gap
+
+
+def parameter_gap_function(problem: Any, j_star: float, F: np.ndarray, bias: bool) -> Any:
+    """``theta -> J/J* − 1`` for ARS's linear policy ``u_t = K x_t + b + W f_t`` (``theta`` as in ``_policy``)."""
+
+    def gap(theta: np.ndarray) -> float:
+        K, k = _policy(theta, problem.n, problem.m, F, bias)
+        return float(expected_cost(problem, evaluate_linear_policy(problem, K, k)) / j_star - 1)
+
+    return gap
+
+
+def ars_has_bias(task: str) -> bool:
+    """Whether the task's ARS recipe (``agents/ars.yml``) gives its ``LinearPolicy`` a bias."""
+    kwargs = model_kwargs(load_zoo_entry("ars", f"lqr_gym/{task}"), 1).get("policy_kwargs") or {}
+    return bool(kwargs.get("with_bias", False))
+
+
+def spectrum(f: Any, x0: np.ndarray, floor: float) -> dict[str, Any]:
+    """Hessian of ``f`` at ``x0``, its extreme eigenvalues, condition, and the exact extra gap of a 0.01 step
+    along its stiffest and softest eigenvectors."""
+    H = hessian(f, x0)
+    eig, vec = np.linalg.eigh(H)
+    return {"hessian": H.tolist(), "eig_min": float(eig[0]), "eig_max": float(eig[-1]),
+            "condition": float(eig[-1] / eig[0]) if eig[0] > 0 else None,
+            "gap_at_probe_stiff": f(x0 + PROBE * vec[:, -1]) - floor,
+            "gap_at_probe_soft": f(x0 + PROBE * vec[:, 0]) - floor}
 
 
 def hessian(f: Any, x0: np.ndarray, h: float = STEP) -> np.ndarray:
@@ -67,14 +100,16 @@ def run_task(task: str) -> dict[str, Any]:
     j_best, K, k = best_stationary(problem, features)
     env.close()
     gap = gap_function(problem, j_star, K.shape, k)
-    H = hessian(gap, K.ravel())
-    eig, vec = np.linalg.eigh(H)
     floor = j_best / j_star - 1
-    return {"task": task, "n_gains": int(K.size), "best_linear_gap": floor,
-            "best_linear_K": K.tolist(), "hessian": H.tolist(), "eig_min": float(eig[0]), "eig_max": float(eig[-1]),
-            "condition": float(eig[-1] / eig[0]) if eig[0] > 0 else None,
-            "probe": PROBE, "gap_at_probe_stiff": gap(K.ravel() + PROBE * vec[:, -1]) - floor,
-            "gap_at_probe_soft": gap(K.ravel() + PROBE * vec[:, 0]) - floor}
+    bias = ars_has_bias(task)
+    j_ars, theta = best_stationary_parameters(problem, features, bias)
+    ars_floor = j_ars / j_star - 1
+    ars = spectrum(parameter_gap_function(problem, j_star, features, bias), theta, ars_floor)
+    return {"task": task, "n_gains": int(K.size), "best_linear_gap": floor, "best_linear_K": K.tolist(),
+            **spectrum(gap, K.ravel(), floor),
+            "ars_parameters": {"n": int(theta.size), "n_bias": problem.m if bias else 0,
+                               "n_feature_weights": problem.m * int(features.shape[1]),
+                               "best_gap": ars_floor, "theta": theta.tolist(), **ars}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,14 +125,26 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({"step": STEP, "rows": rows}, indent=1) + "\n", encoding="utf-8")
+    def cells(r: dict[str, Any]) -> str:
+        cond = "—" if r["condition"] is None else f"{r['condition']:.3g}"
+        return (f"{r['eig_min']:.3g}, {r['eig_max']:.3g} | {cond} | {100 * r['gap_at_probe_stiff']:+.2f}% | "
+                f"{100 * r['gap_at_probe_soft']:+.3f}%")
+
     lines = ["| task | gains | H eigenvalues (min, max) | condition | extra gap of a 0.01 gain error: stiffest "
              "direction | softest direction |", "|---|---:|---:|---:|---:|---:|"]
-    for r in rows:
-        cond = "—" if r["condition"] is None else f"{r['condition']:.3g}"
-        lines.append(f"| {r['task']} | {r['n_gains']} | {r['eig_min']:.3g}, {r['eig_max']:.3g} | {cond} | "
-                     f"{100 * r['gap_at_probe_stiff']:+.2f}% | {100 * r['gap_at_probe_soft']:+.3f}% |")
+    lines += [f"| {r['task']} | {r['n_gains']} | {cells(r)} |" for r in rows]
     lines.append(f"\nHessian of the exact gap J(K)/J* − 1 in the state gains at the best stationary linear policy "
                  f"(central differences, step {STEP:g}); `scripts/gain_sensitivity.py`.")
+    lines += ["\nThe same in all of ARS's parameters (its recipe's `LinearPolicy`: gains, bias if `with_bias`, "
+              "weights of the observed features), at the best policy of that class:\n",
+              "| task | parameters | H eigenvalues (min, max) | condition | extra gap of a 0.01 error: stiffest "
+              "direction | softest direction |", "|---|---|---:|---:|---:|---:|"]
+    for r in rows:
+        a = r["ars_parameters"]
+        nw = a["n_feature_weights"]
+        what = (f"{r['n_gains']} gains" + (f" + {a['n_bias']} bias" if a["n_bias"] else "")
+                + (f" + {nw} feature weight{'s' if nw > 1 else ''}" if nw else ""))
+        lines.append(f"| {r['task']} | {what} | {cells(a)} |")
     text = "\n".join(lines) + "\n"
     out.with_suffix(".md").write_text(text, encoding="utf-8")
     print(text, end="")

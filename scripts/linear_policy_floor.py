@@ -62,6 +62,13 @@ def _policy(theta: np.ndarray, n: int, m: int, F: np.ndarray, bias: bool) -> tup
 def best_stationary(problem: Any, F: np.ndarray, bias: bool = True) -> tuple[float, np.ndarray, np.ndarray]:
     """Exact cost and gains of the best ``u_t = K x_t + b + W f_t`` (``F`` rows ``f_t``, ``t < T``; ``b = 0``
     without ``bias``: sb3-contrib's ``LinearPolicy`` default, ``with_bias=False``)."""
+    j, theta = best_stationary_parameters(problem, F, bias)
+    K, k = _policy(theta, problem.n, problem.m, F, bias)
+    return j, K, k
+
+
+def best_stationary_parameters(problem: Any, F: np.ndarray, bias: bool = True) -> tuple[float, np.ndarray]:
+    """:func:`best_stationary` as ``(cost, theta)``: ``theta = [vec K, b (with bias), vec W]`` (see ``_policy``)."""
     n, m = problem.n, problem.m
     opt = solve_lqr(problem)
     theta0 = np.concatenate([np.asarray(opt.K[0]).ravel(), np.asarray(opt.k).mean(axis=0)[: m if bias else 0],
@@ -74,8 +81,7 @@ def best_stationary(problem: Any, F: np.ndarray, bias: bool = True) -> tuple[flo
 
     res = minimize(cost, theta0, method="L-BFGS-B", options={"maxiter": 2000, "maxfun": 200000, "ftol": 1e-15,
                                                               "gtol": 1e-12})
-    K, k = _policy(res.x, n, m, F, bias)
-    return float(np.exp(res.fun)), K, k
+    return float(np.exp(res.fun)), np.asarray(res.x)
 
 
 def run_task(task: str, episodes: int) -> dict[str, Any]:

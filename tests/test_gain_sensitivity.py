@@ -39,3 +39,35 @@ def test_quadratic_model_predicts_the_exact_gap_of_a_small_gain_error(sens) -> N
         v *= 0.003 / np.linalg.norm(v)
         exact = expected_cost(problem, evaluate_linear_policy(problem, K + v.reshape(K.shape), k)) / j_star - 1
         assert 0.5 * v @ H @ v == pytest.approx(exact, rel=0.05)
+
+
+def test_ars_parameters_include_affine_bias_and_the_bias_is_its_stiff_direction(sens) -> None:  # type: ignore[no-untyped-def]
+    """AffinePendulum's ARS recipe has a bias; its Hessian, checked by rollouts-free direct evaluation."""
+    import gymnasium as gym
+
+    import lqr_gym  # noqa: F401
+    from lqr_gym.agents import LinearFeedbackAgent
+
+    assert sens.ars_has_bias("AffinePendulum-v0") and not sens.ars_has_bias("LinearPendulum-v0")
+    row = sens.run_task("AffinePendulum-v0")
+    a = row["ars_parameters"]
+    assert (a["n"], a["n_bias"], a["n_feature_weights"]) == (3, 1, 0)
+    H, theta = np.asarray(a["hessian"]), np.asarray(a["theta"])
+    assert a["condition"] > 10 * row["condition"]  # the bias makes it far worse conditioned than the gains
+    env = gym.make("lqr_gym/AffinePendulum-v0")
+    problem, j_star = env.unwrapped.problem, float(env.unwrapped.optimal_cost)
+
+    def exact_gap(t: np.ndarray) -> float:  # via the agent's own analytic cost, not the script's closure
+        agent = LinearFeedbackAgent(t[:2].reshape(1, 2), np.tile(t[2:], (problem.horizon, 1)), problem=problem)
+        return agent.expected_cost() / j_star - 1
+
+    assert a["best_gap"] == pytest.approx(exact_gap(theta), rel=1e-9)
+    assert a["best_gap"] == pytest.approx(row["best_linear_gap"], rel=1e-6)  # same class: gains + bias
+    e = np.array([0.0, 0.0, 1e-3])
+    assert H[2, 2] == pytest.approx((exact_gap(theta + e) - 2 * exact_gap(theta) + exact_gap(theta - e)) / 1e-6,
+                                    rel=1e-3)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        v = rng.normal(size=3)
+        v *= 0.002 / np.linalg.norm(v)
+        assert 0.5 * v @ H @ v == pytest.approx(exact_gap(theta + v) - a["best_gap"], rel=0.05)
