@@ -208,6 +208,47 @@ def sample_ars(trial: optuna.Trial, n_envs: int, action_scale: float = 1.0) -> d
     }
 
 
+LOCAL_FACTOR = 3.0
+"""``--space local``: the noise and step range over ``[x / 3, 3 x]`` around the base entry's values."""
+LOCAL_DIRECTIONS = (4, 8, 16)
+LOCAL_EPISODES = (2, 4, 8)
+
+
+def schedule_start(value: Any) -> tuple[float, bool]:
+    """``"lin_0.05"`` → ``(0.05, True)``, ``0.05`` → ``(0.05, False)``: a zoo value's start and whether it decays."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        return float(value.removeprefix("lin_")), True
+    return float(value), False
+
+
+def local_ars_center(base: ZooEntry) -> dict[str, Any]:
+    """The base entry as a point of the local space (enqueued as a study's first trial)."""
+    hp = base.hyperparams
+    return {"delta_std": schedule_start(hp["delta_std"])[0], "learning_rate": schedule_start(hp["learning_rate"])[0],
+            "n_delta": int(hp.get("n_delta", 8)), "n_eval_episodes": int(hp.get("n_eval_episodes", 1))}
+
+
+def sample_ars_local(trial: optuna.Trial, n_envs: int, center: ZooEntry) -> dict[str, Any]:
+    """ARS around a known recipe (``--space local``): noise and step within ×/÷3 of ``center``'s, log-uniform,
+    with its schedule (constant or ``lin_``); 4, 8 or 16 directions keeping the top half; 2, 4 or 8 episodes
+    per candidate. The wide space (:func:`sample_ars`) spends its start-up trials at 9–200× J* on the RL-unit
+    tasks (session 7); every improvement found there was the default with one setting changed."""
+    del n_envs
+    hp = center.hyperparams
+    noise0, decay = schedule_start(hp["delta_std"])
+    lr0, lr_decay = schedule_start(hp["learning_rate"])
+    noise = trial.suggest_float("delta_std", noise0 / LOCAL_FACTOR, noise0 * LOCAL_FACTOR, log=True)
+    lr = trial.suggest_float("learning_rate", lr0 / LOCAL_FACTOR, lr0 * LOCAL_FACTOR, log=True)
+    n_delta = trial.suggest_categorical("n_delta", LOCAL_DIRECTIONS)
+    return {
+        "n_delta": n_delta,
+        "n_top": max(1, n_delta // 2),
+        "delta_std": f"lin_{noise:.4g}" if decay else noise,
+        "learning_rate": f"lin_{lr:.4g}" if lr_decay else lr,
+        "n_eval_episodes": trial.suggest_categorical("n_eval_episodes", LOCAL_EPISODES),
+    }
+
+
 SAMPLERS: dict[str, Callable[[optuna.Trial, int], dict[str, Any]]] = {
     "ppo": sample_ppo, "a2c": sample_a2c, "sac": sample_sac, "td3": sample_td3, "ars": sample_ars,
 }
@@ -298,7 +339,7 @@ class TrialReporter(BaseCallback):
 
 def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evaluations: int, eval_episodes: int,
                    seeds: tuple[int, ...], j_ref: float | None = None,
-                   env_kwargs: dict[str, Any] | None = None) -> Callable[[optuna.Trial], float]:
+                   env_kwargs: dict[str, Any] | None = None, space: str = "wide") -> Callable[[optuna.Trial], float]:
     """The Optuna objective: the mean over ``seeds`` of the final exact-gap estimate after ``budget`` steps.
 
     The seeds train one after the other; seed ``i``'s ``k``-th intermediate gap is reported at step
@@ -306,18 +347,21 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
     budget, and a recipe that works for one seed only can be stopped on the next. ``j_ref`` replaces
     ``J*`` on a task without an exact optimum (e.g. its iLQR cost): the score is then the Monte Carlo gap
     ``(mean episode cost − J_ref) / J_ref``. ``env_kwargs`` are the task's own keyword arguments (e.g. the gap
-    table's ``observe_time=True``), used for training and scoring alike.
+    table's ``observe_time=True``), used for training and scoring alike. ``space="local"`` (ARS only) samples
+    around ``base`` (:func:`sample_ars_local`).
     """
     import gymnasium as gym
 
     env_kwargs = dict(env_kwargs or {})
     probe = gym.make(env_id, **env_kwargs)
     j_star = optimal_cost(probe) if j_ref is None else float(j_ref)
-    space = probe.action_space
+    action_space = probe.action_space
     probe.close()
     sample = SAMPLERS[algo]
-    if algo == "ars" and isinstance(space, gym.spaces.Box):
-        sample = functools.partial(sample_ars, action_scale=float(np.max(np.abs(space.high))))
+    if algo == "ars" and space == "local":
+        sample = functools.partial(sample_ars_local, center=base)
+    elif algo == "ars" and isinstance(action_space, gym.spaces.Box):
+        sample = functools.partial(sample_ars, action_scale=float(np.max(np.abs(action_space.high))))
 
     def objective(trial: optuna.Trial) -> float:
         sampled = sample(trial, base.n_envs)
@@ -455,6 +499,10 @@ def main() -> None:
                     help="the task's keyword arguments, as the gap table passes them (e.g. observe_time=True); "
                          "values are Python literals, or one JSON object, read by the parser `lqr-gym compare` uses; "
                          "the study's name records them")
+    ap.add_argument("--space", choices=("wide", "local"), default="wide",
+                    help="ARS only: 'local' samples noise and step within x/3..3x of the base entry's (its schedule "
+                         "kept), 4/8/16 directions, 2/4/8 episodes, and enqueues the base entry as the first "
+                         "trial of a new study; the study's name ends in _local")
     ap.add_argument("--out-dir", default="results/tune")
     ap.add_argument("--storage", default=None, help="Optuna storage URL (default: SQLite in --out-dir)")
     ap.add_argument("--no-progress", action="store_true")
@@ -465,6 +513,8 @@ def main() -> None:
         ap.error(f"--eval-episodes must be at least 2 (a gap estimate needs a spread), got {args.eval_episodes}")
     if args.reference_cost is not None and args.reference_agent is not None:
         ap.error("give --reference-cost or --reference-agent, not both")
+    if args.space == "local" and args.algo != "ars":
+        ap.error(f"--space local is defined for ARS only, not {args.algo}")
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
     try:
@@ -481,7 +531,7 @@ def main() -> None:
     storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
     name = (f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
             + (f"_{args.eval_episodes}eps" if args.eval_episodes != 10 else "")
-            + kwargs_tag)
+            + kwargs_tag + ("_local" if args.space == "local" else ""))
     sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
         study_name=name, storage=storage, load_if_exists=True, direction="minimize",
@@ -493,6 +543,10 @@ def main() -> None:
     if args.reference_agent is not None:
         j_ref = reference_cost(args.reference_agent, env_id, args.eval_episodes, env_kwargs)
         print(f"J_ref = {j_ref:.6g}: mean cost of {args.reference_agent} on the {args.eval_episodes} tuning episodes")
+    if args.space == "local" and not study.trials:
+        center = local_ars_center(base)
+        if center["n_delta"] in LOCAL_DIRECTIONS and center["n_eval_episodes"] in LOCAL_EPISODES:
+            study.enqueue_trial(center, user_attrs={"enqueued": "the base entry (the local space's centre)"})
     done = sum(t.state.is_finished() for t in study.trials)
     remaining = max(args.n_trials - done, 0)
     print(f"study {study.study_name} ({storage}): {done} finished trials, running {remaining} more")
@@ -500,7 +554,7 @@ def main() -> None:
     if remaining:
         study.optimize(
             make_objective(args.algo, env_id, base, budget, args.n_evaluations, args.eval_episodes,
-                           tuple(args.seeds), j_ref, env_kwargs),
+                           tuple(args.seeds), j_ref, env_kwargs, args.space),
             n_trials=remaining, show_progress_bar=not args.no_progress, catch=(RuntimeError,),
             # the total over every process sharing the study, not per process
             callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],

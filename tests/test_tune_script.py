@@ -173,3 +173,44 @@ def test_check_recipe_takes_the_task_kwargs_as_tune_does() -> None:
                            capture_output=True, text=True, timeout=300)
     assert plain.returncode == 0, plain.stderr
     assert json.loads(plain.stdout.strip().splitlines()[-1])["observation_shape"] == [2]
+
+
+def test_local_ars_space_stays_around_its_centre_and_starts_from_it(tune, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``--space local``: noise and step within x/3..3x of the base entry's, schedule kept; trial #0 = the base."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    base = load_zoo_entry("ars", "lqr_gym/AffinePendulum-v0")  # lin_0.1272 / lin_0.006603, with a bias
+    noise0 = tune.schedule_start(base.hyperparams["delta_std"])
+    lr0 = tune.schedule_start(base.hyperparams["learning_rate"])
+    assert noise0[1] and lr0[1]  # both decay linearly
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3))
+    for _ in range(40):
+        trial = study.ask()
+        hp = tune.sample_ars_local(trial, 1, center=base)
+        noise, decays = tune.schedule_start(hp["delta_std"])
+        lr, _ = tune.schedule_start(hp["learning_rate"])
+        assert decays and noise0[0] / 3 * 0.999 <= noise <= noise0[0] * 3 * 1.001
+        assert lr0[0] / 3 * 0.999 <= lr <= lr0[0] * 3 * 1.001
+        assert hp["n_top"] == hp["n_delta"] // 2 and hp["n_eval_episodes"] in (2, 4, 8)
+        study.tell(trial, 0.0)
+    assert tune.schedule_start(0.05) == (0.05, False)
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "tune.py"
+    cmd = [sys.executable, str(script), "--algo", "ars", "--env", "AffinePendulum-v0", "--base", "task",
+           "--space", "local", "--n-trials", "0", "--seeds", "100", "101", "--out-dir", str(tmp_path),
+           "--no-progress"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    storage = f"sqlite:///{(tmp_path / 'studies.db').as_posix()}"
+    (summary,) = optuna.get_all_study_summaries(storage)
+    assert summary.study_name.endswith("_2seeds_local")
+    (first,) = optuna.load_study(study_name=summary.study_name, storage=storage).trials
+    assert first.state == optuna.trial.TrialState.WAITING
+    assert first.system_attrs["fixed_params"] == {"delta_std": noise0[0], "learning_rate": lr0[0], "n_delta": 8,
+                                                  "n_eval_episodes": 4}
+    bad = subprocess.run([*cmd[:3], "ppo", *cmd[4:]], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "ARS only" in bad.stderr
