@@ -528,10 +528,11 @@ def main() -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     slug = f"{args.algo}_{env_id.split('/')[-1]}"
     kwargs_tag = "".join(f"_{k}" if v is True else f"_{k}={v}" for k, v in env_kwargs.items())
+    space_tag = "_local" if args.space == "local" else ""  # in the study's and the record's names
     storage = args.storage or f"sqlite:///{(out_dir / 'studies.db').as_posix()}"
     name = (f"{slug}_{budget}" + (f"_{len(args.seeds)}seeds" if len(args.seeds) > 1 else "")
             + (f"_{args.eval_episodes}eps" if args.eval_episodes != 10 else "")
-            + kwargs_tag + ("_local" if args.space == "local" else ""))
+            + kwargs_tag + space_tag)
     sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
         study_name=name, storage=storage, load_if_exists=True, direction="minimize",
@@ -559,7 +560,7 @@ def main() -> None:
             # the total over every process sharing the study, not per process
             callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],
         )
-    out = out_dir / f"{slug}{kwargs_tag}.yml"
+    out = out_dir / f"{slug}{kwargs_tag}{space_tag}.yml"
     record = write_best(study, args.algo, env_id, budget, storage, out, env_kwargs)
     best = record.get("best")
     if best is None:

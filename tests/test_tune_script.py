@@ -208,6 +208,7 @@ def test_local_ars_space_stays_around_its_centre_and_starts_from_it(tune, tmp_pa
     storage = f"sqlite:///{(tmp_path / 'studies.db').as_posix()}"
     (summary,) = optuna.get_all_study_summaries(storage)
     assert summary.study_name.endswith("_2seeds_local")
+    assert sorted(p.name for p in tmp_path.glob("*.json")) == ["ars_AffinePendulum-v0_local.json"]  # not the wide one's
     (first,) = optuna.load_study(study_name=summary.study_name, storage=storage).trials
     assert first.state == optuna.trial.TrialState.WAITING
     assert first.system_attrs["fixed_params"] == {"delta_std": noise0[0], "learning_rate": lr0[0], "n_delta": 8,
