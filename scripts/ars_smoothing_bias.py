@@ -19,7 +19,7 @@ For each task and noise level this script computes, exactly apart from the cap:
 * its minimiser ``θ_ν`` (Nelder-Mead from the best stationary linear policy) and the exact gap ``J(θ_ν)/J* - 1``
   there: the gap ARS would converge to with that noise held fixed, with every other error removed.
 
-Writes ``results/ars_smoothing_bias.json`` and ``.md``. Usage::
+Writes ``results/ars_smoothing_bias.json``, ``.md`` and ``.png`` (gap against noise, log-log). Usage::
 
     PYTHONPATH=src .venv/bin/python scripts/ars_smoothing_bias.py [--tasks T ...] [--noise 0.01 0.05 ...]
 """
@@ -114,6 +114,32 @@ def run_task(task: str, noises: Sequence[float], pairs: int = PAIRS) -> dict[str
             "theta_star": theta_star.tolist(), "plateau_gap": cap, "pairs": pairs, "rows": rows}
 
 
+def plot(results: list[dict[str, Any]], path: Path) -> None:
+    """Exact gap at the smoothed minimiser against the noise, one line per task (log-log)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for r in results:
+        noise = [row["noise"] for row in r["rows"]]
+        gap = [100 * max(row["gap_at_smoothed_minimiser"], 1e-4) for row in r["rows"]]
+        ax.plot(noise, gap, marker="o", label=r["task"])
+    ax.axhline(5, color="grey", linestyle=":", linewidth=1)
+    ax.text(min(row["noise"] for r in results for row in r["rows"]), 5.5, "5% target", color="grey", fontsize=8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("ARS parameter noise ν (held fixed)")
+    ax.set_ylabel("exact gap at the smoothed cost's minimiser (%)")
+    ax.set_title("Where ARS's smoothed objective points, per noise level")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tasks", nargs="+", default=["SmoothPendulum-v0", "LinearPendulum-v0", "AffinePendulum-v0"])
@@ -150,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         "perturbations of that policy that reach the plateau. `scripts/ars_smoothing_bias.py`.")
     text = "\n".join(lines) + "\n"
     out.with_suffix(".md").write_text(text, encoding="utf-8")
+    plot(results, out.with_suffix(".png"))
     print(text, end="")
     return 0
 

@@ -56,9 +56,17 @@ def test_a_cliff_pushes_the_smoothed_minimiser_away_as_quadrature_says(asb) -> N
     assert abs(asb.smoothed_minimiser(f, np.array([0.0]), deltas, noise / 10, cap)[0]) < 1e-4
 
 
-def test_linear_pendulum_with_tiny_noise_stays_at_its_optimum(asb) -> None:  # type: ignore[no-untyped-def]
-    row = asb.run_task("LinearPendulum-v0", [0.005], pairs=20)
+def test_linear_pendulum_with_tiny_noise_stays_at_its_optimum(asb, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    out = tmp_path / "asb"
+    assert asb.main(["--tasks", "LinearPendulum-v0", "--noise", "0.005", "--pairs", "20", "--out", str(out)]) == 0
+    assert out.with_suffix(".md").read_text().count("LinearPendulum-v0") == 1 and out.with_suffix(".png").stat().st_size
+    (row,) = json.loads(out.with_suffix(".json").read_text())["tasks"]
     assert row["plateau_gap"] > 1.0  # the zero policy leaves the region: a plateau far above J*
     (r,) = row["rows"]
     assert r["perturbations_at_plateau_from_optimum"] == 0.0
     assert 0.0 <= r["gap_at_smoothed_minimiser"] < 0.005
+    for bad in (["--noise", "0"], ["--pairs", "3"], ["--tasks", "LinearTracking-v0"]):
+        with pytest.raises(SystemExit):
+            asb.main([*bad, "--out", str(out)])
