@@ -473,6 +473,21 @@ def write_best(study: optuna.Study, algo: str, env_id: str, budget: int, storage
     return record
 
 
+def record_path(preferred: Path, study_name: str) -> Path:
+    """Where a study's best record goes: ``preferred`` (``<algo>_<task>.yml``, the name the zoo's comments cite)
+    unless that file already records another study (e.g. the same task with another budget or seed count),
+    then ``<study name>.yml`` — a new study never overwrites another's record."""
+    existing = preferred.with_suffix(".json")
+    if existing.exists():
+        try:
+            owner = json.loads(existing.read_text(encoding="utf-8")).get("study")
+        except (OSError, ValueError):
+            owner = None
+        if owner != study_name:
+            return preferred.with_name(f"{study_name}.yml")
+    return preferred
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
@@ -560,7 +575,7 @@ def main() -> None:
             # the total over every process sharing the study, not per process
             callbacks=[optuna.study.MaxTrialsCallback(args.n_trials, states=None)],
         )
-    out = out_dir / f"{slug}{kwargs_tag}{space_tag}.yml"
+    out = record_path(out_dir / f"{slug}{kwargs_tag}{space_tag}.yml", study.study_name)
     record = write_best(study, args.algo, env_id, budget, storage, out, env_kwargs)
     best = record.get("best")
     if best is None:

@@ -215,3 +215,14 @@ def test_local_ars_space_stays_around_its_centre_and_starts_from_it(tune, tmp_pa
                                                   "n_eval_episodes": 4}
     bad = subprocess.run([*cmd[:3], "ppo", *cmd[4:]], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "ARS only" in bad.stderr
+
+
+def test_a_study_never_overwrites_another_studys_record(tune, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    preferred = tmp_path / "td3_LinearPendulum-v0.yml"
+    assert tune.record_path(preferred, "td3_LinearPendulum-v0_20000_3seeds_100eps") == preferred  # free: taken
+    preferred.with_suffix(".json").write_text(json.dumps({"study": "td3_LinearPendulum-v0_20000_2seeds_100eps"}))
+    assert tune.record_path(preferred, "td3_LinearPendulum-v0_20000_2seeds_100eps") == preferred  # its own
+    other = tune.record_path(preferred, "td3_LinearPendulum-v0_20000_3seeds_100eps")
+    assert other == tmp_path / "td3_LinearPendulum-v0_20000_3seeds_100eps.yml"
