@@ -34,7 +34,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from scipy.optimize import minimize
 
@@ -42,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import lqr_gym  # noqa: F401  (registers the tasks)
 from gain_sensitivity import ars_has_bias, parameter_gap_function
-from linear_policy_floor import EXACT, _policy, best_stationary_parameters
+from linear_policy_floor import EXACT, _policy, best_stationary_parameters, task_setup
 from lqr_gym.agents import LinearFeedbackAgent
 from lqr_gym.evaluation import evaluate
 from reproduce_gap_table import TASK_ENV_KWARGS
@@ -90,11 +89,7 @@ def plateau_gap(task: str, problem: Any, j_star: float, n_features: int, timed: 
 
 def run_task(task: str, noises: Sequence[float], pairs: int = PAIRS) -> dict[str, Any]:
     kwargs = TASK_ENV_KWARGS.get(task, {})
-    env = gym.make(f"lqr_gym/{task}", **kwargs)
-    u: Any = env.unwrapped
-    problem, j_star = u.problem, float(u.optimal_cost)
-    features = np.asarray(u.observed_features)[: problem.horizon]
-    env.close()
+    problem, j_star, features = task_setup(task)
     bias = ars_has_bias(task)
     j_best, theta_star = best_stationary_parameters(problem, features, bias)
     exact = parameter_gap_function(problem, j_star, features, bias)

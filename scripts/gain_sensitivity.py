@@ -28,16 +28,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import lqr_gym  # noqa: F401  (registers the tasks)
-from linear_policy_floor import EXACT, _policy, best_stationary, best_stationary_parameters
+from linear_policy_floor import EXACT, _policy, best_stationary, best_stationary_parameters, task_setup
 from lqr_gym.rl.zoo import load_zoo_entry, model_kwargs
 from lqr_gym.solvers import evaluate_linear_policy, expected_cost
-from reproduce_gap_table import TASK_ENV_KWARGS
 
 STEP = 1e-3  # finite-difference step in gain units (the optimal gains are ~0.05-0.2 in RL units)
 PROBE = 0.01  # the gain error whose exact gap is reported
@@ -92,13 +90,8 @@ def hessian(f: Any, x0: np.ndarray, h: float = STEP) -> np.ndarray:
 
 
 def run_task(task: str) -> dict[str, Any]:
-    env = gym.make(f"lqr_gym/{task}", **TASK_ENV_KWARGS.get(task, {}))
-    u: Any = env.unwrapped
-    problem = u.problem
-    features = np.asarray(u.observed_features)[: problem.horizon]
-    j_star = float(u.optimal_cost)
+    problem, j_star, features = task_setup(task)
     j_best, K, k = best_stationary(problem, features)
-    env.close()
     gap = gap_function(problem, j_star, K.shape, k)
     floor = j_best / j_star - 1
     bias = ars_has_bias(task)

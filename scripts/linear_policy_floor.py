@@ -84,14 +84,22 @@ def best_stationary_parameters(problem: Any, F: np.ndarray, bias: bool = True) -
     return float(np.exp(res.fun)), np.asarray(res.x)
 
 
-def run_task(task: str, episodes: int) -> dict[str, Any]:
-    kwargs = TASK_ENV_KWARGS.get(task, {})
-    env = gym.make(f"lqr_gym/{task}", **kwargs)
+def task_setup(task: str) -> tuple[Any, float, np.ndarray]:
+    """``(problem, J*, F)`` of an exact task in the gap table's configuration (``TASK_ENV_KWARGS``, RL units):
+    its ``LQProblem``, exact optimum and observed features ``f_t`` (rows, ``t < T``)."""
+    env = gym.make(f"lqr_gym/{task}", **TASK_ENV_KWARGS.get(task, {}))
     u: Any = env.unwrapped  # a lqr_gym linear env (problem, optimal_cost)
     problem = u.problem
-    timed = bool(kwargs.get("observe_time", False))
     features = np.asarray(u.observed_features)[: problem.horizon]  # f_t observed after the state, t < T
     j_star = float(u.optimal_cost)
+    env.close()
+    return problem, j_star, features
+
+
+def run_task(task: str, episodes: int) -> dict[str, Any]:
+    kwargs = TASK_ENV_KWARGS.get(task, {})
+    problem, j_star, features = task_setup(task)
+    timed = bool(kwargs.get("observe_time", False))
     out: dict[str, Any] = {"task": task, "env_kwargs": kwargs, "J_star": j_star, "n": problem.n, "m": problem.m,
                            "horizon": problem.horizon, "observe_time": timed,
                            "extra_features": int(features.shape[1])}
@@ -115,7 +123,6 @@ def run_task(task: str, episodes: int) -> dict[str, Any]:
     out["rollout_exact_gap"] = None if gap is None else gap.value
     out["rollout_exact_gap_ci"] = None if gap is None else [gap.ci_low, gap.ci_high]
     out["rollout_episodes"] = episodes
-    env.close()
     return out
 
 
