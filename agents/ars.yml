@@ -86,8 +86,20 @@ lqr_gym/RandomLQR-v0:
 # AffinePendulum-v0: the optimum is affine (u = Kx + k, k != 0: the offset c of (2.3.1)), and sb3-contrib's
 # LinearPolicy has no bias by default (with_bias=False): the best bias-free linear policy is +164.7% there
 # against +1.96% with a bias (scripts/linear_policy_floor.py; the default recipe's 3 seeds: +167% to +1056%).
+# Its noise, step, directions and episodes per candidate come from a local study (session 8, 2026-12-23;
+# scripts/tune_zoo.sh ars-affine-local: tune.py --base task --space local, noise and step within x/3..3x of this
+# entry's previous values with their linear decay, 4/8/16 directions with the top half, 2/4/8 episodes; seeds
+# 100-102, 3e5 steps, exact gap over 100 episodes, TPE + median pruner). 11 trials (7 complete, 1 pruned,
+# 3 interrupted: stopped for time). Trial #0 was the previous entry (the default with a bias), enqueued: 0.104
+# (seeds +10.1%, +10.1%, +11.0%). Best #2: 0.0656 (+6.9%, +5.9%, +6.9%); the next best #8 and #3 read 0.079 and
+# 0.080. Adopted in session 9 before the table's seeds ran. Raw record: results/tune/ars_AffinePendulum-v0_local.{yml,json}.
 lqr_gym/AffinePendulum-v0:
   <<: *ars-default
+  n_delta: 8
+  n_top: 4
+  delta_std: lin_0.1014
+  learning_rate: lin_0.007191
+  n_eval_episodes: 2
   policy_kwargs: "dict(with_bias=True)"
 
 # TimeVaryingPendulum-v0 and DelayedPendulum-v0 (session 7, 2026-12-23): per-task Optuna studies with THREE

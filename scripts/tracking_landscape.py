@@ -9,14 +9,14 @@ env itself (the region, the episode's end on leaving it, the exit penalty ``J*_t
 
 * along the segment ``theta(s) = s theta*`` from the zero policy (``s = 0``) to the best linear policy
   ``theta*`` (``s = 1``): mean cost / ``J*``, mean episode length, share of episodes that leave the region,
-  and which face of the region they leave by;
+  which face of the region they leave by, and how many actions the env clips to its Box;
 * on a grid over a feedback scale ``a`` (``K -> a K*``) and a feedforward scale ``c`` (``b, W -> c b*, c W*``);
 * next to the learners' own costs: each trained unit's Monte Carlo mean cost in the gap table
   (``results/gap_table/units/LinearTracking-v0/<algo>/seed*.json``), to show where they stopped.
 
 Writes ``results/tracking_landscape.{json,md,png}``. Usage::
 
-    PYTHONPATH=src .venv/bin/python scripts/tracking_landscape.py [--episodes 100] [--grid 21]
+    PYTHONPATH=src .venv/bin/python scripts/tracking_landscape.py [--episodes 100] [--grid 31] [--action-bound B]
 """
 
 from __future__ import annotations
@@ -69,11 +69,12 @@ class Landscape:
     def monte_carlo(self, theta: np.ndarray, episodes: int) -> dict[str, float]:
         res = evaluate(self.agent(theta), f"lqr_gym/{TASK}", n_episodes=episodes, seed=SEED, env_kwargs=self.env_kwargs)
         term = np.asarray(res.terminated if res.terminated is not None else np.zeros(episodes, bool))
+        clipped = np.asarray(res.n_clipped if res.n_clipped is not None else np.zeros(episodes))
         return {"cost_ratio": float(res.mean_cost / self.j_star), "mean_length": float(np.mean(res.lengths)),
-                "exit_share": float(term.mean())}
+                "exit_share": float(term.mean()), "clipped_per_episode": float(clipped.mean())}
 
     def analytic_ratio(self, theta: np.ndarray) -> float:
-        """Exact cost / ``J*`` without the region (notes (2.2.6) for the fixed policy)."""
+        """Exact cost / ``J*`` without the region or the action bound (notes (2.2.6) for the fixed policy)."""
         K, k = _policy(theta, self.problem.n, self.problem.m, self.features, True)
         return float(expected_cost(self.problem, evaluate_linear_policy(self.problem, K, k)) / self.j_star)
 
@@ -119,7 +120,8 @@ def plot(data: dict[str, Any], path: Path) -> None:
     seg = data["segment"]
     s = [r["s"] for r in seg]
     ax1.semilogy(s, [r["cost_ratio"] for r in seg], "o-", color="k", label="s·θ* in the env (Monte Carlo)")
-    ax1.semilogy(s, [r["analytic_ratio"] for r in seg], ":", color="grey", label="s·θ* without the region (exact)")
+    ax1.semilogy(s, [r["analytic_ratio"] for r in seg], ":", color="grey",
+                 label="s·θ* without the region or the action bound (exact)")
     colours = plt.get_cmap("tab10")
     for i, (algo, costs) in enumerate(data["learners"].items()):
         ax1.axhline(float(np.mean(costs)), color=colours(i), ls="--", lw=1,
@@ -128,7 +130,9 @@ def plot(data: dict[str, Any], path: Path) -> None:
     ax1.set_ylim(0.5, 1e5)
     ax1.set_xlabel("s (θ = s·θ*: 0 = zero policy, 1 = best linear policy)")
     ax1.set_ylabel("episode cost / J*")
-    ax1.set_title(f"{TASK}: the segment from the zero policy to θ*")
+    bound = data["env_kwargs"].get("action_bound")
+    ax1.set_title(f"{TASK}: the segment from the zero policy to θ*"
+                  + ("" if bound is None else f"\n(what-if: action_bound={bound:g}, not the task's 1)"))
     ax1.legend(fontsize=7, loc="upper left")
     grid = np.asarray(data["grid"]["log10_cost_ratio"])
     a, c = data["grid"]["feedback"], data["grid"]["feedforward"]
@@ -147,7 +151,7 @@ def plot(data: dict[str, Any], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--episodes", type=int, default=100, help="Monte Carlo episodes per segment point")
-    ap.add_argument("--grid", type=int, default=21, help="grid points per axis (scales 0 to 1.5)")
+    ap.add_argument("--grid", type=int, default=31, help="grid points per axis (scales 0 to 1.5; 31: steps of 0.05)")
     ap.add_argument("--grid-episodes", type=int, default=20)
     ap.add_argument("--units", default="results/gap_table/units")
     ap.add_argument("--action-bound", type=float, default=None,
@@ -188,11 +192,13 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"**{TASK}** (`{kwargs}`), J* = {land.j_star:.4g}; best linear policy θ* = "
              f"{np.round(land.theta_star, 4).tolist()} ({data['theta_layout']}), gap {data['best_linear_gap']:+.1e}.",
              "", "| s (θ = s·θ*) | cost / J* in the env | mean length | episodes that leave | by angle / velocity face "
-             "(of 30) | cost / J* without the region (exact) |", "|---:|---:|---:|---:|---:|---:|"]
+             "(of 30) | clipped actions per episode | cost / J* without the region or the action bound (exact) |",
+             "|---:|---:|---:|---:|---:|---:|---:|"]
     for r in segment:
         f = r["exits_by_face"]
         lines.append(f"| {r['s']:g} | {r['cost_ratio']:.4g} | {r['mean_length']:.0f} | {r['exit_share']:.0%} | "
-                     f"{f['angle']} / {f['angular velocity']} | {r['analytic_ratio']:.3g} |")
+                     f"{f['angle']} / {f['angular velocity']} | {r['clipped_per_episode']:.1f} | "
+                     f"{r['analytic_ratio']:.3g} |")
     lines += ["", "| learner (gap table units) | cost / J* per seed |", "|---|---|"]
     for algo, costs in data["learners"].items():
         lines.append(f"| {algo.upper()} | {' '.join(f'{c:.0f}' for c in costs)} |")

@@ -3,7 +3,7 @@
 # finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
 # only runs the missing trials. Run a line once per process to share a study (give each its own
 # --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
-# (studies: ppo a2c td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
+# (studies: ppo ppo-3seeds a2c td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -16,6 +16,7 @@ balance=(--timesteps 200000 --n-evaluations 4 --eval-episodes 50 --seeds 100 101
 for study in "$@"; do
   case $study in
     ppo) tune --algo ppo "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
+    ppo-3seeds) tune --algo ppo --env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 100000 --n-trials 40 --n-startup-trials 5 ;;
     a2c) tune --algo a2c "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
     td3) tune --algo td3 "${linear[@]}" --n-trials 24 --timesteps 20000 --n-startup-trials 5 ;;
     td3-3seeds) tune --algo td3 --env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 20000 --n-trials 40 --n-startup-trials 5 ;;
@@ -27,6 +28,6 @@ for study in "$@"; do
     ars-affine-local) tune --algo ars --env AffinePendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
-    *) echo "unknown study '$study' (ppo a2c td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
+    *) echo "unknown study '$study' (ppo ppo-3seeds a2c td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
   esac
 done
