@@ -183,7 +183,7 @@ def test_local_ars_space_stays_around_its_centre_and_starts_from_it(tune, tmp_pa
 
     from lqr_gym.rl.zoo import load_zoo_entry
 
-    base = load_zoo_entry("ars", "lqr_gym/AffinePendulum-v0")  # lin_0.1272 / lin_0.006603, with a bias
+    base = load_zoo_entry("ars", "lqr_gym/AffinePendulum-v0")  # its own noise and step (both decaying), a bias
     noise0 = tune.schedule_start(base.hyperparams["delta_std"])
     lr0 = tune.schedule_start(base.hyperparams["learning_rate"])
     assert noise0[1] and lr0[1]  # both decay linearly
@@ -211,8 +211,9 @@ def test_local_ars_space_stays_around_its_centre_and_starts_from_it(tune, tmp_pa
     assert sorted(p.name for p in tmp_path.glob("*.json")) == ["ars_AffinePendulum-v0_local.json"]  # not the wide one's
     (first,) = optuna.load_study(study_name=summary.study_name, storage=storage).trials
     assert first.state == optuna.trial.TrialState.WAITING
-    assert first.system_attrs["fixed_params"] == {"delta_std": noise0[0], "learning_rate": lr0[0], "n_delta": 8,
-                                                  "n_eval_episodes": 4}
+    centre = {"delta_std": noise0[0], "learning_rate": lr0[0], "n_delta": int(base.hyperparams["n_delta"]),
+              "n_eval_episodes": int(base.hyperparams["n_eval_episodes"])}
+    assert first.system_attrs["fixed_params"] == centre
     bad = subprocess.run([*cmd[:3], "ppo", *cmd[4:]], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "ARS only" in bad.stderr
 
