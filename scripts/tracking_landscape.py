@@ -91,8 +91,8 @@ class Landscape:
                 action, state = agent.predict(obs[None], state=state, episode_start=start, deterministic=True)
                 start = np.zeros(1, bool)
                 obs, _, terminated, truncated, _ = env.step(action[0])
-                if terminated:
-                    counts[int(np.argmax(np.abs(obs[:2]) / region))] += 1
+                if terminated:  # the observation is clipped into the Box at an exit; the true state is not
+                    counts[int(np.argmax(np.abs(u.state) / region))] += 1
                 if terminated or truncated:
                     break
         env.close()
