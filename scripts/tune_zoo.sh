@@ -11,15 +11,16 @@ export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 SEED=${SAMPLER_SEED:-1}
 tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
 linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
+linear3=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102)
 three=(--n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 300000 --n-startup-trials 5)
 balance=(--timesteps 200000 --n-evaluations 4 --eval-episodes 50 --seeds 100 101 --reference-agent ilqr)
 for study in "$@"; do
   case $study in
     ppo) tune --algo ppo "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
-    ppo-3seeds) tune --algo ppo --env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 100000 --n-trials 40 --n-startup-trials 5 ;;
+    ppo-3seeds) tune --algo ppo "${linear3[@]}" --timesteps 100000 --n-trials 40 --n-startup-trials 5 ;;
     a2c) tune --algo a2c "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
     td3) tune --algo td3 "${linear[@]}" --n-trials 24 --timesteps 20000 --n-startup-trials 5 ;;
-    td3-3seeds) tune --algo td3 --env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 20000 --n-trials 40 --n-startup-trials 5 ;;
+    td3-3seeds) tune --algo td3 "${linear3[@]}" --timesteps 20000 --n-trials 40 --n-startup-trials 5 ;;
     ars) tune --algo ars "${linear[@]}" --n-trials 24 --timesteps 300000 --n-startup-trials 5 ;;
     ars-delayed) tune --algo ars --env DelayedPendulum-v0 "${three[@]}" --n-trials 24 ;;
     ars-smooth) tune --algo ars --env SmoothPendulum-v0 "${three[@]}" --n-trials 24 ;;
