@@ -168,6 +168,9 @@ class _Out:
 
     def print(self, *objects: Any, **kwargs: Any) -> None:
         c = self._console
+        if objects and all(isinstance(o, str) for o in objects):
+            # prose wraps at 100 columns whatever the console width (wide tables keep their room)
+            kwargs.setdefault("width", min(c.width, 100))
         if c.is_terminal:
             c.print(*objects, **kwargs)
             return
