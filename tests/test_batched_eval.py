@@ -195,6 +195,43 @@ def test_only_the_first_episode_of_each_sub_env_counts() -> None:
     assert sb3.terminated is not None and sb3.terminated.all()
 
 
+def test_step_callback_sees_each_first_episode_step_once() -> None:
+    """Per-step records add up to the per-episode sums, across chunks and unequal (terminated) lengths."""
+
+    class EndsEarly(gym.Wrapper[Any, Any, Any, Any]):
+        """Terminates after ``3 + (seed mod 4)`` steps."""
+
+        def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+            self.limit, self.steps = 3 + (0 if seed is None else seed % 4), 0
+            return self.env.reset(seed=seed, options=options)
+
+        def step(self, action: Any) -> Any:
+            obs, r, term, trunc, info = self.env.step(action)
+            self.steps += 1
+            return obs, r, term or self.steps >= self.limit, trunc, info
+
+    kw = {"horizon": 12}
+    problem = gym.make(STOCH, **kw).unwrapped.problem  # type: ignore[attr-defined]
+    sol = solve_lqr(problem)
+    agent = LinearFeedbackAgent(1.2 * sol.K, sol.k, problem=problem)  # not optimal: non-zero excess
+    for factory, lengths in ((_factory(STOCH), [12] * 10),
+                             (lambda **k: EndsEarly(gym.make(STOCH, **k)), [3 + (2 + i) % 4 for i in range(10)])):
+        excess, steps, seen = np.zeros(10), np.zeros(10, dtype=int), []
+
+        def on_step(rec: Any, excess: np.ndarray = excess, steps: np.ndarray = steps, seen: list[int] = seen
+                    ) -> None:
+            excess[rec.episodes] += np.asarray(rec.infos["excess_cost"])[rec.mask]
+            steps[rec.episodes] += 1
+            seen.append(rec.t)
+
+        res = evaluate_batched(agent, factory, env_kwargs=kw, n_episodes=10, seed=2, batch_size=4,
+                               step_callback=on_step)
+        assert res.lengths.tolist() == lengths and steps.tolist() == lengths
+        assert res.excess_costs is not None and np.all(res.excess_costs > 0)
+        np.testing.assert_allclose(excess, res.excess_costs, rtol=1e-12)
+        assert seen[0] == 0 and max(seen) == max(lengths) - 1  # t counts steps within the episodes
+
+
 def test_recurrent_state_and_episode_start_are_threaded() -> None:
     """A time-varying agent's clock lives in ``state``: episode_start is all-true once, then false."""
     kw = {"horizon": 6}

@@ -49,7 +49,7 @@ from lqr_gym.validation import as_finite_array, as_int
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
 
-__all__ = ["EVALUATORS", "EvaluationResult", "Gap", "evaluate", "evaluate_batched", "make_eval_env"]
+__all__ = ["EVALUATORS", "EvaluationResult", "Gap", "StepRecord", "evaluate", "evaluate_batched", "make_eval_env"]
 
 FloatArray = NDArray[np.float64]
 EnvSpec = str | Callable[..., gym.Env[Any, Any]]
@@ -419,6 +419,32 @@ def _masked(infos: dict[str, Any], key: str, n: int) -> tuple[NDArray[Any] | Non
     return np.asarray(value), (np.ones(n, dtype=np.bool_) if mask is None else np.asarray(mask, dtype=np.bool_))
 
 
+@dataclass(frozen=True)
+class StepRecord:
+    """One vector step of :func:`evaluate_batched`, as shown to its ``step_callback``.
+
+    Attributes
+    ----------
+    t
+        Step index within the episodes (0 for the first action).
+    episodes
+        ``(k,)`` indices ``i`` (episode seeded ``seed + i``) of the sub-envs still in their first episode,
+        i.e. those whose step this was.
+    infos
+        The vector env's ``infos`` of the step (all sub-envs; select with ``mask``).
+    mask
+        ``(B,)`` which sub-envs of the batch ``episodes`` are (``infos[key][mask]`` lines up with ``episodes``).
+    """
+
+    t: int
+    episodes: NDArray[np.int64]
+    infos: dict[str, Any]
+    mask: NDArray[np.bool_]
+
+
+StepCallback = Callable[[StepRecord], None]
+
+
 @dataclass
 class _Batch:
     """Per-episode accumulators of one batch of sub-envs (each runs exactly one episode)."""
@@ -436,11 +462,14 @@ class _Batch:
                    np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_))
 
 
-def _run_batch(agent: Any, venv: Any, seeds: list[int] | None, on_done: Callable[[int], None] | None) -> _Batch:
+def _run_batch(agent: Any, venv: Any, seeds: list[int] | None, on_done: Callable[[int], None] | None,
+               on_step: StepCallback | None = None, first: int = 0, count: int | None = None) -> _Batch:
     """One episode in every sub-env of ``venv``, ``predict`` on the whole batch per step.
 
     Sub-env ``j`` is reset with ``seeds[j]``. A sub-env that finishes keeps being stepped (the vector env
-    autoresets it) until every one has finished, but nothing after its first episode is recorded.
+    autoresets it) until every one has finished, but nothing after its first episode is recorded (nor shown
+    to ``on_step``, which gets the episode indices ``first + j`` of the sub-envs still in their first episode,
+    for the ``count`` first sub-envs: the last chunk's spare sub-envs are run but not counted).
     """
     B = int(venv.num_envs)
     acc = _Batch.zeros(B)
@@ -449,10 +478,16 @@ def _run_batch(agent: Any, venv: Any, seeds: list[int] | None, on_done: Callable
     all_active = True
     episode_start = np.ones(B, dtype=np.bool_)
     state: Any = None
+    t = 0
+    counted = np.arange(B) < (B if count is None else count)
     while True:
         actions, state = agent.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         obs, rewards, terminated, truncated, infos = venv.step(actions)
         r = np.asarray(rewards, dtype=np.float64)
+        if on_step is not None:
+            mask = active & counted
+            on_step(StepRecord(t, first + np.flatnonzero(mask), infos, mask))
+        t += 1
         ex, ex_mask = _masked(infos, "excess_cost", B)
         clips, clip_mask = _masked(infos, "n_clipped", B)
         if all_active:
@@ -499,6 +534,7 @@ def evaluate_batched(
     progress: bool = False,
     confidence: float = 0.95,
     episode_callback: Callable[[int, int], None] | None = None,
+    step_callback: StepCallback | None = None,
 ) -> EvaluationResult:
     """Mean episode cost (and exact gap data) of ``agent``: ``N`` episodes in one vector env, batched predict.
 
@@ -528,6 +564,9 @@ def evaluate_batched(
         Level of the Student-t intervals.
     episode_callback
         Called as ``episode_callback(done, N)`` whenever episodes finish.
+    step_callback
+        Called after every vector step with a :class:`StepRecord` (the step index, the episode indices still
+        running and the step's vector ``infos``), e.g. to profile ``info["excess_cost"]`` over time.
 
     Raises
     ------
@@ -560,7 +599,7 @@ def evaluate_batched(
         parts: list[_Batch] = []
         for first in range(0, N, B):
             seeds = None if s0 is None else [s0 + first + j for j in range(B)]
-            parts.append(_run_batch(agent, venv, seeds, on_done))
+            parts.append(_run_batch(agent, venv, seeds, on_done, step_callback, first, min(B, N - first)))
         elapsed = time.perf_counter() - start
     finally:
         if bar is not None:
