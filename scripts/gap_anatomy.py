@@ -167,7 +167,8 @@ def anatomy(res: EvaluationResult, late: np.ndarray, j_star: float, sizes: np.nd
             "exit_fraction": float(exit_.mean()), "exit_share": share(float(excess[exit_].sum())),
             "late_share": share(float(late[~exit_].sum())), "total_excess": total,
             "exit_excess": float(excess[exit_].sum()), "late_excess": float(late[~exit_].sum()),
-            "excess_sorted": np.sort(excess / j_star)[::-1].tolist(), **extra}
+            # for the figure: 4 significant digits are plenty (the gaps above are computed at full precision)
+            "excess_sorted": [float(f"{x:.4g}") for x in np.sort(excess / j_star)[::-1]], **extra}
 
 
 def run_task(task: str, n_seeds: int, episodes: int, algos: list[str]) -> list[dict[str, Any]]:

@@ -488,6 +488,13 @@ def record_path(preferred: Path, study_name: str) -> Path:
     return preferred
 
 
+def study_sampler(seed: int, n_existing: int, n_startup_trials: int) -> optuna.samplers.TPESampler:
+    """TPE seeded with ``seed + n_existing``: a resumed study (``n_existing`` trials already stored) must not
+    reuse the seed, or its random startup draws replay those of the first run (td3-3seeds' trials #4 and #5
+    repeated #2 and #3 before this)."""
+    return optuna.samplers.TPESampler(seed=seed + n_existing, n_startup_trials=n_startup_trials)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
@@ -551,10 +558,12 @@ def main() -> None:
     sampler_seed = args.seeds[0] if args.sampler_seed is None else args.sampler_seed
     study = optuna.create_study(
         study_name=name, storage=storage, load_if_exists=True, direction="minimize",
-        sampler=optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=args.n_startup_trials),
+        sampler=study_sampler(sampler_seed, 0, args.n_startup_trials),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=args.n_startup_trials,
                                            n_warmup_steps=max(args.n_evaluations // 3, 0)),
     )
+    if study.trials:  # resumed: see study_sampler
+        study.sampler = study_sampler(sampler_seed, len(study.trials), args.n_startup_trials)
     j_ref = args.reference_cost
     if args.reference_agent is not None:
         j_ref = reference_cost(args.reference_agent, env_id, args.eval_episodes, env_kwargs)

@@ -227,3 +227,18 @@ def test_a_study_never_overwrites_another_studys_record(tune, tmp_path) -> None:
     assert tune.record_path(preferred, "td3_LinearPendulum-v0_20000_2seeds_100eps") == preferred  # its own
     other = tune.record_path(preferred, "td3_LinearPendulum-v0_20000_3seeds_100eps")
     assert other == tmp_path / "td3_LinearPendulum-v0_20000_3seeds_100eps.yml"
+
+
+def test_a_resumed_study_does_not_replay_its_startup_draws(tune) -> None:  # type: ignore[no-untyped-def]
+    def draw(study: optuna.Study) -> float:
+        trial = study.ask()
+        x = trial.suggest_float("x", 0.0, 1.0)
+        study.tell(trial, x)
+        return x
+
+    first = optuna.create_study(sampler=tune.study_sampler(1, 0, 5))
+    xs = [draw(first) for _ in range(3)]
+    replayed = optuna.create_study(sampler=tune.study_sampler(1, 0, 5))  # the old way: the same seed again
+    assert draw(replayed) == xs[0]
+    first.sampler = tune.study_sampler(1, len(first.trials), 5)  # what main() does on resuming
+    assert all(draw(first) not in xs for _ in range(2))
