@@ -25,3 +25,23 @@ default: &a2c-default
   use_rms_prop: True
   normalize_advantage: True
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.039)"
+
+# TimeVaryingPendulum-v0 (session 10, 2026-12-24): a per-task Optuna study, scripts/tune_zoo.sh a2c-timevarying
+# (study 'a2c_TimeVaryingPendulum-v0_100000_3seeds_100eps_observe_time': the gap table's observe_time=True,
+# tuning seeds 100-102, 100,000 steps, exact gap over 100 episodes, TPE + median pruner, the default's space),
+# 40 trials (19 complete, 21 pruned). Trial #1 was the default, enqueued: 1.57 (seeds 1.57, 2.97, 0.18). Best
+# #29: 0.102 (0.160, 0.059, 0.086), with four more trials at 0.18-0.21 in the same region (a 7x smaller,
+# decaying rate, almost no entropy bonus, a looser gradient clip). Checked on fresh seeds 103-105 BEFORE the
+# gap table's seeds ran: #29 0.045, 0.053, 0.067 against the default's 1.80, 0.72, 0.56
+# (results/tune/check_a2c_timevarying_{trial29,default}_fresh_seeds.jsonl). It is not a better default: on the
+# other exact tasks, same fresh seeds, it was better on LinearPendulum-v0 and StochasticPendulum-v0 and worse on
+# six (results/tune/check_a2c_cross_task_fresh_seeds.jsonl). Raw record:
+# results/tune/a2c_TimeVaryingPendulum-v0_observe_time.{yml,json}. rl-zoo3: --env-kwargs observe_time:True.
+lqr_gym/TimeVaryingPendulum-v0:  # the trial's values as recorded (what the fresh-seed check ran)
+  <<: *a2c-default
+  gamma: 0.9982671857812067
+  gae_lambda: 0.9516993643822099
+  ent_coef: !!float 6.328455839827738e-05
+  max_grad_norm: 1.4091193671943278
+  learning_rate: lin_0.0002666
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0631621300362295)"

@@ -20,6 +20,10 @@ the same model with its action at rest subtracted, ``π₀(o) = π(o) − π(o_r
 zeroed, ``t/T`` kept): a diagnostic of whether the learner's offset at rest is the problem; ``π₀`` uses the
 task's knowledge that ``π*(0) = 0`` and is not a baseline.
 
+It needs the trained models, which ``scripts/reproduce_gap_table.py`` leaves in ``results/gap_table/models``
+and which are not committed (35 MB); a unit whose model is not on disk is skipped with a message. Each row
+records the unit's ``content_digest``, so a stale row can be told from a current one.
+
 Writes ``results/gap_anatomy.{json,md,png}``. Usage::
 
     OMP_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python scripts/gap_anatomy.py [--tasks ...] [--episodes 500]
@@ -199,6 +203,10 @@ def run_task(task: str, n_seeds: int, episodes: int, algos: list[str]) -> list[d
             unit = TABLE / "units" / task / algo / f"seed{seed}.json"
             record = json.loads(unit.read_text()) if unit.exists() else {}
             if record.get("status") != "ok" or not record.get("model"):
+                continue
+            if not (TABLE / record["model"]).exists():
+                print(f"{task} {algo} seed {seed}: skipped, {TABLE / record['model']} is not on disk (the models "
+                      "are not committed: run on the machine that trained the table)", flush=True)
                 continue
             model = load_sb3_model(TABLE / record["model"], env=env, algo=algo)
             late = LateExcess(episodes, problem.horizon // 2)
