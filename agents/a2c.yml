@@ -45,3 +45,19 @@ lqr_gym/TimeVaryingPendulum-v0:  # the trial's values as recorded (what the fres
   max_grad_norm: 1.4091193671943278
   learning_rate: lin_0.0002666
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0631621300362295)"
+
+# SmoothPendulum-v0 (session 10): the same protocol, scripts/tune_zoo.sh a2c-smooth (two processes, sampler seeds
+# 1 and 2), 40 trials (20 complete, 20 pruned). Trial #1 was the default, enqueued: 11.7 (seeds 0.24, 17.3, 17.5:
+# two of three stay on the exit plateau). Best #36: 0.178 (0.169, 0.301, 0.064); #24, in the same region
+# ([128, 128] networks, a decaying rate ~5.5e-4, entropy bonus ~2.3e-4, gamma ~0.9997), 0.262. Checked on fresh
+# seeds 103-105 BEFORE the gap table's seeds ran: #36 0.165, 0.180, 0.068 (#24 0.371, 0.480, 0.475) against the
+# default's 0.138, 17.99, 17.36 (results/tune/check_a2c_smooth_trial{36,24}_fresh_seeds.jsonl,
+# check_a2c_cross_task_fresh_seeds.jsonl). Raw record: results/tune/a2c_SmoothPendulum-v0.{yml,json}.
+lqr_gym/SmoothPendulum-v0:  # the trial's values as recorded (what the fresh-seed check ran)
+  <<: *a2c-default
+  gamma: 0.9996033831793719
+  gae_lambda: 0.9423978349859323
+  ent_coef: 0.00023278403720968863
+  max_grad_norm: 1.6894252079494838
+  learning_rate: lin_0.0005445
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.1972758009705387)"

@@ -3,7 +3,7 @@
 # finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
 # only runs the missing trials. Run a line once per process to share a study (give each its own
 # --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
-# (studies: ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
+# (studies: ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -24,6 +24,7 @@ for study in "$@"; do
     td3-3seeds) tune --algo td3 "${linear3[@]}" --timesteps 20000 --n-trials 40 --n-startup-trials 5 ;;
     a2c-laplacian) tune --algo a2c --env Laplacian-v0 "${pertask[@]}" ;;
     a2c-timevarying) tune --algo a2c --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${pertask[@]}" ;;
+    a2c-smooth) tune --algo a2c --env SmoothPendulum-v0 "${pertask[@]}" ;;
     ars) tune --algo ars "${linear[@]}" --n-trials 24 --timesteps 300000 --n-startup-trials 5 ;;
     ars-delayed) tune --algo ars --env DelayedPendulum-v0 "${three[@]}" --n-trials 24 ;;
     ars-smooth) tune --algo ars --env SmoothPendulum-v0 "${three[@]}" --n-trials 24 ;;
@@ -32,6 +33,6 @@ for study in "$@"; do
     ars-affine-local) tune --algo ars --env AffinePendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
-    *) echo "unknown study '$study' (ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
+    *) echo "unknown study '$study' (ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
   esac
 done
