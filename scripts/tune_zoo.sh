@@ -3,7 +3,7 @@
 # finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
 # only runs the missing trials. Run a line once per process to share a study (give each its own
 # --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
-# (studies: ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
+# (studies: ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -25,6 +25,7 @@ for study in "$@"; do
     a2c-laplacian) tune --algo a2c --env Laplacian-v0 "${pertask[@]}" ;;
     a2c-timevarying) tune --algo a2c --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${pertask[@]}" ;;
     a2c-smooth) tune --algo a2c --env SmoothPendulum-v0 "${pertask[@]}" ;;
+    a2c-randomlqr) tune --algo a2c --env RandomLQR-v0 "${pertask[@]}" ;;
     ars) tune --algo ars "${linear[@]}" --n-trials 24 --timesteps 300000 --n-startup-trials 5 ;;
     ars-delayed) tune --algo ars --env DelayedPendulum-v0 "${three[@]}" --n-trials 24 ;;
     ars-smooth) tune --algo ars --env SmoothPendulum-v0 "${three[@]}" --n-trials 24 ;;
@@ -33,6 +34,6 @@ for study in "$@"; do
     ars-affine-local) tune --algo ars --env AffinePendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
-    *) echo "unknown study '$study' (ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
+    *) echo "unknown study '$study' (ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
   esac
 done
