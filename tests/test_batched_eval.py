@@ -367,6 +367,9 @@ def test_refusals() -> None:
         evaluate_batched(object(), PEND, n_episodes=2)
     with pytest.raises(ArgumentTypeError, match="env_id_or_factory"):
         evaluate_batched(agent, 3, n_episodes=2)  # type: ignore[arg-type]
+    for name in ("step_callback", "episode_callback"):
+        with pytest.raises(ArgumentTypeError, match=name):
+            evaluate_batched(agent, PEND, n_episodes=2, **{name: 3})
     with pytest.raises(InvalidArgumentError, match="excess_costs"):
         EvaluationResult.from_costs([1.0, 2.0], excess_costs=[0.0])
     with pytest.raises(InvalidArgumentError, match="j_star"):

@@ -579,6 +579,9 @@ def evaluate_batched(
     s0 = None if seed is None else as_int("seed", seed, minimum=0)
     B = min(N, MAX_BATCH) if batch_size is None else as_int("batch_size", batch_size, minimum=1)
     B = min(B, N)
+    for name, fn in (("episode_callback", episode_callback), ("step_callback", step_callback)):
+        if fn is not None and not callable(fn):
+            raise ArgumentTypeError(name, f"must be callable or None, got {type(fn).__name__}")
     _factory(env_id_or_factory)  # type check before building anything
     venv = make_batched_env(env_id_or_factory, B, env_kwargs)
     bar = _progress_bar(progress, env_id_or_factory, N)
