@@ -59,7 +59,7 @@ EXACT_TASKS = [(t, s) for group in GROUPS[:-1] for t, s in group]
 
 def is_regulation(problem: Any) -> bool:
     """True when the optimal action at the zero state is zero at every step: no affine or linear terms."""
-    return all(not np.any(np.asarray(getattr(problem, name))) for name in ("c", "gx", "gu", "gf"))
+    return not problem.is_affine
 
 
 class LastStates:
@@ -153,24 +153,24 @@ def anatomy(res: EvaluationResult, late: np.ndarray, j_star: float, sizes: np.nd
     ``last`` (:meth:`LastStates.last`) the median last state of the episodes that stayed in the region."""
     assert res.excess_costs is not None and res.terminated is not None
     excess = res.excess_costs
+    exit_ = np.asarray(res.terminated, dtype=bool)
     extra: dict[str, Any] = {}
     if last is not None:
-        stayed = ~np.asarray(res.terminated, dtype=bool)
-        extra["final_state"] = float(np.median(last[stayed])) if stayed.any() else None
+        extra["final_state"] = float(np.median(last[~exit_])) if not exit_.all() else None
     if sizes is not None:
         worst = np.argsort(excess)[-max(1, len(excess) // 20):]  # the worst 5%
         extra |= {"start_size_spearman": float(scipy.stats.spearmanr(excess, sizes).statistic),
                  "worst5_start_size": float(np.median(sizes[worst])), "start_size": float(np.median(sizes))}
     total = float(excess.sum())
-    exit_ = np.asarray(res.terminated, dtype=bool)
+    exit_excess, late_excess = float(excess[exit_].sum()), float(late[~exit_].sum())
 
     def share(x: float) -> float:
-        return float(x / total) if total > 0 else 0.0
+        return x / total if total > 0 else 0.0
 
     return {"gap": float(excess.mean() / j_star), "median_gap": float(np.median(excess) / j_star),
-            "exit_fraction": float(exit_.mean()), "exit_share": share(float(excess[exit_].sum())),
-            "late_share": share(float(late[~exit_].sum())), "total_excess": total,
-            "exit_excess": float(excess[exit_].sum()), "late_excess": float(late[~exit_].sum()),
+            "exit_fraction": float(exit_.mean()), "exit_share": share(exit_excess),
+            "late_share": share(late_excess), "total_excess": total,
+            "exit_excess": exit_excess, "late_excess": late_excess,
             # for the figure: 4 significant digits are plenty (the gaps above are computed at full precision)
             "excess_sorted": [float(f"{x:.4g}") for x in np.sort(excess / j_star)[::-1]], **extra}
 
