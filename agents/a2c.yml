@@ -53,11 +53,29 @@ lqr_gym/TimeVaryingPendulum-v0:  # the trial's values as recorded (what the fres
 # seeds 103-105 BEFORE the gap table's seeds ran: #36 0.165, 0.180, 0.068 (#24 0.371, 0.480, 0.475) against the
 # default's 0.138, 17.99, 17.36 (results/tune/check_a2c_smooth_trial{36,24}_fresh_seeds.jsonl,
 # check_a2c_cross_task_fresh_seeds.jsonl). Raw record: results/tune/a2c_SmoothPendulum-v0.{yml,json}.
+# Session 11 (2026-12-24): the budget, 4e5 steps instead of the study's 1e5 (the rate still decays linearly to 0
+# over the run). Checked on seeds 100-105 (tuning and fresh; the table uses 0-2), 100 episodes
+# (results/tune/check_a2c_smooth_budget.jsonl): 4e5 steps 0.068, 0.050, 0.056, 0.041, 0.054, 0.083 (mean 0.059;
+# at 1e5 the same seeds read 0.169, 0.301, 0.064, 0.165, 0.180, 0.068, mean 0.158: trial #36 and its check);
+# 1e6 steps 0.054, 0.064, 0.039, 0.072, 0.052, 0.060 (mean 0.057): no better than 4e5 at 2.5x the cost.
+# ~9,500 steps/s here.
 lqr_gym/SmoothPendulum-v0:  # the trial's values as recorded (what the fresh-seed check ran)
   <<: *a2c-default
+  n_timesteps: !!float 4e5
   gamma: 0.9996033831793719
   gae_lambda: 0.9423978349859323
   ent_coef: 0.00023278403720968863
   max_grad_norm: 1.6894252079494838
   learning_rate: lin_0.0005445
   policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.1972758009705387)"
+
+# RandomLQR-v0 (session 11, 2026-12-24): the default with 4e5 steps. Its 40-trial study (session 10,
+# scripts/tune_zoo.sh a2c-randomlqr) found nothing better than the default on fresh seeds at 1e5 steps (0.057
+# against 0.061), so the budget was checked instead, on seeds 100-105 (tuning and fresh; the table uses 0-2),
+# 100 episodes (results/tune/check_a2c_randomlqr_budget.jsonl): 4e5 steps 0.054, 0.041, 0.039, 0.030, 0.026,
+# 0.061 (mean 0.042; at 1e5 the same seeds read 0.077, 0.256, 0.051, 0.035, 0.036, 0.114, mean 0.095: the
+# study's trial #1 and the default's fresh-seed check). 1e6 steps was worse: 0.083, 0.068, 0.110, 0.082, 0.030,
+# 0.042 (mean 0.069).
+lqr_gym/RandomLQR-v0:
+  <<: *a2c-default
+  n_timesteps: !!float 4e5

@@ -29,3 +29,25 @@ def test_block_runs(index: int, tmp_path: Path) -> None:
     script.write_text(BLOCKS[index], encoding="utf-8")
     proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
+
+
+def _markdown_table(text: str, header: str) -> list[str]:
+    """The rows of the markdown table whose header line starts with ``header`` (header and rule included)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        rows.append(line)
+    return rows
+
+
+def test_the_readme_gap_table_is_the_committed_one() -> None:
+    """The README's best-RL table is copied from ``results/gap_table/gap_table.md`` (written by
+    ``scripts/reproduce_gap_table.py``), row for row: a rerun that changes the table must update the README."""
+    header = "| task | J* | best RL baseline |"
+    readme = _markdown_table((ROOT / "README.md").read_text(encoding="utf-8"), header)
+    committed = _markdown_table((ROOT / "results" / "gap_table" / "gap_table.md").read_text(encoding="utf-8"), header)
+    assert len(committed) > 10
+    assert readme == committed
