@@ -51,3 +51,14 @@ def test_the_readme_gap_table_is_the_committed_one() -> None:
     committed = _markdown_table((ROOT / "results" / "gap_table" / "gap_table.md").read_text(encoding="utf-8"), header)
     assert len(committed) > 10
     assert readme == committed
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/gap_table.md", "docs/theory.md", "docs/rl-zoo3.md",
+                                  "results/tune/README.md"])
+def test_relative_links_resolve(page: str) -> None:
+    """Every relative markdown link of the page names a file or directory of the repository."""
+    path = ROOT / page
+    targets = re.findall(r"\]\(([^)\s]+)\)", path.read_text(encoding="utf-8"))
+    relative = [t.split("#")[0] for t in targets if not t.startswith(("http://", "https://", "#", "mailto:"))]
+    missing = [t for t in relative if t and not (path.parent / t).exists()]
+    assert not missing, f"{page}: links to missing paths {missing}"
