@@ -58,7 +58,10 @@ lqr_gym/TimeVaryingPendulum-v0:  # the trial's values as recorded (what the fres
 # (results/tune/check_a2c_smooth_budget.jsonl): 4e5 steps 0.068, 0.050, 0.056, 0.041, 0.054, 0.083 (mean 0.059;
 # at 1e5 the same seeds read 0.169, 0.301, 0.064, 0.165, 0.180, 0.068, mean 0.158: trial #36 and its check);
 # 1e6 steps 0.054, 0.064, 0.039, 0.072, 0.052, 0.060 (mean 0.057): no better than 4e5 at 2.5x the cost.
-# ~9,500 steps/s here.
+# Seeds 106-108 at 4e5: 0.055, 0.058, 0.054 (nine-seed mean 0.058). Two variants, not adopted
+# (results/tune/check_a2c_smooth_variants.jsonl): 16 envs and 8e5 steps (the same number of updates on twice
+# the samples) read a nine-seed mean of 0.053 (0.033 to 0.091), no clear gain at twice the cost; gae_lambda
+# 0.99 left seeds 100 and 101 on the exit plateau (16x J*; stopped there). ~9,500 steps/s here.
 lqr_gym/SmoothPendulum-v0:  # the trial's values as recorded (what the fresh-seed check ran)
   <<: *a2c-default
   n_timesteps: !!float 4e5
