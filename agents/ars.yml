@@ -133,6 +133,23 @@ lqr_gym/DelayedPendulum-v0:
 # late or never, as lin_0.03 showed on 2 of 3 tuning seeds. So SmoothPendulum-v0 keeps the default; choosing
 # that after seeing the table's seeds is a selection on them (over all 6 seeds: the default ~41-68% on each,
 # lin_0.05 6.5-18.7% on 5 and a failure on 1).
+# Session 11 (2026-12-24): the local study resumed (scripts/tune_zoo.sh ars-smooth-local, 'ars_SmoothPendulum-v0_
+# 300000_3seeds_100eps_local': tune.py --space local around the default, seeds 100-102, 3e5 steps, 100 episodes).
+# Three trials were enqueued by hand: noise lin_0.05 with 16 directions / 2 episodes per candidate (#3), 16 / 4
+# (#4) and 8 / 2 (#5), on the idea that more directions per iteration leave the zero policy's plateau sooner.
+# #3 read 0.167 (+21.0%, +13.1%, +16.0%; the default, #0, 0.430: +41.3%, +45.4%, +42.2%); #4 0.443 (one seed
+# left the plateau late: +111%); #5 0.233. Checked on fresh seeds 103-105 BEFORE the table's seeds ran, #3 read
+# +15.8%, +7.2%, +15.2% (results/tune/check_ars_smooth_trial3_fresh_seeds.jsonl): six of six seeds left the
+# plateau, all within 21%. Adopted. Its learning curves still rise after ~40% of the budget (seed 105: +5.9%
+# at 1.2e5 steps, +15.2% at the end): the smoothing bias of results/ars_smoothing_bias.md.
+# Raw record: results/tune/ars_SmoothPendulum-v0_local.{yml,json}.
+lqr_gym/SmoothPendulum-v0:
+  <<: *ars-default
+  n_delta: 16
+  n_top: 8
+  delta_std: lin_0.05
+  learning_rate: lin_0.0066
+  n_eval_episodes: 2
 
 # PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
 # results/tune/studies.db (scripts/tune_zoo.sh ars-balance): 2e5 steps per trial, training seeds 100 and 101,
