@@ -30,7 +30,7 @@ for study in "$@"; do
     ars-delayed) tune --algo ars --env DelayedPendulum-v0 "${three[@]}" --n-trials 24 ;;
     ars-smooth) tune --algo ars --env SmoothPendulum-v0 "${three[@]}" --n-trials 24 ;;
     ars-timevarying) tune --algo ars --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${three[@]}" --n-trials 24 ;;
-    ars-smooth-local) tune --algo ars --env SmoothPendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
+    ars-smooth-local) tune --algo ars --env SmoothPendulum-v0 --base default --space local "${three[@]}" --n-trials 40 ;;  # --base task until session 11, when the task had no entry of its own (the same centre)
     ars-affine-local) tune --algo ars --env AffinePendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
