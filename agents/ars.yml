@@ -135,16 +135,21 @@ lqr_gym/DelayedPendulum-v0:
 # lin_0.05 6.5-18.7% on 5 and a failure on 1).
 # Session 11 (2026-12-24): the local study resumed (scripts/tune_zoo.sh ars-smooth-local, 'ars_SmoothPendulum-v0_
 # 300000_3seeds_100eps_local': tune.py --space local around the default, seeds 100-102, 3e5 steps, 100 episodes;
-# two processes), 20 trials (7 complete, 9 pruned, 4 failed/interrupted). Three trials were enqueued by hand:
+# two processes), 33 trials (13 complete, 14 pruned, 6 failed/interrupted). Three trials were enqueued by hand:
 # noise lin_0.05 with 16 directions / 2 episodes per candidate (#3), 16 / 4 (#4) and 8 / 2 (#5), on the idea that
 # more directions per iteration leave the zero policy's plateau sooner: #3 0.167 (+21.0%, +13.1%, +16.0%; the
-# default, #0, 0.430), #4 0.443 (one seed left the plateau late: +111%), #5 0.233. The best, #15 (TPE), is #3's
-# shape with a little more noise and a smaller step: 0.068 (+5.8%, +4.8%, +9.7%).
-# #3 was first adopted after a fresh-seed check (103-105: +15.8%, +7.2%, +15.2%) and read +20.1% in the gap table
-# (+17.4%, +23.8%, +19.1%), but #15 had finished before that table run and had been missed. Rule fixed before
-# #15's check: adopt it if it beats #3 on the same fresh seeds. It did: +12.3%, +5.6%, +8.6%
-# (results/tune/check_ars_smooth_trial{3,15}_fresh_seeds.jsonl). Learning curves still rise after ~1/3 of the
-# budget (seed 103: +6.8% at 1.2e5 steps, +12.3% at the end). Longer variants of #3 on the tuning seeds
+# default, #0, 0.430), #4 0.443 (one seed left the plateau late: +111%), #5 0.233. TPE then found #3's shape
+# with a smaller step: #15 (noise lin_0.0635, step lin_0.0047) 0.068 (+5.8%, +4.8%, +9.7%), #26 0.070, #20
+# 0.077, and the best, #22 (noise lin_0.0592, step lin_0.0039) 0.045 (+4.6%, +5.8%, +3.3%). Less noise than
+# that risks the plateau: #30 (0.048) left two of three seeds there (6.6x, 29x J*).
+# Three adoptions, each checked on fresh seeds 103-105 before its table run:
+#   #3: +15.8%, +7.2%, +15.2%; gap table +20.1% (+17.4%, +23.8%, +19.1%). #15 had finished before that run
+#       and was missed.
+#   #15: rule fixed before its check: adopt if it beats #3 on the same fresh seeds. +12.3%, +5.6%, +8.6%
+#       (mean 0.088 against 0.127): gap table +11.4% (+13.5%, +11.5%, +9.2%).
+#   #22 (this entry; found after #15's table run, the study continued): rule fixed before its check: adopt if
+#       it beats #15 there with no seed on the plateau. +4.8%, +4.9%, +2.9% (mean 0.042): adopted.
+# (results/tune/check_ars_smooth_trial{3,15,22}_fresh_seeds.jsonl.) Longer variants of #3 on the tuning seeds
 # (results/tune/check_ars_smooth_16dir_{4,8}eps_6e5.jsonl): 6e5 steps with 4 episodes +8.3%, +15.9%, +13.1%;
 # with 8 episodes two of three seeds stayed on or near the plateau (28x, 23x J*).
 # Raw record: results/tune/ars_SmoothPendulum-v0_local.{yml,json}.
@@ -152,8 +157,8 @@ lqr_gym/SmoothPendulum-v0:
   <<: *ars-default
   n_delta: 16
   n_top: 8
-  delta_std: lin_0.06353
-  learning_rate: lin_0.004691
+  delta_std: lin_0.05921
+  learning_rate: lin_0.003898
   n_eval_episodes: 2
 
 # PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
