@@ -3,12 +3,13 @@
 # finished trials are kept in results/tune/studies.db and --n-trials is the study's total, so rerunning a line
 # only runs the missing trials. Run a line once per process to share a study (give each its own
 # --sampler-seed). Usage: scripts/tune_zoo.sh <study> [more...], e.g. scripts/tune_zoo.sh ars-balance
-# (studies: ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole; results/tune/README.md lists what each found).
+# (the studies are listed in STUDIES below; results/tune/README.md lists what each found).
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 SEED=${SAMPLER_SEED:-1}
+STUDIES="ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole"
 tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
 linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
 linear3=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102)
@@ -34,6 +35,6 @@ for study in "$@"; do
     ars-affine-local) tune --algo ars --env AffinePendulum-v0 --base task --space local "${three[@]}" --n-trials 40 ;;
     ars-balance) tune --algo ars --env PendulumBalance-v0 "${balance[@]}" --n-trials 20 ;;
     ars-cartpole) tune --algo ars --env CartPoleBalance-v0 "${balance[@]}" --n-trials 20 ;;
-    *) echo "unknown study '$study' (ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole)" >&2; exit 2 ;;
+    *) echo "unknown study '$study' (studies: $STUDIES)" >&2; exit 2 ;;
   esac
 done

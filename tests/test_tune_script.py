@@ -242,3 +242,16 @@ def test_a_resumed_study_does_not_replay_its_startup_draws(tune) -> None:  # typ
     assert draw(replayed) == xs[0]
     first.sampler = tune.study_sampler(1, len(first.trials), 5)  # what main() does on resuming
     assert all(draw(first) not in xs for _ in range(2))
+
+
+def test_tune_zoo_lists_every_study_it_runs() -> None:
+    """``scripts/tune_zoo.sh``'s STUDIES (printed for an unknown name) names exactly the studies its case runs."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "scripts" / "tune_zoo.sh").read_text(encoding="utf-8")
+    listed = re.search(r'^STUDIES="([^"]*)"$', text, flags=re.M)
+    assert listed is not None
+    cases = re.findall(r"^\s+([a-z0-9-]+)\) tune ", text, flags=re.M)
+    assert len(cases) > 10
+    assert sorted(listed.group(1).split()) == sorted(cases)
