@@ -21,6 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401
 from lqr_gym.commands.compare import parse_env_kwargs
+from lqr_gym.rl.common_starts import CommonStarts
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs
@@ -41,7 +42,12 @@ def main() -> None:
     ap.add_argument("--reference-cost", type=float, default=None,
                     help="J_ref of a task without an exact optimum (e.g. its iLQR cost in the gap table): the "
                          "gap is then the Monte Carlo (mean episode cost - J_ref) / J_ref")
+    ap.add_argument("--common-starts", action="store_true",
+                    help="ARS only: score every candidate of an iteration on the same start states "
+                         "(lqr_gym.rl.common_starts.CommonStarts, common random numbers)")
     args = ap.parse_args()
+    if args.common_starts and args.algo != "ars":
+        ap.error("--common-starts is for --algo ars")
     import gymnasium as gym
 
     env_id = args.env if "/" in args.env else f"lqr_gym/{args.env}"
@@ -77,6 +83,8 @@ def main() -> None:
             set_random_seed(seed)
             env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
                                     normalize_kwargs=entry.normalize_kwargs())
+            if args.common_starts:
+                env = CommonStarts(env, 2 * int(hp.get("n_delta", 8)), seed=seed)
             model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,
                                                **model_kwargs(entry, int(np.prod(env.action_space.shape))))
             cb = Points()
@@ -86,6 +94,7 @@ def main() -> None:
             final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
         print(json.dumps({"algo": args.algo, "env": env_id, "env_kwargs": env_kwargs,
                           "observation_shape": list(model.observation_space.shape), "seed": seed, "hp": hp,
+                          **({"common_starts": True} if args.common_starts else {}),
                           "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
                           "steps_per_s": round(budget / wall, 1), "environment": environment_info()}), flush=True)
 
