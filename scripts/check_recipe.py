@@ -82,7 +82,7 @@ def main() -> None:
 
             set_random_seed(seed)
             env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
-                                    normalize_kwargs=entry.normalize_kwargs())
+                                    normalize_kwargs=entry.normalize_kwargs(), wrapper=entry.vec_env_wrapper())
             if args.common_starts:
                 env = CommonStarts(env, 2 * int(hp.get("n_delta", 8)), seed=seed)
             model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,

@@ -384,7 +384,7 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
                 set_random_seed(seed)
                 env = make_training_env(env_id, env_kwargs={**env_kwargs, **entry.train_env_kwargs},
                                         n_envs=entry.n_envs, seed=seed,
-                                        normalize_kwargs=entry.normalize_kwargs())
+                                        normalize_kwargs=entry.normalize_kwargs(), wrapper=entry.vec_env_wrapper())
                 cls = algorithm_class(algo)
                 model = cls(entry.policy, env, seed=seed, verbose=0,
                             **model_kwargs(entry, int(np.prod(env.action_space.shape))))

@@ -75,3 +75,62 @@ def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
     env = make_training_env("lqr_gym/LinearPendulum-v0", env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
     with pytest.raises(InvalidArgumentError, match=name):
         CommonStarts(env, **kwargs)
+
+
+# --------------------------------------------------------------------------- the zoo's vec_env_wrapper key
+_NAME = "lqr_gym.rl.common_starts.CommonStarts"
+
+
+def _zoo(tmp_path: Any, entry: str) -> Any:
+    (tmp_path / "ars.yml").write_text(entry)
+    return tmp_path
+
+
+def test_zoo_entry_wraps_the_training_env(tmp_path: Any) -> None:
+    """An entry's ``vec_env_wrapper`` (rl-zoo3's key and format) puts CommonStarts under ARS in training."""
+    from lqr_gym.rl.training import EvalProtocol, train_model
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    zoo = _zoo(tmp_path, f"""
+lqr_gym/LinearPendulum-v0:
+  n_timesteps: 480
+  policy: LinearPolicy
+  n_delta: 3
+  n_top: 2
+  n_eval_episodes: 1
+  zero_policy: True
+  env_kwargs: {{horizon: 20}}
+  vec_env_wrapper:
+    - {_NAME}:
+        candidates_per_iteration: 6
+""")
+    entry = load_zoo_entry("ars", "lqr_gym/LinearPendulum-v0", zoo_dir=zoo)
+    trained = train_model(entry, seed=3, protocol=EvalProtocol("lqr_gym/LinearPendulum-v0", n_episodes=2),
+                          curve_points=1, curve_episodes=2)
+    env = trained.model.get_env()
+    assert isinstance(env, CommonStarts) and env.candidates_per_iteration == 6
+    assert env.n_resets > 6  # learn()'s reset + one per candidate
+
+
+@pytest.mark.parametrize(("wrapper", "extra", "message"), [
+    ("foo.Bar", "", "not supported here"),
+    (f"{{{_NAME}: {{candidates_per_iteration: 8}}}}", "", "= 16, got 8"),  # n_delta defaults to 8
+    (f"{{{_NAME}: {{candidates_per_iteration: 8}}}}", "  n_delta: 3\n", "= 6, got 8"),
+    (f"{{{_NAME}: 5}}", "", "must be a mapping"),
+    ("3", "", "a class name"),
+])
+def test_bad_wrapper_entries_fail_on_reading(tmp_path: Any, wrapper: str, extra: str, message: str) -> None:
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    zoo = _zoo(tmp_path, f"default:\n  n_timesteps: 100\n{extra}  vec_env_wrapper: {wrapper}\n")
+    with pytest.raises(InvalidArgumentError, match=message) as info:
+        load_zoo_entry("ars", "lqr_gym/LinearPendulum-v0", zoo_dir=zoo)
+    assert info.value.argument == "vec_env_wrapper"
+
+
+def test_common_starts_is_refused_for_other_algorithms(tmp_path: Any) -> None:
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    (tmp_path / "ppo.yml").write_text(f"default:\n  n_timesteps: 100\n  vec_env_wrapper: {_NAME}\n")
+    with pytest.raises(InvalidArgumentError, match="ARS only"):
+        load_zoo_entry("ppo", "lqr_gym/LinearPendulum-v0", zoo_dir=tmp_path)

@@ -82,8 +82,10 @@ def test_rl_zoo3_reads_every_entry(tmp_path: Path) -> None:
         em = ExperimentManager(argparse.Namespace(), algo, env_id, str(tmp_path),
                                config=str(ZOO / f"{algo}.yml"), verbose=0)
         hyperparams, _ = em.read_hyperparameters()
-        hp, _, _, _ = em._preprocess_hyperparams(dict(hyperparams))
-        ours = load_zoo_entry(algo, env_id).hyperparams
+        hp, _, _, vec_env_wrapper = em._preprocess_hyperparams(dict(hyperparams))
+        entry = load_zoo_entry(algo, env_id)
+        ours = entry.hyperparams
+        assert (vec_env_wrapper is None) == (entry.vec_env_wrapper() is None)
         assert em.n_timesteps == ours["n_timesteps"]
         assert em.n_envs == ours.get("n_envs", 1)
         assert hp["policy"] == ours["policy"]

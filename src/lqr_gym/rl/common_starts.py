@@ -38,7 +38,9 @@ class CommonStarts(VecEnvWrapper):
     candidates_per_iteration
         ``2 * n_delta``: the number of ``evaluate_policy`` calls (explicit resets) per ARS iteration.
     seed
-        Base seed; iteration ``k`` uses a seed drawn from ``SeedSequence([seed, k])``.
+        Base seed; iteration ``k`` uses a seed drawn from ``SeedSequence([seed, k])``. ``None`` (the default,
+        and what a zoo entry gets) draws it from numpy's global generator, which SB3's ``set_random_seed`` (run
+        before the env is built, here and in rl-zoo3) has seeded with the training seed.
 
     Notes
     -----
@@ -46,14 +48,16 @@ class CommonStarts(VecEnvWrapper):
     candidate ``r − 1``, of iteration ``(r − 1) // candidates_per_iteration``.
     """
 
-    def __init__(self, venv: VecEnv, candidates_per_iteration: int, seed: int = 0) -> None:
+    def __init__(self, venv: VecEnv, candidates_per_iteration: int, seed: int | None = None) -> None:
         if isinstance(candidates_per_iteration, bool) or not isinstance(candidates_per_iteration, int) \
                 or candidates_per_iteration < 1:
             raise InvalidArgumentError(
                 "candidates_per_iteration", f"must be a positive int (2 * n_delta), got {candidates_per_iteration!r}"
             )
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise InvalidArgumentError("seed", f"must be a non-negative int, got {seed!r}")
+        if seed is None:
+            seed = int(np.random.randint(0, 2**31 - 1))  # noqa: NPY002 (the generator set_random_seed seeds)
+        elif isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise InvalidArgumentError("seed", f"must be a non-negative int or None, got {seed!r}")
         super().__init__(venv)
         self.candidates_per_iteration = candidates_per_iteration
         self.base_seed = seed

@@ -292,14 +292,19 @@ def make_training_env(
     n_envs: int,
     seed: int,
     normalize_kwargs: Mapping[str, Any] | None,
+    wrapper: Callable[[Any], Any] | None = None,
 ) -> Any:
-    """The training ``VecEnv``: ``n_envs`` monitored copies (``DummyVecEnv``), seeded, ``VecNormalize``-d."""
+    """The training ``VecEnv``: ``n_envs`` monitored copies (``DummyVecEnv``), seeded, then ``wrapper`` (the
+    entry's ``vec_env_wrapper``, :meth:`~lqr_gym.rl.zoo.ZooEntry.vec_env_wrapper`), then ``VecNormalize``
+    (rl-zoo3's order)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
     # A factory, not the id: SB3 would add render_mode="rgb_array", which lqr_gym's envs refuse.
     factory = functools.partial(_make_env, env_id)
     env = make_vec_env(factory, n_envs=n_envs, seed=seed, env_kwargs=dict(env_kwargs or {}))
+    if wrapper is not None:
+        env = wrapper(env)
     if normalize_kwargs is not None:
         env = VecNormalize(env, **dict(normalize_kwargs))
     return env
@@ -366,7 +371,7 @@ def train_model(
             protocol.env_id,
             env_kwargs={**protocol.env_kwargs, **entry.train_env_kwargs, **(train_env_kwargs or {})},
             n_envs=entry.n_envs, seed=seed,
-            normalize_kwargs=entry.normalize_kwargs(),
+            normalize_kwargs=entry.normalize_kwargs(), wrapper=entry.vec_env_wrapper(),
         )
         cls = algorithm_class(entry.algo)
         n_actions = int(np.prod(env.action_space.shape))

@@ -66,12 +66,17 @@ ALGORITHMS: dict[str, str] = {
 ZOO_ENV_VAR = "LQR_GYM_ZOO"
 
 # Keys that rl-zoo3 consumes itself (never passed to the model constructor).
-_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std", "env_kwargs"}
+_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std", "env_kwargs",
+             "vec_env_wrapper"}
 # rl-zoo3 keys this package does not support: they would change the observations or the training loop.
 _UNSUPPORTED = {
-    "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs",
+    "env_wrapper", "frame_stack", "callback", "monitor_kwargs",
     "replay_buffer_class", "replay_buffer_kwargs",
 }
+#: ``VecEnv`` wrappers a zoo entry's ``vec_env_wrapper`` may name (rl-zoo3's key and format). Only wrappers that
+#: leave the task unchanged: :class:`~lqr_gym.rl.common_starts.CommonStarts` changes which start states ARS's
+#: candidates are scored on, never the observations, rewards or start distribution.
+_ALLOWED_VEC_ENV_WRAPPERS = ("lqr_gym.rl.common_starts.CommonStarts",)
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
 
 
@@ -159,6 +164,30 @@ class ZooEntry:
         if not isinstance(value, Mapping):
             raise InvalidArgumentError("env_kwargs", f"{self.source}: must be a mapping, got {value!r}")
         return dict(value)
+
+    def vec_env_wrapper(self) -> Callable[[Any], Any] | None:
+        """The entry's ``vec_env_wrapper`` as a function ``VecEnv -> VecEnv`` (``None`` without one).
+
+        rl-zoo3's format: a dotted class name, ``{name: kwargs}``, or a list of these (applied in order, before
+        ``VecNormalize``). Only the names in ``_ALLOWED_VEC_ENV_WRAPPERS`` are accepted; ``CommonStarts`` needs
+        ``algo == "ars"`` and ``candidates_per_iteration == 2 * n_delta``.
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming ``vec_env_wrapper``, for any other wrapper, a malformed value or a mismatched count.
+        """
+        specs = _vec_env_wrapper_specs(self)
+        if not specs:
+            return None
+
+        def wrap(venv: Any) -> Any:
+            for name, kwargs in specs:
+                module, _, cls_name = name.rpartition(".")
+                venv = getattr(importlib.import_module(module), cls_name)(venv, **kwargs)
+            return venv
+
+        return wrap
 
     def normalize_kwargs(self) -> dict[str, Any] | None:
         """``VecNormalize`` keyword arguments, or ``None`` without normalisation (rl-zoo3 semantics)."""
@@ -356,7 +385,45 @@ def load_zoo_entry(
             "timesteps", f"must be a positive integer, got {hyperparams['n_timesteps']!r}"
         )
     hyperparams["n_timesteps"] = int(n)
-    return ZooEntry(algo=algo, env_id=env_id, hyperparams=hyperparams, source=f"{path}:{key}")
+    entry = ZooEntry(algo=algo, env_id=env_id, hyperparams=hyperparams, source=f"{path}:{key}")
+    _vec_env_wrapper_specs(entry)  # a bad wrapper fails on reading, before any training
+    return entry
+
+
+def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
+    """``(dotted name, kwargs)`` of each wrapper in ``entry``'s ``vec_env_wrapper``, checked (see
+    :meth:`ZooEntry.vec_env_wrapper`)."""
+    value = entry.hyperparams.get("vec_env_wrapper")
+    if value is None:
+        return []
+    items = value if isinstance(value, list) else [value]
+    specs: list[tuple[str, dict[str, Any]]] = []
+    for item in items:
+        if isinstance(item, str):
+            name, kwargs = item, {}
+        elif isinstance(item, Mapping) and len(item) == 1:
+            name, raw = next(iter(item.items()))
+            if raw is not None and not isinstance(raw, Mapping):
+                raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: kwargs of {name!r} must be a "
+                                           f"mapping, got {raw!r}")
+            kwargs = dict(raw or {})
+        else:
+            raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: expected a class name, a "
+                                       f"{{name: kwargs}} mapping or a list of them, got {item!r}")
+        if name not in _ALLOWED_VEC_ENV_WRAPPERS:
+            raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: {name!r} is not supported here "
+                                       f"(allowed: {', '.join(_ALLOWED_VEC_ENV_WRAPPERS)})")
+        if name.endswith(".CommonStarts"):
+            if entry.algo != "ars":
+                raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts is for ARS only "
+                                           f"(it counts ARS's candidate evaluations), not {entry.algo}")
+            expected = 2 * int(entry.hyperparams.get("n_delta", 8))  # sb3-contrib's default n_delta is 8
+            given = kwargs.get("candidates_per_iteration")
+            if given != expected:
+                raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts needs "
+                                           f"candidates_per_iteration = 2 * n_delta = {expected}, got {given!r}")
+        specs.append((name, kwargs))
+    return specs
 
 
 def _linear_schedule(initial: float) -> Callable[[float], float]:
