@@ -134,3 +134,28 @@ def test_common_starts_is_refused_for_other_algorithms(tmp_path: Any) -> None:
     (tmp_path / "ppo.yml").write_text(f"default:\n  n_timesteps: 100\n  vec_env_wrapper: {_NAME}\n")
     with pytest.raises(InvalidArgumentError, match="ARS only"):
         load_zoo_entry("ppo", "lqr_gym/LinearPendulum-v0", zoo_dir=tmp_path)
+
+
+def test_pair_summary_applies_the_rule(tmp_path: Any) -> None:
+    """scripts/ars_common_starts.py: paired by (task, seed), unpaired lines ignored, the rule's sign."""
+    import json
+
+    from conftest import load_script
+
+    script = load_script("ars_common_starts")
+    lines = [
+        {"env": "lqr_gym/A-v0", "seed": 1, "common_starts": True, "final_gap": 0.01},
+        {"env": "lqr_gym/A-v0", "seed": 1, "final_gap": 0.04},
+        {"env": "lqr_gym/A-v0", "seed": 2, "common_starts": True, "final_gap": 0.03},  # no partner: ignored
+        {"env": "lqr_gym/B-v0", "seed": 1, "common_starts": True, "final_gap": 0.02},
+        {"env": "lqr_gym/B-v0", "seed": 1, "final_gap": 0.01},
+    ]
+    path = tmp_path / "pairs.jsonl"
+    path.write_text("\n".join(json.dumps(d) for d in lines) + "\n")
+    summary = script.summarise(script.read_pairs(path))
+    assert summary["n_pairs"] == 2
+    assert summary["mean_log_ratio"] == pytest.approx((np.log(0.25) + np.log(2.0)) / 2)
+    assert summary["rule_met"]  # ×0.25 and ×2: the geometric mean is ×0.71
+    lines[-1]["final_gap"] = 0.001  # B now ×20: the mean log ratio turns positive
+    path.write_text("\n".join(json.dumps(d) for d in lines) + "\n")
+    assert not script.summarise(script.read_pairs(path))["rule_met"]
