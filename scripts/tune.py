@@ -53,7 +53,7 @@ from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.evaluation import evaluate
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
-from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs
+from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs, with_candidate_count
 
 ALGOS = ("ppo", "sac", "td3", "a2c", "ars")
 EVAL_SEED = 2_000_003  # distinct from the comparison's evaluation seed: tuning must not fit the test episodes
@@ -365,7 +365,7 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
 
     def objective(trial: optuna.Trial) -> float:
         sampled = sample(trial, base.n_envs)
-        hp = {**dict(base.hyperparams), **sampled, "n_timesteps": budget}
+        hp = with_candidate_count({**dict(base.hyperparams), **sampled, "n_timesteps": budget})
         if not hp.get("normalize", True):
             del hp["normalize"]
         entry = ZooEntry(algo, env_id, hp, f"{base.source} + trial {trial.number}")

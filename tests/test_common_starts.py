@@ -159,3 +159,14 @@ def test_pair_summary_applies_the_rule(tmp_path: Any) -> None:
     lines[-1]["final_gap"] = 0.001  # B now ×20: the mean log ratio turns positive
     path.write_text("\n".join(json.dumps(d) for d in lines) + "\n")
     assert not script.summarise(script.read_pairs(path))["rule_met"]
+
+
+def test_a_tuner_sampling_n_delta_keeps_the_count_in_step() -> None:
+    from lqr_gym.rl.zoo import ZooEntry, _vec_env_wrapper_specs, with_candidate_count
+
+    for value in (_NAME, {_NAME: {"candidates_per_iteration": 16}}, [{_NAME: {"candidates_per_iteration": 16}}]):
+        hp = with_candidate_count({"n_timesteps": 10, "n_delta": 32, "vec_env_wrapper": value})
+        specs = _vec_env_wrapper_specs(ZooEntry("ars", "t", hp, "tuner"))
+        assert specs == [(_NAME, {"candidates_per_iteration": 64})]
+        assert isinstance(hp["vec_env_wrapper"], list) == isinstance(value, list)
+    assert with_candidate_count({"n_delta": 4}) == {"n_delta": 4}

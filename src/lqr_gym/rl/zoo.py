@@ -50,6 +50,7 @@ __all__ = [
     "model_kwargs",
     "parse_hyperparam_overrides",
     "parse_zoo_value",
+    "with_candidate_count",
 ]
 
 #: Algorithms the comparison knows, by rl-zoo3's names, with their ``module:Class``.
@@ -424,6 +425,31 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
                                            f"candidates_per_iteration = 2 * n_delta = {expected}, got {given!r}")
         specs.append((name, kwargs))
     return specs
+
+
+def with_candidate_count(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``hyperparams`` whose ``CommonStarts`` wrapper counts ``2 * n_delta`` candidates.
+
+    For a tuner that samples ``n_delta`` around an entry with ``vec_env_wrapper``: the wrapper's
+    ``candidates_per_iteration`` follows the sampled ``n_delta`` (other wrappers and values are kept).
+    """
+    out = dict(hyperparams)
+    value = out.get("vec_env_wrapper")
+    if value is None:
+        return out
+    count = 2 * int(out.get("n_delta", 8))
+    items = value if isinstance(value, list) else [value]
+    fixed: list[Any] = []
+    for item in items:
+        if isinstance(item, str) and item.endswith(".CommonStarts"):
+            item = {item: {"candidates_per_iteration": count}}
+        elif isinstance(item, Mapping) and len(item) == 1:
+            name, kwargs = next(iter(item.items()))
+            if str(name).endswith(".CommonStarts"):
+                item = {name: {**dict(kwargs or {}), "candidates_per_iteration": count}}
+        fixed.append(item)
+    out["vec_env_wrapper"] = fixed if isinstance(value, list) else fixed[0]
+    return out
 
 
 def _linear_schedule(initial: float) -> Callable[[float], float]:
