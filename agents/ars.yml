@@ -47,16 +47,36 @@
 # (+8.9%, +3.6%). Same directions, top and episodes; 2.5x the noise and a third of the step, so a third of
 # the budget suffices (~95 iterations). ~2,900 steps/s here while a second job ran. Raw best trial:
 # results/tune/ars_LinearPendulum-v0.{yml,json} (session 2's study: ars_LinearPendulum-v0_50000.{yml,json}).
+# Session 12 (2026-12-24): COMMON RANDOM NUMBERS on every exact task (the vec_env_wrapper below; a
+# candidate count of 2 * n_delta, checked when the entry is read). sb3-contrib's ARS scores theta + nu*delta and
+# theta - nu*delta on different start states, so near the optimum the antithetic difference is mostly
+# start-to-start noise; lqr_gym.rl.common_starts.CommonStarts re-seeds the training env before each candidate
+# so that all candidates of an iteration see the same starts (new ones each iteration). The task, its start
+# distribution and every score are unchanged; rl-zoo3 applies the same key. Paired check before the table ran
+# (each task's previous entry with and without, tuning seeds 100-102, 100 episodes;
+# results/tune/check_ars_crn_pairs.jsonl, summarised by scripts/ars_common_starts.py ->
+# results/ars_common_starts.md): lower with it in 21 of 24 (task, seed) pairs over 8 tasks; the gap x0.15
+# (geometric mean; median x0.53). Seed means without -> with: LinearPendulum 2.6% -> 1.0%, Laplacian 8.6% ->
+# 6.3% (its stationary floor is 5.46%), StochasticPendulum 3.6% -> 2.1%, AffinePendulum 6.6% -> 4.2%,
+# TimeVarying 3.0% -> 0.06%, Delayed 1.1% -> 0.36%, RandomLQR 11.9% -> 0.00% (< 5e-5 on all three seeds);
+# SmoothPendulum (fresh seeds 103-105) 4.2% -> 3.7% (two of three within 0.2 points).
+# Rule written before the pairs ran: adopt on every exact task if the mean log ratio is below 0.
+# `ars-recipe` is the recipe without the wrapper: the nonlinear tasks' entries (end of this file) build on it
+# and keep their unwrapped recipes, which were not checked with common starts.
 default: &ars-default
-  n_envs: 1
-  n_timesteps: !!float 3e5
-  policy: 'LinearPolicy'
-  n_delta: 8
-  n_top: 4
-  delta_std: lin_0.1272
-  learning_rate: lin_0.006603
-  zero_policy: True
-  n_eval_episodes: 4
+  <<: &ars-recipe
+    n_envs: 1
+    n_timesteps: !!float 3e5
+    policy: 'LinearPolicy'
+    n_delta: 8
+    n_top: 4
+    delta_std: lin_0.1272
+    learning_rate: lin_0.006603
+    zero_policy: True
+    n_eval_episodes: 4
+  vec_env_wrapper:
+    - lqr_gym.rl.common_starts.CommonStarts:
+        candidates_per_iteration: 16
 
 # Session 3's recipe (5e5 steps, 2 episodes per candidate, noise lin_0.05, step lin_0.02) is kept for
 # CartPoleBalance-v0 and PendulumSwingUp-v0 at the end of this file, pinned there: a linear policy in the
@@ -160,6 +180,9 @@ lqr_gym/SmoothPendulum-v0:
   delta_std: lin_0.05921
   learning_rate: lin_0.003898
   n_eval_episodes: 2
+  vec_env_wrapper:
+    - lqr_gym.rl.common_starts.CommonStarts:
+        candidates_per_iteration: 32
 
 # PendulumBalance-v0 (session 6, 2026-12-23): Optuna study 'ars_PendulumBalance-v0_200000_2seeds_50eps' in
 # results/tune/studies.db (scripts/tune_zoo.sh ars-balance): 2e5 steps per trial, training seeds 100 and 101,
@@ -173,7 +196,7 @@ lqr_gym/SmoothPendulum-v0:
 # a rerun of seeds 100 and 0 (results/tune/check_ars_balance_seeds.jsonl) reproduced +9.1% and failed on 0:
 # the recipe balances on 2 of 5 seeds.
 lqr_gym/PendulumBalance-v0:
-  <<: *ars-default
+  <<: *ars-recipe
   n_timesteps: 200000
   n_delta: 8
   n_top: 4
@@ -187,14 +210,14 @@ lqr_gym/PendulumBalance-v0:
 # track (every episode exits, 6-8x the zero policy's cost) before 50% catches the pole, so local search
 # from the zero policy is pushed back to zero.
 lqr_gym/CartPoleBalance-v0:
-  <<: *ars-default
+  <<: *ars-recipe
   n_timesteps: !!float 5e5
   delta_std: lin_0.05
   learning_rate: lin_0.02
   n_eval_episodes: 2
 
 lqr_gym/PendulumSwingUp-v0:
-  <<: *ars-default
+  <<: *ars-recipe
   n_timesteps: !!float 5e5
   delta_std: lin_0.05
   learning_rate: lin_0.02
