@@ -170,3 +170,16 @@ def test_a_tuner_sampling_n_delta_keeps_the_count_in_step() -> None:
         assert specs == [(_NAME, {"candidates_per_iteration": 64})]
         assert isinstance(hp["vec_env_wrapper"], list) == isinstance(value, list)
     assert with_candidate_count({"n_delta": 4}) == {"n_delta": 4}
+
+
+def test_an_n_delta_override_keeps_the_count_in_step(tmp_path: Any) -> None:
+    """``--hyperparams n_delta=K`` on an entry with CommonStarts: the count follows, unless the wrapper is given."""
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    zoo = _zoo(tmp_path, f"default:\n  n_timesteps: 100\n  n_delta: 8\n  vec_env_wrapper:\n"
+                         f"    - {_NAME}:\n        candidates_per_iteration: 16\n")
+    entry = load_zoo_entry("ars", "lqr_gym/LinearPendulum-v0", zoo_dir=zoo, overrides={"n_delta": 4})
+    assert entry.hyperparams["vec_env_wrapper"] == [{_NAME: {"candidates_per_iteration": 8}}]
+    with pytest.raises(InvalidArgumentError, match="= 8, got 16"):
+        load_zoo_entry("ars", "lqr_gym/LinearPendulum-v0", zoo_dir=zoo,
+                       overrides={"n_delta": 4, "vec_env_wrapper": [{_NAME: {"candidates_per_iteration": 16}}]})

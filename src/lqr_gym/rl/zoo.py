@@ -351,7 +351,9 @@ def load_zoo_entry(
     zoo_dir
         Directory of the YAML files (default :func:`default_zoo_dir`).
     overrides
-        Values replacing the file's (``n_timesteps`` from ``--timesteps``, ``--hyperparams k=v``).
+        Values replacing the file's (``n_timesteps`` from ``--timesteps``, ``--hyperparams k=v``). An
+        ``n_delta`` override without a ``vec_env_wrapper`` one sets a ``CommonStarts`` wrapper's count to
+        ``2 * n_delta`` (:func:`with_candidate_count`).
 
     Raises
     ------
@@ -375,6 +377,8 @@ def load_zoo_entry(
     hyperparams = copy.deepcopy(entry)
     if overrides:
         hyperparams.update(overrides)
+        if "n_delta" in overrides and "vec_env_wrapper" not in overrides:
+            hyperparams = with_candidate_count(hyperparams)  # --hyperparams n_delta=K keeps CommonStarts in step
     bad = sorted(set(hyperparams) & _UNSUPPORTED)
     if bad:
         raise InvalidArgumentError("zoo", f"{path}:{key}: rl-zoo3 key(s) {', '.join(bad)} not supported here")
