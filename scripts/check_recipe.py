@@ -24,7 +24,7 @@ from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.rl.common_starts import CommonStarts
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
-from lqr_gym.rl.zoo import ZooEntry, algorithm_class, model_kwargs
+from lqr_gym.rl.zoo import ZooEntry, algorithm_class, ars_candidates, model_kwargs
 from tune import gap_estimate, optimal_cost
 
 
@@ -84,7 +84,7 @@ def main() -> None:
             env = make_training_env(env_id, env_kwargs=entry.train_env_kwargs, n_envs=entry.n_envs, seed=seed,
                                     normalize_kwargs=entry.normalize_kwargs(), wrapper=entry.vec_env_wrapper())
             if args.common_starts:
-                env = CommonStarts(env, 2 * int(hp.get("n_delta", 8)), seed=seed)
+                env = CommonStarts(env, ars_candidates(hp), seed=seed)
             model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,
                                                **model_kwargs(entry, int(np.prod(env.action_space.shape))))
             cb = Points()

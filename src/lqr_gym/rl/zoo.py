@@ -45,6 +45,7 @@ __all__ = [
     "ZooEntry",
     "algorithm_class",
     "allowed_classes",
+    "ars_candidates",
     "default_zoo_dir",
     "load_zoo_entry",
     "model_kwargs",
@@ -422,13 +423,18 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
             if entry.algo != "ars":
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts is for ARS only "
                                            f"(it counts ARS's candidate evaluations), not {entry.algo}")
-            expected = 2 * int(entry.hyperparams.get("n_delta", 8))  # sb3-contrib's default n_delta is 8
+            expected = ars_candidates(entry.hyperparams)
             given = kwargs.get("candidates_per_iteration")
             if given != expected:
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts needs "
                                            f"candidates_per_iteration = 2 * n_delta = {expected}, got {given!r}")
         specs.append((name, kwargs))
     return specs
+
+
+def ars_candidates(hyperparams: Mapping[str, Any]) -> int:
+    """``2 * n_delta``: the policies ARS scores per iteration (sb3-contrib's default ``n_delta`` is 8)."""
+    return 2 * int(hyperparams.get("n_delta", 8))
 
 
 def with_candidate_count(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
@@ -441,7 +447,7 @@ def with_candidate_count(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
     value = out.get("vec_env_wrapper")
     if value is None:
         return out
-    count = 2 * int(out.get("n_delta", 8))
+    count = ars_candidates(out)
     items = value if isinstance(value, list) else [value]
     fixed: list[Any] = []
     for item in items:
