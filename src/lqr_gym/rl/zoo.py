@@ -78,7 +78,8 @@ _UNSUPPORTED = {
 #: ``VecEnv`` wrappers a zoo entry's ``vec_env_wrapper`` may name (rl-zoo3's key and format). Only wrappers that
 #: leave the task unchanged: :class:`~lqr_gym.rl.common_starts.CommonStarts` changes which start states ARS's
 #: candidates are scored on, never the observations, rewards or start distribution.
-_ALLOWED_VEC_ENV_WRAPPERS = ("lqr_gym.rl.common_starts.CommonStarts",)
+_COMMON_STARTS = "lqr_gym.rl.common_starts.CommonStarts"
+_ALLOWED_VEC_ENV_WRAPPERS = (_COMMON_STARTS,)
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
 
 
@@ -419,7 +420,7 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
         if name not in _ALLOWED_VEC_ENV_WRAPPERS:
             raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: {name!r} is not supported here "
                                        f"(allowed: {', '.join(_ALLOWED_VEC_ENV_WRAPPERS)})")
-        if name.endswith(".CommonStarts"):
+        if name == _COMMON_STARTS:
             if entry.algo != "ars":
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts is for ARS only "
                                            f"(it counts ARS's candidate evaluations), not {entry.algo}")
