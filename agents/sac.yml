@@ -57,6 +57,16 @@ lqr_gym/RandomLQR-v0:
   <<: *sac-default
   target_entropy: -6.0
 
+# TimeVaryingPendulum-v0 (the gap table trains it with observe_time=True): twice the default's budget. Session 12's
+# check (scripts/check_recipe.py, results/tune/check_sac_budget_4e4.jsonl; tuning seeds 100-102, 100 episodes,
+# one 40k-step run per seed scored every 5k steps), under a rule written before the runs (adopt 40k if its seed
+# mean is below the same runs' 20k checkpoint): exact gap 0.609 -> 0.199, 0.107 -> 0.090, 0.227 -> 0.163 (mean
+# 0.314 -> 0.151). The same check on DelayedPendulum-v0 did not meet the rule (0.571 -> 0.617), so it keeps 20k.
+# Hand-chosen budget, not tuned by Optuna; ~70 steps/s here (~10 min per seed).
+lqr_gym/TimeVaryingPendulum-v0:
+  <<: *sac-default
+  n_timesteps: 40000
+
 # Nonlinear tasks: session 3's default (SB3's target entropy -dim(A), 5,000 steps), untuned for them. Their
 # actions are physical torques and forces with optimal values across the whole Box, where SB3's target fits.
 lqr_gym/PendulumBalance-v0: &sac-session3
