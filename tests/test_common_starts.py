@@ -118,6 +118,8 @@ lqr_gym/LinearPendulum-v0:
     (f"{{{_NAME}: {{candidates_per_iteration: 8}}}}", "  n_delta: 3\n", "= 6, got 8"),
     (f"{{{_NAME}: 5}}", "", "must be a mapping"),
     ("3", "", "a class name"),
+    # rl-zoo3 scores ARS in AsyncEval workers when n_envs > 1, out of the wrapper's reach
+    (f"{{{_NAME}: {{candidates_per_iteration: 16}}}}", "  n_envs: 2\n", "needs n_envs: 1, got n_envs: 2"),
 ])
 def test_bad_wrapper_entries_fail_on_reading(tmp_path: Any, wrapper: str, extra: str, message: str) -> None:
     from lqr_gym.rl.zoo import load_zoo_entry

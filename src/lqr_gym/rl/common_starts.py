@@ -13,7 +13,8 @@ keeps the starts fresh across iterations.
 The wrapper relies on two facts of SB3 / sb3-contrib (2.x), checked by ``tests/test_common_starts.py``:
 ``evaluate_policy`` calls ``env.reset()`` exactly once per call (later episodes are auto-reset by the
 ``VecEnv``, continuing the re-seeded generator), and ``ARS.learn`` calls ``env.reset()`` once before the first
-iteration. It is meant for ARS's synchronous evaluation (no ``async_eval``).
+iteration. It is meant for ARS's synchronous evaluation (no ``async_eval``); the zoo therefore refuses it in an
+entry with ``n_envs > 1``, for which rl-zoo3 evaluates candidates in ``AsyncEval`` workers.
 """
 
 from __future__ import annotations

@@ -424,6 +424,11 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
             if entry.algo != "ars":
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts is for ARS only "
                                            f"(it counts ARS's candidate evaluations), not {entry.algo}")
+            if entry.n_envs != 1:
+                raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts needs n_envs: 1, "
+                                           f"got n_envs: {entry.n_envs} (with n_envs > 1 rl-zoo3 scores ARS's "
+                                           "candidates in AsyncEval workers, which this wrapper does not reach, "
+                                           "so the entry would train differently there)")
             expected = ars_candidates(entry.hyperparams)
             given = kwargs.get("candidates_per_iteration")
             if given != expected:
