@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import lqr_gym  # noqa: F401
-from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.errors import ArgumentTypeError, InvalidArgumentError
 from lqr_gym.rl.common_starts import CommonStarts
 from lqr_gym.rl.training import make_training_env
 
@@ -65,16 +65,27 @@ def test_without_the_wrapper_candidates_see_different_starts() -> None:
     assert len({tuple(np.round(s, 12)) for s in block}) == len(block)
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [
-    ({"candidates_per_iteration": 0}, "candidates_per_iteration"),
-    ({"candidates_per_iteration": 2.0}, "candidates_per_iteration"),
-    ({"candidates_per_iteration": True}, "candidates_per_iteration"),
-    ({"candidates_per_iteration": 4, "seed": -1}, "seed"),
+@pytest.mark.parametrize(("kwargs", "name", "error"), [
+    ({"candidates_per_iteration": 0}, "candidates_per_iteration", InvalidArgumentError),
+    ({"candidates_per_iteration": 2.5}, "candidates_per_iteration", ArgumentTypeError),
+    ({"candidates_per_iteration": True}, "candidates_per_iteration", ArgumentTypeError),
+    ({"candidates_per_iteration": 4, "seed": -1}, "seed", InvalidArgumentError),
+    ({"candidates_per_iteration": 4, "seed": "3"}, "seed", ArgumentTypeError),
 ])
-def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
+def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str, error: type[Exception]) -> None:
+    """The project's integer convention (``lqr_gym.validation.as_int``): wrong types and bad values are refused,
+    naming the argument."""
     env = make_training_env("lqr_gym/LinearPendulum-v0", env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
-    with pytest.raises(InvalidArgumentError, match=name):
+    with pytest.raises(error, match=name) as info:
         CommonStarts(env, **kwargs)
+    assert info.value.argument == name
+
+
+def test_integral_floats_are_read_as_ints() -> None:
+    env = make_training_env("lqr_gym/LinearPendulum-v0", env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    wrapped = CommonStarts(env, candidates_per_iteration=4.0, seed=7.0)
+    assert wrapped.candidates_per_iteration == 4 and isinstance(wrapped.candidates_per_iteration, int)
+    assert wrapped.base_seed == 7 and isinstance(wrapped.base_seed, int)
 
 
 # --------------------------------------------------------------------------- the zoo's vec_env_wrapper key

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.validation import as_int
 
 __all__ = ["CommonStarts"]
 
@@ -50,15 +50,11 @@ class CommonStarts(VecEnvWrapper):
     """
 
     def __init__(self, venv: VecEnv, candidates_per_iteration: int, seed: int | None = None) -> None:
-        if isinstance(candidates_per_iteration, bool) or not isinstance(candidates_per_iteration, int) \
-                or candidates_per_iteration < 1:
-            raise InvalidArgumentError(
-                "candidates_per_iteration", f"must be a positive int (2 * n_delta), got {candidates_per_iteration!r}"
-            )
+        candidates_per_iteration = as_int("candidates_per_iteration", candidates_per_iteration, minimum=1)
         if seed is None:
             seed = int(np.random.randint(0, 2**31 - 1))  # noqa: NPY002 (the generator set_random_seed seeds)
-        elif isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise InvalidArgumentError("seed", f"must be a non-negative int or None, got {seed!r}")
+        else:
+            seed = as_int("seed", seed, minimum=0)
         super().__init__(venv)
         self.candidates_per_iteration = candidates_per_iteration
         self.base_seed = seed
