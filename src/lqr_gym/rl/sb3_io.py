@@ -79,7 +79,7 @@ ALGO_ATTR = "lqr_gym_algo"
 _MAX_DATA_BYTES = 64 << 20  # the JSON ``data`` member
 _MAX_PTH_BYTES = 2 << 30  # policy.pth
 _MAX_PKL_BYTES = 64 << 20  # vecnormalize.pkl
-_INIT_RE = re.compile(r"^<function ([A-Za-z_][\w.]*)\.__init__ at 0x[0-9a-fA-F]+>$")
+_METHOD_RE = re.compile(r"^<function ([A-Za-z_][\w.]*)\.(\w+) at 0x[0-9a-fA-F]+>$")
 _CLASS_RE = re.compile(r"^<class '([A-Za-z_][\w.]*)'>$")
 _SERIALIZED = ":serialized:"
 _TRUST_HINT = ("pass --trust-pickle (trust_pickle=True) only if you trust whoever wrote the file: "
@@ -157,15 +157,27 @@ def _read_state_dict(path: Path) -> dict[str, Any]:
 
 # --------------------------------------------------------------------------- algorithm and policy class
 def _policy_class_name(data: Mapping[str, Any]) -> tuple[str, str] | None:
-    """``(module, qualname)`` of the saved policy class, from its JSON attributes only."""
+    """``(module, qualname)`` of the saved policy class, from its JSON attributes only.
+
+    The qualname is read from the ``str()`` of a function the class defines: its ``__init__`` (SB3's
+    policies), else another method (a subclass that overrides only, say, ``make_actor``, as
+    :mod:`lqr_gym.rl.policies` does); ``None`` if the methods disagree or there are none. The name only selects
+    among the classes ``policy_aliases`` lists, so nothing else can be instantiated.
+    """
     entry = data.get("policy_class")
     if not isinstance(entry, Mapping):
         return None
-    module, init = entry.get("__module__"), entry.get("__init__")
-    if not isinstance(module, str) or not isinstance(init, str):
+    module = entry.get("__module__")
+    if not isinstance(module, str):
         return None
-    match = _INIT_RE.match(init)
-    return (module, match.group(1)) if match else None
+    init = entry.get("__init__")
+    if isinstance(init, str):
+        match = _METHOD_RE.match(init)
+        return (module, match.group(1)) if match and match.group(2) == "__init__" else None
+    owners = {m.group(1) for key, value in entry.items()
+              if isinstance(key, str) and not key.startswith(":") and isinstance(value, str)
+              and (m := _METHOD_RE.match(value)) is not None and m.group(2) == key}
+    return (module, owners.pop()) if len(owners) == 1 else None
 
 
 def _policy_classes(algo: str) -> dict[tuple[str, str], type[Any]]:

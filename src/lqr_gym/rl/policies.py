@@ -1,0 +1,109 @@
+"""Bias-free actors for SB3's TD3 and SAC: a policy with ``π(0) = 0`` by construction.
+
+On a regulation task whose observation is the state (no observed time, reference or offset), the optimum is
+linear in the observation, ``u*_t = K_t x_t`` (notes (2.2.9), gains (2.2.11)), so it vanishes at the origin
+and is positively homogeneous. SB3's MLP actors carry a bias in every layer, which leaves the learned action
+at rest, ``π(0)``, free: ``scripts/gap_anatomy.py`` found TD3's closed loops resting at false equilibria of
+the gap table's tasks, where a nonzero torque at rest balances gravity. A ReLU network without biases is positively homogeneous, ``f(αo) = α f(o)`` for ``α ≥ 0``, so ``π(0) = 0``
+exactly and every linear policy is in the class (TD3 and SAC squash ``f`` with ``tanh``, which keeps the
+origin and is linear to 0.3% below |u| = 0.1, the scale of these tasks' actions in RL units). This is the
+prior ARS gets from a linear policy, kept for networks.
+
+Use it only where ``π*(0) = 0``: the tests check every zoo entry naming it against the task's optimum. It is
+wrong on AffinePendulum-v0 (the optimum has a feedforward), on tracking tasks and on tasks that observe the
+time (``K_t x`` is not homogeneous in ``(x, t)``), and it needs raw observations (``normalize`` would move
+the origin).
+
+* :class:`BiasFreeTD3Policy` — TD3's actor ``tanh(W_L σ(… σ(W_1 o)))``; its critics keep their biases (``Q*``
+  has a constant term under process noise).
+* :class:`BiasFreeSACPolicy` — SAC's mean ``W_L σ(… σ(W_1 o))`` (``tanh``-squashed); the log-std head keeps its
+  bias, so the exploration noise at rest is learned as before.
+
+Both are registered as the policy alias ``"BiasFreeMlpPolicy"`` of ``TD3`` and ``SAC`` when this module is
+imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
+it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
+:func:`lqr_gym.rl.sb3_io.load_sb3_model` rebuilds them (it accepts the classes ``policy_aliases`` lists).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, create_mlp
+from stable_baselines3.sac.policies import Actor as SACActor
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import Actor as TD3Actor
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+from lqr_gym.errors import InvalidArgumentError
+
+__all__ = ["ALIAS", "BiasFreeSACPolicy", "BiasFreeTD3Policy", "register"]
+
+#: The policy name a zoo entry (or ``TD3("BiasFreeMlpPolicy", env)``) uses.
+ALIAS = "BiasFreeMlpPolicy"
+
+
+def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], use_sde: bool = False) -> None:
+    """Refuse the settings under which the actor would not map 0 to 0."""
+    extractor = getattr(actor, "features_extractor", None)
+    if extractor is not None and not isinstance(extractor, FlattenExtractor):
+        raise InvalidArgumentError("features_extractor_class", f"a bias-free actor needs SB3's FlattenExtractor "
+                                   f"(a learned extractor may move the origin), got {type(extractor).__name__}")
+    if float(activation_fn()(torch.zeros(1)).abs().item()) != 0.0:
+        raise InvalidArgumentError("activation_fn", f"a bias-free actor needs an activation with f(0) = 0, "
+                                   f"{activation_fn.__name__} has f(0) != 0")
+    if use_sde:
+        raise InvalidArgumentError("use_sde", "state-dependent exploration is not supported by the bias-free "
+                                   "SAC actor")
+
+
+class BiasFreeTD3Actor(TD3Actor):
+    """SB3's TD3 actor with every linear layer bias-free: ``μ(o) = tanh(W_L σ(… σ(W_1 o)))``, ``μ(0) = 0``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        _check_origin_preserved(self, self.activation_fn)
+        self.mu = nn.Sequential(*create_mlp(self.features_dim, get_action_dim(self.action_space), self.net_arch,
+                                            self.activation_fn, squash_output=True, with_bias=False))
+
+
+class BiasFreeSACActor(SACActor):
+    """SB3's SAC actor with a bias-free mean path: ``mean(o) = W_L σ(… σ(W_1 o))``; the log-std head keeps its bias."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        _check_origin_preserved(self, self.activation_fn, self.use_sde)
+        self.latent_pi = nn.Sequential(*create_mlp(self.features_dim, -1, self.net_arch, self.activation_fn,
+                                                   with_bias=False))
+        last_layer_dim = self.net_arch[-1] if len(self.net_arch) > 0 else self.features_dim
+        self.mu = nn.Linear(last_layer_dim, get_action_dim(self.action_space), bias=False)
+        # log_std (from SACActor) reads the bias-free latent features and keeps its own bias.
+
+
+class BiasFreeTD3Policy(TD3Policy):
+    """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`."""
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeTD3Actor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return BiasFreeTD3Actor(**actor_kwargs).to(self.device)
+
+
+class BiasFreeSACPolicy(SACPolicy):
+    """SB3's ``SACPolicy`` whose actor is :class:`BiasFreeSACActor`."""
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeSACActor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return BiasFreeSACActor(**actor_kwargs).to(self.device)
+
+
+def register() -> None:
+    """Add ``"BiasFreeMlpPolicy"`` to ``TD3.policy_aliases`` and ``SAC.policy_aliases`` (idempotent)."""
+    TD3.policy_aliases.setdefault(ALIAS, BiasFreeTD3Policy)
+    SAC.policy_aliases.setdefault(ALIAS, BiasFreeSACPolicy)
+
+
+register()
