@@ -1,0 +1,144 @@
+"""Bias-free TD3/SAC actors (lqr_gym.rl.policies): π(0) = 0, homogeneity, refusals, save/load, zoo use."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+import lqr_gym  # noqa: F401
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.rl.policies import ALIAS, BiasFreeSACPolicy, BiasFreeTD3Policy
+from lqr_gym.rl.training import make_training_env
+from lqr_gym.rl.zoo import algorithm_class, default_zoo_dir, load_zoo_entry
+
+TASK = "lqr_gym/RandomLQR-v0"  # 4 observations, 2 actions
+
+
+def _model(algo: str, policy: str = ALIAS, steps: int = 300, **policy_kwargs: Any) -> Any:
+    env = make_training_env(TASK, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    model = algorithm_class(algo)(policy, env, seed=0, learning_starts=50, batch_size=32, buffer_size=1000,
+                                  policy_kwargs={"net_arch": [16, 16], **policy_kwargs})
+    if steps:
+        model.learn(steps)
+    return model
+
+
+def _pre_squash(algo: str, model: Any, obs: torch.Tensor) -> torch.Tensor:
+    """The actor's mean before tanh."""
+    actor = model.actor
+    if algo == "td3":
+        return actor.mu[:-1](obs)  # the last module is the Tanh squash
+    return actor.mu(actor.latent_pi(obs))
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_the_origin_maps_to_zero_and_the_mean_is_homogeneous(algo: str) -> None:
+    model = _model(algo)
+    expected = {"td3": BiasFreeTD3Policy, "sac": BiasFreeSACPolicy}[algo]
+    assert type(model.policy) is expected
+    zero = np.zeros(4, dtype=np.float32)
+    assert np.all(model.predict(zero, deterministic=True)[0] == 0.0)
+    rng = np.random.default_rng(1)
+    obs = torch.as_tensor(rng.normal(size=(64, 4)), dtype=torch.float32)
+    with torch.no_grad():
+        for alpha in (0.1, 3.0):
+            torch.testing.assert_close(_pre_squash(algo, model, alpha * obs), alpha * _pre_squash(algo, model, obs),
+                                       rtol=1e-5, atol=1e-6)
+        assert _pre_squash(algo, model, obs).abs().max() > 0  # not the trivial zero network
+    if algo == "td3":  # the target actor is bias-free too
+        assert not any(isinstance(m, nn.Linear) and m.bias is not None for m in model.actor_target.modules())
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_sb3s_mlp_actor_is_not_origin_preserving(algo: str) -> None:
+    """The control: the same training with SB3's MlpPolicy leaves π(0) free."""
+    model = _model(algo, policy="MlpPolicy")
+    assert np.abs(model.predict(np.zeros(4, dtype=np.float32), deterministic=True)[0]).max() > 1e-6
+
+
+@pytest.mark.parametrize(("algo", "kwargs", "argument"), [
+    ("td3", {"activation_fn": nn.Sigmoid}, "activation_fn"),  # sigmoid(0) = 0.5
+    ("sac", {"activation_fn": nn.Softplus}, "activation_fn"),
+])
+def test_settings_that_move_the_origin_are_refused(algo: str, kwargs: dict[str, Any], argument: str) -> None:
+    with pytest.raises(InvalidArgumentError, match="f\\(0\\) = 0") as info:
+        _model(algo, steps=0, **kwargs)
+    assert info.value.argument == argument
+
+
+def test_state_dependent_exploration_is_refused() -> None:
+    env = make_training_env(TASK, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    with pytest.raises(InvalidArgumentError) as info:
+        algorithm_class("sac")(ALIAS, env, use_sde=True)
+    assert info.value.argument == "use_sde"
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_save_and_load_keep_the_policy(algo: str, tmp_path: Path) -> None:
+    """SB3's own load and lqr_gym's pickle-free reader both rebuild the bias-free policy, with equal actions."""
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    model = _model(algo)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    obs = np.random.default_rng(2).normal(size=(10, 4)).astype(np.float32)
+    want = model.predict(obs, deterministic=True)[0]
+    sb3 = algorithm_class(algo).load(path, device="cpu")
+    safe = load_sb3_model(path, algo=algo, env=model.get_env())
+    assert type(sb3.policy) is type(model.policy) and type(safe.policy) is type(model.policy)
+    np.testing.assert_allclose(sb3.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(safe.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
+
+
+def _bias_free_entries() -> list[tuple[str, str]]:
+    import yaml
+
+    out = []
+    for algo in ("td3", "sac"):
+        data = yaml.safe_load((default_zoo_dir() / f"{algo}.yml").read_text())
+        out += [(algo, key) for key, value in data.items()
+                if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == ALIAS]
+    return out
+
+
+def _check_origin_task(task: str, env_kwargs: dict[str, Any]) -> None:
+    """Assert the bias-free policy fits ``task``: the observation carries no time or reference, and the optimum
+    is 0 at a zero observation at every step of the horizon."""
+    from lqr_gym.agents import LQRAgent
+
+    env = gym.make(task, **env_kwargs)
+    base = env.unwrapped
+    assert not getattr(base, "observe_time", False), f"{task} observes the time"
+    assert not getattr(base, "observe_reference", False), f"{task} observes the reference"
+    agent = LQRAgent.from_env(env)
+    zero = np.zeros(env.observation_space.shape, dtype=np.float32)
+    action, state = agent.predict(zero, state=None, episode_start=np.array([True]), deterministic=True)
+    for t in range(base.horizon):
+        assert np.all(action == 0.0), f"{task}: pi*(0) = {action} at t = {t}"
+        action, state = agent.predict(zero, state=state, episode_start=np.array([False]), deterministic=True)
+    env.close()
+
+
+@pytest.mark.parametrize(("task", "env_kwargs"), [
+    ("lqr_gym/AffinePendulum-v0", {}),  # the optimum has a feedforward
+    ("lqr_gym/TimeVaryingPendulum-v0", {"observe_time": True}),
+    ("lqr_gym/LinearTracking-v0", {"observe_reference": True}),
+])
+def test_the_task_check_refuses_tasks_the_class_does_not_fit(task: str, env_kwargs: dict[str, Any]) -> None:
+    with pytest.raises(AssertionError):
+        _check_origin_task(task, env_kwargs)
+
+
+def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -> None:
+    """Every zoo entry naming the bias-free policy passes :func:`_check_origin_task` and does not normalise
+    observations (which would move the origin)."""
+    for algo, task in _bias_free_entries():
+        entry = load_zoo_entry(algo, task)
+        assert not entry.hyperparams.get("normalize"), (algo, task)
+        _check_origin_task(task, entry.train_env_kwargs)
