@@ -142,3 +142,29 @@ def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), (algo, task)
         _check_origin_task(task, entry.train_env_kwargs)
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_a_bias_free_entry(tmp_path: Path) -> None:
+    """``rl_zoo3.train --gym-packages lqr_gym lqr_gym.rl.policies`` resolves the alias and saves a bias-free
+    TD3, which lqr_gym's pickle-free reader loads with π(0) = 0."""
+    import os
+    import subprocess
+    import sys
+
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    conf = tmp_path / "td3.yml"
+    conf.write_text(f"{TASK}:\n  n_timesteps: 300\n  policy: '{ALIAS}'\n  learning_starts: 100\n  batch_size: 32\n"
+                    "  buffer_size: 1000\n  policy_kwargs: 'dict(net_arch=[16, 16])'\n")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "td3", "--env", TASK, "--gym-packages", "lqr_gym",
+           "lqr_gym.rl.policies", "--conf-file", str(conf), "-f", str(tmp_path / "logs"), "--eval-freq", "-1",
+           "--seed", "0", "--verbose", "0", "--device", "cpu"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=tmp_path,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    zips = sorted((tmp_path / "logs").rglob("*.zip"))
+    assert zips, "rl-zoo3 saved no model"
+    model = load_sb3_model(zips[0], algo="td3")
+    assert type(model.policy) is BiasFreeTD3Policy
+    assert np.all(model.predict(np.zeros(4, dtype=np.float32), deterministic=True)[0] == 0.0)
