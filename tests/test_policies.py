@@ -1,4 +1,4 @@
-"""Bias-free TD3/SAC actors (lqr_gym.rl.policies): π(0) = 0, homogeneity, refusals, save/load, zoo use."""
+"""Bias-free TD3/SAC/PPO/A2C actors (lqr_gym.rl.policies): π(0) = 0, homogeneity, refusals, save/load, zoo use."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from torch import nn
 
 import lqr_gym  # noqa: F401
 from lqr_gym.errors import InvalidArgumentError
-from lqr_gym.rl.policies import ALIAS, BiasFreeSACPolicy, BiasFreeTD3Policy
+from lqr_gym.rl.policies import ALIAS, BiasFreeActorCriticPolicy, BiasFreeSACPolicy, BiasFreeTD3Policy
 from lqr_gym.rl.training import make_training_env
 from lqr_gym.rl.zoo import algorithm_class, default_zoo_dir, load_zoo_entry
 
@@ -22,7 +22,9 @@ TASK = "lqr_gym/RandomLQR-v0"  # 4 observations, 2 actions
 
 def _model(algo: str, policy: str = ALIAS, steps: int = 300, **policy_kwargs: Any) -> Any:
     env = make_training_env(TASK, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
-    model = algorithm_class(algo)(policy, env, seed=0, learning_starts=50, batch_size=32, buffer_size=1000,
+    budget = ({"n_steps": 64, "batch_size": 32} if algo == "ppo" else {"n_steps": 16} if algo == "a2c"
+              else {"learning_starts": 50, "batch_size": 32, "buffer_size": 1000})
+    model = algorithm_class(algo)(policy, env, seed=0, **budget,
                                   policy_kwargs={"net_arch": [16, 16], **policy_kwargs})
     if steps:
         model.learn(steps)
@@ -55,7 +57,23 @@ def test_the_origin_maps_to_zero_and_the_mean_is_homogeneous(algo: str) -> None:
         assert not any(isinstance(m, nn.Linear) and m.bias is not None for m in model.actor_target.modules())
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac"])
+@pytest.mark.parametrize("algo", ["ppo", "a2c"])
+def test_the_on_policy_mean_is_zero_at_the_origin(algo: str) -> None:
+    """PPO/A2C: π(0) = 0 with their default tanh activation; the value path keeps its biases."""
+    model = _model(algo)
+    assert type(model.policy) is BiasFreeActorCriticPolicy
+    assert np.all(model.predict(np.zeros(4, dtype=np.float32), deterministic=True)[0] == 0.0)
+    biased = {name for name, _ in model.policy.named_parameters() if name.endswith("bias")}
+    assert biased and all("value_net" in name for name in biased)
+    relu = _model(algo, activation_fn=nn.ReLU)
+    with torch.no_grad():  # ReLU: homogeneous before the (unsquashed) Gaussian mean
+        obs = torch.as_tensor(np.random.default_rng(3).normal(size=(32, 4)), dtype=torch.float32)
+        mean = relu.policy.action_net(relu.policy.mlp_extractor.policy_net(obs))
+        torch.testing.assert_close(relu.policy.action_net(relu.policy.mlp_extractor.policy_net(2.5 * obs)),
+                                   2.5 * mean, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac", "ppo", "a2c"])
 def test_sb3s_mlp_actor_is_not_origin_preserving(algo: str) -> None:
     """The control: the same training with SB3's MlpPolicy leaves π(0) free."""
     model = _model(algo, policy="MlpPolicy")
@@ -65,6 +83,7 @@ def test_sb3s_mlp_actor_is_not_origin_preserving(algo: str) -> None:
 @pytest.mark.parametrize(("algo", "kwargs", "argument"), [
     ("td3", {"activation_fn": nn.Sigmoid}, "activation_fn"),  # sigmoid(0) = 0.5
     ("sac", {"activation_fn": nn.Softplus}, "activation_fn"),
+    ("ppo", {"activation_fn": nn.Sigmoid}, "activation_fn"),
 ])
 def test_settings_that_move_the_origin_are_refused(algo: str, kwargs: dict[str, Any], argument: str) -> None:
     with pytest.raises(InvalidArgumentError, match="f\\(0\\) = 0") as info:
@@ -79,7 +98,7 @@ def test_state_dependent_exploration_is_refused() -> None:
     assert info.value.argument == "use_sde"
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac"])
+@pytest.mark.parametrize("algo", ["td3", "sac", "ppo", "a2c"])
 def test_save_and_load_keep_the_policy(algo: str, tmp_path: Path) -> None:
     """SB3's own load and lqr_gym's pickle-free reader both rebuild the bias-free policy, with equal actions."""
     from lqr_gym.rl.sb3_io import load_sb3_model
@@ -100,7 +119,7 @@ def _bias_free_entries() -> list[tuple[str, str]]:
     import yaml
 
     out = []
-    for algo in ("td3", "sac"):
+    for algo in ("td3", "sac", "ppo", "a2c"):
         data = yaml.safe_load((default_zoo_dir() / f"{algo}.yml").read_text())
         out += [(algo, key) for key, value in data.items()
                 if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == ALIAS]

@@ -1,13 +1,15 @@
-"""Bias-free actors for SB3's TD3 and SAC: a policy with ``π(0) = 0`` by construction.
+"""Bias-free actors for SB3's TD3, SAC, PPO and A2C: a policy with ``π(0) = 0`` by construction.
 
 On a regulation task whose observation is the state (no observed time, reference or offset), the optimum is
 linear in the observation, ``u*_t = K_t x_t`` (notes (2.2.9), gains (2.2.11)), so it vanishes at the origin
 and is positively homogeneous. SB3's MLP actors carry a bias in every layer, which leaves the learned action
 at rest, ``π(0)``, free: ``scripts/gap_anatomy.py`` found TD3's closed loops resting at false equilibria of
-the gap table's tasks, where a nonzero torque at rest balances gravity. A ReLU network without biases is positively homogeneous, ``f(αo) = α f(o)`` for ``α ≥ 0``, so ``π(0) = 0``
-exactly and every linear policy is in the class (TD3 and SAC squash ``f`` with ``tanh``, which keeps the
-origin and is linear to 0.3% below |u| = 0.1, the scale of these tasks' actions in RL units). This is the
-prior ARS gets from a linear policy, kept for networks.
+the gap table's tasks, where a nonzero torque at rest balances gravity. Without biases, any activation with
+``σ(0) = 0`` gives ``π(0) = 0`` exactly; with ReLU (TD3's and SAC's default) the network is also positively
+homogeneous, ``f(αo) = α f(o)`` for ``α ≥ 0``, so every linear policy is in the class and the policy
+extrapolates linearly to large states (TD3 and SAC squash ``f`` with ``tanh``, which keeps the origin and is
+linear to 0.3% below |u| = 0.1, the scale of these tasks' actions in RL units). This is the prior ARS gets
+from a linear policy, kept for networks.
 
 Use it only where ``π*(0) = 0``: the tests check every zoo entry naming it against the task's optimum. It is
 wrong on AffinePendulum-v0 (the optimum has a feedforward), on tracking tasks and on tasks that observe the
@@ -18,8 +20,10 @@ the origin).
   has a constant term under process noise).
 * :class:`BiasFreeSACPolicy` — SAC's mean ``W_L σ(… σ(W_1 o))`` (``tanh``-squashed); the log-std head keeps its
   bias, so the exploration noise at rest is learned as before.
+* :class:`BiasFreeActorCriticPolicy` — PPO's and A2C's Gaussian mean ``W_L σ(… σ(W_1 o))`` (their default
+  activation is ``tanh``: ``π(0) = 0``, not homogeneous); the value path keeps its biases.
 
-Both are registered as the policy alias ``"BiasFreeMlpPolicy"`` of ``TD3`` and ``SAC`` when this module is
+They are registered as the policy alias ``"BiasFreeMlpPolicy"`` of TD3, SAC, PPO and A2C when this module is
 imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
 it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
 :func:`lqr_gym.rl.sb3_io.load_sb3_model` rebuilds them (it accepts the classes ``policy_aliases`` lists).
@@ -30,7 +34,9 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from stable_baselines3 import SAC, TD3
+from stable_baselines3 import A2C, PPO, SAC, TD3
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, create_mlp
 from stable_baselines3.sac.policies import Actor as SACActor
@@ -41,15 +47,15 @@ from torch import nn
 
 from lqr_gym.errors import InvalidArgumentError
 
-__all__ = ["ALIAS", "BiasFreeSACPolicy", "BiasFreeTD3Policy", "register"]
+__all__ = ["ALIAS", "BiasFreeActorCriticPolicy", "BiasFreeSACPolicy", "BiasFreeTD3Policy", "register"]
 
 #: The policy name a zoo entry (or ``TD3("BiasFreeMlpPolicy", env)``) uses.
 ALIAS = "BiasFreeMlpPolicy"
 
 
 def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], use_sde: bool = False) -> None:
-    """Refuse the settings under which the actor would not map 0 to 0."""
-    extractor = getattr(actor, "features_extractor", None)
+    """Refuse the settings under which the actor would not map 0 to 0 (``actor``: the actor or its extractor)."""
+    extractor = actor if isinstance(actor, BaseFeaturesExtractor) else getattr(actor, "features_extractor", None)
     if extractor is not None and not isinstance(extractor, FlattenExtractor):
         raise InvalidArgumentError("features_extractor_class", f"a bias-free actor needs SB3's FlattenExtractor "
                                    f"(a learned extractor may move the origin), got {type(extractor).__name__}")
@@ -100,10 +106,45 @@ class BiasFreeSACPolicy(SACPolicy):
         return BiasFreeSACActor(**actor_kwargs).to(self.device)
 
 
+class _BiasFreeDiagGaussian(DiagGaussianDistribution):
+    """SB3's diagonal Gaussian whose mean head is a bias-free linear layer (the log-std stays a free vector)."""
+
+    def proba_distribution_net(self, latent_dim: int, log_std_init: float = 0.0) -> tuple[nn.Module, nn.Parameter]:
+        mean_actions = nn.Linear(latent_dim, self.action_dim, bias=False)
+        log_std = nn.Parameter(torch.ones(self.action_dim) * log_std_init, requires_grad=True)
+        return mean_actions, log_std
+
+
+class BiasFreeActorCriticPolicy(ActorCriticPolicy):
+    """SB3's ``ActorCriticPolicy`` (PPO, A2C) with a bias-free policy path: ``mean(o) = W_L σ(… σ(W_1 o))``.
+
+    The value path keeps its biases; the action noise is SB3's state-independent log-std.
+    """
+
+    def _build_mlp_extractor(self) -> None:
+        super()._build_mlp_extractor()
+        _check_origin_preserved(self.pi_features_extractor, self.activation_fn)
+        layers: list[nn.Module] = []
+        for module in self.mlp_extractor.policy_net:
+            if isinstance(module, nn.Linear):
+                module = nn.Linear(module.in_features, module.out_features, bias=False)
+            layers.append(module)
+        self.mlp_extractor.policy_net = nn.Sequential(*layers).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        if type(self.action_dist) is not DiagGaussianDistribution:
+            raise InvalidArgumentError("use_sde", f"the bias-free actor-critic supports SB3's diagonal Gaussian "
+                                       f"actions only, not {type(self.action_dist).__name__}")
+        self.action_dist = _BiasFreeDiagGaussian(self.action_dist.action_dim)
+        super()._build(lr_schedule)
+
+
 def register() -> None:
-    """Add ``"BiasFreeMlpPolicy"`` to ``TD3.policy_aliases`` and ``SAC.policy_aliases`` (idempotent)."""
+    """Add ``"BiasFreeMlpPolicy"`` to the ``policy_aliases`` of TD3, SAC, PPO and A2C (idempotent)."""
     TD3.policy_aliases.setdefault(ALIAS, BiasFreeTD3Policy)
     SAC.policy_aliases.setdefault(ALIAS, BiasFreeSACPolicy)
+    PPO.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
+    A2C.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
 
 
 register()

@@ -97,7 +97,7 @@ def algorithm_class(algo: str) -> type[Any]:
         )
     module, name = ALGORITHMS[algo].split(":")
     cls: type[Any] = getattr(importlib.import_module(module), name)
-    if algo in ("sac", "td3"):
+    if algo in ("ppo", "a2c", "sac", "td3"):
         importlib.import_module("lqr_gym.rl.policies")  # registers the "BiasFreeMlpPolicy" alias
     return cls
 
