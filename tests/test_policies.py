@@ -187,3 +187,30 @@ def test_rl_zoo3_trains_a_bias_free_entry(tmp_path: Path) -> None:
     model = load_sb3_model(zips[0], algo="td3")
     assert type(model.policy) is BiasFreeTD3Policy
     assert np.all(model.predict(np.zeros(4, dtype=np.float32), deterministic=True)[0] == 0.0)
+
+
+def test_bias_free_summary_pairs_the_arms(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """scripts/bias_free_check.py: arms by the entry's policy; SAC's missing MlpPolicy arm is the 2e4 checkpoint
+    of a 4e4-step budget run, and a run of the check itself takes precedence over it."""
+    import json
+
+    from conftest import load_script
+
+    script = load_script("bias_free_check")
+    monkeypatch.setattr(script, "TUNE", tmp_path)
+
+    def line(seed: int, policy: str, gap: float, steps: int = 20000, points: list[float] | None = None) -> str:
+        return json.dumps({"env": "lqr_gym/A-v0", "seed": seed, "hp": {"policy": policy, "n_timesteps": steps},
+                           "final_gap": gap, "gaps_at_checkpoints": points or [1.0, 1.0, 1.0]})
+
+    (tmp_path / "check_sac_biasfree.jsonl").write_text("\n".join([
+        line(1, ALIAS, 0.01), line(2, ALIAS, 0.02), line(2, "MlpPolicy", 0.04)]) + "\n")
+    budget = [9.0, 9.0, 9.0, 0.08, 9.0, 9.0, 9.0]
+    (tmp_path / "check_sac_budget_4e4.jsonl").write_text("\n".join([
+        line(1, "MlpPolicy", 0.5, 40000, budget), line(2, "MlpPolicy", 0.5, 40000, budget)]) + "\n")
+    pairs = script.sac_pairs()
+    assert pairs["A-v0"][1] == {True: 0.01, False: 0.08}  # seed 1's MlpPolicy arm: the 2e4 checkpoint
+    assert pairs["A-v0"][2] == {True: 0.02, False: 0.04}  # seed 2 ran both arms itself
+    summary = script.summarise(pairs)
+    assert summary["n_pairs"] == 2 and summary["rule_met"]
+    assert summary["mean_log_ratio"] == pytest.approx((np.log(0.01 / 0.08) + np.log(0.5)) / 2)

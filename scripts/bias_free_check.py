@@ -1,0 +1,73 @@
+"""Summarise the paired checks of TD3 and SAC with SB3's MlpPolicy and with ``BiasFreeMlpPolicy``.
+
+Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105) and ``check_sac_biasfree.jsonl``
+(SAC, tuning seeds 100–102) — ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set
+to one or the other — and writes ``results/bias_free_{td3,sac}.{md,json}``: per task the exact gap of each
+seed with either policy and the mean of log(gap bias-free / gap MlpPolicy) over all pairs, the adoption rule
+written before the runs (``results/tune/README.md``, Session 13). SAC's MlpPolicy arm also takes the 2·10⁴-step
+checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where this check did not run
+that arm itself.
+
+Usage::
+
+    .venv/bin/python scripts/bias_free_check.py [--algos td3 sac]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from paired_check import Line, Pairs, final_gap, markdown, read_pairs, summarise, write
+
+ROOT = Path(__file__).resolve().parents[1]
+TUNE = ROOT / "results/tune"
+BIAS_FREE = "BiasFreeMlpPolicy"
+#: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
+#: of 8, ``--points 8``) is the state a 2e4-step run ends in.
+CHECKPOINT_2E4 = 3
+
+
+def bias_free(line: Line) -> bool:
+    return line["hp"].get("policy", "MlpPolicy") == BIAS_FREE
+
+
+def _budget_checkpoint(line: Line) -> float | None:
+    """The 2e4-step gap of a session-12 4e4-step SAC run (MlpPolicy), else ``None``."""
+    if line["hp"].get("n_timesteps") != 40000 or len(line["gaps_at_checkpoints"]) != 7:
+        return None
+    return float(line["gaps_at_checkpoints"][CHECKPOINT_2E4])
+
+
+def sac_pairs() -> Pairs:
+    """SAC: the check's own runs, with the budget runs' 2e4 checkpoints as MlpPolicy arms where missing."""
+    pairs = read_pairs(TUNE / "check_sac_biasfree.jsonl", arm=bias_free, value=final_gap)
+    earlier = read_pairs(TUNE / "check_sac_budget_4e4.jsonl", arm=lambda line: False, value=_budget_checkpoint)
+    for task, seeds in list(pairs.items()):
+        for seed, arms in seeds.items():
+            if False not in arms and seed in earlier.get(task, {}):
+                arms[False] = earlier[task][seed][False]
+    return pairs
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--algos", nargs="+", default=["td3", "sac"], choices=["td3", "sac"])
+    args = ap.parse_args()
+    for algo in args.algos:
+        pairs = (read_pairs(TUNE / "check_td3_biasfree.jsonl", arm=bias_free) if algo == "td3" else sac_pairs())
+        seeds = "fresh seeds 103–105" if algo == "td3" else "tuning seeds 100–102"
+        text = markdown(summarise(pairs), change=BIAS_FREE, script="scripts/bias_free_check.py",
+                        gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) and "
+                                 f"with `{BIAS_FREE}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "
+                                 "mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of the final "
+                                 "policy (`scripts/check_recipe.py`).")
+        print(f"## {algo.upper()}\n")
+        write(summarise(pairs), text, ROOT / f"results/bias_free_{algo}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,107 @@
+"""Paired recipe checks: the same seeds trained with two arms of one recipe, and the pre-stated adoption rule.
+
+A check runs ``scripts/check_recipe.py`` for each (task, seed) with arm ``False`` (the zoo entry as it is) and
+arm ``True`` (one change), one JSON line per run. :func:`read_pairs` groups the lines by task, seed and arm,
+:func:`summarise` computes per task the paired gaps and over all pairs the mean of log(gap True / gap False)
+with a 95% t-interval, the sign test and the rule "mean log ratio below 0", and :func:`markdown` writes the
+table. Used by ``scripts/ars_common_starts.py`` (session 12) and ``scripts/bias_free_check.py`` (session 13).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+#: check_recipe.py rounds gaps to 4 decimals; a gap printed as 0 is taken as half that resolution in the ratio.
+RESOLUTION = 1e-4
+
+Pairs = dict[str, dict[int, dict[bool, float]]]
+Line = dict[str, Any]
+
+
+def final_gap(line: Line) -> float:
+    """The run's final exact gap (``check_recipe.py``'s ``final_gap``)."""
+    return float(line["final_gap"])
+
+
+def read_pairs(*paths: Path, arm: Callable[[Line], bool | None],
+               value: Callable[[Line], float | None] = final_gap) -> Pairs:
+    """task → seed → {arm: gap}; lines whose ``arm`` or ``value`` is ``None`` are skipped, and a repeated
+    (task, seed, arm) keeps the last line read."""
+    out: Pairs = defaultdict(lambda: defaultdict(dict))
+    for path in paths:
+        for text in path.read_text().splitlines():
+            if not text.strip():
+                continue
+            line = json.loads(text)
+            side, gap = arm(line), value(line)
+            if side is None or gap is None:
+                continue
+            out[line["env"].removeprefix("lqr_gym/")][int(line["seed"])][side] = float(gap)
+    return out
+
+
+def summarise(pairs: Pairs) -> dict[str, Any]:
+    """Per task and overall: the paired gaps, their means and the mean log ratio with a 95% t-interval."""
+    tasks: list[dict[str, Any]] = []
+    all_logs: list[float] = []
+    for task, seeds in pairs.items():
+        done = {s: arms for s, arms in sorted(seeds.items()) if True in arms and False in arms}
+        if not done:
+            continue
+        logs = [math.log(max(arms[True], RESOLUTION / 2) / max(arms[False], RESOLUTION / 2))
+                for arms in done.values()]
+        all_logs += logs
+        tasks.append({
+            "task": task, "seeds": list(done),
+            "with": [done[s][True] for s in done], "without": [done[s][False] for s in done],
+            "mean_with": float(np.mean([done[s][True] for s in done])),
+            "mean_without": float(np.mean([done[s][False] for s in done])),
+            "mean_log_ratio": float(np.mean(logs)),
+        })
+    n = len(all_logs)
+    mean = float(np.mean(all_logs)) if n else math.nan
+    half = float(stats.t.ppf(0.975, n - 1) * np.std(all_logs, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    better = sum(x < 0 for x in all_logs)
+    sign_p = float(stats.binomtest(better, n).pvalue) if n else math.nan
+    return {"tasks": tasks, "n_pairs": n, "mean_log_ratio": mean, "ci95": [mean - half, mean + half],
+            "geometric_mean_ratio": math.exp(mean) if n else math.nan,
+            "median_ratio": float(math.exp(np.median(all_logs))) if n else math.nan,
+            "pairs_better": better, "sign_test_p": sign_p, "rule_met": bool(n and mean < 0)}
+
+
+def markdown(summary: dict[str, Any], *, change: str, script: str, gap_note: str) -> str:
+    """The summary as a markdown table and paragraph (``change`` names arm ``True``)."""
+    rows = [f"| task | seeds | exact gap without (per seed) | with {change} | mean without → with | ratio |",
+            "|---|---|---|---|---:|---:|"]
+    for t in summary["tasks"]:
+        fmt = ", ".join
+        rows.append(
+            f"| {t['task']} | {fmt(map(str, t['seeds']))} | {fmt(f'{g:+.2%}' for g in t['without'])} | "
+            f"{fmt(f'{g:+.2%}' for g in t['with'])} | {t['mean_without']:+.2%} → {t['mean_with']:+.2%} | "
+            f"×{math.exp(t['mean_log_ratio']):.2f} |"
+        )
+    lo, hi = summary["ci95"]
+    rows += ["", f"Over all {summary['n_pairs']} pairs: mean log(gap with / gap without) = "
+             f"{summary['mean_log_ratio']:.3f} [95% CI {lo:.3f}, {hi:.3f}], i.e. the gap × "
+             f"{summary['geometric_mean_ratio']:.2f} (geometric mean; median ×{summary['median_ratio']:.2f}); "
+             f"lower with {change} in {summary['pairs_better']} of {summary['n_pairs']} pairs (two-sided sign "
+             f"test p = {summary['sign_test_p']:.2g}). Rule (mean below 0): "
+             f"{'met' if summary['rule_met'] else 'not met'}. A gap printed as 0 (check_recipe.py rounds to 1e-4) "
+             f"enters the ratio as {RESOLUTION / 2:g}.",
+             "", f"{gap_note} Generated by `{script}`."]
+    return "\n".join(rows) + "\n"
+
+
+def write(summary: dict[str, Any], text: str, out: Path) -> None:
+    """``out``.json (the summary) and ``out``.md (``text``), and ``text`` on stdout."""
+    out.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
+    out.with_suffix(".md").write_text(text)
+    print(text, end="")
