@@ -26,6 +26,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -94,7 +95,7 @@ def _seed_gaps(results: dict[str, dict[str, Any]], units: list[Any], task: str, 
 
 
 def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, dict[str, Any]],
-                       wall_time: float, episodes: int) -> str:
+                       last_run: dict[str, Any], episodes: int) -> str:
     """The README's tables: best RL baseline per task (5% target) and every algorithm per task (20% target)."""
     lines = [
         "| task | J* | best RL baseline | exact gap [95% CI] | MC gap | within 5%? |",
@@ -150,8 +151,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         "",
         *per_algo,
         "",
-        f"Run time of the last invocation: {wall_time / 60:.1f} min wall, `--jobs 2` on a shared 2-core "
-        "machine (`scripts/reproduce_gap_table.py`, resumable).",
+        _last_run_line(last_run),
         "",
         *unit_time_lines(units, results),
     ]
@@ -160,6 +160,17 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
 
 def _secs(t: float) -> str:
     return f"{t:.0f} s" if t >= 10 else f"{t:.1f} s"
+
+
+def _last_run_line(last_run: dict[str, Any]) -> str:
+    """The last invocation that trained: its wall time, ``--jobs`` and tasks (``last_run.json``)."""
+    if not last_run:
+        return "Run time of the last invocation: not recorded."
+    tasks = last_run.get("tasks") or []
+    scope = "every task" if last_run.get("all_tasks") else ", ".join(tasks)
+    return (f"Run time of the last invocation that trained units: {last_run['wall_time_s'] / 60:.1f} min wall, "
+            f"`--jobs {last_run['jobs']}` on a shared 2-core machine, over {scope} "
+            "(`scripts/reproduce_gap_table.py`, resumable; finished units are reused).")
 
 
 def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> list[str]:
@@ -203,20 +214,21 @@ def _config(tasks: list[tuple[str, int]], args: argparse.Namespace, seeds: int |
     )
 
 
-def write_tables(done: list[tuple[str, int]], args: argparse.Namespace, wall: float,
+def write_tables(tasks: list[tuple[str, int]], args: argparse.Namespace, last_run: dict[str, Any],
                  failed: dict[str, str]) -> None:
-    """Rewrite results.* and gap_table.md over every finished unit of the tasks in ``done``."""
+    """Rewrite results.* and gap_table.md over every finished, up-to-date unit of ``tasks``."""
     units: list[Any] = []
-    for task, n in done:
+    for task, n in tasks:
         cfg = _config([(task, n)], args)
         resolved, out = validate_config(cfg)
         units += plan_units(cfg, resolved, out)
     store = ResultStore(Path(args.out), check=check_unit_result)
     results = {u.key: r for u in units if (r := store.load(u.unit_path, u.config_hash)) is not None}
     summary = summarize(units, results)
-    cfg_all = _config(done, args)
-    write_outputs(Path(args.out), cfg_all, summary, units, results, failed=failed, wall_time=wall)
-    table = gap_table_markdown(summary, units, results, wall, cfg_all.episodes)
+    cfg_all = _config(tasks, args)
+    write_outputs(Path(args.out), cfg_all, summary, units, results, failed=failed,
+                  wall_time=float(last_run.get("wall_time_s", 0.0)))
+    table = gap_table_markdown(summary, units, results, last_run, cfg_all.episodes)
     atomic_write_text(Path(args.out) / "gap_table.md", table + "\n" + markdown_tables(summary))
 
 
@@ -233,20 +245,30 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     start = time.perf_counter()
-    done: list[tuple[str, int]] = []
+    groups = [[(t, n) for t, n in group if f"lqr_gym/{t}" in gym.registry]
+              for group in (GROUPS[:1] if args.quick else GROUPS)]
+    # The tables always cover every task (units finished in earlier invocations are reused; a stale unit, whose
+    # recipe changed since, is left out); --tasks only restricts what this invocation trains.
+    everything = [tn for group in groups for tn in group]
+    last_path = Path(args.out) / "last_run.json"
+    last_run: dict[str, Any] = json.loads(last_path.read_text()) if last_path.exists() else {}
+    done: list[str] = []
     failed: dict[str, str] = {}
-    for group in GROUPS[:1] if args.quick else GROUPS:
-        group = [(t, n) for t, n in group if f"lqr_gym/{t}" in gym.registry and (not args.tasks or t in args.tasks)]
-        if not group:
-            continue
-        for task, n in group:  # one compare per task (its own number of seeds), tables over all done so far
-            if not args.tables_only:
-                run = run_compare(_config([(task, n)], args), progress=not args.no_progress, print_table=False)
-                failed.update(run.failed)
-            done.append((task, n))
-            write_tables(done, args, time.perf_counter() - start, failed)
-            print(f"[{time.strftime('%H:%M:%S')}] tables over {', '.join(t for t, _ in done)} -> "
-                  f"{args.out}/gap_table.md", flush=True)
+    for group in groups:
+        for task, n in group:  # one compare per task (its own number of seeds), tables rewritten after each
+            if args.tables_only or (args.tasks and task not in args.tasks):
+                continue
+            run = run_compare(_config([(task, n)], args), progress=not args.no_progress, print_table=False)
+            failed.update(run.failed)
+            done.append(task)
+            last_run = {"wall_time_s": time.perf_counter() - start, "jobs": args.jobs, "tasks": done,
+                        "all_tasks": not args.tasks and not args.quick, "finished": time.strftime("%Y-%m-%d %H:%M")}
+            atomic_write_text(last_path, json.dumps(last_run, indent=1) + "\n")
+            write_tables(everything, args, last_run, failed)
+            print(f"[{time.strftime('%H:%M:%S')}] {task} done; tables over every task -> {args.out}/gap_table.md",
+                  flush=True)
+    if args.tables_only:
+        write_tables(everything, args, last_run, failed)
     if failed:
         print(f"failed units: {failed}", file=sys.stderr)
     print((Path(args.out) / "gap_table.md").read_text(encoding="utf-8"))

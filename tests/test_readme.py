@@ -62,3 +62,21 @@ def test_relative_links_resolve(page: str) -> None:
     relative = [t.split("#")[0] for t in targets if not t.startswith(("http://", "https://", "#", "mailto:"))]
     missing = [t for t in relative if t and not (path.parent / t).exists()]
     assert not missing, f"{page}: links to missing paths {missing}"
+
+
+def test_the_gap_tables_record_the_last_training_run() -> None:
+    """``scripts/reproduce_gap_table.py`` names the last invocation that trained, with its --jobs and tasks, and
+    the committed table carries that line (from ``results/gap_table/last_run.json``)."""
+    import json
+
+    from conftest import load_script
+
+    script = load_script("reproduce_gap_table")
+    one = {"wall_time_s": 90.0, "jobs": 1, "tasks": ["A-v0", "B-v0"], "all_tasks": False}
+    assert script._last_run_line(one).startswith("Run time of the last invocation that trained units: 1.5 min "
+                                                 "wall, `--jobs 1`")
+    assert "over A-v0, B-v0" in script._last_run_line(one)
+    assert "over every task" in script._last_run_line({**one, "jobs": 2, "all_tasks": True})
+    assert script._last_run_line({}) == "Run time of the last invocation: not recorded."
+    last = json.loads((ROOT / "results" / "gap_table" / "last_run.json").read_text())
+    assert script._last_run_line(last) in (ROOT / "results" / "gap_table" / "gap_table.md").read_text()
