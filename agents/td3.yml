@@ -34,3 +34,42 @@ default: &td3-default
   target_policy_noise: 0.01796
   target_noise_clip: 0.04491
   policy_kwargs: "dict(net_arch=[64, 64])"
+
+# Session 13 (2026-12-24): BIAS-FREE ACTOR on the exact tasks whose observation is the state and whose optimum
+# vanishes at the origin (u* = K_t x): policy 'BiasFreeMlpPolicy' (lqr_gym.rl.policies; rl-zoo3 needs
+# `--gym-packages lqr_gym lqr_gym.rl.policies`), the default's recipe otherwise. SB3's actor has a bias in every
+# layer, and scripts/gap_anatomy.py found TD3's closed loops resting at false equilibria where the learned
+# torque at rest balances gravity; without biases pi(0) = 0 exactly and the ReLU network is positively
+# homogeneous (linear policies are in the class). Paired check under a rule written before the runs
+# (results/tune/README.md, Session 13; scripts/bias_free_check.py -> results/bias_free_td3.md): the default
+# with MlpPolicy and with BiasFreeMlpPolicy on fresh seeds 103-105, 100 episodes, 7 tasks (LinearQuadratic-v0
+# with units='rl' is LinearPendulum-v0's training and follows it). Result: lower in 19 of 21 pairs, the gap x 0.05
+# (geometric mean; median x 0.04; sign test p = 0.0002); seed means MlpPolicy -> bias-free: LinearPendulum 102% ->
+# 2.0%, Laplacian 259% -> 237% (no better), Stochastic 144% -> 2.7%, Smooth 436% -> 23%, Delayed 786% -> 16%,
+# BrokenMotor 638% -> 21%, RandomLQR 1210% -> 3.6%. Adopted on all eight, before the table's seeds ran.
+# Not on AffinePendulum-v0 (pi*(0) != 0), TimeVaryingPendulum-v0 (observes the time) or LinearTracking-v0
+# (observes the reference); tests/test_policies.py checks every entry below against the task's optimum.
+lqr_gym/LinearPendulum-v0: &td3-bias-free
+  <<: *td3-default
+  policy: 'BiasFreeMlpPolicy'
+
+lqr_gym/LinearQuadratic-v0:
+  <<: *td3-bias-free
+
+lqr_gym/Laplacian-v0:
+  <<: *td3-bias-free
+
+lqr_gym/StochasticPendulum-v0:
+  <<: *td3-bias-free
+
+lqr_gym/SmoothPendulum-v0:
+  <<: *td3-bias-free
+
+lqr_gym/DelayedPendulum-v0:
+  <<: *td3-bias-free
+
+lqr_gym/BrokenMotorPendulums-v0:
+  <<: *td3-bias-free
+
+lqr_gym/RandomLQR-v0:
+  <<: *td3-bias-free

@@ -140,7 +140,8 @@ def _check_origin_task(task: str, env_kwargs: dict[str, Any]) -> None:
     action, state = agent.predict(zero, state=None, episode_start=np.array([True]), deterministic=True)
     for t in range(base.horizon):
         assert np.all(action == 0.0), f"{task}: pi*(0) = {action} at t = {t}"
-        action, state = agent.predict(zero, state=state, episode_start=np.array([False]), deterministic=True)
+        if t + 1 < base.horizon:
+            action, state = agent.predict(zero, state=state, episode_start=np.array([False]), deterministic=True)
     env.close()
 
 
