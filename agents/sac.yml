@@ -53,9 +53,28 @@ lqr_gym/BrokenMotorPendulums-v0:
   <<: *sac-default
   target_entropy: -6.0
 
+# Session 13 (2026-12-24): BIAS-FREE ACTOR (policy 'BiasFreeMlpPolicy', lqr_gym.rl.policies: no bias in the
+# actor's mean path, so pi(0) = 0; rl-zoo3 needs `--gym-packages lqr_gym lqr_gym.rl.policies`) on RandomLQR-v0,
+# LinearPendulum-v0 (and LinearQuadratic-v0 with units='rl', the same training) and DelayedPendulum-v0, the
+# entries' recipes otherwise. Paired check under a rule written before the runs (results/tune/README.md, Session
+# 13; scripts/bias_free_check.py -> results/bias_free_sac.md; tuning seeds 100-102, 20k steps, 100 episodes):
+# lower in 9 of 9 pairs, the gap x 0.16 (geometric mean); seed means MlpPolicy -> bias-free: RandomLQR 33.5% ->
+# 4.2%, LinearPendulum 142% -> 4.7%, Delayed 57.1% -> 10.1%. The other exact tasks were not checked (SAC costs
+# ~10x TD3 per run here) and keep MlpPolicy; tests/test_policies.py checks these entries against the optimum.
 lqr_gym/RandomLQR-v0:
   <<: *sac-default
   target_entropy: -6.0
+  policy: 'BiasFreeMlpPolicy'
+
+lqr_gym/LinearPendulum-v0: &sac-bias-free
+  <<: *sac-default
+  policy: 'BiasFreeMlpPolicy'
+
+lqr_gym/LinearQuadratic-v0:
+  <<: *sac-bias-free
+
+lqr_gym/DelayedPendulum-v0:
+  <<: *sac-bias-free
 
 # TimeVaryingPendulum-v0 (the gap table trains it with observe_time=True): twice the default's budget. Session 12's
 # check (scripts/check_recipe.py, results/tune/check_sac_budget_4e4.jsonl; tuning seeds 100-102, 100 episodes,
