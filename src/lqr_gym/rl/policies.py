@@ -1,7 +1,7 @@
 """Bias-free actors for SB3's TD3, SAC, PPO and A2C: a policy with ``π(0) = 0`` by construction.
 
 On a regulation task whose observation is the state (no observed time, reference or offset), the optimum is
-linear in the observation, ``u*_t = K_t x_t`` (notes (2.2.9), gains (2.2.11)), so it vanishes at the origin
+linear in the observation, ``u*_t = K_t x_t`` (notes (2.2.11)), so it vanishes at the origin
 and is positively homogeneous. SB3's MLP actors carry a bias in every layer, which leaves the learned action
 at rest, ``π(0)``, free: ``scripts/gap_anatomy.py`` found TD3's closed loops resting at false equilibria of
 the gap table's tasks, where a nonzero torque at rest balances gravity. Without biases, any activation with
