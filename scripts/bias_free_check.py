@@ -1,16 +1,16 @@
 """Summarise the paired checks of TD3 and SAC with SB3's MlpPolicy and with ``BiasFreeMlpPolicy``.
 
-Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105) and ``check_sac_biasfree.jsonl``
-(SAC, tuning seeds 100–102) — ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set
-to one or the other — and writes ``results/bias_free_{td3,sac}.{md,json}``: per task the exact gap of each
-seed with either policy and the mean of log(gap bias-free / gap MlpPolicy) over all pairs, the adoption rule
-written before the runs (``results/tune/README.md``, Session 13). SAC's MlpPolicy arm also takes the 2·10⁴-step
-checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where this check did not run
-that arm itself.
+Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105), ``check_sac_biasfree.jsonl`` (SAC,
+tuning seeds 100–102) and ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds):
+``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to one or the other. Writes
+``results/bias_free_{td3,sac,sac_2}.{md,json}``: per task the exact gap of each seed with either policy and the
+mean of log(gap bias-free / gap MlpPolicy) over all pairs, the adoption rule written before the runs
+(``results/tune/README.md``, Session 13). The first SAC check's MlpPolicy arm also takes the 2·10⁴-step
+checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 
 Usage::
 
-    .venv/bin/python scripts/bias_free_check.py [--algos td3 sac]
+    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2]
 """
 
 from __future__ import annotations
@@ -53,20 +53,28 @@ def sac_pairs() -> Pairs:
     return pairs
 
 
+#: check name → (algorithm, seeds, output stem): TD3 and SAC (session 13), SAC's second check (BrokenMotor, Smooth).
+CHECKS = {"td3": ("td3", "fresh seeds 103–105", "bias_free_td3"),
+          "sac": ("sac", "tuning seeds 100–102", "bias_free_sac"),
+          "sac2": ("sac", "tuning seeds 100–102", "bias_free_sac_2")}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--algos", nargs="+", default=["td3", "sac"], choices=["td3", "sac"])
+    ap.add_argument("--checks", nargs="+", default=list(CHECKS), choices=list(CHECKS))
     args = ap.parse_args()
-    for algo in args.algos:
-        pairs = (read_pairs(TUNE / "check_td3_biasfree.jsonl", arm=bias_free) if algo == "td3" else sac_pairs())
-        seeds = "fresh seeds 103–105" if algo == "td3" else "tuning seeds 100–102"
-        text = markdown(summarise(pairs), change=BIAS_FREE, script="scripts/bias_free_check.py",
+    for check in args.checks:
+        algo, seeds, stem = CHECKS[check]
+        pairs = (read_pairs(TUNE / "check_td3_biasfree.jsonl", arm=bias_free) if check == "td3" else sac_pairs()
+                 if check == "sac" else read_pairs(TUNE / "check_sac_biasfree_2.jsonl", arm=bias_free))
+        summary = summarise(pairs)
+        text = markdown(summary, change=BIAS_FREE, script="scripts/bias_free_check.py",
                         gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) and "
                                  f"with `{BIAS_FREE}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "
                                  "mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of the final "
                                  "policy (`scripts/check_recipe.py`).")
-        print(f"## {algo.upper()}\n")
-        write(summarise(pairs), text, ROOT / f"results/bias_free_{algo}")
+        print(f"## {check}\n")
+        write(summary, text, ROOT / f"results/{stem}")
 
 
 if __name__ == "__main__":
