@@ -13,9 +13,11 @@ LinearPendulum-v0 and Laplacian-v0), then the nonlinear tasks against iLQR/LQR, 
                                      algorithm's exact gap per task and the 20% target
     units/, models/                  per-unit results (resume; committed) and the trained SB3 zips (not)
 
-Work is done in priority groups (``GROUPS``): after each group the tables are rewritten over everything
-finished so far, so an interrupted run leaves a consistent partial table. The run resumes: rerun the script
-and finished (task, algorithm, seed) units are reused. ``--jobs 2`` by default (this 2-core machine);
+Work is done in priority order (``GROUPS``): after each task the tables are rewritten over every task's
+finished, up-to-date units (``--tasks`` restricts what is trained, not what is tabled), so an interrupted run
+leaves a consistent partial table; ``last_run.json`` records the invocation's wall time, ``--jobs`` and
+tasks. The run resumes: rerun the script and finished (task, algorithm, seed) units are reused. ``--jobs 2``
+by default (this 2-core machine);
 ``--quick`` is a smoke test with tiny budgets (the first group only, 1 seed, 2000 steps, 10 episodes).
 
 Usage::
@@ -262,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
             failed.update(run.failed)
             done.append(task)
             last_run = {"wall_time_s": time.perf_counter() - start, "jobs": args.jobs, "tasks": done,
-                        "all_tasks": not args.tasks and not args.quick, "finished": time.strftime("%Y-%m-%d %H:%M")}
+                        "all_tasks": not args.quick and len(done) == len(everything),
+                        "finished": time.strftime("%Y-%m-%d %H:%M")}
             atomic_write_text(last_path, json.dumps(last_run, indent=1) + "\n")
             write_tables(everything, args, last_run, failed)
             print(f"[{time.strftime('%H:%M:%S')}] {task} done; tables over every task -> {args.out}/gap_table.md",
