@@ -31,14 +31,13 @@ it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import torch
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.preprocessing import get_action_dim
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, create_mlp
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
 from stable_baselines3.sac.policies import Actor as SACActor
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import Actor as TD3Actor
@@ -51,6 +50,8 @@ __all__ = ["ALIAS", "BiasFreeActorCriticPolicy", "BiasFreeSACPolicy", "BiasFreeT
 
 #: The policy name a zoo entry (or ``TD3("BiasFreeMlpPolicy", env)``) uses.
 ALIAS = "BiasFreeMlpPolicy"
+
+M = TypeVar("M", bound=nn.Module)
 
 
 def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], use_sde: bool = False) -> None:
@@ -67,14 +68,23 @@ def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], us
                                    "SAC actor")
 
 
+def _without_biases(module: M) -> M:
+    """``module`` with every ``nn.Linear`` (itself, or inside an ``nn.Sequential``) replaced by a freshly
+    initialised bias-free one of the same shape; other layers (activations, ``tanh``) are kept."""
+    if isinstance(module, nn.Linear):
+        return cast(M, nn.Linear(module.in_features, module.out_features, bias=False))
+    if isinstance(module, nn.Sequential):
+        return cast(M, nn.Sequential(*(_without_biases(m) for m in module)))
+    return module
+
+
 class BiasFreeTD3Actor(TD3Actor):
     """SB3's TD3 actor with every linear layer bias-free: ``μ(o) = tanh(W_L σ(… σ(W_1 o)))``, ``μ(0) = 0``."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         _check_origin_preserved(self, self.activation_fn)
-        self.mu = nn.Sequential(*create_mlp(self.features_dim, get_action_dim(self.action_space), self.net_arch,
-                                            self.activation_fn, squash_output=True, with_bias=False))
+        self.mu = _without_biases(self.mu)
 
 
 class BiasFreeSACActor(SACActor):
@@ -83,10 +93,8 @@ class BiasFreeSACActor(SACActor):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         _check_origin_preserved(self, self.activation_fn, self.use_sde)
-        self.latent_pi = nn.Sequential(*create_mlp(self.features_dim, -1, self.net_arch, self.activation_fn,
-                                                   with_bias=False))
-        last_layer_dim = self.net_arch[-1] if len(self.net_arch) > 0 else self.features_dim
-        self.mu = nn.Linear(last_layer_dim, get_action_dim(self.action_space), bias=False)
+        self.latent_pi = _without_biases(self.latent_pi)
+        self.mu = _without_biases(self.mu)
         # log_std (from SACActor) reads the bias-free latent features and keeps its own bias.
 
 
@@ -124,12 +132,7 @@ class BiasFreeActorCriticPolicy(ActorCriticPolicy):
     def _build_mlp_extractor(self) -> None:
         super()._build_mlp_extractor()
         _check_origin_preserved(self.pi_features_extractor, self.activation_fn)
-        layers: list[nn.Module] = []
-        for module in self.mlp_extractor.policy_net:
-            if isinstance(module, nn.Linear):
-                module = nn.Linear(module.in_features, module.out_features, bias=False)
-            layers.append(module)
-        self.mlp_extractor.policy_net = nn.Sequential(*layers).to(self.device)
+        self.mlp_extractor.policy_net = _without_biases(self.mlp_extractor.policy_net).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
         if type(self.action_dist) is not DiagGaussianDistribution:
