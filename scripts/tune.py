@@ -39,7 +39,7 @@ import json
 import math
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +53,14 @@ from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.evaluation import evaluate
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
-from lqr_gym.rl.zoo import ZooEntry, algorithm_class, load_zoo_entry, model_kwargs, with_candidate_count
+from lqr_gym.rl.zoo import (
+    ZooEntry,
+    algorithm_class,
+    load_zoo_entry,
+    model_kwargs,
+    parse_zoo_value,
+    with_candidate_count,
+)
 
 ALGOS = ("ppo", "sac", "td3", "a2c", "ars")
 EVAL_SEED = 2_000_003  # distinct from the comparison's evaluation seed: tuning must not fit the test episodes
@@ -183,6 +190,35 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     hp["target_noise_clip"] = round(2.5 * target_noise, 5)
     hp["policy_kwargs"] = f"dict(net_arch={_net(trial, ('tiny', 'small'))})"
     return hp
+
+
+_NETS = {"[32]": "tiny", "[64, 64]": "small", "[128, 128]": "medium"}
+
+
+def td3_point(hp: Mapping[str, Any]) -> dict[str, Any] | None:
+    """A TD3 entry as a point of :func:`sample_td3`'s space (to enqueue it as a study's first trial), or
+    ``None`` when one of its values is not in the space (another noise type, a net outside the choices, ...)."""
+    try:
+        train_freq = int(hp["train_freq"])
+        utd = int(hp["gradient_steps"]) / train_freq
+        lr, decays = schedule_start(hp["learning_rate"])
+        net = _NETS[str(parse_zoo_value("policy_kwargs", hp["policy_kwargs"]).get("net_arch"))]
+        one_minus_gamma = 1.0 - float(hp["gamma"])
+        batch, starts = int(hp["batch_size"]), int(hp["learning_starts"])
+        tau, noise, target = float(hp["tau"]), float(hp["noise_std"]), float(hp["target_policy_noise"])
+        clip = float(hp["target_noise_clip"])
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    inside = (hp.get("noise_type") == "normal" and train_freq in (4, 8) and utd in (0.25, 0.5, 1.0)
+              and 1e-4 <= one_minus_gamma <= 3e-2 and 1e-4 <= lr <= 3e-3 and batch in (64, 128, 256)
+              and starts in (100, 300, 1000) and 5e-3 <= tau <= 0.08 and 0.003 <= noise <= 0.3
+              and 0.005 <= target <= 0.2 and math.isclose(clip, 2.5 * target, rel_tol=1e-3))
+    if not inside:
+        return None
+    return {"train_freq": train_freq, "updates_per_step": utd, "one_minus_gamma": one_minus_gamma,
+            "learning_rate": lr, "lr_schedule": "linear" if decays else "constant",
+            "batch_size_pow": batch.bit_length() - 1, "learning_starts": starts, "tau": tau,
+            "exploration_std": noise, "target_policy_noise": target, "net_arch": net}
 
 
 def sample_ars(trial: optuna.Trial, n_envs: int, action_scale: float = 1.0) -> dict[str, Any]:
@@ -572,6 +608,8 @@ def main() -> None:
         center = local_ars_center(base)
         if center["n_delta"] in LOCAL_DIRECTIONS and center["n_eval_episodes"] in LOCAL_EPISODES:
             study.enqueue_trial(center, user_attrs={"enqueued": "the base entry (the local space's centre)"})
+    if args.algo == "td3" and not study.trials and (point := td3_point(base.hyperparams)) is not None:
+        study.enqueue_trial(point, user_attrs={"enqueued": f"the base entry ({base.source})"})
     done = sum(t.state.is_finished() for t in study.trials)
     remaining = max(args.n_trials - done, 0)
     print(f"study {study.study_name} ({storage}): {done} finished trials, running {remaining} more")

@@ -9,12 +9,13 @@ cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 SEED=${SAMPLER_SEED:-1}
-STUDIES="ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole"
+STUDIES="ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds td3-laplacian td3-affine ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole"
 tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
 linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
 linear3=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102)
 three=(--n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 300000 --n-startup-trials 5)
 pertask=(--n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 100000 --n-trials 40 --n-startup-trials 6)
+td3task=(--n-evaluations 4 --eval-episodes 100 --seeds 100 101 102 --timesteps 20000 --n-trials 30 --n-startup-trials 6)
 balance=(--timesteps 200000 --n-evaluations 4 --eval-episodes 50 --seeds 100 101 --reference-agent ilqr)
 for study in "$@"; do
   case $study in
@@ -23,6 +24,8 @@ for study in "$@"; do
     a2c) tune --algo a2c "${linear[@]}" --n-trials 30 --timesteps 100000 --n-startup-trials 6 ;;
     td3) tune --algo td3 "${linear[@]}" --n-trials 24 --timesteps 20000 --n-startup-trials 5 ;;
     td3-3seeds) tune --algo td3 "${linear3[@]}" --timesteps 20000 --n-trials 40 --n-startup-trials 5 ;;
+    td3-laplacian) tune --algo td3 --env Laplacian-v0 --base task "${td3task[@]}" ;;  # the bias-free entry's policy kept
+    td3-affine) tune --algo td3 --env AffinePendulum-v0 --base default "${td3task[@]}" ;;  # no entry of its own: MlpPolicy
     a2c-laplacian) tune --algo a2c --env Laplacian-v0 "${pertask[@]}" ;;
     a2c-timevarying) tune --algo a2c --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${pertask[@]}" ;;
     a2c-smooth) tune --algo a2c --env SmoothPendulum-v0 "${pertask[@]}" ;;

@@ -255,3 +255,31 @@ def test_tune_zoo_lists_every_study_it_runs() -> None:
     cases = re.findall(r"^\s+([a-z0-9-]+)\) tune ", text, flags=re.M)
     assert len(cases) > 10
     assert sorted(listed.group(1).split()) == sorted(cases)
+
+
+@pytest.mark.parametrize("task", ["default", "lqr_gym/Laplacian-v0"])
+def test_td3_entry_enqueued_as_a_point_samples_back_to_the_entry(tune, task: str) -> None:  # type: ignore[no-untyped-def]
+    """The zoo's TD3 entry as a point of the wide space: sampling that point gives the entry's hyperparameters."""
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    hp = dict(load_zoo_entry("td3", task).hyperparams)
+    point = tune.td3_point(hp)
+    assert point is not None
+    sampled = tune.sample_td3(optuna.trial.FixedTrial(point), 1)
+    for key, value in sampled.items():
+        if key == "policy_kwargs":
+            assert tune.parse_zoo_value(key, value) == tune.parse_zoo_value(key, hp[key])
+        elif isinstance(value, float):
+            assert value == pytest.approx(float(hp[key]), rel=1e-3), key
+        else:
+            assert value == hp[key], key
+
+
+def test_td3_point_refuses_an_entry_outside_the_space(tune) -> None:  # type: ignore[no-untyped-def]
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    hp = dict(load_zoo_entry("td3", "default").hyperparams)
+    assert tune.td3_point({**hp, "noise_type": "ornstein-uhlenbeck"}) is None
+    assert tune.td3_point({**hp, "train_freq": 2}) is None
+    assert tune.td3_point({**hp, "policy_kwargs": "dict(net_arch=[256, 256])"}) is None
+    assert tune.td3_point({k: v for k, v in hp.items() if k != "tau"}) is None
