@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -53,10 +54,21 @@ def sac_pairs() -> Pairs:
     return pairs
 
 
-#: check name → (algorithm, seeds, output stem): TD3 and SAC (session 13), SAC's second check (BrokenMotor, Smooth).
-CHECKS = {"td3": ("td3", "fresh seeds 103–105", "bias_free_td3"),
-          "sac": ("sac", "tuning seeds 100–102", "bias_free_sac"),
-          "sac2": ("sac", "tuning seeds 100–102", "bias_free_sac_2")}
+def td3_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_td3_biasfree.jsonl", arm=bias_free)
+
+
+def sac2_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_sac_biasfree_2.jsonl", arm=bias_free)
+
+
+#: check name → (algorithm, seeds, output stem, reader of its pairs): TD3 and SAC (session 13), SAC's second
+#: check (BrokenMotor, Smooth).
+CHECKS: dict[str, tuple[str, str, str, Callable[[], Pairs]]] = {
+    "td3": ("td3", "fresh seeds 103–105", "bias_free_td3", td3_pairs),
+    "sac": ("sac", "tuning seeds 100–102", "bias_free_sac", sac_pairs),
+    "sac2": ("sac", "tuning seeds 100–102", "bias_free_sac_2", sac2_pairs),
+}
 
 
 def main() -> None:
@@ -64,10 +76,8 @@ def main() -> None:
     ap.add_argument("--checks", nargs="+", default=list(CHECKS), choices=list(CHECKS))
     args = ap.parse_args()
     for check in args.checks:
-        algo, seeds, stem = CHECKS[check]
-        pairs = (read_pairs(TUNE / "check_td3_biasfree.jsonl", arm=bias_free) if check == "td3" else sac_pairs()
-                 if check == "sac" else read_pairs(TUNE / "check_sac_biasfree_2.jsonl", arm=bias_free))
-        summary = summarise(pairs)
+        algo, seeds, stem, pairs = CHECKS[check]
+        summary = summarise(pairs())
         text = markdown(summary, change=BIAS_FREE, script="scripts/bias_free_check.py",
                         gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) and "
                                  f"with `{BIAS_FREE}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "

@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 import lqr_gym  # noqa: F401
+from conftest import load_script
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.rl.policies import ALIAS, BiasFreeActorCriticPolicy, BiasFreeSACPolicy, BiasFreeTD3Policy
 from lqr_gym.rl.training import make_training_env
@@ -157,11 +158,14 @@ def test_the_task_check_refuses_tasks_the_class_does_not_fit(task: str, env_kwar
 
 def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -> None:
     """Every zoo entry naming the bias-free policy passes :func:`_check_origin_task` and does not normalise
-    observations (which would move the origin)."""
+    observations (which would move the origin), with the task as the entry trains it and as the gap table
+    trains it (``reproduce_gap_table.TASK_ENV_KWARGS``: e.g. TimeVarying observes the time there)."""
+    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
     for algo, task in _bias_free_entries():
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), (algo, task)
         _check_origin_task(task, entry.train_env_kwargs)
+        _check_origin_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
 
 
 @pytest.mark.slow
