@@ -49,9 +49,6 @@ lqr_gym/Laplacian-v0:
   target_entropy: -9.0
 
 # m = 2.
-lqr_gym/BrokenMotorPendulums-v0:
-  <<: *sac-default
-  target_entropy: -6.0
 
 # Session 13 (2026-12-24): BIAS-FREE ACTOR (policy 'BiasFreeMlpPolicy', lqr_gym.rl.policies: no bias in the
 # actor's mean path, so pi(0) = 0; rl-zoo3 needs `--gym-packages lqr_gym lqr_gym.rl.policies`) on RandomLQR-v0,
@@ -74,6 +71,19 @@ lqr_gym/LinearQuadratic-v0:
   <<: *sac-bias-free
 
 lqr_gym/DelayedPendulum-v0:
+  <<: *sac-bias-free
+
+# Session 14 (2026-12-24): the bias-free actor on BrokenMotorPendulums-v0 and SmoothPendulum-v0, under a second
+# rule written before its runs (results/tune/README.md, Session 13; scripts/bias_free_check.py --checks sac2 ->
+# results/bias_free_sac_2.md; tuning seeds 100-102): mean log ratio -1.01 over the 6 pairs, rule met for both
+# tasks together. BrokenMotor 154.9% -> 13.9% (seed means); SmoothPendulum stays on the zero policy's plateau
+# with either actor (1542% -> 1778%): adopted there by the rule, not because it helps.
+# m = 2.
+lqr_gym/BrokenMotorPendulums-v0:
+  <<: *sac-bias-free
+  target_entropy: -6.0
+
+lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free
 
 # TimeVaryingPendulum-v0 (the gap table trains it with observe_time=True): twice the default's budget. Session 12's
