@@ -23,6 +23,13 @@ the origin).
 * :class:`BiasFreeActorCriticPolicy` — PPO's and A2C's Gaussian mean ``W_L σ(… σ(W_1 o))`` (their default
   activation is ``tanh``: ``π(0) = 0``, not homogeneous); the value path keeps its biases.
 
+A task that observes the time (``observe_time=True``: the last observation is ``τ = t/T``) has the optimum
+``u*_t = K_t x_t``, linear in the state at every step but not homogeneous in ``(x, τ)``. For it:
+
+* :class:`GainScheduledTD3Policy` — TD3's actor ``tanh(G(τ) x)``, a gain matrix ``G(τ)`` (``m × n``) made by an
+  MLP of the time alone: ``π(0, τ) = 0`` for every ``τ`` and every time-varying linear policy ``K(τ) x`` is in
+  the class (up to the MLP's approximation of ``K``). Registered as ``"GainScheduledMlpPolicy"`` of TD3.
+
 They are registered as the policy alias ``"BiasFreeMlpPolicy"`` of TD3, SAC, PPO and A2C when this module is
 imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
 it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
@@ -37,7 +44,8 @@ import torch
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, create_mlp
 from stable_baselines3.sac.policies import Actor as SACActor
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import Actor as TD3Actor
@@ -46,10 +54,20 @@ from torch import nn
 
 from lqr_gym.errors import InvalidArgumentError
 
-__all__ = ["ALIAS", "BiasFreeActorCriticPolicy", "BiasFreeSACPolicy", "BiasFreeTD3Policy", "register"]
+__all__ = [
+    "ALIAS",
+    "GAIN_SCHEDULED_ALIAS",
+    "BiasFreeActorCriticPolicy",
+    "BiasFreeSACPolicy",
+    "BiasFreeTD3Policy",
+    "GainScheduledTD3Policy",
+    "register",
+]
 
 #: The policy name a zoo entry (or ``TD3("BiasFreeMlpPolicy", env)``) uses.
 ALIAS = "BiasFreeMlpPolicy"
+#: The policy name of the gain-scheduled TD3 actor (tasks with ``observe_time=True``).
+GAIN_SCHEDULED_ALIAS = "GainScheduledMlpPolicy"
 
 M = TypeVar("M", bound=nn.Module)
 
@@ -98,6 +116,56 @@ class BiasFreeSACActor(SACActor):
         # log_std (from SACActor) reads the bias-free latent features and keeps its own bias.
 
 
+class GainSchedule(nn.Module):
+    """``o = (x, τ) ↦ tanh(G(τ) x)``: the last coordinate schedules an ``m × n`` gain made by an MLP of ``τ``.
+
+    Parameters
+    ----------
+    obs_dim
+        ``n + 1``: the state and the observed time ``τ = t/T`` last.
+    action_dim
+        ``m``.
+    net_arch, activation_fn
+        The hidden layers of the MLP ``τ ↦ vec G(τ)`` (SB3's ``create_mlp``); any activation keeps ``π(0, τ) = 0``,
+        which holds because the action is linear in ``x``.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, net_arch: list[int], activation_fn: type[nn.Module]) -> None:
+        super().__init__()
+        if obs_dim < 2:
+            raise InvalidArgumentError("observation_space", f"a gain-scheduled actor needs the state and the time "
+                                       f"(t/T, last) in the observation, got {obs_dim} coordinate(s)")
+        self.state_dim, self.action_dim = obs_dim - 1, action_dim
+        self.gain = nn.Sequential(*create_mlp(1, self.state_dim * action_dim, net_arch, activation_fn))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x, tau = obs[..., :-1], obs[..., -1:]
+        gain = self.gain(tau).view(*obs.shape[:-1], self.action_dim, self.state_dim)
+        return torch.tanh((gain @ x.unsqueeze(-1)).squeeze(-1))
+
+
+class GainScheduledTD3Actor(TD3Actor):
+    """SB3's TD3 actor with ``μ(x, τ) = tanh(G(τ) x)`` (:class:`GainSchedule`), ``μ(0, τ) = 0`` at every time."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        extractor = self.features_extractor
+        if extractor is not None and not isinstance(extractor, FlattenExtractor):
+            raise InvalidArgumentError("features_extractor_class", f"a gain-scheduled actor needs SB3's "
+                                       f"FlattenExtractor (the time must stay the last coordinate), got "
+                                       f"{type(extractor).__name__}")
+        self.mu = nn.Sequential(GainSchedule(self.features_dim, get_action_dim(self.action_space), self.net_arch,
+                                             self.activation_fn))
+
+
+class GainScheduledTD3Policy(TD3Policy):
+    """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`GainScheduledTD3Actor`."""
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> GainScheduledTD3Actor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return GainScheduledTD3Actor(**actor_kwargs).to(self.device)
+
+
 class BiasFreeTD3Policy(TD3Policy):
     """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`."""
 
@@ -143,8 +211,10 @@ class BiasFreeActorCriticPolicy(ActorCriticPolicy):
 
 
 def register() -> None:
-    """Add ``"BiasFreeMlpPolicy"`` to the ``policy_aliases`` of TD3, SAC, PPO and A2C (idempotent)."""
+    """Add ``"BiasFreeMlpPolicy"`` to the ``policy_aliases`` of TD3, SAC, PPO and A2C and
+    ``"GainScheduledMlpPolicy"`` to TD3's (idempotent)."""
     TD3.policy_aliases.setdefault(ALIAS, BiasFreeTD3Policy)
+    TD3.policy_aliases.setdefault(GAIN_SCHEDULED_ALIAS, GainScheduledTD3Policy)
     SAC.policy_aliases.setdefault(ALIAS, BiasFreeSACPolicy)
     PPO.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
     A2C.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
