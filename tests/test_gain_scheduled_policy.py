@@ -108,3 +108,59 @@ def test_save_and_load_keep_the_policy(tmp_path: Path) -> None:
     assert type(sb3.policy) is GainScheduledTD3Policy and type(safe.policy) is GainScheduledTD3Policy
     np.testing.assert_allclose(sb3.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
     np.testing.assert_allclose(safe.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
+
+
+def _gain_scheduled_entries() -> list[tuple[str, str]]:
+    import yaml
+
+    from lqr_gym.rl.zoo import default_zoo_dir
+
+    data = yaml.safe_load((default_zoo_dir() / "td3.yml").read_text())
+    return [("td3", key) for key, value in data.items()
+            if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == GAIN_SCHEDULED_ALIAS]
+
+
+def _check_time_task(task: str, env_kwargs: dict[str, Any]) -> None:
+    """Assert the gain-scheduled class fits ``task``: the time is the observation's last coordinate, no
+    reference is observed, and the optimum is 0 at the zero state at every step."""
+    import gymnasium as gym
+
+    from lqr_gym.agents import LQRAgent
+
+    env = gym.make(task, **env_kwargs)
+    base = env.unwrapped
+    assert getattr(base, "observe_time", False), f"{task} does not observe the time"
+    assert not getattr(base, "observe_reference", False), f"{task} observes the reference"
+    agent = LQRAgent.from_env(env)
+    state = None
+    for t in range(base.horizon):
+        at_rest = np.zeros(env.observation_space.shape, dtype=np.float32)
+        at_rest[-1] = t / base.horizon  # the zero state at step t (the observed time is t/T)
+        action, state = agent.predict(at_rest, state=state, episode_start=np.array([t == 0]), deterministic=True)
+        assert np.all(action == 0.0), f"{task}: pi*(0, t) = {action} at t = {t}"
+    env.close()
+
+
+@pytest.mark.parametrize(("task", "env_kwargs"), [
+    ("lqr_gym/LinearPendulum-v0", {}),  # no time in the observation
+    ("lqr_gym/AffinePendulum-v0", {"observe_time": True}),  # the optimum has a feedforward
+    ("lqr_gym/LinearTracking-v0", {"observe_reference": True}),
+])
+def test_the_task_check_refuses_tasks_the_class_does_not_fit(task: str, env_kwargs: dict[str, Any]) -> None:
+    with pytest.raises(AssertionError):
+        _check_time_task(task, env_kwargs)
+
+
+def test_the_task_check_accepts_the_time_varying_pendulum_observing_its_time() -> None:
+    _check_time_task(TASK, KWARGS)
+
+
+def test_gain_scheduled_entries_fit_their_task_as_the_gap_table_trains_it() -> None:
+    from conftest import load_script
+    from lqr_gym.rl.zoo import load_zoo_entry
+
+    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
+    for algo, task in _gain_scheduled_entries():
+        entry = load_zoo_entry(algo, task)
+        assert not entry.hyperparams.get("normalize"), (algo, task)
+        _check_time_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
