@@ -219,3 +219,39 @@ def test_bias_free_summary_pairs_the_arms(tmp_path: Path, monkeypatch: pytest.Mo
     summary = script.summarise(pairs)
     assert summary["n_pairs"] == 2 and summary["rule_met"]
     assert summary["mean_log_ratio"] == pytest.approx((np.log(0.01 / 0.08) + np.log(0.5)) / 2)
+
+
+def test_the_offset_actor_is_a_homogeneous_network_plus_a_constant(tmp_path: Path) -> None:
+    """OffsetMlpPolicy (TD3): atanh μ(αo) − b = α (atanh μ(o) − b) for α ≥ 0, μ(0) = tanh(b), b starts at 0;
+    SB3 and the pickle-free reader reload it."""
+    from lqr_gym.rl.policies import OFFSET_ALIAS, OffsetTD3Policy
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    assert np.all(_model("td3", policy=OFFSET_ALIAS, steps=0).predict(np.zeros(4, np.float32), deterministic=True)[0]
+                  == 0.0)  # b = 0 at the start
+    model = _model("td3", policy=OFFSET_ALIAS)
+    assert type(model.policy) is OffsetTD3Policy
+    biased = [m for m in model.actor.mu if isinstance(m, nn.Linear) and m.bias is not None]
+    assert len(biased) == 1 and biased[0] is [m for m in model.actor.mu if isinstance(m, nn.Linear)][-1]
+    b = biased[0].bias.detach()
+    assert b.abs().max() > 0  # learned
+    obs = torch.as_tensor(np.random.default_rng(1).normal(size=(64, 4)), dtype=torch.float32)
+    with torch.no_grad():
+        f = lambda o: model.actor.mu[:-1](o) - b  # noqa: E731
+        for alpha in (0.1, 3.0):
+            torch.testing.assert_close(f(alpha * obs), alpha * f(obs), rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(model.actor(torch.zeros(1, 4))[0], torch.tanh(b))
+    path = tmp_path / "offset.zip"
+    model.save(path)
+    want = model.predict(obs.numpy(), deterministic=True)[0]
+    safe = load_sb3_model(path, algo="td3", env=model.get_env())
+    assert type(safe.policy) is OffsetTD3Policy
+    np.testing.assert_allclose(safe.predict(obs.numpy(), deterministic=True)[0], want, rtol=0, atol=1e-6)
+
+
+def test_the_offset_actor_refuses_an_activation_that_moves_the_origin() -> None:
+    from lqr_gym.rl.policies import OFFSET_ALIAS
+
+    with pytest.raises(InvalidArgumentError) as info:
+        _model("td3", policy=OFFSET_ALIAS, steps=0, activation_fn=nn.Sigmoid)
+    assert info.value.argument == "activation_fn"

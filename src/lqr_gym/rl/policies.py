@@ -30,6 +30,12 @@ A task that observes the time (``observe_time=True``: the last observation is ``
   MLP of the time alone: ``π(0, τ) = 0`` for every ``τ`` and every time-varying linear policy ``K(τ) x`` is in
   the class (up to the MLP's approximation of ``K``). Registered as ``"GainScheduledMlpPolicy"`` of TD3.
 
+An affine task (AffinePendulum-v0: ``u* = K_t x + k_t``, (2.3.7)) needs a free action at rest:
+
+* :class:`OffsetTD3Policy` — TD3's actor ``tanh(f(o) + b)``: the bias-free network plus one learned output
+  offset ``b`` (0 at the start), so every affine policy ``K x + k`` is in the class. Registered as
+  ``"OffsetMlpPolicy"`` of TD3.
+
 They are registered as the policy alias ``"BiasFreeMlpPolicy"`` of TD3, SAC, PPO and A2C when this module is
 imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
 it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
@@ -57,10 +63,12 @@ from lqr_gym.errors import InvalidArgumentError
 __all__ = [
     "ALIAS",
     "GAIN_SCHEDULED_ALIAS",
+    "OFFSET_ALIAS",
     "BiasFreeActorCriticPolicy",
     "BiasFreeSACPolicy",
     "BiasFreeTD3Policy",
     "GainScheduledTD3Policy",
+    "OffsetTD3Policy",
     "register",
 ]
 
@@ -68,6 +76,8 @@ __all__ = [
 ALIAS = "BiasFreeMlpPolicy"
 #: The policy name of the gain-scheduled TD3 actor (tasks with ``observe_time=True``).
 GAIN_SCHEDULED_ALIAS = "GainScheduledMlpPolicy"
+#: The policy name of the TD3 actor with a bias-free network and one output offset (affine tasks).
+OFFSET_ALIAS = "OffsetMlpPolicy"
 
 M = TypeVar("M", bound=nn.Module)
 
@@ -103,6 +113,29 @@ class BiasFreeTD3Actor(TD3Actor):
         super().__init__(*args, **kwargs)
         _check_origin_preserved(self, self.activation_fn)
         self.mu = _without_biases(self.mu)
+
+
+def _with_output_bias(mlp: nn.Sequential) -> nn.Sequential:
+    """``mlp`` (bias-free) with a bias on its last ``nn.Linear`` only, initialised to 0 (the start is bias-free)."""
+    layers = list(mlp)
+    last = max(i for i, m in enumerate(layers) if isinstance(m, nn.Linear))
+    linear = cast(nn.Linear, layers[last])
+    head = nn.Linear(linear.in_features, linear.out_features, bias=True)
+    with torch.no_grad():
+        head.weight.copy_(linear.weight)
+        nn.init.zeros_(head.bias)
+    layers[last] = head
+    return nn.Sequential(*layers)
+
+
+class OffsetTD3Actor(TD3Actor):
+    """SB3's TD3 actor ``μ(o) = tanh(f(o) + b)``: a bias-free network ``f`` (positively homogeneous with ReLU)
+    plus one learned output offset ``b``, the class of an affine optimum ``u = K x + k`` (notes (2.3.7))."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        _check_origin_preserved(self, self.activation_fn)
+        self.mu = _with_output_bias(_without_biases(self.mu))
 
 
 class BiasFreeSACActor(SACActor):
@@ -166,6 +199,14 @@ class GainScheduledTD3Policy(TD3Policy):
         return GainScheduledTD3Actor(**actor_kwargs).to(self.device)
 
 
+class OffsetTD3Policy(TD3Policy):
+    """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`OffsetTD3Actor`."""
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> OffsetTD3Actor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return OffsetTD3Actor(**actor_kwargs).to(self.device)
+
+
 class BiasFreeTD3Policy(TD3Policy):
     """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`."""
 
@@ -212,9 +253,10 @@ class BiasFreeActorCriticPolicy(ActorCriticPolicy):
 
 def register() -> None:
     """Add ``"BiasFreeMlpPolicy"`` to the ``policy_aliases`` of TD3, SAC, PPO and A2C and
-    ``"GainScheduledMlpPolicy"`` to TD3's (idempotent)."""
+    ``"GainScheduledMlpPolicy"`` and ``"OffsetMlpPolicy"`` to TD3's (idempotent)."""
     TD3.policy_aliases.setdefault(ALIAS, BiasFreeTD3Policy)
     TD3.policy_aliases.setdefault(GAIN_SCHEDULED_ALIAS, GainScheduledTD3Policy)
+    TD3.policy_aliases.setdefault(OFFSET_ALIAS, OffsetTD3Policy)
     SAC.policy_aliases.setdefault(ALIAS, BiasFreeSACPolicy)
     PPO.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
     A2C.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
