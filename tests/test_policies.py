@@ -255,3 +255,53 @@ def test_the_offset_actor_refuses_an_activation_that_moves_the_origin() -> None:
     with pytest.raises(InvalidArgumentError) as info:
         _model("td3", policy=OFFSET_ALIAS, steps=0, activation_fn=nn.Sigmoid)
     assert info.value.argument == "activation_fn"
+
+
+def _check_affine_task(task: str, env_kwargs: dict[str, Any]) -> None:
+    """Assert the offset class fits ``task``: no observed time or reference, and the optimum is affine in the
+    state at every step, π*(x + y) − π*(0) = (π*(x) − π*(0)) + (π*(y) − π*(0))."""
+    from lqr_gym.agents import LQRAgent
+
+    env = gym.make(task, **env_kwargs)
+    base = env.unwrapped
+    assert not getattr(base, "observe_time", False), f"{task} observes the time"
+    assert not getattr(base, "observe_reference", False), f"{task} observes the reference"
+    agent = LQRAgent.from_env(env)
+    rng = np.random.default_rng(0)
+    x, y = (rng.normal(scale=0.1, size=env.observation_space.shape).astype(np.float32) for _ in range(2))
+    states: dict[str, Any] = {}
+    for t in range(base.horizon):
+        acts = {}
+        for name, obs in (("0", 0 * x), ("x", x), ("y", y), ("x+y", x + y)):
+            acts[name], states[name] = agent.predict(obs, state=states.get(name), episode_start=np.array([t == 0]),
+                                                     deterministic=True)
+        np.testing.assert_allclose(acts["x+y"] - acts["0"], acts["x"] + acts["y"] - 2 * acts["0"], atol=1e-5,
+                                   err_msg=f"{task}: the optimum is not affine in the state at t = {t}")
+    env.close()
+
+
+@pytest.mark.parametrize(("task", "env_kwargs"), [
+    ("lqr_gym/AffinePendulum-v0", {"observe_time": True}),
+    ("lqr_gym/LinearTracking-v0", {"observe_reference": True}),
+])
+def test_the_affine_task_check_refuses_tasks_the_offset_class_does_not_fit(task: str,
+                                                                            env_kwargs: dict[str, Any]) -> None:
+    with pytest.raises(AssertionError):
+        _check_affine_task(task, env_kwargs)
+
+
+def test_offset_entries_fit_their_task_as_the_gap_table_trains_it() -> None:
+    """Every TD3 entry naming OffsetMlpPolicy passes :func:`_check_affine_task` (AffinePendulum-v0 does, the
+    refusals above fail it) and does not normalise observations."""
+    import yaml
+
+    from lqr_gym.rl.policies import OFFSET_ALIAS
+
+    _check_affine_task("lqr_gym/AffinePendulum-v0", {})
+    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
+    data = yaml.safe_load((default_zoo_dir() / "td3.yml").read_text())
+    for task in [k for k, v in data.items() if k.startswith("lqr_gym/") and isinstance(v, dict)
+                 and v.get("policy") == OFFSET_ALIAS]:
+        entry = load_zoo_entry("td3", task)
+        assert not entry.hyperparams.get("normalize"), task
+        _check_affine_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
