@@ -73,3 +73,16 @@ lqr_gym/BrokenMotorPendulums-v0:
 
 lqr_gym/RandomLQR-v0:
   <<: *td3-bias-free
+
+# Session 14 (2026-12-24): GAIN-SCHEDULED ACTOR on TimeVaryingPendulum-v0, which the gap table trains with
+# observe_time=True (observation (x, t/T)): policy 'GainScheduledMlpPolicy' (lqr_gym.rl.policies:
+# tanh(G(tau) x), the gain G an MLP of tau = t/T alone, so the action is linear in the state at every step and
+# zero at rest, the class of the optimum K_t x; rl-zoo3 needs `--gym-packages lqr_gym lqr_gym.rl.policies`), the
+# default's recipe otherwise. Paired check under a rule written before the runs (results/tune/README.md,
+# Session 14; scripts/bias_free_check.py --checks td3-gain -> results/gain_scheduled_td3.md; fresh seeds
+# 103-105, 20k steps, 100 episodes): MlpPolicy 179%, 2823%, 84% -> gain-scheduled 0.03%, 3.15%, 0.43% (seed
+# means 1029% -> 1.2%). Adopted before the table's seeds ran; tests/test_gain_scheduled_policy.py checks the
+# entry against the task's optimum.
+lqr_gym/TimeVaryingPendulum-v0:
+  <<: *td3-default
+  policy: 'GainScheduledMlpPolicy'

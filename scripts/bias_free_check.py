@@ -1,16 +1,21 @@
-"""Summarise the paired checks of TD3 and SAC with SB3's MlpPolicy and with ``BiasFreeMlpPolicy``.
+"""Summarise the paired checks of TD3 and SAC with SB3's MlpPolicy and with a structured actor.
 
 Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105), ``check_sac_biasfree.jsonl`` (SAC,
-tuning seeds 100–102) and ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds):
-``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to one or the other. Writes
-``results/bias_free_{td3,sac,sac_2}.{md,json}``: per task the exact gap of each seed with either policy and the
-mean of log(gap bias-free / gap MlpPolicy) over all pairs, the adoption rule written before the runs
-(``results/tune/README.md``, Session 13). The first SAC check's MlpPolicy arm also takes the 2·10⁴-step
-checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
+tuning seeds 100–102) and ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds), the
+checks of ``BiasFreeMlpPolicy``; ``check_td3_gainsched.jsonl`` (TD3 on TimeVaryingPendulum-v0 with
+``observe_time=True``, ``GainScheduledMlpPolicy``) and ``check_td3_affine_offset.jsonl`` with
+``check_td3_affine_default_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0, ``OffsetMlpPolicy``), fresh seeds
+103–105: ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the
+structured one. Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,gain_scheduled_td3,
+offset_td3}.{md,json}``: per task the exact gap of each seed with either policy and the mean of log(gap
+structured / gap MlpPolicy) over all pairs, the adoption rule written before the runs
+(``results/tune/README.md``, Sessions 13 and 14). The first SAC check's MlpPolicy arm also takes the
+2·10⁴-step checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run
+that arm.
 
 Usage::
 
-    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2]
+    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 td3-gain td3-offset]
 """
 
 from __future__ import annotations
@@ -34,6 +39,14 @@ CHECKPOINT_2E4 = 3
 
 def bias_free(line: Line) -> bool:
     return line["hp"].get("policy", "MlpPolicy") == BIAS_FREE
+
+
+def arm_of(policy: str) -> Callable[[Line], bool | None]:
+    """The arm of a line: ``True`` for ``policy``, ``False`` for SB3's MlpPolicy, else skipped."""
+    def arm(line: Line) -> bool | None:
+        name = line["hp"].get("policy", "MlpPolicy")
+        return True if name == policy else False if name == "MlpPolicy" else None
+    return arm
 
 
 def _budget_checkpoint(line: Line) -> float | None:
@@ -62,12 +75,24 @@ def sac2_pairs() -> Pairs:
     return read_pairs(TUNE / "check_sac_biasfree_2.jsonl", arm=bias_free)
 
 
-#: check name → (algorithm, seeds, output stem, reader of its pairs): TD3 and SAC (session 13), SAC's second
-#: check (BrokenMotor, Smooth).
-CHECKS: dict[str, tuple[str, str, str, Callable[[], Pairs]]] = {
-    "td3": ("td3", "fresh seeds 103–105", "bias_free_td3", td3_pairs),
-    "sac": ("sac", "tuning seeds 100–102", "bias_free_sac", sac_pairs),
-    "sac2": ("sac", "tuning seeds 100–102", "bias_free_sac_2", sac2_pairs),
+def gain_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_td3_gainsched.jsonl", arm=arm_of("GainScheduledMlpPolicy"))
+
+
+def offset_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
+                      arm=arm_of("OffsetMlpPolicy"))
+
+
+#: check name → (algorithm, policy, seeds, output stem, reader of its pairs): TD3 and SAC bias-free (session
+#: 13), SAC's second bias-free check (BrokenMotor, Smooth), TD3 gain-scheduled and offset (session 14).
+CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
+    "td3": ("td3", BIAS_FREE, "fresh seeds 103–105", "bias_free_td3", td3_pairs),
+    "sac": ("sac", BIAS_FREE, "tuning seeds 100–102", "bias_free_sac", sac_pairs),
+    "sac2": ("sac", BIAS_FREE, "tuning seeds 100–102", "bias_free_sac_2", sac2_pairs),
+    "td3-gain": ("td3", "GainScheduledMlpPolicy", "fresh seeds 103–105, `observe_time=True`", "gain_scheduled_td3",
+                 gain_pairs),
+    "td3-offset": ("td3", "OffsetMlpPolicy", "fresh seeds 103–105", "offset_td3", offset_pairs),
 }
 
 
@@ -76,11 +101,11 @@ def main() -> None:
     ap.add_argument("--checks", nargs="+", default=list(CHECKS), choices=list(CHECKS))
     args = ap.parse_args()
     for check in args.checks:
-        algo, seeds, stem, pairs = CHECKS[check]
+        algo, policy, seeds, stem, pairs = CHECKS[check]
         summary = summarise(pairs())
-        text = markdown(summary, change=BIAS_FREE, script="scripts/bias_free_check.py",
+        text = markdown(summary, change=policy, script="scripts/bias_free_check.py",
                         gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) and "
-                                 f"with `{BIAS_FREE}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "
+                                 f"with `{policy}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "
                                  "mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of the final "
                                  "policy (`scripts/check_recipe.py`).")
         print(f"## {check}\n")
