@@ -219,6 +219,11 @@ def test_bias_free_summary_pairs_the_arms(tmp_path: Path, monkeypatch: pytest.Mo
     summary = script.summarise(pairs)
     assert summary["n_pairs"] == 2 and summary["rule_met"]
     assert summary["mean_log_ratio"] == pytest.approx((np.log(0.01 / 0.08) + np.log(0.5)) / 2)
+    # the offset check: its MlpPolicy arm and its own arm are in two files; a third policy's line is skipped
+    (tmp_path / "check_td3_affine_default_fresh_seeds.jsonl").write_text(line(3, "MlpPolicy", 0.2) + "\n")
+    (tmp_path / "check_td3_affine_offset.jsonl").write_text("\n".join([
+        line(3, "OffsetMlpPolicy", 0.1), line(3, ALIAS, 9.0)]) + "\n")
+    assert script.offset_pairs()["A-v0"][3] == {True: 0.1, False: 0.2}
 
 
 def test_the_offset_actor_is_a_homogeneous_network_plus_a_constant(tmp_path: Path) -> None:
