@@ -56,8 +56,25 @@ lqr_gym/LinearPendulum-v0: &td3-bias-free
 lqr_gym/LinearQuadratic-v0:
   <<: *td3-bias-free
 
+# Laplacian-v0, session 14 (2026-12-24): Optuna study 'td3_Laplacian-v0_20000_3seeds_100eps'
+# (scripts/tune_zoo.sh td3-laplacian; results/tune/studies.db, record results/tune/td3_Laplacian-v0.{yml,json}):
+# the wide TD3 space around the bias-free entry (its policy kept), 20k steps per seed, tuning seeds 100-102,
+# 100 episodes, MedianPruner; 23 trials (16 complete, 6 pruned, 1 interrupted), stopped for time. The entry,
+# enqueued as #0, read 2.38 (2.17, 2.98, 1.99); best #19 0.532 (0.406, 0.724, 0.465). Rule written before the
+# study (results/tune/README.md, Session 14): fresh seeds 103-105, #19 0.555, 0.504, 0.362 (mean 0.474) against
+# the entry's 2.36, 3.15, 1.59 (mean 2.37; check_td3_biasfree.jsonl): met, adopted before the table's seeds ran
+# (check_td3_laplacian_trial19_fresh_seeds.jsonl). One update per env step (8/8): ~220-240 steps/s here, about
+# half the default's speed. The trial's values as recorded.
 lqr_gym/Laplacian-v0:
   <<: *td3-bias-free
+  learning_rate: !!float 2.774911960671475e-4
+  gamma: 0.9998054435009684
+  noise_std: 0.26077276180936293
+  train_freq: 8
+  gradient_steps: 8
+  tau: 0.008093119538506315
+  target_policy_noise: 0.06753
+  target_noise_clip: 0.16882
 
 lqr_gym/StochasticPendulum-v0:
   <<: *td3-bias-free
@@ -86,3 +103,17 @@ lqr_gym/RandomLQR-v0:
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *td3-default
   policy: 'GainScheduledMlpPolicy'
+
+# AffinePendulum-v0, session 14: OFFSET ACTOR, policy 'OffsetMlpPolicy' (lqr_gym.rl.policies: tanh(f(x) + b), the
+# bias-free network plus one learned output offset, the class of the affine optimum K x + k), the default's recipe
+# otherwise. Two candidates, each under a rule written before its runs (results/tune/README.md, Session 14), on
+# fresh seeds 103-105 (100 episodes) against the default (MlpPolicy) 0.158, 0.231, 2.07 (mean 0.820;
+# check_td3_affine_default_fresh_seeds.jsonl): the offset actor 1.31, 0.302, 0.068 (mean 0.559, mean log ratio
+# -0.34, lower in 1 of 3 pairs; results/offset_td3.md) and the best trial of the Optuna study
+# 'td3_AffinePendulum-v0_20000_3seeds_100eps' (td3-affine: 18 trials, 15 complete, 2 pruned, 1 interrupted;
+# the default enqueued as #0 read 0.908; best #16 0.146 on the tuning seeds) 1.70, 0.083, 0.667 (mean 0.817).
+# Both met their rules; the one with the lower fresh-seed mean, the offset actor, was adopted before the table's
+# seeds ran. All three are one bad seed in three apart: weak evidence either way.
+lqr_gym/AffinePendulum-v0:
+  <<: *td3-default
+  policy: 'OffsetMlpPolicy'
