@@ -82,12 +82,17 @@ OFFSET_ALIAS = "OffsetMlpPolicy"
 M = TypeVar("M", bound=nn.Module)
 
 
-def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], use_sde: bool = False) -> None:
-    """Refuse the settings under which the actor would not map 0 to 0 (``actor``: the actor or its extractor)."""
+def _require_flatten(actor: nn.Module, kind: str, why: str) -> None:
+    """Refuse a features extractor other than SB3's ``FlattenExtractor`` (``actor``: the actor or its extractor)."""
     extractor = actor if isinstance(actor, BaseFeaturesExtractor) else getattr(actor, "features_extractor", None)
     if extractor is not None and not isinstance(extractor, FlattenExtractor):
-        raise InvalidArgumentError("features_extractor_class", f"a bias-free actor needs SB3's FlattenExtractor "
-                                   f"(a learned extractor may move the origin), got {type(extractor).__name__}")
+        raise InvalidArgumentError("features_extractor_class", f"a {kind} actor needs SB3's FlattenExtractor "
+                                   f"({why}), got {type(extractor).__name__}")
+
+
+def _check_origin_preserved(actor: nn.Module, activation_fn: type[nn.Module], use_sde: bool = False) -> None:
+    """Refuse the settings under which the actor would not map 0 to 0 (``actor``: the actor or its extractor)."""
+    _require_flatten(actor, "bias-free", "a learned extractor may move the origin")
     if float(activation_fn()(torch.zeros(1)).abs().item()) != 0.0:
         raise InvalidArgumentError("activation_fn", f"a bias-free actor needs an activation with f(0) = 0, "
                                    f"{activation_fn.__name__} has f(0) != 0")
@@ -182,45 +187,48 @@ class GainScheduledTD3Actor(TD3Actor):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        extractor = self.features_extractor
-        if extractor is not None and not isinstance(extractor, FlattenExtractor):
-            raise InvalidArgumentError("features_extractor_class", f"a gain-scheduled actor needs SB3's "
-                                       f"FlattenExtractor (the time must stay the last coordinate), got "
-                                       f"{type(extractor).__name__}")
+        _require_flatten(self, "gain-scheduled", "the time must stay the last coordinate")
         self.mu = nn.Sequential(GainSchedule(self.features_dim, get_action_dim(self.action_space), self.net_arch,
                                              self.activation_fn))
+
+
+A = TypeVar("A", bound=nn.Module)
+
+
+def _make_actor(policy: TD3Policy | SACPolicy, actor_class: type[A],
+                features_extractor: BaseFeaturesExtractor | None) -> A:
+    """SB3's ``make_actor`` with another actor class. Each policy below still defines its own ``make_actor``:
+    :mod:`lqr_gym.rl.sb3_io` identifies a saved policy class by a method it defines."""
+    actor_kwargs = policy._update_features_extractor(policy.actor_kwargs, features_extractor)
+    return actor_class(**actor_kwargs).to(policy.device)
 
 
 class GainScheduledTD3Policy(TD3Policy):
     """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`GainScheduledTD3Actor`."""
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> GainScheduledTD3Actor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return GainScheduledTD3Actor(**actor_kwargs).to(self.device)
+        return _make_actor(self, GainScheduledTD3Actor, features_extractor)
 
 
 class OffsetTD3Policy(TD3Policy):
     """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`OffsetTD3Actor`."""
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> OffsetTD3Actor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return OffsetTD3Actor(**actor_kwargs).to(self.device)
+        return _make_actor(self, OffsetTD3Actor, features_extractor)
 
 
 class BiasFreeTD3Policy(TD3Policy):
     """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`."""
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeTD3Actor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return BiasFreeTD3Actor(**actor_kwargs).to(self.device)
+        return _make_actor(self, BiasFreeTD3Actor, features_extractor)
 
 
 class BiasFreeSACPolicy(SACPolicy):
     """SB3's ``SACPolicy`` whose actor is :class:`BiasFreeSACActor`."""
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeSACActor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return BiasFreeSACActor(**actor_kwargs).to(self.device)
+        return _make_actor(self, BiasFreeSACActor, features_extractor)
 
 
 class _BiasFreeDiagGaussian(DiagGaussianDistribution):
