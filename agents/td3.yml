@@ -64,9 +64,13 @@ lqr_gym/LinearQuadratic-v0:
 # study (results/tune/README.md, Session 14): fresh seeds 103-105, #19 0.555, 0.504, 0.362 (mean 0.474) against
 # the entry's 2.36, 3.15, 1.59 (mean 2.37; check_td3_biasfree.jsonl): met, adopted before the table's seeds ran
 # (check_td3_laplacian_trial19_fresh_seeds.jsonl). One update per env step (8/8): ~220-240 steps/s here, about
-# half the default's speed. The trial's values as recorded.
+# half the default's speed. The trial's values as recorded, with twice its budget: a second rule (written before
+# its runs; check_td3_laplacian_budget_4e4.jsonl, tuning seeds 100-102, one 40k-step run per seed scored every
+# 5k steps) adopted 40k if its seed mean beat the same runs' 20k checkpoint: 0.402, 0.730, 0.460 (mean 0.531)
+# at 20k -> 0.435, 0.572, 0.363 (mean 0.457) at 40k. Met.
 lqr_gym/Laplacian-v0:
   <<: *td3-bias-free
+  n_timesteps: 40000
   learning_rate: !!float 2.774911960671475e-4
   gamma: 0.9998054435009684
   noise_std: 0.26077276180936293
