@@ -77,6 +77,11 @@ def summarise(pairs: Pairs) -> dict[str, Any]:
             "pairs_better": better, "sign_test_p": sign_p, "rule_met": bool(n and mean < 0)}
 
 
+def _ratio(r: float) -> str:
+    """A ratio to two decimals, or to two significant digits below 0.01 (a 1,000-fold drop is not "0.00")."""
+    return f"{r:.2g}" if 0 < r < 0.01 else f"{r:.2f}"
+
+
 def markdown(summary: dict[str, Any], *, change: str, script: str, gap_note: str) -> str:
     """The summary as a markdown table and paragraph (``change`` names arm ``True``)."""
     rows = [f"| task | seeds | exact gap without (per seed) | with {change} | mean without → with | ratio |",
@@ -86,12 +91,12 @@ def markdown(summary: dict[str, Any], *, change: str, script: str, gap_note: str
         rows.append(
             f"| {t['task']} | {fmt(map(str, t['seeds']))} | {fmt(f'{g:+.2%}' for g in t['without'])} | "
             f"{fmt(f'{g:+.2%}' for g in t['with'])} | {t['mean_without']:+.2%} → {t['mean_with']:+.2%} | "
-            f"×{math.exp(t['mean_log_ratio']):.2f} |"
+            f"×{_ratio(math.exp(t['mean_log_ratio']))} |"
         )
     lo, hi = summary["ci95"]
     rows += ["", f"Over all {summary['n_pairs']} pairs: mean log(gap with / gap without) = "
              f"{summary['mean_log_ratio']:.3f} [95% CI {lo:.3f}, {hi:.3f}], i.e. the gap × "
-             f"{summary['geometric_mean_ratio']:.2f} (geometric mean; median ×{summary['median_ratio']:.2f}); "
+             f"{_ratio(summary['geometric_mean_ratio'])} (geometric mean; median ×{_ratio(summary['median_ratio'])}); "
              f"lower with {change} in {summary['pairs_better']} of {summary['n_pairs']} pairs (two-sided sign "
              f"test p = {summary['sign_test_p']:.2g}). Rule (mean below 0): "
              f"{'met' if summary['rule_met'] else 'not met'}. A gap printed as 0 (check_recipe.py rounds to 1e-4) "
