@@ -37,16 +37,15 @@ BIAS_FREE = "BiasFreeMlpPolicy"
 CHECKPOINT_2E4 = 3
 
 
-def bias_free(line: Line) -> bool:
-    return line["hp"].get("policy", "MlpPolicy") == BIAS_FREE
-
-
 def arm_of(policy: str) -> Callable[[Line], bool | None]:
     """The arm of a line: ``True`` for ``policy``, ``False`` for SB3's MlpPolicy, else skipped."""
     def arm(line: Line) -> bool | None:
         name = line["hp"].get("policy", "MlpPolicy")
         return True if name == policy else False if name == "MlpPolicy" else None
     return arm
+
+
+bias_free = arm_of(BIAS_FREE)
 
 
 def _budget_checkpoint(line: Line) -> float | None:
