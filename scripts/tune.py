@@ -41,7 +41,7 @@ import subprocess
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import optuna
@@ -79,8 +79,11 @@ def _gamma(trial: optuna.Trial) -> float:
     return 1.0 - trial.suggest_float("one_minus_gamma", 1e-4, 3e-2, log=True)
 
 
+NETS: dict[str, list[int]] = {"tiny": [32], "small": [64, 64], "medium": [128, 128]}
+
+
 def _net(trial: optuna.Trial, choices: tuple[str, ...] = ("tiny", "small", "medium")) -> list[int]:
-    return {"tiny": [32], "small": [64, 64], "medium": [128, 128]}[trial.suggest_categorical("net_arch", choices)]
+    return NETS[trial.suggest_categorical("net_arch", choices)]
 
 
 _NORMALIZE: dict[str, str | bool] = {
@@ -192,33 +195,48 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     return hp
 
 
-_NETS = {"[32]": "tiny", "[64, 64]": "small", "[128, 128]": "medium"}
-
-
 def td3_point(hp: Mapping[str, Any]) -> dict[str, Any] | None:
     """A TD3 entry as a point of :func:`sample_td3`'s space (to enqueue it as a study's first trial), or
-    ``None`` when one of its values is not in the space (another noise type, a net outside the choices, ...)."""
+    ``None`` when it is not one: a value outside its distribution, or settings the space cannot express
+    (another noise type, a target-noise clip other than 2.5x, ...). The space is read from ``sample_td3``
+    itself, and the point must sample back to the entry's values."""
     try:
         train_freq = int(hp["train_freq"])
-        utd = int(hp["gradient_steps"]) / train_freq
         lr, decays = schedule_start(hp["learning_rate"])
-        net = _NETS[str(parse_zoo_value("policy_kwargs", hp["policy_kwargs"]).get("net_arch"))]
-        one_minus_gamma = 1.0 - float(hp["gamma"])
-        batch, starts = int(hp["batch_size"]), int(hp["learning_starts"])
-        tau, noise, target = float(hp["tau"]), float(hp["noise_std"]), float(hp["target_policy_noise"])
-        clip = float(hp["target_noise_clip"])
-    except (KeyError, TypeError, ValueError, AttributeError):
+        net_arch = parse_zoo_value("policy_kwargs", hp["policy_kwargs"]).get("net_arch")
+        point = {"train_freq": train_freq, "updates_per_step": int(hp["gradient_steps"]) / train_freq,
+                 "one_minus_gamma": 1.0 - float(hp["gamma"]), "learning_rate": lr,
+                 "lr_schedule": "linear" if decays else "constant",
+                 "batch_size_pow": int(hp["batch_size"]).bit_length() - 1,
+                 "learning_starts": int(hp["learning_starts"]), "tau": float(hp["tau"]),
+                 "exploration_std": float(hp["noise_std"]),
+                 "target_policy_noise": float(hp["target_policy_noise"]),
+                 "net_arch": next(name for name, arch in NETS.items() if arch == net_arch)}
+    except (KeyError, TypeError, ValueError, AttributeError, StopIteration):
         return None
-    inside = (hp.get("noise_type") == "normal" and train_freq in (4, 8) and utd in (0.25, 0.5, 1.0)
-              and 1e-4 <= one_minus_gamma <= 3e-2 and 1e-4 <= lr <= 3e-3 and batch in (64, 128, 256)
-              and starts in (100, 300, 1000) and 5e-3 <= tau <= 0.08 and 0.003 <= noise <= 0.3
-              and 0.005 <= target <= 0.2 and math.isclose(clip, 2.5 * target, rel_tol=1e-3))
-    if not inside:
-        return None
-    return {"train_freq": train_freq, "updates_per_step": utd, "one_minus_gamma": one_minus_gamma,
-            "learning_rate": lr, "lr_schedule": "linear" if decays else "constant",
-            "batch_size_pow": batch.bit_length() - 1, "learning_starts": starts, "tau": tau,
-            "exploration_std": noise, "target_policy_noise": target, "net_arch": net}
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # no "new study created in memory" line
+    try:
+        probe = optuna.create_study().ask()
+    finally:
+        optuna.logging.set_verbosity(verbosity)
+    sample_td3(probe, 1)
+    for name, dist in probe.distributions.items():
+        value = point.get(name)
+        if isinstance(dist, optuna.distributions.CategoricalDistribution):
+            if value not in dist.choices:
+                return None
+        elif not (isinstance(value, (int, float)) and dist.low <= value <= dist.high):  # type: ignore[attr-defined]
+            return None
+    sampled = sample_td3(cast(optuna.Trial, optuna.trial.FixedTrial(point)), 1)
+    for key, value in sampled.items():
+        want = hp.get(key)
+        same = (math.isclose(float(value), float(want), rel_tol=1e-3) if isinstance(value, float)
+                and isinstance(want, (int, float)) else value == want
+                or (key == "policy_kwargs" and parse_zoo_value(key, value) == parse_zoo_value(key, str(want))))
+        if not same:
+            return None
+    return point
 
 
 def sample_ars(trial: optuna.Trial, n_envs: int, action_scale: float = 1.0) -> dict[str, Any]:
