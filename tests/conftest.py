@@ -47,3 +47,24 @@ def _assert_zero_excess(env: Any, agent: Any, episodes: int, J: float) -> None:
 def assert_zero_excess() -> Callable[[Any, Any, int, float], None]:
     """``assert_zero_excess(env, agent, episodes, J)``: an optimal agent's every action has zero excess cost."""
     return _assert_zero_excess
+
+
+def zoo_entries_naming(policy: str, algos: tuple[str, ...] = ("td3", "sac", "ppo", "a2c")) -> list[tuple[str, str]]:
+    """``(algo, task)`` of every zoo entry (``agents/<algo>.yml``) whose ``policy`` is ``policy``."""
+    import yaml
+
+    from lqr_gym.rl.zoo import default_zoo_dir
+
+    out = []
+    for algo in algos:
+        data = yaml.safe_load((default_zoo_dir() / f"{algo}.yml").read_text())
+        out += [(algo, key) for key, value in data.items()
+                if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == policy]
+    return out
+
+
+def table_env_kwargs(task: str, train_env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The task's keyword arguments as the gap table trains it: ``reproduce_gap_table.TASK_ENV_KWARGS`` with
+    the entry's own ``env_kwargs`` over them."""
+    table = load_script("reproduce_gap_table").TASK_ENV_KWARGS
+    return {**table.get(task.removeprefix("lqr_gym/"), {}), **train_env_kwargs}

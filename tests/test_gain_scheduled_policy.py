@@ -110,16 +110,6 @@ def test_save_and_load_keep_the_policy(tmp_path: Path) -> None:
     np.testing.assert_allclose(safe.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
 
 
-def _gain_scheduled_entries() -> list[tuple[str, str]]:
-    import yaml
-
-    from lqr_gym.rl.zoo import default_zoo_dir
-
-    data = yaml.safe_load((default_zoo_dir() / "td3.yml").read_text())
-    return [("td3", key) for key, value in data.items()
-            if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == GAIN_SCHEDULED_ALIAS]
-
-
 def _check_time_task(task: str, env_kwargs: dict[str, Any]) -> None:
     """Assert the gain-scheduled class fits ``task``: the time is the observation's last coordinate, no
     reference is observed, and the optimum is 0 at the zero state at every step."""
@@ -156,11 +146,12 @@ def test_the_task_check_accepts_the_time_varying_pendulum_observing_its_time() -
 
 
 def test_gain_scheduled_entries_fit_their_task_as_the_gap_table_trains_it() -> None:
-    from conftest import load_script
+    from conftest import table_env_kwargs, zoo_entries_naming
     from lqr_gym.rl.zoo import load_zoo_entry
 
-    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
-    for algo, task in _gain_scheduled_entries():
+    entries = zoo_entries_naming(GAIN_SCHEDULED_ALIAS, ("td3",))
+    assert entries
+    for algo, task in entries:
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), (algo, task)
-        _check_time_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
+        _check_time_task(task, table_env_kwargs(task, entry.train_env_kwargs))

@@ -12,11 +12,11 @@ import torch
 from torch import nn
 
 import lqr_gym  # noqa: F401
-from conftest import load_script
+from conftest import load_script, table_env_kwargs, zoo_entries_naming
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.rl.policies import ALIAS, BiasFreeActorCriticPolicy, BiasFreeSACPolicy, BiasFreeTD3Policy
 from lqr_gym.rl.training import make_training_env
-from lqr_gym.rl.zoo import algorithm_class, default_zoo_dir, load_zoo_entry
+from lqr_gym.rl.zoo import algorithm_class, load_zoo_entry
 
 TASK = "lqr_gym/RandomLQR-v0"  # 4 observations, 2 actions
 
@@ -116,17 +116,6 @@ def test_save_and_load_keep_the_policy(algo: str, tmp_path: Path) -> None:
     np.testing.assert_allclose(safe.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
 
 
-def _bias_free_entries() -> list[tuple[str, str]]:
-    import yaml
-
-    out = []
-    for algo in ("td3", "sac", "ppo", "a2c"):
-        data = yaml.safe_load((default_zoo_dir() / f"{algo}.yml").read_text())
-        out += [(algo, key) for key, value in data.items()
-                if key.startswith("lqr_gym/") and isinstance(value, dict) and value.get("policy") == ALIAS]
-    return out
-
-
 def _check_origin_task(task: str, env_kwargs: dict[str, Any]) -> None:
     """Assert the bias-free policy fits ``task``: the observation carries no time or reference, and the optimum
     is 0 at a zero observation at every step of the horizon."""
@@ -160,12 +149,13 @@ def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -
     """Every zoo entry naming the bias-free policy passes :func:`_check_origin_task` and does not normalise
     observations (which would move the origin), with the task as the entry trains it and as the gap table
     trains it (``reproduce_gap_table.TASK_ENV_KWARGS``: e.g. TimeVarying observes the time there)."""
-    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
-    for algo, task in _bias_free_entries():
+    entries = zoo_entries_naming(ALIAS)
+    assert entries
+    for algo, task in entries:
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), (algo, task)
         _check_origin_task(task, entry.train_env_kwargs)
-        _check_origin_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
+        _check_origin_task(task, table_env_kwargs(task, entry.train_env_kwargs))
 
 
 @pytest.mark.slow
@@ -199,7 +189,6 @@ def test_bias_free_summary_pairs_the_arms(tmp_path: Path, monkeypatch: pytest.Mo
     of a 4e4-step budget run, and a run of the check itself takes precedence over it."""
     import json
 
-    from conftest import load_script
 
     script = load_script("bias_free_check")
     monkeypatch.setattr(script, "TUNE", tmp_path)
@@ -298,15 +287,10 @@ def test_the_affine_task_check_refuses_tasks_the_offset_class_does_not_fit(task:
 def test_offset_entries_fit_their_task_as_the_gap_table_trains_it() -> None:
     """Every TD3 entry naming OffsetMlpPolicy passes :func:`_check_affine_task` (AffinePendulum-v0 does, the
     refusals above fail it) and does not normalise observations."""
-    import yaml
-
     from lqr_gym.rl.policies import OFFSET_ALIAS
 
     _check_affine_task("lqr_gym/AffinePendulum-v0", {})
-    table_kwargs = load_script("reproduce_gap_table").TASK_ENV_KWARGS
-    data = yaml.safe_load((default_zoo_dir() / "td3.yml").read_text())
-    for task in [k for k, v in data.items() if k.startswith("lqr_gym/") and isinstance(v, dict)
-                 and v.get("policy") == OFFSET_ALIAS]:
-        entry = load_zoo_entry("td3", task)
+    for algo, task in zoo_entries_naming(OFFSET_ALIAS, ("td3",)):
+        entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), task
-        _check_affine_task(task, {**table_kwargs.get(task.removeprefix("lqr_gym/"), {}), **entry.train_env_kwargs})
+        _check_affine_task(task, table_env_kwargs(task, entry.train_env_kwargs))
