@@ -121,3 +121,13 @@ lqr_gym/TimeVaryingPendulum-v0:
 lqr_gym/AffinePendulum-v0:
   <<: *td3-default
   policy: 'OffsetMlpPolicy'
+
+# PendulumBalance-v0, session 15: REST-SHIFTED BIAS-FREE ACTOR. The task observes (cos th, sin th, thdot), so the
+# upright rest is o* = (1, 0, 0), not 0; policy_kwargs rest_observation makes the actor the bias-free network of
+# o - o* (lqr_gym.rl.policies.Shift), so pi(o*) = 0. The default (MlpPolicy) rests 0.3-0.4 rad from upright
+# (x600-1,300 iLQR's cost; results/tune/README.md, Session 15). This entry, the default's recipe with that actor,
+# is the base (#0) of the Optuna study td3-balance; its rule (results/tune/README.md) decides what stays here.
+lqr_gym/PendulumBalance-v0:
+  <<: *td3-default
+  policy: 'BiasFreeMlpPolicy'
+  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"

@@ -33,6 +33,7 @@ Usage (smoke test; the long runs are scheduled by the lead)::
 from __future__ import annotations
 
 import argparse
+import ast
 import datetime
 import functools
 import json
@@ -50,6 +51,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import lqr_gym  # noqa: F401  (registers the tasks)
 from lqr_gym.commands.compare import parse_env_kwargs
+from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.evaluation import evaluate
 from lqr_gym.rl.provenance import environment_info
 from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
@@ -195,6 +197,35 @@ def sample_td3(trial: optuna.Trial, n_envs: int) -> dict[str, Any]:
     return hp
 
 
+def trial_hyperparams(base: Mapping[str, Any], sampled: Mapping[str, Any]) -> dict[str, Any]:
+    """A trial's entry: ``base`` with the sampled keys over it. ``policy_kwargs`` are merged key by key, so the
+    base entry's settings the space does not sample (e.g. a bias-free actor's ``rest_observation``) are kept
+    beside the sampled ``net_arch``.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming ``policy_kwargs``, for a kept value that is not a plain literal (a class, say), which the
+        zoo's ``"dict(...)"`` string cannot carry through.
+    """
+    hp = {**dict(base), **dict(sampled)}
+    if "policy_kwargs" in base and "policy_kwargs" in sampled:
+        kept = {key: value for key, value in parse_zoo_value("policy_kwargs", base["policy_kwargs"]).items()
+                if key not in parse_zoo_value("policy_kwargs", sampled["policy_kwargs"])}
+        if kept:
+            for key, value in kept.items():
+                try:
+                    plain = ast.literal_eval(repr(value)) == value
+                except (ValueError, SyntaxError):
+                    plain = False
+                if not plain:
+                    raise InvalidArgumentError("policy_kwargs", f"the base entry's {key}={value!r} is not a plain "
+                                               "literal and cannot be kept beside the sampled policy_kwargs")
+            items = ", ".join(f"{key}={value!r}" for key, value in kept.items())
+            hp["policy_kwargs"] = f"{str(sampled['policy_kwargs'])[:-1]}, {items})"
+    return hp
+
+
 def td3_point(hp: Mapping[str, Any]) -> dict[str, Any] | None:
     """A TD3 entry as a point of :func:`sample_td3`'s space (to enqueue it as a study's first trial), or
     ``None`` when it is not one: a value outside its distribution, or settings the space cannot express
@@ -228,7 +259,7 @@ def td3_point(hp: Mapping[str, Any]) -> dict[str, Any] | None:
                 return None
         elif not (isinstance(value, (int, float)) and dist.low <= value <= dist.high):  # type: ignore[attr-defined]
             return None
-    sampled = sample_td3(cast(optuna.Trial, optuna.trial.FixedTrial(point)), 1)
+    sampled = trial_hyperparams(hp, sample_td3(cast(optuna.Trial, optuna.trial.FixedTrial(point)), 1))
     for key, value in sampled.items():
         want = hp.get(key)
         same = (math.isclose(float(value), float(want), rel_tol=1e-3) if isinstance(value, float)
@@ -418,8 +449,8 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
         sample = functools.partial(sample_ars, action_scale=float(np.max(np.abs(action_space.high))))
 
     def objective(trial: optuna.Trial) -> float:
-        sampled = sample(trial, base.n_envs)
-        hp = with_candidate_count({**dict(base.hyperparams), **sampled, "n_timesteps": budget})
+        hp = with_candidate_count({**trial_hyperparams(base.hyperparams, sample(trial, base.n_envs)),
+                                   "n_timesteps": budget})
         if not hp.get("normalize", True):
             del hp["normalize"]
         entry = ZooEntry(algo, env_id, hp, f"{base.source} + trial {trial.number}")

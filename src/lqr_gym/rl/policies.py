@@ -36,6 +36,13 @@ An affine task (AffinePendulum-v0: ``u* = K_t x + k_t``, (2.3.7)) needs a free a
   offset ``b`` (0 at the start), so every affine policy ``K x + k`` is in the class. Registered as
   ``"OffsetMlpPolicy"`` of TD3.
 
+A task whose equilibrium is not observed as 0 (the nonlinear pendulum and cart-pole observe ``(cos θ, sin θ)``,
+so upright at rest is ``o* = (1, 0, 0)`` on PendulumBalance-v0) takes ``policy_kwargs:
+dict(rest_observation=[...])`` on the bias-free TD3 and SAC policies: the actor is then the bias-free
+network of ``o − o*`` (:class:`Shift`), so ``π(o*) = 0`` exactly. Use it where the task's optimum vanishes at
+``o*``: the tests check every entry that names it (the state observed as ``o*`` is an equilibrium under zero
+action whose stage cost is 0, and every cost is non-negative, so ``π*(o*) = 0`` at every step).
+
 They are registered as the policy alias ``"BiasFreeMlpPolicy"`` of TD3, SAC, PPO and A2C when this module is
 imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
 it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
@@ -44,9 +51,12 @@ it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, TypeVar, cast
 
+import numpy as np
 import torch
+from gymnasium import spaces
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
@@ -69,6 +79,7 @@ __all__ = [
     "BiasFreeTD3Policy",
     "GainScheduledTD3Policy",
     "OffsetTD3Policy",
+    "Shift",
     "register",
 ]
 
@@ -109,6 +120,43 @@ def _without_biases(module: M) -> M:
     if isinstance(module, nn.Sequential):
         return cast(M, nn.Sequential(*(_without_biases(m) for m in module)))
     return module
+
+
+class Shift(nn.Module):
+    """``o ↦ o − o*``: the observation relative to a fixed rest observation ``o*`` (a buffer, saved with the
+    model), so that a bias-free network after it maps ``o*`` to 0."""
+
+    def __init__(self, rest: Sequence[float]) -> None:
+        super().__init__()
+        self.register_buffer("rest", torch.as_tensor(np.asarray(rest, dtype=np.float32)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs - self.rest
+
+
+def _rest_observation(value: Sequence[float] | None, observation_space: spaces.Space[Any]) -> tuple[float, ...] | None:
+    """``value`` checked against ``observation_space``: a finite vector of its (flat) size, or ``None``."""
+    if value is None:
+        return None
+    if not isinstance(observation_space, spaces.Box):
+        raise InvalidArgumentError("rest_observation", f"needs a Box observation space, got "
+                                   f"{type(observation_space).__name__}")
+    try:
+        rest = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError("rest_observation", f"expected a vector of numbers, got {value!r}") from exc
+    size = int(np.prod(observation_space.shape))
+    if rest.ndim != 1 or rest.size != size:
+        raise InvalidArgumentError("rest_observation", f"expected {size} number(s) (the flat observation), got "
+                                   f"shape {rest.shape}")
+    if not np.all(np.isfinite(rest)):
+        raise InvalidArgumentError("rest_observation", f"must be finite, got {value!r}")
+    return tuple(float(v) for v in rest)
+
+
+def _shifted(module: nn.Module, rest: tuple[float, ...] | None) -> nn.Module:
+    """``module`` reading ``o − rest`` (:class:`Shift` in front), or ``module`` itself without a rest observation."""
+    return module if rest is None else nn.Sequential(Shift(rest), module)
 
 
 class BiasFreeTD3Actor(TD3Actor):
@@ -218,17 +266,45 @@ class OffsetTD3Policy(TD3Policy):
 
 
 class BiasFreeTD3Policy(TD3Policy):
-    """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`."""
+    """SB3's ``TD3Policy`` whose actor (and target actor) is :class:`BiasFreeTD3Actor`.
+
+    ``rest_observation`` (``o*``, optional): the actor reads ``o − o*`` (:class:`Shift`), so ``π(o*) = 0``;
+    the critics read ``o`` as SB3's do. The other arguments are ``TD3Policy``'s.
+    """
+
+    def __init__(self, observation_space: spaces.Space[Any], action_space: spaces.Box, lr_schedule: Any,
+                 *args: Any, rest_observation: Sequence[float] | None = None, **kwargs: Any) -> None:
+        self.rest_observation = _rest_observation(rest_observation, observation_space)  # make_actor reads it
+        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "rest_observation": self.rest_observation}
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeTD3Actor:
-        return _make_actor(self, BiasFreeTD3Actor, features_extractor)
+        actor = _make_actor(self, BiasFreeTD3Actor, features_extractor)
+        actor.mu = _shifted(actor.mu, self.rest_observation)
+        return actor
 
 
 class BiasFreeSACPolicy(SACPolicy):
-    """SB3's ``SACPolicy`` whose actor is :class:`BiasFreeSACActor`."""
+    """SB3's ``SACPolicy`` whose actor is :class:`BiasFreeSACActor`.
+
+    ``rest_observation`` (``o*``, optional): the actor's mean and log-std read ``o − o*`` (:class:`Shift`), so
+    the mean is 0 at ``o*``; the critics read ``o``. The other arguments are ``SACPolicy``'s.
+    """
+
+    def __init__(self, observation_space: spaces.Space[Any], action_space: spaces.Box, lr_schedule: Any,
+                 *args: Any, rest_observation: Sequence[float] | None = None, **kwargs: Any) -> None:
+        self.rest_observation = _rest_observation(rest_observation, observation_space)  # make_actor reads it
+        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "rest_observation": self.rest_observation}
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> BiasFreeSACActor:
-        return _make_actor(self, BiasFreeSACActor, features_extractor)
+        actor = _make_actor(self, BiasFreeSACActor, features_extractor)
+        actor.latent_pi = _shifted(actor.latent_pi, self.rest_observation)
+        return actor
 
 
 class _BiasFreeDiagGaussian(DiagGaussianDistribution):
