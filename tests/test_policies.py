@@ -14,9 +14,9 @@ from torch import nn
 import lqr_gym  # noqa: F401
 from conftest import load_script, table_env_kwargs, zoo_entries_naming
 from lqr_gym.errors import InvalidArgumentError
-from lqr_gym.rl.policies import ALIAS, BiasFreeActorCriticPolicy, BiasFreeSACPolicy, BiasFreeTD3Policy
+from lqr_gym.rl.policies import ALIAS, BiasFreeActorCriticPolicy, BiasFreeSACPolicy, BiasFreeTD3Policy, Shift
 from lqr_gym.rl.training import make_training_env
-from lqr_gym.rl.zoo import algorithm_class, load_zoo_entry
+from lqr_gym.rl.zoo import algorithm_class, load_zoo_entry, parse_zoo_value
 
 TASK = "lqr_gym/RandomLQR-v0"  # 4 observations, 2 actions
 
@@ -145,17 +145,95 @@ def test_the_task_check_refuses_tasks_the_class_does_not_fit(task: str, env_kwar
         _check_origin_task(task, env_kwargs)
 
 
+def _check_rest_task(task: str, env_kwargs: dict[str, Any], rest: list[float]) -> None:
+    """Assert the optimum of a nonlinear ``task`` is 0 at the observation ``rest`` at every step: the state
+    observed as ``rest`` is an equilibrium under zero action whose stage and terminal costs are 0, and the cost
+    is quadratic with ``Q, Q_f ⪰ 0`` and ``R ≻ 0`` (non-negative), so staying costs 0 and any other action
+    costs ``uᵀRu > 0`` at once."""
+    from lqr_gym.costs import QuadraticCost
+
+    env = gym.make(task, **env_kwargs)
+    base = env.unwrapped
+    assert not getattr(base, "observe_time", False), f"{task} observes the time"
+    assert isinstance(base.cost, QuadraticCost), f"{task}: not a quadratic cost"
+    obs = np.asarray(rest, dtype=np.float64)
+    assert obs.shape == env.observation_space.shape, f"{task}: rest_observation has the wrong size"
+    x = base.state_from_observation(obs)
+    np.testing.assert_allclose(base.observation_from_state(x), obs, rtol=0, atol=1e-12,
+                               err_msg=f"{task}: {rest} is not the observation of a state")
+    zero = np.zeros(base.model.m)
+    np.testing.assert_allclose(base.model.step(x, zero), x, rtol=0, atol=1e-12,
+                               err_msg=f"{task}: the state observed as {rest} is not at rest under zero action")
+    assert float(base.cost.stage(x, zero)) == 0.0 and float(base.cost.terminal(x)) == 0.0, \
+        f"{task}: staying at {rest} costs something"
+    env.close()
+
+
+@pytest.mark.parametrize("rest", [[-1.0, 0.0, 0.0],  # hanging: at rest, but it costs pi^2 per step
+                                  [float(np.cos(0.3)), float(np.sin(0.3)), 0.0],  # tilted: not at rest
+                                  [1.0, 0.0]])
+def test_the_rest_task_check_refuses_observations_where_the_optimum_acts(rest: list[float]) -> None:
+    with pytest.raises(AssertionError):
+        _check_rest_task("lqr_gym/PendulumBalance-v0", {}, rest)
+
+
 def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -> None:
-    """Every zoo entry naming the bias-free policy passes :func:`_check_origin_task` and does not normalise
-    observations (which would move the origin), with the task as the entry trains it and as the gap table
-    trains it (``reproduce_gap_table.TASK_ENV_KWARGS``: e.g. TimeVarying observes the time there)."""
+    """Every zoo entry naming the bias-free policy passes :func:`_check_origin_task` (or, with a
+    ``rest_observation``, :func:`_check_rest_task`) and does not normalise observations (which would move the
+    origin), with the task as the entry trains it and as the gap table trains it
+    (``reproduce_gap_table.TASK_ENV_KWARGS``: e.g. TimeVarying observes the time there)."""
     entries = zoo_entries_naming(ALIAS)
     assert entries
+    shifted = 0
     for algo, task in entries:
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), (algo, task)
-        _check_origin_task(task, entry.train_env_kwargs)
-        _check_origin_task(task, table_env_kwargs(task, entry.train_env_kwargs))
+        rest = parse_zoo_value("policy_kwargs", entry.hyperparams.get("policy_kwargs", "dict()")).get(
+            "rest_observation")
+        for env_kwargs in (entry.train_env_kwargs, table_env_kwargs(task, entry.train_env_kwargs)):
+            if rest is None:
+                _check_origin_task(task, env_kwargs)
+            else:
+                _check_rest_task(task, env_kwargs, rest)
+        shifted += rest is not None
+    assert shifted  # the rest-shifted entries are checked too
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_a_rest_observation_maps_to_zero_and_survives_a_reload(algo: str, tmp_path: Path) -> None:
+    """With ``rest_observation = o*`` the actor is the bias-free network of ``o − o*``: ``π(o*) = 0``, the
+    action elsewhere is not 0, and SB3's load and the pickle-free reader rebuild it with equal actions."""
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    task = "lqr_gym/PendulumBalance-v0"
+    rest = [1.0, 0.0, 0.0]
+    env = make_training_env(task, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    model = algorithm_class(algo)(ALIAS, env, seed=0, learning_starts=50, batch_size=32, buffer_size=1000,
+                                  policy_kwargs={"net_arch": [16, 16], "rest_observation": rest})
+    model.learn(200)
+    assert model.policy.rest_observation == (1.0, 0.0, 0.0)
+    assert np.all(model.predict(np.array(rest), deterministic=True)[0] == 0.0)
+    obs = np.array([[np.cos(a), np.sin(a), w] for a, w in [(0.2, 0.0), (-0.1, 0.5), (0.0, -1.0)]])
+    want = model.predict(obs, deterministic=True)[0]
+    assert np.all(np.abs(want) > 0)
+    shifted = model.actor.mu if algo == "td3" else model.actor.latent_pi  # the shift sits in front of the net
+    assert isinstance(shifted[0], Shift) and shifted[0].rest.tolist() == rest
+    path = tmp_path / "model.zip"
+    model.save(path)
+    for loaded in (algorithm_class(algo).load(path, device="cpu"), load_sb3_model(path, algo=algo, env=env)):
+        assert type(loaded.policy) is type(model.policy)
+        np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], want, rtol=0, atol=1e-6)
+        assert np.all(loaded.predict(np.array(rest), deterministic=True)[0] == 0.0)
+
+
+@pytest.mark.parametrize(("rest", "match"), [([1.0, 0.0], "expected 3 number"), ([1.0, 0.0, np.nan], "finite"),
+                                             (["up", 0, 0], "vector of numbers"), ([[1.0, 0.0, 0.0]], "shape")])
+def test_a_bad_rest_observation_is_refused(rest: Any, match: str) -> None:
+    env = make_training_env("lqr_gym/PendulumBalance-v0", env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    for algo in ("td3", "sac"):
+        with pytest.raises(InvalidArgumentError, match=match) as info:
+            algorithm_class(algo)(ALIAS, env, seed=0, policy_kwargs={"rest_observation": rest})
+        assert info.value.argument == "rest_observation"
 
 
 @pytest.mark.slow

@@ -257,7 +257,7 @@ def test_tune_zoo_lists_every_study_it_runs() -> None:
     assert sorted(listed.group(1).split()) == sorted(cases)
 
 
-@pytest.mark.parametrize("task", ["default", "lqr_gym/Laplacian-v0"])
+@pytest.mark.parametrize("task", ["default", "lqr_gym/Laplacian-v0", "lqr_gym/PendulumBalance-v0"])
 def test_td3_entry_enqueued_as_a_point_samples_back_to_the_entry(tune, task: str) -> None:  # type: ignore[no-untyped-def]
     """The zoo's TD3 entry as a point of the wide space: sampling that point gives the entry's hyperparameters."""
     from lqr_gym.rl.zoo import load_zoo_entry
@@ -266,7 +266,7 @@ def test_td3_entry_enqueued_as_a_point_samples_back_to_the_entry(tune, task: str
     point = tune.td3_point(hp)
     assert point is not None
     sampled = tune.sample_td3(optuna.trial.FixedTrial(point), 1)
-    for key, value in sampled.items():
+    for key, value in tune.trial_hyperparams(hp, sampled).items():
         if key == "policy_kwargs":
             assert tune.parse_zoo_value(key, value) == tune.parse_zoo_value(key, hp[key])
         elif isinstance(value, float):
@@ -283,3 +283,18 @@ def test_td3_point_refuses_an_entry_outside_the_space(tune) -> None:  # type: ig
     assert tune.td3_point({**hp, "train_freq": 2}) is None
     assert tune.td3_point({**hp, "policy_kwargs": "dict(net_arch=[256, 256])"}) is None
     assert tune.td3_point({k: v for k, v in hp.items() if k != "tau"}) is None
+
+
+def test_a_trial_keeps_the_base_entrys_unsampled_policy_kwargs(tune) -> None:  # type: ignore[no-untyped-def]
+    """The sampled net replaces the base's, and the base's other policy_kwargs (a rest observation) stay."""
+    base = {"policy": "BiasFreeMlpPolicy", "gamma": 0.99,
+            "policy_kwargs": "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"}
+    hp = tune.trial_hyperparams(base, {"gamma": 0.9, "policy_kwargs": "dict(net_arch=[400, 300])"})
+    assert hp["gamma"] == 0.9 and hp["policy"] == "BiasFreeMlpPolicy"
+    assert tune.parse_zoo_value("policy_kwargs", hp["policy_kwargs"]) == {
+        "net_arch": [400, 300], "rest_observation": [1.0, 0.0, 0.0]}
+    plain = tune.trial_hyperparams({"policy_kwargs": "dict(net_arch=[64])"}, {"policy_kwargs": "dict(net_arch=[8])"})
+    assert plain["policy_kwargs"] == "dict(net_arch=[8])"
+    with pytest.raises(tune.InvalidArgumentError, match="policy_kwargs"):
+        tune.trial_hyperparams({"policy_kwargs": "dict(net_arch=[64], activation_fn=nn.Tanh)"},
+                               {"policy_kwargs": "dict(net_arch=[8])"})

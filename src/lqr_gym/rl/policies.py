@@ -126,6 +126,8 @@ class Shift(nn.Module):
     """``o ↦ o − o*``: the observation relative to a fixed rest observation ``o*`` (a buffer, saved with the
     model), so that a bias-free network after it maps ``o*`` to 0."""
 
+    rest: torch.Tensor
+
     def __init__(self, rest: Sequence[float]) -> None:
         super().__init__()
         self.register_buffer("rest", torch.as_tensor(np.asarray(rest, dtype=np.float32)))
@@ -154,9 +156,10 @@ def _rest_observation(value: Sequence[float] | None, observation_space: spaces.S
     return tuple(float(v) for v in rest)
 
 
-def _shifted(module: nn.Module, rest: tuple[float, ...] | None) -> nn.Module:
-    """``module`` reading ``o − rest`` (:class:`Shift` in front), or ``module`` itself without a rest observation."""
-    return module if rest is None else nn.Sequential(Shift(rest), module)
+def _shifted(mlp: nn.Sequential, rest: tuple[float, ...] | None) -> nn.Sequential:
+    """``mlp`` reading ``o − rest`` (:class:`Shift` as its first layer), or ``mlp`` itself without a rest
+    observation."""
+    return mlp if rest is None else nn.Sequential(Shift(rest), *mlp)
 
 
 class BiasFreeTD3Actor(TD3Actor):
