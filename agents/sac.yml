@@ -43,10 +43,20 @@ default: &sac-default
   target_entropy: -3.0
   policy_kwargs: "dict(net_arch=[64, 64])"
 
-# m = 3: -3 per action dimension.
+# m = 3: -3 per action dimension. Session 15: the bias-free actor (below), under a rule written before its runs
+# (results/tune/README.md, Session 15, decided per task; scripts/bias_free_check.py --checks sac3 ->
+# results/bias_free_sac_3.md; tuning seeds 100-102, 20k steps, 100 episodes): 104%, 107%, 92.9% -> 53.8%,
+# 44.0%, 66.1% (mean log ratio -0.63).
 lqr_gym/Laplacian-v0:
   <<: *sac-default
   target_entropy: -9.0
+  policy: 'BiasFreeMlpPolicy'
+
+# StochasticPendulum-v0, session 15: the bias-free actor under the same rule: 9.3%, 20.3%, 23.4% -> 2.1%, 25.2%,
+# 4.0% (mean log ratio -1.02). The optimum u* = K_t x is unchanged by the process noise (certainty equivalence).
+lqr_gym/StochasticPendulum-v0:
+  <<: *sac-default
+  policy: 'BiasFreeMlpPolicy'
 
 # m = 2.
 

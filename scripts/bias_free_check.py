@@ -1,12 +1,13 @@
 """Summarise the paired checks of TD3 and SAC with SB3's MlpPolicy and with a structured actor.
 
 Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105), ``check_sac_biasfree.jsonl`` (SAC,
-tuning seeds 100–102) and ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds), the
-checks of ``BiasFreeMlpPolicy``; ``check_td3_gainsched.jsonl`` (TD3 on TimeVaryingPendulum-v0 with
+tuning seeds 100–102), ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds) and
+``check_sac_biasfree_3.jsonl`` (SAC on Laplacian and Stochastic, the same seeds), the checks of
+``BiasFreeMlpPolicy``; ``check_td3_gainsched.jsonl`` (TD3 on TimeVaryingPendulum-v0 with
 ``observe_time=True``, ``GainScheduledMlpPolicy``) and ``check_td3_affine_offset.jsonl`` with
 ``check_td3_affine_default_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0, ``OffsetMlpPolicy``), fresh seeds
 103–105: ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the
-structured one. Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,gain_scheduled_td3,
+structured one. Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,
 offset_td3}.{md,json}``: per task the exact gap of each seed with either policy and the mean of log(gap
 structured / gap MlpPolicy) over all pairs, the adoption rule written before the runs
 (``results/tune/README.md``, Sessions 13 and 14). The first SAC check's MlpPolicy arm also takes the
@@ -15,7 +16,7 @@ that arm.
 
 Usage::
 
-    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 td3-gain td3-offset]
+    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset]
 """
 
 from __future__ import annotations
@@ -78,17 +79,23 @@ def gain_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_gainsched.jsonl", arm=arm_of("GainScheduledMlpPolicy"))
 
 
+def sac3_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_sac_biasfree_3.jsonl", arm=bias_free)
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
 
 
 #: check name → (algorithm, policy, seeds, output stem, reader of its pairs): TD3 and SAC bias-free (session
-#: 13), SAC's second bias-free check (BrokenMotor, Smooth), TD3 gain-scheduled and offset (session 14).
+#: 13), SAC's second bias-free check (BrokenMotor, Smooth), TD3 gain-scheduled and offset (session 14), SAC's
+#: third bias-free check (Laplacian, Stochastic; session 15).
 CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3": ("td3", BIAS_FREE, "fresh seeds 103–105", "bias_free_td3", td3_pairs),
     "sac": ("sac", BIAS_FREE, "tuning seeds 100–102", "bias_free_sac", sac_pairs),
     "sac2": ("sac", BIAS_FREE, "tuning seeds 100–102", "bias_free_sac_2", sac2_pairs),
+    "sac3": ("sac", BIAS_FREE, "tuning seeds 100–102", "bias_free_sac_3", sac3_pairs),
     "td3-gain": ("td3", "GainScheduledMlpPolicy", "fresh seeds 103–105, `observe_time=True`", "gain_scheduled_td3",
                  gain_pairs),
     "td3-offset": ("td3", "OffsetMlpPolicy", "fresh seeds 103–105", "offset_td3", offset_pairs),
