@@ -108,7 +108,7 @@ lqr_gym/TimeVaryingPendulum-v0:
 
 # Nonlinear tasks: session 3's default (SB3's target entropy -dim(A), 5,000 steps), untuned for them. Their
 # actions are physical torques and forces with optimal values across the whole Box, where SB3's target fits.
-lqr_gym/PendulumBalance-v0: &sac-session3
+lqr_gym/CartPoleBalance-v0: &sac-session3
   n_timesteps: 5000
   policy: 'MlpPolicy'
   learning_rate: !!float 1e-3
@@ -121,8 +121,15 @@ lqr_gym/PendulumBalance-v0: &sac-session3
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[64, 64])"
 
-lqr_gym/CartPoleBalance-v0:
+# PendulumBalance-v0, session 15: the REST-SHIFTED BIAS-FREE ACTOR (policy_kwargs rest_observation: the actor is
+# the bias-free network of o - o*, o* = (1, 0, 0) the upright at rest, so pi(o*) = 0; lqr_gym.rl.policies), session
+# 3's recipe otherwise. Paired check under a rule written before the runs (results/tune/README.md, Session 15;
+# check_sac_balance_rest.jsonl; tuning seeds 100-102, 5k steps, 100 episodes, Monte Carlo gap over iLQR's
+# 0.063): MlpPolicy 2.9e6%, 2.0e4%, 2.4e4% -> shifted +13.8%, -13.3%, 4.1e4% (mean log cost ratio -5.0).
+lqr_gym/PendulumBalance-v0:
   <<: *sac-session3
+  policy: 'BiasFreeMlpPolicy'
+  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"
 
 # PendulumSwingUp-v0 (session 5): SB3's SAC ([64, 64], target entropy -1) trained from *exploring starts*:
 # x0_std = 2 rad around hanging in the training env only (env_kwargs shape training; every score is taken on

@@ -3,20 +3,21 @@
 Reads ``results/tune/check_td3_biasfree.jsonl`` (TD3, fresh seeds 103–105), ``check_sac_biasfree.jsonl`` (SAC,
 tuning seeds 100–102), ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and Smooth, the same seeds) and
 ``check_sac_biasfree_3.jsonl`` (SAC on Laplacian and Stochastic, the same seeds), the checks of
-``BiasFreeMlpPolicy``; ``check_td3_gainsched.jsonl`` (TD3 on TimeVaryingPendulum-v0 with
-``observe_time=True``, ``GainScheduledMlpPolicy``) and ``check_td3_affine_offset.jsonl`` with
-``check_td3_affine_default_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0, ``OffsetMlpPolicy``), fresh seeds
-103–105: ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the
-structured one. Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,
-offset_td3}.{md,json}``: per task the exact gap of each seed with either policy and the mean of log(gap
-structured / gap MlpPolicy) over all pairs, the adoption rule written before the runs
-(``results/tune/README.md``, Sessions 13 and 14). The first SAC check's MlpPolicy arm also takes the
-2·10⁴-step checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run
-that arm.
+``BiasFreeMlpPolicy``; ``check_td3_gainsched.jsonl`` (TD3 on TimeVaryingPendulum-v0 with ``observe_time=True``,
+``GainScheduledMlpPolicy``) and ``check_td3_affine_offset.jsonl`` with
+``check_td3_affine_default_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0, ``OffsetMlpPolicy``), fresh seeds 103–105;
+``check_sac_balance_rest.jsonl`` (SAC on PendulumBalance-v0 with the rest-shifted bias-free actor, tuning seeds
+100–102; paired by the cost over iLQR's, since that task has no exact optimum): ``scripts/check_recipe.py`` runs of
+each task's zoo entry with its ``policy`` set to SB3's or the structured one. Writes
+``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,
+offset_td3,rest_shifted_sac}.{md,json}``: per task the exact gap of each seed with either policy and the mean of
+log(gap structured / gap MlpPolicy) over all pairs, the adoption rule written before the runs
+(``results/tune/README.md``, Sessions 13–15). The first SAC check's MlpPolicy arm also takes the 2·10⁴-step
+checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 
 Usage::
 
-    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset]
+    .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance]
 """
 
 from __future__ import annotations
@@ -83,6 +84,16 @@ def sac3_pairs() -> Pairs:
     return read_pairs(TUNE / "check_sac_biasfree_3.jsonl", arm=bias_free)
 
 
+def relative_cost(line: Line) -> float:
+    """J / J_ref of a check on a task without an exact optimum (its ``final_gap`` is the Monte Carlo gap
+    ``(J − J_ref) / J_ref``, which can be negative; the cost ratio cannot)."""
+    return 1.0 + float(line["final_gap"])
+
+
+def sac_balance_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_sac_balance_rest.jsonl", arm=bias_free, value=relative_cost)
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -99,7 +110,14 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-gain": ("td3", "GainScheduledMlpPolicy", "fresh seeds 103–105, `observe_time=True`", "gain_scheduled_td3",
                  gain_pairs),
     "td3-offset": ("td3", "OffsetMlpPolicy", "fresh seeds 103–105", "offset_td3", offset_pairs),
+    "sac-balance": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac", sac_balance_pairs),
 }
+#: Checks on a task without an exact optimum: the paired value is the mean episode cost over iLQR's.
+RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (session 3's recipe, 5·10³ steps) with "
+                                "SB3's `MlpPolicy` (without) and with `BiasFreeMlpPolicy` and `rest_observation="
+                                "[1, 0, 0]` (the upright at rest; `lqr_gym.rl.policies`), tuning seeds 100–102. "
+                                "J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 "
+                                "(iLQR's in the gap table; `scripts/check_recipe.py --reference-cost`)."}
 
 
 def main() -> None:
@@ -109,11 +127,15 @@ def main() -> None:
     for check in args.checks:
         algo, policy, seeds, stem, pairs = CHECKS[check]
         summary = summarise(pairs())
-        text = markdown(summary, change=policy, script="scripts/bias_free_check.py",
-                        gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) and "
-                                 f"with `{policy}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact gap = "
-                                 "mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of the final "
-                                 "policy (`scripts/check_recipe.py`).")
+        if check in RELATIVE_COST:
+            text = markdown(summary, change=f"{policy} (rest-shifted)", script="scripts/bias_free_check.py",
+                            gap_note=RELATIVE_COST[check], quantity="J / J_iLQR", as_text=lambda v: f"{v:.4g}")
+        else:
+            text = markdown(summary, change=policy, script="scripts/bias_free_check.py",
+                            gap_note=f"{algo.upper()}, the zoo's entry per task with SB3's `MlpPolicy` (without) "
+                                     f"and with `{policy}` (`lqr_gym.rl.policies`), 2·10⁴ steps, {seeds}. Exact "
+                                     "gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of "
+                                     "the final policy (`scripts/check_recipe.py`).")
         print(f"## {check}\n")
         write(summary, text, ROOT / f"results/{stem}")
 

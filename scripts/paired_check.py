@@ -82,20 +82,26 @@ def _ratio(r: float) -> str:
     return f"{r:.2g}" if 0 < r < 0.01 else f"{r:.2f}"
 
 
-def markdown(summary: dict[str, Any], *, change: str, script: str, gap_note: str) -> str:
-    """The summary as a markdown table and paragraph (``change`` names arm ``True``)."""
-    rows = [f"| task | seeds | exact gap without (per seed) | with {change} | mean without → with | ratio |",
+def _percent(value: float) -> str:
+    return f"{value:+.2%}"
+
+
+def markdown(summary: dict[str, Any], *, change: str, script: str, gap_note: str, quantity: str = "exact gap",
+             as_text: Callable[[float], str] = _percent) -> str:
+    """The summary as a markdown table and paragraph (``change`` names arm ``True``; ``quantity`` names the
+    paired value, printed by ``as_text``)."""
+    rows = [f"| task | seeds | {quantity} without (per seed) | with {change} | mean without → with | ratio |",
             "|---|---|---|---|---:|---:|"]
     for t in summary["tasks"]:
         fmt = ", ".join
         rows.append(
-            f"| {t['task']} | {fmt(map(str, t['seeds']))} | {fmt(f'{g:+.2%}' for g in t['without'])} | "
-            f"{fmt(f'{g:+.2%}' for g in t['with'])} | {t['mean_without']:+.2%} → {t['mean_with']:+.2%} | "
+            f"| {t['task']} | {fmt(map(str, t['seeds']))} | {fmt(as_text(g) for g in t['without'])} | "
+            f"{fmt(as_text(g) for g in t['with'])} | {as_text(t['mean_without'])} → {as_text(t['mean_with'])} | "
             f"×{_ratio(math.exp(t['mean_log_ratio']))} |"
         )
     lo, hi = summary["ci95"]
-    rows += ["", f"Over all {summary['n_pairs']} pairs: mean log(gap with / gap without) = "
-             f"{summary['mean_log_ratio']:.3f} [95% CI {lo:.3f}, {hi:.3f}], i.e. the gap × "
+    rows += ["", f"Over all {summary['n_pairs']} pairs: mean log({quantity} with / without) = "
+             f"{summary['mean_log_ratio']:.3f} [95% CI {lo:.3f}, {hi:.3f}], i.e. the {quantity} × "
              f"{_ratio(summary['geometric_mean_ratio'])} (geometric mean; median ×{_ratio(summary['median_ratio'])}); "
              f"lower with {change} in {summary['pairs_better']} of {summary['n_pairs']} pairs (two-sided sign "
              f"test p = {summary['sign_test_p']:.2g}). Rule (mean below 0): "
