@@ -199,7 +199,7 @@ def test_bias_free_entries_are_on_tasks_whose_optimum_vanishes_at_the_origin() -
     assert shifted  # the rest-shifted entries are checked too
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac"])
+@pytest.mark.parametrize("algo", ["td3", "sac", "ppo", "a2c"])
 def test_a_rest_observation_maps_to_zero_and_survives_a_reload(algo: str, tmp_path: Path) -> None:
     """With ``rest_observation = o*`` the actor is the bias-free network of ``o − o*``: ``π(o*) = 0``, the
     action elsewhere is not 0, and SB3's load and the pickle-free reader rebuild it with equal actions."""
@@ -208,7 +208,9 @@ def test_a_rest_observation_maps_to_zero_and_survives_a_reload(algo: str, tmp_pa
     task = "lqr_gym/PendulumBalance-v0"
     rest = [1.0, 0.0, 0.0]
     env = make_training_env(task, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
-    model = algorithm_class(algo)(ALIAS, env, seed=0, learning_starts=50, batch_size=32, buffer_size=1000,
+    budget = ({"n_steps": 64, "batch_size": 32} if algo == "ppo" else {"n_steps": 16} if algo == "a2c"
+              else {"learning_starts": 50, "batch_size": 32, "buffer_size": 1000})
+    model = algorithm_class(algo)(ALIAS, env, seed=0, **budget,
                                   policy_kwargs={"net_arch": [16, 16], "rest_observation": rest})
     model.learn(200)
     assert model.policy.rest_observation == (1.0, 0.0, 0.0)
@@ -216,7 +218,8 @@ def test_a_rest_observation_maps_to_zero_and_survives_a_reload(algo: str, tmp_pa
     obs = np.array([[np.cos(a), np.sin(a), w] for a, w in [(0.2, 0.0), (-0.1, 0.5), (0.0, -1.0)]])
     want = model.predict(obs, deterministic=True)[0]
     assert np.all(np.abs(want) > 0)
-    shifted = model.actor.mu if algo == "td3" else model.actor.latent_pi  # the shift sits in front of the net
+    shifted = {"td3": lambda: model.actor.mu, "sac": lambda: model.actor.latent_pi}.get(
+        algo, lambda: model.policy.mlp_extractor.policy_net)()  # the shift sits in front of the net
     assert isinstance(shifted[0], Shift) and shifted[0].rest.tolist() == rest
     path = tmp_path / "model.zip"
     model.save(path)
@@ -230,7 +233,7 @@ def test_a_rest_observation_maps_to_zero_and_survives_a_reload(algo: str, tmp_pa
                                              (["up", 0, 0], "vector of numbers"), ([[1.0, 0.0, 0.0]], "shape")])
 def test_a_bad_rest_observation_is_refused(rest: Any, match: str) -> None:
     env = make_training_env("lqr_gym/PendulumBalance-v0", env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
-    for algo in ("td3", "sac"):
+    for algo in ("td3", "sac", "ppo", "a2c"):
         with pytest.raises(InvalidArgumentError, match=match) as info:
             algorithm_class(algo)(ALIAS, env, seed=0, policy_kwargs={"rest_observation": rest})
         assert info.value.argument == "rest_observation"

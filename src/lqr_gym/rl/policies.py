@@ -38,7 +38,7 @@ An affine task (AffinePendulum-v0: ``u* = K_t x + k_t``, (2.3.7)) needs a free a
 
 A task whose equilibrium is not observed as 0 (the nonlinear pendulum and cart-pole observe ``(cos θ, sin θ)``,
 so upright at rest is ``o* = (1, 0, 0)`` on PendulumBalance-v0) takes ``policy_kwargs:
-dict(rest_observation=[...])`` on the bias-free TD3 and SAC policies: the actor is then the bias-free
+dict(rest_observation=[...])`` on every bias-free policy: the actor (PPO's and A2C's policy path) is the bias-free
 network of ``o − o*`` (:class:`Shift`), so ``π(o*) = 0`` exactly. Use it where the task's optimum vanishes at
 ``o*``: the tests check every entry that names it (the state observed as ``o*`` is an equilibrium under zero
 action whose stage cost is 0, and every cost is non-negative, so ``π*(o*) = 0`` at every step).
@@ -323,12 +323,23 @@ class BiasFreeActorCriticPolicy(ActorCriticPolicy):
     """SB3's ``ActorCriticPolicy`` (PPO, A2C) with a bias-free policy path: ``mean(o) = W_L σ(… σ(W_1 o))``.
 
     The value path keeps its biases; the action noise is SB3's state-independent log-std.
+    ``rest_observation`` (``o*``, optional): the policy path reads ``o − o*`` (:class:`Shift`), so the mean is
+    0 at ``o*``; the value path reads ``o``. The other arguments are ``ActorCriticPolicy``'s.
     """
+
+    def __init__(self, observation_space: spaces.Space[Any], action_space: spaces.Space[Any], lr_schedule: Any,
+                 *args: Any, rest_observation: Sequence[float] | None = None, **kwargs: Any) -> None:
+        self.rest_observation = _rest_observation(rest_observation, observation_space)  # the builder reads it
+        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "rest_observation": self.rest_observation}
 
     def _build_mlp_extractor(self) -> None:
         super()._build_mlp_extractor()
         _check_origin_preserved(self.pi_features_extractor, self.activation_fn)
-        self.mlp_extractor.policy_net = _without_biases(self.mlp_extractor.policy_net).to(self.device)
+        policy_net = _without_biases(self.mlp_extractor.policy_net)
+        self.mlp_extractor.policy_net = _shifted(policy_net, self.rest_observation).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
         if type(self.action_dist) is not DiagGaussianDistribution:
