@@ -131,3 +131,11 @@ lqr_gym/PendulumBalance-v0:
   <<: *td3-default
   policy: 'BiasFreeMlpPolicy'
   policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"
+
+# CartPoleBalance-v0, session 15: the same rest-shifted bias-free actor at the cart-pole's upright rest,
+# o* = (x_c, xdot_c, cos th, sin th, thdot) = (0, 0, 1, 0, 0): base (#0) of the Optuna study td3-cartpole, whose rule
+# (results/tune/README.md, Session 15) decides what stays here.
+lqr_gym/CartPoleBalance-v0:
+  <<: *td3-default
+  policy: 'BiasFreeMlpPolicy'
+  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[0.0, 0.0, 1.0, 0.0, 0.0])"
