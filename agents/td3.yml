@@ -122,15 +122,33 @@ lqr_gym/AffinePendulum-v0:
   <<: *td3-default
   policy: 'OffsetMlpPolicy'
 
-# PendulumBalance-v0, session 15: REST-SHIFTED BIAS-FREE ACTOR. The task observes (cos th, sin th, thdot), so the
-# upright rest is o* = (1, 0, 0), not 0; policy_kwargs rest_observation makes the actor the bias-free network of
-# o - o* (lqr_gym.rl.policies.Shift), so pi(o*) = 0. The default (MlpPolicy) rests 0.3-0.4 rad from upright
-# (x600-1,300 iLQR's cost; results/tune/README.md, Session 15). This entry, the default's recipe with that actor,
-# is the base (#0) of the Optuna study td3-balance; its rule (results/tune/README.md) decides what stays here.
+# PendulumBalance-v0, session 15: REST-SHIFTED BIAS-FREE ACTOR and a per-task Optuna recipe. The task observes
+# (cos th, sin th, thdot), so the upright rest is o* = (1, 0, 0), not 0; policy_kwargs rest_observation makes the
+# actor the bias-free network of o - o* (lqr_gym.rl.policies.Shift), so pi(o*) = 0. The default (MlpPolicy) rests
+# 0.3-0.4 rad from upright (x600-1,300 iLQR's cost; results/tune/README.md, Session 15). Study
+# 'td3_PendulumBalance-v0_20000_3seeds_100eps' in results/tune/studies.db (scripts/tune_zoo.sh td3-balance: TD3's
+# wide space, 2e4 steps, tuning seeds 100-102, 100 episodes, Monte Carlo gap over iLQR's cost on the same episodes,
+# J_ref = 0.0506; the default's recipe with this actor enqueued as #0, 1290): 30 trials (20 complete, 10 pruned),
+# best #15: 0.78 (+20.0%, +33.8%, +180%). Fresh seeds 103-105 under a rule written before the study (mean log cost
+# ratio below 0; scripts/bias_free_check.py --checks td3-balance -> results/rest_shifted_td3.md): J/J_iLQR
+# 2.00, 14.4, 3.1e4 against the default's 573, 2907, 123 (mean log ratio -1.82): adopted. Not reliable: one fresh
+# seed in three never balances, and seed 104 read 0.14 over iLQR at 1.5e4 steps before its last 5e3.
 lqr_gym/PendulumBalance-v0:
-  <<: *td3-default
+  n_timesteps: 20000
   policy: 'BiasFreeMlpPolicy'
-  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"
+  learning_rate: !!float 9.05182460482161e-4
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 128
+  gamma: 0.999623300494927
+  noise_type: 'normal'
+  noise_std: 0.11663661503399513
+  train_freq: 8
+  gradient_steps: 4
+  tau: 0.016549840388049908
+  target_policy_noise: 0.0641
+  target_noise_clip: 0.16025
+  policy_kwargs: "dict(net_arch=[32], rest_observation=[1.0, 0.0, 0.0])"
 
 # CartPoleBalance-v0, session 15: the same rest-shifted bias-free actor at the cart-pole's upright rest,
 # o* = (x_c, xdot_c, cos th, sin th, thdot) = (0, 0, 1, 0, 0): base (#0) of the Optuna study td3-cartpole, whose rule
