@@ -86,13 +86,18 @@ def _ci(r: AgentRow) -> str:
 
 
 def _seed_gaps(results: dict[str, dict[str, Any]], units: list[Any], task: str, algo: str,
-               j_star: float | None) -> list[float]:
+               j_star: float | None, exact: bool = True) -> list[float]:
+    """Each seed's own gap: its exact gap (mean episode excess cost / J*) on an exact task, else its Monte
+    Carlo gap against the task's reference cost ``j_star`` (mean episode cost / J_ref − 1)."""
     out = []
     for u in units:
-        if u.task == task and u.agent == algo and u.kind == "rl" and u.key in results:
-            ex = results[u.key].get("excess_costs")
-            if ex is not None and j_star:
+        if u.task == task and u.agent == algo and u.kind == "rl" and u.key in results and j_star:
+            result = results[u.key]
+            ex = result.get("excess_costs")
+            if exact and ex is not None:
                 out.append(float(np.mean(ex)) / j_star)
+            elif not exact and result.get("mean_cost") is not None:
+                out.append(float(result["mean_cost"]) / j_star - 1.0)
     return out
 
 
@@ -135,7 +140,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
                 cells.append("—")
                 continue
             h = _headline(r)
-            seeds = _seed_gaps(results, units, ts.task, a, ts.J_star)
+            seeds = _seed_gaps(results, units, ts.task, a, ts.J_star, ts.reference_exact)
             spread = (f" (seeds {_pct(min(seeds))}…{_pct(max(seeds))})" if len(seeds) > 1 else "")
             mark = " ✓" if (h is not None and ts.reference_exact and h <= TARGET_EACH and a in ALGOS) else ""
             cells.append(f"{_pct(h)}{_ci(r)}{spread}{mark}")
@@ -148,8 +153,9 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         f"episode costs ({episodes} evaluation episodes, the same for every agent). Non-exact tasks use the "
         "MC gap against their reference (iLQR/LQR) and a 10% target.",
         "",
-        "Every algorithm (exact gap, mean over seeds [95% CI] (seed range); ✓ = within 20% of J*; CE = certainty "
-        "equivalence, model-based, on the LQ tasks only, not counted as an RL baseline):",
+        "Every algorithm (exact gap, mean over seeds [95% CI] (seed range); the non-exact tasks: MC gap against "
+        "the reference, mean over seeds (seed range); ✓ = within 20% of J*; CE = certainty equivalence, "
+        "model-based, on the LQ tasks only, not counted as an RL baseline):",
         "",
         *per_algo,
         "",
