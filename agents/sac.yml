@@ -108,9 +108,14 @@ lqr_gym/TimeVaryingPendulum-v0:
 
 # Nonlinear tasks: session 3's default (SB3's target entropy -dim(A), 5,000 steps), untuned for them. Their
 # actions are physical torques and forces with optimal values across the whole Box, where SB3's target fits.
+# CartPoleBalance-v0, session 15: the rest-shifted bias-free actor at the cart-pole's upright rest (0, 0, 1, 0, 0),
+# under a rule written before its runs (results/tune/README.md, Session 15; check_sac_cartpole_rest.jsonl ->
+# results/rest_shifted_sac_cartpole.md; tuning seeds 100-102, 5k steps, 100 episodes): J/J_iLQR 2.05e4, 1.70e5,
+# 1.71e5 -> 1.73e4, 3.10e4, 5.68e4 (mean log ratio -0.99). Adopted by the rule; no seed balances with either actor.
+# The anchor is session 3's recipe with this actor; PendulumSwingUp-v0 below sets SB3's MlpPolicy back.
 lqr_gym/CartPoleBalance-v0: &sac-session3
   n_timesteps: 5000
-  policy: 'MlpPolicy'
+  policy: 'BiasFreeMlpPolicy'
   learning_rate: !!float 1e-3
   buffer_size: 100000
   learning_starts: 100
@@ -119,7 +124,7 @@ lqr_gym/CartPoleBalance-v0: &sac-session3
   tau: 0.005
   train_freq: 1
   gradient_steps: 1
-  policy_kwargs: "dict(net_arch=[64, 64])"
+  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[0.0, 0.0, 1.0, 0.0, 0.0])"
 
 # PendulumBalance-v0, session 15: the REST-SHIFTED BIAS-FREE ACTOR (policy_kwargs rest_observation: the actor is
 # the bias-free network of o - o*, o* = (1, 0, 0) the upright at rest, so pi(o*) = 0; lqr_gym.rl.policies), session
@@ -142,6 +147,8 @@ lqr_gym/PendulumBalance-v0:
 # (check_swingup_sac_80k_seeds34.jsonl). Unreliable: 2 of 5 seeds within 10%.
 lqr_gym/PendulumSwingUp-v0:
   <<: *sac-session3
+  policy: 'MlpPolicy'
+  policy_kwargs: "dict(net_arch=[64, 64])"
   n_timesteps: 80000
   env_kwargs:
     x0_std: 2.0

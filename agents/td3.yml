@@ -151,9 +151,26 @@ lqr_gym/PendulumBalance-v0:
   policy_kwargs: "dict(net_arch=[32], rest_observation=[1.0, 0.0, 0.0])"
 
 # CartPoleBalance-v0, session 15: the same rest-shifted bias-free actor at the cart-pole's upright rest,
-# o* = (x_c, xdot_c, cos th, sin th, thdot) = (0, 0, 1, 0, 0): base (#0) of the Optuna study td3-cartpole, whose rule
-# (results/tune/README.md, Session 15) decides what stays here.
+# o* = (x_c, xdot_c, cos th, sin th, thdot) = (0, 0, 1, 0, 0), and the best trial of the Optuna study
+# 'td3_CartPoleBalance-v0_20000_3seeds_100eps' (scripts/tune_zoo.sh td3-cartpole; PendulumBalance's protocol, J_ref =
+# 0.0657): 30 trials (15 complete, 15 pruned), NONE balanced; the best, #11, 2.5e4 x iLQR's cost (the zero policy's
+# is ~2.9e4 x; the base entry, #0, 7.9e4 x). Fresh seeds 103-105 under the rule written before the study (mean
+# log cost ratio below 0; scripts/bias_free_check.py --checks td3-cartpole -> results/rest_shifted_td3_cartpole.md):
+# J/J_iLQR 9.9e4, 2.4e4, 1.9e4 against the default's 2.1e5, 1.1e4, 8.9e4 (mean log ratio -0.51): adopted by the
+# rule. It leaves the track less often than the default; it does not balance.
 lqr_gym/CartPoleBalance-v0:
-  <<: *td3-default
+  n_timesteps: 20000
   policy: 'BiasFreeMlpPolicy'
-  policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[0.0, 0.0, 1.0, 0.0, 0.0])"
+  learning_rate: lin_0.0001628
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.9992866249760688
+  noise_type: 'normal'
+  noise_std: 0.012785854423809034
+  train_freq: 4
+  gradient_steps: 4
+  tau: 0.014075428011203605
+  target_policy_noise: 0.02659
+  target_noise_clip: 0.06647
+  policy_kwargs: "dict(net_arch=[32], rest_observation=[0.0, 0.0, 1.0, 0.0, 0.0])"

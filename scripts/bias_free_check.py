@@ -8,19 +8,20 @@ tuning seeds 100–102), ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and 
 ``check_td3_affine_default_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0, ``OffsetMlpPolicy``), fresh seeds 103–105;
 ``check_sac_balance_rest.jsonl`` (SAC on PendulumBalance-v0 with the rest-shifted bias-free actor, tuning seeds
 100–102; paired by the cost over iLQR's, since that task has no exact optimum) and
-``check_td3_balance_fresh_seeds.jsonl`` (TD3 there, the study's best trial against the default, fresh seeds):
+``check_td3_balance_fresh_seeds.jsonl`` (TD3 there, the study's best trial against the default, fresh seeds), and
+the same two on CartPoleBalance-v0 (``check_sac_cartpole_rest.jsonl``, ``check_td3_cartpole_fresh_seeds.jsonl``):
 ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the structured one.
-Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,
-offset_td3,rest_shifted_sac,rest_shifted_td3}.{md,json}``: per task the exact gap (or cost over iLQR's) of each seed
-with either policy and the mean of log(gap structured / gap MlpPolicy) over all pairs, the adoption rule written
-before the runs (``results/tune/README.md``, Sessions 13–15). The first SAC check's MlpPolicy arm also takes the
-2·10⁴-step checkpoint of session 12's 4·10⁴-step runs (``check_sac_budget_4e4.jsonl``) where it did not run that
-arm.
+Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
+rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole}.{md,json}``: per task the
+exact gap (or cost over iLQR's) of each seed with either policy and the mean of log(gap structured / gap MlpPolicy)
+over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–15). The first
+SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
+(``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 
 Usage::
 
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
-    td3-balance]
+    td3-balance sac-cartpole td3-cartpole]
 """
 
 from __future__ import annotations
@@ -101,6 +102,14 @@ def td3_balance_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_balance_fresh_seeds.jsonl", arm=bias_free, value=relative_cost)
 
 
+def sac_cartpole_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_sac_cartpole_rest.jsonl", arm=bias_free, value=relative_cost)
+
+
+def td3_cartpole_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_td3_cartpole_fresh_seeds.jsonl", arm=bias_free, value=relative_cost)
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -119,6 +128,8 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-offset": ("td3", "OffsetMlpPolicy", "fresh seeds 103–105", "offset_td3", offset_pairs),
     "sac-balance": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac", sac_balance_pairs),
     "td3-balance": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3", td3_balance_pairs),
+    "sac-cartpole": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac_cartpole", sac_cartpole_pairs),
+    "td3-cartpole": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3_cartpole", td3_cartpole_pairs),
 }
 #: Checks on a task without an exact optimum: the paired value is the mean episode cost over iLQR's.
 RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (session 3's recipe, 5·10³ steps) with "
@@ -131,7 +142,17 @@ RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (ses
                                "`td3_PendulumBalance-v0_20000_3seeds_100eps` (`BiasFreeMlpPolicy` with "
                                "`rest_observation=[1, 0, 0]`; with). J / J_iLQR = mean episode cost over 100 "
                                "episodes of the final policy / 0.06295 (iLQR's in the gap table; "
-                               "`scripts/check_recipe.py --reference-cost`)."}
+                               "`scripts/check_recipe.py --reference-cost`).",
+                "sac-cartpole": "SAC on CartPoleBalance-v0, the zoo's entry (session 3's recipe, 5·10³ steps) "
+                                "with SB3's `MlpPolicy` (without) and with `BiasFreeMlpPolicy` and "
+                                "`rest_observation=[0, 0, 1, 0, 0]` (the upright at rest), tuning seeds 100–102. "
+                                "J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.08149 "
+                                "(iLQR's in the gap table).",
+                "td3-cartpole": "TD3 on CartPoleBalance-v0, fresh seeds 103–105, 2·10⁴ steps: the zoo's default "
+                                "(SB3's `MlpPolicy`; without) and the best trial, #11, of the study "
+                                "`td3_CartPoleBalance-v0_20000_3seeds_100eps` (`BiasFreeMlpPolicy` with "
+                                "`rest_observation=[0, 0, 1, 0, 0]`; with). J / J_iLQR = mean episode cost over 100 "
+                                "episodes of the final policy / 0.08149 (iLQR's in the gap table)."}
 
 
 def main() -> None:
