@@ -20,3 +20,24 @@ def test_seed_gaps_are_exact_on_exact_tasks_and_monte_carlo_against_the_referenc
     assert script._seed_gaps(results, units, "t", "sac", 10.0, exact=False) == pytest.approx([0.5, -0.1])
     assert script._seed_gaps({"a": {"mean_cost": 15.0}}, units, "t", "sac", 10.0) == []  # no excess on an exact task
     assert script._seed_gaps(results, units, "t", "sac", None, exact=False) == []
+
+
+def test_the_timing_rerun_compares_times_and_results_and_projects_the_rest() -> None:
+    script = load_script("timing_rerun")
+
+    def unit(agent: str, cost: float, train: float, finished: str = "2026-12-24T10:00:00Z") -> dict[str, object]:
+        return {"agent": agent, "mean_cost": cost, "train_wall_time_s": train, "eval_wall_time_s": 0.0,
+                "finished_at": finished}
+
+    table = {"t/sac/seed0": unit("sac", 1.0, 200.0), "t/sac/seed1": unit("sac", 2.0, 100.0),
+             "t/ppo/seed0": unit("ppo", 3.0, 60.0), "u/sac/seed0": unit("sac", 4.0, 400.0)}
+    rerun = {"t/sac/seed0": unit("sac", 1.0, 100.0, "2026-12-24T11:00:00Z"),
+             "t/sac/seed1": unit("sac", 2.0 * (1 + 1e-15), 50.0, "2026-12-24T11:01:00Z"),
+             "t/ppo/seed0": unit("ppo", 3.5, 30.0, "2026-12-24T11:00:30Z")}
+    s = script.summarise(table, rerun)
+    assert s["units_compared"] == 3 and s["identical_mean_cost"] == 1
+    assert s["within_1e-12"] == ["t/sac/seed1"] and s["different"] == ["t/ppo/seed0"]
+    assert s["per_algorithm"]["sac"]["ratio"] == pytest.approx(2.0)
+    assert s["ratio"] == pytest.approx(360.0 / 180.0)
+    assert s["projected_total_s"] == pytest.approx(180.0 + 400.0 / 2.0)  # the unrerun SAC unit at SAC's ratio
+    assert s["rerun_wall_s"] == pytest.approx(60.0 + 100.0)  # from seed0's start (11:00 - 100 s) to 11:01

@@ -1,0 +1,122 @@
+"""Compare a clean (partial) rerun of the gap table with the committed table: time and reproducibility.
+
+The committed table (``results/gap_table``) was trained in resumable pieces across sessions, most of them beside
+other jobs, so its recorded unit times overstate a clean rerun. This reads the units a rerun into another
+``--out`` directory finished (``scripts/reproduce_gap_table.py --out results/gap_table_timing --jobs 2``, with
+nothing else running) and, for every unit both directories hold:
+
+* whether the rerun reproduced the committed result (the mean episode cost: bit for bit, or to a relative
+  10⁻¹²);
+* the training + evaluation time each recorded, summed per algorithm, and their ratio.
+
+It then projects the full table's clean time: the rerun's own unit times, plus the committed units it has not
+reached, each scaled by its algorithm's ratio (the overall ratio where an algorithm has no rerun unit yet).
+Wall time with ``--jobs 2`` is taken as half the summed unit time, as ``gap_table.md`` does; the rerun's
+actual wall time so far (first unit started to last unit finished) is printed beside it.
+
+Usage::
+
+    .venv/bin/python scripts/timing_rerun.py [--table results/gap_table] [--rerun results/gap_table_timing]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def read_units(directory: Path) -> dict[str, dict[str, Any]]:
+    """``task/agent/seedN`` → the unit's result, for every unit JSON under ``directory/units``."""
+    out = {}
+    for path in sorted((directory / "units").glob("*/*/*.json")):
+        out["/".join(path.with_suffix("").parts[-3:])] = json.loads(path.read_text())
+    return out
+
+
+def unit_time(result: dict[str, Any]) -> float:
+    return float(result.get("train_wall_time_s") or 0.0) + float(result.get("eval_wall_time_s") or 0.0)
+
+
+def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    common = sorted(set(table) & set(rerun))
+    by_algo: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])  # recorded, rerun, units
+    identical = [key for key in common if table[key].get("mean_cost") == rerun[key].get("mean_cost")]
+    close = [key for key in common if key not in identical
+             and math.isclose(float(table[key]["mean_cost"]), float(rerun[key]["mean_cost"]), rel_tol=1e-12)]
+    for key in common:
+        algo = str(table[key]["agent"])
+        by_algo[algo][0] += unit_time(table[key])
+        by_algo[algo][1] += unit_time(rerun[key])
+        by_algo[algo][2] += 1
+    recorded = sum(v[0] for v in by_algo.values())
+    measured = sum(v[1] for v in by_algo.values())
+    overall = recorded / measured if measured else float("nan")
+    ratios = {a: v[0] / v[1] for a, v in by_algo.items() if v[1] > 0}
+    remaining = [key for key in table if key not in rerun]
+    projected_rest = sum(unit_time(table[k]) / ratios.get(str(table[k]["agent"]), overall) for k in remaining)
+    projected = sum(unit_time(r) for r in rerun.values()) + projected_rest
+    spans = [(finished - datetime.timedelta(seconds=unit_time(r)), finished) for r in rerun.values()
+             if r.get("finished_at")
+             for finished in [datetime.datetime.fromisoformat(str(r["finished_at"]).replace("Z", "+00:00"))]]
+    return {
+        "units_compared": len(common),
+        "identical_mean_cost": len(identical),
+        "within_1e-12": close,
+        "different": [k for k in common if k not in identical and k not in close],
+        "per_algorithm": {a: {"units": int(v[2]), "recorded_s": v[0], "rerun_s": v[1],
+                              "ratio": v[0] / v[1] if v[1] else None} for a, v in sorted(by_algo.items())},
+        "recorded_s": recorded, "rerun_s": measured, "ratio": overall,
+        "units_remaining": len(remaining),
+        "table_total_s": sum(unit_time(r) for r in table.values()),
+        "projected_total_s": projected,
+        "rerun_wall_s": (max(e for _, e in spans) - min(b for b, _ in spans)).total_seconds() if spans else None,
+    }
+
+
+def markdown(s: dict[str, Any], rerun_dir: str) -> str:
+    rows = ["| algorithm | units | recorded (committed table) | clean rerun | ratio |", "|---|---:|---:|---:|---:|"]
+    for a, v in s["per_algorithm"].items():
+        ratio = f"×{v['ratio']:.2f}" if v["ratio"] else "—"
+        rows.append(f"| {a.upper()} | {v['units']} | {v['recorded_s'] / 60:.1f} min | {v['rerun_s'] / 60:.1f} min "
+                    f"| {ratio} |")
+    wall = "" if s["rerun_wall_s"] is None else f" in {s['rerun_wall_s'] / 60:.1f} min of wall time"
+    rows += [
+        "",
+        f"The clean rerun (`{rerun_dir}`, `--jobs 2`, nothing else running) finished {s['units_compared']} units"
+        f"{wall}. {s['identical_mean_cost']} of {s['units_compared']} reproduce the committed mean episode cost "
+        f"bit for bit, {len(s['within_1e-12'])} more to a relative 10⁻¹² "
+        f"({', '.join(s['within_1e-12']) or 'none'}), {len(s['different'])} differ"
+        f"{'' if not s['different'] else ' (' + ', '.join(s['different']) + ')'}. "
+        f"Their recorded time sums to {s['recorded_s'] / 60:.1f} core-minutes against {s['rerun_s'] / 60:.1f} in "
+        f"the rerun (×{s['ratio']:.2f}).",
+        "",
+        f"Projected clean full table: {s['projected_total_s'] / 60:.0f} core-minutes, i.e. ≈ "
+        f"{s['projected_total_s'] / 120:.0f} min of wall time with `--jobs 2` (the committed table's recorded sum: "
+        f"{s['table_total_s'] / 60:.0f} core-minutes; {s['units_remaining']} of its units not yet rerun, scaled by "
+        "their algorithm's ratio). Generated by `scripts/timing_rerun.py`; the times depend on this machine.",
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--table", default="results/gap_table")
+    ap.add_argument("--rerun", default="results/gap_table_timing")
+    args = ap.parse_args()
+    summary = summarise(read_units(ROOT / args.table), read_units(ROOT / args.rerun))
+    text = markdown(summary, args.rerun)
+    out = ROOT / args.rerun / "timing"
+    out.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
+    out.with_suffix(".md").write_text(text)
+    print(text, end="")
+
+
+if __name__ == "__main__":
+    main()
