@@ -70,6 +70,8 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
         "identical_mean_cost": len(identical),
         "within_1e-12": close,
         "different": [k for k in common if k not in identical and k not in close],
+        "largest_relative_difference": max((abs(float(rerun[k]["mean_cost"]) / float(table[k]["mean_cost"]) - 1.0)
+                                            for k in common), default=0.0),
         "per_algorithm": {a: {"units": int(v[2]), "recorded_s": v[0], "rerun_s": v[1],
                               "ratio": v[0] / v[1] if v[1] else None} for a, v in sorted(by_algo.items())},
         "recorded_s": recorded, "rerun_s": measured, "ratio": overall,
@@ -93,7 +95,8 @@ def markdown(s: dict[str, Any], rerun_dir: str) -> str:
         f"{wall}. {s['identical_mean_cost']} of {s['units_compared']} reproduce the committed mean episode cost "
         f"bit for bit, {len(s['within_1e-12'])} more to a relative 10⁻¹² "
         f"({', '.join(s['within_1e-12']) or 'none'}), {len(s['different'])} differ"
-        f"{'' if not s['different'] else ' (' + ', '.join(s['different']) + ')'}. "
+        f"{'' if not s['different'] else ' (' + ', '.join(s['different']) + ')'}; the largest relative difference "
+        f"is {s['largest_relative_difference']:.1e}. "
         f"Their recorded time sums to {s['recorded_s'] / 60:.1f} core-minutes against {s['rerun_s'] / 60:.1f} in "
         f"the rerun (×{s['ratio']:.2f}).",
         "",
