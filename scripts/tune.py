@@ -209,21 +209,26 @@ def trial_hyperparams(base: Mapping[str, Any], sampled: Mapping[str, Any]) -> di
         zoo's ``"dict(...)"`` string cannot carry through.
     """
     hp = {**dict(base), **dict(sampled)}
-    if "policy_kwargs" in base and "policy_kwargs" in sampled:
-        kept = {key: value for key, value in parse_zoo_value("policy_kwargs", base["policy_kwargs"]).items()
-                if key not in parse_zoo_value("policy_kwargs", sampled["policy_kwargs"])}
-        if kept:
-            for key, value in kept.items():
-                try:
-                    plain = ast.literal_eval(repr(value)) == value
-                except (ValueError, SyntaxError):
-                    plain = False
-                if not plain:
-                    raise InvalidArgumentError("policy_kwargs", f"the base entry's {key}={value!r} is not a plain "
-                                               "literal and cannot be kept beside the sampled policy_kwargs")
-            items = ", ".join(f"{key}={value!r}" for key, value in kept.items())
-            hp["policy_kwargs"] = f"{str(sampled['policy_kwargs'])[:-1]}, {items})"
+    if "policy_kwargs" not in base or "policy_kwargs" not in sampled:
+        return hp
+    kept = {key: value for key, value in parse_zoo_value("policy_kwargs", base["policy_kwargs"]).items()
+            if key not in parse_zoo_value("policy_kwargs", sampled["policy_kwargs"])}
+    for key, value in kept.items():
+        if not _is_literal(value):
+            raise InvalidArgumentError("policy_kwargs", f"the base entry's {key}={value!r} is not a plain literal "
+                                       "and cannot be kept beside the sampled policy_kwargs")
+    if kept:
+        items = ", ".join(f"{key}={value!r}" for key, value in kept.items())
+        hp["policy_kwargs"] = f"{str(sampled['policy_kwargs'])[:-1]}, {items})"
     return hp
+
+
+def _is_literal(value: Any) -> bool:
+    """Whether ``repr(value)`` reads back as ``value`` (numbers, strings, lists, ...; not a class)."""
+    try:
+        return bool(ast.literal_eval(repr(value)) == value)
+    except (ValueError, SyntaxError):
+        return False
 
 
 def td3_point(hp: Mapping[str, Any]) -> dict[str, Any] | None:
