@@ -59,8 +59,10 @@ def main() -> None:
     probe = gym.make(env_id, **env_kwargs)
     j_star = optimal_cost(probe) if args.reference_cost is None else args.reference_cost
     probe.close()
+    # The training env is the task's plus the entry's own env_kwargs (training only), as in `lqr-gym compare`.
+    train_kwargs = {**env_kwargs, **(hp.get("env_kwargs") or {})}
     entry = ZooEntry(args.algo, env_id, {"policy": "MlpPolicy", **hp,
-                                         **({"env_kwargs": env_kwargs} if env_kwargs else {})}, "check_recipe")
+                                         **({"env_kwargs": train_kwargs} if train_kwargs else {})}, "check_recipe")
     budget = entry.n_timesteps
 
     class Points(BaseCallback):
