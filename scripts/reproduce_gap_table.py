@@ -66,6 +66,9 @@ TASK_ENV_KWARGS: dict[str, dict[str, Any]] = {
     "LinearQuadratic-v0": {"units": "rl"},
 }
 TARGET_BEST, TARGET_EACH = 0.05, 0.20
+ROOT = Path(__file__).resolve().parents[1]
+#: ``scripts/timing_rerun.py``'s summary of the clean full rerun (``--out results/gap_table_timing``).
+CLEAN_TIMING = ROOT / "results/gap_table_timing/timing.json"
 
 
 def _pct(x: float | None) -> str:
@@ -102,7 +105,7 @@ def _seed_gaps(results: dict[str, dict[str, Any]], units: list[Any], task: str, 
 
 
 def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, dict[str, Any]],
-                       last_run: dict[str, Any], episodes: int) -> str:
+                       last_run: dict[str, Any], episodes: int, clean: dict[str, Any] | None = None) -> str:
     """The README's tables: best RL baseline per task (5% target) and every algorithm per task (20% target)."""
     lines = [
         "| task | J* | best RL baseline | exact gap [95% CI] | MC gap | within 5%? |",
@@ -161,7 +164,7 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         "",
         _last_run_line(last_run),
         "",
-        *unit_time_lines(units, results),
+        *unit_time_lines(units, results, clean),
     ]
     return "\n".join(lines)
 
@@ -181,11 +184,14 @@ def _last_run_line(last_run: dict[str, Any]) -> str:
             "(`scripts/reproduce_gap_table.py`, resumable; finished units are reused).")
 
 
-def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> list[str]:
+def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]],
+                    clean: dict[str, Any] | None = None) -> list[str]:
     """Per algorithm: finished units, median and range of their training time, and the table's summed unit time.
 
-    The times are those the units recorded when they ran (this machine, usually beside a second job), so
-    their sum estimates a full rerun from scratch: about half of it in wall time with ``--jobs 2``.
+    The times are those the units recorded when they ran (this machine, usually beside a second job). Without
+    ``clean`` their sum estimates a full rerun from scratch: about half of it in wall time with ``--jobs 2``.
+    ``clean`` is ``scripts/timing_rerun.py``'s summary (``timing.json``) of a clean rerun of every unit; with it
+    the measured wall time and core-minutes of that rerun are printed beside the recorded sum instead.
     """
     train: dict[str, list[float]] = {}
     total = 0.0
@@ -204,8 +210,18 @@ def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> lis
             ts = train[a]
             lines.append(f"| {a.upper()} | {len(ts)} | {_secs(float(np.median(ts)))} "
                          f"({_secs(min(ts))}–{_secs(max(ts))}) |")
-    lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes, i.e. "
-              f"≈ {total / 120:.0f} min of wall time for a rerun from scratch with `--jobs 2`.", ""]
+    if clean is None:
+        lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes, i.e. "
+                  f"≈ {total / 120:.0f} min of wall time for a rerun from scratch with `--jobs 2`.", ""]
+        return lines
+    lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes. Most "
+              "units were trained beside other jobs, so this overstates a rerun: a clean rerun of every unit, "
+              f"`--jobs 2` with nothing beside it, took {float(clean['rerun_wall_s']) / 60:.1f} min of wall time "
+              f"from its first unit's start to its last one's end and {float(clean['rerun_s']) / 60:.0f} "
+              f"core-minutes over {int(clean['units_compared'])} units "
+              f"(`{CLEAN_TIMING.with_suffix('.md').relative_to(ROOT)}`, `scripts/timing_rerun.py`; the projected "
+              f"clean sum of the table as it was then: {float(clean['projected_total_s']) / 60:.0f} core-minutes). "
+              "These times depend on the machine.", ""]
     return lines
 
 
@@ -236,7 +252,9 @@ def write_tables(tasks: list[tuple[str, int]], args: argparse.Namespace, last_ru
     cfg_all = _config(tasks, args)
     write_outputs(Path(args.out), cfg_all, summary, units, results, failed=failed,
                   wall_time=float(last_run.get("wall_time_s", 0.0)))
-    table = gap_table_markdown(summary, units, results, last_run, cfg_all.episodes)
+    clean = (json.loads(CLEAN_TIMING.read_text())
+             if CLEAN_TIMING.exists() and Path(args.out).resolve() != CLEAN_TIMING.parent else None)
+    table = gap_table_markdown(summary, units, results, last_run, cfg_all.episodes, clean)
     atomic_write_text(Path(args.out) / "gap_table.md", table + "\n" + markdown_tables(summary))
 
 

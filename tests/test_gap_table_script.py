@@ -41,3 +41,18 @@ def test_the_timing_rerun_compares_times_and_results_and_projects_the_rest() -> 
     assert s["ratio"] == pytest.approx(360.0 / 180.0)
     assert s["projected_total_s"] == pytest.approx(180.0 + 400.0 / 2.0)  # the unrerun SAC unit at SAC's ratio
     assert s["rerun_wall_s"] == pytest.approx(60.0 + 100.0)  # from seed0's start (11:00 - 100 s) to 11:01
+
+
+def test_the_unit_time_summary_prints_the_clean_rerun_beside_the_recorded_sum() -> None:
+    script = load_script("reproduce_gap_table")
+    units = [SimpleNamespace(key=k) for k in ("a", "b", "c")]
+    results = {"a": {"kind": "rl", "agent": "sac", "train_wall_time_s": 1200.0, "eval_wall_time_s": 600.0},
+               "b": {"kind": "rl", "agent": "ppo", "train_wall_time_s": 600.0, "eval_wall_time_s": 0.0},
+               "c": {"kind": "analytic", "agent": "lqr"}}
+    recorded = script.unit_time_lines(units, results)[-2]
+    assert "40 core-minutes" in recorded and "≈ 20 min of wall time" in recorded
+    clean = {"rerun_wall_s": 600.0, "rerun_s": 1080.0, "units_compared": 2, "projected_total_s": 1140.0}
+    text = script.unit_time_lines(units, results, clean)[-2]
+    assert "40 core-minutes" in text and "took 10.0 min of wall time" in text
+    assert "18 core-minutes over 2 units" in text
+    assert "19 core-minutes" in text and "≈ 20 min" not in text
