@@ -11,17 +11,21 @@ tuning seeds 100–102), ``check_sac_biasfree_2.jsonl`` (SAC on BrokenMotor and 
 ``check_td3_balance_fresh_seeds.jsonl`` (TD3 there, the study's best trial against the default, fresh seeds), and
 the same two on CartPoleBalance-v0 (``check_sac_cartpole_rest.jsonl``, ``check_td3_cartpole_fresh_seeds.jsonl``):
 ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the structured one.
+Session 16's checks on PendulumBalance-v0, seeds 100–105: ``check_{sac,td3}_balance_linlr.jsonl`` (the entry's
+constant rate against the same rate decayed linearly to 0) and ``check_{ppo,a2c}_balance_rest.jsonl`` (the
+default with MlpPolicy and with the rest-shifted bias-free actor).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
-rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole}.{md,json}``: per task the
-exact gap (or cost over iLQR's) of each seed with either policy and the mean of log(gap structured / gap MlpPolicy)
-over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–15). The first
+rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
+decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c}.{md,json}``: per task the exact gap (or cost over
+iLQR's) of each seed with either arm and the mean of log(value with / value without) over all pairs, the
+adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
 SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
 (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 
 Usage::
 
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
-    td3-balance sac-cartpole td3-cartpole]
+    td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance]
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ from paired_check import Line, Pairs, final_gap, markdown, read_pairs, summarise
 ROOT = Path(__file__).resolve().parents[1]
 TUNE = ROOT / "results/tune"
 BIAS_FREE = "BiasFreeMlpPolicy"
+#: The change of session 16's rate checks (arm ``True``): the entry's rate decayed linearly to 0 over the budget.
+DECAYING = "a rate decaying linearly to 0"
 #: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
 #: of 8, ``--points 8``) is the state a 2e4-step run ends in.
 CHECKPOINT_2E4 = 3
@@ -110,6 +116,27 @@ def td3_cartpole_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_cartpole_fresh_seeds.jsonl", arm=bias_free, value=relative_cost)
 
 
+def decaying_rate(line: Line) -> bool:
+    """The arm of a rate check: ``True`` for a rate decaying linearly to 0 (``lin_<x>``), ``False`` for a constant."""
+    return str(line["hp"]["learning_rate"]).startswith("lin_")
+
+
+def sac_balance_lr_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_sac_balance_linlr.jsonl", arm=decaying_rate, value=relative_cost)
+
+
+def td3_balance_lr_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_td3_balance_linlr.jsonl", arm=decaying_rate, value=relative_cost)
+
+
+def ppo_balance_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_ppo_balance_rest.jsonl", arm=bias_free, value=relative_cost)
+
+
+def a2c_balance_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_a2c_balance_rest.jsonl", arm=bias_free, value=relative_cost)
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -130,7 +157,13 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-balance": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3", td3_balance_pairs),
     "sac-cartpole": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac_cartpole", sac_cartpole_pairs),
     "td3-cartpole": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3_cartpole", td3_cartpole_pairs),
+    "sac-balance-lr": ("sac", DECAYING, "seeds 100–105", "decaying_rate_sac_balance", sac_balance_lr_pairs),
+    "td3-balance-lr": ("td3", DECAYING, "seeds 100–105", "decaying_rate_td3_balance", td3_balance_lr_pairs),
+    "ppo-balance": ("ppo", BIAS_FREE, "seeds 100–105", "rest_shifted_ppo", ppo_balance_pairs),
+    "a2c-balance": ("a2c", BIAS_FREE, "seeds 100–105", "rest_shifted_a2c", a2c_balance_pairs),
 }
+_BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
+              "table; `scripts/check_recipe.py --reference-cost`).")
 #: Checks on a task without an exact optimum: the paired value is the mean episode cost over iLQR's.
 RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (session 3's recipe, 5·10³ steps) with "
                                 "SB3's `MlpPolicy` (without) and with `BiasFreeMlpPolicy` and `rest_observation="
@@ -152,7 +185,19 @@ RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (ses
                                 "(SB3's `MlpPolicy`; without) and the best trial, #11, of the study "
                                 "`td3_CartPoleBalance-v0_20000_3seeds_100eps` (`BiasFreeMlpPolicy` with "
                                 "`rest_observation=[0, 0, 1, 0, 0]`; with). J / J_iLQR = mean episode cost over 100 "
-                                "episodes of the final policy / 0.08149 (iLQR's in the gap table)."}
+                                "episodes of the final policy / 0.08149 (iLQR's in the gap table).",
+                "sac-balance-lr": "SAC on PendulumBalance-v0, the zoo's entry (the rest-shifted bias-free actor, "
+                                  "5·10³ steps) with its constant rate 10⁻³ (without) and the same rate decayed "
+                                  f"linearly to 0 (`lin_1e-3`; with), seeds 100–105. {_BALANCE_J}",
+                "td3-balance-lr": "TD3 on PendulumBalance-v0, the zoo's entry (the study's #15, 2·10⁴ steps) with "
+                                  "its constant rate 9.05·10⁻⁴ (without) and the same rate decayed linearly to 0 "
+                                  f"(with), seeds 100–105. {_BALANCE_J}",
+                "ppo-balance": "PPO on PendulumBalance-v0, the zoo's default (10⁵ steps) with SB3's `MlpPolicy` "
+                               "(without) and with `BiasFreeMlpPolicy` and `rest_observation=[1, 0, 0]` (with), "
+                               f"seeds 100–105. {_BALANCE_J}",
+                "a2c-balance": "A2C on PendulumBalance-v0, the zoo's default (10⁵ steps) with SB3's `MlpPolicy` "
+                               "(without) and with `BiasFreeMlpPolicy` and `rest_observation=[1, 0, 0]` (with), "
+                               f"seeds 100–105. {_BALANCE_J}"}
 
 
 def main() -> None:
@@ -163,7 +208,8 @@ def main() -> None:
         algo, policy, seeds, stem, pairs = CHECKS[check]
         summary = summarise(pairs())
         if check in RELATIVE_COST:
-            text = markdown(summary, change=f"{policy} (rest-shifted)", script="scripts/bias_free_check.py",
+            change = policy if policy == DECAYING else f"{policy} (rest-shifted)"
+            text = markdown(summary, change=change, script="scripts/bias_free_check.py",
                             gap_note=RELATIVE_COST[check], quantity="J / J_iLQR", as_text=lambda v: f"{v:.4g}")
         else:
             text = markdown(summary, change=policy, script="scripts/bias_free_check.py",
