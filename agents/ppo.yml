@@ -46,9 +46,9 @@ default: &ppo-default
 lqr_gym/LinearPendulum-v0:
   <<: *ppo-default
 
-# Nonlinear tasks (not retuned yet for issue #9; they come after the linear ones).
-# PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100).
-lqr_gym/PendulumSwingUp-v0:
+# Nonlinear tasks.
+# PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100); not retuned.
+lqr_gym/PendulumSwingUp-v0: &ppo-pendulum
   n_envs: 4
   n_timesteps: !!float 6e4
   policy: 'MlpPolicy'
@@ -61,3 +61,14 @@ lqr_gym/PendulumSwingUp-v0:
   clip_range: 0.2
   use_sde: True
   sde_sample_freq: 4
+
+# PendulumBalance-v0 (session 16, 2026-12-24): the same rl-zoo3 Pendulum-v1 recipe at 3e5 steps. The default
+# (the linear tasks' recipe: sigma = e^-3.15 ~ 0.04 on a +-10 N.m torque Box) falls on every seed, with SB3's
+# MlpPolicy or the rest-shifted bias-free actor (results/rest_shifted_ppo.md). Paired check under a rule written
+# before its runs (results/tune/README.md, Session 16; check_ppo_balance_zoo_pendulum.jsonl; seeds 100-105, 100
+# episodes, J over iLQR's 0.063): J / J_iLQR 2.2e4-2.8e4 (default) -> 1.43, 3.2e4, 1.12, 2.4e4, 0.86, 0.83 (mean
+# log ratio -6.7; results/pendulum_recipe_ppo_balance.md). Not reliable: two seeds in six balanced (2.2 and 0.87
+# at earlier checkpoints) and fell again before the end; the rate is constant. ~3,500 steps/s here.
+lqr_gym/PendulumBalance-v0:
+  <<: *ppo-pendulum
+  n_timesteps: !!float 3e5

@@ -13,11 +13,12 @@ the same two on CartPoleBalance-v0 (``check_sac_cartpole_rest.jsonl``, ``check_t
 ``scripts/check_recipe.py`` runs of each task's zoo entry with its ``policy`` set to SB3's or the structured one.
 Session 16's checks on PendulumBalance-v0, seeds 100–105: ``check_{sac,td3}_balance_linlr.jsonl`` (the entry's
 constant rate against the same rate decayed linearly to 0) and ``check_{ppo,a2c}_balance_rest.jsonl`` (the
-default with MlpPolicy and with the rest-shifted bias-free actor).
+default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_ppo_balance_zoo_pendulum.jsonl``
+(rl-zoo3's Pendulum-v1 recipe against the default's MlpPolicy arm).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
-decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c}.{md,json}``: per task the exact gap (or cost over
-iLQR's) of each seed with either arm and the mean of log(value with / value without) over all pairs, the
+decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance}.{md,json}``: per task
+the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without) over all pairs, the
 adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
 SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
 (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
@@ -25,7 +26,8 @@ SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12'
 Usage::
 
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
-    td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance]
+    td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
+    ppo-balance-recipe]
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ TUNE = ROOT / "results/tune"
 BIAS_FREE = "BiasFreeMlpPolicy"
 #: The change of session 16's rate checks (arm ``True``): the entry's rate decayed linearly to 0 over the budget.
 DECAYING = "a rate decaying linearly to 0"
+#: The change of session 16's PPO recipe check: rl-zoo3's Pendulum-v1 recipe instead of the linear tasks' default.
+PENDULUM_RECIPE = "rl-zoo3's Pendulum-v1 recipe"
 #: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
 #: of 8, ``--points 8``) is the state a 2e4-step run ends in.
 CHECKPOINT_2E4 = 3
@@ -137,6 +141,19 @@ def a2c_balance_pairs() -> Pairs:
     return read_pairs(TUNE / "check_a2c_balance_rest.jsonl", arm=bias_free, value=relative_cost)
 
 
+def pendulum_recipe(line: Line) -> bool | None:
+    """The arm of PPO's recipe check: ``True`` for rl-zoo3's Pendulum-v1 recipe (gSDE), ``False`` for the zoo's
+    default with SB3's MlpPolicy, ``None`` (skipped) for the default's bias-free arm."""
+    if line["hp"].get("use_sde"):
+        return True
+    return False if line["hp"].get("policy") == "MlpPolicy" else None
+
+
+def ppo_balance_recipe_pairs() -> Pairs:
+    return read_pairs(TUNE / "check_ppo_balance_rest.jsonl", TUNE / "check_ppo_balance_zoo_pendulum.jsonl",
+                      arm=pendulum_recipe, value=relative_cost)
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -161,6 +178,8 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-balance-lr": ("td3", DECAYING, "seeds 100–105", "decaying_rate_td3_balance", td3_balance_lr_pairs),
     "ppo-balance": ("ppo", BIAS_FREE, "seeds 100–105", "rest_shifted_ppo", ppo_balance_pairs),
     "a2c-balance": ("a2c", BIAS_FREE, "seeds 100–105", "rest_shifted_a2c", a2c_balance_pairs),
+    "ppo-balance-recipe": ("ppo", PENDULUM_RECIPE, "seeds 100–105", "pendulum_recipe_ppo_balance",
+                           ppo_balance_recipe_pairs),
 }
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
@@ -197,7 +216,12 @@ RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (ses
                                f"seeds 100–105. {_BALANCE_J}",
                 "a2c-balance": "A2C on PendulumBalance-v0, the zoo's default (10⁵ steps) with SB3's `MlpPolicy` "
                                "(without) and with `BiasFreeMlpPolicy` and `rest_observation=[1, 0, 0]` (with), "
-                               f"seeds 100–105. {_BALANCE_J}"}
+                               f"seeds 100–105. {_BALANCE_J}",
+                "ppo-balance-recipe": "PPO on PendulumBalance-v0, seeds 100–105: the zoo's default (the linear "
+                                      "tasks' recipe, SB3's `MlpPolicy`, 10⁵ steps; without; the MlpPolicy arm "
+                                      "of `check_ppo_balance_rest.jsonl`) and rl-zoo3's Pendulum-v1 recipe "
+                                      "(gSDE, γ = 0.9, 4 envs × 1024-step rollouts, 10 epochs, rate 10⁻³; the "
+                                      f"zoo's PendulumSwingUp-v0 entry) at 3·10⁵ steps (with). {_BALANCE_J}"}
 
 
 def main() -> None:
@@ -208,7 +232,7 @@ def main() -> None:
         algo, policy, seeds, stem, pairs = CHECKS[check]
         summary = summarise(pairs())
         if check in RELATIVE_COST:
-            change = policy if policy == DECAYING else f"{policy} (rest-shifted)"
+            change = policy if policy in (DECAYING, PENDULUM_RECIPE) else f"{policy} (rest-shifted)"
             text = markdown(summary, change=change, script="scripts/bias_free_check.py",
                             gap_note=RELATIVE_COST[check], quantity="J / J_iLQR", as_text=lambda v: f"{v:.4g}")
         else:
