@@ -18,8 +18,8 @@ default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_p
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance}.{md,json}``: per task
-the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without) over all pairs, the
-adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
+the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
+over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
 SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
 (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 

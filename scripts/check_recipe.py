@@ -17,13 +17,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 import lqr_gym  # noqa: F401
 from lqr_gym.commands.compare import parse_env_kwargs
 from lqr_gym.rl.common_starts import CommonStarts
 from lqr_gym.rl.provenance import environment_info
-from lqr_gym.rl.training import NormalizedPolicy, make_training_env, single_threaded_torch
+from lqr_gym.rl.training import NormalizedPolicy, keep_best_callback, make_training_env, single_threaded_torch
 from lqr_gym.rl.zoo import ZooEntry, algorithm_class, ars_candidates, model_kwargs
 from tune import gap_estimate, optimal_cost
 
@@ -90,14 +90,17 @@ def main() -> None:
             model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,
                                                **model_kwargs(entry, int(np.prod(env.action_space.shape))))
             cb = Points()
+            keep_best = keep_best_callback(entry, env_id, env_kwargs)
             t0 = time.perf_counter()
-            model.learn(total_timesteps=budget, callback=cb)
+            model.learn(total_timesteps=budget, callback=cb if keep_best is None else CallbackList([cb, keep_best]))
             wall = time.perf_counter() - t0
             final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
         print(json.dumps({"algo": args.algo, "env": env_id, "env_kwargs": env_kwargs,
                           "observation_shape": list(model.observation_space.shape), "seed": seed, "hp": hp,
                           **({"common_starts": True} if args.common_starts else {}),
                           "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
+                          **({} if keep_best is None else {"selected_timesteps": keep_best.best_timesteps,
+                                                            "selection_env_steps": keep_best.selection_steps}),
                           "steps_per_s": round(budget / wall, 1), "environment": environment_info()}), flush=True)
 
 

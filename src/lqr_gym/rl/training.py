@@ -26,20 +26,23 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.rl.sb3_io import ALGO_ATTR, NORM_ATTR
 from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, model_kwargs
 
 __all__ = [
+    "SELECTION_SEED",
     "CurvePoint",
     "EvalProtocol",
+    "KeepBest",
     "LearningCurveCallback",
     "NormalizedPolicy",
     "ProgressReporter",
     "TrainedModel",
     "exact_linear_policy_cost",
+    "keep_best_callback",
     "linear_policy_gains",
     "load_policy",
     "make_training_env",
@@ -256,6 +259,113 @@ class LearningCurveCallback(BaseCallback):
         return True
 
 
+#: Seed of :class:`KeepBest`'s selection episodes (episode ``i`` is reset with ``seed + i``): distinct from the
+#: comparison's evaluation seed (:attr:`EvalProtocol.seed`) and from ``scripts/tune.py``'s, so that choosing a
+#: checkpoint never sees an episode it is then scored on.
+SELECTION_SEED = 3_000_017
+
+
+class KeepBest(BaseCallback):
+    """Model selection on held-out episodes: the learner's best checkpoint, not its last iterate.
+
+    Every ``eval_freq`` environment steps, and once more when training ends, the current (deterministic)
+    policy is scored on ``n_eval_episodes`` *selection* episodes: the task (``env_id``, ``env_kwargs``) reset
+    with seeds ``seed + i``, the same episodes at every score (common random numbers), none of them an
+    evaluation episode of the comparison. The policy's parameters at the lowest mean episode cost are copied,
+    and put back into the model when training ends: what is then saved and scored is that checkpoint. This
+    is rl-zoo3's "best model" (``EvalCallback``), kept in the model rather than in a second file.
+
+    A zoo entry asks for it with rl-zoo3's ``callback`` key::
+
+        callback:
+          - lqr_gym.rl.training.KeepBest:
+              eval_freq: 25000
+              n_eval_episodes: 20
+
+    :func:`train_model` selects on the comparison's task (the protocol's ``env_id`` and ``env_kwargs``, not
+    the entry's training-only ``env_kwargs``); in rl-zoo3, where only the keyword arguments above are given,
+    it selects on the training env's task (its ``spec``).
+
+    Parameters
+    ----------
+    eval_freq
+        Environment steps (summed over the training envs) between scores.
+    n_eval_episodes
+        Selection episodes per score.
+    seed
+        Seed of the selection episodes (default :data:`SELECTION_SEED`).
+    env_id, env_kwargs
+        The selection task (default: the training env's ``spec``).
+
+    Attributes
+    ----------
+    best_cost, best_timesteps
+        The selected checkpoint's mean selection cost and step count (``None`` before training ends).
+    selection_steps
+        Environment steps of every selection episode: samples the learner spends besides its budget.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming ``eval_freq`` or ``n_eval_episodes`` if it is not a positive integer.
+    """
+
+    def __init__(self, eval_freq: int, n_eval_episodes: int = 20, seed: int = SELECTION_SEED,
+                 env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None) -> None:
+        super().__init__(verbose=0)
+        for name, value in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise InvalidArgumentError(name, f"must be a positive integer, got {value!r}")
+        self.eval_freq = eval_freq
+        self.n_eval_episodes = n_eval_episodes
+        self.seed = int(seed)
+        self.env_id = env_id
+        self.env_kwargs = dict(env_kwargs or {})
+        self.best_cost: float | None = None
+        self.best_timesteps: int | None = None
+        self.selection_steps = 0
+        self._best_state: dict[str, Any] | None = None
+        self._next = eval_freq
+        self._protocol: EvalProtocol | None = None
+
+    def _init_callback(self) -> None:
+        if self.env_id is None:
+            spec = self.training_env.get_attr("spec", indices=[0])[0]
+            self.env_id, self.env_kwargs = spec.id, dict(spec.kwargs)
+        self._protocol = EvalProtocol(self.env_id, self.env_kwargs, n_episodes=self.n_eval_episodes,
+                                      seed=self.seed)
+
+    def _score(self) -> None:
+        import copy
+
+        assert self._protocol is not None
+        res = self._protocol.evaluate(NormalizedPolicy.from_model(self.model))
+        lengths = np.asarray(res.lengths)
+        self.selection_steps += int(lengths.sum()) if (lengths >= 0).all() else 0
+        cost = float(res.mean_cost)
+        if self.best_cost is None or cost < self.best_cost:
+            self.best_cost, self.best_timesteps = cost, int(self.model.num_timesteps)
+            self._best_state = copy.deepcopy(self.model.policy.state_dict())
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._score()
+            self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        return True
+
+    def _on_training_end(self) -> None:
+        self._score()  # the last iterate is a candidate too
+        assert self._best_state is not None
+        self.model.policy.load_state_dict(self._best_state)
+
+
+def keep_best_callback(entry: ZooEntry, env_id: str, env_kwargs: Mapping[str, Any]) -> KeepBest | None:
+    """The entry's :class:`KeepBest` (its ``callback`` key), selecting on the task ``env_id``/``env_kwargs``
+    as it is scored (not on the entry's training-only ``env_kwargs``); ``None`` without one."""
+    kwargs = entry.keep_best_kwargs()
+    return None if kwargs is None else KeepBest(**kwargs, env_id=env_id, env_kwargs=env_kwargs)
+
+
 class single_threaded_torch:
     """Context manager: ``torch.set_num_threads(1)`` inside, the previous value restored after.
 
@@ -320,6 +430,9 @@ class TrainedModel:
     timesteps: int
     train_wall_time: float
     eval_wall_time: float
+    #: With the entry's :class:`KeepBest`: the kept checkpoint's step count and selection cost, and the
+    #: environment steps spent on selection (besides ``timesteps``); ``None`` without it.
+    selection: dict[str, Any] | None = None
 
 
 def train_model(
@@ -380,11 +493,14 @@ def train_model(
         callback = LearningCurveCallback(
             protocol, max(total // curve_points, 1), curve_episodes, total, reporter
         )
+        keep_best = keep_best_callback(entry, protocol.env_id, protocol.env_kwargs)
+        callbacks: list[BaseCallback] = [callback] if keep_best is None else [callback, keep_best]
         start = time.perf_counter()
-        model.learn(total_timesteps=total, callback=callback, tb_log_name=f"{entry.algo}_seed{seed}")
+        model.learn(total_timesteps=total, callback=CallbackList(callbacks), tb_log_name=f"{entry.algo}_seed{seed}")
         wall = time.perf_counter() - start
-        # The final policy: a point taken at the same step count during the last rollout predates the last
-        # gradient update (PPO/A2C update after collecting), so it is replaced.
+        # The final policy (with KeepBest: the kept checkpoint, put back when training ended): a point taken at
+        # the same step count during the last rollout predates the last gradient update (PPO/A2C update after
+        # collecting), so it is replaced.
         if callback.points and callback.points[-1].timesteps >= model.num_timesteps:
             callback.points.pop()
         callback.score()
@@ -401,6 +517,10 @@ def train_model(
         timesteps=int(model.num_timesteps),
         train_wall_time=max(wall - callback.eval_time, 0.0),
         eval_wall_time=callback.eval_time,
+        selection=None if keep_best is None else {
+            "selected_timesteps": keep_best.best_timesteps, "selection_cost": keep_best.best_cost,
+            "selection_episodes_per_score": keep_best.n_eval_episodes, "selection_env_steps": keep_best.selection_steps,
+        },
     )
 
 

@@ -274,6 +274,7 @@ def _execute_rl(
             "train_wall_time_s": trained.train_wall_time,
             "eval_wall_time_s": eval_time + trained.eval_wall_time,
             "curve": [asdict(p) for p in trained.curve],
+            **({} if trained.selection is None else {"selection": trained.selection}),
             "hyperparams": dict(spec.hyperparams),
             "zoo_source": spec.zoo_source,
             "model": spec.model_path,

@@ -32,7 +32,7 @@ import copy
 import importlib
 import inspect
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,10 +69,10 @@ ZOO_ENV_VAR = "LQR_GYM_ZOO"
 
 # Keys that rl-zoo3 consumes itself (never passed to the model constructor).
 _ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "noise_type", "noise_std", "env_kwargs",
-             "vec_env_wrapper"}
+             "vec_env_wrapper", "callback"}
 # rl-zoo3 keys this package does not support: they would change the observations or the training loop.
 _UNSUPPORTED = {
-    "env_wrapper", "frame_stack", "callback", "monitor_kwargs",
+    "env_wrapper", "frame_stack", "monitor_kwargs",
     "replay_buffer_class", "replay_buffer_kwargs",
 }
 #: ``VecEnv`` wrappers a zoo entry's ``vec_env_wrapper`` may name (rl-zoo3's key and format). Only wrappers that
@@ -80,6 +80,10 @@ _UNSUPPORTED = {
 #: candidates are scored on, never the observations, rewards or start distribution.
 _COMMON_STARTS = "lqr_gym.rl.common_starts.CommonStarts"
 _ALLOWED_VEC_ENV_WRAPPERS = (_COMMON_STARTS,)
+#: Callbacks a zoo entry's ``callback`` may name (rl-zoo3's key and format), with the keyword arguments each
+#: accepts: :class:`~lqr_gym.rl.training.KeepBest` (model selection on held-out episodes) only.
+_KEEP_BEST = "lqr_gym.rl.training.KeepBest"
+_ALLOWED_CALLBACKS = {_KEEP_BEST: ("eval_freq", "n_eval_episodes", "seed")}
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
 
 
@@ -193,6 +197,35 @@ class ZooEntry:
             return venv
 
         return wrap
+
+    def keep_best_kwargs(self) -> dict[str, Any] | None:
+        """Keyword arguments of the entry's :class:`~lqr_gym.rl.training.KeepBest` callback, or ``None``.
+
+        rl-zoo3's ``callback`` key, in its format (a dotted class name, ``{name: kwargs}`` or a list of these);
+        ``KeepBest`` is the only callback accepted, with ``eval_freq``, ``n_eval_episodes`` and ``seed``, and
+        not with ``normalize`` (the checkpoint's ``VecNormalize`` statistics are not kept with it).
+
+        Raises
+        ------
+        InvalidArgumentError
+            Naming ``callback``, for any other callback or keyword, a malformed value or ``normalize``.
+        """
+        specs = _class_specs(self, "callback", _ALLOWED_CALLBACKS)
+        if not specs:
+            return None
+        if len(specs) > 1:
+            raise InvalidArgumentError("callback", f"{self.source}: KeepBest is named {len(specs)} times")
+        name, kwargs = specs[0]
+        unknown = sorted(set(kwargs) - set(_ALLOWED_CALLBACKS[name]))
+        if unknown:
+            raise InvalidArgumentError("callback", f"{self.source}: {name} takes "
+                                       f"{', '.join(_ALLOWED_CALLBACKS[name])}, not {', '.join(unknown)}")
+        if self.normalize_kwargs() is not None:
+            raise InvalidArgumentError("callback", f"{self.source}: KeepBest cannot be combined with normalize "
+                                       "(the VecNormalize statistics of the kept checkpoint are not kept)")
+        if "eval_freq" not in kwargs:
+            raise InvalidArgumentError("callback", f"{self.source}: KeepBest needs eval_freq")
+        return kwargs
 
     def normalize_kwargs(self) -> dict[str, Any] | None:
         """``VecNormalize`` keyword arguments, or ``None`` without normalisation (rl-zoo3 semantics)."""
@@ -395,14 +428,15 @@ def load_zoo_entry(
         )
     hyperparams["n_timesteps"] = int(n)
     entry = ZooEntry(algo=algo, env_id=env_id, hyperparams=hyperparams, source=f"{path}:{key}")
-    _vec_env_wrapper_specs(entry)  # a bad wrapper fails on reading, before any training
+    _vec_env_wrapper_specs(entry)  # a bad wrapper or callback fails on reading, before any training
+    entry.keep_best_kwargs()
     return entry
 
 
-def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
-    """``(dotted name, kwargs)`` of each wrapper in ``entry``'s ``vec_env_wrapper``, checked (see
-    :meth:`ZooEntry.vec_env_wrapper`)."""
-    value = entry.hyperparams.get("vec_env_wrapper")
+def _class_specs(entry: ZooEntry, key: str, allowed: Collection[str]) -> list[tuple[str, dict[str, Any]]]:
+    """``(dotted name, kwargs)`` of each class in ``entry``'s ``key`` (rl-zoo3's format: a dotted class name,
+    ``{name: kwargs}`` or a list of these), each name one of ``allowed``."""
+    value = entry.hyperparams.get(key)
     if value is None:
         return []
     items = value if isinstance(value, list) else [value]
@@ -413,15 +447,23 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
         elif isinstance(item, Mapping) and len(item) == 1:
             name, raw = next(iter(item.items()))
             if raw is not None and not isinstance(raw, Mapping):
-                raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: kwargs of {name!r} must be a "
-                                           f"mapping, got {raw!r}")
+                raise InvalidArgumentError(key, f"{entry.source}: kwargs of {name!r} must be a mapping, got {raw!r}")
             kwargs = dict(raw or {})
         else:
-            raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: expected a class name, a "
-                                       f"{{name: kwargs}} mapping or a list of them, got {item!r}")
-        if name not in _ALLOWED_VEC_ENV_WRAPPERS:
-            raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: {name!r} is not supported here "
-                                       f"(allowed: {', '.join(_ALLOWED_VEC_ENV_WRAPPERS)})")
+            raise InvalidArgumentError(key, f"{entry.source}: expected a class name, a {{name: kwargs}} mapping "
+                                       f"or a list of them, got {item!r}")
+        if name not in allowed:
+            raise InvalidArgumentError(key, f"{entry.source}: {name!r} is not supported here "
+                                       f"(allowed: {', '.join(allowed)})")
+        specs.append((name, kwargs))
+    return specs
+
+
+def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
+    """``(dotted name, kwargs)`` of each wrapper in ``entry``'s ``vec_env_wrapper``, checked (see
+    :meth:`ZooEntry.vec_env_wrapper`)."""
+    specs = _class_specs(entry, "vec_env_wrapper", _ALLOWED_VEC_ENV_WRAPPERS)
+    for name, kwargs in specs:
         if name == _COMMON_STARTS:
             if entry.algo != "ars":
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts is for ARS only "
@@ -436,7 +478,6 @@ def _vec_env_wrapper_specs(entry: ZooEntry) -> list[tuple[str, dict[str, Any]]]:
             if given != expected:
                 raise InvalidArgumentError("vec_env_wrapper", f"{entry.source}: CommonStarts needs "
                                            f"candidates_per_iteration = 2 * n_delta = {expected}, got {given!r}")
-        specs.append((name, kwargs))
     return specs
 
 

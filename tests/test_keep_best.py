@@ -1,0 +1,148 @@
+"""KeepBest: the learner's best checkpoint on held-out selection episodes is what training leaves in the model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+import lqr_gym  # noqa: F401
+from lqr_gym.errors import InvalidArgumentError
+from lqr_gym.rl.training import SELECTION_SEED, EvalProtocol, KeepBest, NormalizedPolicy, train_model
+from lqr_gym.rl.zoo import load_zoo_entry
+
+TASK = "lqr_gym/PendulumBalance-v0"
+_NAME = "lqr_gym.rl.training.KeepBest"
+
+
+def _ppo() -> Any:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    return PPO("MlpPolicy", gym.make(TASK), n_steps=64, batch_size=64, seed=0)
+
+
+def _weights(model: Any) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in model.policy.parameters()]
+
+
+def test_the_checkpoint_with_the_lowest_selection_cost_is_put_back_at_the_end() -> None:
+    """Scripted scores 3, 1, 2 on three different sets of weights: the second set is restored, not the last."""
+    model = _ppo()
+    kb = KeepBest(eval_freq=10, n_eval_episodes=4)
+    kb.init_callback(model)
+    costs = iter([3.0, 1.0, 2.0])
+    kb._protocol = SimpleNamespace(  # type: ignore[assignment]
+        evaluate=lambda policy: SimpleNamespace(mean_cost=next(costs), lengths=np.full(4, 50)))
+    snapshots = []
+    for step in (10, 20):
+        with torch.no_grad():
+            for p in model.policy.parameters():
+                p.add_(torch.randn_like(p))
+        snapshots.append(_weights(model))
+        model.num_timesteps = step
+        kb.on_step()
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            p.add_(torch.randn_like(p))
+    last = _weights(model)
+    model.num_timesteps = 25
+    kb.on_training_end()
+    restored = _weights(model)
+    assert all(torch.equal(a, b) for a, b in zip(restored, snapshots[1], strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(restored, last, strict=True))
+    assert kb.best_cost == 1.0 and kb.best_timesteps == 20
+    assert kb.selection_steps == 3 * 4 * 50
+
+
+def test_a_last_iterate_that_scores_best_is_kept() -> None:
+    model = _ppo()
+    kb = KeepBest(eval_freq=10, n_eval_episodes=2)
+    kb.init_callback(model)
+    costs = iter([3.0, 0.5])
+    kb._protocol = SimpleNamespace(  # type: ignore[assignment]
+        evaluate=lambda policy: SimpleNamespace(mean_cost=next(costs), lengths=np.full(2, 200)))
+    model.num_timesteps = 10
+    kb.on_step()
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            p.add_(1.0)
+    last = _weights(model)
+    model.num_timesteps = 12
+    kb.on_training_end()
+    assert all(torch.equal(a, b) for a, b in zip(_weights(model), last, strict=True))
+    assert kb.best_timesteps == 12
+
+
+def _zoo(tmp_path: Path, callback: str, extra: str = "") -> Path:
+    (tmp_path / "ppo.yml").write_text(f"""
+{TASK}:
+  n_envs: 2
+  n_timesteps: 512
+  policy: MlpPolicy
+  n_steps: 128
+  batch_size: 64
+  n_epochs: 1
+{extra}  callback: {callback}
+""")
+    return tmp_path
+
+
+def test_train_model_selects_on_held_out_episodes_of_the_scored_task(tmp_path: Path) -> None:
+    """Through the zoo's ``callback`` key: the model left after training scores, on the selection episodes,
+    exactly the kept cost, which is the lowest of all the scores taken."""
+    zoo = _zoo(tmp_path, f"[{{{_NAME}: {{eval_freq: 128, n_eval_episodes: 3}}}}]",
+               extra="  env_kwargs: {x0_std: 0.5}\n")  # training-only: selection is on the task's own starts
+    entry = load_zoo_entry("ppo", TASK, zoo_dir=zoo)
+    assert entry.keep_best_kwargs() == {"eval_freq": 128, "n_eval_episodes": 3}
+    scores: list[float] = []
+    original = KeepBest._score
+
+    def recording(self: KeepBest) -> None:
+        original(self)
+        assert self._protocol is not None
+        scores.append(float(self._protocol.evaluate(NormalizedPolicy.from_model(self.model)).mean_cost))
+
+    KeepBest._score = recording  # type: ignore[method-assign]
+    try:
+        trained = train_model(entry, seed=1, protocol=EvalProtocol(TASK, n_episodes=2), curve_points=1,
+                              curve_episodes=2)
+    finally:
+        KeepBest._score = original  # type: ignore[method-assign]
+    sel = trained.selection
+    assert sel is not None and len(scores) == 5  # at 128, 256, 384, 512 steps and at the end
+    assert sel["selection_cost"] == min(scores)
+    assert sel["selection_env_steps"] == 5 * 3 * 200  # PendulumBalance-v0 episodes are 200 steps
+    again = EvalProtocol(TASK, n_episodes=3, seed=SELECTION_SEED).evaluate(trained.policy)
+    assert float(again.mean_cost) == pytest.approx(sel["selection_cost"], rel=1e-12)
+    # selection episodes start from the task's own distribution, not the training env's x0_std = 0.5
+    assert float(again.mean_cost) != float(EvalProtocol(TASK, {"x0_std": 0.5}, n_episodes=3,
+                                                        seed=SELECTION_SEED).evaluate(trained.policy).mean_cost)
+
+
+@pytest.mark.parametrize(("callback", "extra", "message"), [
+    ("foo.Bar", "", "not supported here"),
+    (f"{{{_NAME}: {{eval_freq: 100, episodes: 3}}}}", "", "not episodes"),
+    (f"{{{_NAME}: {{n_eval_episodes: 3}}}}", "", "needs eval_freq"),
+    (f"{{{_NAME}: {{eval_freq: 100}}}}", "  normalize: true\n", "cannot be combined with normalize"),
+    (f"[{_NAME}, {_NAME}]", "", "named 2 times"),
+    (f"{{{_NAME}: 5}}", "", "must be a mapping"),
+])
+def test_bad_callbacks_are_refused_on_reading(tmp_path: Path, callback: str, extra: str, message: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=message) as info:
+        load_zoo_entry("ppo", TASK, zoo_dir=_zoo(tmp_path, callback, extra))
+    assert info.value.argument == "callback"
+
+
+@pytest.mark.parametrize(("kwargs", "name"), [
+    ({"eval_freq": 0}, "eval_freq"), ({"eval_freq": 1.5}, "eval_freq"), ({"eval_freq": True}, "eval_freq"),
+    ({"eval_freq": 10, "n_eval_episodes": 0}, "n_eval_episodes"),
+])
+def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
+    with pytest.raises(InvalidArgumentError) as info:
+        KeepBest(**kwargs)
+    assert info.value.argument == name
