@@ -162,11 +162,33 @@ def gap_table_markdown(summary: Summary, units: list[Any], results: dict[str, di
         "",
         *per_algo,
         "",
+        *selection_lines(units, results),
         _last_run_line(last_run),
         "",
         *unit_time_lines(units, results, clean),
     ]
     return "\n".join(lines)
+
+
+def selection_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> list[str]:
+    """One line per (task, algorithm) whose units kept their best checkpoint (``KeepBest``, the unit's
+    ``selection``): the step each seed's checkpoint was taken at and the selection episodes' env steps, which
+    the learner spent beside the training budget that the tables show."""
+    kept: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for u in units:
+        sel = (results.get(u.key) or {}).get("selection")
+        if sel is not None:
+            kept.setdefault((u.task, u.agent), []).append(sel)
+    if not kept:
+        return []
+    lines = ["Best checkpoint instead of the last iterate (`lqr_gym.rl.training.KeepBest`, the entry's `callback`; "
+             "selected on held-out episodes, none of them an evaluation episode):"]
+    for (task, agent), sels in kept.items():
+        steps = ", ".join(f"{int(s['selected_timesteps']):,}" for s in sels)
+        extra = sorted({int(s["selection_env_steps"]) for s in sels})
+        lines.append(f"- {task} {agent.upper()}: checkpoints at {steps} steps (per seed); "
+                     f"{' / '.join(f'{e:,}' for e in extra)} selection env steps per unit beside its budget.")
+    return [*lines, ""]
 
 
 def _secs(t: float) -> str:

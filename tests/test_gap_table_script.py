@@ -56,3 +56,16 @@ def test_the_unit_time_summary_prints_the_clean_rerun_beside_the_recorded_sum() 
     assert "40 core-minutes" in text and "took 10.0 min of wall time" in text
     assert "18 core-minutes over 2 units" in text
     assert "19 core-minutes" in text and "≈ 20 min" not in text
+
+
+def test_units_that_kept_their_best_checkpoint_are_listed_with_their_selection_steps() -> None:
+    script = load_script("reproduce_gap_table")
+    units = [SimpleNamespace(task="t", agent="ppo", key=k) for k in ("a", "b")]
+    units.append(SimpleNamespace(task="t", agent="sac", key="c"))
+    sel = {"selected_timesteps": 240000, "selection_env_steps": 22000}
+    results = {"a": {"selection": sel}, "b": {"selection": {**sel, "selected_timesteps": 303104}}, "c": {}}
+    lines = script.selection_lines(units, results)
+    assert len(lines) == 3 and "SAC" not in "".join(lines)
+    assert lines[1] == ("- t PPO: checkpoints at 240,000, 303,104 steps (per seed); 22,000 selection env steps per "
+                        "unit beside its budget.")
+    assert script.selection_lines(units, {"c": {}}) == []

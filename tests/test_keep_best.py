@@ -146,3 +146,32 @@ def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
     with pytest.raises(InvalidArgumentError) as info:
         KeepBest(**kwargs)
     assert info.value.argument == name
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_an_entry_with_keep_best(tmp_path: Path) -> None:
+    """rl-zoo3 builds KeepBest from the ``callback`` key with only its keyword arguments (selecting on the training
+    env's task, read from its spec) and trains and saves the model."""
+    import os
+    import subprocess
+    import sys
+
+    zoo = tmp_path / "ppo.yml"
+    zoo.write_text(f"""
+{TASK}:
+  n_envs: 2
+  n_timesteps: 1024
+  policy: MlpPolicy
+  n_steps: 256
+  callback:
+    - {_NAME}:
+        eval_freq: 512
+        n_eval_episodes: 2
+""")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", TASK, "--gym-packages", "lqr_gym",
+           "--conf-file", str(zoo), "-f", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
+           "--verbose", "0", "--device", "cpu"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=tmp_path,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert list((tmp_path / "logs").rglob("*.zip")), "rl-zoo3 saved no model"
