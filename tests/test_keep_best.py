@@ -78,6 +78,22 @@ def test_a_last_iterate_that_scores_best_is_kept() -> None:
     assert kb.best_timesteps == 12
 
 
+def test_on_an_exact_task_checkpoints_are_ranked_by_their_excess_cost() -> None:
+    """Where the episodes carry ``info["excess_cost"]``, its mean is the score (not the noisier episode cost)."""
+    model = _ppo()
+    kb = KeepBest(eval_freq=10, n_eval_episodes=2)
+    kb.init_callback(model)
+    # mean cost and excess costs of each score: the costs rank the first best, the excess the second
+    results = iter([SimpleNamespace(mean_cost=1.0, excess_costs=[0.5, 0.7], lengths=np.full(2, 20)),
+                    SimpleNamespace(mean_cost=2.0, excess_costs=[0.1, 0.1], lengths=np.full(2, 20))])
+    kb._protocol = SimpleNamespace(evaluate=lambda policy: next(results))  # type: ignore[assignment]
+    model.num_timesteps = 10
+    kb.on_step()
+    model.num_timesteps = 20
+    kb.on_training_end()
+    assert kb.best_timesteps == 20 and kb.best_cost == pytest.approx(0.1)
+
+
 def _zoo(tmp_path: Path, callback: str, extra: str = "") -> Path:
     (tmp_path / "ppo.yml").write_text(f"""
 {TASK}:

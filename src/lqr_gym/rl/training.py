@@ -273,7 +273,10 @@ class KeepBest(BaseCallback):
     with seeds ``seed + i``, the same episodes at every score (common random numbers), none of them an
     evaluation episode of the comparison. The policy's parameters at the lowest mean episode cost are copied,
     and put back into the model when training ends: what is then saved and scored is that checkpoint. This
-    is rl-zoo3's "best model" (``EvalCallback``), kept in the model rather than in a second file.
+    is rl-zoo3's "best model" (``EvalCallback``), kept in the model rather than in a second file. On a task
+    with an exact optimum the score is the mean episode sum of ``info["excess_cost"]`` (the exact-gap
+    estimator's numerator: on common starts it ranks checkpoints as the cost does, without the process
+    noise), elsewhere the mean episode cost.
 
     A zoo entry asks for it with rl-zoo3's ``callback`` key::
 
@@ -300,7 +303,8 @@ class KeepBest(BaseCallback):
     Attributes
     ----------
     best_cost, best_timesteps
-        The selected checkpoint's mean selection cost and step count (``None`` before training ends).
+        The selected checkpoint's score (mean excess or episode cost on the selection episodes) and step
+        count (``None`` before training ends).
     selection_steps
         Environment steps of every selection episode: samples the learner spends besides its budget.
 
@@ -342,7 +346,10 @@ class KeepBest(BaseCallback):
         res = self._protocol.evaluate(NormalizedPolicy.from_model(self.model))
         lengths = np.asarray(res.lengths)
         self.selection_steps += int(lengths.sum()) if (lengths >= 0).all() else 0
-        cost = float(res.mean_cost)
+        # On a task with an exact optimum the episodes' summed optimal advantages (``info["excess_cost"]``):
+        # on the same starts they rank policies as the costs do, without the task's own noise.
+        excess = getattr(res, "excess_costs", None)
+        cost = float(res.mean_cost) if excess is None else float(np.mean(excess))
         if self.best_cost is None or cost < self.best_cost:
             self.best_cost, self.best_timesteps = cost, int(self.model.num_timesteps)
             self._best_state = copy.deepcopy(self.model.policy.state_dict())
