@@ -13,6 +13,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -70,13 +71,23 @@ def main() -> None:
             super().__init__()
             self.next = budget // args.points
             self.gaps: list[float] = []
+            self.last_iterate_gap: float | None = None
+
+        def _gap(self) -> float:
+            return float(gap_estimate(NormalizedPolicy.from_model(self.model), env_id, env_kwargs,
+                                      args.eval_episodes, j_star)[0])
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next and self.next < budget:
                 self.next += budget // args.points
-                self.gaps.append(gap_estimate(NormalizedPolicy.from_model(self.model), env_id, env_kwargs,
-                                              args.eval_episodes, j_star)[0])
+                self.gaps.append(self._gap())
             return True
+
+        def _on_training_end(self) -> None:
+            # With KeepBest (after this callback in the list, so not yet restored): the last iterate's gap, the
+            # run's arm without selection. Selection only reads the policy, so both arms train the same iterates.
+            if keep_best is not None:
+                self.last_iterate_gap = self._gap()
 
     for seed in args.seeds:
         with single_threaded_torch():
@@ -89,18 +100,23 @@ def main() -> None:
                 env = CommonStarts(env, ars_candidates(hp), seed=seed)
             model = algorithm_class(args.algo)(entry.policy, env, seed=seed, verbose=0,
                                                **model_kwargs(entry, int(np.prod(env.action_space.shape))))
-            cb = Points()
             keep_best = keep_best_callback(entry, env_id, env_kwargs)
+            cb = Points()
             t0 = time.perf_counter()
             model.learn(total_timesteps=budget, callback=cb if keep_best is None else CallbackList([cb, keep_best]))
             wall = time.perf_counter() - t0
             final = gap_estimate(NormalizedPolicy.from_model(model), env_id, env_kwargs, args.eval_episodes, j_star)
+        selection: dict[str, Any] = {}
+        if keep_best is not None:
+            assert cb.last_iterate_gap is not None  # set when training ended
+            selection = {"selected_timesteps": keep_best.best_timesteps,
+                         "selection_env_steps": keep_best.selection_steps,
+                         "last_iterate_gap": round(cb.last_iterate_gap, 4)}
         print(json.dumps({"algo": args.algo, "env": env_id, "env_kwargs": env_kwargs,
                           "observation_shape": list(model.observation_space.shape), "seed": seed, "hp": hp,
                           **({"common_starts": True} if args.common_starts else {}),
                           "gaps_at_checkpoints": [round(g, 4) for g in cb.gaps], "final_gap": round(final[0], 4),
-                          **({} if keep_best is None else {"selected_timesteps": keep_best.best_timesteps,
-                                                            "selection_env_steps": keep_best.selection_steps}),
+                          **selection,
                           "steps_per_s": round(budget / wall, 1), "environment": environment_info()}), flush=True)
 
 
