@@ -131,10 +131,19 @@ lqr_gym/CartPoleBalance-v0: &sac-session3
 # 3's recipe otherwise. Paired check under a rule written before the runs (results/tune/README.md, Session 15;
 # check_sac_balance_rest.jsonl; tuning seeds 100-102, 5k steps, 100 episodes, Monte Carlo gap over iLQR's
 # 0.063): MlpPolicy 2.9e6%, 2.0e4%, 2.4e4% -> shifted +13.8%, -13.3%, 4.1e4% (mean log cost ratio -5.0).
+# Session 16: KEEPBEST (callback, lqr_gym.rl.training): the checkpoint with the lowest mean cost on 10 held-out
+# selection episodes, scored every 500 steps and at the end, instead of the last iterate (22,000 selection steps
+# beside the 5e3-step budget). Paired check under a rule written before its runs (results/tune/README.md, Session
+# 16; check_sac_balance_keepbest.jsonl; seeds 100-105): J/J_iLQR 1.14, 0.87, 409, 1.11, 4.51, 296 -> 1.13, 0.87,
+# 152, 1.11, 4.39, 218 (mean log ratio -0.22; results/keep_best_sac_balance.md). Two seeds in six never balance.
 lqr_gym/PendulumBalance-v0:
   <<: *sac-session3
   policy: 'BiasFreeMlpPolicy'
   policy_kwargs: "dict(net_arch=[64, 64], rest_observation=[1.0, 0.0, 0.0])"
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 500
+        n_eval_episodes: 10
 
 # PendulumSwingUp-v0 (session 5): SB3's SAC ([64, 64], target entropy -1) trained from *exploring starts*:
 # x0_std = 2 rad around hanging in the training env only (env_kwargs shape training; every score is taken on

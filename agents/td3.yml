@@ -133,6 +133,11 @@ lqr_gym/AffinePendulum-v0:
 # ratio below 0; scripts/bias_free_check.py --checks td3-balance -> results/rest_shifted_td3.md): J/J_iLQR
 # 2.00, 14.4, 3.1e4 against the default's 573, 2907, 123 (mean log ratio -1.82): adopted. Not reliable: one fresh
 # seed in three never balances, and seed 104 read 0.14 over iLQR at 1.5e4 steps before its last 5e3.
+# Session 16: KEEPBEST (callback, lqr_gym.rl.training): the checkpoint with the lowest mean cost on 10 held-out
+# selection episodes, scored every 2,000 steps and at the end (22,000 selection steps beside the 2e4-step budget).
+# Paired check under a rule written before its runs (results/tune/README.md, Session 16;
+# check_td3_balance_keepbest.jsonl; seeds 100-105): J/J_iLQR 0.96, 1.08, 2.25, 2.00, 14.4, 3.1e4 -> 0.98, 1.07,
+# 1.88, 1.00, 0.84, 5588 (mean log ratio -0.90; results/keep_best_td3_balance.md). One seed in six never balances.
 lqr_gym/PendulumBalance-v0:
   n_timesteps: 20000
   policy: 'BiasFreeMlpPolicy'
@@ -149,6 +154,10 @@ lqr_gym/PendulumBalance-v0:
   target_policy_noise: 0.0641
   target_noise_clip: 0.16025
   policy_kwargs: "dict(net_arch=[32], rest_observation=[1.0, 0.0, 0.0])"
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 2000
+        n_eval_episodes: 10
 
 # CartPoleBalance-v0, session 15: the same rest-shifted bias-free actor at the cart-pole's upright rest,
 # o* = (x_c, xdot_c, cos th, sin th, thdot) = (0, 0, 1, 0, 0), and the best trial of the Optuna study

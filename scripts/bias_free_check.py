@@ -14,10 +14,12 @@ the same two on CartPoleBalance-v0 (``check_sac_cartpole_rest.jsonl``, ``check_t
 Session 16's checks on PendulumBalance-v0, seeds 100–105: ``check_{sac,td3}_balance_linlr.jsonl`` (the entry's
 constant rate against the same rate decayed linearly to 0) and ``check_{ppo,a2c}_balance_rest.jsonl`` (the
 default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_ppo_balance_zoo_pendulum.jsonl``
-(rl-zoo3's Pendulum-v1 recipe against the default's MlpPolicy arm).
+(rl-zoo3's Pendulum-v1 recipe against the default's MlpPolicy arm), and ``check_{sac,td3,ppo}_balance_keepbest.jsonl``
+(each entry with KeepBest against the same entry's runs above).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
-decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance}.{md,json}``: per task
+decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance}
+.{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
 SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
@@ -27,7 +29,7 @@ Usage::
 
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
-    ppo-balance-recipe]
+    ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest]
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ BIAS_FREE = "BiasFreeMlpPolicy"
 DECAYING = "a rate decaying linearly to 0"
 #: The change of session 16's PPO recipe check: rl-zoo3's Pendulum-v1 recipe instead of the linear tasks' default.
 PENDULUM_RECIPE = "rl-zoo3's Pendulum-v1 recipe"
+#: The change of session 16's KeepBest checks: the best checkpoint on held-out episodes instead of the last iterate.
+KEEP_BEST = "KeepBest"
 #: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
 #: of 8, ``--points 8``) is the state a 2e4-step run ends in.
 CHECKPOINT_2E4 = 3
@@ -154,6 +158,21 @@ def ppo_balance_recipe_pairs() -> Pairs:
                       arm=pendulum_recipe, value=relative_cost)
 
 
+def kept_best(line: Line) -> bool | None:
+    """The arm of a KeepBest check: ``True`` with the entry's ``callback`` (KeepBest), ``False`` for the entry as it
+    is (a constant rate), ``None`` (skipped) for the decaying-rate arm of the rate checks."""
+    if line["hp"].get("callback"):
+        return True
+    return None if decaying_rate(line) else False
+
+
+def keep_best_pairs(algo: str, without: str) -> Callable[[], Pairs]:
+    def pairs() -> Pairs:
+        return read_pairs(TUNE / without, TUNE / f"check_{algo}_balance_keepbest.jsonl", arm=kept_best,
+                          value=relative_cost)
+    return pairs
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -180,6 +199,12 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "a2c-balance": ("a2c", BIAS_FREE, "seeds 100–105", "rest_shifted_a2c", a2c_balance_pairs),
     "ppo-balance-recipe": ("ppo", PENDULUM_RECIPE, "seeds 100–105", "pendulum_recipe_ppo_balance",
                            ppo_balance_recipe_pairs),
+    "sac-balance-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_balance",
+                             keep_best_pairs("sac", "check_sac_balance_linlr.jsonl")),
+    "td3-balance-keepbest": ("td3", KEEP_BEST, "seeds 100–105", "keep_best_td3_balance",
+                             keep_best_pairs("td3", "check_td3_balance_linlr.jsonl")),
+    "ppo-balance-keepbest": ("ppo", KEEP_BEST, "seeds 100–105", "keep_best_ppo_balance",
+                             keep_best_pairs("ppo", "check_ppo_balance_zoo_pendulum.jsonl")),
 }
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
@@ -221,7 +246,14 @@ RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (ses
                                       "tasks' recipe, SB3's `MlpPolicy`, 10⁵ steps; without; the MlpPolicy arm "
                                       "of `check_ppo_balance_rest.jsonl`) and rl-zoo3's Pendulum-v1 recipe "
                                       "(gSDE, γ = 0.9, 4 envs × 1024-step rollouts, 10 epochs, rate 10⁻³; the "
-                                      f"zoo's PendulumSwingUp-v0 entry) at 3·10⁵ steps (with). {_BALANCE_J}"}
+                                      f"zoo's PendulumSwingUp-v0 entry) at 3·10⁵ steps (with). {_BALANCE_J}",
+                **{f"{a}-balance-keepbest": f"{a.upper()} on PendulumBalance-v0, the zoo's entry as it is (without; "
+                                            f"`{w}`) and with `callback: KeepBest(eval_freq = budget / 10, "
+                                            "n_eval_episodes = 10)` (with: the checkpoint with the lowest mean "
+                                            "cost on 10 held-out selection episodes, 22,000 selection steps per "
+                                            f"run), seeds 100–105. {_BALANCE_J}"
+                   for a, w in (("sac", "check_sac_balance_linlr.jsonl"), ("td3", "check_td3_balance_linlr.jsonl"),
+                                ("ppo", "check_ppo_balance_zoo_pendulum.jsonl"))}}
 
 
 def main() -> None:
@@ -232,7 +264,7 @@ def main() -> None:
         algo, policy, seeds, stem, pairs = CHECKS[check]
         summary = summarise(pairs())
         if check in RELATIVE_COST:
-            change = policy if policy in (DECAYING, PENDULUM_RECIPE) else f"{policy} (rest-shifted)"
+            change = policy if policy in (DECAYING, PENDULUM_RECIPE, KEEP_BEST) else f"{policy} (rest-shifted)"
             text = markdown(summary, change=change, script="scripts/bias_free_check.py",
                             gap_note=RELATIVE_COST[check], quantity="J / J_iLQR", as_text=lambda v: f"{v:.4g}")
         else:
