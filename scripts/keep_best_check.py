@@ -80,7 +80,9 @@ def run(algo: str, tasks: list[tuple[str, dict[str, Any]]], seeds: list[int], ep
             out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True).stdout
             with path.open("a") as fh:
                 fh.write(out)
-            print(f"{task} seed {seed}: {out.strip()[-160:]}", flush=True)
+            line = json.loads(out)
+            print(f"{task} seed {seed}: last iterate {line['last_iterate_gap']:.4g}, kept checkpoint "
+                  f"{line['final_gap']:.4g} (at {line['selected_timesteps']:,} steps)", flush=True)
 
 
 def main() -> None:
