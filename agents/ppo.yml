@@ -69,6 +69,15 @@ lqr_gym/PendulumSwingUp-v0: &ppo-pendulum
 # episodes, J over iLQR's 0.063): J / J_iLQR 2.2e4-2.8e4 (default) -> 1.43, 3.2e4, 1.12, 2.4e4, 0.86, 0.83 (mean
 # log ratio -6.7; results/pendulum_recipe_ppo_balance.md). Not reliable: two seeds in six balanced (2.2 and 0.87
 # at earlier checkpoints) and fell again before the end; the rate is constant. ~3,500 steps/s here.
+# Then KEEPBEST (callback, lqr_gym.rl.training): the checkpoint with the lowest mean cost on 10 held-out selection
+# episodes, scored every 3e4 steps and at the end (22,000 selection steps beside the 3e5-step budget). Paired
+# check under a rule written before its runs (check_ppo_balance_keepbest.jsonl; the same seeds): J/J_iLQR 1.43,
+# 3.2e4, 1.12, 2.4e4, 0.86, 0.83 -> 0.88, 0.98, 1.08, 1.11, 0.86, 0.83: every seed balances (mean log ratio
+# -3.48; results/keep_best_ppo_balance.md).
 lqr_gym/PendulumBalance-v0:
   <<: *ppo-pendulum
   n_timesteps: !!float 3e5
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 30000
+        n_eval_episodes: 10
