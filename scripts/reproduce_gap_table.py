@@ -186,7 +186,7 @@ def selection_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> lis
     for (task, agent), sels in kept.items():
         steps = ", ".join(f"{int(s['selected_timesteps']):,}" for s in sels)
         extra = sorted({int(s["selection_env_steps"]) for s in sels})
-        lines.append(f"- {task} {agent.upper()}: checkpoints at {steps} steps (per seed); "
+        lines.append(f"- {task.removeprefix('lqr_gym/')} {agent.upper()}: checkpoints at {steps} steps (per seed); "
                      f"{' / '.join(f'{e:,}' for e in extra)} selection env steps per unit beside its budget.")
     return [*lines, ""]
 
