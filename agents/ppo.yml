@@ -42,9 +42,31 @@ default: &ppo-default
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.153)"
 
-# LinearPendulum-v0: the task the recipe was tuned on (the same entry).
-lqr_gym/LinearPendulum-v0:
+# The exact tasks, session 16 (2026-12-24): the default with KEEPBEST (callback, lqr_gym.rl.training): the
+# checkpoint with the lowest mean excess cost on 20 held-out selection episodes, scored every 1e4 steps and at the
+# end, instead of the last iterate (up to 11 x 20 x 200 = 44,000 selection steps beside the 1e5-step budget).
+# Paired check under a rule written before its runs (results/tune/README.md, Session 16;
+# scripts/keep_best_check.py --algo ppo -> results/keep_best_ppo.md; tuning seeds 100-102, one run per seed gives
+# both arms): met by a hair, mean log ratio -0.045 [-0.22, +0.13], lower in 13 of 33 pairs, the gap x 0.96: within
+# noise. PPO's last iterates are not what separates it from J* (its gap is exits from the largest starts, which
+# 20 selection episodes rarely draw: LinearPendulum's kept checkpoints read 111.7% and 294% against the last
+# iterates' 107.9% and 279%). Adopted as the rule says; LinearPendulum-v0 is the task the default was tuned on.
+lqr_gym/LinearPendulum-v0: &ppo-exact
   <<: *ppo-default
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 10000
+        n_eval_episodes: 20
+lqr_gym/Laplacian-v0: *ppo-exact
+lqr_gym/StochasticPendulum-v0: *ppo-exact
+lqr_gym/SmoothPendulum-v0: *ppo-exact
+lqr_gym/LinearTracking-v0: *ppo-exact
+lqr_gym/AffinePendulum-v0: *ppo-exact
+lqr_gym/TimeVaryingPendulum-v0: *ppo-exact
+lqr_gym/DelayedPendulum-v0: *ppo-exact
+lqr_gym/BrokenMotorPendulums-v0: *ppo-exact
+lqr_gym/RandomLQR-v0: *ppo-exact
+lqr_gym/LinearQuadratic-v0: *ppo-exact
 
 # Nonlinear tasks.
 # PendulumSwingUp-v0: rl-zoo3's tuned Pendulum-v1 recipe (same physics family, |u| <= 3, T = 100); not retuned.

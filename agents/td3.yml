@@ -49,9 +49,21 @@ default: &td3-default
 # BrokenMotor 638% -> 21%, RandomLQR 1210% -> 3.6%. Adopted on all eight, before the table's seeds ran.
 # Not on AffinePendulum-v0 (pi*(0) != 0), TimeVaryingPendulum-v0 (observes the time) or LinearTracking-v0
 # (observes the reference); tests/test_policies.py checks every entry below against the task's optimum.
+#
+# Session 16: KEEPBEST on every exact task (callback, lqr_gym.rl.training): the checkpoint with the lowest mean
+# excess cost on 20 held-out selection episodes, scored every tenth of the budget and at the end, instead of the
+# last iterate (up to 11 x 20 x 200 = 44,000 selection steps beside the budget). Paired check under a rule written
+# before its runs (results/tune/README.md, Session 16; scripts/keep_best_check.py --algo td3 ->
+# results/keep_best_td3.md; tuning seeds 100-102, one run per seed gives both arms): lower in 19 of 33 pairs, the
+# gap x 0.67 (geometric mean; mean log ratio -0.40 [-0.64, -0.16]); e.g. Smooth 45.7% -> 9.5%, Affine 69.0% ->
+# 35.7%, BrokenMotor 28.8% -> 19.8%, Stochastic 7.8% -> 4.6%. Adopted on all eleven.
 lqr_gym/LinearPendulum-v0: &td3-bias-free
   <<: *td3-default
   policy: 'BiasFreeMlpPolicy'
+  callback: &td3-keep-best
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 2000
+        n_eval_episodes: 20
 
 lqr_gym/LinearQuadratic-v0:
   <<: *td3-bias-free
@@ -79,6 +91,10 @@ lqr_gym/Laplacian-v0:
   tau: 0.008093119538506315
   target_policy_noise: 0.06753
   target_noise_clip: 0.16882
+  callback:  # a tenth of its 4e4-step budget
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 4000
+        n_eval_episodes: 20
 
 lqr_gym/StochasticPendulum-v0:
   <<: *td3-bias-free
@@ -107,6 +123,7 @@ lqr_gym/RandomLQR-v0:
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *td3-default
   policy: 'GainScheduledMlpPolicy'
+  callback: *td3-keep-best
 
 # AffinePendulum-v0, session 14: OFFSET ACTOR, policy 'OffsetMlpPolicy' (lqr_gym.rl.policies: tanh(f(x) + b), the
 # bias-free network plus one learned output offset, the class of the affine optimum K x + k), the default's recipe
@@ -121,6 +138,12 @@ lqr_gym/TimeVaryingPendulum-v0:
 lqr_gym/AffinePendulum-v0:
   <<: *td3-default
   policy: 'OffsetMlpPolicy'
+  callback: *td3-keep-best
+
+# LinearTracking-v0: the default (MlpPolicy; the task observes its reference) with KeepBest (session 16, above).
+lqr_gym/LinearTracking-v0:
+  <<: *td3-default
+  callback: *td3-keep-best
 
 # PendulumBalance-v0, session 15: REST-SHIFTED BIAS-FREE ACTOR and a per-task Optuna recipe. The task observes
 # (cos th, sin th, thdot), so the upright rest is o* = (1, 0, 0), not 0; policy_kwargs rest_observation makes the

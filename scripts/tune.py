@@ -458,6 +458,8 @@ def make_objective(algo: str, env_id: str, base: ZooEntry, budget: int, n_evalua
                                    "n_timesteps": budget})
         if not hp.get("normalize", True):
             del hp["normalize"]
+        # A trial scores its recipe's last iterate: a base entry's KeepBest (``callback``) is not part of it.
+        hp.pop("callback", None)
         entry = ZooEntry(algo, env_id, hp, f"{base.source} + trial {trial.number}")
         trial.set_user_attr("hyperparams", hp)
 

@@ -165,9 +165,9 @@ def test_normalized_policy_matches_vecnormalize() -> None:
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
     # VecNormalize explicitly: the round trip of the normalisation statistics is under test (the tuned zoo
-    # recipe for this task trains without it)
+    # recipe for this task trains without it, and keeps its best checkpoint, which VecNormalize excludes)
     entry = load_zoo_entry("ppo", TASK, overrides={"n_timesteps": 512, "n_envs": 2, "n_steps": 128,
-                                                   "batch_size": 64, "n_epochs": 1,
+                                                   "batch_size": 64, "n_epochs": 1, "callback": None,
                                                    "normalize": "dict(norm_obs=True, norm_reward=True)"})
     protocol = EvalProtocol(TASK, {}, 4)
     tm = train_model(entry, seed=3, protocol=protocol, curve_points=2, curve_episodes=4)

@@ -62,9 +62,9 @@ def test_refused_through_the_zoo_naming_the_key(tmp_path: Path) -> None:
     with pytest.raises(InvalidArgumentError, match="policy_kwargs") as info:
         model_kwargs(entry, 1)
     assert info.value.argument == "policy_kwargs"
-    entry = load_zoo_entry("ppo", TASK, overrides={"normalize": f"dict(norm_obs=open('{marker}', 'w'))"})
-    with pytest.raises(InvalidArgumentError) as info:
-        entry.normalize_kwargs()
+    with pytest.raises(InvalidArgumentError) as info:  # refused when read (an entry's KeepBest reads normalize)
+        load_zoo_entry("ppo", TASK, overrides={"normalize": f"dict(norm_obs=open('{marker}', 'w'))"}
+                       ).normalize_kwargs()
     assert info.value.argument == "normalize"
     assert not marker.exists()
 
