@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import os
 import time
@@ -340,12 +341,11 @@ class KeepBest(BaseCallback):
                                       seed=self.seed)
 
     def _score(self) -> None:
-        import copy
-
         assert self._protocol is not None
         res = self._protocol.evaluate(NormalizedPolicy.from_model(self.model))
         lengths = np.asarray(res.lengths)
-        self.selection_steps += int(lengths.sum()) if (lengths >= 0).all() else 0
+        assert (lengths >= 0).all(), "both evaluators report every episode's length"
+        self.selection_steps += int(lengths.sum())
         # On a task with an exact optimum the episodes' summed optimal advantages (``info["excess_cost"]``):
         # on the same starts they rank policies as the costs do, without the task's own noise.
         excess = getattr(res, "excess_costs", None)
