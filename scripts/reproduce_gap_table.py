@@ -185,9 +185,10 @@ def selection_lines(units: list[Any], results: dict[str, dict[str, Any]]) -> lis
              "selected on held-out episodes, none of them an evaluation episode):"]
     for (task, agent), sels in kept.items():
         steps = ", ".join(f"{int(s['selected_timesteps']):,}" for s in sels)
-        extra = sorted({int(s["selection_env_steps"]) for s in sels})
+        extra = [int(s["selection_env_steps"]) for s in sels]
+        spread = f"{min(extra):,}" if min(extra) == max(extra) else f"{min(extra):,}–{max(extra):,}"
         lines.append(f"- {task.removeprefix('lqr_gym/')} {agent.upper()}: checkpoints at {steps} steps (per seed); "
-                     f"{' / '.join(f'{e:,}' for e in extra)} selection env steps per unit beside its budget.")
+                     f"{spread} selection env steps per unit beside its budget.")
     return [*lines, ""]
 
 

@@ -68,4 +68,6 @@ def test_units_that_kept_their_best_checkpoint_are_listed_with_their_selection_s
     assert len(lines) == 3 and "SAC" not in "".join(lines)
     assert lines[1] == ("- t PPO: checkpoints at 240,000, 303,104 steps (per seed); 22,000 selection env steps per "
                         "unit beside its budget.")
+    results["b"]["selection"] = {**sel, "selection_env_steps": 9000}
+    assert "9,000–22,000 selection env steps" in script.selection_lines(units, results)[1]
     assert script.selection_lines(units, {"c": {}}) == []
