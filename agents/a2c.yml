@@ -26,6 +26,28 @@ default: &a2c-default
   normalize_advantage: True
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.039)"
 
+# The exact tasks, session 16 (2026-12-24): KEEPBEST (callback, lqr_gym.rl.training): the checkpoint with the
+# lowest mean excess cost on 20 held-out selection episodes, scored every tenth of the budget and at the end,
+# instead of the last iterate (up to 11 x 20 x 200 = 44,000 selection steps beside the budget). Paired check under
+# a rule written before its runs (results/tune/README.md, Session 16; scripts/keep_best_check.py --algo a2c ->
+# results/keep_best_a2c.md; tuning seeds 100-102, one run per seed gives both arms): lower in 26 of 33 pairs, the
+# gap x 0.57 (mean log ratio -0.55 [-0.75, -0.36]; sign test p = 0.001); e.g. LinearPendulum 13.4% -> 3.8%,
+# Delayed 12.8% -> 3.6%, Affine 10.4% -> 5.4%. Adopted in every exact task's entry (the default itself is unchanged:
+# the nonlinear tasks use it and were not checked).
+lqr_gym/LinearPendulum-v0: &a2c-exact
+  <<: *a2c-default
+  callback: &a2c-keep-best-1e5
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 10000
+        n_eval_episodes: 20
+lqr_gym/Laplacian-v0: *a2c-exact
+lqr_gym/StochasticPendulum-v0: *a2c-exact
+lqr_gym/LinearTracking-v0: *a2c-exact
+lqr_gym/AffinePendulum-v0: *a2c-exact
+lqr_gym/DelayedPendulum-v0: *a2c-exact
+lqr_gym/BrokenMotorPendulums-v0: *a2c-exact
+lqr_gym/LinearQuadratic-v0: *a2c-exact
+
 # TimeVaryingPendulum-v0 (session 10, 2026-12-24): a per-task Optuna study, scripts/tune_zoo.sh a2c-timevarying
 # (study 'a2c_TimeVaryingPendulum-v0_100000_3seeds_100eps_observe_time': the gap table's observe_time=True,
 # tuning seeds 100-102, 100,000 steps, exact gap over 100 episodes, TPE + median pruner, the default's space),
@@ -45,6 +67,7 @@ lqr_gym/TimeVaryingPendulum-v0:  # the trial's values as recorded (what the fres
   max_grad_norm: 1.4091193671943278
   learning_rate: lin_0.0002666
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0631621300362295)"
+  callback: *a2c-keep-best-1e5  # session 16, above
 
 # SmoothPendulum-v0 (session 10): the same protocol, scripts/tune_zoo.sh a2c-smooth (two processes, sampler seeds
 # 1 and 2), 40 trials (20 complete, 20 pruned). Trial #1 was the default, enqueued: 11.7 (seeds 0.24, 17.3, 17.5:
@@ -71,6 +94,10 @@ lqr_gym/SmoothPendulum-v0:  # the trial's values as recorded (what the fresh-see
   max_grad_norm: 1.6894252079494838
   learning_rate: lin_0.0005445
   policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.1972758009705387)"
+  callback: &a2c-keep-best-4e5  # session 16, above: a tenth of the 4e5-step budget
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 40000
+        n_eval_episodes: 20
 
 # RandomLQR-v0 (session 11, 2026-12-24): the default with 4e5 steps. Its 40-trial study (session 10,
 # scripts/tune_zoo.sh a2c-randomlqr) found nothing better than the default on fresh seeds at 1e5 steps (0.057
@@ -82,3 +109,4 @@ lqr_gym/SmoothPendulum-v0:  # the trial's values as recorded (what the fresh-see
 lqr_gym/RandomLQR-v0:
   <<: *a2c-default
   n_timesteps: !!float 4e5
+  callback: *a2c-keep-best-4e5
