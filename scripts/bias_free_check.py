@@ -108,41 +108,9 @@ def relative_cost(line: Line) -> float:
     return 1.0 + float(line["final_gap"])
 
 
-def sac_balance_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_sac_balance_rest.jsonl", arm=bias_free, value=relative_cost)
-
-
-def td3_balance_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_td3_balance_fresh_seeds.jsonl", arm=bias_free, value=relative_cost)
-
-
-def sac_cartpole_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_sac_cartpole_rest.jsonl", arm=bias_free, value=relative_cost)
-
-
-def td3_cartpole_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_td3_cartpole_fresh_seeds.jsonl", arm=bias_free, value=relative_cost)
-
-
 def decaying_rate(line: Line) -> bool:
     """The arm of a rate check: ``True`` for a rate decaying linearly to 0 (``lin_<x>``), ``False`` for a constant."""
     return str(line["hp"]["learning_rate"]).startswith("lin_")
-
-
-def sac_balance_lr_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_sac_balance_linlr.jsonl", arm=decaying_rate, value=relative_cost)
-
-
-def td3_balance_lr_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_td3_balance_linlr.jsonl", arm=decaying_rate, value=relative_cost)
-
-
-def ppo_balance_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_ppo_balance_rest.jsonl", arm=bias_free, value=relative_cost)
-
-
-def a2c_balance_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_a2c_balance_rest.jsonl", arm=bias_free, value=relative_cost)
 
 
 def pendulum_recipe(line: Line) -> bool | None:
@@ -153,11 +121,6 @@ def pendulum_recipe(line: Line) -> bool | None:
     return False if line["hp"].get("policy") == "MlpPolicy" else None
 
 
-def ppo_balance_recipe_pairs() -> Pairs:
-    return read_pairs(TUNE / "check_ppo_balance_rest.jsonl", TUNE / "check_ppo_balance_zoo_pendulum.jsonl",
-                      arm=pendulum_recipe, value=relative_cost)
-
-
 def kept_best(line: Line) -> bool | None:
     """The arm of a KeepBest check: ``True`` with the entry's ``callback`` (KeepBest), ``False`` for the entry as it
     is (a constant rate), ``None`` (skipped) for the decaying-rate arm of the rate checks."""
@@ -166,11 +129,10 @@ def kept_best(line: Line) -> bool | None:
     return None if decaying_rate(line) else False
 
 
-def keep_best_pairs(algo: str, without: str) -> Callable[[], Pairs]:
-    def pairs() -> Pairs:
-        return read_pairs(TUNE / without, TUNE / f"check_{algo}_balance_keepbest.jsonl", arm=kept_best,
-                          value=relative_cost)
-    return pairs
+def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
+    """The reader of a check on a task without an exact optimum: its lines in ``results/tune/<name>``, paired by
+    J / J_ref (:func:`relative_cost`)."""
+    return lambda: read_pairs(*(TUNE / name for name in names), arm=arm, value=relative_cost)
 
 
 def offset_pairs() -> Pairs:
@@ -189,22 +151,32 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-gain": ("td3", "GainScheduledMlpPolicy", "fresh seeds 103–105, `observe_time=True`", "gain_scheduled_td3",
                  gain_pairs),
     "td3-offset": ("td3", "OffsetMlpPolicy", "fresh seeds 103–105", "offset_td3", offset_pairs),
-    "sac-balance": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac", sac_balance_pairs),
-    "td3-balance": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3", td3_balance_pairs),
-    "sac-cartpole": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac_cartpole", sac_cartpole_pairs),
-    "td3-cartpole": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3_cartpole", td3_cartpole_pairs),
-    "sac-balance-lr": ("sac", DECAYING, "seeds 100–105", "decaying_rate_sac_balance", sac_balance_lr_pairs),
-    "td3-balance-lr": ("td3", DECAYING, "seeds 100–105", "decaying_rate_td3_balance", td3_balance_lr_pairs),
-    "ppo-balance": ("ppo", BIAS_FREE, "seeds 100–105", "rest_shifted_ppo", ppo_balance_pairs),
-    "a2c-balance": ("a2c", BIAS_FREE, "seeds 100–105", "rest_shifted_a2c", a2c_balance_pairs),
+    "sac-balance": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac",
+                    relative(bias_free, "check_sac_balance_rest.jsonl")),
+    "td3-balance": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3",
+                    relative(bias_free, "check_td3_balance_fresh_seeds.jsonl")),
+    "sac-cartpole": ("sac", BIAS_FREE, "tuning seeds 100–102", "rest_shifted_sac_cartpole",
+                     relative(bias_free, "check_sac_cartpole_rest.jsonl")),
+    "td3-cartpole": ("td3", BIAS_FREE, "fresh seeds 103–105", "rest_shifted_td3_cartpole",
+                     relative(bias_free, "check_td3_cartpole_fresh_seeds.jsonl")),
+    "sac-balance-lr": ("sac", DECAYING, "seeds 100–105", "decaying_rate_sac_balance",
+                       relative(decaying_rate, "check_sac_balance_linlr.jsonl")),
+    "td3-balance-lr": ("td3", DECAYING, "seeds 100–105", "decaying_rate_td3_balance",
+                       relative(decaying_rate, "check_td3_balance_linlr.jsonl")),
+    "ppo-balance": ("ppo", BIAS_FREE, "seeds 100–105", "rest_shifted_ppo",
+                    relative(bias_free, "check_ppo_balance_rest.jsonl")),
+    "a2c-balance": ("a2c", BIAS_FREE, "seeds 100–105", "rest_shifted_a2c",
+                    relative(bias_free, "check_a2c_balance_rest.jsonl")),
     "ppo-balance-recipe": ("ppo", PENDULUM_RECIPE, "seeds 100–105", "pendulum_recipe_ppo_balance",
-                           ppo_balance_recipe_pairs),
+                           relative(pendulum_recipe, "check_ppo_balance_rest.jsonl",
+                                    "check_ppo_balance_zoo_pendulum.jsonl")),
     "sac-balance-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_balance",
-                             keep_best_pairs("sac", "check_sac_balance_linlr.jsonl")),
+                             relative(kept_best, "check_sac_balance_linlr.jsonl", "check_sac_balance_keepbest.jsonl")),
     "td3-balance-keepbest": ("td3", KEEP_BEST, "seeds 100–105", "keep_best_td3_balance",
-                             keep_best_pairs("td3", "check_td3_balance_linlr.jsonl")),
+                             relative(kept_best, "check_td3_balance_linlr.jsonl", "check_td3_balance_keepbest.jsonl")),
     "ppo-balance-keepbest": ("ppo", KEEP_BEST, "seeds 100–105", "keep_best_ppo_balance",
-                             keep_best_pairs("ppo", "check_ppo_balance_zoo_pendulum.jsonl")),
+                             relative(kept_best, "check_ppo_balance_zoo_pendulum.jsonl",
+                                      "check_ppo_balance_keepbest.jsonl")),
 }
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
