@@ -43,6 +43,15 @@ default: &sac-default
   target_entropy: -3.0
   policy_kwargs: "dict(net_arch=[64, 64])"
 
+# Session 17: KEEPBEST on every exact task (callback, lqr_gym.rl.training): the checkpoint with the lowest mean
+# excess cost on 20 held-out selection episodes, scored every tenth of the budget and at the end, instead of the
+# last iterate (up to 11 x 20 x 200 = 44,000 selection steps beside the budget). Paired check under a rule written
+# before its runs (results/tune/README.md, Session 16; scripts/keep_best_check.py --algo sac ->
+# results/keep_best_sac.md; tuning seeds 100-102, one run per seed gives both arms): lower in 19 of 33 pairs, the
+# gap x 0.79 (geometric mean; mean log ratio -0.24 [-0.42, -0.05]); e.g. LinearPendulum 4.7% -> 2.4%, Stochastic
+# 10.4% -> 5.5%, TimeVarying 15.1% -> 11.3%. Adopted on all eleven (the anchor is defined on the first of them).
+# The default itself is unchanged: the nonlinear tasks below use their own entries.
+
 # m = 3: -3 per action dimension. Session 15: the bias-free actor (below), under a rule written before its runs
 # (results/tune/README.md, Session 15, decided per task; scripts/bias_free_check.py --checks sac3 ->
 # results/bias_free_sac_3.md; tuning seeds 100-102, 20k steps, 100 episodes): 104%, 107%, 92.9% -> 53.8%,
@@ -51,12 +60,17 @@ lqr_gym/Laplacian-v0:
   <<: *sac-default
   target_entropy: -9.0
   policy: 'BiasFreeMlpPolicy'
+  callback: &sac-keep-best
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 2000
+        n_eval_episodes: 20
 
 # StochasticPendulum-v0, session 15: the bias-free actor under the same rule: 9.3%, 20.3%, 23.4% -> 2.1%, 25.2%,
 # 4.0% (mean log ratio -1.02). The optimum u* = K_t x is unchanged by the process noise (certainty equivalence).
 lqr_gym/StochasticPendulum-v0:
   <<: *sac-default
   policy: 'BiasFreeMlpPolicy'
+  callback: *sac-keep-best
 
 # m = 2.
 
@@ -72,10 +86,12 @@ lqr_gym/RandomLQR-v0:
   <<: *sac-default
   target_entropy: -6.0
   policy: 'BiasFreeMlpPolicy'
+  callback: *sac-keep-best
 
 lqr_gym/LinearPendulum-v0: &sac-bias-free
   <<: *sac-default
   policy: 'BiasFreeMlpPolicy'
+  callback: *sac-keep-best
 
 lqr_gym/LinearQuadratic-v0:
   <<: *sac-bias-free
@@ -105,6 +121,19 @@ lqr_gym/SmoothPendulum-v0:
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *sac-default
   n_timesteps: 40000
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 4000
+        n_eval_episodes: 20
+
+# AffinePendulum-v0 and LinearTracking-v0 (session 17): the default with KeepBest.
+lqr_gym/AffinePendulum-v0:
+  <<: *sac-default
+  callback: *sac-keep-best
+
+lqr_gym/LinearTracking-v0:
+  <<: *sac-default
+  callback: *sac-keep-best
 
 # Nonlinear tasks: session 3's default (SB3's target entropy -dim(A), 5,000 steps), untuned for them. Their
 # actions are physical torques and forces with optimal values across the whole Box, where SB3's target fits.

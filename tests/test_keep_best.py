@@ -191,3 +191,43 @@ def test_rl_zoo3_trains_an_entry_with_keep_best(tmp_path: Path) -> None:
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert list((tmp_path / "logs").rglob("*.zip")), "rl-zoo3 saved no model"
+
+
+def test_ars_keeps_its_best_iterate_and_steps_on_from_it() -> None:
+    """sb3-contrib's ARS scores the mean policy between its candidates' episodes; the kept checkpoint is put
+    back into the policy and so into ARS's flat iterate ``weights`` (the policy's parameters are views of it),
+    from which a further ``learn`` steps.
+
+    The scores are the real selection episodes' plus a rising penalty, so the first checkpoint is the best."""
+    import gymnasium as gym
+    from sb3_contrib import ARS
+
+    model = ARS("LinearPolicy", gym.make("lqr_gym/LinearPendulum-v0"), n_delta=2, n_top=1, n_eval_episodes=1,
+                seed=0)
+    scored: list[tuple[int, torch.Tensor]] = []
+
+    class FirstIsBest(KeepBest):
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            assert self._protocol is not None
+            evaluate = self._protocol.evaluate
+
+            def penalised(policy: Any) -> Any:
+                res = evaluate(policy)
+                scored.append((int(self.model.num_timesteps),
+                               torch.nn.utils.parameters_to_vector(self.model.policy.parameters()).detach()))
+                return SimpleNamespace(excess_costs=np.asarray(res.excess_costs) + 1e9 * len(scored),
+                                       mean_cost=res.mean_cost, lengths=res.lengths)
+
+            self._protocol = SimpleNamespace(evaluate=penalised)  # type: ignore[assignment]
+
+    kb = FirstIsBest(eval_freq=800, n_eval_episodes=2)
+    model.learn(4000, callback=kb)
+    # ARS counts its candidates' episode steps (episodes may leave the region early): one score each time the
+    # count passes a multiple of 800, and one at the end
+    steps = [t for t, _ in scored]
+    assert len(steps) >= 4 and steps[-1] == model.num_timesteps >= 4000
+    assert kb.best_timesteps == steps[0] and 0 < kb.selection_steps <= len(steps) * 2 * 200
+    flat = torch.nn.utils.parameters_to_vector(model.policy.parameters()).detach()
+    assert torch.equal(flat, scored[0][1]) and not torch.equal(flat, scored[-1][1])
+    assert torch.equal(model.weights, flat)
