@@ -147,6 +147,10 @@ def test_train_model_selects_on_held_out_episodes_of_the_scored_task(tmp_path: P
     (f"{{{_NAME}: {{eval_freq: 100}}}}", "  normalize: true\n", "cannot be combined with normalize"),
     (f"[{_NAME}, {_NAME}]", "", "named 2 times"),
     (f"{{{_NAME}: 5}}", "", "must be a mapping"),
+    (f"{{{_NAME}: {{eval_freq: 0}}}}", "", "eval_freq: must be a positive integer, got 0"),
+    (f"{{{_NAME}: {{eval_freq: !!float 3e4}}}}", "", "eval_freq: must be a positive integer, got 30000.0"),
+    (f"{{{_NAME}: {{eval_freq: 100, n_eval_episodes: true}}}}", "", "n_eval_episodes: must be a positive"),
+    (f"{{{_NAME}: {{eval_freq: 100, seed: -1}}}}", "", "seed must be a non-negative integer, got -1"),
 ])
 def test_bad_callbacks_are_refused_on_reading(tmp_path: Path, callback: str, extra: str, message: str) -> None:
     with pytest.raises(InvalidArgumentError, match=message) as info:
@@ -231,3 +235,17 @@ def test_ars_keeps_its_best_iterate_and_steps_on_from_it() -> None:
     flat = torch.nn.utils.parameters_to_vector(model.policy.parameters()).detach()
     assert torch.equal(flat, scored[0][1]) and not torch.equal(flat, scored[-1][1])
     assert torch.equal(model.weights, flat)
+
+
+def test_lqr_gym_train_prints_the_kept_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from lqr_gym.cli import main
+
+    zoo = _zoo(tmp_path, f"[{{{_NAME}: {{eval_freq: 256, n_eval_episodes: 2}}}}]")
+    code = main(["train", "PendulumBalance-v0", "--algo", "ppo", "--zoo", str(zoo), "--out",
+                 str(tmp_path / "m.zip"), "--episodes", "2", "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    # scores at 256 and 512 steps and at the end: 3 x 2 selection episodes of 200 steps
+    line = next(text for text in out.splitlines() if text.startswith("kept the checkpoint at "))
+    assert line.endswith("2 held-out selection episodes; 1,200 selection env steps besides the budget)")
+    assert line.split()[4] in {"256", "512"}

@@ -104,5 +104,10 @@ def _train(args: argparse.Namespace, env_kwargs: dict[str, Any], timesteps: int 
           f"(hyperparameters: {entry.source})")
     print(f"cost over {args.episodes} evaluation episodes: {first.mean_cost:.6g} untrained -> "
           f"{last.mean_cost:.6g} trained")
+    if trained.selection is not None:
+        sel = trained.selection
+        print(f"kept the checkpoint at {sel['selected_timesteps']:,} steps (KeepBest: best of the scores on "
+              f"{sel['selection_episodes_per_score']} held-out selection episodes; {sel['selection_env_steps']:,} "
+              "selection env steps besides the budget)")
     print(f"saved {out}; score it beside J* with: lqr-gym evaluate {env_id} --agent {out}")
     return 0

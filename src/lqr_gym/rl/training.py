@@ -31,7 +31,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from lqr_gym.errors import InvalidArgumentError
 from lqr_gym.rl.sb3_io import ALGO_ATTR, NORM_ATTR
-from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, model_kwargs
+from lqr_gym.rl.zoo import ALGORITHMS, ZooEntry, algorithm_class, keep_best_count, model_kwargs
 
 __all__ = [
     "SELECTION_SEED",
@@ -318,11 +318,8 @@ class KeepBest(BaseCallback):
     def __init__(self, eval_freq: int, n_eval_episodes: int = 20, seed: int = SELECTION_SEED,
                  env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None) -> None:
         super().__init__(verbose=0)
-        for name, value in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes)):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise InvalidArgumentError(name, f"must be a positive integer, got {value!r}")
-        self.eval_freq = eval_freq
-        self.n_eval_episodes = n_eval_episodes
+        self.eval_freq = keep_best_count("eval_freq", eval_freq)
+        self.n_eval_episodes = keep_best_count("n_eval_episodes", n_eval_episodes)
         self.seed = int(seed)
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs or {})
