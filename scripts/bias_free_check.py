@@ -15,13 +15,15 @@ Session 16's checks on PendulumBalance-v0, seeds 100–105: ``check_{sac,td3}_ba
 constant rate against the same rate decayed linearly to 0) and ``check_{ppo,a2c}_balance_rest.jsonl`` (the
 default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_ppo_balance_zoo_pendulum.jsonl``
 (rl-zoo3's Pendulum-v1 recipe against the default's MlpPolicy arm), and ``check_{sac,td3,ppo}_balance_keepbest.jsonl``
-(each entry with KeepBest against the same entry's runs above).
+(each entry with KeepBest against the same entry's runs above). Session 17's ``check_sac_swingup_keepbest.jsonl``
+(SAC on PendulumSwingUp-v0, seeds 100–105; one run per seed gives both arms: the last iterate, scored before the
+kept checkpoint is put back, and the kept checkpoint).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
-decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance}
+decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
-over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–16). The first
+over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
 SAC check's MlpPolicy arm also takes the 2·10⁴-step checkpoint of session 12's 4·10⁴-step runs
 (``check_sac_budget_4e4.jsonl``) where it did not run that arm.
 
@@ -29,7 +31,7 @@ Usage::
 
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
-    ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest]
+    ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest]
 """
 
 from __future__ import annotations
@@ -135,6 +137,20 @@ def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pa
     return lambda: read_pairs(*(TUNE / name for name in names), arm=arm, value=relative_cost)
 
 
+def kept_and_last(name: str) -> Callable[[], Pairs]:
+    """The reader of a KeepBest check whose runs give both arms (``scripts/check_recipe.py`` with the entry's
+    ``callback``): J / J_ref of the kept checkpoint (with) and of the last iterate (without), from each line."""
+    def pairs() -> Pairs:
+        kept = read_pairs(TUNE / name, arm=lambda line: True, value=relative_cost)
+        last = read_pairs(TUNE / name, arm=lambda line: False,
+                          value=lambda line: 1.0 + float(line["last_iterate_gap"]))
+        for task, seeds in last.items():
+            for seed, arms in seeds.items():
+                kept[task][seed].update(arms)
+        return kept
+    return pairs
+
+
 def offset_pairs() -> Pairs:
     return read_pairs(TUNE / "check_td3_affine_default_fresh_seeds.jsonl", TUNE / "check_td3_affine_offset.jsonl",
                       arm=arm_of("OffsetMlpPolicy"))
@@ -177,6 +193,8 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "ppo-balance-keepbest": ("ppo", KEEP_BEST, "seeds 100–105", "keep_best_ppo_balance",
                              relative(kept_best, "check_ppo_balance_zoo_pendulum.jsonl",
                                       "check_ppo_balance_keepbest.jsonl")),
+    "sac-swingup-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_swingup",
+                             kept_and_last("check_sac_swingup_keepbest.jsonl")),
 }
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
@@ -225,7 +243,15 @@ RELATIVE_COST = {"sac-balance": "SAC on PendulumBalance-v0, the zoo's entry (ses
                                             "cost on 10 held-out selection episodes, 22,000 selection steps per "
                                             f"run), seeds 100–105. {_BALANCE_J}"
                    for a, w in (("sac", "check_sac_balance_linlr.jsonl"), ("td3", "check_td3_balance_linlr.jsonl"),
-                                ("ppo", "check_ppo_balance_zoo_pendulum.jsonl"))}}
+                                ("ppo", "check_ppo_balance_zoo_pendulum.jsonl"))},
+                "sac-swingup-keepbest": "SAC on PendulumSwingUp-v0, the zoo's entry (8·10⁴ steps, exploring starts "
+                                        "x0_std = 2 in the training env only): its last iterate (without) and the "
+                                        "checkpoint kept by `callback: KeepBest(eval_freq = 8000, n_eval_episodes "
+                                        "= 10)` (with: the lowest mean cost on 10 held-out selection episodes from "
+                                        "the task's own start, 11,000 selection steps per run), both from one run "
+                                        "per seed, seeds 100–105. J / J_iLQR = mean episode cost over 100 episodes "
+                                        "/ 405.97 (iLQR's in the gap table; `scripts/check_recipe.py "
+                                        "--reference-cost`)."}
 
 
 def main() -> None:
