@@ -150,7 +150,7 @@ def test_train_model_selects_on_held_out_episodes_of_the_scored_task(tmp_path: P
     (f"{{{_NAME}: {{eval_freq: 0}}}}", "", "eval_freq: must be a positive integer, got 0"),
     (f"{{{_NAME}: {{eval_freq: !!float 3e4}}}}", "", "eval_freq: must be a positive integer, got 30000.0"),
     (f"{{{_NAME}: {{eval_freq: 100, n_eval_episodes: true}}}}", "", "n_eval_episodes: must be a positive"),
-    (f"{{{_NAME}: {{eval_freq: 100, seed: -1}}}}", "", "seed must be a non-negative integer, got -1"),
+    (f"{{{_NAME}: {{eval_freq: 100, seed: -1}}}}", "", "seed: must be an integer >= 0, got -1"),
 ])
 def test_bad_callbacks_are_refused_on_reading(tmp_path: Path, callback: str, extra: str, message: str) -> None:
     with pytest.raises(InvalidArgumentError, match=message) as info:
@@ -160,7 +160,8 @@ def test_bad_callbacks_are_refused_on_reading(tmp_path: Path, callback: str, ext
 
 @pytest.mark.parametrize(("kwargs", "name"), [
     ({"eval_freq": 0}, "eval_freq"), ({"eval_freq": 1.5}, "eval_freq"), ({"eval_freq": True}, "eval_freq"),
-    ({"eval_freq": 10, "n_eval_episodes": 0}, "n_eval_episodes"),
+    ({"eval_freq": 10, "n_eval_episodes": 0}, "n_eval_episodes"), ({"eval_freq": 10, "seed": -1}, "seed"),
+    ({"eval_freq": 10, "seed": 1.0}, "seed"),
 ])
 def test_bad_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
     with pytest.raises(InvalidArgumentError) as info:

@@ -320,7 +320,7 @@ class KeepBest(BaseCallback):
         super().__init__(verbose=0)
         self.eval_freq = keep_best_count("eval_freq", eval_freq)
         self.n_eval_episodes = keep_best_count("n_eval_episodes", n_eval_episodes)
-        self.seed = int(seed)
+        self.seed = keep_best_count("seed", seed, minimum=0)
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs or {})
         self.best_cost: float | None = None

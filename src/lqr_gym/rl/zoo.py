@@ -87,16 +87,18 @@ _ALLOWED_CALLBACKS = {_KEEP_BEST: ("eval_freq", "n_eval_episodes", "seed")}
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
 
 
-def keep_best_count(name: str, value: Any) -> int:
-    """``value`` as KeepBest's ``eval_freq`` or ``n_eval_episodes``: a positive ``int`` (not a bool or float).
+def keep_best_count(name: str, value: Any, minimum: int = 1) -> int:
+    """``value`` as one of KeepBest's integer keywords: an ``int`` (not a bool or float) of at least ``minimum``
+    (1 for ``eval_freq`` and ``n_eval_episodes``, 0 for ``seed``).
 
     Raises
     ------
     InvalidArgumentError
         Naming ``name``, for anything else.
     """
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise InvalidArgumentError(name, f"must be a positive integer, got {value!r}")
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+        raise InvalidArgumentError(name, f"must be {kind}, got {value!r}")
     return value
 
 
@@ -238,16 +240,12 @@ class ZooEntry:
                                        "(the VecNormalize statistics of the kept checkpoint are not kept)")
         if "eval_freq" not in kwargs:
             raise InvalidArgumentError("callback", f"{self.source}: KeepBest needs eval_freq")
-        for key in ("eval_freq", "n_eval_episodes"):
+        for key, minimum in (("eval_freq", 1), ("n_eval_episodes", 1), ("seed", 0)):
             if key in kwargs:
                 try:
-                    keep_best_count(key, kwargs[key])
+                    keep_best_count(key, kwargs[key], minimum)
                 except InvalidArgumentError as exc:
                     raise InvalidArgumentError("callback", f"{self.source}: KeepBest's {exc}") from None
-        if "seed" in kwargs and (not isinstance(kwargs["seed"], int) or isinstance(kwargs["seed"], bool)
-                                 or kwargs["seed"] < 0):
-            raise InvalidArgumentError("callback", f"{self.source}: KeepBest's seed must be a non-negative "
-                                       f"integer, got {kwargs['seed']!r}")
         return kwargs
 
     def normalize_kwargs(self) -> dict[str, Any] | None:
