@@ -82,9 +82,36 @@ default: &ars-default
 # CartPoleBalance-v0 and PendulumSwingUp-v0 at the end of this file, pinned there: a linear policy in the
 # observation cannot swing up, and on the cart-pole local search from zero is trapped (below).
 
+# Session 17: KEEPBEST on every exact task (callback, lqr_gym.rl.training): the checkpoint with the lowest mean
+# excess cost on 20 held-out selection episodes, scored every tenth of the budget and at the end, instead of the
+# last iterate (up to 11 x 20 x 200 = 44,000 selection steps beside the budget; ARS's callback runs between its
+# candidates' episodes and scores the mean policy). Paired check under a rule written before its runs
+# (results/tune/README.md, Session 17; scripts/keep_best_check.py --algo ars -> results/keep_best_ars.md; tuning
+# seeds 100-102, one run per seed gives both arms): the gap x 0.93 (mean log ratio -0.068 [-0.137, -0.000]),
+# lower in 10 of 33 pairs, higher in 2, the last iterate kept in most others (ARS's iterate mostly improves to
+# the end): e.g. StochasticPendulum 1.96% -> 1.70%, Laplacian 6.15% -> 6.00%, TimeVarying 0.13% -> 0.10%;
+# BrokenMotor 1.82% -> 1.93%. Adopted on all eleven; `default` itself has no callback (PendulumTracking-v0 and
+# CartPoleSwingUp-v0, outside the table, still use it as it was), `ars-exact` is the default with it.
 # LinearPendulum-v0: the task the recipe was tuned on (the same entry).
-lqr_gym/LinearPendulum-v0:
+lqr_gym/LinearPendulum-v0: &ars-exact
   <<: *ars-default
+  callback: &ars-keep-best
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 30000
+        n_eval_episodes: 20
+
+# The exact tasks the default serves as it is.
+lqr_gym/LinearQuadratic-v0:
+  <<: *ars-exact
+
+lqr_gym/StochasticPendulum-v0:
+  <<: *ars-exact
+
+lqr_gym/LinearTracking-v0:
+  <<: *ars-exact
+
+lqr_gym/BrokenMotorPendulums-v0:
+  <<: *ars-exact
 
 # Laplacian-v0 and RandomLQR-v0 (9 and 8 gains; LinearPendulum-v0 has 2): session 4's recipe (1e6 steps, noise
 # lin_0.05, step lin_0.02), kept per task because the session-6 default's 3e5 steps are too few for them. This
@@ -97,6 +124,10 @@ lqr_gym/LinearPendulum-v0:
 lqr_gym/Laplacian-v0: &ars-session4
   <<: *ars-default
   n_timesteps: !!float 1e6
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 100000
+        n_eval_episodes: 20
   delta_std: lin_0.05
   learning_rate: lin_0.02
 
@@ -115,6 +146,7 @@ lqr_gym/RandomLQR-v0:
 # 0.080. Adopted in session 9 before the table's seeds ran. Raw record: results/tune/ars_AffinePendulum-v0_local.{yml,json}.
 lqr_gym/AffinePendulum-v0:
   <<: *ars-default
+  callback: *ars-keep-best
   n_delta: 8
   n_top: 4
   delta_std: lin_0.1014
@@ -134,11 +166,13 @@ lqr_gym/AffinePendulum-v0:
 #   (seeds +3.3%, +4.4%, +1.4%); noise lin_0.08 (#12) read 0.0322.
 lqr_gym/TimeVaryingPendulum-v0:
   <<: *ars-default
+  callback: *ars-keep-best
   delta_std: lin_0.05
 
 # Delayed: best #9 (noise lin_0.08): 0.0114 (seeds +0.6%, +0.3%, +2.5%); noise lin_0.05 (#13) read 0.0357.
 lqr_gym/DelayedPendulum-v0:
   <<: *ars-default
+  callback: *ars-keep-best
   delta_std: lin_0.08
 
 # SmoothPendulum-v0 (session 7): the same protocol (scripts/tune_zoo.sh ars-smooth), 8 trials, stopped for
@@ -175,6 +209,7 @@ lqr_gym/DelayedPendulum-v0:
 # Raw record: results/tune/ars_SmoothPendulum-v0_local.{yml,json}.
 lqr_gym/SmoothPendulum-v0:
   <<: *ars-default
+  callback: *ars-keep-best
   n_delta: 16
   n_top: 8
   delta_std: lin_0.05921
