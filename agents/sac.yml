@@ -183,6 +183,13 @@ lqr_gym/PendulumBalance-v0:
 # 80,000 steps (~140 steps/s here: ~10 min per seed) for margin. Hand-chosen from these 5 runs, not tuned.
 # Outcome: +7.9%, +5.5%, +272% over iLQR in the gap table (seeds 0-2); +134%, +41% on seeds 3, 4
 # (check_swingup_sac_80k_seeds34.jsonl). Unreliable: 2 of 5 seeds within 10%.
+# Session 17: KEEPBEST (the checkpoint with the lowest mean cost on 10 held-out selection episodes from the task's
+# own start, scored every 8,000 steps and at the end; 11,000 selection steps beside the budget). Paired check
+# under a rule written before its runs (results/tune/README.md, Session 17; check_sac_swingup_keepbest.jsonl ->
+# results/keep_best_sac_swingup.md; seeds 100-105, 100 episodes, one run per seed gives both arms): J/J_iLQR
+# 1.688, 1.082, 1.023, 3.014, 1.469, 2.890 -> 1.683, 1.061, 1.023, 3.014, 1.462, 2.340 (mean log ratio -0.040
+# [-0.128, +0.049]). Adopted by the rule; still 2 of 6 seeds within 10%: a seed that never swings up well has no
+# good checkpoint to keep.
 lqr_gym/PendulumSwingUp-v0:
   <<: *sac-session3
   policy: 'MlpPolicy'
@@ -190,3 +197,7 @@ lqr_gym/PendulumSwingUp-v0:
   n_timesteps: 80000
   env_kwargs:
     x0_std: 2.0
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 8000
+        n_eval_episodes: 10
