@@ -201,7 +201,7 @@ def test_rl_zoo3_trains_an_entry_with_keep_best(tmp_path: Path) -> None:
 def test_ars_keeps_its_best_iterate_and_steps_on_from_it() -> None:
     """sb3-contrib's ARS scores the mean policy between its candidates' episodes; the kept checkpoint is put
     back into the policy and so into ARS's flat iterate ``weights`` (the policy's parameters are views of it),
-    from which a further ``learn`` steps.
+    the vector a further ``learn`` would step from.
 
     The scores are the real selection episodes' plus a rising penalty, so the first checkpoint is the best."""
     import gymnasium as gym
