@@ -43,6 +43,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from keep_best_check import read_pairs as read_both_arms
 from paired_check import Line, Pairs, final_gap, markdown, read_pairs, summarise, write
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -139,16 +140,9 @@ def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pa
 
 def kept_and_last(name: str) -> Callable[[], Pairs]:
     """The reader of a KeepBest check whose runs give both arms (``scripts/check_recipe.py`` with the entry's
-    ``callback``): J / J_ref of the kept checkpoint (with) and of the last iterate (without), from each line."""
-    def pairs() -> Pairs:
-        kept = read_pairs(TUNE / name, arm=lambda line: True, value=relative_cost)
-        last = read_pairs(TUNE / name, arm=lambda line: False,
-                          value=lambda line: 1.0 + float(line["last_iterate_gap"]))
-        for task, seeds in last.items():
-            for seed, arms in seeds.items():
-                kept[task][seed].update(arms)
-        return kept
-    return pairs
+    ``callback``; :func:`keep_best_check.read_pairs`): J / J_ref of the kept checkpoint (with) and of the last
+    iterate (without), from each line."""
+    return lambda: read_both_arms(TUNE / name, value=lambda gap: 1.0 + float(gap))
 
 
 def offset_pairs() -> Pairs:

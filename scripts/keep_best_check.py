@@ -22,6 +22,7 @@ import os
 import subprocess
 import sys
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -53,15 +54,16 @@ def with_keep_best(algo: str, task: str, episodes: int) -> dict[str, Any]:
     return hp
 
 
-def read_pairs(path: Path) -> Pairs:
-    """task → seed → {True: gap of the kept checkpoint, False: gap of the last iterate}; the last line wins."""
+def read_pairs(path: Path, value: Callable[[float], float] = float) -> Pairs:
+    """task → seed → {True: ``value`` of the kept checkpoint's gap, False: of the last iterate's}, both from each
+    line of a ``scripts/check_recipe.py`` run with KeepBest; the last line wins."""
     out: Pairs = defaultdict(lambda: defaultdict(dict))
     if path.exists():
         for text in path.read_text().splitlines():
             if text.strip():
                 line = json.loads(text)
                 arms = out[line["env"].removeprefix("lqr_gym/")][int(line["seed"])]
-                arms[True], arms[False] = float(line["final_gap"]), float(line["last_iterate_gap"])
+                arms[True], arms[False] = value(line["final_gap"]), value(line["last_iterate_gap"])
     return out
 
 
