@@ -138,12 +138,20 @@ class LateExcess:
             self.excess[rec.episodes] += np.asarray(rec.infos["excess_cost"], dtype=np.float64)[rec.mask]
 
 
-def start_sizes(task: str, episodes: int, n: int) -> np.ndarray:
-    """``|x_0|`` (Euclidean, RL units) of each evaluation episode's first observation (its state part)."""
+def start_observations(task: str, episodes: int) -> np.ndarray:
+    """``(episodes, obs_dim)``: each evaluation episode's first observation (RL units)."""
     env = gym.make(f"lqr_gym/{task}", **TASK_ENV_KWARGS.get(task, {}))
-    sizes = np.array([np.linalg.norm(np.asarray(env.reset(seed=EVAL_SEED + i)[0])[:n]) for i in range(episodes)])
+    starts = np.stack([np.asarray(env.reset(seed=EVAL_SEED + i)[0], dtype=np.float64) for i in range(episodes)])
     env.close()
-    return sizes
+    return starts
+
+
+def action_projection(model: Any, starts: np.ndarray, K_star: np.ndarray) -> np.ndarray:
+    """``(N,)``: each start's first action projected on the optimal stationary action ``K* x₀``,
+    ``⟨π(o₀), K*x₀⟩ / ‖K*x₀‖²`` (1 = the optimum's action, < 1 too weak, < 0 the wrong sign)."""
+    optimal = starts[:, : K_star.shape[1]] @ K_star.T
+    action = np.asarray(model.predict(starts, deterministic=True)[0], dtype=np.float64).reshape(optimal.shape)
+    return np.sum(action * optimal, axis=1) / np.maximum(np.sum(optimal * optimal, axis=1), 1e-300)
 
 
 def anatomy(res: EvaluationResult, late: np.ndarray, j_star: float, sizes: np.ndarray | None = None,
@@ -184,7 +192,8 @@ def run_task(task: str, n_seeds: int, episodes: int, algos: list[str]) -> list[d
     late = LateExcess(episodes, problem.horizon // 2)
     m, obs_dim = int(problem.m), int(u.observation_space.shape[0])
     res = _evaluate(ZeroAction(m), task, episodes, late)
-    sizes = start_sizes(task, episodes, problem.n)
+    starts = start_observations(task, episodes)
+    sizes = np.linalg.norm(starts[:, : problem.n], axis=1)
     rows = [{"task": task, "algo": "zero", "seed": None, "J_star": j_star,
              **anatomy(res, late.excess, j_star, sizes)}]
     optimum = LastStates(LQRAgent.from_env(env), problem.n)
@@ -227,6 +236,10 @@ def run_task(task: str, n_seeds: int, episodes: int, algos: list[str]) -> list[d
                 row["gain_at_rest"] = K_hat.tolist()
                 # projection on the optimal stationary gain: 1 = its gain, < 0 = the wrong sign
                 row["gain_projection"] = float(np.sum(K_hat * K_star) / np.sum(K_star * K_star))
+                # the same far from rest: the first action at the starts of this model's worst 5% of episodes
+                assert res.excess_costs is not None
+                worst = np.argsort(res.excess_costs)[-max(1, episodes // 20):]
+                row["worst5_action_projection"] = float(np.median(action_projection(model, starts[worst], K_star)))
             rows.append(row)
             print(f"{task} {algo} seed {seed}: gap {_pct(row['gap'])} (median episode {_pct(row['median_gap'])}"
                   f"), exits {row['exit_fraction']:.0%} ({row['exit_share']:.0%} of it), second half "
@@ -269,12 +282,15 @@ def markdown(rows: list[dict[str, Any]], episodes: int) -> str:
         "*last state*: per seed, the median sup norm (RL units) of the last state of the episodes that stayed in "
         "the region (the optimum's row: where it ends). *gain at rest*: per seed, the policy's Jacobian at rest "
         "(central differences, step 0.01) projected on the optimal stationary gain K* (DARE), "
-        "⟨K̂, K*⟩/‖K*‖²: 1 = K*, < 0 = the wrong sign (time-invariant regulation tasks).",
+        "⟨K̂, K*⟩/‖K*‖²: 1 = K*, < 0 = the wrong sign (time-invariant regulation tasks). *first action at "
+        "the worst 5%'s starts*: per seed, the median over the starts of its worst 5% of episodes of the first "
+        "action projected on the optimal stationary one, ⟨π(o₀), K*x₀⟩/‖K*x₀‖² (the same tasks): the gain far "
+        "from rest, where a saturating actor reads < 1.",
         "",
         "| task | algorithm | gap (table) | median episode | exits (share of gap) | second half's share of gap "
         "| worst 5%'s median \\|x₀\\| (all: median) | last state, median (seeds) | gain at rest (seeds) "
-        "| gap at zero offset |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| first action at the worst 5%'s starts (seeds) | gap at zero offset |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for task in dict.fromkeys(r["task"] for r in rows):
         for algo in [*ALGOS, "zero", "lqr"]:
@@ -290,6 +306,7 @@ def markdown(rows: list[dict[str, Any]], episodes: int) -> str:
                          f"{_pct(_mean(rs, 'median_gap'))} | {ef:.1%} ({es:.0%}) | {ls:.0%} | "
                          f"{_mean(rs, 'worst5_start_size'):.2f} ({_mean(rs, 'start_size'):.2f}) | "
                          f"{_seeds(rs, 'final_state', '{:.2g}')} | {_seeds(rs, 'gain_projection', '{:+.2f}')} | "
+                         f"{_seeds(rs, 'worst5_action_projection', '{:+.2f}')} | "
                          f"{_pct(_mean(rs, 'zero_offset_gap'))} |")
     return "\n".join(lines) + "\n"
 

@@ -121,6 +121,25 @@ def test_gain_at_rest_and_last_states(ga, monkeypatch) -> None:  # type: ignore[
     np.testing.assert_allclose(rec.last(res.lengths), last, rtol=1e-12)
 
 
+def test_action_projection_reads_the_gain_far_from_rest(ga) -> None:  # type: ignore[no-untyped-def]
+    """A scaled optimal gain reads its scale at every start; a saturating one reads < 1 only far from rest."""
+    K = _stationary_gain()
+    starts = ga.start_observations("LinearPendulum-v0", 40)
+    np.testing.assert_allclose(ga.action_projection(Affine(0.6 * K, 0.0), starts, K), 0.6, rtol=1e-6)
+    np.testing.assert_allclose(ga.action_projection(Affine(-K, 0.0), starts, K), -1.0, rtol=1e-6)
+
+    class Saturating(Affine):
+        def predict(self, observation: Any, **kw: Any) -> tuple[np.ndarray, Any]:
+            action, state = super().predict(observation, **kw)
+            return np.clip(action, -0.1, 0.1), state
+
+    proj = ga.action_projection(Saturating(K, 0.0), starts, K)
+    optimal = np.abs(starts[:, :2] @ K.T).ravel()
+    np.testing.assert_allclose(proj[optimal <= 0.1], 1.0, rtol=1e-6)
+    np.testing.assert_allclose(proj[optimal > 0.1], 0.1 / optimal[optimal > 0.1], rtol=1e-5)
+    assert (optimal > 0.1).any() and (optimal <= 0.1).any()
+
+
 def test_zero_offset_keeps_the_observed_time(ga) -> None:  # type: ignore[no-untyped-def]
     seen: list[np.ndarray] = []
 
