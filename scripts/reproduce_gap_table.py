@@ -237,13 +237,19 @@ def unit_time_lines(units: list[Any], results: dict[str, dict[str, Any]],
         lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes, i.e. "
                   f"≈ {total / 120:.0f} min of wall time for a rerun from scratch with `--jobs 2`.", ""]
         return lines
+    remaining = int(clean.get("units_remaining") or 0)
+    scope = "every unit" if remaining == 0 else f"{int(clean['units_compared'])} of its units"
+    projected = float(clean["projected_total_s"])
+    tail = (f"the projected clean sum of the table as it was then: {projected / 60:.0f} core-minutes" if remaining == 0
+            else f"with the {remaining} units it did not reach projected at their algorithm's clean/recorded ratio, "
+                 f"the full table's clean sum is {projected / 60:.0f} core-minutes, ≈ {projected / 120:.0f} min of "
+                 "wall time with `--jobs 2`")
     lines += ["", f"Summed unit time (training + evaluation, as recorded): {total / 60:.0f} core-minutes. Most "
-              "units were trained beside other jobs, so this overstates a rerun: a clean rerun of every unit, "
+              f"units were trained beside other jobs, so this overstates a rerun: a clean rerun of {scope}, "
               f"`--jobs 2` with nothing beside it, took {float(clean['rerun_wall_s']) / 60:.1f} min of wall time "
-              f"from its first unit's start to its last one's end and {float(clean['rerun_s']) / 60:.0f} "
+              f"(the time at least one of its units was running) and {float(clean['rerun_s']) / 60:.0f} "
               f"core-minutes over {int(clean['units_compared'])} units "
-              f"(`{CLEAN_TIMING.with_suffix('.md').relative_to(ROOT)}`, `scripts/timing_rerun.py`; the projected "
-              f"clean sum of the table as it was then: {float(clean['projected_total_s']) / 60:.0f} core-minutes). "
+              f"(`{CLEAN_TIMING.with_suffix('.md').relative_to(ROOT)}`, `scripts/timing_rerun.py`; {tail}). "
               "These times depend on the machine.", ""]
     return lines
 

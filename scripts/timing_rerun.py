@@ -12,7 +12,9 @@ nothing else running) and, for every unit both directories hold:
 It then projects the full table's clean time: the rerun's own unit times, plus the committed units it has not
 reached, each scaled by its algorithm's ratio (the overall ratio where an algorithm has no rerun unit yet).
 Wall time with ``--jobs 2`` is taken as half the summed unit time, as ``gap_table.md`` does; the rerun's
-actual wall time so far (first unit started to last unit finished) is printed beside it.
+actual wall time so far is printed beside it: the time at least one of its units was running (the union of the
+units' spans, :func:`busy_seconds`), which leaves out the pauses of a rerun resumed in pieces; when those differ by
+more than a minute, the span from its first unit's start to its last one's end is printed too.
 
 Usage::
 
@@ -42,6 +44,20 @@ def read_units(directory: Path) -> dict[str, dict[str, Any]]:
 
 def unit_time(result: dict[str, Any]) -> float:
     return float(result.get("train_wall_time_s") or 0.0) + float(result.get("eval_wall_time_s") or 0.0)
+
+
+def busy_seconds(spans: list[tuple[datetime.datetime, datetime.datetime]]) -> float:
+    """The length of the union of the ``(start, end)`` spans: the time at least one unit was running. Unlike
+    the first start to the last end, it leaves out pauses between the resumed pieces of a rerun."""
+    total, reach = 0.0, None
+    for begin, end in sorted(spans):
+        if reach is None or begin > reach:
+            total += (end - begin).total_seconds()
+            reach = end
+        elif end > reach:
+            total += (end - reach).total_seconds()
+            reach = end
+    return total
 
 
 def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -78,7 +94,8 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
         "units_remaining": len(remaining),
         "table_total_s": sum(unit_time(r) for r in table.values()),
         "projected_total_s": projected,
-        "rerun_wall_s": (max(e for _, e in spans) - min(b for b, _ in spans)).total_seconds() if spans else None,
+        "rerun_wall_s": busy_seconds(spans) if spans else None,
+        "rerun_span_s": (max(e for _, e in spans) - min(b for b, _ in spans)).total_seconds() if spans else None,
     }
 
 
@@ -89,6 +106,10 @@ def markdown(s: dict[str, Any], rerun_dir: str) -> str:
         rows.append(f"| {a.upper()} | {v['units']} | {v['recorded_s'] / 60:.1f} min | {v['rerun_s'] / 60:.1f} min "
                     f"| {ratio} |")
     wall = "" if s["rerun_wall_s"] is None else f" in {s['rerun_wall_s'] / 60:.1f} min of wall time"
+    span = s.get("rerun_span_s")
+    if span is not None and span > s["rerun_wall_s"] + 60:  # resumed in pieces: say what the pauses were
+        wall += (f" (the time at least one unit was running; from its first unit's start to its last one's end "
+                 f"{span / 60:.1f} min, pauses between its resumed pieces included)")
     rows += [
         "",
         f"The clean rerun (`{rerun_dir}`, `--jobs 2`, nothing else running) finished {s['units_compared']} units"

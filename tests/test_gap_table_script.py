@@ -41,6 +41,26 @@ def test_the_timing_rerun_compares_times_and_results_and_projects_the_rest() -> 
     assert s["ratio"] == pytest.approx(360.0 / 180.0)
     assert s["projected_total_s"] == pytest.approx(180.0 + 400.0 / 2.0)  # the unrerun SAC unit at SAC's ratio
     assert s["rerun_wall_s"] == pytest.approx(60.0 + 100.0)  # from seed0's start (11:00 - 100 s) to 11:01
+    assert s["rerun_span_s"] == pytest.approx(160.0)
+
+
+def test_the_rerun_wall_time_leaves_out_the_pauses_between_resumed_pieces() -> None:
+    script = load_script("timing_rerun")
+    t0 = script.datetime.datetime(2026, 12, 24, 10, 0, 0)
+
+    def at(minutes: float) -> object:
+        return t0 + script.datetime.timedelta(minutes=minutes)
+
+    # two jobs overlapping (0-10, 5-12), then a pause, then a resumed piece (30-40): 12 + 10 minutes busy
+    spans = [(at(0), at(10)), (at(30), at(40)), (at(5), at(12)), (at(31), at(33))]
+    assert script.busy_seconds(spans) == pytest.approx(22 * 60)
+    assert script.busy_seconds([]) == 0.0
+    s = {"per_algorithm": {}, "rerun_wall_s": 22 * 60.0, "rerun_span_s": 40 * 60.0, "units_compared": 4,
+         "identical_mean_cost": 4, "within_1e-12": [], "different": [], "largest_relative_difference": 0.0,
+         "recorded_s": 1.0, "rerun_s": 1.0, "ratio": 1.0, "projected_total_s": 60.0, "table_total_s": 60.0,
+         "units_remaining": 0}
+    text = script.markdown(s, "results/x")
+    assert "in 22.0 min of wall time (the time at least one unit was running" in text and "40.0 min" in text
 
 
 def test_the_unit_time_summary_prints_the_clean_rerun_beside_the_recorded_sum() -> None:
@@ -56,6 +76,11 @@ def test_the_unit_time_summary_prints_the_clean_rerun_beside_the_recorded_sum() 
     assert "40 core-minutes" in text and "took 10.0 min of wall time" in text
     assert "18 core-minutes over 2 units" in text
     assert "19 core-minutes" in text and "≈ 20 min" not in text
+    assert "a clean rerun of every unit" in text
+    # a partial clean rerun says how much it covered and projects the rest
+    partial = script.unit_time_lines(units, results, {**clean, "units_remaining": 3, "projected_total_s": 3000.0})[-2]
+    assert "a clean rerun of 2 of its units" in partial and "every unit" not in partial
+    assert "with the 3 units it did not reach" in partial and "50 core-minutes, ≈ 25 min of wall time" in partial
 
 
 def test_units_that_kept_their_best_checkpoint_are_listed_with_their_selection_steps() -> None:
