@@ -146,6 +146,11 @@ def start_observations(task: str, episodes: int) -> np.ndarray:
     return starts
 
 
+def worst_episodes(excess: np.ndarray) -> np.ndarray:
+    """Indices of the worst 5% of the episodes (at least one), by excess cost."""
+    return np.argsort(excess)[-max(1, len(excess) // 20):]
+
+
 def action_projection(model: Any, starts: np.ndarray, K_star: np.ndarray) -> np.ndarray:
     """``(N,)``: each start's first action projected on the optimal stationary action ``K* x₀``,
     ``⟨π(o₀), K*x₀⟩ / ‖K*x₀‖²`` (1 = the optimum's action, < 1 too weak, < 0 the wrong sign)."""
@@ -166,7 +171,7 @@ def anatomy(res: EvaluationResult, late: np.ndarray, j_star: float, sizes: np.nd
     if last is not None:
         extra["final_state"] = float(np.median(last[~exit_])) if not exit_.all() else None
     if sizes is not None:
-        worst = np.argsort(excess)[-max(1, len(excess) // 20):]  # the worst 5%
+        worst = worst_episodes(excess)
         extra |= {"start_size_spearman": float(scipy.stats.spearmanr(excess, sizes).statistic),
                  "worst5_start_size": float(np.median(sizes[worst])), "start_size": float(np.median(sizes))}
     total = float(excess.sum())
@@ -238,7 +243,7 @@ def run_task(task: str, n_seeds: int, episodes: int, algos: list[str]) -> list[d
                 row["gain_projection"] = float(np.sum(K_hat * K_star) / np.sum(K_star * K_star))
                 # the same far from rest: the first action at the starts of this model's worst 5% of episodes
                 assert res.excess_costs is not None
-                worst = np.argsort(res.excess_costs)[-max(1, episodes // 20):]
+                worst = worst_episodes(res.excess_costs)
                 row["worst5_action_projection"] = float(np.median(action_projection(model, starts[worst], K_star)))
             rows.append(row)
             print(f"{task} {algo} seed {seed}: gap {_pct(row['gap'])} (median episode {_pct(row['median_gap'])}"
