@@ -375,3 +375,71 @@ def test_offset_entries_fit_their_task_as_the_gap_table_trains_it() -> None:
         entry = load_zoo_entry(algo, task)
         assert not entry.hyperparams.get("normalize"), task
         _check_affine_task(task, table_env_kwargs(task, entry.train_env_kwargs))
+
+
+@pytest.mark.parametrize("algo", ["ppo", "a2c"])
+def test_the_linear_skip_mean_is_the_network_plus_a_linear_map_of_the_observation(algo: str, tmp_path: Path) -> None:
+    """LinearSkipMlpPolicy (PPO, A2C): the Gaussian mean is W_h f(o) + c W_o o + b, so with the network's head at
+    0 it is the linear policy c W_o o + b exactly (also far from rest, where a tanh MLP flattens); SB3 and the
+    pickle-free reader reload it with its scale c."""
+    from lqr_gym.rl.policies import LINEAR_SKIP_ALIAS, LinearSkip, LinearSkipActorCriticPolicy
+    from lqr_gym.rl.sb3_io import load_sb3_model
+
+    c = 2.5
+    model = _model(algo, policy=LINEAR_SKIP_ALIAS, skip_scale=c)
+    policy = model.policy
+    assert type(policy) is LinearSkipActorCriticPolicy
+    assert isinstance(policy.mlp_extractor.policy_net, LinearSkip)
+    head = policy.action_net
+    assert head.in_features == 16 + 4 and head.out_features == 2  # f's 16 latents and the 4 observations
+    obs = torch.as_tensor(np.random.default_rng(3).normal(size=(64, 4)), dtype=torch.float32)
+    with torch.no_grad():
+        f = policy.mlp_extractor.policy_net.mlp(obs)
+        want = f @ head.weight[:, :16].T + c * obs @ head.weight[:, 16:].T + head.bias
+        torch.testing.assert_close(policy.get_distribution(obs).distribution.mean, want, rtol=1e-5, atol=1e-6)
+        path = tmp_path / "skip.zip"
+        model.save(path)
+        gain = torch.as_tensor(np.random.default_rng(4).normal(size=(2, 4)), dtype=torch.float32)
+        head.weight[:, :16] = 0.0
+        head.weight[:, 16:] = gain
+        head.bias[:] = torch.tensor([0.5, -0.25])
+        for alpha in (0.01, 1.0, 100.0):
+            torch.testing.assert_close(policy.get_distribution(alpha * obs).distribution.mean,
+                                       c * alpha * obs @ gain.T + head.bias, rtol=1e-5, atol=1e-5)
+    reloaded = model.policy.__class__  # the saved weights are the trained ones, before the edit above
+    safe = load_sb3_model(path, algo=algo, env=model.get_env())
+    sb3 = algorithm_class(algo).load(path, device="cpu")
+    assert type(safe.policy) is reloaded and type(sb3.policy) is reloaded
+    assert safe.policy.skip_scale == c and sb3.policy.skip_scale == c
+    with torch.no_grad():
+        torch.testing.assert_close(safe.policy.get_distribution(obs).distribution.mean, want, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(sb3.policy.get_distribution(obs).distribution.mean, want, rtol=1e-5, atol=1e-6)
+
+
+def test_the_linear_skip_actor_refuses_a_learned_extractor() -> None:
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    from lqr_gym.rl.policies import LINEAR_SKIP_ALIAS
+
+    class Learned(BaseFeaturesExtractor):  # any extractor other than FlattenExtractor
+        def __init__(self, observation_space: gym.spaces.Box) -> None:
+            super().__init__(observation_space, features_dim=3)
+            self.linear = nn.Linear(4, 3)
+
+        def forward(self, obs: torch.Tensor) -> torch.Tensor:
+            return self.linear(obs)
+
+    env = make_training_env(TASK, env_kwargs={}, n_envs=1, seed=0, normalize_kwargs=None)
+    with pytest.raises(InvalidArgumentError) as info:
+        algorithm_class("ppo")(LINEAR_SKIP_ALIAS, env, policy_kwargs={"features_extractor_class": Learned})
+    assert info.value.argument == "features_extractor_class"
+
+
+@pytest.mark.parametrize(("scale", "match"), [(0.0, "> 0"), (-1.0, "> 0"), (float("inf"), "finite"),
+                                               ("big", "a number")])
+def test_a_bad_skip_scale_is_refused(scale: Any, match: str) -> None:
+    from lqr_gym.rl.policies import LINEAR_SKIP_ALIAS
+
+    with pytest.raises(InvalidArgumentError, match=match) as info:
+        _model("ppo", policy=LINEAR_SKIP_ALIAS, steps=0, skip_scale=scale)
+    assert info.value.argument == "skip_scale"

@@ -43,6 +43,17 @@ network of ``o − o*`` (:class:`Shift`), so ``π(o*) = 0`` exactly. Use it wher
 ``o*``: the tests check every entry that names it (the state observed as ``o*`` is an equilibrium under zero
 action whose stage cost is 0, and every cost is non-negative, so ``π*(o*) = 0`` at every step).
 
+A Gaussian actor whose MLP saturates away from rest (``scripts/gap_anatomy.py``: PPO's first action at its worst
+starts is 0.2-0.5 of the optimal one while its gain at rest is 1.0-1.6x the optimum's) gets a linear path beside
+the network:
+
+* :class:`LinearSkipActorCriticPolicy` — PPO's and A2C's Gaussian mean ``W_h f(o) + c W_o o + b``: SB3's MLP
+  ``f`` (biases, tanh) plus a linear map of the observation itself (``c``: ``policy_kwargs: skip_scale``), so
+  every affine policy ``K o + k`` is in the class with ``f``'s head at 0 and the policy extrapolates linearly
+  where ``f`` flattens. It is SB3's action head over
+  the latent ``(f(o), c·o)`` (:class:`LinearSkip`), initialised as SB3 initialises the head (orthogonal, gain 0.01).
+  Registered as ``"LinearSkipMlpPolicy"`` of PPO and A2C; it fits every task (nothing is assumed at rest).
+
 They are registered as the policy alias ``"BiasFreeMlpPolicy"`` of TD3, SAC, PPO and A2C when this module is
 imported (the zoo imports it; rl-zoo3: ``--gym-packages lqr_gym lqr_gym.rl.policies``), so a zoo entry names
 it as ``policy: 'BiasFreeMlpPolicy'``. SB3 saves and loads the models as usual, and
@@ -73,11 +84,14 @@ from lqr_gym.errors import InvalidArgumentError
 __all__ = [
     "ALIAS",
     "GAIN_SCHEDULED_ALIAS",
+    "LINEAR_SKIP_ALIAS",
     "OFFSET_ALIAS",
     "BiasFreeActorCriticPolicy",
     "BiasFreeSACPolicy",
     "BiasFreeTD3Policy",
     "GainScheduledTD3Policy",
+    "LinearSkip",
+    "LinearSkipActorCriticPolicy",
     "OffsetTD3Policy",
     "Shift",
     "register",
@@ -89,6 +103,8 @@ ALIAS = "BiasFreeMlpPolicy"
 GAIN_SCHEDULED_ALIAS = "GainScheduledMlpPolicy"
 #: The policy name of the TD3 actor with a bias-free network and one output offset (affine tasks).
 OFFSET_ALIAS = "OffsetMlpPolicy"
+#: The policy name of the PPO/A2C actor with a linear path beside its MLP.
+LINEAR_SKIP_ALIAS = "LinearSkipMlpPolicy"
 
 M = TypeVar("M", bound=nn.Module)
 
@@ -349,15 +365,72 @@ class BiasFreeActorCriticPolicy(ActorCriticPolicy):
         super()._build(lr_schedule)
 
 
+class LinearSkip(nn.Module):
+    """``o ↦ (f(o), c·o)``: the latent of the network ``f`` with the observation itself appended (times a fixed
+    scale ``c``, a buffer), so that a linear head over it is ``W_h f(o) + c W_o o + b``.
+
+    Under Adam every weight moves at about the learning rate whatever its gradient's size, so ``c`` sets how fast
+    the linear path moves the action against the network's ``W_h`` (one weight per latent, each latent O(1)).
+    """
+
+    scale: torch.Tensor
+
+    def __init__(self, mlp: nn.Module, scale: float = 1.0) -> None:
+        super().__init__()
+        self.mlp = mlp
+        self.register_buffer("scale", torch.tensor(float(scale)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.mlp(obs), self.scale * obs], dim=-1)
+
+
+def _skip_scale(value: Any) -> float:
+    """``value`` checked as a linear path's scale: a finite number > 0."""
+    try:
+        scale = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError("skip_scale", f"expected a number, got {value!r}") from exc
+    if not np.isfinite(scale) or scale <= 0.0:
+        raise InvalidArgumentError("skip_scale", f"must be finite and > 0, got {value!r}")
+    return scale
+
+
+class LinearSkipActorCriticPolicy(ActorCriticPolicy):
+    """SB3's ``ActorCriticPolicy`` (PPO, A2C) whose Gaussian mean is ``W_h f(o) + c W_o o + b``: the action head
+    reads the MLP's latent and the observation (:class:`LinearSkip`).
+
+    ``skip_scale`` (``c``, default 1): the linear path's input scale (:class:`LinearSkip`). The value path, the
+    log-std and the other arguments are ``ActorCriticPolicy``'s.
+    """
+
+    def __init__(self, observation_space: spaces.Space[Any], action_space: spaces.Space[Any], lr_schedule: Any,
+                 *args: Any, skip_scale: float = 1.0, **kwargs: Any) -> None:
+        self.skip_scale = _skip_scale(skip_scale)  # the builder reads it
+        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "skip_scale": self.skip_scale}
+
+    def _build_mlp_extractor(self) -> None:
+        super()._build_mlp_extractor()
+        _require_flatten(self.pi_features_extractor, "linear-skip", "the skip path reads the flat observation")
+        skip = LinearSkip(self.mlp_extractor.policy_net, self.skip_scale)
+        self.mlp_extractor.policy_net = skip.to(self.device)
+        self.mlp_extractor.latent_dim_pi += int(self.pi_features_extractor.features_dim)
+
+
 def register() -> None:
     """Add ``"BiasFreeMlpPolicy"`` to the ``policy_aliases`` of TD3, SAC, PPO and A2C and
-    ``"GainScheduledMlpPolicy"`` and ``"OffsetMlpPolicy"`` to TD3's (idempotent)."""
+    ``"GainScheduledMlpPolicy"`` and ``"OffsetMlpPolicy"`` to TD3's and ``"LinearSkipMlpPolicy"`` to PPO's and
+    A2C's (idempotent)."""
     TD3.policy_aliases.setdefault(ALIAS, BiasFreeTD3Policy)
     TD3.policy_aliases.setdefault(GAIN_SCHEDULED_ALIAS, GainScheduledTD3Policy)
     TD3.policy_aliases.setdefault(OFFSET_ALIAS, OffsetTD3Policy)
     SAC.policy_aliases.setdefault(ALIAS, BiasFreeSACPolicy)
     PPO.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
     A2C.policy_aliases.setdefault(ALIAS, BiasFreeActorCriticPolicy)
+    PPO.policy_aliases.setdefault(LINEAR_SKIP_ALIAS, LinearSkipActorCriticPolicy)
+    A2C.policy_aliases.setdefault(LINEAR_SKIP_ALIAS, LinearSkipActorCriticPolicy)
 
 
 register()
