@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from collections import defaultdict
 from collections.abc import Callable
@@ -28,7 +26,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from paired_check import Pairs, markdown, summarise, write
+from paired_check import Pairs, check_recipe, markdown, summarise, write
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNE = ROOT / "results/tune"
@@ -69,20 +67,13 @@ def read_pairs(path: Path, value: Callable[[float], float] = float) -> Pairs:
 
 def run(algo: str, tasks: list[tuple[str, dict[str, Any]]], seeds: list[int], episodes: int, path: Path) -> None:
     done = read_pairs(path)
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
     for task, kwargs in tasks:
         for seed in seeds:
             if seed in done.get(task, {}):
                 continue
-            cmd = [sys.executable, str(ROOT / "scripts/check_recipe.py"), "--algo", algo, "--env", task,
-                   "--seeds", str(seed), "--points", "4", "--eval-episodes", "100",
-                   "--hp", json.dumps(with_keep_best(algo, task, episodes))]
-            if kwargs:
-                cmd += ["--env-kwargs", json.dumps(kwargs)]
-            out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True).stdout
+            line = check_recipe(algo, task, kwargs, seed, with_keep_best(algo, task, episodes))
             with path.open("a") as fh:
-                fh.write(out)
-            line = json.loads(out)
+                fh.write(line["_text"])
             print(f"{task} seed {seed}: last iterate {line['last_iterate_gap']:.4g}, kept checkpoint "
                   f"{line['final_gap']:.4g} (at {line['selected_timesteps']:,} steps)", flush=True)
 

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
@@ -19,11 +22,25 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+ROOT = Path(__file__).resolve().parents[1]
+
 #: check_recipe.py rounds gaps to 4 decimals; a gap printed as 0 is taken as half that resolution in the ratio.
 RESOLUTION = 1e-4
 
 Pairs = dict[str, dict[int, dict[bool, float]]]
 Line = dict[str, Any]
+
+
+def check_recipe(algo: str, task: str, env_kwargs: dict[str, Any], seed: int, hp: dict[str, Any]) -> Line:
+    """One ``scripts/check_recipe.py`` run (one torch thread, 4 checkpoints, 100 scoring episodes) of the recipe
+    ``hp`` on ``task`` with ``env_kwargs``: its JSON line, parsed, with the raw text under ``"_text"``."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
+    cmd = [sys.executable, str(ROOT / "scripts/check_recipe.py"), "--algo", algo, "--env", task,
+           "--seeds", str(seed), "--points", "4", "--eval-episodes", "100", "--hp", json.dumps(hp)]
+    if env_kwargs:
+        cmd += ["--env-kwargs", json.dumps(env_kwargs)]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True).stdout
+    return {**json.loads(out), "_text": out}
 
 
 def final_gap(line: Line) -> float:

@@ -415,7 +415,8 @@ class LinearSkipActorCriticPolicy(ActorCriticPolicy):
         super()._build_mlp_extractor()
         _require_flatten(self.pi_features_extractor, "linear-skip", "the skip path reads the flat observation")
         skip = LinearSkip(self.mlp_extractor.policy_net, self.skip_scale)
-        self.mlp_extractor.policy_net = skip.to(self.device)
+        # SB3 types policy_net as nn.Sequential but only calls it (MlpExtractor.forward_actor).
+        self.mlp_extractor.policy_net = cast(nn.Sequential, skip.to(self.device))
         self.mlp_extractor.latent_dim_pi += int(self.pi_features_extractor.features_dim)
 
 
