@@ -41,6 +41,8 @@ SELECTION_TASK, FRESH_SEEDS = "LinearPendulum-v0", (103, 104, 105)
 TUNING_SEEDS = (100, 101, 102)
 #: LinearPendulum-v0's system (the same runs), not a pair of its own.
 SAME_SYSTEM = "LinearQuadratic-v0"
+#: The rule's bound on the 95% interval's upper end of the mean log ratio.
+CI_UPPER_BELOW = 0.2
 
 
 def plan() -> list[tuple[str, dict[str, Any], int]]:
@@ -103,7 +105,7 @@ def main() -> None:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
     if args.run:
         run(args.jobs)
-    summary = summarise(pairs())
+    summary = summarise(pairs(), ci_upper_below=CI_UPPER_BELOW)
     text = markdown(summary, change=SKIP, script="scripts/linear_skip_check.py",
                     gap_note="PPO, each exact task's zoo entry (SB3's `MlpPolicy`, KeepBest, 10⁵ steps; without) and "
                              f"the same entry with `policy: {SKIP}` (`lqr_gym.rl.policies`, c = 1; with); seeds "
