@@ -65,11 +65,13 @@ def read_pairs(*paths: Path, arm: Callable[[Line], bool | None],
     return out
 
 
-def summarise(pairs: Pairs, *, ci_upper_below: float | None = None) -> dict[str, Any]:
+def summarise(pairs: Pairs, *, ci_upper_below: float | None = None,
+              min_pairs_better: int | None = None) -> dict[str, Any]:
     """Per task and overall: the paired gaps, their means and the mean log ratio with a 95% t-interval.
 
-    The rule is "mean log ratio below 0", and with ``ci_upper_below`` also "the interval's upper end below it"
-    (a worse tail on some pairs is not bought for a better mean)."""
+    The rule is "mean log ratio below 0"; with ``ci_upper_below`` also "the interval's upper end below it" (a
+    worse tail on some pairs is not bought for a better mean), and with ``min_pairs_better`` also "lower in at
+    least that many pairs"."""
     tasks: list[dict[str, Any]] = []
     all_logs: list[float] = []
     for task, seeds in pairs.items():
@@ -96,6 +98,9 @@ def summarise(pairs: Pairs, *, ci_upper_below: float | None = None) -> dict[str,
     if ci_upper_below is not None:
         met = met and bool(n > 1 and mean + half < ci_upper_below)
         rule += f" and its 95% interval's upper end below {ci_upper_below:+g}"
+    if min_pairs_better is not None:
+        met = met and better >= min_pairs_better
+        rule += f" and lower in at least {min_pairs_better} of the {n} pairs"
     return {"tasks": tasks, "n_pairs": n, "mean_log_ratio": mean, "ci95": [mean - half, mean + half],
             "geometric_mean_ratio": math.exp(mean) if n else math.nan,
             "median_ratio": float(math.exp(np.median(all_logs))) if n else math.nan,
