@@ -49,20 +49,26 @@ default: &sac-default
 # before its runs (results/tune/README.md, Session 16; scripts/keep_best_check.py --algo sac ->
 # results/keep_best_sac.md; tuning seeds 100-102, one run per seed gives both arms): lower in 19 of 33 pairs, the
 # gap x 0.79 (geometric mean; mean log ratio -0.24 [-0.42, -0.05]); e.g. LinearPendulum 4.7% -> 2.4%, Stochastic
-# 10.4% -> 5.5%, TimeVarying 15.1% -> 11.3%. Adopted on all eleven (the anchor is defined on the first of them).
+# 10.4% -> 5.5%, TimeVarying 15.1% -> 11.3%. Adopted on all eleven (the anchor is defined on StochasticPendulum-v0's).
 # The default itself is unchanged: the nonlinear tasks below use their own entries.
 
 # m = 3: -3 per action dimension. Session 15: the bias-free actor (below), under a rule written before its runs
 # (results/tune/README.md, Session 15, decided per task; scripts/bias_free_check.py --checks sac3 ->
 # results/bias_free_sac_3.md; tuning seeds 100-102, 20k steps, 100 episodes): 104%, 107%, 92.9% -> 53.8%,
 # 44.0%, 66.1% (mean log ratio -0.63).
+# Session 19: 8e4 steps (KeepBest every 8e3, a tenth) instead of 2e4, under a rule written before its runs
+# (results/tune/README.md, Session 19; scripts/bias_free_check.py --checks sac-laplacian-budget ->
+# results/budget_sac_laplacian.md; seeds 100-105, 100 episodes): every table unit was still falling at 2e4 steps;
+# 53.8%, 41.0%, 61.8%, 40.3%, 58.1%, 42.5% -> 26.6%, 45.6%, 31.0%, 28.5%, 33.9%, 26.3% (the gap x 0.64, lower in 5
+# of 6; seed 101's 4e4 checkpoint read 1,012%: the constant rate is not stable over the longer run everywhere).
 lqr_gym/Laplacian-v0:
   <<: *sac-default
+  n_timesteps: 80000
   target_entropy: -9.0
   policy: 'BiasFreeMlpPolicy'
-  callback: &sac-keep-best
+  callback:
     - lqr_gym.rl.training.KeepBest:
-        eval_freq: 2000
+        eval_freq: 8000
         n_eval_episodes: 20
 
 # StochasticPendulum-v0, session 15: the bias-free actor under the same rule: 9.3%, 20.3%, 23.4% -> 2.1%, 25.2%,
@@ -70,7 +76,10 @@ lqr_gym/Laplacian-v0:
 lqr_gym/StochasticPendulum-v0:
   <<: *sac-default
   policy: 'BiasFreeMlpPolicy'
-  callback: *sac-keep-best
+  callback: &sac-keep-best
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 2000
+        n_eval_episodes: 20
 
 # m = 2.
 
