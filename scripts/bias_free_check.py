@@ -18,11 +18,13 @@ default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_p
 (each entry with KeepBest against the same entry's runs above). Session 17's ``check_sac_swingup_keepbest.jsonl``
 (SAC on PendulumSwingUp-v0, seeds 100–105; one run per seed gives both arms: the last iterate, scored before the
 kept checkpoint is put back, and the kept checkpoint). Session 19's ``check_sac_laplacian_budget_8e4.jsonl`` with
-``check_sac_laplacian_2e4_fresh_seeds.jsonl`` (SAC on Laplacian-v0 at 8·10⁴ steps against the entry's 2·10⁴).
+``check_sac_laplacian_2e4_fresh_seeds.jsonl`` (SAC on Laplacian-v0 at 8·10⁴ steps against the entry's 2·10⁴), and
+``check_td3_laplacian_budget_8e4.jsonl`` with ``check_td3_laplacian_4e4_fresh_seeds.jsonl`` (TD3 there, 8·10⁴
+against 4·10⁴).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
-budget_sac_laplacian}
+budget_sac_laplacian,budget_td3_laplacian}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -34,7 +36,7 @@ Usage::
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
-    sac-laplacian-budget]
+    sac-laplacian-budget td3-laplacian-budget]
 """
 
 from __future__ import annotations
@@ -58,7 +60,8 @@ DECAYING = "a rate decaying linearly to 0"
 PENDULUM_RECIPE = "rl-zoo3's Pendulum-v1 recipe"
 #: The change of session 16's KeepBest checks: the best checkpoint on held-out episodes instead of the last iterate.
 KEEP_BEST = "KeepBest"
-#: The change of session 19's SAC budget check on Laplacian-v0: 8e4 steps instead of the entry's 2e4.
+#: The change of session 19's SAC and TD3 budget checks on Laplacian-v0: 8e4 steps instead of the entry's 2e4
+#: (SAC) or 4e4 (TD3).
 BUDGET_8E4 = "8·10⁴ steps"
 #: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
 #: of 8, ``--points 8``) is the state a 2e4-step run ends in.
@@ -137,11 +140,19 @@ def kept_best(line: Line) -> bool | None:
     return None if decaying_rate(line) else False
 
 
-def budget_8e4(line: Line) -> bool | None:
-    """The arm of SAC's Laplacian-v0 budget check: ``True`` at 8·10⁴ steps, ``False`` for the entry as it is (2·10⁴
-    steps with KeepBest), ``None`` (skipped) otherwise."""
-    steps, kept = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback"))
-    return True if steps == 80000 and kept else False if steps == 20000 and kept else None
+def budget(short: int, long: int) -> Callable[[Line], bool | None]:
+    """The arm of a budget check: ``True`` for a KeepBest run of ``long`` steps, ``False`` for one of ``short``
+    steps (the entry as it is), ``None`` (skipped) otherwise."""
+    def arm(line: Line) -> bool | None:
+        steps, kept = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback"))
+        return None if not kept else True if steps == long else False if steps == short else None
+    return arm
+
+
+def one_task(task: str, arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
+    """The reader of a check on ``task`` alone: its lines in ``results/tune/<name>`` (other tasks' lines, which a
+    shared control file holds, are left out)."""
+    return lambda: {t: v for t, v in read_pairs(*(TUNE / name for name in names), arm=arm).items() if t == task}
 
 
 def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
@@ -202,10 +213,13 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "sac-swingup-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_swingup",
                              kept_and_last("check_sac_swingup_keepbest.jsonl")),
     "sac-laplacian-budget": ("sac", BUDGET_8E4, "seeds 100–105", "budget_sac_laplacian",
-                             lambda: {t: v for t, v in read_pairs(
-                                 TUNE / "check_sac_keepbest.jsonl", TUNE / "check_sac_laplacian_2e4_fresh_seeds.jsonl",
-                                 TUNE / "check_sac_laplacian_budget_8e4.jsonl", arm=budget_8e4).items()
-                                 if t == "Laplacian-v0"}),
+                             one_task("Laplacian-v0", budget(20000, 80000), "check_sac_keepbest.jsonl",
+                                      "check_sac_laplacian_2e4_fresh_seeds.jsonl",
+                                      "check_sac_laplacian_budget_8e4.jsonl")),
+    "td3-laplacian-budget": ("td3", BUDGET_8E4, "seeds 100–105", "budget_td3_laplacian",
+                             one_task("Laplacian-v0", budget(40000, 80000), "check_td3_keepbest.jsonl",
+                                      "check_td3_laplacian_4e4_fresh_seeds.jsonl",
+                                      "check_td3_laplacian_budget_8e4.jsonl")),
 }
 #: Checks on an exact task with a note of their own (the default note is the bias-free checks').
 EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, target entropy −9) "
@@ -213,9 +227,15 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
                                       "`check_sac_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
                                       "with), seeds 100–105. Exact gap = mean episode sum of "
                                       "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
+                                      "(`scripts/check_recipe.py`).",
+              "td3-laplacian-budget": "TD3 on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, session 14's "
+                                      "study's #19) as it is (4·10⁴ steps, KeepBest every 4·10³; without; seeds "
+                                      "100–102 are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest "
+                                      "every 8·10³; with), seeds 100–105. Exact gap = mean episode sum of "
+                                      "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
                                       "(`scripts/check_recipe.py`)."}
 #: Rules with more than "mean below 0" (``paired_check.summarise``'s options), each written before its runs.
-RULE = {"sac-laplacian-budget": {"min_pairs_better": 5}}
+RULE = {"sac-laplacian-budget": {"min_pairs_better": 5}, "td3-laplacian-budget": {"min_pairs_better": 5}}
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
 #: Checks on a task without an exact optimum: the paired value is the mean episode cost over iLQR's.
