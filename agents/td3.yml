@@ -80,9 +80,13 @@ lqr_gym/LinearQuadratic-v0:
 # its runs; check_td3_laplacian_budget_4e4.jsonl, tuning seeds 100-102, one 40k-step run per seed scored every
 # 5k steps) adopted 40k if its seed mean beat the same runs' 20k checkpoint: 0.402, 0.730, 0.460 (mean 0.531)
 # at 20k -> 0.435, 0.572, 0.363 (mean 0.457) at 40k. Met.
+# Session 19: 8e4 steps (KeepBest every 8e3) under a third budget rule (results/tune/README.md, Session 19;
+# scripts/bias_free_check.py --checks td3-laplacian-budget -> results/budget_td3_laplacian.md; seeds 100-105, 100
+# episodes): 34.2%, 56.9%, 36.3%, 38.1%, 43.1%, 31.6% at 4e4 -> 32.0%, 37.0%, 33.3%, 34.3%, 25.5%, 26.4% at 8e4
+# (the gap x 0.79, lower in 6 of 6). Met.
 lqr_gym/Laplacian-v0:
   <<: *td3-bias-free
-  n_timesteps: 40000
+  n_timesteps: 80000
   learning_rate: !!float 2.774911960671475e-4
   gamma: 0.9998054435009684
   noise_std: 0.26077276180936293
@@ -91,9 +95,9 @@ lqr_gym/Laplacian-v0:
   tau: 0.008093119538506315
   target_policy_noise: 0.06753
   target_noise_clip: 0.16882
-  callback:  # a tenth of its 4e4-step budget
+  callback:  # a tenth of its 8e4-step budget
     - lqr_gym.rl.training.KeepBest:
-        eval_freq: 4000
+        eval_freq: 8000
         n_eval_episodes: 20
 
 lqr_gym/StochasticPendulum-v0:
