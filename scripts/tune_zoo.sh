@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 PYTHONPATH=${PYTHONPATH:-$PWD/src}
 SEED=${SAMPLER_SEED:-1}
-STUDIES="ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds td3-laplacian td3-affine td3-balance td3-cartpole ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole"
+STUDIES="ppo ppo-3seeds a2c a2c-laplacian a2c-timevarying a2c-smooth a2c-randomlqr td3 td3-3seeds td3-laplacian td3-affine td3-balance td3-cartpole sac-smooth ars ars-delayed ars-smooth ars-timevarying ars-smooth-local ars-affine-local ars-balance ars-cartpole"
 tune() { $PY scripts/tune.py --out-dir results/tune --no-progress --sampler-seed "$SEED" "$@"; }
 linear=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101)
 linear3=(--env LinearPendulum-v0 --n-evaluations 4 --eval-episodes 100 --seeds 100 101 102)
@@ -28,6 +28,7 @@ for study in "$@"; do
     td3-balance) tune --algo td3 --env PendulumBalance-v0 --base task "${td3task[@]}" --reference-agent ilqr ;;  # rest-shifted bias-free actor kept
     td3-cartpole) tune --algo td3 --env CartPoleBalance-v0 --base task "${td3task[@]}" --reference-agent ilqr ;;  # rest-shifted bias-free actor kept
     td3-affine) tune --algo td3 --env AffinePendulum-v0 --base default "${td3task[@]}" ;;  # no entry of its own: MlpPolicy
+    sac-smooth) tune --algo sac --env SmoothPendulum-v0 --base task "${td3task[@]}" --n-trials 40 ;;  # the bias-free entry's policy kept; train_freq 1 is not in the space, so nothing is enqueued
     a2c-laplacian) tune --algo a2c --env Laplacian-v0 "${pertask[@]}" ;;
     a2c-timevarying) tune --algo a2c --env TimeVaryingPendulum-v0 --env-kwargs observe_time=True "${pertask[@]}" ;;
     a2c-smooth) tune --algo a2c --env SmoothPendulum-v0 "${pertask[@]}" ;;
