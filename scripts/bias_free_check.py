@@ -20,11 +20,13 @@ default with MlpPolicy and with the rest-shifted bias-free actor), and ``check_p
 kept checkpoint is put back, and the kept checkpoint). Session 19's ``check_sac_laplacian_budget_8e4.jsonl`` with
 ``check_sac_laplacian_2e4_fresh_seeds.jsonl`` (SAC on Laplacian-v0 at 8·10⁴ steps against the entry's 2·10⁴), and
 ``check_td3_laplacian_budget_8e4.jsonl`` with ``check_td3_laplacian_4e4_fresh_seeds.jsonl`` (TD3 there, 8·10⁴
-against 4·10⁴).
+against 4·10⁴). Session 20's ``check_sac_smooth_entry_fresh_seeds.jsonl`` with
+``check_sac_smooth_best_fresh_seeds.jsonl`` (SAC on SmoothPendulum-v0, the entry against its first study's best
+trial, fresh seeds 103–105; the rule is by the mean gap).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
-budget_sac_laplacian,budget_td3_laplacian}
+budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -36,7 +38,7 @@ Usage::
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
-    sac-laplacian-budget td3-laplacian-budget]
+    sac-laplacian-budget td3-laplacian-budget sac-smooth-study]
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -63,6 +66,8 @@ KEEP_BEST = "KeepBest"
 #: The change of session 19's SAC and TD3 budget checks on Laplacian-v0: 8e4 steps instead of the entry's 2e4
 #: (SAC) or 4e4 (TD3).
 BUDGET_8E4 = "8·10⁴ steps"
+#: The change of session 20's SAC study check on SmoothPendulum-v0: the study's best trial instead of the entry.
+SAC_SMOOTH_BEST = "the study's best trial"
 #: SB3's SAC rate and entropy target do not depend on the budget: a 4e4-step run's 2e4 checkpoint (its 4th
 #: of 8, ``--points 8``) is the state a 2e4-step run ends in.
 CHECKPOINT_2E4 = 3
@@ -155,6 +160,18 @@ def one_task(task: str, arm: Callable[[Line], bool | None], *names: str) -> Call
     return lambda: {t: v for t, v in read_pairs(*(TUNE / name for name in names), arm=arm).items() if t == task}
 
 
+def by_file(task: str, without: str, with_: str) -> Callable[[], Pairs]:
+    """The reader of a check on ``task`` whose arms are two files of ``results/tune``: every line of ``without``
+    is arm ``False`` and every line of ``with_`` arm ``True`` (two recipes that no one key tells apart)."""
+    def pairs() -> Pairs:
+        out = read_pairs(TUNE / without, arm=lambda line: False)
+        for name, seeds in read_pairs(TUNE / with_, arm=lambda line: True).items():
+            for seed, arms in seeds.items():
+                out[name][seed].update(arms)
+        return {t: v for t, v in out.items() if t == task}
+    return pairs
+
+
 def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
     """The reader of a check on a task without an exact optimum: its lines in ``results/tune/<name>``, paired by
     J / J_ref (:func:`relative_cost`)."""
@@ -220,6 +237,9 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
                              one_task("Laplacian-v0", budget(40000, 80000), "check_td3_keepbest.jsonl",
                                       "check_td3_laplacian_4e4_fresh_seeds.jsonl",
                                       "check_td3_laplacian_budget_8e4.jsonl")),
+    "sac-smooth-study": ("sac", SAC_SMOOTH_BEST, "fresh seeds 103–105", "study_sac_smooth",
+                         by_file("SmoothPendulum-v0", "check_sac_smooth_entry_fresh_seeds.jsonl",
+                                 "check_sac_smooth_best_fresh_seeds.jsonl")),
 }
 #: Checks on an exact task with a note of their own (the default note is the bias-free checks').
 EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, target entropy −9) "
@@ -234,8 +254,17 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
                                       "every 8·10³; with), seeds 100–105. Exact gap = mean episode sum of "
                                       "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
                                       "(`scripts/check_recipe.py`)."}
+EXACT_NOTE["sac-smooth-study"] = (
+    "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every 2·10³ steps on 20 episodes in "
+    "both arms: the zoo's entry (`BiasFreeMlpPolicy`, `train_freq` 1, rate 10⁻³; without; "
+    "`check_sac_smooth_entry_fresh_seeds.jsonl`) and the best trial of the study "
+    "`sac_SmoothPendulum-v0_20000_3seeds_100eps` with the same actor (with; "
+    "`check_sac_smooth_best_fresh_seeds.jsonl`). Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* "
+    "over 100 episodes of the kept checkpoint (`scripts/check_recipe.py`).")
 #: Rules with more than "mean below 0" (``paired_check.summarise``'s options), each written before its runs.
-RULE = {"sac-laplacian-budget": {"min_pairs_better": 5}, "td3-laplacian-budget": {"min_pairs_better": 5}}
+RULE: dict[str, dict[str, Any]] = {"sac-laplacian-budget": {"min_pairs_better": 5},
+                                  "td3-laplacian-budget": {"min_pairs_better": 5},
+                                  "sac-smooth-study": {"by_mean": True}}
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
 #: Checks on a task without an exact optimum: the paired value is the mean episode cost over iLQR's.

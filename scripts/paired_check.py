@@ -66,12 +66,13 @@ def read_pairs(*paths: Path, arm: Callable[[Line], bool | None],
 
 
 def summarise(pairs: Pairs, *, ci_upper_below: float | None = None,
-              min_pairs_better: int | None = None) -> dict[str, Any]:
+              min_pairs_better: int | None = None, by_mean: bool = False) -> dict[str, Any]:
     """Per task and overall: the paired gaps, their means and the mean log ratio with a 95% t-interval.
 
     The rule is "mean log ratio below 0"; with ``ci_upper_below`` also "the interval's upper end below it" (a
     worse tail on some pairs is not bought for a better mean), and with ``min_pairs_better`` also "lower in at
-    least that many pairs"."""
+    least that many pairs". With ``by_mean`` it is instead "the mean over all pairs with the change below the
+    mean without" (the arithmetic means of the paired values; the study-adoption rules on fresh seeds)."""
     tasks: list[dict[str, Any]] = []
     all_logs: list[float] = []
     for task, seeds in pairs.items():
@@ -95,6 +96,10 @@ def summarise(pairs: Pairs, *, ci_upper_below: float | None = None,
     sign_p = float(stats.binomtest(better, n).pvalue) if n else math.nan
     met = bool(n and mean < 0)
     rule = "mean below 0"
+    if by_mean:
+        with_, without = ([v for t in tasks for v in t[arm]] for arm in ("with", "without"))
+        met = bool(n and np.mean(with_) < np.mean(without))
+        rule = "mean with the change below the mean without, over all pairs"
     if ci_upper_below is not None:
         met = met and bool(n > 1 and mean + half < ci_upper_below)
         rule += f" and its 95% interval's upper end below {ci_upper_below:+g}"

@@ -59,3 +59,14 @@ def test_a_minimum_count_of_better_pairs_can_fail_the_rule() -> None:
     summary = paired.summarise(_pairs(ratios), min_pairs_better=5)
     assert summary["pairs_better"] == 4 and summary["rule_met"] is False
     assert summary["rule"] == "mean below 0 and lower in at least 5 of the 6 pairs"
+
+
+def test_a_rule_by_the_mean_compares_arithmetic_means_not_the_log_ratio() -> None:
+    paired = load_script("paired_check")
+    # with = 0.1, 0.1, 2.5 against 1, 1, 1: the mean log ratio is below 0 (two pairs 10x lower), but the
+    # arithmetic mean with (0.9) is below the mean without (1.0) only by 0.1; then 3.5 lifts it to 1.23.
+    met = paired.summarise(_pairs([0.1, 0.1, 2.5]), by_mean=True)
+    assert met["mean_log_ratio"] < 0 and met["rule_met"] is True
+    missed = paired.summarise(_pairs([0.1, 0.1, 3.5]), by_mean=True)
+    assert missed["mean_log_ratio"] < 0 and missed["rule_met"] is False
+    assert missed["rule"] == "mean with the change below the mean without, over all pairs"
