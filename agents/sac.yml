@@ -118,8 +118,26 @@ lqr_gym/BrokenMotorPendulums-v0:
   <<: *sac-bias-free
   target_entropy: -6.0
 
+# SmoothPendulum-v0, session 20: SAC's first study on this task (scripts/tune_zoo.sh sac-smooth; the wide SAC
+# space with the bias-free actor kept, 2e4 steps, tuning seeds 100-102, 100 episodes; 14 trials, 10 complete, 2
+# pruned, 2 interrupted when stopped for time; results/tune/sac_SmoothPendulum-v0.{yml,json}). Best, #1: exact gap
+# 0.861 (1.27, 0.32, 0.99), against ~17.6 for the entry before (every earlier SAC run there stayed at 17-18x J*).
+# Adopted under a rule written before the study ran (results/tune/README.md, Session 20; scripts/bias_free_check.py
+# --checks sac-smooth-study -> results/study_sac_smooth.md; fresh seeds 103-105, both arms with KeepBest): mean exact
+# gap 17.3 -> 7.43 (seeds 17.4, 17.2, 17.4 -> 1.07, 1.29, 19.9: one seed in three stays on the plateau). Slower
+# than the default here (~65-80 steps/s beside a second job, against ~130). The trial's values to full precision,
+# as checked; KeepBest kept.
 lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free
+  learning_rate: !!float 1.5328679059088937e-4
+  learning_starts: 1000
+  batch_size: 128
+  gamma: 0.9833954671752481
+  tau: 0.010821864859717728
+  train_freq: 8
+  gradient_steps: 8
+  target_entropy: -3.05
+  ent_coef: 'auto_0.1068'
 
 # TimeVaryingPendulum-v0 (the gap table trains it with observe_time=True): twice the default's budget. Session 12's
 # check (scripts/check_recipe.py, results/tune/check_sac_budget_4e4.jsonl; tuning seeds 100-102, 100 episodes,
