@@ -24,9 +24,12 @@ It needs the trained models, which ``scripts/reproduce_gap_table.py`` leaves in 
 and which are not committed (35 MB); a unit whose model is not on disk is skipped with a message. Each row
 records the unit's ``content_digest``, so a stale row can be told from a current one.
 
-Writes ``results/gap_anatomy.{json,md,png}``. Usage::
+Writes ``results/gap_anatomy.{json,md,png}``; ``--update`` recomputes only the chosen tasks and algorithms and
+keeps the other rows of the existing JSON (a fresh checkout holds only the models of the units it retrained).
+Usage::
 
-    OMP_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python scripts/gap_anatomy.py [--tasks ...] [--episodes 500]
+    OMP_NUM_THREADS=1 PYTHONPATH=src .venv/bin/python scripts/gap_anatomy.py [--tasks ...] [--algos ...]
+        [--episodes 500] [--update]
 """
 
 from __future__ import annotations
@@ -347,6 +350,25 @@ def plot(rows: list[dict[str, Any]], tasks: list[str], path: Path) -> None:
     plt.close(fig)
 
 
+def updated_rows(previous: dict[str, Any], new: list[dict[str, Any]], episodes: int) -> list[dict[str, Any]]:
+    """``previous`` (an earlier run's JSON) with the rows of every (task, algorithm) in ``new`` replaced by
+    ``new``'s, in the table's task order.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming ``episodes``, when ``previous`` was computed on another number of episodes (its rows would not
+        be comparable with the new ones).
+    """
+    if previous.get("episodes") != episodes:
+        raise InvalidArgumentError("episodes", f"{episodes} differs from the {previous.get('episodes')} of the "
+                                               "rows being updated")
+    replaced = {(r["task"], r["algo"]) for r in new}
+    kept = [r for r in previous["rows"] if (r["task"], r["algo"]) not in replaced]
+    order = {task: i for i, (task, _) in enumerate(EXACT_TASKS)}
+    return sorted([*kept, *new], key=lambda r: order[r["task"]])  # stable: within a task, kept rows first
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="*", default=None, help="default: every exact task of the table")
@@ -354,9 +376,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--plot-tasks", nargs="*", default=["LinearPendulum-v0", "Laplacian-v0"])
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "gap_anatomy")
+    parser.add_argument("--update", action="store_true",
+                        help="replace only the chosen tasks' rows of the chosen algorithms (and their zero-action "
+                             "and optimum rows) in the existing <out>.json, keeping every other row: for a "
+                             "checkout that holds only the retrained units' models")
     args = parser.parse_args(argv)
     chosen = [(t, s) for t, s in EXACT_TASKS if args.tasks is None or t in args.tasks]
     rows = [row for task, n_seeds in chosen for row in run_task(task, n_seeds, args.episodes, args.algos)]
+    if args.update:
+        rows = updated_rows(json.loads(args.out.with_suffix(".json").read_text()), rows, args.episodes)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(
         {"episodes": args.episodes, "eval_seed": EVAL_SEED, "rows": rows}) + "\n")

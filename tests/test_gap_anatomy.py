@@ -162,3 +162,27 @@ def test_committed_anatomy_reproduces_the_gap_table_per_seed() -> None:
     for r in rows:
         assert r["gap"] == pytest.approx(r["table_gap"], rel=1e-9, abs=1e-12), (r["task"], r["algo"], r["seed"])
         assert 0.0 <= r["exit_share"] <= 1.0 + 1e-12 and 0.0 <= r["late_share"] <= 1.0 + 1e-12
+
+
+def test_an_update_replaces_only_the_recomputed_task_and_algorithm_rows(ga) -> None:  # type: ignore[no-untyped-def]
+    tasks = [t for t, _ in ga.EXACT_TASKS[:2]]
+    old = [{"task": t, "algo": a, "seed": s, "v": "old"} for t in tasks for a in ("zero", "lqr", "sac", "td3")
+           for s in ((None,) if a in ("zero", "lqr") else (0, 1))]
+    new = [{"task": tasks[1], "algo": a, "seed": s, "v": "new"} for a, s in (("zero", None), ("sac", 0), ("sac", 1))]
+    rows = ga.updated_rows({"episodes": 500, "rows": old}, new, 500)
+    assert len(rows) == len(old)
+    changed = {(r["task"], r["algo"]) for r in rows if r["v"] == "new"}
+    assert changed == {(tasks[1], "zero"), (tasks[1], "sac")}
+    assert [r["task"] for r in rows] == sorted((r["task"] for r in rows), key=tasks.index)  # the table's order
+    with pytest.raises(ga.InvalidArgumentError, match="episodes"):
+        ga.updated_rows({"episodes": 100, "rows": old}, new, 500)
+
+
+def test_committed_anatomy_rows_are_those_of_the_committed_units() -> None:
+    """Every model row was computed from the unit the table holds now (its content digest), so no row is stale."""
+    units = RESULTS.parent / "gap_table" / "units"
+    for r in json.loads(RESULTS.read_text())["rows"]:
+        if r["algo"] in ("zero", "lqr"):
+            continue
+        unit = json.loads((units / r["task"] / r["algo"] / f"seed{r['seed']}.json").read_text())
+        assert r["unit_digest"] == unit["content_digest"], (r["task"], r["algo"], r["seed"])
