@@ -253,14 +253,14 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
                                       "100–102 are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest "
                                       "every 8·10³; with), seeds 100–105. Exact gap = mean episode sum of "
                                       "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                      "(`scripts/check_recipe.py`)."}
-EXACT_NOTE["sac-smooth-study"] = (
-    "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every 2·10³ steps on 20 episodes in "
-    "both arms: the zoo's entry (`BiasFreeMlpPolicy`, `train_freq` 1, rate 10⁻³; without; "
-    "`check_sac_smooth_entry_fresh_seeds.jsonl`) and the best trial of the study "
-    "`sac_SmoothPendulum-v0_20000_3seeds_100eps` with the same actor (with; "
-    "`check_sac_smooth_best_fresh_seeds.jsonl`). Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* "
-    "over 100 episodes of the kept checkpoint (`scripts/check_recipe.py`).")
+                                      "(`scripts/check_recipe.py`).",
+              "sac-smooth-study": "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every "
+                                  "2·10³ steps on 20 episodes in both arms: the zoo's entry (`BiasFreeMlpPolicy`, "
+                                  "`train_freq` 1, rate 10⁻³; without; `check_sac_smooth_entry_fresh_seeds.jsonl`) "
+                                  "and the best trial of the study `sac_SmoothPendulum-v0_20000_3seeds_100eps` "
+                                  "with the same actor (with; `check_sac_smooth_best_fresh_seeds.jsonl`). Exact "
+                                  "gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of "
+                                  "the kept checkpoint (`scripts/check_recipe.py`)."}
 #: Rules with more than "mean below 0" (``paired_check.summarise``'s options), each written before its runs.
 RULE: dict[str, dict[str, Any]] = {"sac-laplacian-budget": {"min_pairs_better": 5},
                                   "td3-laplacian-budget": {"min_pairs_better": 5},

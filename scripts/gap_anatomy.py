@@ -351,8 +351,9 @@ def plot(rows: list[dict[str, Any]], tasks: list[str], path: Path) -> None:
 
 
 def updated_rows(previous: dict[str, Any], new: list[dict[str, Any]], episodes: int) -> list[dict[str, Any]]:
-    """``previous`` (an earlier run's JSON) with the rows of every (task, algorithm) in ``new`` replaced by
-    ``new``'s, in the table's task order.
+    """``previous`` (an earlier run's JSON) with every row of ``new`` put in place of the row of its (task,
+    algorithm, seed), in the table's task order. A unit whose model was not on disk keeps its old row (which the
+    row's ``unit_digest`` then tells is stale).
 
     Raises
     ------
@@ -363,8 +364,8 @@ def updated_rows(previous: dict[str, Any], new: list[dict[str, Any]], episodes: 
     if previous.get("episodes") != episodes:
         raise InvalidArgumentError("episodes", f"{episodes} differs from the {previous.get('episodes')} of the "
                                                "rows being updated")
-    replaced = {(r["task"], r["algo"]) for r in new}
-    kept = [r for r in previous["rows"] if (r["task"], r["algo"]) not in replaced]
+    replaced = {(r["task"], r["algo"], r["seed"]) for r in new}
+    kept = [r for r in previous["rows"] if (r["task"], r["algo"], r["seed"]) not in replaced]
     order = {task: i for i, (task, _) in enumerate(EXACT_TASKS)}
     return sorted([*kept, *new], key=lambda r: order[r["task"]])  # stable: within a task, kept rows first
 

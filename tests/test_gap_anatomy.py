@@ -168,11 +168,12 @@ def test_an_update_replaces_only_the_recomputed_task_and_algorithm_rows(ga) -> N
     tasks = [t for t, _ in ga.EXACT_TASKS[:2]]
     old = [{"task": t, "algo": a, "seed": s, "v": "old"} for t in tasks for a in ("zero", "lqr", "sac", "td3")
            for s in ((None,) if a in ("zero", "lqr") else (0, 1))]
-    new = [{"task": tasks[1], "algo": a, "seed": s, "v": "new"} for a, s in (("zero", None), ("sac", 0), ("sac", 1))]
+    # sac seed 1's model is "not on disk": its old row stays
+    new = [{"task": tasks[1], "algo": a, "seed": s, "v": "new"} for a, s in (("zero", None), ("sac", 0))]
     rows = ga.updated_rows({"episodes": 500, "rows": old}, new, 500)
     assert len(rows) == len(old)
-    changed = {(r["task"], r["algo"]) for r in rows if r["v"] == "new"}
-    assert changed == {(tasks[1], "zero"), (tasks[1], "sac")}
+    changed = {(r["task"], r["algo"], r["seed"]) for r in rows if r["v"] == "new"}
+    assert changed == {(tasks[1], "zero", None), (tasks[1], "sac", 0)}
     assert [r["task"] for r in rows] == sorted((r["task"] for r in rows), key=tasks.index)  # the table's order
     with pytest.raises(ga.InvalidArgumentError, match="episodes"):
         ga.updated_rows({"episodes": 100, "rows": old}, new, 500)
