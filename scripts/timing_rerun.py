@@ -60,8 +60,19 @@ def busy_seconds(spans: list[tuple[datetime.datetime, datetime.datetime]]) -> fl
     return total
 
 
+def same_config(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two results of one key are the same work: equal ``config_hash`` (what determines a unit's numbers;
+    :class:`lqr_gym.rl.units.UnitSpec`), or either has none."""
+    return a.get("config_hash") is None or b.get("config_hash") is None or a["config_hash"] == b["config_hash"]
+
+
 def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    common = sorted(set(table) & set(rerun))
+    """Compare the units both hold with the same configuration (a unit whose configuration changed between the
+    two is a different piece of work: listed, not compared) and project the table's full time at the rerun's
+    speed: the compared units' rerun times plus every other table unit's recorded time over its algorithm's
+    ratio."""
+    both = sorted(set(table) & set(rerun))
+    common = [key for key in both if same_config(table[key], rerun[key])]
     by_algo: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])  # recorded, rerun, units
     identical = [key for key in common if table[key].get("mean_cost") == rerun[key].get("mean_cost")]
     close = [key for key in common if key not in identical
@@ -75,14 +86,15 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
     measured = sum(v[1] for v in by_algo.values())
     overall = recorded / measured if measured else float("nan")
     ratios = {a: v[0] / v[1] for a, v in by_algo.items() if v[1] > 0}
-    remaining = [key for key in table if key not in rerun]
+    remaining = [key for key in table if key not in common]
     projected_rest = sum(unit_time(table[k]) / ratios.get(str(table[k]["agent"]), overall) for k in remaining)
-    projected = sum(unit_time(r) for r in rerun.values()) + projected_rest
+    projected = sum(unit_time(rerun[k]) for k in common) + projected_rest
     spans = [(finished - datetime.timedelta(seconds=unit_time(r)), finished) for r in rerun.values()
              if r.get("finished_at")
              for finished in [datetime.datetime.fromisoformat(str(r["finished_at"]).replace("Z", "+00:00"))]]
     return {
         "units_compared": len(common),
+        "config_changed": [k for k in both if k not in common],
         "identical_mean_cost": len(identical),
         "within_1e-12": close,
         "different": [k for k in common if k not in identical and k not in close],
@@ -99,8 +111,8 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
     }
 
 
-def markdown(s: dict[str, Any], rerun_dir: str) -> str:
-    rows = ["| algorithm | units | recorded (committed table) | clean rerun | ratio |", "|---|---:|---:|---:|---:|"]
+def markdown(s: dict[str, Any], rerun_dir: str, table_dir: str = "results/gap_table") -> str:
+    rows = [f"| algorithm | units | recorded (`{table_dir}`) | clean rerun | ratio |", "|---|---:|---:|---:|---:|"]
     for a, v in s["per_algorithm"].items():
         ratio = f"×{v['ratio']:.2f}" if v["ratio"] else "—"
         rows.append(f"| {a.upper()} | {v['units']} | {v['recorded_s'] / 60:.1f} min | {v['rerun_s'] / 60:.1f} min "
@@ -120,6 +132,12 @@ def markdown(s: dict[str, Any], rerun_dir: str) -> str:
         f"is {s['largest_relative_difference']:.1e}. "
         f"Their recorded time sums to {s['recorded_s'] / 60:.1f} core-minutes against {s['rerun_s'] / 60:.1f} in "
         f"the rerun (×{s['ratio']:.2f}).",
+    ]
+    changed = s.get("config_changed") or []
+    if changed:
+        rows[-1] += (f" {len(changed)} more units are in both with a different configuration (different work, not "
+                     f"compared; the table's are projected): {', '.join(changed)}.")
+    rows += [
         "",
         f"Projected clean full table: {s['projected_total_s'] / 60:.0f} core-minutes, i.e. ≈ "
         f"{s['projected_total_s'] / 120:.0f} min of wall time with `--jobs 2` (the committed table's recorded sum: "
@@ -135,7 +153,7 @@ def main() -> None:
     ap.add_argument("--rerun", default="results/gap_table_timing")
     args = ap.parse_args()
     summary = summarise(read_units(ROOT / args.table), read_units(ROOT / args.rerun))
-    text = markdown(summary, args.rerun)
+    text = markdown(summary, args.rerun, args.table)
     out = ROOT / args.rerun / "timing"
     out.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
     out.with_suffix(".md").write_text(text)

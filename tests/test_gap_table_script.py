@@ -44,6 +44,25 @@ def test_the_timing_rerun_compares_times_and_results_and_projects_the_rest() -> 
     assert s["rerun_span_s"] == pytest.approx(160.0)
 
 
+def test_the_timing_rerun_does_not_compare_units_whose_configuration_changed() -> None:
+    script = load_script("timing_rerun")
+
+    def unit(agent: str, train: float, config: str) -> dict[str, object]:
+        return {"agent": agent, "mean_cost": 1.0, "train_wall_time_s": train, "eval_wall_time_s": 0.0,
+                "config_hash": config}
+
+    # the table's t/sac/seed1 is four times the work of the rerun's (another budget): not a speed sample
+    table = {"t/sac/seed0": unit("sac", 200.0, "a"), "t/sac/seed1": unit("sac", 800.0, "b")}
+    rerun = {"t/sac/seed0": unit("sac", 100.0, "a"), "t/sac/seed1": unit("sac", 100.0, "b-short")}
+    s = script.summarise(table, rerun)
+    assert s["units_compared"] == 1 and s["config_changed"] == ["t/sac/seed1"]
+    assert s["per_algorithm"]["sac"]["ratio"] == pytest.approx(2.0)
+    assert s["units_remaining"] == 1
+    assert s["projected_total_s"] == pytest.approx(100.0 + 800.0 / 2.0)  # the changed unit from the table's time
+    text = script.markdown(s, "results/x", "results/y")
+    assert "1 more units are in both with a different configuration" in text and "`results/y`" in text
+
+
 def test_the_rerun_wall_time_leaves_out_the_pauses_between_resumed_pieces() -> None:
     script = load_script("timing_rerun")
     t0 = script.datetime.datetime(2026, 12, 24, 10, 0, 0)
