@@ -19,6 +19,7 @@ more than a minute, the span from its first unit's start to its last one's end i
 Usage::
 
     .venv/bin/python scripts/timing_rerun.py [--table results/gap_table] [--rerun results/gap_table_timing]
+        [--out <rerun>/timing] [--baseline <a clean rerun on another machine>]
 """
 
 from __future__ import annotations
@@ -111,6 +112,52 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
     }
 
 
+def machine_projection(table: dict[str, dict[str, Any]], baseline: dict[str, dict[str, Any]],
+                       probe: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The table's full time on two machines, from a clean ``baseline`` rerun on one and a partial ``probe`` rerun
+    on the other.
+
+    Each algorithm's slowdown is its probe units' time over the same units' baseline time (same configuration).
+    Every unit of ``table`` is then timed on the probe's machine by the first that applies: its probe time; its
+    baseline time × its algorithm's slowdown; its recorded time × that slowdown (a unit whose configuration
+    changed after the baseline ran). On the baseline's machine: its baseline time, else its recorded time.
+    """
+    sums: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])  # probe, baseline
+    for key, result in probe.items():
+        if key in baseline and same_config(result, baseline[key]):
+            sums[str(result["agent"])][0] += unit_time(result)
+            sums[str(result["agent"])][1] += unit_time(baseline[key])
+    slowdown = {a: v[0] / v[1] for a, v in sums.items() if v[1] > 0}
+    here = there = 0.0
+    sources: dict[str, int] = defaultdict(int)
+    for key, result in table.items():
+        factor = slowdown.get(str(result["agent"]), 1.0)
+        in_base = key in baseline and same_config(result, baseline[key])
+        if key in probe and same_config(result, probe[key]):
+            here += unit_time(probe[key])
+            sources["probe"] += 1
+        elif in_base:
+            here += unit_time(baseline[key]) * factor
+            sources["baseline × slowdown"] += 1
+        else:
+            here += unit_time(result) * factor
+            sources["recorded × slowdown"] += 1
+        there += unit_time(baseline[key]) if in_base else unit_time(result)
+    return {"slowdown": dict(sorted(slowdown.items())), "probe_machine_s": here, "baseline_machine_s": there,
+            "units_by_source": dict(sources)}
+
+
+def machine_markdown(m: dict[str, Any], baseline_dir: str, probe_dir: str) -> str:
+    slow = ", ".join(f"{a.upper()} ×{v:.2f}" for a, v in m["slowdown"].items())
+    how = ", ".join(f"{n} from {src}" for src, n in m["units_by_source"].items())
+    return (f"\nTwo machines (`--baseline {baseline_dir}`, the clean rerun of one; `{probe_dir}`, a probe on the "
+            f"other): the probe's units take {slow} their baseline time. The full table: ≈ "
+            f"{m['probe_machine_s'] / 120:.0f} min of wall time with `--jobs 2` on the probe's machine "
+            f"({m['probe_machine_s'] / 60:.0f} core-minutes; {how}), ≈ {m['baseline_machine_s'] / 120:.0f} min on "
+            f"the baseline's ({m['baseline_machine_s'] / 60:.0f} core-minutes: its clean units, and the recorded "
+            "time of units whose configuration changed since). Estimates, not a measured full rerun.\n")
+
+
 def markdown(s: dict[str, Any], rerun_dir: str, table_dir: str = "results/gap_table") -> str:
     rows = [f"| algorithm | units | recorded (`{table_dir}`) | clean rerun | ratio |", "|---|---:|---:|---:|---:|"]
     for a, v in s["per_algorithm"].items():
@@ -151,10 +198,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--table", default="results/gap_table")
     ap.add_argument("--rerun", default="results/gap_table_timing")
+    ap.add_argument("--out", default=None, help="output stem (default: <rerun>/timing → timing.md, timing.json)")
+    ap.add_argument("--baseline", default=None,
+                    help="a clean rerun on another machine: project the table on both (machine_projection)")
     args = ap.parse_args()
-    summary = summarise(read_units(ROOT / args.table), read_units(ROOT / args.rerun))
+    table, rerun = read_units(ROOT / args.table), read_units(ROOT / args.rerun)
+    summary = summarise(table, rerun)
     text = markdown(summary, args.rerun, args.table)
-    out = ROOT / args.rerun / "timing"
+    if args.baseline:
+        summary["machines"] = machine_projection(table, read_units(ROOT / args.baseline), rerun)
+        text += machine_markdown(summary["machines"], args.baseline, args.rerun)
+    out = ROOT / (args.out or f"{args.rerun}/timing")
     out.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
     out.with_suffix(".md").write_text(text)
     print(text, end="")

@@ -63,6 +63,24 @@ def test_the_timing_rerun_does_not_compare_units_whose_configuration_changed() -
     assert "1 more units are in both with a different configuration" in text and "`results/y`" in text
 
 
+def test_the_machine_projection_scales_the_baseline_by_each_algorithms_slowdown() -> None:
+    script = load_script("timing_rerun")
+
+    def unit(agent: str, train: float, config: str = "c") -> dict[str, object]:
+        return {"agent": agent, "mean_cost": 1.0, "train_wall_time_s": train, "eval_wall_time_s": 0.0,
+                "config_hash": config}
+
+    baseline = {"t/sac/seed0": unit("sac", 100.0), "t/sac/seed1": unit("sac", 50.0),
+                "t/ppo/seed0": unit("ppo", 10.0), "u/sac/seed0": unit("sac", 20.0, "old budget")}
+    probe = {"t/sac/seed0": unit("sac", 300.0), "t/ppo/seed0": unit("ppo", 50.0)}  # SAC ×3, PPO ×5
+    table = {**baseline, "u/sac/seed0": unit("sac", 80.0, "new budget")}  # recorded, changed after the baseline
+    m = script.machine_projection(table, baseline, probe)
+    assert m["slowdown"] == pytest.approx({"ppo": 5.0, "sac": 3.0})
+    assert m["probe_machine_s"] == pytest.approx(300.0 + 50.0 * 3 + 50.0 + 80.0 * 3)
+    assert m["baseline_machine_s"] == pytest.approx(100.0 + 50.0 + 10.0 + 80.0)
+    assert m["units_by_source"] == {"probe": 2, "baseline × slowdown": 1, "recorded × slowdown": 1}
+
+
 def test_the_rerun_wall_time_leaves_out_the_pauses_between_resumed_pieces() -> None:
     script = load_script("timing_rerun")
     t0 = script.datetime.datetime(2026, 12, 24, 10, 0, 0)
