@@ -139,10 +139,20 @@ lqr_gym/TimeVaryingPendulum-v0:
 # the default enqueued as #0 read 0.908; best #16 0.146 on the tuning seeds) 1.70, 0.083, 0.667 (mean 0.817).
 # Both met their rules; the one with the lower fresh-seed mean, the offset actor, was adopted before the table's
 # seeds ran. All three are one bad seed in three apart: weak evidence either way.
+# Session 21: 8e4 steps (KeepBest every 8e3, a tenth) instead of 2e4, under a rule written before its runs
+# (results/tune/README.md, Session 21; scripts/bias_free_check.py --checks td3-affine-budget ->
+# results/budget_td3_affine.md; seeds 100-105, 100 episodes): the table's seed 2 was still falling at 2e4 and kept
+# its last checkpoint; 34.7%, 61.4%, 11.2%, 13.0%, 30.2%, 5.3% -> 3.1%, 4.9%, 3.0%, 81.1%, 5.0%, 2.8% (the gap
+# x 0.32, lower in 5 of 6; seed 103's best checkpoint was its first, at 8e3: the constant rate 2.47e-3 is not
+# stable on every seed over the longer run). ~290-350 steps/s on session 21's (slow) machine.
 lqr_gym/AffinePendulum-v0:
   <<: *td3-default
+  n_timesteps: 80000
   policy: 'OffsetMlpPolicy'
-  callback: *td3-keep-best
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 8000
+        n_eval_episodes: 20
 
 # LinearTracking-v0: the default (MlpPolicy; the task observes its reference) with KeepBest (session 16, above).
 lqr_gym/LinearTracking-v0:
