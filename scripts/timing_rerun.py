@@ -112,6 +112,12 @@ def summarise(table: dict[str, dict[str, Any]], rerun: dict[str, dict[str, Any]]
     }
 
 
+def platform(result: dict[str, Any]) -> str | None:
+    """The OS and kernel a unit was trained on (its ``environment`` block; ``None`` where not recorded)."""
+    environment = result.get("environment")
+    return str(environment["platform"]) if isinstance(environment, dict) and environment.get("platform") else None
+
+
 def machine_projection(table: dict[str, dict[str, Any]], baseline: dict[str, dict[str, Any]],
                        probe: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The table's full time on two machines, from a clean ``baseline`` rerun on one and a partial ``probe`` rerun
@@ -119,9 +125,12 @@ def machine_projection(table: dict[str, dict[str, Any]], baseline: dict[str, dic
 
     Each algorithm's slowdown is its probe units' time over the same units' baseline time (same configuration).
     Every unit of ``table`` is then timed on the probe's machine by the first that applies: its probe time; its
-    baseline time × its algorithm's slowdown; its recorded time × that slowdown (a unit whose configuration
-    changed after the baseline ran). On the baseline's machine: its baseline time, else its recorded time.
+    baseline time × its algorithm's slowdown; its recorded time, as it is if it was recorded on the probe's
+    machine (the same ``environment.platform`` as the probe's units) and × the slowdown otherwise (a unit whose
+    configuration changed after the baseline ran). On the baseline's machine: its baseline time, else its
+    recorded time (÷ the slowdown if recorded on the probe's machine).
     """
+    platforms = {platform(r) for r in probe.values()} - {None}
     sums: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])  # probe, baseline
     for key, result in probe.items():
         if key in baseline and same_config(result, baseline[key]):
@@ -139,10 +148,16 @@ def machine_projection(table: dict[str, dict[str, Any]], baseline: dict[str, dic
         elif in_base:
             here += unit_time(baseline[key]) * factor
             sources["baseline × slowdown"] += 1
+        elif platform(result) in platforms:
+            here += unit_time(result)
+            sources["recorded on the probe's machine"] += 1
         else:
             here += unit_time(result) * factor
             sources["recorded × slowdown"] += 1
-        there += unit_time(baseline[key]) if in_base else unit_time(result)
+        if in_base:
+            there += unit_time(baseline[key])
+        else:
+            there += unit_time(result) / factor if platform(result) in platforms else unit_time(result)
     return {"slowdown": dict(sorted(slowdown.items())), "probe_machine_s": here, "baseline_machine_s": there,
             "units_by_source": dict(sources)}
 

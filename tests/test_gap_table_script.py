@@ -80,6 +80,13 @@ def test_the_machine_projection_scales_the_baseline_by_each_algorithms_slowdown(
     assert m["baseline_machine_s"] == pytest.approx(100.0 + 50.0 + 10.0 + 80.0)
     assert m["units_by_source"] == {"probe": 2, "baseline × slowdown": 1, "recorded × slowdown": 1}
 
+    # a unit retrained on the probe's machine after the probe: its recorded time is already that machine's
+    probe = {k: {**v, "environment": {"platform": "new-kernel"}} for k, v in probe.items()}
+    table["v/sac/seed0"] = {**unit("sac", 90.0, "x"), "environment": {"platform": "new-kernel"}}
+    m = script.machine_projection(table, baseline, probe)
+    assert m["probe_machine_s"] == pytest.approx(300.0 + 50.0 * 3 + 50.0 + 80.0 * 3 + 90.0)
+    assert m["baseline_machine_s"] == pytest.approx(100.0 + 50.0 + 10.0 + 80.0 + 90.0 / 3)
+
 
 def test_the_rerun_wall_time_leaves_out_the_pauses_between_resumed_pieces() -> None:
     script = load_script("timing_rerun")
