@@ -23,11 +23,13 @@ kept checkpoint is put back, and the kept checkpoint). Session 19's ``check_sac_
 against 4·10⁴). Session 20's ``check_sac_smooth_entry_fresh_seeds.jsonl`` with
 ``check_sac_smooth_best_fresh_seeds.jsonl`` (SAC on SmoothPendulum-v0, the entry against its first study's best
 trial, fresh seeds 103–105; the rule is by the mean gap). Session 21's ``check_td3_affine_budget_8e4.jsonl`` with
-``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴).
+``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴), and the same on SmoothPendulum-v0
+(``check_td3_smooth_budget_8e4.jsonl`` with ``check_td3_smooth_2e4_fresh_seeds.jsonl``).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
-budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine}
+budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine,
+budget_td3_smooth}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -39,7 +41,8 @@ Usage::
     .venv/bin/python scripts/bias_free_check.py [--checks td3 sac sac2 sac3 td3-gain td3-offset sac-balance
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
-    sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget]
+    sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget
+    td3-smooth-budget]
 """
 
 from __future__ import annotations
@@ -242,6 +245,10 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
                           one_task("AffinePendulum-v0", budget(20000, 80000), "check_td3_keepbest.jsonl",
                                    "check_td3_affine_2e4_fresh_seeds.jsonl",
                                    "check_td3_affine_budget_8e4.jsonl")),
+    "td3-smooth-budget": ("td3", BUDGET_8E4, "seeds 100–105", "budget_td3_smooth",
+                          one_task("SmoothPendulum-v0", budget(20000, 80000), "check_td3_keepbest.jsonl",
+                                   "check_td3_smooth_2e4_fresh_seeds.jsonl",
+                                   "check_td3_smooth_budget_8e4.jsonl")),
     "sac-smooth-study": ("sac", SAC_SMOOTH_BEST, "fresh seeds 103–105", "study_sac_smooth",
                          by_file("SmoothPendulum-v0", "check_sac_smooth_entry_fresh_seeds.jsonl",
                                  "check_sac_smooth_best_fresh_seeds.jsonl")),
@@ -265,6 +272,12 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
                                    "with), seeds 100–105. Exact gap = mean episode sum of "
                                    "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
                                    "(`scripts/check_recipe.py`).",
+              "td3-smooth-budget": "TD3 on SmoothPendulum-v0, the zoo's entry (`BiasFreeMlpPolicy`, the default's "
+                                   "recipe) as it is (2·10⁴ steps, KeepBest every 2·10³; without; seeds 100–102 "
+                                   "are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
+                                   "with), seeds 100–105. Exact gap = mean episode sum of "
+                                   "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
+                                   "(`scripts/check_recipe.py`).",
               "sac-smooth-study": "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every "
                                   "2·10³ steps on 20 episodes in both arms: the zoo's entry (`BiasFreeMlpPolicy`, "
                                   "`train_freq` 1, rate 10⁻³; without; `check_sac_smooth_entry_fresh_seeds.jsonl`) "
@@ -276,6 +289,7 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
 RULE: dict[str, dict[str, Any]] = {"sac-laplacian-budget": {"min_pairs_better": 5},
                                   "td3-laplacian-budget": {"min_pairs_better": 5},
                                   "td3-affine-budget": {"min_pairs_better": 5},
+                                  "td3-smooth-budget": {"min_pairs_better": 5},
                                   "sac-smooth-study": {"by_mean": True}}
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
