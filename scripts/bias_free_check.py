@@ -23,8 +23,9 @@ kept checkpoint is put back, and the kept checkpoint). Session 19's ``check_sac_
 against 4·10⁴). Session 20's ``check_sac_smooth_entry_fresh_seeds.jsonl`` with
 ``check_sac_smooth_best_fresh_seeds.jsonl`` (SAC on SmoothPendulum-v0, the entry against its first study's best
 trial, fresh seeds 103–105; the rule is by the mean gap). Session 21's ``check_td3_affine_budget_8e4.jsonl`` with
-``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴), and the same on SmoothPendulum-v0
-(``check_td3_smooth_budget_8e4.jsonl`` with ``check_td3_smooth_2e4_fresh_seeds.jsonl``).
+``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴),
+and the same on SmoothPendulum-v0 (``check_td3_smooth_budget_8e4.jsonl`` with
+``check_td3_smooth_2e4_fresh_seeds.jsonl``).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
