@@ -177,6 +177,16 @@ def by_file(task: str, without: str, with_: str) -> Callable[[], Pairs]:
     return pairs
 
 
+def budget_8e4(algo: str, task: str, tag: str, short: int) -> tuple[str, str, str, str, Callable[[], Pairs]]:
+    """A budget check (sessions 19 and 21): ``algo``'s entry on ``task`` at ``short`` steps against 8·10⁴, seeds
+    100–105. The short arm is ``check_<algo>_keepbest.jsonl`` (seeds 100–102) and
+    ``check_<algo>_<tag>_<short>_fresh_seeds.jsonl`` (103–105; ``short`` as ``2e4``), the long arm
+    ``check_<algo>_<tag>_budget_8e4.jsonl``; the summary goes to ``results/budget_<algo>_<tag>``."""
+    files = (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{short // 10000}e4_fresh_seeds.jsonl",
+             f"check_{algo}_{tag}_budget_8e4.jsonl")
+    return algo, BUDGET_8E4, "seeds 100–105", f"budget_{algo}_{tag}", one_task(task, budget(short, 80000), *files)
+
+
 def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
     """The reader of a check on a task without an exact optimum: its lines in ``results/tune/<name>``, paired by
     J / J_ref (:func:`relative_cost`)."""
@@ -234,22 +244,10 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
                                       "check_ppo_balance_keepbest.jsonl")),
     "sac-swingup-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_swingup",
                              kept_and_last("check_sac_swingup_keepbest.jsonl")),
-    "sac-laplacian-budget": ("sac", BUDGET_8E4, "seeds 100–105", "budget_sac_laplacian",
-                             one_task("Laplacian-v0", budget(20000, 80000), "check_sac_keepbest.jsonl",
-                                      "check_sac_laplacian_2e4_fresh_seeds.jsonl",
-                                      "check_sac_laplacian_budget_8e4.jsonl")),
-    "td3-laplacian-budget": ("td3", BUDGET_8E4, "seeds 100–105", "budget_td3_laplacian",
-                             one_task("Laplacian-v0", budget(40000, 80000), "check_td3_keepbest.jsonl",
-                                      "check_td3_laplacian_4e4_fresh_seeds.jsonl",
-                                      "check_td3_laplacian_budget_8e4.jsonl")),
-    "td3-affine-budget": ("td3", BUDGET_8E4, "seeds 100–105", "budget_td3_affine",
-                          one_task("AffinePendulum-v0", budget(20000, 80000), "check_td3_keepbest.jsonl",
-                                   "check_td3_affine_2e4_fresh_seeds.jsonl",
-                                   "check_td3_affine_budget_8e4.jsonl")),
-    "td3-smooth-budget": ("td3", BUDGET_8E4, "seeds 100–105", "budget_td3_smooth",
-                          one_task("SmoothPendulum-v0", budget(20000, 80000), "check_td3_keepbest.jsonl",
-                                   "check_td3_smooth_2e4_fresh_seeds.jsonl",
-                                   "check_td3_smooth_budget_8e4.jsonl")),
+    "sac-laplacian-budget": budget_8e4("sac", "Laplacian-v0", "laplacian", 20000),
+    "td3-laplacian-budget": budget_8e4("td3", "Laplacian-v0", "laplacian", 40000),
+    "td3-affine-budget": budget_8e4("td3", "AffinePendulum-v0", "affine", 20000),
+    "td3-smooth-budget": budget_8e4("td3", "SmoothPendulum-v0", "smooth", 20000),
     "sac-smooth-study": ("sac", SAC_SMOOTH_BEST, "fresh seeds 103–105", "study_sac_smooth",
                          by_file("SmoothPendulum-v0", "check_sac_smooth_entry_fresh_seeds.jsonl",
                                  "check_sac_smooth_best_fresh_seeds.jsonl")),
