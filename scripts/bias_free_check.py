@@ -252,31 +252,26 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
                          by_file("SmoothPendulum-v0", "check_sac_smooth_entry_fresh_seeds.jsonl",
                                  "check_sac_smooth_best_fresh_seeds.jsonl")),
 }
+
+
+def budget_note(algo: str, task: str, entry: str, short: int) -> str:
+    """The note of a :func:`budget_8e4` check: ``entry`` describes the zoo's entry for ``task``."""
+    n = short // 10000
+    return (f"{algo.upper()} on {task}, the zoo's entry ({entry}) as it is ({n}·10⁴ steps, KeepBest every {n}·10³; "
+            f"without; seeds 100–102 are `check_{algo}_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
+            "with), seeds 100–105. Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes "
+            "of the kept checkpoint (`scripts/check_recipe.py`).")
+
+
 #: Checks on an exact task with a note of their own (the default note is the bias-free checks').
-EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, target entropy −9) "
-                                      "as it is (2·10⁴ steps, KeepBest every 2·10³; without; seeds 100–102 are "
-                                      "`check_sac_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
-                                      "with), seeds 100–105. Exact gap = mean episode sum of "
-                                      "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                      "(`scripts/check_recipe.py`).",
-              "td3-laplacian-budget": "TD3 on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, session 14's "
-                                      "study's #19) as it is (4·10⁴ steps, KeepBest every 4·10³; without; seeds "
-                                      "100–102 are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest "
-                                      "every 8·10³; with), seeds 100–105. Exact gap = mean episode sum of "
-                                      "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                      "(`scripts/check_recipe.py`).",
-              "td3-affine-budget": "TD3 on AffinePendulum-v0, the zoo's entry (`OffsetMlpPolicy`, the default's "
-                                   "recipe) as it is (2·10⁴ steps, KeepBest every 2·10³; without; seeds 100–102 "
-                                   "are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
-                                   "with), seeds 100–105. Exact gap = mean episode sum of "
-                                   "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                   "(`scripts/check_recipe.py`).",
-              "td3-smooth-budget": "TD3 on SmoothPendulum-v0, the zoo's entry (`BiasFreeMlpPolicy`, the default's "
-                                   "recipe) as it is (2·10⁴ steps, KeepBest every 2·10³; without; seeds 100–102 "
-                                   "are `check_td3_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
-                                   "with), seeds 100–105. Exact gap = mean episode sum of "
-                                   "`info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                   "(`scripts/check_recipe.py`).",
+EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasFreeMlpPolicy`, target entropy −9",
+                                                  20000),
+              "td3-laplacian-budget": budget_note("td3", "Laplacian-v0", "`BiasFreeMlpPolicy`, session 14's study's "
+                                                  "#19", 40000),
+              "td3-affine-budget": budget_note("td3", "AffinePendulum-v0", "`OffsetMlpPolicy`, the default's recipe",
+                                               20000),
+              "td3-smooth-budget": budget_note("td3", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, the default's "
+                                               "recipe", 20000),
               "sac-smooth-study": "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every "
                                   "2·10³ steps on 20 episodes in both arms: the zoo's entry (`BiasFreeMlpPolicy`, "
                                   "`train_freq` 1, rate 10⁻³; without; `check_sac_smooth_entry_fresh_seeds.jsonl`) "
@@ -285,10 +280,7 @@ EXACT_NOTE = {"sac-laplacian-budget": "SAC on Laplacian-v0, the zoo's entry (`Bi
                                   "gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of "
                                   "the kept checkpoint (`scripts/check_recipe.py`)."}
 #: Rules with more than "mean below 0" (``paired_check.summarise``'s options), each written before its runs.
-RULE: dict[str, dict[str, Any]] = {"sac-laplacian-budget": {"min_pairs_better": 5},
-                                  "td3-laplacian-budget": {"min_pairs_better": 5},
-                                  "td3-affine-budget": {"min_pairs_better": 5},
-                                  "td3-smooth-budget": {"min_pairs_better": 5},
+RULE: dict[str, dict[str, Any]] = {**{name: {"min_pairs_better": 5} for name in CHECKS if name.endswith("-budget")},
                                   "sac-smooth-study": {"by_mean": True}}
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
