@@ -131,12 +131,8 @@ def machine_projection(table: dict[str, dict[str, Any]], baseline: dict[str, dic
     recorded time (÷ the slowdown if recorded on the probe's machine).
     """
     platforms = {platform(r) for r in probe.values()} - {None}
-    sums: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])  # probe, baseline
-    for key, result in probe.items():
-        if key in baseline and same_config(result, baseline[key]):
-            sums[str(result["agent"])][0] += unit_time(result)
-            sums[str(result["agent"])][1] += unit_time(baseline[key])
-    slowdown = {a: v[0] / v[1] for a, v in sums.items() if v[1] > 0}
+    per_algorithm = summarise(baseline, probe)["per_algorithm"]  # "recorded" = baseline, "rerun" = probe
+    slowdown = {a: v["rerun_s"] / v["recorded_s"] for a, v in per_algorithm.items() if v["recorded_s"] > 0}
     here = there = 0.0
     sources: dict[str, int] = defaultdict(int)
     for key, result in table.items():
