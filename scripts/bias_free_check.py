@@ -25,12 +25,13 @@ against 4·10⁴). Session 20's ``check_sac_smooth_entry_fresh_seeds.jsonl`` wit
 trial, fresh seeds 103–105; the rule is by the mean gap). Session 21's ``check_td3_affine_budget_8e4.jsonl`` with
 ``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴),
 and the same on SmoothPendulum-v0 (``check_td3_smooth_budget_8e4.jsonl`` with
-``check_td3_smooth_2e4_fresh_seeds.jsonl``).
+``check_td3_smooth_2e4_fresh_seeds.jsonl``). Session 22's ``check_td3_{smooth,affine}_decay_8e4.jsonl`` (TD3 at 8·10⁴
+steps with its rate decaying linearly to 0, against each task's entry).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
 budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine,
-budget_td3_smooth}
+budget_td3_smooth,decay_td3_smooth,decay_td3_affine}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -43,7 +44,7 @@ Usage::
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
     sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget
-    td3-smooth-budget]
+    td3-smooth-budget td3-smooth-decay td3-affine-decay]
 """
 
 from __future__ import annotations
@@ -159,6 +160,15 @@ def budget(short: int, long: int) -> Callable[[Line], bool | None]:
     return arm
 
 
+def decay(short: int) -> Callable[[Line], bool | None]:
+    """The arm of a session-22 rate check: ``True`` for a KeepBest run of 8·10⁴ steps with a rate decaying linearly
+    to 0, ``False`` for a constant-rate KeepBest run of ``short`` steps (the entry as it is), ``None`` otherwise."""
+    def arm(line: Line) -> bool | None:
+        steps, kept, lin = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback")), decaying_rate(line)
+        return None if not kept else True if lin and steps == 80000 else False if not lin and steps == short else None
+    return arm
+
+
 def one_task(task: str, arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
     """The reader of a check on ``task`` alone: its lines in ``results/tune/<name>`` (other tasks' lines, which a
     shared control file holds, are left out)."""
@@ -185,6 +195,15 @@ def budget_8e4(algo: str, task: str, tag: str, short: int) -> tuple[str, str, st
     files = (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{short // 10000}e4_fresh_seeds.jsonl",
              f"check_{algo}_{tag}_budget_8e4.jsonl")
     return algo, BUDGET_8E4, "seeds 100–105", f"budget_{algo}_{tag}", one_task(task, budget(short, 80000), *files)
+
+
+def decay_8e4(task: str, tag: str, short: int, *without: str) -> tuple[str, str, str, str, Callable[[], Pairs]]:
+    """A rate check (session 22): TD3's entry on ``task`` (``short`` steps, constant rate; the lines of ``without``)
+    against 8·10⁴ steps with the rate decaying linearly to 0 (``check_td3_<tag>_decay_8e4.jsonl``), seeds 100–105;
+    the summary goes to ``results/decay_td3_<tag>``."""
+    change = DECAYING if short == 80000 else f"{BUDGET_8E4} with {DECAYING}"
+    return ("td3", change, "seeds 100–105", f"decay_td3_{tag}",
+            one_task(task, decay(short), *without, f"check_td3_{tag}_decay_8e4.jsonl"))
 
 
 def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
@@ -248,6 +267,9 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-laplacian-budget": budget_8e4("td3", "Laplacian-v0", "laplacian", 40000),
     "td3-affine-budget": budget_8e4("td3", "AffinePendulum-v0", "affine", 20000),
     "td3-smooth-budget": budget_8e4("td3", "SmoothPendulum-v0", "smooth", 20000),
+    "td3-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 20000, "check_td3_keepbest.jsonl",
+                                  "check_td3_smooth_2e4_fresh_seeds.jsonl"),
+    "td3-affine-decay": decay_8e4("AffinePendulum-v0", "affine", 80000, "check_td3_affine_budget_8e4.jsonl"),
     "sac-smooth-study": ("sac", SAC_SMOOTH_BEST, "fresh seeds 103–105", "study_sac_smooth",
                          by_file("SmoothPendulum-v0", "check_sac_smooth_entry_fresh_seeds.jsonl",
                                  "check_sac_smooth_best_fresh_seeds.jsonl")),
@@ -272,6 +294,17 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
                                                20000),
               "td3-smooth-budget": budget_note("td3", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, the default's "
                                                "recipe", 20000),
+              **{f"td3-{tag}-decay": (f"TD3 on {task}, the zoo's entry ({entry}, constant rate 2.468·10⁻³; "
+                                      f"without; {files}) and the same recipe at 8·10⁴ steps (KeepBest every 8·10³) "
+                                      "with the rate decaying linearly to 0 (`lin_2.468e-3`; with; "
+                                      f"`check_td3_{tag}_decay_8e4.jsonl`), seeds 100–105. Exact gap = mean episode "
+                                      "sum of `info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
+                                      "(`scripts/check_recipe.py`).")
+                 for task, tag, entry, files in (
+                     ("SmoothPendulum-v0", "smooth", "`BiasFreeMlpPolicy`, 2·10⁴ steps, KeepBest every 2·10³",
+                      "`check_td3_keepbest.jsonl`, `check_td3_smooth_2e4_fresh_seeds.jsonl`"),
+                     ("AffinePendulum-v0", "affine", "`OffsetMlpPolicy`, 8·10⁴ steps, KeepBest every 8·10³",
+                      "`check_td3_affine_budget_8e4.jsonl`"))},
               "sac-smooth-study": "SAC on SmoothPendulum-v0, fresh seeds 103–105, 2·10⁴ steps, KeepBest every "
                                   "2·10³ steps on 20 episodes in both arms: the zoo's entry (`BiasFreeMlpPolicy`, "
                                   "`train_freq` 1, rate 10⁻³; without; `check_sac_smooth_entry_fresh_seeds.jsonl`) "
@@ -280,7 +313,8 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
                                   "gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of "
                                   "the kept checkpoint (`scripts/check_recipe.py`)."}
 #: Rules with more than "mean below 0" (``paired_check.summarise``'s options), each written before its runs.
-RULE: dict[str, dict[str, Any]] = {**{name: {"min_pairs_better": 5} for name in CHECKS if name.endswith("-budget")},
+RULE: dict[str, dict[str, Any]] = {**{name: {"min_pairs_better": 5} for name in CHECKS
+                                     if name.endswith(("-budget", "-decay"))},
                                   "sac-smooth-study": {"by_mean": True}}
 _BALANCE_J = ("J / J_iLQR = mean episode cost over 100 episodes of the final policy / 0.06295 (iLQR's in the gap "
               "table; `scripts/check_recipe.py --reference-cost`).")
