@@ -26,12 +26,14 @@ trial, fresh seeds 103–105; the rule is by the mean gap). Session 21's ``check
 ``check_td3_affine_2e4_fresh_seeds.jsonl`` (TD3 on AffinePendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴),
 and the same on SmoothPendulum-v0 (``check_td3_smooth_budget_8e4.jsonl`` with
 ``check_td3_smooth_2e4_fresh_seeds.jsonl``). Session 22's ``check_td3_{smooth,affine}_decay_8e4.jsonl`` (TD3 at 8·10⁴
-steps with its rate decaying linearly to 0, against each task's entry).
+steps with its rate decaying linearly to 0, against each task's entry) and ``check_sac_smooth_budget_8e4.jsonl`` with
+``check_sac_smooth_2e4_tuning_seeds.jsonl`` and session 20's ``check_sac_smooth_best_fresh_seeds.jsonl`` (SAC on
+SmoothPendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
 budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine,
-budget_td3_smooth,decay_td3_smooth,decay_td3_affine}
+budget_td3_smooth,decay_td3_smooth,decay_td3_affine,budget_sac_smooth}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -44,7 +46,7 @@ Usage::
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
     sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget
-    td3-smooth-budget td3-smooth-decay td3-affine-decay]
+    td3-smooth-budget td3-smooth-decay td3-affine-decay sac-smooth-budget]
 """
 
 from __future__ import annotations
@@ -152,11 +154,13 @@ def kept_best(line: Line) -> bool | None:
 
 
 def budget(short: int, long: int) -> Callable[[Line], bool | None]:
-    """The arm of a budget check: ``True`` for a KeepBest run of ``long`` steps, ``False`` for one of ``short``
-    steps (the entry as it is), ``None`` (skipped) otherwise."""
+    """The arm of a budget check: ``True`` for a constant-rate KeepBest run of ``long`` steps, ``False`` for one of
+    ``short`` steps (the entry as it is), ``None`` (skipped) otherwise (a decaying rate is :func:`decay`'s)."""
     def arm(line: Line) -> bool | None:
         steps, kept = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback"))
-        return None if not kept else True if steps == long else False if steps == short else None
+        if not kept or decaying_rate(line):
+            return None
+        return True if steps == long else False if steps == short else None
     return arm
 
 
@@ -187,14 +191,15 @@ def by_file(task: str, without: str, with_: str) -> Callable[[], Pairs]:
     return pairs
 
 
-def budget_8e4(algo: str, task: str, tag: str, short: int) -> tuple[str, str, str, str, Callable[[], Pairs]]:
-    """A budget check (sessions 19 and 21): ``algo``'s entry on ``task`` at ``short`` steps against 8·10⁴, seeds
-    100–105. The short arm is ``check_<algo>_keepbest.jsonl`` (seeds 100–102) and
-    ``check_<algo>_<tag>_<short>_fresh_seeds.jsonl`` (103–105; ``short`` as ``2e4``), the long arm
+def budget_8e4(algo: str, task: str, tag: str, short: int,
+               short_files: tuple[str, ...] = ()) -> tuple[str, str, str, str, Callable[[], Pairs]]:
+    """A budget check (sessions 19, 21 and 22): ``algo``'s entry on ``task`` at ``short`` steps against 8·10⁴,
+    seeds 100–105. The short arm is ``short_files``, by default ``check_<algo>_keepbest.jsonl`` (seeds 100–102)
+    and ``check_<algo>_<tag>_<short>_fresh_seeds.jsonl`` (103–105; ``short`` as ``2e4``), the long arm
     ``check_<algo>_<tag>_budget_8e4.jsonl``; the summary goes to ``results/budget_<algo>_<tag>``."""
-    files = (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{short // 10000}e4_fresh_seeds.jsonl",
-             f"check_{algo}_{tag}_budget_8e4.jsonl")
-    return algo, BUDGET_8E4, "seeds 100–105", f"budget_{algo}_{tag}", one_task(task, budget(short, 80000), *files)
+    files = short_files or (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{short // 10000}e4_fresh_seeds.jsonl")
+    return (algo, BUDGET_8E4, "seeds 100–105", f"budget_{algo}_{tag}",
+            one_task(task, budget(short, 80000), *files, f"check_{algo}_{tag}_budget_8e4.jsonl"))
 
 
 def decay_8e4(task: str, tag: str, short: int, *without: str) -> tuple[str, str, str, str, Callable[[], Pairs]]:
@@ -267,6 +272,9 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-laplacian-budget": budget_8e4("td3", "Laplacian-v0", "laplacian", 40000),
     "td3-affine-budget": budget_8e4("td3", "AffinePendulum-v0", "affine", 20000),
     "td3-smooth-budget": budget_8e4("td3", "SmoothPendulum-v0", "smooth", 20000),
+    "sac-smooth-budget": budget_8e4("sac", "SmoothPendulum-v0", "smooth", 20000,
+                                    ("check_sac_smooth_2e4_tuning_seeds.jsonl",
+                                     "check_sac_smooth_best_fresh_seeds.jsonl")),
     "td3-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 20000, "check_td3_keepbest.jsonl",
                                   "check_td3_smooth_2e4_fresh_seeds.jsonl"),
     "td3-affine-decay": decay_8e4("AffinePendulum-v0", "affine", 80000, "check_td3_affine_budget_8e4.jsonl"),
@@ -276,11 +284,13 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
 }
 
 
-def budget_note(algo: str, task: str, entry: str, short: int) -> str:
-    """The note of a :func:`budget_8e4` check: ``entry`` describes the zoo's entry for ``task``."""
+def budget_note(algo: str, task: str, entry: str, short: int, first: str = "") -> str:
+    """The note of a :func:`budget_8e4` check: ``entry`` describes the zoo's entry for ``task``, ``first`` the
+    short arm's file on seeds 100–102 (by default ``check_<algo>_keepbest.jsonl``)."""
     n = short // 10000
     return (f"{algo.upper()} on {task}, the zoo's entry ({entry}) as it is ({n}·10⁴ steps, KeepBest every {n}·10³; "
-            f"without; seeds 100–102 are `check_{algo}_keepbest.jsonl`) and with 8·10⁴ steps (KeepBest every 8·10³; "
+            f"without; seeds 100–102 are {first or f'`check_{algo}_keepbest.jsonl`'}) and with 8·10⁴ steps "
+            "(KeepBest every 8·10³; "
             "with), seeds 100–105. Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes "
             "of the kept checkpoint (`scripts/check_recipe.py`).")
 
@@ -294,6 +304,8 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
                                                20000),
               "td3-smooth-budget": budget_note("td3", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, the default's "
                                                "recipe", 20000),
+              "sac-smooth-budget": budget_note("sac", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, session 20's "
+                                               "study's #1", 20000, "`check_sac_smooth_2e4_tuning_seeds.jsonl`"),
               **{f"td3-{tag}-decay": (f"TD3 on {task}, the zoo's entry ({entry}, constant rate 2.468·10⁻³; "
                                       f"without; {files}) and the same recipe at 8·10⁴ steps (KeepBest every 8·10³) "
                                       "with the rate decaying linearly to 0 (`lin_2.468e-3`; with; "

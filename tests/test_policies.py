@@ -296,6 +296,39 @@ def test_bias_free_summary_pairs_the_arms(tmp_path: Path, monkeypatch: pytest.Mo
     assert script.offset_pairs()["A-v0"][3] == {True: 0.1, False: 0.2}
 
 
+def test_budget_and_decay_checks_pick_their_arms_by_steps_rate_and_keepbest(tmp_path: Path,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """scripts/bias_free_check.py: a budget check pairs KeepBest runs by their step count; a decay check pairs a
+    decaying-rate 8e4-step run with the entry's constant-rate one; other lines (no KeepBest, the wrong budget or
+    rate, another task) are skipped."""
+    import json
+
+    script = load_script("bias_free_check")
+    monkeypatch.setattr(script, "TUNE", tmp_path)
+    keep = [{"lqr_gym.rl.training.KeepBest": {"eval_freq": 8000}}]
+
+    def line(seed: int, steps: int, rate: float | str, gap: float, kept: bool = True, env: str = "A-v0") -> str:
+        hp = {"n_timesteps": steps, "learning_rate": rate, **({"callback": keep} if kept else {})}
+        return json.dumps({"env": f"lqr_gym/{env}", "seed": seed, "hp": hp, "final_gap": gap,
+                           "gaps_at_checkpoints": [1.0]})
+
+    budget, decay = script.budget(20000, 80000), script.decay(20000)
+    rows = [json.loads(line(1, 80000, 1e-3, 0.1)), json.loads(line(1, 20000, 1e-3, 0.2)),
+            json.loads(line(1, 80000, "lin_1e-3", 0.3)), json.loads(line(1, 20000, 1e-3, 0.2, kept=False))]
+    assert [budget(r) for r in rows] == [True, False, None, None]
+    assert [decay(r) for r in rows] == [None, False, True, None]
+    assert script.decay(80000)(rows[0]) is False  # the entry already at 8e4: its constant-rate run is the baseline
+    (tmp_path / "short.jsonl").write_text("\n".join([line(1, 20000, 1e-3, 0.2), line(2, 20000, 1e-3, 0.4),
+                                                     line(2, 20000, 1e-3, 9.0, env="B-v0")]) + "\n")
+    (tmp_path / "check_td3_a_decay_8e4.jsonl").write_text("\n".join([line(1, 80000, "lin_1e-3", 0.1),
+                                                                     line(2, 80000, "lin_1e-3", 0.8)]) + "\n")
+    _, change, _, stem, pairs = script.decay_8e4("A-v0", "a", 20000, "short.jsonl")
+    assert stem == "decay_td3_a" and "8·10⁴" in change
+    assert pairs() == {"A-v0": {1: {False: 0.2, True: 0.1}, 2: {False: 0.4, True: 0.8}}}
+    summary = script.summarise(pairs(), min_pairs_better=2)
+    assert not summary["rule_met"] and summary["mean_log_ratio"] == pytest.approx((np.log(0.5) + np.log(2.0)) / 2)
+
+
 def test_the_offset_actor_is_a_homogeneous_network_plus_a_constant(tmp_path: Path) -> None:
     """OffsetMlpPolicy (TD3): atanh μ(αo) − b = α (atanh μ(o) − b) for α ≥ 0, μ(0) = tanh(b), b starts at 0;
     SB3 and the pickle-free reader reload it."""
