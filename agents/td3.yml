@@ -103,8 +103,22 @@ lqr_gym/Laplacian-v0:
 lqr_gym/StochasticPendulum-v0:
   <<: *td3-bias-free
 
+# SmoothPendulum-v0, session 22: 8e4 steps (KeepBest every 8e3) with the rate decaying linearly to 0
+# (lin_2.468e-3) instead of 2e4 at the constant 2.468e-3, under a rule written before its runs
+# (results/tune/README.md, Session 22; scripts/bias_free_check.py --checks td3-smooth-decay ->
+# results/decay_td3_smooth.md; seeds 100-105, 100 episodes): 2.9%, 6.8%, 18.8%, 7.3%, 19.6%, 21.9% -> 6.0%, 4.0%,
+# 17.0%, 6.6%, 14.0%, 7.7% (the gap x 0.79, lower in 5 of 6). Session 21's 8e4 steps at the constant rate
+# (results/budget_td3_smooth.md) was lower on only 4 of 6 (seed 105 came apart: 28.9%) and is not adopted,
+# though its mean over the six seeds (8.4%) is below the decaying rate's (9.2%): the decay buys the seed
+# that came apart back at a small cost on the others. ~340-365 steps/s on session 22's (slow) machine.
 lqr_gym/SmoothPendulum-v0:
   <<: *td3-bias-free
+  n_timesteps: 80000
+  learning_rate: 'lin_2.468e-3'
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 8000
+        n_eval_episodes: 20
 
 lqr_gym/DelayedPendulum-v0:
   <<: *td3-bias-free
