@@ -127,8 +127,19 @@ lqr_gym/BrokenMotorPendulums-v0:
 # gap 17.3 -> 7.43 (seeds 17.4, 17.2, 17.4 -> 1.07, 1.29, 19.9: one seed in three stays on the plateau). Slower
 # than the default here (~65-80 steps/s beside a second job, against ~130). The trial's values to full precision,
 # as checked; KeepBest kept.
+# Session 22: 8e4 steps (KeepBest every 8e3) instead of 2e4, under a rule written before its runs
+# (results/tune/README.md, Session 22; scripts/bias_free_check.py --checks sac-smooth-budget ->
+# results/budget_sac_smooth.md; seeds 100-105, 100 episodes): every run that left the plateau was still falling at
+# 2e4; 1.12, 0.30, 0.99, 1.07, 1.29, 19.9 -> 0.082, 0.189, 0.168, 0.173, 0.251, 17.4 x J* (lower in 6 of 6).
+# Seed 105 stays on the zero policy's plateau with either budget. ~50-59 steps/s two runs at a time on session
+# 22's (slow) machine, ~25 min per run.
 lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free
+  n_timesteps: 80000
+  callback:
+    - lqr_gym.rl.training.KeepBest:
+        eval_freq: 8000
+        n_eval_episodes: 20
   learning_rate: !!float 1.5328679059088937e-4
   learning_starts: 1000
   batch_size: 128
