@@ -153,24 +153,21 @@ def kept_best(line: Line) -> bool | None:
     return None if decaying_rate(line) else False
 
 
-def budget(short: int, long: int) -> Callable[[Line], bool | None]:
-    """The arm of a budget check: ``True`` for a constant-rate KeepBest run of ``long`` steps, ``False`` for one of
-    ``short`` steps (the entry as it is), ``None`` (skipped) otherwise (a decaying rate is :func:`decay`'s)."""
+def budget(short: int, long: int, long_decays: bool = False) -> Callable[[Line], bool | None]:
+    """The arm of a budget check: ``True`` for a KeepBest run of ``long`` steps (with a rate decaying linearly to 0
+    if ``long_decays``, else a constant one), ``False`` for a constant-rate one of ``short`` steps (the entry as it
+    is), ``None`` (skipped) otherwise."""
     def arm(line: Line) -> bool | None:
-        steps, kept = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback"))
-        if not kept or decaying_rate(line):
+        steps, kept, lin = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback")), decaying_rate(line)
+        if not kept:
             return None
-        return True if steps == long else False if steps == short else None
+        return True if steps == long and lin == long_decays else False if steps == short and not lin else None
     return arm
 
 
 def decay(short: int) -> Callable[[Line], bool | None]:
-    """The arm of a session-22 rate check: ``True`` for a KeepBest run of 8·10⁴ steps with a rate decaying linearly
-    to 0, ``False`` for a constant-rate KeepBest run of ``short`` steps (the entry as it is), ``None`` otherwise."""
-    def arm(line: Line) -> bool | None:
-        steps, kept, lin = int(line["hp"]["n_timesteps"]), bool(line["hp"].get("callback")), decaying_rate(line)
-        return None if not kept else True if lin and steps == 80000 else False if not lin and steps == short else None
-    return arm
+    """The arm of a session-22 rate check: 8·10⁴ steps with a decaying rate against the entry's ``short``."""
+    return budget(short, 80000, long_decays=True)
 
 
 def one_task(task: str, arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
