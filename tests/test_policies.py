@@ -327,6 +327,9 @@ def test_budget_and_decay_checks_pick_their_arms_by_steps_rate_and_keepbest(tmp_
     assert pairs() == {"A-v0": {1: {False: 0.2, True: 0.1}, 2: {False: 0.4, True: 0.8}}}
     summary = script.summarise(pairs(), min_pairs_better=2)
     assert not summary["rule_met"] and summary["mean_log_ratio"] == pytest.approx((np.log(0.5) + np.log(2.0)) / 2)
+    # every budget, decay and rate check is read with "lower on at least 5 of the 6 seeds" besides the mean
+    for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate"):
+        assert script.RULE[name] == {"min_pairs_better": 5}, name
 
 
 def test_the_offset_actor_is_a_homogeneous_network_plus_a_constant(tmp_path: Path) -> None:
