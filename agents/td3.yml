@@ -159,6 +159,10 @@ lqr_gym/TimeVaryingPendulum-v0:
 # its last checkpoint; 34.7%, 61.4%, 11.2%, 13.0%, 30.2%, 5.3% -> 3.1%, 4.9%, 3.0%, 81.1%, 5.0%, 2.8% (the gap
 # x 0.32, lower in 5 of 6; seed 103's best checkpoint was its first, at 8e3: the constant rate 2.47e-3 is not
 # stable on every seed over the longer run). ~290-350 steps/s on session 21's (slow) machine.
+# Session 23: the same rate decaying linearly to 0 (lin_2.468e-3), under a rule written before its runs
+# (scripts/bias_free_check.py --checks td3-affine-decay -> results/decay_td3_affine.md): 2.6%, 28.0%, 7.2%, 15.6%,
+# 2.5%, 4.5% (x 1.10, lower in 3 of 6; it kept seed 103 from coming apart and cost on three others). Not met:
+# the constant rate stays.
 lqr_gym/AffinePendulum-v0:
   <<: *td3-default
   n_timesteps: 80000
