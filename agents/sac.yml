@@ -111,7 +111,7 @@ lqr_gym/DelayedPendulum-v0:
 # Session 14 (2026-12-24): the bias-free actor on BrokenMotorPendulums-v0 and SmoothPendulum-v0, under a second
 # rule written before its runs (results/tune/README.md, Session 13; scripts/bias_free_check.py --checks sac2 ->
 # results/bias_free_sac_2.md; tuning seeds 100-102): mean log ratio -1.01 over the 6 pairs, rule met for both
-# tasks together. BrokenMotor 154.9% -> 13.9% (seed means); SmoothPendulum stays on the zero policy's plateau
+# tasks together. BrokenMotor 154.9% -> 13.9% (seed means); SmoothPendulum stays on the exit plateau
 # with either actor (1542% -> 1778%): adopted there by the rule, not because it helps.
 # m = 2.
 lqr_gym/BrokenMotorPendulums-v0:
@@ -131,7 +131,7 @@ lqr_gym/BrokenMotorPendulums-v0:
 # (results/tune/README.md, Session 22; scripts/bias_free_check.py --checks sac-smooth-budget ->
 # results/budget_sac_smooth.md; seeds 100-105, 100 episodes): every run that left the plateau was still falling at
 # 2e4; 1.12, 0.30, 0.99, 1.07, 1.29, 19.9 -> 0.082, 0.189, 0.168, 0.173, 0.251, 17.4 x J* (lower in 6 of 6).
-# Seed 105 stays on the zero policy's plateau with either budget. ~50-59 steps/s two runs at a time on session
+# Seed 105 stays on the exit plateau with either budget. ~50-59 steps/s two runs at a time on session
 # 22's (slow) machine, ~25 min per run.
 lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free

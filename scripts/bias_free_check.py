@@ -29,12 +29,14 @@ and the same on SmoothPendulum-v0 (``check_td3_smooth_budget_8e4.jsonl`` with
 steps with its rate decaying linearly to 0, against each task's entry) and ``check_sac_smooth_budget_8e4.jsonl`` with
 ``check_sac_smooth_2e4_tuning_seeds.jsonl`` and session 20's ``check_sac_smooth_best_fresh_seeds.jsonl`` (SAC on
 SmoothPendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴). Session 23's ``check_td3_smooth_halfrate_8e4.jsonl``
-(TD3 on SmoothPendulum-v0 at 8·10⁴ steps with the constant rate 1.234·10⁻³, against the entry's decaying rate).
+(TD3 on SmoothPendulum-v0 at 8·10⁴ steps with the constant rate 1.234·10⁻³, against the entry's decaying rate)
+and ``check_td3_laplacian_budget_2e5.jsonl`` (TD3 on Laplacian-v0 at 2·10⁵ steps against the entry's 8·10⁴).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
 budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine,
-budget_td3_smooth,decay_td3_smooth,decay_td3_affine,budget_sac_smooth,rate_td3_smooth}
+budget_td3_smooth,decay_td3_smooth,decay_td3_affine,budget_sac_smooth,rate_td3_smooth,
+budget_td3_laplacian_2e5}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -47,7 +49,8 @@ Usage::
     td3-balance sac-cartpole td3-cartpole sac-balance-lr td3-balance-lr ppo-balance a2c-balance
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
     sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget
-    td3-smooth-budget td3-smooth-decay td3-affine-decay sac-smooth-budget td3-smooth-rate]
+    td3-smooth-budget td3-smooth-decay td3-affine-decay sac-smooth-budget td3-smooth-rate
+    td3-laplacian-2e5-budget]
 """
 
 from __future__ import annotations
@@ -279,6 +282,9 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 20000, "check_td3_keepbest.jsonl",
                                   "check_td3_smooth_2e4_fresh_seeds.jsonl"),
     "td3-affine-decay": decay_8e4("AffinePendulum-v0", "affine", 80000, "check_td3_affine_budget_8e4.jsonl"),
+    "td3-laplacian-2e5-budget": ("td3", "2·10⁵ steps", "seeds 100–105", "budget_td3_laplacian_2e5",
+                                 one_task("Laplacian-v0", budget(80000, 200000), "check_td3_laplacian_budget_8e4.jsonl",
+                                          "check_td3_laplacian_budget_2e5.jsonl")),
     "td3-smooth-rate": ("td3", HALF_RATE, "seeds 100–105", "rate_td3_smooth",
                         by_file("SmoothPendulum-v0", "check_td3_smooth_decay_8e4.jsonl",
                                 "check_td3_smooth_halfrate_8e4.jsonl")),
@@ -321,6 +327,12 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
                       "`check_td3_keepbest.jsonl`, `check_td3_smooth_2e4_fresh_seeds.jsonl`"),
                      ("AffinePendulum-v0", "affine", "`OffsetMlpPolicy`, 8·10⁴ steps, KeepBest every 8·10³",
                       "`check_td3_affine_budget_8e4.jsonl`"))},
+              "td3-laplacian-2e5-budget": "TD3 on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, session 14's "
+                                          "study's #19) as it is (8·10⁴ steps, KeepBest every 8·10³; without; "
+                                          "`check_td3_laplacian_budget_8e4.jsonl`) and with 2·10⁵ steps (KeepBest "
+                                          "every 2·10⁴; with; `check_td3_laplacian_budget_2e5.jsonl`), seeds "
+                                          "100–105. Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* "
+                                          "over 100 episodes of the kept checkpoint (`scripts/check_recipe.py`).",
               "td3-smooth-rate": "TD3 on SmoothPendulum-v0, the zoo's entry (`BiasFreeMlpPolicy`, 8·10⁴ steps, "
                                  "KeepBest every 8·10³, the rate 2.468·10⁻³ decaying linearly to 0; without; "
                                  "`check_td3_smooth_decay_8e4.jsonl`) and the same recipe with the constant rate "

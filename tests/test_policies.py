@@ -328,7 +328,7 @@ def test_budget_and_decay_checks_pick_their_arms_by_steps_rate_and_keepbest(tmp_
     summary = script.summarise(pairs(), min_pairs_better=2)
     assert not summary["rule_met"] and summary["mean_log_ratio"] == pytest.approx((np.log(0.5) + np.log(2.0)) / 2)
     # every budget, decay and rate check is read with "lower on at least 5 of the 6 seeds" besides the mean
-    for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate"):
+    for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate", "td3-laplacian-2e5-budget"):
         assert script.RULE[name] == {"min_pairs_better": 5}, name
 
 
