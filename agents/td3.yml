@@ -84,9 +84,14 @@ lqr_gym/LinearQuadratic-v0:
 # scripts/bias_free_check.py --checks td3-laplacian-budget -> results/budget_td3_laplacian.md; seeds 100-105, 100
 # episodes): 34.2%, 56.9%, 36.3%, 38.1%, 43.1%, 31.6% at 4e4 -> 32.0%, 37.0%, 33.3%, 34.3%, 25.5%, 26.4% at 8e4
 # (the gap x 0.79, lower in 6 of 6). Met.
+# Session 24: 2e5 steps (KeepBest every 2e4) under a fourth budget rule, written before its runs
+# (results/tune/README.md, Session 23; scripts/bias_free_check.py --checks td3-laplacian-2e5-budget ->
+# results/budget_td3_laplacian_2e5.md; seeds 100-105, 100 episodes): 32.0%, 37.0%, 33.3%, 34.3%, 25.5%, 26.4% at
+# 8e4 -> 23.1%, 19.9%, 26.6%, 20.1%, 21.1%, 23.0% at 2e5 (the gap x 0.71, lower in 6 of 6). Met. Three of the six
+# kept their last checkpoint (still budget-bound). ~96-121 steps/s on session 23's (slow) machine, two at a time.
 lqr_gym/Laplacian-v0:
   <<: *td3-bias-free
-  n_timesteps: 80000
+  n_timesteps: 200000
   learning_rate: !!float 2.774911960671475e-4
   gamma: 0.9998054435009684
   noise_std: 0.26077276180936293
@@ -95,9 +100,9 @@ lqr_gym/Laplacian-v0:
   tau: 0.008093119538506315
   target_policy_noise: 0.06753
   target_noise_clip: 0.16882
-  callback:  # a tenth of its 8e4-step budget
+  callback:  # a tenth of its 2e5-step budget
     - lqr_gym.rl.training.KeepBest:
-        eval_freq: 8000
+        eval_freq: 20000
         n_eval_episodes: 20
 
 lqr_gym/StochasticPendulum-v0:
