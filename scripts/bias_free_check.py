@@ -78,6 +78,8 @@ KEEP_BEST = "KeepBest"
 #: The change of session 19's SAC and TD3 budget checks on Laplacian-v0: 8e4 steps instead of the entry's 2e4
 #: (SAC) or 4e4 (TD3).
 BUDGET_8E4 = "8·10⁴ steps"
+#: Digits to superscripts, for the powers of ten in the notes.
+SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 #: The change of session 20's SAC study check on SmoothPendulum-v0: the study's best trial instead of the entry.
 SAC_SMOOTH_BEST = "the study's best trial"
 #: The change of session 23's TD3 rate check on SmoothPendulum-v0: half the tuned rate, constant, instead of the
@@ -195,15 +197,31 @@ def by_file(task: str, without: str, with_: str) -> Callable[[], Pairs]:
     return pairs
 
 
-def budget_8e4(algo: str, task: str, tag: str, short: int,
-               short_files: tuple[str, ...] = ()) -> tuple[str, str, str, str, Callable[[], Pairs]]:
-    """A budget check (sessions 19, 21 and 22): ``algo``'s entry on ``task`` at ``short`` steps against 8·10⁴,
-    seeds 100–105. The short arm is ``short_files``, by default ``check_<algo>_keepbest.jsonl`` (seeds 100–102)
-    and ``check_<algo>_<tag>_<short>_fresh_seeds.jsonl`` (103–105; ``short`` as ``2e4``), the long arm
-    ``check_<algo>_<tag>_budget_8e4.jsonl``; the summary goes to ``results/budget_<algo>_<tag>``."""
-    files = short_files or (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{short // 10000}e4_fresh_seeds.jsonl")
-    return (algo, BUDGET_8E4, "seeds 100–105", f"budget_{algo}_{tag}",
-            one_task(task, budget(short, 80000), *files, f"check_{algo}_{tag}_budget_8e4.jsonl"))
+def steps_e(n: int) -> str:
+    """A one-digit step count as in file names: 20000 → ``2e4``, 200000 → ``2e5``."""
+    k = len(str(n)) - 1
+    if n % 10**k:
+        raise ValueError(f"n must be one digit times a power of ten, got {n}")
+    return f"{n // 10**k}e{k}"
+
+
+def steps_sci(n: int) -> str:
+    """A one-digit step count as in the notes: 80000 → ``8·10⁴``."""
+    m, k = steps_e(n).split("e")
+    return f"{m}·10{k.translate(SUPERSCRIPT)}"
+
+
+def budget_check(algo: str, task: str, tag: str, short: int, short_files: tuple[str, ...] = (),
+                 long: int = 80000) -> tuple[str, str, str, str, Callable[[], Pairs]]:
+    """A budget check (sessions 19, 21, 22 and 23): ``algo``'s entry on ``task`` at ``short`` steps against
+    ``long``, seeds 100–105. The short arm is ``short_files``, by default ``check_<algo>_keepbest.jsonl`` (seeds
+    100–102) and ``check_<algo>_<tag>_<short>_fresh_seeds.jsonl`` (103–105; ``short`` as ``2e4``), the long arm
+    ``check_<algo>_<tag>_budget_<long>.jsonl`` (``long`` as ``8e4``); the summary goes to
+    ``results/budget_<algo>_<tag>``, with ``_<long>`` after it unless ``long`` is 8·10⁴."""
+    files = short_files or (f"check_{algo}_keepbest.jsonl", f"check_{algo}_{tag}_{steps_e(short)}_fresh_seeds.jsonl")
+    stem = f"budget_{algo}_{tag}" + ("" if long == 80000 else f"_{steps_e(long)}")
+    return (algo, f"{steps_sci(long)} steps", "seeds 100–105", stem,
+            one_task(task, budget(short, long), *files, f"check_{algo}_{tag}_budget_{steps_e(long)}.jsonl"))
 
 
 def decay_8e4(task: str, tag: str, short: int, *without: str) -> tuple[str, str, str, str, Callable[[], Pairs]]:
@@ -272,19 +290,18 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
                                       "check_ppo_balance_keepbest.jsonl")),
     "sac-swingup-keepbest": ("sac", KEEP_BEST, "seeds 100–105", "keep_best_sac_swingup",
                              kept_and_last("check_sac_swingup_keepbest.jsonl")),
-    "sac-laplacian-budget": budget_8e4("sac", "Laplacian-v0", "laplacian", 20000),
-    "td3-laplacian-budget": budget_8e4("td3", "Laplacian-v0", "laplacian", 40000),
-    "td3-affine-budget": budget_8e4("td3", "AffinePendulum-v0", "affine", 20000),
-    "td3-smooth-budget": budget_8e4("td3", "SmoothPendulum-v0", "smooth", 20000),
-    "sac-smooth-budget": budget_8e4("sac", "SmoothPendulum-v0", "smooth", 20000,
-                                    ("check_sac_smooth_2e4_tuning_seeds.jsonl",
-                                     "check_sac_smooth_best_fresh_seeds.jsonl")),
+    "sac-laplacian-budget": budget_check("sac", "Laplacian-v0", "laplacian", 20000),
+    "td3-laplacian-budget": budget_check("td3", "Laplacian-v0", "laplacian", 40000),
+    "td3-affine-budget": budget_check("td3", "AffinePendulum-v0", "affine", 20000),
+    "td3-smooth-budget": budget_check("td3", "SmoothPendulum-v0", "smooth", 20000),
+    "sac-smooth-budget": budget_check("sac", "SmoothPendulum-v0", "smooth", 20000,
+                                      ("check_sac_smooth_2e4_tuning_seeds.jsonl",
+                                       "check_sac_smooth_best_fresh_seeds.jsonl")),
     "td3-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 20000, "check_td3_keepbest.jsonl",
                                   "check_td3_smooth_2e4_fresh_seeds.jsonl"),
     "td3-affine-decay": decay_8e4("AffinePendulum-v0", "affine", 80000, "check_td3_affine_budget_8e4.jsonl"),
-    "td3-laplacian-2e5-budget": ("td3", "2·10⁵ steps", "seeds 100–105", "budget_td3_laplacian_2e5",
-                                 one_task("Laplacian-v0", budget(80000, 200000), "check_td3_laplacian_budget_8e4.jsonl",
-                                          "check_td3_laplacian_budget_2e5.jsonl")),
+    "td3-laplacian-2e5-budget": budget_check("td3", "Laplacian-v0", "laplacian", 80000,
+                                             ("check_td3_laplacian_budget_8e4.jsonl",), long=200000),
     "td3-smooth-rate": ("td3", HALF_RATE, "seeds 100–105", "rate_td3_smooth",
                         by_file("SmoothPendulum-v0", "check_td3_smooth_decay_8e4.jsonl",
                                 "check_td3_smooth_halfrate_8e4.jsonl")),
@@ -294,15 +311,14 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
 }
 
 
-def budget_note(algo: str, task: str, entry: str, short: int, first: str = "") -> str:
-    """The note of a :func:`budget_8e4` check: ``entry`` describes the zoo's entry for ``task``, ``first`` the
-    short arm's file on seeds 100–102 (by default ``check_<algo>_keepbest.jsonl``)."""
-    n = short // 10000
-    return (f"{algo.upper()} on {task}, the zoo's entry ({entry}) as it is ({n}·10⁴ steps, KeepBest every {n}·10³; "
-            f"without; seeds 100–102 are {first or f'`check_{algo}_keepbest.jsonl`'}) and with 8·10⁴ steps "
-            "(KeepBest every 8·10³; "
-            "with), seeds 100–105. Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes "
-            "of the kept checkpoint (`scripts/check_recipe.py`).")
+def budget_note(algo: str, task: str, entry: str, short: int, without: str = "", long: int = 80000) -> str:
+    """The note of a :func:`budget_check` check: ``entry`` describes the zoo's entry for ``task``, ``without``
+    where the short arm's lines are (by default ``seeds 100–102 are `check_<algo>_keepbest.jsonl```)."""
+    return (f"{algo.upper()} on {task}, the zoo's entry ({entry}) as it is ({steps_sci(short)} steps, KeepBest "
+            f"every {steps_sci(short // 10)}; without; {without or f'seeds 100–102 are `check_{algo}_keepbest.jsonl`'}"
+            f") and with {steps_sci(long)} steps (KeepBest every {steps_sci(long // 10)}; with), seeds 100–105. Exact "
+            "gap = mean episode sum of `info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
+            "(`scripts/check_recipe.py`).")
 
 
 #: Checks on an exact task with a note of their own (the default note is the bias-free checks').
@@ -315,7 +331,8 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
               "td3-smooth-budget": budget_note("td3", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, the default's "
                                                "recipe", 20000),
               "sac-smooth-budget": budget_note("sac", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, session 20's "
-                                               "study's #1", 20000, "`check_sac_smooth_2e4_tuning_seeds.jsonl`"),
+                                               "study's #1", 20000,
+                                               "seeds 100–102 are `check_sac_smooth_2e4_tuning_seeds.jsonl`"),
               **{f"td3-{tag}-decay": (f"TD3 on {task}, the zoo's entry ({entry}, constant rate 2.468·10⁻³; "
                                       f"without; {files}) and the same recipe at 8·10⁴ steps (KeepBest every 8·10³) "
                                       "with the rate decaying linearly to 0 (`lin_2.468e-3`; with; "
@@ -327,12 +344,9 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
                       "`check_td3_keepbest.jsonl`, `check_td3_smooth_2e4_fresh_seeds.jsonl`"),
                      ("AffinePendulum-v0", "affine", "`OffsetMlpPolicy`, 8·10⁴ steps, KeepBest every 8·10³",
                       "`check_td3_affine_budget_8e4.jsonl`"))},
-              "td3-laplacian-2e5-budget": "TD3 on Laplacian-v0, the zoo's entry (`BiasFreeMlpPolicy`, session 14's "
-                                          "study's #19) as it is (8·10⁴ steps, KeepBest every 8·10³; without; "
-                                          "`check_td3_laplacian_budget_8e4.jsonl`) and with 2·10⁵ steps (KeepBest "
-                                          "every 2·10⁴; with; `check_td3_laplacian_budget_2e5.jsonl`), seeds "
-                                          "100–105. Exact gap = mean episode sum of `info[\"excess_cost\"]` / J* "
-                                          "over 100 episodes of the kept checkpoint (`scripts/check_recipe.py`).",
+              "td3-laplacian-2e5-budget": budget_note("td3", "Laplacian-v0", "`BiasFreeMlpPolicy`, session 14's "
+                                                      "study's #19", 80000, "`check_td3_laplacian_budget_8e4.jsonl`",
+                                                      long=200000),
               "td3-smooth-rate": "TD3 on SmoothPendulum-v0, the zoo's entry (`BiasFreeMlpPolicy`, 8·10⁴ steps, "
                                  "KeepBest every 8·10³, the rate 2.468·10⁻³ decaying linearly to 0; without; "
                                  "`check_td3_smooth_decay_8e4.jsonl`) and the same recipe with the constant rate "

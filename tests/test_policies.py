@@ -327,6 +327,16 @@ def test_budget_and_decay_checks_pick_their_arms_by_steps_rate_and_keepbest(tmp_
     assert pairs() == {"A-v0": {1: {False: 0.2, True: 0.1}, 2: {False: 0.4, True: 0.8}}}
     summary = script.summarise(pairs(), min_pairs_better=2)
     assert not summary["rule_met"] and summary["mean_log_ratio"] == pytest.approx((np.log(0.5) + np.log(2.0)) / 2)
+    # a budget check's long arm, its stem and its note follow its long budget (8e4 by default)
+    (tmp_path / "check_td3_a_budget_2e5.jsonl").write_text(line(2, 200000, 1e-3, 0.3) + "\n")
+    _, change, _, stem, pairs = script.budget_check("td3", "A-v0", "a", 20000, ("short.jsonl",), long=200000)
+    assert (stem, change) == ("budget_td3_a_2e5", "2·10⁵ steps")
+    assert pairs() == {"A-v0": {1: {False: 0.2}, 2: {False: 0.4, True: 0.3}}}
+    assert script.budget_check("td3", "A-v0", "a", 20000)[3] == "budget_td3_a"
+    note = script.budget_note("td3", "A-v0", "an entry", 80000, long=200000)
+    assert "as it is (8·10⁴ steps, KeepBest every 8·10³;" in note and "with 2·10⁵ steps (KeepBest every 2·10⁴;" in note
+    with pytest.raises(ValueError, match="one digit"):
+        script.steps_e(25000)
     # every budget, decay and rate check is read with "lower on at least 5 of the 6 seeds" besides the mean
     for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate", "td3-laplacian-2e5-budget"):
         assert script.RULE[name] == {"min_pairs_better": 5}, name
