@@ -31,12 +31,14 @@ steps with its rate decaying linearly to 0, against each task's entry) and ``che
 SmoothPendulum-v0 at 8·10⁴ steps against the entry's 2·10⁴). Session 23's ``check_td3_smooth_halfrate_8e4.jsonl``
 (TD3 on SmoothPendulum-v0 at 8·10⁴ steps with the constant rate 1.234·10⁻³, against the entry's decaying rate)
 and ``check_td3_laplacian_budget_2e5.jsonl`` (TD3 on Laplacian-v0 at 2·10⁵ steps against the entry's 8·10⁴).
+Session 24's ``check_sac_smooth_decay_8e4.jsonl`` (SAC on SmoothPendulum-v0 with its rate decaying linearly to 0,
+against the entry's constant rate in ``check_sac_smooth_budget_8e4.jsonl``).
 Writes ``results/{bias_free_td3,bias_free_sac,bias_free_sac_2,bias_free_sac_3,gain_scheduled_td3,offset_td3,
 rest_shifted_sac,rest_shifted_td3,rest_shifted_sac_cartpole,rest_shifted_td3_cartpole,decaying_rate_sac_balance,
 decaying_rate_td3_balance,rest_shifted_ppo,rest_shifted_a2c,pendulum_recipe_ppo_balance,keep_best_{sac,td3,ppo}_balance,keep_best_sac_swingup,
 budget_sac_laplacian,budget_td3_laplacian,study_sac_smooth,budget_td3_affine,
 budget_td3_smooth,decay_td3_smooth,decay_td3_affine,budget_sac_smooth,rate_td3_smooth,
-budget_td3_laplacian_2e5}
+budget_td3_laplacian_2e5,decay_sac_smooth}
 .{md,json}``: per task
 the exact gap (or cost over iLQR's) of each seed with either arm and the mean of log(value with / value without)
 over all pairs, the adoption rule written before the runs (``results/tune/README.md``, Sessions 13–17). The first
@@ -50,7 +52,7 @@ Usage::
     ppo-balance-recipe sac-balance-keepbest td3-balance-keepbest ppo-balance-keepbest sac-swingup-keepbest
     sac-laplacian-budget td3-laplacian-budget sac-smooth-study td3-affine-budget
     td3-smooth-budget td3-smooth-decay td3-affine-decay sac-smooth-budget td3-smooth-rate
-    td3-laplacian-2e5-budget]
+    td3-laplacian-2e5-budget sac-smooth-decay]
 """
 
 from __future__ import annotations
@@ -224,13 +226,14 @@ def budget_check(algo: str, task: str, tag: str, short: int, short_files: tuple[
             one_task(task, budget(short, long), *files, f"check_{algo}_{tag}_budget_{steps_e(long)}.jsonl"))
 
 
-def decay_8e4(task: str, tag: str, short: int, *without: str) -> tuple[str, str, str, str, Callable[[], Pairs]]:
-    """A rate check (session 22): TD3's entry on ``task`` (``short`` steps, constant rate; the lines of ``without``)
-    against 8·10⁴ steps with the rate decaying linearly to 0 (``check_td3_<tag>_decay_8e4.jsonl``), seeds 100–105;
-    the summary goes to ``results/decay_td3_<tag>``."""
+def decay_8e4(task: str, tag: str, short: int, *without: str,
+              algo: str = "td3") -> tuple[str, str, str, str, Callable[[], Pairs]]:
+    """A rate check (sessions 22 and 24): ``algo``'s entry on ``task`` (``short`` steps, constant rate; the lines
+    of ``without``) against 8·10⁴ steps with the rate decaying linearly to 0
+    (``check_<algo>_<tag>_decay_8e4.jsonl``), seeds 100–105; the summary goes to ``results/decay_<algo>_<tag>``."""
     change = DECAYING if short == 80000 else f"{BUDGET_8E4} with {DECAYING}"
-    return ("td3", change, "seeds 100–105", f"decay_td3_{tag}",
-            one_task(task, decay(short), *without, f"check_td3_{tag}_decay_8e4.jsonl"))
+    return (algo, change, "seeds 100–105", f"decay_{algo}_{tag}",
+            one_task(task, decay(short), *without, f"check_{algo}_{tag}_decay_8e4.jsonl"))
 
 
 def relative(arm: Callable[[Line], bool | None], *names: str) -> Callable[[], Pairs]:
@@ -300,6 +303,8 @@ CHECKS: dict[str, tuple[str, str, str, str, Callable[[], Pairs]]] = {
     "td3-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 20000, "check_td3_keepbest.jsonl",
                                   "check_td3_smooth_2e4_fresh_seeds.jsonl"),
     "td3-affine-decay": decay_8e4("AffinePendulum-v0", "affine", 80000, "check_td3_affine_budget_8e4.jsonl"),
+    "sac-smooth-decay": decay_8e4("SmoothPendulum-v0", "smooth", 80000, "check_sac_smooth_budget_8e4.jsonl",
+                                  algo="sac"),
     "td3-laplacian-2e5-budget": budget_check("td3", "Laplacian-v0", "laplacian", 80000,
                                              ("check_td3_laplacian_budget_8e4.jsonl",), long=200000),
     "td3-smooth-rate": ("td3", HALF_RATE, "seeds 100–105", "rate_td3_smooth",
@@ -321,6 +326,17 @@ def budget_note(algo: str, task: str, entry: str, short: int, without: str = "",
             "(`scripts/check_recipe.py`).")
 
 
+def decay_note(algo: str, task: str, tag: str, entry: str, rate: str, without: str) -> str:
+    """The note of a :func:`decay_8e4` check: ``entry`` describes the zoo's entry for ``task``, ``rate`` its
+    constant rate as written in the zoo (``2.468e-3``), ``without`` where the entry's lines are."""
+    mantissa, exponent = f"{float(rate):.3e}".split("e")
+    shown = f"{mantissa}·10{str(int(exponent)).replace('-', '⁻').translate(SUPERSCRIPT)}"
+    return (f"{algo.upper()} on {task}, the zoo's entry ({entry}, constant rate {shown}; without; {without}) and "
+            "the same recipe at 8·10⁴ steps (KeepBest every 8·10³) with the rate decaying linearly to 0 "
+            f"(`lin_{rate}`; with; `check_{algo}_{tag}_decay_8e4.jsonl`), seeds 100–105. Exact gap = mean episode "
+            "sum of `info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint (`scripts/check_recipe.py`).")
+
+
 #: Checks on an exact task with a note of their own (the default note is the bias-free checks').
 EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasFreeMlpPolicy`, target entropy −9",
                                                   20000),
@@ -333,17 +349,14 @@ EXACT_NOTE = {"sac-laplacian-budget": budget_note("sac", "Laplacian-v0", "`BiasF
               "sac-smooth-budget": budget_note("sac", "SmoothPendulum-v0", "`BiasFreeMlpPolicy`, session 20's "
                                                "study's #1", 20000,
                                                "seeds 100–102 are `check_sac_smooth_2e4_tuning_seeds.jsonl`"),
-              **{f"td3-{tag}-decay": (f"TD3 on {task}, the zoo's entry ({entry}, constant rate 2.468·10⁻³; "
-                                      f"without; {files}) and the same recipe at 8·10⁴ steps (KeepBest every 8·10³) "
-                                      "with the rate decaying linearly to 0 (`lin_2.468e-3`; with; "
-                                      f"`check_td3_{tag}_decay_8e4.jsonl`), seeds 100–105. Exact gap = mean episode "
-                                      "sum of `info[\"excess_cost\"]` / J* over 100 episodes of the kept checkpoint "
-                                      "(`scripts/check_recipe.py`).")
-                 for task, tag, entry, files in (
-                     ("SmoothPendulum-v0", "smooth", "`BiasFreeMlpPolicy`, 2·10⁴ steps, KeepBest every 2·10³",
-                      "`check_td3_keepbest.jsonl`, `check_td3_smooth_2e4_fresh_seeds.jsonl`"),
-                     ("AffinePendulum-v0", "affine", "`OffsetMlpPolicy`, 8·10⁴ steps, KeepBest every 8·10³",
-                      "`check_td3_affine_budget_8e4.jsonl`"))},
+              **{f"{algo}-{tag}-decay": decay_note(algo, task, tag, entry, rate, files)
+                 for algo, task, tag, entry, rate, files in (
+                     ("td3", "SmoothPendulum-v0", "smooth", "`BiasFreeMlpPolicy`, 2·10⁴ steps, KeepBest every 2·10³",
+                      "2.468e-3", "`check_td3_keepbest.jsonl`, `check_td3_smooth_2e4_fresh_seeds.jsonl`"),
+                     ("td3", "AffinePendulum-v0", "affine", "`OffsetMlpPolicy`, 8·10⁴ steps, KeepBest every 8·10³",
+                      "2.468e-3", "`check_td3_affine_budget_8e4.jsonl`"),
+                     ("sac", "SmoothPendulum-v0", "smooth", "`BiasFreeMlpPolicy`, session 20's study's #1, 8·10⁴ "
+                      "steps, KeepBest every 8·10³", "1.5328679059088937e-4", "`check_sac_smooth_budget_8e4.jsonl`"))},
               "td3-laplacian-2e5-budget": budget_note("td3", "Laplacian-v0", "`BiasFreeMlpPolicy`, session 14's "
                                                       "study's #19", 80000, "`check_td3_laplacian_budget_8e4.jsonl`",
                                                       long=200000),

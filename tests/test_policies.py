@@ -338,7 +338,10 @@ def test_budget_and_decay_checks_pick_their_arms_by_steps_rate_and_keepbest(tmp_
     with pytest.raises(ValueError, match="one digit"):
         script.steps_e(25000)
     # every budget, decay and rate check is read with "lower on at least 5 of the 6 seeds" besides the mean
-    for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate", "td3-laplacian-2e5-budget"):
+    assert "constant rate 1.533·10⁻⁴;" in script.decay_note("sac", "A-v0", "a", "an entry", "1.5328679059088937e-4",
+                                                            "`f.jsonl`")
+    for name in ("td3-smooth-budget", "td3-affine-decay", "td3-smooth-rate", "td3-laplacian-2e5-budget",
+                 "sac-smooth-decay"):
         assert script.RULE[name] == {"min_pairs_better": 5}, name
 
 
