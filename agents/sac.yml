@@ -133,6 +133,10 @@ lqr_gym/BrokenMotorPendulums-v0:
 # 2e4; 1.12, 0.30, 0.99, 1.07, 1.29, 19.9 -> 0.082, 0.189, 0.168, 0.173, 0.251, 17.4 x J* (lower in 6 of 6).
 # Seed 105 stays on the exit plateau with either budget. ~50-59 steps/s two runs at a time on session
 # 22's (slow) machine, ~25 min per run.
+# Session 24: the rate decaying linearly to 0 (lin_1.5328679059088937e-4) at 8e4 steps did not meet its rule
+# (results/tune/README.md, Session 24; scripts/bias_free_check.py --checks sac-smooth-decay ->
+# results/decay_sac_smooth.md): 0.082, 0.189, 0.173, 0.251 -> 0.799, 0.649, 0.770, 0.543 (seeds 100, 101, 103,
+# 104; higher on all four, so "lower on 5 of 6" could no longer be met). The constant rate stays.
 lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free
   n_timesteps: 80000
