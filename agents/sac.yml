@@ -135,8 +135,9 @@ lqr_gym/BrokenMotorPendulums-v0:
 # 22's (slow) machine, ~25 min per run.
 # Session 24: the rate decaying linearly to 0 (lin_1.5328679059088937e-4) at 8e4 steps did not meet its rule
 # (results/tune/README.md, Session 24; scripts/bias_free_check.py --checks sac-smooth-decay ->
-# results/decay_sac_smooth.md): 0.082, 0.189, 0.173, 0.251 -> 0.799, 0.649, 0.770, 0.543 (seeds 100, 101, 103,
-# 104; higher on all four, so "lower on 5 of 6" could no longer be met). The constant rate stays.
+# results/decay_sac_smooth.md; seeds 100-105): 0.082, 0.189, 0.168, 0.173, 0.251, 17.4 -> 0.799, 0.649, 0.250,
+# 0.770, 0.543, 0.278 (the gap x 1.40, lower on 1 of 6: only seed 105, which the decay took off the exit
+# plateau). The constant rate stays.
 lqr_gym/SmoothPendulum-v0:
   <<: *sac-bias-free
   n_timesteps: 80000
